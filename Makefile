@@ -1,0 +1,22 @@
+PYTHON ?= python3
+
+.PHONY: demo test install install-test lint bench
+
+install:
+	$(PYTHON) -m pip install -q -e .
+
+install-test:
+	$(PYTHON) -m pip install -q -e ".[test]"
+
+demo: install
+	feeddrive demo
+
+test: install-test
+	$(PYTHON) -m ruff check src tests benchmarks
+	$(PYTHON) -m pytest
+
+lint:
+	$(PYTHON) -m ruff check src tests benchmarks
+
+bench: install-test
+	$(PYTHON) benchmarks/bench_evaluate.py

@@ -1,0 +1,134 @@
+"""A batch of designs: one array per dotted key, all broadcastable to one batch shape.
+
+A key that is not varied stays a 0-d array, so everything computed from it alone is computed once;
+a varied key is an array of the batch shape (``vary``, paired values) or lies along its own axis
+(``grid``, an outer product). numpy broadcasting then carries the batch through the whole flow.
+"""
+
+from __future__ import annotations
+
+import typing
+from dataclasses import dataclass
+from typing import Any
+
+import annotated_types as at
+import numpy as np
+
+from ._errors import DesignError
+from ._units import to_si
+from .design import Design, key_info
+
+__all__ = ["Batch", "make_batch"]
+
+
+@dataclass(frozen=True)
+class Batch:
+    """Designs as a struct of arrays.
+
+    ``values`` maps every dotted key to an array broadcastable to ``shape``; ``varied`` names the
+    keys that change across the batch, in the order of ``dims`` for a grid.
+    """
+
+    values: dict[str, np.ndarray]
+    shape: tuple[int, ...]
+    varied: tuple[str, ...]
+    grid: bool
+    reference_diameter: float
+
+    @property
+    def size(self) -> int:
+        return int(np.prod(self.shape, dtype=np.int64))
+
+
+def _bounds(field: Any) -> list[tuple[str, float]]:
+    out = []
+    for m in field.metadata:
+        for attr, op in (("gt", ">"), ("ge", ">="), ("lt", "<"), ("le", "<=")):
+            if isinstance(m, getattr(at, attr.capitalize())):
+                out.append((op, getattr(m, attr)))
+    return out
+
+
+def coerce_values(key: str, values: Any) -> np.ndarray:
+    """Validate and convert the values of one varied key to an SI array (or a choice array)."""
+    unit, field = key_info(key)
+    arr = np.asarray(values, dtype=object) if not isinstance(values, np.ndarray) else values
+    if arr.ndim == 0:
+        arr = arr.reshape(1)
+    if arr.size == 0:
+        raise DesignError(key, "no values to vary over")
+    if unit is not None:
+        if arr.dtype.kind in "fiu":
+            out = arr.astype(float)
+        else:
+            out = np.array([to_si(v, unit, key) for v in arr.ravel()]).reshape(arr.shape)
+        bad = ~np.isfinite(out)
+        if bad.any():
+            raise DesignError(key, f"values must be finite, got {out[bad][0]!r}")
+        ops = {">": np.greater, ">=": np.greater_equal, "<": np.less, "<=": np.less_equal}
+        for op, bound in _bounds(field):
+            fails = ~ops[op](out, bound)
+            if fails.any():
+                raise DesignError(key, f"must be {op} {bound}, got {out[fails][0]!r}")
+        return out
+    annotation = field.annotation
+    if annotation is bool:
+        if not all(isinstance(v, (bool, np.bool_)) for v in arr.ravel()):
+            raise DesignError(key, "expected true or false")
+        return arr.astype(bool)
+    if typing.get_origin(annotation) is typing.Literal:
+        allowed = typing.get_args(annotation)
+        for v in arr.ravel():
+            if v not in allowed:
+                raise DesignError(key, f"expected one of {', '.join(allowed)}, got {v!r}")
+        return arr.astype(str)
+    raise DesignError(key, "this key cannot be varied (it changes the model's order)")
+
+
+def _base_values(design: Design) -> dict[str, np.ndarray]:
+    out = {}
+    for key, value in design.flat().items():
+        unit, _ = key_info(key)
+        if unit is not None:
+            out[key] = np.asarray(np.nan if value is None else float(value))
+        else:
+            out[key] = np.asarray(value)
+    return out
+
+
+def make_batch(design: Design, vary: dict[str, Any] | None = None,
+               grid: dict[str, Any] | None = None) -> Batch:
+    """The batch of ``design`` with ``vary`` (paired arrays of one shape) or ``grid`` (an outer
+    product, one axis per key in the order given)."""
+    if vary and grid:
+        raise DesignError("vary", "give either paired values (vary) or a grid, not both")
+    values = _base_values(design)
+    shape: tuple[int, ...] = ()
+    keys: tuple[str, ...] = ()
+    if vary:
+        arrays = {k: coerce_values(k, v) for k, v in vary.items()}
+        shapes = {a.shape for a in arrays.values()}
+        if len(shapes) != 1:
+            detail = ", ".join(f"{k}: {a.shape}" for k, a in arrays.items())
+            raise DesignError("vary", f"paired values need one shape, got {detail}")
+        shape = shapes.pop()
+        values.update(arrays)
+        keys = tuple(arrays)
+    elif grid:
+        arrays = {k: coerce_values(k, v).ravel() for k, v in grid.items()}
+        n = len(arrays)
+        for axis, (k, a) in enumerate(arrays.items()):
+            values[k] = a.reshape([-1 if i == axis else 1 for i in range(n)])
+        shape = tuple(a.size for a in arrays.values())
+        keys = tuple(arrays)
+    _check_cross_field(values, shape)
+    return Batch(values=values, shape=shape, varied=keys, grid=bool(grid),
+                 reference_diameter=float(design.screw.diameter))
+
+
+def _check_cross_field(values: dict[str, np.ndarray], shape: tuple[int, ...]) -> None:
+    mass = values["table.mass"]
+    dims = [values[f"table.{k}"] for k in ("width", "length", "height", "density")]
+    no_mass = np.broadcast_to(np.isnan(mass), shape)
+    if no_mass.any() and any(np.isnan(d).any() for d in dims):
+        raise DesignError("table.mass", "missing where the table dimensions are not all given")

@@ -1,0 +1,274 @@
+"""Design requirements of the closed loop (Eqs. 12-18, 28), one vectorised pass over a batch.
+
+Crossings are found, not sampled: every design gets its own frequency grid in theta = omega T_s
+(rad/sample) -- a common logarithmic grid, a cluster that closes on the Nyquist frequency, and
+sinh-spaced clusters around each lightly damped feature: the plant resonance, the motor-side
+anti-resonance and the sharpest closed-loop poles. Each cluster's spacing at its centre is a
+fraction of the feature's half-width -ln|lambda|, so a crossing pair on the flank of a resonance is
+not stepped over. Every sign change on that grid is a bracket; all brackets of the batch are then
+refined together by the Illinois (modified regula falsi) method to a relative width of 1e-12,
+and extrema (modulus margin, peak command gain) by golden-section search. Reductions over the
+crossings of one design (worst margin, first bandwidth crossing) are sorts, not loops.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from .loop import Controller, closed_loop_matrix, loop_responses
+from .plant import DiscretePlant
+
+__all__ = ["closed_loop_metrics", "pole_radius"]
+
+THETA_MIN = 1e-6
+_BASE = np.geomspace(THETA_MIN, np.pi, 128)[:-1]
+_NYQUIST = np.pi - np.pi * np.geomspace(1e-7, 0.3, 24)[::-1]
+_CLUSTER_U = np.linspace(-1.0, 1.0, 25)
+_N_CL_CLUSTERS = 3
+_RTOL = 1e-12
+_GOLD = (np.sqrt(5.0) - 1.0) / 2.0
+
+NAN_ON_UNSTABLE = (
+    "loop_gain_margin_db", "loop_phase_margin_deg", "loop_gain_crossover_rad_s",
+    "loop_phase_crossover_rad_s", "loop_reduction_margin_db", "modulus_margin",
+    "gain_margin_db", "phase_margin_deg", "gain_crossover_rad_s", "phase_crossover_rad_s",
+    "bandwidth_rad_s", "bandwidth_w_rad_s", "contour_error_ratio", "radius_error_m",
+    "max_command_v", "peak_command_gain_v_per_m",
+)
+
+
+def pole_radius(plant: DiscretePlant, ctrl: Controller) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. 12: the closed-loop poles (eigenvalues of the closed-loop state matrix) and their
+    largest modulus."""
+    poles = np.linalg.eigvals(closed_loop_matrix(plant, ctrl))
+    return poles, np.abs(poles).max(axis=-1)
+
+
+def _cluster(center: np.ndarray, half_width: np.ndarray) -> np.ndarray:
+    """sinh-spaced points around ``center`` (n,) -> (n, 25), dense within the half-width."""
+    hw = np.maximum(np.nan_to_num(half_width, nan=1.0), 1e-15)
+    c = np.nan_to_num(center, nan=1.0)
+    span = np.arcsinh(np.clip(c / hw, 1.0, 1e12))
+    return c[:, None] + hw[:, None] * np.sinh(span[:, None] * _CLUSTER_U)
+
+
+def _pole_feature(lam: np.ndarray):
+    """Angle and half-width (-ln|lambda|) of discrete poles, for clustering."""
+    return np.abs(np.angle(lam)), -np.log(np.maximum(np.abs(lam), 1e-300))
+
+
+def frequency_grid(plant: DiscretePlant, cl_poles: np.ndarray) -> np.ndarray:
+    """Per-design sorted grid theta (n, F) in (0, pi] for a 1-D batch."""
+    n = plant.shape[0]
+    parts = [np.broadcast_to(_BASE, (n, _BASE.size)), np.broadcast_to(_NYQUIST, (n, _NYQUIST.size))]
+    # plant resonance: the velocity-block pole with the largest |Im s|
+    k = np.argmax(np.abs(plant.poles_s.imag), axis=-1)
+    res = np.take_along_axis(plant.lam, k[:, None], axis=-1)[:, 0]
+    parts.append(_cluster(*_pole_feature(res)))
+    # motor-side anti-resonance (zeros of M s^2 + (B_t + c) s + K_eq)
+    parts.append(_cluster(*_pole_feature(plant.antiresonance)))
+    # the sharpest closed-loop poles (upper half plane)
+    ang, hw = _pole_feature(cl_poles)
+    sharp = np.where(cl_poles.imag > 0, hw / np.maximum(ang, 1e-300), np.inf)
+    pick = np.argsort(sharp, axis=-1)[:, :_N_CL_CLUSTERS]
+    for j in range(_N_CL_CLUSTERS):
+        kk = pick[:, j:j + 1]
+        parts.append(_cluster(np.take_along_axis(ang, kk, -1)[:, 0],
+                              np.take_along_axis(hw, kk, -1)[:, 0]))
+    theta = np.clip(np.concatenate(parts, axis=1), THETA_MIN, np.pi)
+    theta.sort(axis=1)
+    return theta
+
+
+def _illinois(fn: Callable[[np.ndarray, np.ndarray], np.ndarray], lo: np.ndarray, hi: np.ndarray,
+              flo: np.ndarray, fhi: np.ndarray, max_iter: int = 80) -> np.ndarray:
+    """Roots of fn(index, theta) in brackets [lo, hi] with sign(flo) != sign(fhi), all at once.
+
+    Illinois method: regula falsi, halving the value kept at an end that survives twice in a row.
+    Brackets leave the active set once their width is below 1e-12 relative.
+    """
+    lo, hi, flo, fhi = lo.copy(), hi.copy(), flo.copy(), fhi.copy()
+    active = np.arange(lo.size)
+    side = np.zeros(lo.size, dtype=np.int8)  # -1: lo was replaced last, +1: hi was
+    for _ in range(max_iter):
+        if active.size == 0:
+            break
+        a, b, fa, fb, s = lo[active], hi[active], flo[active], fhi[active], side[active]
+        x = (a * fb - b * fa) / (fb - fa)
+        x = np.where((x > a) & (x < b), x, 0.5 * (a + b))
+        fx = fn(active, x)
+        move_lo = np.sign(fx) == np.sign(fa)
+        lo[active] = np.where(move_lo, x, a)
+        hi[active] = np.where(move_lo, b, x)
+        flo[active] = np.where(move_lo, fx, np.where(s == 1, 0.5 * fa, fa))
+        fhi[active] = np.where(move_lo, np.where(s == -1, 0.5 * fb, fb), fx)
+        side[active] = np.where(move_lo, -1, 1)
+        hit = fx == 0
+        lo[active[hit]] = hi[active[hit]] = x[hit]
+        active = active[~(hit | (hi[active] - lo[active] <= _RTOL * hi[active]))]
+    return 0.5 * (lo + hi)
+
+
+def _golden(fn: Callable[[np.ndarray, np.ndarray], np.ndarray], lo: np.ndarray, hi: np.ndarray,
+            iters: int = 50) -> tuple[np.ndarray, np.ndarray]:
+    """Minimum of fn(index, theta) on [lo, hi] by golden-section search, every index at once."""
+    idx = np.arange(lo.size)
+    a, b = lo.copy(), hi.copy()
+    c, d = b - _GOLD * (b - a), a + _GOLD * (b - a)
+    fc, fd = fn(idx, c), fn(idx, d)
+    for _ in range(iters):
+        left = fc < fd
+        b = np.where(left, d, b)
+        a = np.where(left, a, c)
+        c, d = np.where(left, b - _GOLD * (b - a), d), np.where(left, c, a + _GOLD * (b - a))
+        fp = fn(idx, np.where(left, c, d))
+        fc, fd = np.where(left, fp, fd), np.where(left, fc, fp)
+    x = np.where(fc < fd, c, d)
+    return x, np.minimum(fc, fd)
+
+
+def _worst(design: np.ndarray, value: np.ndarray, freq: np.ndarray, n: int):
+    """Per design, the smallest ``value`` and its ``freq``; (inf, nan) where there is none."""
+    best = np.full(n, np.inf)
+    at = np.full(n, np.nan)
+    if design.size:
+        order = np.lexsort((value, design))
+        d = design[order]
+        first = np.r_[True, d[1:] != d[:-1]]
+        best[d[first]] = value[order][first]
+        at[d[first]] = freq[order][first]
+    return best, at
+
+
+class _Evaluator:
+    """Evaluates one transformed response of a 1-D batch at one theta per selected design."""
+
+    def __init__(self, plant: DiscretePlant, ctrl: Controller):
+        self.plant, self.ctrl = plant, ctrl
+
+    def at(self, designs: np.ndarray, theta: np.ndarray, name: str) -> np.ndarray:
+        r = loop_responses(self.plant.take(designs), self.ctrl.take(designs), theta[:, None],
+                           which=(name,))
+        return r[name][:, 0]
+
+    def fn(self, designs: np.ndarray, name: str, transform: Callable[[np.ndarray], np.ndarray]):
+        return lambda sel, x: transform(self.at(designs[sel], x, name))
+
+
+def _log_abs(h):
+    return np.log(np.abs(h))
+
+
+def _sin_angle(h):
+    return h.imag / np.abs(h)
+
+
+def _roots(f: np.ndarray, theta: np.ndarray, ev: _Evaluator, name: str, transform, mask=None):
+    """All sign changes of ``f`` (n, F) on the grid, refined: (design index, theta root)."""
+    change = f[:, :-1] * f[:, 1:] < 0
+    if mask is not None:
+        change &= mask
+    d, i = np.nonzero(change)
+    if d.size == 0:
+        return d, np.empty(0)
+    return d, _illinois(ev.fn(d, name, transform), theta[d, i], theta[d, i + 1],
+                        f[d, i], f[d, i + 1])
+
+
+def _margins(h: np.ndarray, theta: np.ndarray, t: np.ndarray, ev: _Evaluator, name: str):
+    """Eq. 13 over every crossing of ``h`` (n, F): the worst phase, gain and reduction margins."""
+    n = h.shape[0]
+    d, root = _roots(_log_abs(h), theta, ev, name, _log_abs)
+    hr = ev.at(d, root, name)
+    pm = 180.0 - np.degrees(np.abs(np.angle(hr)))
+    phase_margin, gain_xover = _worst(d, pm, root / t[d], n)
+
+    s = _sin_angle(h)
+    s[:, -1] = 0.0  # h is real at the Nyquist frequency: handled as an end point below
+    neg = (h.real[:, :-1] < 0) | (h.real[:, 1:] < 0)
+    d, root = _roots(s, theta, ev, name, _sin_angle, mask=neg)
+    hr = ev.at(d, root, name)
+    end = np.nonzero(h.real[:, -1] < 0)[0]
+    d = np.concatenate([d, end])
+    root = np.concatenate([root, theta[end, -1]])
+    hr = np.concatenate([hr, h[end, -1]])
+    keep = hr.real < 0
+    d, root, mag = d[keep], root[keep], np.abs(hr[keep])
+    below = mag < 1.0
+    gain_margin, phase_xover = _worst(d[below], -20 * np.log10(mag[below]),
+                                      root[below] / t[d[below]], n)
+    reduction, _ = _worst(d[~below], 20 * np.log10(mag[~below]), root[~below], n)
+    return phase_margin, gain_xover, gain_margin, phase_xover, reduction
+
+
+def _extremum(values: np.ndarray, theta: np.ndarray, ev: _Evaluator, name: str, transform):
+    """Refined minimum over theta of transform(response) around its grid minimum."""
+    n, f = values.shape
+    i = np.argmin(values, axis=1)
+    rows = np.arange(n)
+    lo = theta[rows, np.maximum(i - 1, 0)]
+    hi = theta[rows, np.minimum(i + 1, f - 1)]
+    x, v = _golden(ev.fn(rows, name, transform), lo, hi)
+    grid_best = values[rows, i]
+    return np.where(grid_best < v, theta[rows, i], x), np.minimum(grid_best, v)
+
+
+def _frequency_metrics(plant: DiscretePlant, ctrl: Controller, cl_poles: np.ndarray,
+                       radius: np.ndarray, feed: np.ndarray) -> dict[str, np.ndarray]:
+    t = ctrl.sampling_period
+    theta = frequency_grid(plant, cl_poles)
+    r = loop_responses(plant, ctrl, theta)
+    ev = _Evaluator(plant, ctrl)
+    out: dict[str, np.ndarray] = {}
+    (out["loop_phase_margin_deg"], out["loop_gain_crossover_rad_s"], out["loop_gain_margin_db"],
+     out["loop_phase_crossover_rad_s"], out["loop_reduction_margin_db"]) = _margins(
+        r["L"], theta, t, ev, "L")
+    (out["phase_margin_deg"], out["gain_crossover_rad_s"], out["gain_margin_db"],
+     out["phase_crossover_rad_s"], _) = _margins(r["Go"], theta, t, ev, "Go")
+
+    _, mm = _extremum(np.abs(1.0 + r["L"]), theta, ev, "L", lambda h: np.abs(1.0 + h))
+    out["modulus_margin"] = mm
+    _, peak = _extremum(-np.abs(r["Gsat"]), theta, ev, "Gsat", lambda h: -np.abs(h))
+    out["peak_command_gain_v_per_m"] = -peak
+
+    # Eqs. 15-16: the first frequency where |G_c| falls to |G_c(1)|/sqrt(2); |G_c(1)| = 1, since
+    # the plant integrates and F(1) = 0, for every feedback configuration and integrator form
+    f = np.abs(r["Gc"]) ** 2 - 0.5
+    below = f < 0
+    i = np.argmax(below, axis=1)
+    ok = below.any(axis=1) & (i > 0)
+    d = np.nonzero(ok)[0]
+    bw = np.full(theta.shape[0], np.nan)
+    if d.size:
+        bw[d] = _illinois(ev.fn(d, "Gc", lambda h: np.abs(h) ** 2 - 0.5),
+                          theta[d, i[d] - 1], theta[d, i[d]], f[d, i[d] - 1], f[d, i[d]])
+    out["bandwidth_rad_s"] = bw / t
+    out["bandwidth_w_rad_s"] = 2.0 / t * np.tan(bw / 2.0)
+
+    # Eqs. 17-18 and 28a at the circle's angular frequency
+    theta_i = feed / radius * t
+    inside = theta_i <= np.pi
+    at = loop_responses(plant, ctrl, np.where(inside, theta_i, np.pi)[:, None], which=("Gc",))
+    gain = np.where(inside, np.abs(at["Gc"][:, 0]), np.nan)
+    out["contour_error_ratio"] = 1.0 - gain
+    out["radius_error_m"] = (gain - 1.0) * radius
+    out["max_command_v"] = np.where(inside, np.abs(at["Gsat"][:, 0]), np.nan) * radius
+    return out
+
+
+def closed_loop_metrics(plant: DiscretePlant, ctrl: Controller, radius: np.ndarray,
+                        feed: np.ndarray) -> dict[str, np.ndarray]:
+    """Eqs. 12-18 and 28 for a 1-D batch. Unstable designs get NaN frequency-domain metrics."""
+    n = plant.shape[0]
+    poles, rad = pole_radius(plant, ctrl)
+    out = {k: np.full(n, np.nan) for k in NAN_ON_UNSTABLE}
+    out["pole_radius"] = rad
+    out["stable"] = rad < 1.0
+    s = np.nonzero(out["stable"])[0]
+    if s.size:
+        sub = _frequency_metrics(plant.take(s), ctrl.take(s), poles[s], radius[s], feed[s])
+        for k, v in sub.items():
+            out[k][s] = v
+    return out
