@@ -1,0 +1,52 @@
+"""Shared fixtures: the bundled examples and a generator of random designs."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import feeddrive as fd
+from feeddrive.design import with_values
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLES = ROOT / "src" / "feeddrive" / "examples"
+sys.path.insert(0, str(Path(__file__).parent))
+
+
+@pytest.fixture(scope="session")
+def lower_axis() -> fd.Design:
+    return fd.load_design(EXAMPLES / "xy_table_lower_axis.toml")
+
+
+@pytest.fixture(scope="session")
+def upper_axis() -> fd.Design:
+    return fd.load_design(EXAMPLES / "xy_table_upper_axis.toml")
+
+
+def random_design(base: fd.Design, rng: np.random.Generator, **fixed) -> fd.Design:
+    """A random variation of ``base``: mechanics, gains, T_s in [50 us, 2 ms], every feedback
+    configuration and integrator form, a computation delay of 0-2 samples."""
+    t = float(np.exp(rng.uniform(np.log(50e-6), np.log(2e-3))))
+    values = {
+        "screw.diameter": rng.uniform(0.012, 0.05),
+        "screw.lead": rng.uniform(0.004, 0.03),
+        "table.mass": rng.uniform(10, 150),
+        "table.damping": float(np.exp(rng.uniform(np.log(5), np.log(2000)))),
+        "motor.damping": float(np.exp(rng.uniform(np.log(1e-5), np.log(1e-2)))),
+        "structure.damping": float(rng.choice([0.0, rng.uniform(0, 3000)])),
+        "controller.sampling_period": t,
+        "controller.kp": rng.uniform(10, 300),
+        "controller.kv": float(np.exp(rng.uniform(np.log(5), np.log(400)))),
+        "controller.ki": rng.uniform(0, 3),
+        "controller.tau_vi": rng.uniform(2e-3, 0.1),
+        "controller.kf": rng.uniform(0, 1),
+        "controller.integrator": str(rng.choice(["lag", "pi"])),
+        "controller.position_feedback": str(rng.choice(["table", "motor"])),
+        "controller.velocity_feedback": str(rng.choice(["table", "motor"])),
+        "controller.computation_delay": int(rng.choice([0, 0, 1, 2])),
+    }
+    values.update(fixed)
+    return with_values(base, values)

@@ -1,0 +1,129 @@
+"""Independent reference computations for one design, built on python-control.
+
+The plant is discretised by ``control.sample_system`` and evaluated by a dense linear solve at
+every frequency; crossings are found on a dense grid and refined by ``scipy.optimize.brentq``;
+closed-loop poles come from python-control's own interconnection. None of this shares code with
+feeddrive's modal plant, cluster grid or vectorised root finder.
+"""
+
+from __future__ import annotations
+
+import control as ct
+import numpy as np
+from scipy.optimize import brentq, minimize_scalar
+
+from feeddrive.batch import make_batch
+from feeddrive.evaluate import build_plant
+from feeddrive.plant import C_MOTOR, C_TABLE, continuous_state_space
+
+DENSE = np.unique(np.concatenate([np.geomspace(1e-6, np.pi, 150_000),
+                                  np.pi - np.geomspace(1e-9, 1.0, 2000)]))
+
+
+class Reference:
+    """One design's loop, assembled independently from the design's physical parameters."""
+
+    def __init__(self, design):
+        b = make_batch(design)
+        mech, _ = build_plant(b.values, b.reference_diameter)
+        a, bb = continuous_state_space(
+            mech["motor_side_inertia"], mech["table_mass"], mech["lead_ratio"],
+            mech["efficiency"], mech["equivalent_stiffness"], mech["motor_damping"],
+            mech["table_damping"], mech["structural_damping"], mech["torque_per_volt"])
+        c = design.controller
+        self.c = c
+        self.t = c.sampling_period
+        self.continuous = ct.ss(a, bb[:, None], np.vstack([C_TABLE, C_MOTOR]), np.zeros((2, 1)))
+        self.discrete = ct.sample_system(self.continuous, self.t, "zoh")
+        self.c_pos = C_MOTOR if c.position_feedback == "motor" else C_TABLE
+        self.c_vel = C_MOTOR if c.velocity_feedback == "motor" else C_TABLE
+        self.p = 1.0 if c.integrator == "pi" else np.exp(-self.t / c.tau_vi)
+
+    # --- frequency responses by dense solve -------------------------------------------------
+    def plant(self, theta):
+        z = np.exp(1j * np.atleast_1d(theta))
+        ad, bd = self.discrete.A, self.discrete.B[:, 0]
+        m = z[:, None, None] * np.eye(4) - ad
+        x = np.linalg.solve(m, np.broadcast_to(bd[:, None], m.shape[:-1] + (1,)))[..., 0]
+        delay = z ** (-self.c.computation_delay)
+        return (x @ C_TABLE) * delay, (x @ self.c_pos) * delay, (x @ self.c_vel) * delay
+
+    def responses(self, theta):
+        c, t = self.c, self.t
+        z = np.exp(1j * np.atleast_1d(theta))
+        p_t, p_pos, p_vel = self.plant(theta)
+        gvc = c.kv * (1 + t / c.tau_vi * c.ki * z / (z - self.p))
+        d = (z - 1) / (t * z)
+        f = c.kf * d
+        loop = gvc * (c.kp * p_pos + d * p_vel)
+        gc = gvc * p_t * (c.kp + f) / (1 + loop)
+        gsat = gvc * (c.kp + f) / (1 + loop)
+        go = gvc * p_pos * (c.kp + f) / (1 + gvc * (d * p_vel - f * p_pos))
+        return {"L": loop, "Gc": gc, "Gsat": gsat, "Go": go}
+
+    # --- closed-loop poles by python-control interconnection --------------------------------
+    def poles(self):
+        c, t = self.c, self.t
+        sensors = ct.ss(self.discrete.A, self.discrete.B, np.vstack([self.c_pos, self.c_vel]),
+                        np.zeros((2, 1)), t)
+        # [K_p, (z - 1)/(T z)] acting on [y_pos, y_vel]; its state is y_vel(k - 1)
+        h = ct.ss([[0.0]], [[0.0, 1.0]], [[-1.0 / t]], [[c.kp, 1.0 / t]], t)
+        gvc = ct.tf([c.kv * (1 + t / c.tau_vi * c.ki), -c.kv * self.p], [1.0, -self.p], t)
+        chain = ct.series(sensors, h, ct.ss(gvc))
+        if c.computation_delay:
+            delay = ct.tf([1.0], [1.0] + [0.0] * c.computation_delay, t)
+            chain = ct.series(ct.ss(delay), chain)
+        return ct.poles(ct.feedback(chain, 1))
+
+    # --- crossings ----------------------------------------------------------------------------
+    def _roots(self, fun, theta):
+        v = fun(theta)
+        idx = np.nonzero(v[:-1] * v[1:] < 0)[0]
+        return np.array([brentq(lambda x: fun(np.array([x]))[0], theta[i], theta[i + 1],
+                                xtol=1e-15, rtol=1e-15) for i in idx])
+
+    def margins(self, name="L"):
+        th = DENSE
+        get = lambda x: self.responses(x)[name]  # noqa: E731
+        g_roots = self._roots(lambda x: np.log(np.abs(get(x))), th)
+        pm, wg = np.inf, np.nan
+        for r in g_roots:
+            m = 180 - np.degrees(abs(np.angle(get(np.array([r]))[0])))
+            if m < pm:
+                pm, wg = m, r / self.t
+        h = get(th)
+        sin = h.imag / np.abs(h)
+        sin[-1] = 0.0
+        cand = [r for r in self._roots(lambda x: get(x).imag / np.abs(get(x)), th[:-1])]
+        if h.real[-1] < 0:
+            cand.append(np.pi)
+        gm, wp, red = np.inf, np.nan, np.inf
+        for r in cand:
+            v = get(np.array([r]))[0]
+            if v.real >= 0:
+                continue
+            mag = abs(v)
+            if mag < 1 and -20 * np.log10(mag) < gm:
+                gm, wp = -20 * np.log10(mag), r / self.t
+            if mag > 1:
+                red = min(red, 20 * np.log10(mag))
+        return {"pm": pm, "wg": wg, "gm": gm, "wp": wp, "red": red}
+
+    def extremum(self, fun):
+        th = DENSE
+        v = fun(th)
+        i = int(np.argmin(v))
+        lo, hi = th[max(i - 1, 0)], th[min(i + 1, th.size - 1)]
+        res = minimize_scalar(lambda x: fun(np.array([x]))[0], bounds=(lo, hi), method="bounded",
+                              options={"xatol": 1e-14})
+        return min(res.fun, v[i])
+
+    def bandwidth(self):
+        th = DENSE
+        f = lambda x: np.abs(self.responses(x)["Gc"]) ** 2 - 0.5  # noqa: E731
+        v = f(th)
+        below = np.nonzero(v < 0)[0]
+        if below.size == 0 or below[0] == 0:
+            return np.nan
+        i = below[0]
+        return brentq(lambda x: f(np.array([x]))[0], th[i - 1], th[i], xtol=1e-15) / self.t
