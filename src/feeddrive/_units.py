@@ -7,7 +7,7 @@ The core never sees a pint quantity. Every value that enters a design passes thr
 from __future__ import annotations
 
 import math
-from functools import lru_cache
+from functools import cache
 
 import pint
 
@@ -18,7 +18,7 @@ __all__ = ["to_si", "ureg"]
 ureg = pint.UnitRegistry()
 
 
-@lru_cache(maxsize=None)
+@cache
 def _unit(unit: str) -> pint.Quantity:
     return ureg.Quantity(1.0, unit)
 

@@ -123,7 +123,7 @@ def make_batch(design: Design, vary: dict[str, Any] | None = None,
         keys = tuple(arrays)
     _check_cross_field(values, shape)
     return Batch(values=values, shape=shape, varied=keys, grid=bool(grid),
-                 reference_diameter=float(design.screw.diameter))
+                 reference_diameter=float(design.screw.reference_diameter))
 
 
 def _check_cross_field(values: dict[str, np.ndarray], shape: tuple[int, ...]) -> None:

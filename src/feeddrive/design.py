@@ -75,6 +75,14 @@ class Screw(_Section):
     support_stiffness: Float = Q("N/m", gt=0, doc="K_sb per bearing set")
     mounting: Mounting = "fixed-fixed"
     scale_stiffness_with_diameter: bool = True
+    stiffness_diameter: Float | None = Q(
+        "m", None, gt=0, doc="diameter at which K_nt and K_sb are given (default: the diameter "
+        "written in the file, kept when --set or vary changes screw.diameter)")
+
+    @property
+    def reference_diameter(self) -> float:
+        """The diameter K_nt and K_sb refer to; they scale by diameter / this (Eq. 5)."""
+        return self.stiffness_diameter if self.stiffness_diameter is not None else self.diameter
 
 
 class Coupling(_Section):
@@ -265,7 +273,9 @@ def parse_design(data: dict[str, Any]) -> Design:
     try:
         return Design.model_validate(data)
     except ValidationError as exc:
-        raise _describe(exc.errors()[0]) from None
+        # a typo shows as an unknown key and a missing one: name the typo first
+        errors = sorted(exc.errors(), key=lambda e: e.get("type") != "extra_forbidden")
+        raise _describe(errors[0]) from None
 
 
 def load_design(path: str | Path, overrides: dict[str, Any] | None = None) -> Design:
@@ -283,7 +293,11 @@ def load_design(path: str | Path, overrides: dict[str, Any] | None = None) -> De
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise DesignError(str(path), f"not a valid TOML file ({exc})") from None
-    for key, value in (overrides or {}).items():
+    overrides = dict(overrides or {})
+    if "screw.diameter" in overrides and isinstance(data.get("screw"), dict):
+        # K_nt and K_sb stay "at the file's diameter", so --set scales them as a sweep would
+        data["screw"].setdefault("stiffness_diameter", data["screw"].get("diameter"))
+    for key, value in overrides.items():
         _set_raw(data, key, value)
     try:
         return parse_design(data)
@@ -299,6 +313,8 @@ def _set_raw(data: dict[str, Any], key: str, value: Any) -> None:
 def with_values(design: Design, values: dict[str, Any]) -> Design:
     """A copy of ``design`` with the dotted keys set to new (SI or unit-string) values."""
     data = design.model_dump(exclude_none=True)
+    if "screw.diameter" in values:
+        data["screw"].setdefault("stiffness_diameter", design.screw.diameter)
     for key, value in values.items():
         _set_raw(data, key, value)
     return parse_design(data)

@@ -97,8 +97,13 @@ def loop_responses(plant: DiscretePlant, ctrl: Controller, theta: np.ndarray,
     return out
 
 
-def closed_loop_matrix(plant: DiscretePlant, ctrl: Controller) -> np.ndarray:
+def closed_loop_matrix(plant: DiscretePlant, ctrl: Controller,
+                       paper_open_loop: bool = False) -> np.ndarray:
     """State matrix of the closed loop 1 + L = 0 (Eq. 12), shape (..., 6 + delay, 6 + delay).
+
+    With ``paper_open_loop`` it is instead the loop whose poles are those of the paper's G_o,
+    1 + G_vc D (P_vel - K_f P_pos) = 0: the same structure with K_p = 0 and the velocity sensor
+    row c_vel - K_f c_pos.
 
     States: plant [x_t, delta, v_m, v_t], the delayed outputs u(k-1) ... u(k-n), the previous
     fed-back velocity-sensor position q = y_vel(k-1), and the integrator/lag state w with
@@ -116,7 +121,11 @@ def closed_loop_matrix(plant: DiscretePlant, ctrl: Controller) -> np.ndarray:
     gain_w = c["kv"] * g * c["ki"] * p
     c_pos = np.where(c["position_from_motor"][..., None], C_MOTOR, C_TABLE)
     c_vel = np.where(c["velocity_from_motor"][..., None], C_MOTOR, C_TABLE)
-    e_x = -c["kp"][..., None] * c_pos - c_vel / t[..., None]  # e = e_x . x + q / T
+    kp = c["kp"]
+    if paper_open_loop:
+        c_vel = c_vel - c["kf"][..., None] * c_pos
+        kp = np.zeros(shape)
+    e_x = -kp[..., None] * c_pos - c_vel / t[..., None]  # e = e_x . x + q / T
     n = ctrl.delay
     size = 6 + n
     iq, iw = 4 + n, 5 + n

@@ -27,6 +27,8 @@ _BASE = np.geomspace(THETA_MIN, np.pi, 128)[:-1]
 _NYQUIST = np.pi - np.pi * np.geomspace(1e-7, 0.3, 24)[::-1]
 _CLUSTER_U = np.linspace(-1.0, 1.0, 25)
 _N_CL_CLUSTERS = 3
+_N_GO_CLUSTERS = 2
+_N_EXTREMA = 3
 _RTOL = 1e-12
 _GOLD = (np.sqrt(5.0) - 1.0) / 2.0
 
@@ -59,8 +61,22 @@ def _pole_feature(lam: np.ndarray):
     return np.abs(np.angle(lam)), -np.log(np.maximum(np.abs(lam), 1e-300))
 
 
-def frequency_grid(plant: DiscretePlant, cl_poles: np.ndarray) -> np.ndarray:
-    """Per-design sorted grid theta (n, F) in (0, pi] for a 1-D batch."""
+def _sharpest(poles: np.ndarray, count: int) -> list[np.ndarray]:
+    """Clusters around the ``count`` most lightly damped upper-half-plane poles of each design."""
+    ang, hw = _pole_feature(poles)
+    sharp = np.where(poles.imag > 0, hw / np.maximum(ang, 1e-300), np.inf)
+    pick = np.argsort(sharp, axis=-1)[:, :count]
+    return [_cluster(np.take_along_axis(ang, pick[:, j:j + 1], -1)[:, 0],
+                     np.take_along_axis(hw, pick[:, j:j + 1], -1)[:, 0]) for j in range(count)]
+
+
+def frequency_grid(plant: DiscretePlant, cl_poles: np.ndarray,
+                   go_poles: np.ndarray) -> np.ndarray:
+    """Per-design sorted grid theta (n, F) in (0, pi] for a 1-D batch.
+
+    ``cl_poles`` are the closed-loop poles (features of G_c, G_sat, 1 + L); ``go_poles`` the
+    poles of the paper's G_o.
+    """
     n = plant.shape[0]
     parts = [np.broadcast_to(_BASE, (n, _BASE.size)), np.broadcast_to(_NYQUIST, (n, _NYQUIST.size))]
     # plant resonance: the velocity-block pole with the largest |Im s|
@@ -69,14 +85,8 @@ def frequency_grid(plant: DiscretePlant, cl_poles: np.ndarray) -> np.ndarray:
     parts.append(_cluster(*_pole_feature(res)))
     # motor-side anti-resonance (zeros of M s^2 + (B_t + c) s + K_eq)
     parts.append(_cluster(*_pole_feature(plant.antiresonance)))
-    # the sharpest closed-loop poles (upper half plane)
-    ang, hw = _pole_feature(cl_poles)
-    sharp = np.where(cl_poles.imag > 0, hw / np.maximum(ang, 1e-300), np.inf)
-    pick = np.argsort(sharp, axis=-1)[:, :_N_CL_CLUSTERS]
-    for j in range(_N_CL_CLUSTERS):
-        kk = pick[:, j:j + 1]
-        parts.append(_cluster(np.take_along_axis(ang, kk, -1)[:, 0],
-                              np.take_along_axis(hw, kk, -1)[:, 0]))
+    # the most lightly damped closed-loop poles and poles of G_o
+    parts += _sharpest(cl_poles, _N_CL_CLUSTERS) + _sharpest(go_poles, _N_GO_CLUSTERS)
     theta = np.clip(np.concatenate(parts, axis=1), THETA_MIN, np.pi)
     theta.sort(axis=1)
     return theta
@@ -204,21 +214,28 @@ def _margins(h: np.ndarray, theta: np.ndarray, t: np.ndarray, ev: _Evaluator, na
 
 
 def _extremum(values: np.ndarray, theta: np.ndarray, ev: _Evaluator, name: str, transform):
-    """Refined minimum over theta of transform(response) around its grid minimum."""
+    """Refined minimum over theta of transform(response): the few smallest local minima of the
+    grid are each refined by golden section, and the best is kept."""
     n, f = values.shape
-    i = np.argmin(values, axis=1)
-    rows = np.arange(n)
+    padded = np.pad(values, ((0, 0), (1, 1)), constant_values=np.inf)
+    local = (values <= padded[:, :-2]) & (values <= padded[:, 2:])
+    masked = np.where(local, values, np.inf)
+    k = min(_N_EXTREMA, f)
+    cand = np.argpartition(masked, k - 1, axis=1)[:, :k]
+    rows = np.repeat(np.arange(n), k)
+    i = cand.ravel()
     lo = theta[rows, np.maximum(i - 1, 0)]
     hi = theta[rows, np.minimum(i + 1, f - 1)]
-    x, v = _golden(ev.fn(rows, name, transform), lo, hi)
-    grid_best = values[rows, i]
-    return np.where(grid_best < v, theta[rows, i], x), np.minimum(grid_best, v)
+    _, v = _golden(ev.fn(rows, name, transform), lo, hi)
+    v = np.minimum(v, values[rows, i])
+    return v.reshape(n, k).min(axis=1)
 
 
 def _frequency_metrics(plant: DiscretePlant, ctrl: Controller, cl_poles: np.ndarray,
                        radius: np.ndarray, feed: np.ndarray) -> dict[str, np.ndarray]:
     t = ctrl.sampling_period
-    theta = frequency_grid(plant, cl_poles)
+    go_poles = np.linalg.eigvals(closed_loop_matrix(plant, ctrl, paper_open_loop=True))
+    theta = frequency_grid(plant, cl_poles, go_poles)
     r = loop_responses(plant, ctrl, theta)
     ev = _Evaluator(plant, ctrl)
     out: dict[str, np.ndarray] = {}
@@ -228,9 +245,9 @@ def _frequency_metrics(plant: DiscretePlant, ctrl: Controller, cl_poles: np.ndar
     (out["phase_margin_deg"], out["gain_crossover_rad_s"], out["gain_margin_db"],
      out["phase_crossover_rad_s"], _) = _margins(r["Go"], theta, t, ev, "Go")
 
-    _, mm = _extremum(np.abs(1.0 + r["L"]), theta, ev, "L", lambda h: np.abs(1.0 + h))
-    out["modulus_margin"] = mm
-    _, peak = _extremum(-np.abs(r["Gsat"]), theta, ev, "Gsat", lambda h: -np.abs(h))
+    out["modulus_margin"] = _extremum(np.abs(1.0 + r["L"]), theta, ev, "L",
+                                      lambda h: np.abs(1.0 + h))
+    peak = _extremum(-np.abs(r["Gsat"]), theta, ev, "Gsat", lambda h: -np.abs(h))
     out["peak_command_gain_v_per_m"] = -peak
 
     # Eqs. 15-16: the first frequency where |G_c| falls to |G_c(1)|/sqrt(2); |G_c(1)| = 1, since

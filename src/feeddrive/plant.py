@@ -192,7 +192,8 @@ def discretize(a3: np.ndarray, b3: np.ndarray, sampling_period) -> DiscretePlant
     bd[..., 1:] = b3d
 
     if not modal.all():
-        for index in zip(*np.nonzero(~modal), strict=True):
+        for row in np.argwhere(~modal):  # only the ill-conditioned designs
+            index = tuple(row)
             ad[index], bd[index] = zoh_expm(a3[index], b3[index], float(t[index]))
     # motor-side anti-resonance: the zero of M s^2 + (B_t + c) s + K_eq in the upper half plane
     half = a3[..., 2, 2] / 2.0

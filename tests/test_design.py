@@ -1,0 +1,94 @@
+"""The design file: units, defaults, dotted keys and messages for bad input."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+import feeddrive as fd
+from feeddrive.design import parse_assignment, with_values
+
+from conftest import EXAMPLES
+
+LOWER = (EXAMPLES / "xy_table_lower_axis.toml").read_text()
+
+
+def write(tmp_path, text, name="d.toml"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def test_units_are_converted_to_si(lower_axis):
+    assert lower_axis.screw.diameter == pytest.approx(0.025)
+    assert lower_axis.screw.nut_stiffness == pytest.approx(400e6)
+    assert lower_axis.motor.max_speed == pytest.approx(5000 * 2 * math.pi / 60)
+    assert lower_axis.operation.feed == pytest.approx(3.0 / 60)
+    assert lower_axis.controller.sampling_period == pytest.approx(5e-4)
+    assert lower_axis.get("controller.kp") == 100.0
+
+
+def test_table_mass_from_dimensions(tmp_path):
+    text = LOWER.replace('mass = "80 kg"', 'density = "7850 kg/m^3"')
+    d = fd.load_design(write(tmp_path, text))
+    ds = fd.evaluate(d)
+    mass = 7850 * 0.3 * 0.3 * 0.04
+    j_eq = ds.motor_side_inertia_kg_m2.item() + mass * (0.01 / (2 * math.pi)) ** 2
+    # Eq. 29 with the computed mass: tau = J_eq a / R
+    assert ds.required_torque_nm.item() == pytest.approx(j_eq * 2.0 / (0.01 / (2 * math.pi)))
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "key", "words"),
+    [
+        ("diameter = ", "diamter = ", "screw.diamter", "did you mean 'screw.diameter'"),
+        ('lead = "10 mm"', "", "screw.lead", "missing required key"),
+        ('lead = "10 mm"', 'lead = "10 kg"', "screw.lead", "dimension"),
+        ('diameter = "25 mm"', 'diameter = "-25 mm"', "screw.diameter", "> 0"),
+        ('diameter = "25 mm"', "diameter = 0", "screw.diameter", "> 0"),
+        ('diameter = "25 mm"', "diameter = nan", "screw.diameter", "finite"),
+        ("efficiency = 0.9", "efficiency = 1.2", "screw.efficiency", "<= 1"),
+        ('mass = "80 kg"', "", "table.mass", "missing required key"),
+        ('integrator = "lag"', 'integrator = "pid"', "controller.integrator", "lag"),
+        ("[motor]", "[motr]", "motr", "did you mean 'motor'"),
+    ],
+)
+def test_bad_values_name_the_key(tmp_path, old, new, key, words):
+    assert old in LOWER
+    path = write(tmp_path, LOWER.replace(old, new, 1))
+    with pytest.raises(fd.DesignError) as info:
+        fd.load_design(path)
+    assert key in str(info.value)
+    assert words in str(info.value)
+
+
+@pytest.mark.parametrize(("text", "words"), [("", "empty"), ("screw = [1, 2", "TOML"),
+                                             ("\n\n  \n", "empty")])
+def test_bad_files(tmp_path, text, words):
+    path = write(tmp_path, text)
+    with pytest.raises(fd.DesignError) as info:
+        fd.load_design(path)
+    assert str(path) in str(info.value) and words in str(info.value)
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(fd.DesignError, match="no such file"):
+        fd.load_design(tmp_path / "absent.toml")
+
+
+def test_overrides_and_assignments(lower_axis):
+    assert parse_assignment("screw.lead=16mm") == ("screw.lead", "16mm")
+    assert parse_assignment("controller.kp = 150") == ("controller.kp", 150)
+    with pytest.raises(fd.DesignError, match="did you mean 'controller.kp'"):
+        parse_assignment("controller.kpp=1")
+    d = with_values(lower_axis, {"screw.lead": "16 mm", "controller.integrator": "pi"})
+    assert d.screw.lead == pytest.approx(0.016) and d.controller.integrator == "pi"
+    with pytest.raises(fd.DesignError, match="controller.kv"):
+        with_values(lower_axis, {"controller.kv": -1.0})
+
+
+def test_every_key_is_listed():
+    keys = fd.design_keys()
+    assert "screw.diameter" in keys and "controller.computation_delay" in keys
+    assert len(keys) == len(set(keys))
