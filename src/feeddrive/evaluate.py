@@ -9,6 +9,8 @@ discretises the plant once. The closed-loop stage runs over the full batch in ch
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import numpy as np
@@ -24,7 +26,8 @@ from .plant import _velocity_block, discretize, eq7_coefficients, natural_freque
 
 __all__ = ["METRICS", "evaluate", "evaluate_batch", "sweep"]
 
-CHUNK = 4096
+CHUNK = 1024
+WORKERS = max(1, min(4, os.cpu_count() or 1))
 
 #: every output variable: key -> (units, long_name)
 METRICS: dict[str, tuple[str, str]] = {
@@ -131,14 +134,19 @@ def evaluate_batch(batch: Batch) -> dict[str, np.ndarray]:
     feed = np.broadcast_to(p["operation.feed"], work)
     plant_full = plant.broadcast_to(work)
     ctrl_full = ctrl.broadcast_to(work)
-    closed: dict[str, np.ndarray] = {}
-    for start in range(0, size, CHUNK):
+    def run(start: int):
         flat = np.arange(start, min(start + CHUNK, size))
         index = np.unravel_index(flat, work)
-        chunk = closed_loop_metrics(plant_full.take(index), ctrl_full.take(index),
-                                    radius[index], feed[index])
-        for k, v in chunk.items():
-            closed.setdefault(k, np.empty(size, dtype=v.dtype))[flat] = v
+        return flat, closed_loop_metrics(plant_full.take(index), ctrl_full.take(index),
+                                         radius[index], feed[index])
+
+    closed: dict[str, np.ndarray] = {}
+    starts = range(0, size, CHUNK)
+    # numpy releases the GIL inside its kernels: chunks on two threads use both cores
+    with ThreadPoolExecutor(max_workers=min(WORKERS, len(starts))) as pool:
+        for flat, chunk in pool.map(run, starts):
+            for k, v in chunk.items():
+                closed.setdefault(k, np.empty(size, dtype=v.dtype))[flat] = v
     for k, v in closed.items():
         out[k] = v.reshape(shape)
     return out

@@ -69,8 +69,8 @@ def loop_responses(plant: DiscretePlant, ctrl: Controller, theta: np.ndarray,
 
     ``plant`` and ``ctrl`` have one batch shape; ``theta`` has that shape plus a frequency axis.
     """
-    p_t, p_m = plant_response(plant, theta)
     zm1 = np.expm1(1j * theta)
+    p_t, p_m = plant_response(plant, theta, zm1)
     z = zm1 + 1.0
     t = ctrl.sampling_period[..., None]
     g = t / ctrl.tau_vi[..., None]
@@ -81,8 +81,8 @@ def loop_responses(plant: DiscretePlant, ctrl: Controller, theta: np.ndarray,
     if ctrl.delay:
         delay = np.exp(-1j * ctrl.delay * theta)
         p_t, p_m = p_t * delay, p_m * delay
-    p_pos = np.where(ctrl.position_from_motor[..., None], p_m, p_t)
-    p_vel = np.where(ctrl.velocity_from_motor[..., None], p_m, p_t)
+    p_pos = _select(ctrl.position_from_motor, p_m, p_t)
+    p_vel = _select(ctrl.velocity_from_motor, p_m, p_t)
     loop = gvc * (ctrl.kp[..., None] * p_pos + deriv * p_vel)
     out: dict[str, np.ndarray] = {}
     if "L" in which:
@@ -95,6 +95,15 @@ def loop_responses(plant: DiscretePlant, ctrl: Controller, theta: np.ndarray,
     if "Go" in which:
         out["Go"] = forward * p_pos / (1.0 + gvc * (deriv * p_vel - ff * p_pos))
     return out
+
+
+def _select(from_motor: np.ndarray, p_m: np.ndarray, p_t: np.ndarray) -> np.ndarray:
+    """The sensor's plant: P_m where ``from_motor``, else P_t (no copy when the batch agrees)."""
+    if from_motor.all():
+        return p_m
+    if not from_motor.any():
+        return p_t
+    return np.where(from_motor[..., None], p_m, p_t)
 
 
 def closed_loop_matrix(plant: DiscretePlant, ctrl: Controller,

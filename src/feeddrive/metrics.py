@@ -122,7 +122,7 @@ def _illinois(fn: Callable[[np.ndarray, np.ndarray], np.ndarray], lo: np.ndarray
 
 
 def _golden(fn: Callable[[np.ndarray, np.ndarray], np.ndarray], lo: np.ndarray, hi: np.ndarray,
-            iters: int = 50) -> tuple[np.ndarray, np.ndarray]:
+            iters: int = 36) -> tuple[np.ndarray, np.ndarray]:
     """Minimum of fn(index, theta) on [lo, hi] by golden-section search, every index at once."""
     idx = np.arange(lo.size)
     a, b = lo.copy(), hi.copy()
@@ -159,8 +159,8 @@ class _Evaluator:
         self.plant, self.ctrl = plant, ctrl
 
     def at(self, designs: np.ndarray, theta: np.ndarray, name: str) -> np.ndarray:
-        r = loop_responses(self.plant.take(designs), self.ctrl.take(designs), theta[:, None],
-                           which=(name,))
+        r = loop_responses(self.plant.take(designs, response_only=True),
+                           self.ctrl.take(designs), theta[:, None], which=(name,))
         return r[name][:, 0]
 
     def fn(self, designs: np.ndarray, name: str, transform: Callable[[np.ndarray], np.ndarray]):
@@ -222,13 +222,18 @@ def _extremum(values: np.ndarray, theta: np.ndarray, ev: _Evaluator, name: str, 
     masked = np.where(local, values, np.inf)
     k = min(_N_EXTREMA, f)
     cand = np.argpartition(masked, k - 1, axis=1)[:, :k]
-    rows = np.repeat(np.arange(n), k)
-    i = cand.ravel()
+    grid_best = masked.min(axis=1)
+    cand_values = np.take_along_axis(masked, cand, axis=1)
+    # a local minimum well above the best one cannot overtake it on refinement
+    near = cand_values <= grid_best[:, None] + 0.25 * np.abs(grid_best[:, None])
+    rows, j = np.nonzero(near)
+    i = cand[rows, j]
     lo = theta[rows, np.maximum(i - 1, 0)]
     hi = theta[rows, np.minimum(i + 1, f - 1)]
     _, v = _golden(ev.fn(rows, name, transform), lo, hi)
-    v = np.minimum(v, values[rows, i])
-    return v.reshape(n, k).min(axis=1)
+    best = grid_best.copy()
+    np.minimum.at(best, rows, v)
+    return best
 
 
 def _frequency_metrics(plant: DiscretePlant, ctrl: Controller, cl_poles: np.ndarray,

@@ -37,6 +37,7 @@ C_MOTOR = np.array([1.0, 1.0, 0.0, 0.0])
 C_VELOCITY = np.array([0.0, 0.0, 0.0, 1.0])
 
 _ILL_CONDITIONED = 1e7
+_EMPTY = np.empty(0)
 
 
 def _velocity_block(j1, mass, ratio, eta, k_eq, b_m, b_t, c, k_t):
@@ -135,9 +136,20 @@ class DiscretePlant:
     def shape(self) -> tuple[int, ...]:
         return self.modal.shape
 
-    def take(self, index) -> DiscretePlant:
-        """The designs at ``index`` (a tuple of index arrays or a flat index of a 1-D batch)."""
-        return DiscretePlant(**{k: getattr(self, k)[index] for k in self.__dataclass_fields__})
+    def take(self, index, response_only: bool = False) -> DiscretePlant:
+        """The designs at ``index`` (a tuple of index arrays or a flat index of a 1-D batch).
+
+        ``response_only`` gathers just what :func:`plant_response` reads (the hot path of the
+        root finders); the other fields are left empty.
+        """
+        if not response_only:
+            return DiscretePlant(**{k: getattr(self, k)[index] for k in self.__dataclass_fields__})
+        fields = dict.fromkeys(self.__dataclass_fields__, _EMPTY)
+        needed = ("gap", "bx", "rho", "sigma", "modal")
+        if not self.modal.all():
+            needed += ("ad", "bd")
+        fields.update({k: getattr(self, k)[index] for k in needed})
+        return DiscretePlant(**fields)
 
     def broadcast_to(self, shape: tuple[int, ...]) -> DiscretePlant:
         out = {}
@@ -213,9 +225,13 @@ def zoh_expm(a3: np.ndarray, b3: np.ndarray, sampling_period: float):
     return e[:4, :4], e[:4, 4]
 
 
-def plant_response(plant: DiscretePlant, theta: np.ndarray):
-    """P_t and P_m at z = exp(j theta); ``theta`` has the plant's batch shape plus one axis."""
-    zm1 = np.expm1(1j * theta)
+def plant_response(plant: DiscretePlant, theta: np.ndarray, zm1: np.ndarray | None = None):
+    """P_t and P_m at z = exp(j theta); ``theta`` has the plant's batch shape plus one axis.
+
+    ``zm1`` = z - 1 = expm1(j theta) may be passed in when the caller has it already.
+    """
+    if zm1 is None:
+        zm1 = np.expm1(1j * theta)
     inv = 1.0 / (zm1[..., None] + plant.gap[..., None, :])
     p_t = (plant.bx[..., None] + np.einsum("...k,...fk->...f", plant.rho, inv)) / zm1
     p_m = p_t + np.einsum("...k,...fk->...f", plant.sigma, inv)

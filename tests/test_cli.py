@@ -1,0 +1,102 @@
+"""The command line: JSON keys of DESIGN.md, readable output, demo, and exit code 2 on bad input."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+import feeddrive as fd
+from feeddrive.design import with_values
+
+from conftest import EXAMPLES
+
+LOWER = EXAMPLES / "xy_table_lower_axis.toml"
+
+DESIGN_JSON_KEYS = """stable pole_radius loop_gain_margin_db loop_phase_margin_deg
+loop_gain_crossover_rad_s loop_phase_crossover_rad_s loop_reduction_margin_db modulus_margin
+gain_margin_db phase_margin_deg gain_crossover_rad_s phase_crossover_rad_s bandwidth_rad_s
+bandwidth_w_rad_s contour_error_ratio radius_error_m max_command_v peak_command_gain_v_per_m
+required_torque_nm critical_speed_m_s buckling_load_n abbe_offset_m abbe_error_m deformation_m
+torsional_stiffness_nm_per_rad axial_stiffness_n_per_m equivalent_stiffness_n_per_m
+motor_side_inertia_kg_m2 plant_a1 plant_a2 plant_a3 plant_b1 natural_frequency_rad_s""".split()
+
+
+def run(*args, cwd=None):
+    env = {**os.environ, "COLUMNS": "200"}
+    return subprocess.run([sys.executable, "-m", "feeddrive.cli", *map(str, args)],
+                          capture_output=True, text=True, cwd=cwd, env=env, timeout=120)
+
+
+def test_json_has_every_key_in_si(lower_axis):
+    r = run("evaluate", LOWER, "--json", "--set", "controller.kp=150", "--set", "screw.lead=12mm")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert sorted(out) == sorted(DESIGN_JSON_KEYS)
+    ds = fd.evaluate(with_values(lower_axis, {"controller.kp": 150, "screw.lead": 0.012}))
+    for k in DESIGN_JSON_KEYS:
+        want = ds[k].item()
+        if isinstance(want, bool):
+            assert out[k] is want
+        elif want == float("inf"):
+            assert out[k] == "inf"
+        elif want != want:
+            assert out[k] is None
+        else:
+            assert out[k] == pytest.approx(want, rel=1e-12), k
+
+
+def test_json_writes_nan_as_null_for_an_unstable_design():
+    r = run("evaluate", LOWER, "--json", "--set", "controller.position_feedback=table",
+            "--set", "controller.velocity_feedback=table")
+    out = json.loads(r.stdout)
+    assert r.returncode == 0 and out["stable"] is False
+    assert out["loop_gain_margin_db"] is None and out["pole_radius"] > 1
+
+
+def test_readable_table():
+    r = run("evaluate", LOWER)
+    assert r.returncode == 0
+    assert "loop_phase_margin_deg" in r.stdout and "rad/s" in r.stdout
+
+
+@pytest.mark.parametrize(
+    ("args", "words"),
+    [
+        (["--set", "screw.diamter=30mm"], "did you mean 'screw.diameter'"),
+        (["--set", "screw.lead=10kg"], "screw.lead"),
+        (["--set", "screw.efficiency=1.5"], "screw.efficiency"),
+        (["--set", "controller.kp=-3"], "controller.kp"),
+        (["--set", "nonsense"], "KEY=VALUE"),
+    ],
+)
+def test_bad_input_exits_2_with_a_message(args, words):
+    r = run("evaluate", LOWER, *args)
+    assert r.returncode == 2
+    assert words in r.stderr and "Traceback" not in r.stderr + r.stdout
+
+
+def test_bad_files_exit_2(tmp_path):
+    empty = tmp_path / "empty.toml"
+    empty.write_text("")
+    notoml = tmp_path / "bad.toml"
+    notoml.write_text("this is = = not toml")
+    for path, words in ((tmp_path / "missing.toml", "no such file"), (empty, "empty"),
+                        (notoml, "TOML")):
+        r = run("evaluate", path)
+        assert r.returncode == 2 and words in r.stderr and str(path) in r.stderr
+        assert "Traceback" not in r.stderr
+
+
+def test_demo_writes_report_and_figures(tmp_path):
+    r = run("demo", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    out = tmp_path / "feeddrive-demo"
+    assert (out / "bode.png").stat().st_size > 10_000
+    values = json.loads((out / "results.json").read_text())
+    assert values["stable"] is True
+    report = (out / "report.md").read_text()
+    assert "bode.png" in report and "loop_gain_margin_db" in report
