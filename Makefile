@@ -9,7 +9,7 @@ install-test:
 	$(PYTHON) -m pip install -q -e ".[test]"
 
 demo: install
-	feeddrive demo
+	$(PYTHON) -m feeddrive demo
 
 test: install-test
 	$(PYTHON) -m ruff check src tests benchmarks
