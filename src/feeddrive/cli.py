@@ -84,6 +84,90 @@ def demo(
         typer.echo(f"wrote {p}")
 
 
+@app.command()
+def sweep(
+    file: Annotated[Path, typer.Argument(help="design file (TOML)")],
+    vary: Annotated[list[str], typer.Option("--vary", help="KEY=START:STOP:NUM[:log] or "
+                                            "KEY=v1,v2,...; one grid dimension each, in order")],
+    out: Annotated[Path, typer.Option("--out", help="result store: PATH.zarr or PATH.nc")],
+    set_: Annotated[list[str] | None, typer.Option("--set", help="KEY=VALUE")] = None,
+    chunk: Annotated[int, typer.Option(help="designs per block (memory is set by this)")] = 65536,
+    scheduler: Annotated[str | None, typer.Option(help="dask.distributed scheduler address, "
+                                                  "e.g. tcp://127.0.0.1:8786")] = None,
+    resume: Annotated[bool, typer.Option(help="finish an interrupted .zarr sweep")] = False,
+    overwrite: Annotated[bool, typer.Option(help="replace an existing store")] = False,
+) -> None:
+    """Evaluate the outer product of the --vary axes, block by block, into a zarr or netCDF store."""
+    from .design import parse_assignment
+    from .sweep import parse_spec, run_sweep
+
+    try:
+        design = _load(file, set_)
+        grid = {}
+        for item in vary:
+            if "=" not in item:
+                raise DesignError(item, "expected KEY=SPEC")
+            key, spec = (s.strip() for s in item.split("=", 1))
+            parse_assignment(f"{key}=0")  # names an unknown key with a suggestion
+            if key in grid:
+                raise DesignError(key, "varied twice")
+            grid[key] = parse_spec(key, spec)
+        if chunk < 1:
+            raise DesignError("--chunk", "must be at least 1")
+        total = 1
+        for v in grid.values():
+            total *= len(v)
+        attrs = {"design_file": str(file), "design_text": file.read_text(encoding="utf-8"),
+                 "set_values": json.dumps(set_ or []), "vary": json.dumps(vary)}
+        with _progress(total) as advance:
+            run_sweep(design, grid, out, chunk=chunk, scheduler=scheduler, resume=resume,
+                      overwrite=overwrite, attrs=attrs, progress=advance)
+    except DesignError as exc:
+        _fail(exc)
+    except OSError as exc:
+        typer.echo(f"feeddrive: error: {exc}", err=True)
+        raise typer.Exit(code=2) from None
+    typer.echo(f"wrote {out}")
+
+
+class _progress:
+    """A rich progress bar on stderr (designs, rate, time left); silent when not a terminal."""
+
+    def __init__(self, total: int):
+        self.total = total
+        self.bar = None
+
+    def __enter__(self):
+        if not sys.stderr.isatty():
+            return lambda n: None
+        from rich.console import Console
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeRemainingColumn,
+        )
+
+        self.bar = Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(),
+                            TextColumn("{task.fields[rate]}"), TimeRemainingColumn(),
+                            console=Console(stderr=True))
+        self.bar.start()
+        task = self.bar.add_task("sweep", total=self.total, rate="")
+
+        def advance(n: int) -> None:
+            self.bar.advance(task, n)
+            speed = self.bar.tasks[0].speed
+            self.bar.update(task, rate=f"{speed:,.0f} designs/s" if speed else "")
+
+        return advance
+
+    def __exit__(self, *exc):
+        if self.bar is not None:
+            self.bar.stop()
+        return False
+
+
 def main() -> None:
     try:
         app()
