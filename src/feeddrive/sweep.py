@@ -8,9 +8,9 @@ the grid size.
 
 Stores:
 
-* ``.zarr``: each block is one zarr chunk of every variable. A block is marked done (in the
-  store's ``_done`` array) only after its data are written, so a killed sweep loses at most
-  the blocks in flight, and ``resume`` computes only the blocks not marked.
+* ``.zarr``: each block is one zarr chunk of every variable. A block is marked done (an empty
+  file in ``PATH.zarr/.feeddrive-done/``) only after its data are written, so a killed sweep
+  loses at most the blocks in flight, and ``resume`` computes only the blocks not marked.
 * ``.nc``: netCDF4, written block by block; not resumable.
 
 Blocks run on the local machine (two threads per block), or as tasks on a running
@@ -39,7 +39,7 @@ from .evaluate import METRICS, evaluate_batch
 
 __all__ = ["block_shape", "parse_spec", "run_sweep"]
 
-DONE = "_done"
+DONE_DIR = ".feeddrive-done"
 
 
 def parse_spec(key: str, spec: str) -> np.ndarray:
@@ -130,20 +130,21 @@ def _coord_attrs(key: str) -> dict[str, str]:
 # --- stores ---------------------------------------------------------------------------------
 
 class _ZarrStore:
+    """A zarr store whose blocks are its chunks; finished blocks are marked by empty files in
+    ``PATH/.feeddrive-done/``, written only after the block's data."""
+
     def __init__(self, path: Path, design, grid, bshape, attrs, resume: bool, overwrite: bool):
         import xarray as xr
         import zarr
 
         self.path = path
+        self.marks = path / DONE_DIR
         self.region_dims = list(grid)
-        n_blocks = len(_blocks(tuple(len(v) for v in grid.values()), bshape))
         if resume and path.exists():
-            root = zarr.open_group(str(path), mode="r+")
-            stored = root.attrs.get("feeddrive_sweep")
+            stored = zarr.open_group(str(path), mode="r").attrs.get("feeddrive_sweep")
             if stored != attrs["feeddrive_sweep"]:
                 raise DesignError(str(path), "--resume refused: the stored sweep has a different "
                                   "design, grid or chunk than this command")
-            self.done = root[DONE]
             return
         if path.exists():
             if not overwrite:
@@ -160,23 +161,19 @@ class _ZarrStore:
             data[key] = (dims, da.zeros(shape, dtype=dtype, chunks=bshape),
                          {"units": units, "long_name": long_name})
         coords = {k: (k, np.asarray(v), _coord_attrs(k)) for k, v in grid.items()}
-        template = xr.Dataset(data, coords=coords, attrs=attrs)
-        template.to_zarr(str(path), compute=False, mode="w")
-        root = zarr.open_group(str(path), mode="r+")
-        self.done = root.create_array(DONE, shape=(n_blocks,), chunks=(1,), dtype=bool,
-                                      fill_value=False)
-        self.root = root
+        xr.Dataset(data, coords=coords, attrs=attrs).to_zarr(str(path), compute=False, mode="w")
+        self.marks.mkdir()
 
     def pending(self, n_blocks: int) -> list[int]:
-        done = np.asarray(self.done[:])
-        return [i for i in range(n_blocks) if not done[i]]
+        done = {int(p.name) for p in self.marks.iterdir()} if self.marks.exists() else set()
+        return [i for i in range(n_blocks) if i not in done]
 
     def write(self, index: int, region: tuple[slice, ...], values: dict[str, np.ndarray]) -> None:
         import xarray as xr
 
         block = xr.Dataset({k: (self.region_dims, values[k]) for k in METRICS})
         block.to_zarr(str(self.path), region=dict(zip(self.region_dims, region, strict=True)))
-        self.done[index] = True  # only after the data are in the store
+        (self.marks / str(index)).touch()  # only after the data are in the store
 
     def close(self) -> None:
         pass

@@ -1,0 +1,122 @@
+"""Sweeps: grid specs, block streaming, kill and resume, a dask.distributed cluster, and errors."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import xarray as xr
+
+import feeddrive as fd
+from conftest import EXAMPLES
+from feeddrive.design import with_values
+from feeddrive.sweep import block_shape, parse_spec, run_sweep
+
+LOWER = EXAMPLES / "xy_table_lower_axis.toml"
+
+
+def cli(*args, **kw):
+    return subprocess.run([sys.executable, "-m", "feeddrive", *map(str, args)],
+                          capture_output=True, text=True, timeout=300, **kw)
+
+
+def same(a: xr.Dataset, b: xr.Dataset) -> None:
+    for k in fd.METRICS:
+        x, y = a[k].values, b[k].values
+        assert x.shape == y.shape and x.dtype == y.dtype, k
+        assert np.array_equal(x, y, equal_nan=x.dtype.kind == "f"), k
+
+
+def test_specs():
+    assert parse_spec("screw.diameter", "16mm:40mm:25") == pytest.approx(np.linspace(.016, .04, 25))
+    assert parse_spec("controller.kp", "10:1000:3:log") == pytest.approx([10, 100, 1000])
+    assert parse_spec("screw.lead", "5 mm, 10mm,0.016").tolist() == pytest.approx([.005, .01, .016])
+    assert parse_spec("controller.integrator", "lag,pi").tolist() == ["lag", "pi"]
+    assert block_shape((25, 30, 3), 1000) == (11, 30, 3)
+    assert block_shape((4, 5), 100) == (4, 5)
+    assert block_shape((7, 9), 1) == (1, 1)
+
+
+def test_random_grid_points_equal_single_designs(tmp_path, lower_axis):
+    grid = {"screw.diameter": np.linspace(0.016, 0.04, 6), "screw.lead": [0.005, 0.01, 0.02],
+            "controller.kp": np.linspace(20, 300, 5), "controller.kv": [40.0, 150.0]}
+    out = tmp_path / "g.zarr"
+    run_sweep(lower_axis, grid, out, chunk=17)
+    ds = xr.open_zarr(out)
+    assert list(ds.sizes) == list(grid)
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        idx = {k: int(rng.integers(0, len(v))) for k, v in grid.items()}
+        one = fd.evaluate(with_values(lower_axis, {k: grid[k][i] for k, i in idx.items()}))
+        point = ds.isel(idx)
+        for k in fd.METRICS:
+            a, b = point[k].values.item(), one[k].item()
+            assert a == b or (np.isnan(a) and np.isnan(b)) or a == pytest.approx(b, rel=1e-12), k
+    # the netCDF store holds the same numbers
+    run_sweep(lower_axis, grid, tmp_path / "g.nc", chunk=17)
+    same(xr.open_dataset(tmp_path / "g.nc"), ds.load())
+
+
+SPEC = ["--vary", "screw.diameter=16mm:40mm:40", "--vary", "controller.kp=20:300:50",
+        "--vary", "controller.kv=30,60,90,120,150,180,210,240,270,300"]
+
+
+def test_killed_sweep_resumes_to_the_same_store(tmp_path):
+    full, killed = tmp_path / "full.zarr", tmp_path / "killed.zarr"
+    r = cli("sweep", LOWER, *SPEC, "--out", full, "--chunk", "500")
+    assert r.returncode == 0, r.stderr
+    proc = subprocess.Popen([sys.executable, "-m", "feeddrive", "sweep", str(LOWER), *SPEC,
+                             "--out", str(killed), "--chunk", "500"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    marks = killed / ".feeddrive-done"
+    n_blocks = 40  # blocks of (1, 50, 10) designs
+    deadline = time.time() + 120
+    while time.time() < deadline and not (marks.exists() and len(list(marks.iterdir())) >= 3):
+        time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    finished = len(list(marks.iterdir()))
+    assert 0 < finished < n_blocks  # it really was interrupted
+    r = cli("sweep", LOWER, *SPEC, "--out", killed, "--chunk", "500", "--resume")
+    assert r.returncode == 0, r.stderr
+    same(xr.open_zarr(killed).load(), xr.open_zarr(full).load())
+    # a resume with another grid is refused
+    r = cli("sweep", LOWER, *SPEC[:-1], "controller.kv=30,60", "--out", killed, "--resume")
+    assert r.returncode == 2 and "refused" in r.stderr
+
+
+def test_distributed_cluster_equals_local(tmp_path, lower_axis):
+    distributed = pytest.importorskip("distributed")
+    grid = {"screw.lead": np.linspace(0.005, 0.02, 7), "controller.kp": np.linspace(30, 250, 9)}
+    run_sweep(lower_axis, grid, tmp_path / "local.zarr", chunk=10)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1",
+                                  dashboard_address=None, processes=True) as cluster:
+        run_sweep(lower_axis, grid, tmp_path / "dask.zarr", chunk=10,
+                  scheduler=cluster.scheduler_address)
+    same(xr.open_zarr(tmp_path / "dask.zarr").load(), xr.open_zarr(tmp_path / "local.zarr").load())
+
+
+@pytest.mark.parametrize(
+    ("vary", "words"),
+    [
+        ("screw.diameter=40mm:16mm:0", "screw.diameter"),
+        ("screw.diamter=1,2", "did you mean 'screw.diameter'"),
+        ("screw.lead=10kg:20kg:3", "screw.lead"),
+        ("screw.lead=", "screw.lead"),
+        ("screw.lead=1mm,,2mm", "screw.lead"),
+        ("controller.kp=-1:10:3", "controller.kp"),
+    ],
+)
+def test_bad_specs_exit_2(tmp_path, vary, words):
+    r = cli("sweep", LOWER, "--vary", vary, "--out", tmp_path / "x.zarr")
+    assert r.returncode == 2 and words in r.stderr and "Traceback" not in r.stderr
+
+
+def test_bad_output_path(tmp_path):
+    r = cli("sweep", LOWER, "--vary", "controller.kp=1,2", "--out", tmp_path / "x.csv")
+    assert r.returncode == 2 and ".zarr or .nc" in r.stderr
