@@ -13,9 +13,10 @@ import pytest
 import xarray as xr
 
 import feeddrive as fd
-from conftest import EXAMPLES
 from feeddrive.design import with_values
 from feeddrive.sweep import block_shape, parse_spec, run_sweep
+
+from conftest import EXAMPLES
 
 LOWER = EXAMPLES / "xy_table_lower_axis.toml"
 
