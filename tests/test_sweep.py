@@ -14,7 +14,7 @@ import xarray as xr
 
 import feeddrive as fd
 from feeddrive.design import with_values
-from feeddrive.sweep import block_shape, parse_spec, run_sweep
+from feeddrive.sweeps import block_shape, parse_spec, run_sweep
 
 from conftest import EXAMPLES
 
@@ -121,3 +121,45 @@ def test_bad_specs_exit_2(tmp_path, vary, words):
 def test_bad_output_path(tmp_path):
     r = cli("sweep", LOWER, "--vary", "controller.kp=1,2", "--out", tmp_path / "x.csv")
     assert r.returncode == 2 and ".zarr or .nc" in r.stderr
+
+
+def test_plot_surface_and_heatmap(tmp_path, lower_axis):
+    grid = {"screw.diameter": np.linspace(0.016, 0.04, 5), "controller.kp": [50.0, 150.0, 300.0],
+            "screw.lead": [0.005, 0.01]}
+    store = tmp_path / "p.zarr"
+    run_sweep(lower_axis, grid, store, chunk=100)
+    for kind in ("surface", "heatmap"):
+        out = tmp_path / f"{kind}.png"
+        r = cli("plot", "surface", store, "--x", "screw.diameter", "--y", "controller.kp",
+                "--z", "gain_margin_db", "--at", "screw.lead=9mm", "--kind", kind, "--out", out)
+        assert r.returncode == 0, r.stderr
+        assert out.stat().st_size > 5000
+    r = cli("plot", "surface", store, "--x", "screw.diameter", "--y", "controller.kp",
+            "--z", "gain_margin_db")
+    assert r.returncode == 2 and "screw.lead" in r.stderr and "--at" in r.stderr
+    r = cli("plot", "surface", store, "--x", "screw.diameter", "--y", "controller.kp",
+            "--z", "nonsense", "--at", "screw.lead=5mm")
+    assert r.returncode == 2 and "nonsense" in r.stderr
+
+
+def test_unstable_designs_are_masked(lower_axis):
+    from feeddrive.plots import select
+
+    ds = fd.sweep(with_values(lower_axis, {"controller.position_feedback": "table",
+                                           "controller.velocity_feedback": "table"}),
+                  {"controller.kv": [0.1, 0.5, 50.0, 100.0], "controller.kp": [50.0, 100.0]})
+    data, _ = select(ds, "controller.kp", "controller.kv", "pole_radius", {})
+    stable = ds.stable.transpose("controller.kv", "controller.kp").values
+    assert stable.any() and not stable.all()
+    assert np.isnan(data.values[~stable]).all() and np.isfinite(data.values[stable]).all()
+
+
+def test_paper_figures(tmp_path, lower_axis):
+    r = cli("figures", "--out", tmp_path)
+    assert r.returncode == 0, r.stderr
+    names = sorted(p.stem for p in tmp_path.glob("*.png"))
+    assert names == ["fig07", "fig08", "fig09", "fig10", "fig11a", "fig11b", "fig12", "fig13a",
+                     "fig13b"]
+    fig8 = xr.open_dataset(tmp_path / "fig08.nc")
+    e_r = fig8.contour_error_ratio.sel({"controller.kv": 120}, method="nearest")
+    assert e_r.isel({"controller.kp": 0}) > e_r.isel({"controller.kp": -1})  # falls with K_p

@@ -17,6 +17,7 @@ except PackageNotFoundError:  # running from a source tree
 from ._errors import DesignError  # noqa: E402
 from .design import Design, design_keys, load_design  # noqa: E402
 from .evaluate import METRICS, evaluate, sweep  # noqa: E402
+from .sweeps import run_sweep  # noqa: E402
 
 __all__ = [
     "METRICS",
@@ -26,5 +27,6 @@ __all__ = [
     "design_keys",
     "evaluate",
     "load_design",
+    "run_sweep",
     "sweep",
 ]

@@ -99,7 +99,7 @@ def sweep(
 ) -> None:
     """Evaluate the outer product of the --vary axes, block by block, into a zarr or netCDF store."""
     from .design import parse_assignment
-    from .sweep import parse_spec, run_sweep
+    from .sweeps import parse_spec, run_sweep
 
     try:
         design = _load(file, set_)
@@ -128,6 +128,55 @@ def sweep(
         typer.echo(f"feeddrive: error: {exc}", err=True)
         raise typer.Exit(code=2) from None
     typer.echo(f"wrote {out}")
+
+
+plot_app = typer.Typer(add_completion=False, no_args_is_help=True, help="Figures of sweep results.")
+app.add_typer(plot_app, name="plot")
+
+
+@plot_app.command("surface")
+def plot_surface(
+    result: Annotated[Path, typer.Argument(help="sweep result (.zarr or .nc)")],
+    x: Annotated[str, typer.Option("--x", help="grid dimension on the x axis")],
+    y: Annotated[str, typer.Option("--y", help="grid dimension on the y axis")],
+    z: Annotated[str, typer.Option("--z", help="metric to draw, e.g. contour_error_ratio")],
+    at: Annotated[list[str] | None, typer.Option("--at", help="KEY=VALUE fixing another "
+                                                 "dimension (nearest grid value)")] = None,
+    kind: Annotated[str, typer.Option(help="surface or heatmap")] = "surface",
+    out: Annotated[Path | None, typer.Option(help="image file")] = None,
+) -> None:
+    """Draw one metric over two grid dimensions; unstable designs are masked."""
+    from .plots import open_result, surface
+
+    try:
+        fixed = {}
+        for item in at or []:
+            if "=" not in item:
+                raise DesignError(item, "expected KEY=VALUE")
+            k, v = (t.strip() for t in item.split("=", 1))
+            fixed[k] = v
+        ds = open_result(result)
+        target = out or result.with_name(f"{result.stem}_{z}.png")
+        surface(ds, x, y, z, at=fixed, kind=kind, out=target)
+    except DesignError as exc:
+        _fail(exc)
+    typer.echo(f"wrote {target}")
+
+
+@app.command()
+def figures(
+    out: Annotated[Path, typer.Option(help="output folder")] = Path("feeddrive-figures"),
+    file: Annotated[Path, typer.Option(help="design file")] = BUNDLED,
+) -> None:
+    """Reproduce the paper's Figs. 7-13 (parametric study) for the bundled lower-axis example."""
+    try:
+        design = _load(file, None)
+    except DesignError as exc:
+        _fail(exc)
+    from .plots import paper_figures
+
+    for path in paper_figures(design, out):
+        typer.echo(f"wrote {path}")
 
 
 class _progress:
