@@ -123,6 +123,7 @@ class Amplifier(_Section):
     gain: Float = Q("A/V", 1.0, gt=0, doc="current mode: torque = K_t * gain * V_s")
     resistance: Float = Q("ohm", 1.0, gt=0, doc="voltage mode: torque = K_t / R_a * V_s")
     max_command: Float = Q("V", 10.0, gt=0, doc="saturation limit of V_s")
+    saturate: bool = Field(False, description="clip V_s at max_command in time simulations")
 
 
 class Table(_Section):
@@ -158,6 +159,29 @@ class Guides(_Section):
 class Structure(_Section):
     section: ClassVar[str] = "structure"
     damping: Float = Q("N*s/m", 0.0, ge=0, doc="c, structural damper across K_eq")
+
+
+class Friction(_Section):
+    """Friction for time simulations (the frequency-domain analysis is linear)."""
+
+    section: ClassVar[str] = "friction"
+    table_coulomb: Float = Q("N", 0.0, ge=0, doc="Coulomb friction at the table")
+    table_static: Float = Q("N", 0.0, ge=0, doc="static (breakaway) friction at the table; "
+                            "0 means equal to the Coulomb level")
+    stribeck_velocity: Float = Q("m/s", 1e-3, gt=0, doc="Stribeck velocity of the table friction")
+    motor_coulomb: Float = Q("N*m", 0.0, ge=0, doc="Coulomb friction torque at the motor")
+
+
+class Transmission(_Section):
+    section: ClassVar[str] = "transmission"
+    backlash: Float = Q("m", 0.0, ge=0, doc="total backlash between nut and table (a dead zone)")
+
+
+class Sensors(_Section):
+    section: ClassVar[str] = "sensors"
+    motor_counts_per_rev: Float = Q("", 0.0, ge=0, doc="encoder counts per revolution (0: ideal)")
+    scale_resolution: Float = Q("m", 0.0, ge=0, doc="linear scale resolution (0: ideal)")
+    noise_std: Float = Q("m", 0.0, ge=0, doc="white measurement noise on each position sensor")
 
 
 class Controller(_Section):
@@ -196,6 +220,9 @@ class Design(BaseModel):
     table: Table
     guides: Guides = Field(default_factory=Guides)
     structure: Structure = Field(default_factory=Structure)
+    friction: Friction = Field(default_factory=Friction)
+    transmission: Transmission = Field(default_factory=Transmission)
+    sensors: Sensors = Field(default_factory=Sensors)
     controller: Controller
     operation: Operation = Field(default_factory=Operation)
 
@@ -215,7 +242,8 @@ class Design(BaseModel):
 
 _SECTION_MODELS: dict[str, type[_Section]] = {
     m.section: m
-    for m in (Screw, Coupling, Motor, Amplifier, Table, Guides, Structure, Controller, Operation)
+    for m in (Screw, Coupling, Motor, Amplifier, Table, Guides, Structure, Friction, Transmission,
+              Sensors, Controller, Operation)
 }
 _SECTIONS = tuple(_SECTION_MODELS)
 

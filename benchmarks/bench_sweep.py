@@ -1,0 +1,80 @@
+"""End-to-end sweep throughput: the CLI writing a 10^6-design 4-D grid to zarr.
+
+Prints designs/s, the sweep process's peak memory (RSS), and the ratio to python-control's
+per-design rate, measured in the same run on a sample of the same grid (see bench_evaluate.py).
+
+Run: python benchmarks/bench_sweep.py [--size small|full] [--sample M]
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).parent))
+from bench_evaluate import EXAMPLE, python_control_design  # noqa: E402
+
+import feeddrive as fd  # noqa: E402
+from feeddrive.design import with_values  # noqa: E402
+
+AXES = {  # 25 x 20 x 40 x 50 = 10^6 designs
+    "screw.diameter": ("16mm", "40mm", 25),
+    "screw.lead": ("5mm", "20mm", 20),
+    "controller.kp": (30, 250, 40),
+    "controller.kv": (20, 200, 50),
+}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--size", choices=["small", "full"], default="full")
+    parser.add_argument("--sample", type=int, default=60)
+    parser.add_argument("--chunk", type=int, default=65536)
+    args = parser.parse_args()
+    axes = dict(AXES)
+    if args.size == "small":  # 10^4 designs, for a quick look
+        axes = {k: (a, b, max(2, n // 3)) for k, (a, b, n) in AXES.items()}
+    total = int(np.prod([n for _, _, n in axes.values()]))
+    vary = [f"--vary={k}={a}:{b}:{n}" for k, (a, b, n) in axes.items()]
+
+    tmp = Path(tempfile.mkdtemp())
+    try:
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "feeddrive", "sweep", str(EXAMPLE), *vary,
+                        "--out", str(tmp / "bench.zarr"), "--chunk", str(args.chunk)],
+                       check=True, stdout=subprocess.DEVNULL)
+        wall = time.perf_counter() - t0
+        peak_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+    design = fd.load_design(EXAMPLE)
+    rng = np.random.default_rng(0)
+    sample = []
+    for _ in range(args.sample):
+        values = {}
+        for k, (a, b, _) in axes.items():
+            lo, hi = (float(fd._units.to_si(x, fd.design.key_info(k)[0], k)) for x in (a, b))
+            values[k] = rng.uniform(lo, hi)
+        sample.append(with_values(design, values))
+    t0 = time.perf_counter()
+    for d in sample:
+        python_control_design(d)
+    ref_rate = args.sample / (time.perf_counter() - t0)
+    rate = total / wall
+    print(f"sweep (CLI -> zarr): {total:,} designs in {wall:.1f} s = {rate:,.0f} designs/s")
+    print(f"peak memory (RSS) : {peak_mb:,.0f} MB")
+    print(f"python-control     : {ref_rate:,.1f} designs/s on {args.sample} sampled designs")
+    print(f"ratio              : {rate / ref_rate:,.0f}x python-control")
+
+
+if __name__ == "__main__":
+    main()

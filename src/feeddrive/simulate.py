@@ -1,0 +1,215 @@
+"""Time-domain simulation of the sampled servo loop, with friction, saturation and backlash.
+
+The controller is exactly the one of ``loop.py`` (Eq. 8, the same feedback options, integrator
+forms, feed-forward and computation delay), run once per sampling period T_s. The plant is the
+two-mass model of ``plant.py`` with two extra inputs, a force on the table and a torque on the
+motor, through which the nonlinear effects act. Between samples the controller output is held
+(ZOH), and the plant is advanced in ``substeps`` steps of h = T_s/substeps:
+
+* the linear part exactly, by the matrix exponential over h (``scipy.linalg.expm``);
+* the backlash as a force correction held over each sub-step: the spring K_eq acts on the
+  dead-zone of the deflection instead of the deflection;
+* Coulomb + Stribeck friction at the table and Coulomb friction at the motor as impulses after
+  each sub-step: a friction force of at most F(v) removes at most h F / M of velocity, and
+  holds the mass at rest when that is enough (stiction, no chatter);
+* the amplifier clips V_s at ``amplifier.max_command`` when ``amplifier.saturate`` is on;
+* the encoder or scale quantises the measured positions, and white noise is added to them.
+
+With every nonlinearity off, one sub-step is used and the simulation is the linear closed loop
+exactly. Designs (and axes) run together along a leading batch axis; the loop runs over time.
+A design whose following error exceeds ``bound`` is frozen and reported as diverged.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from .batch import make_batch
+from .design import Design
+from .evaluate import build_controller, build_plant
+
+__all__ = ["AxisResult", "simulate_axes"]
+
+
+@dataclass(frozen=True)
+class AxisResult:
+    """Sampled traces of a batch of axes, shape (axes, samples)."""
+
+    t: np.ndarray
+    position: np.ndarray        # table position x_t [m]
+    motor_position: np.ndarray  # motor-side position x_m [m]
+    command: np.ndarray         # controller output V_s after saturation [V]
+    raw_command: np.ndarray     # controller output before saturation [V]
+    diverged: np.ndarray        # (axes,) following error exceeded the bound
+    stopped_at: np.ndarray      # (axes,) sample index where the axis was frozen (or samples)
+    torque_per_volt: np.ndarray  # (axes,) [N m/V]
+
+
+def _augmented_zoh(a: np.ndarray, b: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """ZOH over h of x' = A x + B w for a stack of designs: (A_h, B_h)."""
+    n, m = a.shape[-1], b.shape[-1]
+    big = np.zeros(a.shape[:-2] + (n + m, n + m))
+    big[..., :n, :n] = a * h
+    big[..., :n, n:] = b * h
+    e = scipy.linalg.expm(big)
+    return e[..., :n, :n], e[..., :n, n:]
+
+
+def _axis_parameters(designs: list[Design]):
+    """Stack the per-axis parameters that the time loop needs (axes,)."""
+    rows = []
+    for d in designs:
+        b = make_batch(d)
+        mech, _ = build_plant(b.values, b.reference_diameter)
+        ctrl = build_controller(b.values)
+        rows.append((mech, ctrl, d))
+    return rows
+
+
+def simulate_axes(designs: list[Design], commands: np.ndarray, substeps: int | None = None,
+                  seed: int = 0, friction: bool = True, bound: float = 1.0) -> AxisResult:
+    """Simulate axis i of ``designs`` following ``commands[i]`` (metres, one per sample).
+
+    Every design must share the sampling period and the computation delay. The axes start at
+    rest at their first command. ``substeps`` defaults to 1 for a linear design and 16 when
+    friction or backlash is on. ``bound`` [m] is the following error past which an axis stops.
+    """
+    commands = np.atleast_2d(np.asarray(commands, dtype=float))
+    n_axes, n_samples = commands.shape
+    if len(designs) != n_axes:
+        raise ValueError("one design per command row")
+    t_s = {d.controller.sampling_period for d in designs}
+    delays = {d.controller.computation_delay for d in designs}
+    if len(t_s) != 1 or len(delays) != 1:
+        raise ValueError("all axes of one simulation share T_s and the computation delay")
+    t = t_s.pop()
+    delay = delays.pop()
+    rows = _axis_parameters(designs)
+
+    def col(f):
+        return np.array([float(np.asarray(f(m, c, d))) for m, c, d in rows])
+
+    j1 = col(lambda m, c, d: m["motor_side_inertia"])
+    mass = col(lambda m, c, d: m["table_mass"])
+    ratio = col(lambda m, c, d: m["lead_ratio"])
+    eta = col(lambda m, c, d: m["efficiency"])
+    k_eq = col(lambda m, c, d: m["equivalent_stiffness"])
+    b_m = col(lambda m, c, d: m["motor_damping"])
+    b_t = col(lambda m, c, d: m["table_damping"])
+    c_s = col(lambda m, c, d: m["structural_damping"])
+    k_t = col(lambda m, c, d: m["torque_per_volt"])
+    kp, kv, ki = col(lambda m, c, d: c.kp), col(lambda m, c, d: c.kv), col(lambda m, c, d: c.ki)
+    kf = col(lambda m, c, d: c.kf)
+    p = col(lambda m, c, d: c.pole)
+    g = col(lambda m, c, d: c.sampling_period / c.tau_vi)
+    pos_motor = col(lambda m, c, d: c.position_from_motor).astype(bool)
+    vel_motor = col(lambda m, c, d: c.velocity_from_motor).astype(bool)
+    umax = col(lambda m, c, d: d.amplifier.max_command)
+    saturate = col(lambda m, c, d: d.amplifier.saturate).astype(bool)
+    on = 1.0 if friction else 0.0
+    f_c = on * col(lambda m, c, d: d.friction.table_coulomb)
+    f_s = on * col(lambda m, c, d: d.friction.table_static or d.friction.table_coulomb)
+    v_s = col(lambda m, c, d: d.friction.stribeck_velocity)
+    t_c = on * col(lambda m, c, d: d.friction.motor_coulomb)
+    backlash = col(lambda m, c, d: d.transmission.backlash)
+    counts = col(lambda m, c, d: d.sensors.motor_counts_per_rev)
+    scale_res = col(lambda m, c, d: d.sensors.scale_resolution)
+    noise = col(lambda m, c, d: d.sensors.noise_std)
+
+    nonlinear = bool((f_c > 0).any() or (f_s > 0).any() or (t_c > 0).any() or (backlash > 0).any())
+    m_sub = substeps or (16 if nonlinear else 1)
+    h = t / m_sub
+
+    # continuous model, states [x_t, delta, v_m, v_t], inputs [V_s, F on table, torque on motor]
+    gg = ratio**2 / (eta * j1)
+    a = np.zeros((n_axes, 4, 4))
+    a[:, 0, 3] = 1.0
+    a[:, 1, 2], a[:, 1, 3] = 1.0, -1.0
+    a[:, 2, 1], a[:, 2, 2], a[:, 2, 3] = -gg * k_eq, -b_m / j1 - gg * c_s, gg * c_s
+    a[:, 3, 1], a[:, 3, 2], a[:, 3, 3] = k_eq / mass, c_s / mass, -(b_t + c_s) / mass
+    bmat = np.zeros((n_axes, 4, 3))
+    bmat[:, 2, 0] = ratio * k_t / j1
+    bmat[:, 3, 1] = 1.0 / mass
+    bmat[:, 2, 2] = ratio / j1
+    a_h, b_h = _augmented_zoh(a, bmat, h)
+
+    rng = np.random.default_rng(seed)
+    motor_step = np.where(counts > 0, 2 * np.pi * ratio / np.where(counts > 0, counts, 1), 0.0)
+
+    def measure(x_true: np.ndarray, step: np.ndarray) -> np.ndarray:
+        q = np.where(step > 0, np.round(x_true / np.where(step > 0, step, 1.0)) * step, x_true)
+        if (noise > 0).any():
+            q = q + noise * rng.standard_normal(n_axes)
+        return q
+
+    x = np.zeros((n_axes, 4))
+    x[:, 0] = commands[:, 0]
+    gain_e = kv * (1 + g * ki)
+    gain_w = kv * g * ki * p
+    w = np.zeros(n_axes)
+    x_m0 = x[:, 0] + x[:, 1]
+    q = np.where(vel_motor, x_m0, x[:, 0])
+    xc_prev = commands[:, 0].copy()
+    line = np.zeros((n_axes, delay))
+    alive = np.ones(n_axes, dtype=bool)
+    stopped = np.full(n_axes, n_samples)
+    pos = np.full((n_axes, n_samples), np.nan)
+    mot = np.full((n_axes, n_samples), np.nan)
+    cmd = np.zeros((n_axes, n_samples))
+    raw = np.zeros((n_axes, n_samples))
+    fric_any = bool((f_c > 0).any() or (f_s > 0).any())
+    motor_fric = bool((t_c > 0).any())
+    has_backlash = bool((backlash > 0).any())
+    half_gap = backlash / 2.0
+
+    for k in range(n_samples):
+        x_t, x_mot = x[:, 0], x[:, 0] + x[:, 1]
+        pos[:, k] = np.where(alive, x_t, np.nan)
+        mot[:, k] = np.where(alive, x_mot, np.nan)
+        meas_t = measure(x_t, scale_res)
+        meas_m = measure(x_mot, motor_step)
+        y_pos = np.where(pos_motor, meas_m, meas_t)
+        y_vel = np.where(vel_motor, meas_m, meas_t)
+        xc = commands[:, k]
+        e = kp * (xc - y_pos) + kf * (xc - xc_prev) / t - (y_vel - q) / t
+        u = gain_e * e + gain_w * w
+        w = p * w + e
+        q, xc_prev = y_vel, xc
+        u_out = np.where(saturate, np.clip(u, -umax, umax), u)
+        raw[:, k], cmd[:, k] = u, u_out
+        if delay:
+            u_plant = line[:, -1].copy()
+            line[:, 1:] = line[:, :-1]
+            line[:, 0] = u_out
+        else:
+            u_plant = u_out
+        bad = alive & ~(np.abs(xc - x_t) < bound)
+        if bad.any():
+            alive &= ~bad
+            stopped[bad] = k
+            if not alive.any():
+                break
+        inputs = np.zeros((n_axes, 3))
+        inputs[:, 0] = np.where(alive, u_plant, 0.0)
+        for _ in range(m_sub):
+            if has_backlash:
+                d = x[:, 1]
+                dead = np.sign(d) * np.maximum(np.abs(d) - half_gap, 0.0)
+                corr = -k_eq * (d - dead)  # spring acts on the dead zone only
+                inputs[:, 1] = corr
+                inputs[:, 2] = -(ratio / eta) * corr
+            x = np.einsum("aij,aj->ai", a_h, x) + np.einsum("aij,aj->ai", b_h, inputs)
+            if fric_any:
+                v = x[:, 3]
+                level = f_c + (f_s - f_c) * np.exp(-(v / v_s) ** 2)
+                x[:, 3] = v - np.clip(v, -h * level / mass, h * level / mass)
+            if motor_fric:
+                vm = x[:, 2]
+                lim = h * ratio * t_c / j1
+                x[:, 2] = vm - np.clip(vm, -lim, lim)
+    times = np.arange(n_samples) * t
+    return AxisResult(t=times, position=pos, motor_position=mot, command=cmd, raw_command=raw,
+                      diverged=~alive, stopped_at=stopped, torque_per_volt=k_t)
