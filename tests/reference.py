@@ -127,3 +127,21 @@ class Reference:
             return np.nan
         i = below[0]
         return brentq(lambda x: f(np.array([x]))[0], th[i - 1], th[i], xtol=1e-15) / self.t
+
+    # --- the closed loop G_c as a python-control system, for time responses ------------------
+    def closed_loop_system(self):
+        """Command -> table position, assembled from python-control blocks."""
+        from feeddrive.plant import C_TABLE
+
+        c, t = self.c, self.t
+        sensors = ct.ss(self.discrete.A, self.discrete.B, np.vstack([self.c_pos, self.c_vel]),
+                        np.zeros((2, 1)), t)
+        table = ct.ss(self.discrete.A, self.discrete.B, C_TABLE[None], np.zeros((1, 1)), t)
+        gvc = ct.tf([c.kv * (1 + t / c.tau_vi * c.ki), -c.kv * self.p], [1.0, -self.p], t)
+        h = ct.ss([[0.0]], [[0.0, 1.0]], [[-1.0 / t]], [[c.kp, 1.0 / t]], t)
+        if c.computation_delay:
+            delay = ct.ss(ct.tf([1.0], [1.0] + [0.0] * c.computation_delay, t))
+            sensors, table = ct.series(delay, sensors), ct.series(delay, table)
+        pre = ct.ss(ct.tf([c.kp * t + c.kf, -c.kf], [t, 0.0], t))  # K_p + F(z)
+        inner = ct.feedback(ct.ss(gvc), ct.series(sensors, h))
+        return ct.series(pre, inner, table)

@@ -173,10 +173,128 @@ def figures(
         design = _load(file, None)
     except DesignError as exc:
         _fail(exc)
-    from .plots import paper_figures
+    from .design import load_design
+    from .plots import circular_figures, paper_figures
 
     for path in paper_figures(design, out):
         typer.echo(f"wrote {path}")
+    axes = {"80 kg axis": design,
+            "25 kg axis": load_design(BUNDLED.with_name("xy_table_upper_axis.toml"))}
+    paths, summaries = circular_figures(axes, out)
+    for path in paths:
+        typer.echo(f"wrote {path}")
+    (out / "circular_tests.json").write_text(json.dumps(
+        {axis: {str(kp): s for kp, s in runs.items()} for axis, runs in summaries.items()},
+        indent=2, default=float) + "\n")
+
+
+sim_app = typer.Typer(add_completion=False, no_args_is_help=True,
+                      help="Time-domain simulation: circular test and step response.")
+app.add_typer(sim_app, name="simulate")
+
+
+def _write_csv(path: Path, columns: dict) -> None:
+    import numpy as np
+
+    names = list(columns)
+    data = np.column_stack([np.asarray(columns[n], dtype=float) for n in names])
+    np.savetxt(path, data, delimiter=",", header=",".join(names), comments="", fmt="%.12g")
+
+
+@sim_app.command("circle")
+def simulate_circle(
+    file: Annotated[Path, typer.Argument(help="design file of the x axis (and y, by default)")],
+    out: Annotated[Path, typer.Option("--out", help="output folder")],
+    y_design: Annotated[Path | None, typer.Option("--y-design", help="design file of the y axis")]
+    = None,
+    set_: Annotated[list[str] | None, typer.Option("--set", help="KEY=VALUE (both axes)")] = None,
+    radius: Annotated[str | None, typer.Option(help="circle radius, e.g. 25mm")] = None,
+    feed: Annotated[str | None, typer.Option(help="feed, e.g. 3000mm/min")] = None,
+    revolutions: Annotated[float, typer.Option(help="revolutions")] = 1.0,
+    direction: Annotated[str, typer.Option(help="ccw, cw or both (both gives hysteresis)")] = "ccw",
+    no_friction: Annotated[bool, typer.Option("--no-friction", help="switch friction off")] = False,
+    substeps: Annotated[int | None, typer.Option(help="plant sub-steps per sample")] = None,
+    seed: Annotated[int, typer.Option(help="seed of the measurement noise")] = 0,
+) -> None:
+    """Simulate a two-axis circular test; write trace.csv, summary.json and polar.png."""
+    from .circle import circular_tests
+    from .plots import write_polar
+
+    try:
+        sets = list(set_ or [])
+        if radius is not None:
+            sets.append(f"operation.circle_radius={radius}")
+        if feed is not None:
+            sets.append(f"operation.feed={feed}")
+        dx = _load(file, sets)
+        dy = _load(y_design, sets) if y_design is not None else dx
+        if substeps is not None and substeps < 1:
+            raise DesignError("--substeps", "must be at least 1")
+        run = circular_tests([(dx, dy)], revolutions=revolutions, direction=direction,
+                             friction=not no_friction, substeps=substeps, seed=seed)[0]
+    except DesignError as exc:
+        _fail(exc)
+    out.mkdir(parents=True, exist_ok=True)
+    first = next(iter(run.traces))
+    _write_csv(out / "trace.csv", run.traces[first])
+    if len(run.traces) > 1:
+        _write_csv(out / "trace_cw.csv", run.traces["cw"])
+    from .report import json_value
+
+    summary = {k: (json_value(v) if isinstance(v, float) else v) for k, v in run.summary.items()}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    write_polar(run, out / "polar.png", dx.name)
+    if not run.summary["stable"]:
+        typer.echo("the loop is unstable: " + str(run.summary.get("message", "see summary.json")),
+                   err=True)
+    typer.echo(f"wrote {out}/trace.csv, summary.json, polar.png")
+
+
+@sim_app.command("step")
+def simulate_step(
+    file: Annotated[Path, typer.Argument(help="design file")],
+    out: Annotated[Path, typer.Option("--out", help="output folder")],
+    set_: Annotated[list[str] | None, typer.Option("--set", help="KEY=VALUE")] = None,
+    step: Annotated[str, typer.Option(help="step size, e.g. 1mm")] = "1mm",
+    duration: Annotated[str, typer.Option(help="duration, e.g. 0.3s")] = "0.3 s",
+    no_friction: Annotated[bool, typer.Option("--no-friction", help="switch friction off")] = False,
+) -> None:
+    """Step and ramp response of one axis; write step.csv, ramp.csv, summary.json, step.png."""
+    from ._units import to_si
+    from .circle import step_test
+    from .report import json_value
+
+    try:
+        design = _load(file, set_)
+        size = to_si(step, "m", "--step")
+        length = to_si(duration, "s", "--duration")
+        if size <= 0 or length <= 0:
+            raise DesignError("--step/--duration", "must be > 0")
+        traces, summary = step_test(design, size, length, friction=not no_friction)
+    except DesignError as exc:
+        _fail(exc)
+    out.mkdir(parents=True, exist_ok=True)
+    for name, tr in traces.items():
+        _write_csv(out / f"{name}.csv", tr)
+    clean = {k: (json_value(v) if isinstance(v, float) else v) for k, v in summary.items()}
+    (out / "summary.json").write_text(json.dumps(clean, indent=2) + "\n")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
+    for ax, (name, tr) in zip(axes, traces.items(), strict=True):
+        ax.plot(tr["t_s"], tr["ref_m"] * 1e3, "k--", lw=0.8, label="command")
+        ax.plot(tr["t_s"], tr["x_m"] * 1e3, label="table")
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("position [mm]")
+        ax.set_title(name)
+        ax.legend()
+    fig.tight_layout()
+    fig.savefig(out / "step.png", dpi=110)
+    plt.close(fig)
+    typer.echo(f"wrote {out}/step.csv, ramp.csv, summary.json, step.png")
 
 
 class _progress:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -149,3 +150,106 @@ def paper_figures(design: Design, out_dir: Path) -> list[Path]:
         ds.to_netcdf(out_dir / f"{name}.nc")
         written.append(path)
     return written
+
+
+def polar_error(ax, run, title: str = "", scale: float | None = None) -> float:
+    """Radial error of a circular test on a polar chart, magnified about the nominal circle.
+
+    The nominal circle is drawn at radius 1; one ring step is ``scale`` metres of radial error
+    (chosen from the data when None). Returns the scale used.
+    """
+    errors = []
+    for name, tr in run.traces.items():
+        sel = run.steady[name] & np.isfinite(tr["radial_error_m"])
+        errors.append(tr["radial_error_m"][sel])
+    span = max((float(np.max(np.abs(e))) for e in errors if e.size), default=0.0)
+    if scale is None:
+        scale = _nice(span / 2 if span > 0 else 1e-6)
+    theta = np.linspace(0, 2 * np.pi, 361)
+    ax.plot(theta, np.ones_like(theta), color="0.4", lw=0.8, ls="--")
+    colours = {"ccw": "tab:blue", "cw": "tab:red"}
+    for name, tr in run.traces.items():
+        sel = run.steady[name] & np.isfinite(tr["radial_error_m"])
+        ang = np.arctan2(tr["y_m"][sel], tr["x_m"][sel])
+        ax.plot(ang, 1 + tr["radial_error_m"][sel] / scale * 0.25, lw=1.0,
+                color=colours[name], label=name)
+    ax.set_rticks([0.5, 0.75, 1.0, 1.25, 1.5])
+    ax.set_yticklabels([])
+    ax.set_rlim(0.4, 1.6)
+    ax.set_title((title + "\n" if title else "") + f"ring step = {scale * 1e6:g} um radial error",
+                 fontsize=9)
+    return scale
+
+
+def _nice(x: float) -> float:
+    exp = math.floor(math.log10(x))
+    for m in (1, 2, 5, 10):
+        if m * 10**exp >= x:
+            return m * 10**exp
+    return 10 ** (exp + 1)
+
+
+def write_polar(run, path: Path, title: str = "") -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig = plt.figure(figsize=(5.5, 5.8))
+    ax = fig.add_subplot(projection="polar")
+    polar_error(ax, run, title)
+    if len(run.traces) > 1:
+        ax.legend(loc="lower right", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+#: K_p of the paper's circular tests (Section 5.2)
+CIRCLE_GAINS = (100.0, 170.0, 200.0, 250.0)
+#: friction used for the Figs. 17-18 analogue (the paper gives none): a few percent of the
+#: axis's rated force, enough to show the quadrant glitches
+CIRCLE_FRICTION = {"friction.table_coulomb": 30.0, "friction.table_static": 40.0,
+                   "friction.motor_coulomb": 0.02}
+
+
+def circular_figures(designs: dict[str, Design], out_dir: Path) -> tuple[list[Path], dict]:
+    """Figs. 17-18 analogue: for each axis design a 2x2 polar panel over K_p = 100..250,
+    R = 25 mm at 3000 mm/min, all four gains and both axes in one batched simulation."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .circle import circular_tests
+    from .design import with_values
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written, summaries = [], {}
+    for fig_name, (label, design) in zip(("fig17", "fig18"), designs.items(), strict=False):
+        variants = [with_values(design, {**CIRCLE_FRICTION, "controller.kp": kp,
+                                         "operation.circle_radius": 0.025,
+                                         "operation.feed": 0.05}) for kp in CIRCLE_GAINS]
+        runs = circular_tests([(v, v) for v in variants], revolutions=1.0)
+        spans = [np.nanmax(np.abs(tr["radial_error_m"][r.steady[n]]))
+                 for r in runs if r.summary["stable"] for n, tr in r.traces.items()]
+        shared = _nice(max(spans) / 2) if spans else None  # one scale for the four panels
+        fig = plt.figure(figsize=(10, 10))
+        summaries[label] = {}
+        for i, (kp, run) in enumerate(zip(CIRCLE_GAINS, runs, strict=True)):
+            ax = fig.add_subplot(2, 2, i + 1, projection="polar")
+            sm = run.summary
+            summaries[label][kp] = sm
+            if sm["stable"]:
+                polar_error(ax, run, f"K_p = {kp:g} 1/s: mean radius error "
+                            f"{sm['mean_radius_error_m'] * 1e6:.2f} um, G "
+                            f"{sm['circular_deviation_m'] * 1e6:.2f} um", scale=shared)
+            else:
+                ax.set_title(f"K_p = {kp:g} 1/s: unstable", fontsize=9)
+        fig.suptitle(f"{label}: circular test R = 25 mm, 3000 mm/min, with friction")
+        fig.tight_layout()
+        path = out_dir / f"{fig_name}.png"
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+        written.append(path)
+    return written, summaries

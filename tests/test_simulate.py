@@ -1,0 +1,166 @@
+"""The time-domain simulator and the circular test against python-control, Eq. 17 and physics."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import control as ct
+import numpy as np
+import pytest
+
+import feeddrive as fd
+from feeddrive.circle import circular_tests, step_test
+from feeddrive.design import with_values
+from feeddrive.simulate import simulate_axes
+
+from conftest import EXAMPLES, random_design
+from reference import Reference
+
+LOWER = EXAMPLES / "xy_table_lower_axis.toml"
+FRICTION = {"friction.table_coulomb": 30.0, "friction.motor_coulomb": 0.02}
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_linear_simulation_equals_python_control(upper_axis, seed):
+    rng = np.random.default_rng(500 + seed)
+    while True:
+        design = random_design(upper_axis, rng)
+        if fd.evaluate(design).stable.item():
+            break
+    t = design.controller.sampling_period
+    k = np.arange(3000)
+    command = 0.01 * np.sin(2 * np.pi * 5 * k * t) + 0.002 * (k > 50)
+    sim = simulate_axes([design], command)
+    ref = ct.forced_response(Reference(design).closed_loop_system(), T=k * t, U=command)
+    y = np.asarray(ref.outputs).ravel()
+    assert np.max(np.abs(sim.position[0] - y)) <= 1e-9 * np.max(np.abs(y))
+
+
+@pytest.mark.parametrize("name", ["lower_axis", "upper_axis"])
+def test_steady_radius_error_equals_eq17(request, name):
+    design = request.getfixturevalue(name)
+    for kp in (100.0, 250.0):
+        d = with_values(design, {"controller.kp": kp})
+        run = circular_tests([(d, d)], revolutions=1.0)[0]
+        predicted = fd.evaluate(d).radius_error_m.item()
+        got = run.summary["mean_radius_error_m"]
+        assert abs(got - predicted) <= max(0.01 * abs(predicted), 1e-9)
+        assert run.summary["circular_deviation_m"] < 1e-9  # a round circle
+
+
+def _friction_deviation(design, kv):
+    d = with_values(design, {**FRICTION, "controller.kv": kv})
+    run = circular_tests([(d, d)], revolutions=1.0, direction="ccw")[0]
+    lin = circular_tests([(d, d)], revolutions=1.0, friction=False)[0]
+    tr, sel = run.traces["ccw"], run.steady["ccw"]
+    delta = tr["radial_error_m"][sel] - lin.traces["ccw"]["radial_error_m"][sel]
+    angle = np.degrees(np.mod(tr["angle_rad"][sel], 2 * np.pi))
+    return angle, delta
+
+
+def test_friction_glitches_sit_at_axis_reversals_and_fall_with_kv(lower_axis):
+    angle, delta = _friction_deviation(lower_axis, 120.0)
+    peak = angle[np.argmax(np.abs(delta))]
+    reversal = min(abs(peak - a) for a in (90.0, 180.0, 270.0, 360.0))
+    assert reversal < 10.0, peak  # within the glitch width of a reversal
+    for centre in (90.0, 180.0, 270.0):  # every reversal has a glitch above the mid-quadrant level
+        near = np.abs(angle - centre) < 10
+        mid = np.abs(angle - (centre - 45.0)) < 5
+        assert np.abs(delta[near]).max() > 1.5 * np.abs(delta[mid]).max()
+    _, stiffer = _friction_deviation(lower_axis, 240.0)
+    assert np.abs(stiffer).max() < 0.8 * np.abs(delta).max()
+
+
+def test_substeps_converge(lower_axis):
+    d = with_values(lower_axis, FRICTION)
+    t = d.controller.sampling_period
+    k = np.arange(1500)
+    command = 0.005 * np.sin(2 * np.pi * 2 * k * t)
+    runs = {m: simulate_axes([d], command, substeps=m).position[0] for m in (2, 8, 32, 128)}
+    err = {m: np.max(np.abs(runs[m] - runs[128])) for m in (2, 8, 32)}
+    assert err[2] > err[8] > err[32]
+    scale = np.max(np.abs(runs[128] - command))  # the following error
+    assert err[32] < 0.01 * scale
+
+
+def test_unstable_design_stops_and_says_so(lower_axis):
+    d = with_values(lower_axis, {"controller.position_feedback": "table",
+                                 "controller.velocity_feedback": "table"})
+    run = circular_tests([(d, d)], revolutions=1.0)[0]
+    assert run.summary["stable"] is False and "bound" in run.summary["message"]
+    x = run.traces["ccw"]["x_m"]
+    finite = x[np.isfinite(x)]
+    assert finite.size < x.size  # stopped early
+    assert np.abs(finite).max() < 1.0  # no overflow before the stop
+
+
+def test_saturation_quantisation_backlash(lower_axis):
+    d = with_values(lower_axis, {"amplifier.saturate": True, "amplifier.max_command": 0.3})
+    traces, summary = step_test(d, step=0.01, duration=0.2, friction=False)
+    assert np.abs(traces["step"]["command_v"]).max() <= 0.3 + 1e-12
+    free, _ = step_test(lower_axis, step=0.01, duration=0.2, friction=False)
+    assert np.abs(free["step"]["command_v"]).max() > 0.3
+
+    counts = 2**12
+    dq = with_values(lower_axis, {"sensors.motor_counts_per_rev": counts})
+    res = simulate_axes([dq], np.full(4000, 1.234567e-3))
+    step = 2 * np.pi * 0.01 / (2 * np.pi) / counts  # one count at the motor side [m]
+    final = res.motor_position[0, -500:]
+    assert np.abs(final - 1.234567e-3).max() <= 1.5 * step  # the loop holds within a count
+
+    b = 20e-6
+    db = with_values(lower_axis, {"transmission.backlash": b})
+    v = lower_axis.operation.feed
+    t = lower_axis.controller.sampling_period
+    res = simulate_axes([db], v * np.arange(3000) * t)
+    gap = res.motor_position[0, -200:] - res.position[0, -200:]
+    spring = lower_axis.table.damping * v / fd.evaluate(lower_axis).equivalent_stiffness_n_per_m.item()
+    assert np.median(gap) == pytest.approx(b / 2 + spring, rel=0.05)
+
+
+def test_hysteresis_needs_friction(lower_axis):
+    d = with_values(lower_axis, FRICTION)
+    with_f = circular_tests([(d, d)], direction="both")[0].summary
+    without = circular_tests([(d, d)], direction="both", friction=False)[0].summary
+    assert with_f["hysteresis_m"] > 1e-6 and without["hysteresis_m"] < 1e-10
+
+
+def test_noise_is_deterministic(lower_axis):
+    d = with_values(lower_axis, {"sensors.noise_std": 1e-7})
+    cmd = np.full(500, 1e-3)
+    a = simulate_axes([d], cmd, seed=4).position
+    b = simulate_axes([d], cmd, seed=4).position
+    c = simulate_axes([d], cmd, seed=5).position
+    assert np.array_equal(a, b) and not np.array_equal(a, c)
+
+
+def run_cli(*args):
+    return subprocess.run([sys.executable, "-m", "feeddrive", *map(str, args)],
+                          capture_output=True, text=True, timeout=300)
+
+
+def test_cli_circle_outputs(tmp_path):
+    r = run_cli("simulate", "circle", LOWER, "--out", tmp_path, "--direction", "both",
+                "--set", "friction.table_coulomb=20")
+    assert r.returncode == 0, r.stderr
+    header = (tmp_path / "trace.csv").read_text().splitlines()[0]
+    assert header == "t_s,x_ref_m,y_ref_m,x_m,y_m,angle_rad,radial_error_m"
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    for key in ("circular_deviation_m", "radial_deviation_max_m", "radial_deviation_min_m",
+                "mean_radius_error_m", "predicted_radius_error_m", "max_command_v", "saturated",
+                "stable", "peak_torque_x_nm", "peak_torque_y_nm", "hysteresis_m"):
+        assert key in summary, key
+    assert (tmp_path / "polar.png").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize(("args", "words"), [
+    (["--radius", "-5mm"], "operation.circle_radius"),
+    (["--feed", "0"], "operation.feed"),
+    (["--set", "operation.max_acceleration=0.001"], "too low"),
+    (["--y-design", "missing.toml"], "missing.toml"),
+])
+def test_cli_circle_bad_input(tmp_path, args, words):
+    r = run_cli("simulate", "circle", LOWER, "--out", tmp_path, *args)
+    assert r.returncode == 2 and words in r.stderr and "Traceback" not in r.stderr
