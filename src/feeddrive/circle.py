@@ -20,7 +20,7 @@ import numpy as np
 
 from ._errors import DesignError
 from .design import Design
-from .evaluate import evaluate
+from .evaluate import evaluate, evaluate_designs
 from .simulate import simulate_axes
 
 __all__ = ["CircleRun", "circle_command", "circular_tests", "step_test"]
@@ -101,7 +101,9 @@ def circular_tests(pairs: list[tuple[Design, Design]], radius: float | None = No
             phi = sign * s / r
             designs += [dx, dy]
             rows += [r * np.cos(phi), r * np.sin(phi)]
-    lin = {id(d): evaluate(d) for pair in pairs for d in pair}
+    unique = list({id(d): d for pair in pairs for d in pair}.values())
+    linear = evaluate_designs(unique)
+    lin = {id(d): linear.isel(design=i) for i, d in enumerate(unique)}
     worst = max(float(lin[id(d)].pole_radius.item()) for d in designs)
     skip = int(math.ceil(math.log(1e-6) / math.log(worst))) if 0 < worst < 1 else 0
     k = np.arange(t.size)

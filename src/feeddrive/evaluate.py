@@ -24,7 +24,7 @@ from .mechanics import derive
 from .metrics import closed_loop_metrics
 from .plant import _velocity_block, discretize, eq7_coefficients, natural_frequency
 
-__all__ = ["METRICS", "evaluate", "evaluate_batch", "sweep"]
+__all__ = ["METRICS", "evaluate", "evaluate_batch", "evaluate_designs", "sweep"]
 
 CHUNK = 1024
 WORKERS = max(1, min(4, os.cpu_count() or 1))
@@ -182,6 +182,24 @@ def evaluate(design: Design, vary: dict[str, Any] | None = None) -> xr.Dataset:
     """
     batch = make_batch(design, vary=vary)
     return _to_dataset(batch, evaluate_batch(batch), design)
+
+
+def evaluate_designs(designs: list[Design]) -> xr.Dataset:
+    """Evaluate a list of designs in one batch (dimension ``design``), e.g. an optimiser's
+    population or the axes of a batched simulation."""
+    base = designs[0]
+    vary: dict[str, Any] = {}
+    flat = [d.flat() for d in designs]
+    for key, value in flat[0].items():
+        column = [f[key] for f in flat]
+        if any(v != value for v in column):
+            if any(v is None for v in column):  # an optional value given in some designs only
+                return xr.concat([evaluate(d) for d in designs], dim="design")
+            vary[key] = np.array(column, dtype=float if key_info(key)[0] is not None else object)
+    vary["screw.stiffness_diameter"] = np.array([d.screw.reference_diameter for d in designs])
+    if "controller.computation_delay" in vary:
+        return xr.concat([evaluate(d) for d in designs], dim="design")
+    return evaluate(base, vary=vary)
 
 
 def sweep(design: Design, grid: dict[str, Any]) -> xr.Dataset:

@@ -12,6 +12,9 @@ motor, through which the nonlinear effects act. Between samples the controller o
 * Coulomb + Stribeck friction at the table and Coulomb friction at the motor as impulses after
   each sub-step: a friction force of at most F(v) removes at most h F / M of velocity, and
   holds the mass at rest when that is enough (stiction, no chatter);
+* a sample in which no velocity reverses or sticks and no backlash gap opens or closes is
+  taken in one exact step instead, with the (then constant) friction and contact forces as
+  inputs; only the axes with such an event in that sample are sub-stepped;
 * the amplifier clips V_s at ``amplifier.max_command`` when ``amplifier.saturate`` is on;
 * the encoder or scale quantises the measured positions, and white noise is added to them.
 
@@ -56,6 +59,54 @@ def _augmented_zoh(a: np.ndarray, b: np.ndarray, h: float) -> tuple[np.ndarray, 
     big[..., :n, n:] = b * h
     e = scipy.linalg.expm(big)
     return e[..., :n, :n], e[..., :n, n:]
+
+
+def _pick(flag: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    if flag.all():
+        return a
+    if not flag.any():
+        return b
+    return np.where(flag, a, b)
+
+
+def _dead_zone(d: np.ndarray, half_gap: np.ndarray) -> np.ndarray:
+    """The deflection the spring sees through a backlash of total width 2 half_gap."""
+    return np.sign(d) * np.maximum(np.abs(d) - half_gap, 0.0)
+
+
+def _gap_side(d: np.ndarray, half_gap: np.ndarray) -> np.ndarray:
+    """-1, 0 or +1: in contact on one flank, inside the gap, or on the other flank."""
+    return np.where(d > half_gap, 1, np.where(d < -half_gap, -1, 0))
+
+
+def _level(v: np.ndarray, f_c, f_s, v_s) -> np.ndarray:
+    """Coulomb + Stribeck friction level at speed v [N]."""
+    return f_c + (f_s - f_c) * np.exp(-((v / v_s) ** 2))
+
+
+def _substeps(x, u, a_h, b_h, m, h, k_eq, half_gap, r_eta, f_c, f_s, v_s, mass, torque_lim,
+              backlash: bool):
+    """Advance a subset of axes over one sample in ``m`` sub-steps of h (event samples).
+
+    The linear part is exact over h; the backlash force is held per sub-step; friction acts
+    as an impulse that removes at most h F / M of velocity and holds a mass at rest when that
+    is enough (so there is no chatter at zero speed).
+    """
+    inputs = np.zeros((x.shape[0], 3))
+    inputs[:, 0] = u
+    for _ in range(m):
+        if backlash:
+            d = x[:, 1]
+            corr = -k_eq * (d - _dead_zone(d, half_gap))
+            inputs[:, 1] = corr
+            inputs[:, 2] = -r_eta * corr
+        x = np.einsum("aij,aj->ai", a_h, x) + np.einsum("aij,aj->ai", b_h, inputs)
+        v = x[:, 3]
+        lim = h * _level(v, f_c, f_s, v_s) / mass
+        x[:, 3] = v - np.clip(v, -lim, lim)
+        vm = x[:, 2]
+        x[:, 2] = vm - np.clip(vm, -h * torque_lim, h * torque_lim)
+    return x
 
 
 def _axis_parameters(designs: list[Design]):
@@ -135,13 +186,20 @@ def simulate_axes(designs: list[Design], commands: np.ndarray, substeps: int | N
     bmat[:, 3, 1] = 1.0 / mass
     bmat[:, 2, 2] = ratio / j1
     a_h, b_h = _augmented_zoh(a, bmat, h)
+    a_t, b_t_all = _augmented_zoh(a, bmat, t)
+    b_t_u = b_t_all[:, :, 0]
 
     rng = np.random.default_rng(seed)
     motor_step = np.where(counts > 0, 2 * np.pi * ratio / np.where(counts > 0, counts, 1), 0.0)
 
+    quantised = bool((counts > 0).any() or (scale_res > 0).any())
+    noisy = bool((noise > 0).any())
+
     def measure(x_true: np.ndarray, step: np.ndarray) -> np.ndarray:
+        if not (quantised or noisy):
+            return x_true
         q = np.where(step > 0, np.round(x_true / np.where(step > 0, step, 1.0)) * step, x_true)
-        if (noise > 0).any():
+        if noisy:
             q = q + noise * rng.standard_normal(n_axes)
         return q
 
@@ -161,55 +219,86 @@ def simulate_axes(designs: list[Design], commands: np.ndarray, substeps: int | N
     cmd = np.zeros((n_axes, n_samples))
     raw = np.zeros((n_axes, n_samples))
     fric_any = bool((f_c > 0).any() or (f_s > 0).any())
+    # below these speeds friction may stop the mass within one sample: sub-step that sample
+    guard_t = np.where(f_s > 0, 2 * t * np.maximum(f_s, f_c) / mass
+                       + np.where(f_s > f_c, 5 * v_s, 0.0), -1.0)
+    guard_m = np.where(t_c > 0, 2 * t * ratio * t_c / j1, -1.0)
     motor_fric = bool((t_c > 0).any())
     has_backlash = bool((backlash > 0).any())
     half_gap = backlash / 2.0
+    f_s = np.maximum(f_s, f_c)
 
+    inv_t, kf_t = 1.0 / t, kf / t
+    any_saturation = bool(saturate.any())
+    stribeck = bool((f_s > f_c).any())
+    r_eta = ratio / eta
+    inputs = np.zeros((n_axes, 3))
+    all_alive = True
     for k in range(n_samples):
-        x_t, x_mot = x[:, 0], x[:, 0] + x[:, 1]
-        pos[:, k] = np.where(alive, x_t, np.nan)
-        mot[:, k] = np.where(alive, x_mot, np.nan)
+        x_t = x[:, 0]
+        x_mot = x_t + x[:, 1]
+        pos[:, k] = x_t
+        mot[:, k] = x_mot
         meas_t = measure(x_t, scale_res)
         meas_m = measure(x_mot, motor_step)
-        y_pos = np.where(pos_motor, meas_m, meas_t)
-        y_vel = np.where(vel_motor, meas_m, meas_t)
+        y_pos = _pick(pos_motor, meas_m, meas_t)
+        y_vel = _pick(vel_motor, meas_m, meas_t)
         xc = commands[:, k]
-        e = kp * (xc - y_pos) + kf * (xc - xc_prev) / t - (y_vel - q) / t
+        e = kp * (xc - y_pos) + kf_t * (xc - xc_prev) - (y_vel - q) * inv_t
         u = gain_e * e + gain_w * w
         w = p * w + e
         q, xc_prev = y_vel, xc
-        u_out = np.where(saturate, np.clip(u, -umax, umax), u)
-        raw[:, k], cmd[:, k] = u, u_out
+        raw[:, k] = u
+        u_out = np.where(saturate, np.clip(u, -umax, umax), u) if any_saturation else u
+        cmd[:, k] = u_out
         if delay:
             u_plant = line[:, -1].copy()
             line[:, 1:] = line[:, :-1]
             line[:, 0] = u_out
         else:
             u_plant = u_out
-        bad = alive & ~(np.abs(xc - x_t) < bound)
-        if bad.any():
-            alive &= ~bad
-            stopped[bad] = k
-            if not alive.any():
-                break
-        inputs = np.zeros((n_axes, 3))
-        inputs[:, 0] = np.where(alive, u_plant, 0.0)
-        for _ in range(m_sub):
-            if has_backlash:
-                d = x[:, 1]
-                dead = np.sign(d) * np.maximum(np.abs(d) - half_gap, 0.0)
-                corr = -k_eq * (d - dead)  # spring acts on the dead zone only
-                inputs[:, 1] = corr
-                inputs[:, 2] = -(ratio / eta) * corr
-            x = np.einsum("aij,aj->ai", a_h, x) + np.einsum("aij,aj->ai", b_h, inputs)
-            if fric_any:
-                v = x[:, 3]
-                level = f_c + (f_s - f_c) * np.exp(-(v / v_s) ** 2)
-                x[:, 3] = v - np.clip(v, -h * level / mass, h * level / mass)
-            if motor_fric:
-                vm = x[:, 2]
-                lim = h * ratio * t_c / j1
-                x[:, 2] = vm - np.clip(vm, -lim, lim)
+        if k % 8 == 0:  # the bound is checked every 8 samples
+            bad = alive & ~(np.abs(xc - x_t) < bound)
+            if bad.any():
+                alive &= ~bad
+                stopped[bad] = k
+                all_alive = False
+                if not alive.any():
+                    break
+        if not all_alive:
+            u_plant = np.where(alive, u_plant, 0.0)
+        if not nonlinear:
+            x = np.einsum("aij,aj->ai", a_t, x) + b_t_u * u_plant[:, None]
+            continue
+        # one exact step with the friction and backlash forces of the sample's start held...
+        v0, vm0, d0 = x[:, 3], x[:, 2], x[:, 1]
+        inputs[:, 0] = u_plant
+        friction_t = np.sign(v0) * (_level(v0, f_c, f_s, v_s) if stribeck else f_c)
+        if has_backlash:
+            corr = -k_eq * (d0 - _dead_zone(d0, half_gap))
+            inputs[:, 1] = corr - friction_t
+            inputs[:, 2] = -r_eta * corr - np.sign(vm0) * t_c
+        else:
+            inputs[:, 1] = -friction_t
+            inputs[:, 2] = -np.sign(vm0) * t_c
+        x1 = np.einsum("aij,aj->ai", a_t, x) + np.einsum("aij,aj->ai", b_t_all, inputs)
+        # ... valid unless a velocity reverses or sticks, or the backlash gap opens or closes
+        event = np.zeros(n_axes, dtype=bool)
+        if fric_any:
+            event |= (np.abs(v0) < guard_t) | (np.sign(x1[:, 3]) != np.sign(v0))
+        if motor_fric:
+            event |= (np.abs(vm0) < guard_m) | (np.sign(x1[:, 2]) != np.sign(vm0))
+        if has_backlash:
+            event |= _gap_side(d0, half_gap) != _gap_side(x1[:, 1], half_gap)
+        if event.any():
+            i = np.nonzero(event)[0]
+            x1[i] = _substeps(x[i], u_plant[i], a_h[i], b_h[i], m_sub, h, k_eq[i], half_gap[i],
+                              r_eta[i], f_c[i], f_s[i], v_s[i], mass[i],
+                              ratio[i] * t_c[i] / j1[i], has_backlash)
+        x = x1
+    for a in np.nonzero(~alive)[0]:  # a stopped axis has no trace past its stop
+        pos[a, stopped[a]:] = np.nan
+        mot[a, stopped[a]:] = np.nan
     times = np.arange(n_samples) * t
     return AxisResult(t=times, position=pos, motor_position=mot, command=cmd, raw_command=raw,
                       diverged=~alive, stopped_at=stopped, torque_per_volt=k_t)
