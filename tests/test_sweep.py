@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -159,7 +160,11 @@ def test_paper_figures(tmp_path, lower_axis):
     assert r.returncode == 0, r.stderr
     names = sorted(p.stem for p in tmp_path.glob("*.png"))
     assert names == ["fig07", "fig08", "fig09", "fig10", "fig11a", "fig11b", "fig12", "fig13a",
-                     "fig13b"]
+                     "fig13b", "fig17", "fig18"]
+    circles = json.loads((tmp_path / "circular_tests.json").read_text())
+    for runs in circles.values():  # the radius error falls as K_p rises (Figs. 17-18)
+        errors = [abs(runs[k]["mean_radius_error_m"]) for k in ("100.0", "170.0", "250.0")]
+        assert errors[0] > errors[1] > errors[2]
     fig8 = xr.open_dataset(tmp_path / "fig08.nc")
     e_r = fig8.contour_error_ratio.sel({"controller.kv": 120}, method="nearest")
     assert e_r.isel({"controller.kp": 0}) > e_r.isel({"controller.kp": -1})  # falls with K_p
