@@ -46,7 +46,7 @@ def evaluate(
         _fail(exc)
     from .evaluate import METRICS
     from .evaluate import evaluate as run
-    from .report import metrics_json
+    from .report import format_value, metrics_json
 
     values = metrics_json(run(design))
     if as_json:
@@ -61,9 +61,7 @@ def evaluate(
     table.add_column("value", justify="right")
     table.add_column("unit")
     for key, (units, long_name) in METRICS.items():
-        v = values[key]
-        text = "n/a" if v is None else (f"{v:.6g}" if isinstance(v, float) else str(v))
-        table.add_row(long_name, key, text, units)
+        table.add_row(long_name, key, format_value(values[key]), units)
     Console().print(table)
 
 

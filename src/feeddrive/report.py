@@ -14,7 +14,7 @@ from .evaluate import METRICS, build_controller, build_plant, evaluate
 from .loop import loop_responses
 from .plant import C_VELOCITY, continuous_state_space
 
-__all__ = ["bode_data", "json_value", "metrics_json", "write_report"]
+__all__ = ["bode_data", "format_value", "json_value", "metrics_json", "write_report"]
 
 
 def json_value(v):
@@ -27,6 +27,11 @@ def json_value(v):
     if np.isinf(v):
         return "inf" if v > 0 else "-inf"
     return v
+
+
+def format_value(v) -> str:
+    """A JSON value for a table: 'n/a' for null, 6 significant digits for a number."""
+    return "n/a" if v is None else (f"{v:.6g}" if isinstance(v, float) else str(v))
 
 
 def metrics_json(ds: xr.Dataset) -> dict:
@@ -99,8 +104,6 @@ def write_report(design: Design, out_dir: Path, source: str = "") -> dict[str, P
     lines += ["![Bode plots of G_m, L and G_c](bode.png)", "",
               "| requirement | value | unit |", "|---|---|---|"]
     for key, (units, long_name) in METRICS.items():
-        v = values[key]
-        text = "n/a" if v is None else (f"{v:.6g}" if isinstance(v, float) else str(v))
-        lines.append(f"| {long_name} (`{key}`) | {text} | {units} |")
+        lines.append(f"| {long_name} (`{key}`) | {format_value(values[key])} | {units} |")
     paths["report"].write_text("\n".join(lines) + "\n")
     return paths
