@@ -46,6 +46,8 @@ class AxisResult:
     motor_position: np.ndarray  # motor-side position x_m [m]
     command: np.ndarray         # controller output V_s after saturation [V]
     raw_command: np.ndarray     # controller output before saturation [V]
+    velocity: np.ndarray        # table velocity v_t [m/s]
+    motor_velocity: np.ndarray  # motor-side linear velocity R dtheta_m/dt [m/s]
     diverged: np.ndarray        # (axes,) following error exceeded the bound
     stopped_at: np.ndarray      # (axes,) sample index where the axis was frozen (or samples)
     torque_per_volt: np.ndarray  # (axes,) [N m/V]
@@ -121,8 +123,12 @@ def _axis_parameters(designs: list[Design]):
 
 
 def simulate_axes(designs: list[Design], commands: np.ndarray, substeps: int | None = None,
-                  seed: int = 0, friction: bool = True, bound: float = 1.0) -> AxisResult:
+                  seed: int = 0, friction: bool = True, bound: float = 1.0,
+                  open_loop: bool = False) -> AxisResult:
     """Simulate axis i of ``designs`` following ``commands[i]`` (metres, one per sample).
+
+    With ``open_loop`` the commands are torque references V_s [V] fed straight to the
+    amplifier (an identification experiment); the controller and the bound are not used.
 
     Every design must share the sampling period and the computation delay. The axes start at
     rest at their first command. ``substeps`` defaults to 1 for a linear design and 16 when
@@ -204,13 +210,13 @@ def simulate_axes(designs: list[Design], commands: np.ndarray, substeps: int | N
         return q
 
     x = np.zeros((n_axes, 4))
-    x[:, 0] = commands[:, 0]
+    x[:, 0] = 0.0 if open_loop else commands[:, 0]
     gain_e = kv * (1 + g * ki)
     gain_w = kv * g * ki * p
     w = np.zeros(n_axes)
     x_m0 = x[:, 0] + x[:, 1]
     q = np.where(vel_motor, x_m0, x[:, 0])
-    xc_prev = commands[:, 0].copy()
+    xc_prev = x[:, 0].copy()
     line = np.zeros((n_axes, delay))
     alive = np.ones(n_axes, dtype=bool)
     stopped = np.full(n_axes, n_samples)
@@ -218,6 +224,8 @@ def simulate_axes(designs: list[Design], commands: np.ndarray, substeps: int | N
     mot = np.full((n_axes, n_samples), np.nan)
     cmd = np.zeros((n_axes, n_samples))
     raw = np.zeros((n_axes, n_samples))
+    vel = np.full((n_axes, n_samples), np.nan)
+    mvel = np.full((n_axes, n_samples), np.nan)
     fric_any = bool((f_c > 0).any() or (f_s > 0).any())
     # below these speeds friction may stop the mass within one sample: sub-step that sample
     guard_t = np.where(f_s > 0, 2 * t * np.maximum(f_s, f_c) / mass
@@ -239,32 +247,40 @@ def simulate_axes(designs: list[Design], commands: np.ndarray, substeps: int | N
         x_mot = x_t + x[:, 1]
         pos[:, k] = x_t
         mot[:, k] = x_mot
-        meas_t = measure(x_t, scale_res)
-        meas_m = measure(x_mot, motor_step)
-        y_pos = _pick(pos_motor, meas_m, meas_t)
-        y_vel = _pick(vel_motor, meas_m, meas_t)
-        xc = commands[:, k]
-        e = kp * (xc - y_pos) + kf_t * (xc - xc_prev) - (y_vel - q) * inv_t
-        u = gain_e * e + gain_w * w
-        w = p * w + e
-        q, xc_prev = y_vel, xc
-        raw[:, k] = u
-        u_out = np.where(saturate, np.clip(u, -umax, umax), u) if any_saturation else u
-        cmd[:, k] = u_out
-        if delay:
-            u_plant = line[:, -1].copy()
-            line[:, 1:] = line[:, :-1]
-            line[:, 0] = u_out
+        vel[:, k] = x[:, 3]
+        mvel[:, k] = x[:, 2]
+        if open_loop:  # an identification experiment: V_s is given
+            u = commands[:, k]
+            raw[:, k] = u
+            u_plant = np.where(saturate, np.clip(u, -umax, umax), u) if any_saturation else u
+            cmd[:, k] = u_plant
         else:
-            u_plant = u_out
-        if k % 8 == 0:  # the bound is checked every 8 samples
-            bad = alive & ~(np.abs(xc - x_t) < bound)
-            if bad.any():
-                alive &= ~bad
-                stopped[bad] = k
-                all_alive = False
-                if not alive.any():
-                    break
+            meas_t = measure(x_t, scale_res)
+            meas_m = measure(x_mot, motor_step)
+            y_pos = _pick(pos_motor, meas_m, meas_t)
+            y_vel = _pick(vel_motor, meas_m, meas_t)
+            xc = commands[:, k]
+            e = kp * (xc - y_pos) + kf_t * (xc - xc_prev) - (y_vel - q) * inv_t
+            u = gain_e * e + gain_w * w
+            w = p * w + e
+            q, xc_prev = y_vel, xc
+            raw[:, k] = u
+            u_out = np.where(saturate, np.clip(u, -umax, umax), u) if any_saturation else u
+            cmd[:, k] = u_out
+            if delay:
+                u_plant = line[:, -1].copy()
+                line[:, 1:] = line[:, :-1]
+                line[:, 0] = u_out
+            else:
+                u_plant = u_out
+            if k % 8 == 0:  # the bound is checked every 8 samples
+                bad = alive & ~(np.abs(xc - x_t) < bound)
+                if bad.any():
+                    alive &= ~bad
+                    stopped[bad] = k
+                    all_alive = False
+                    if not alive.any():
+                        break
         if not all_alive:
             u_plant = np.where(alive, u_plant, 0.0)
         if not nonlinear:
@@ -297,8 +313,9 @@ def simulate_axes(designs: list[Design], commands: np.ndarray, substeps: int | N
                               ratio[i] * t_c[i] / j1[i], has_backlash)
         x = x1
     for a in np.nonzero(~alive)[0]:  # a stopped axis has no trace past its stop
-        pos[a, stopped[a]:] = np.nan
-        mot[a, stopped[a]:] = np.nan
+        for trace in (pos, mot, vel, mvel):
+            trace[a, stopped[a]:] = np.nan
     times = np.arange(n_samples) * t
     return AxisResult(t=times, position=pos, motor_position=mot, command=cmd, raw_command=raw,
-                      diverged=~alive, stopped_at=stopped, torque_per_volt=k_t)
+                      velocity=vel, motor_velocity=mvel, diverged=~alive, stopped_at=stopped,
+                      torque_per_volt=k_t)
