@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 from typing import Annotated
 
+import numpy as np
 import typer
 
 from ._errors import DesignError
@@ -293,6 +294,139 @@ def simulate_step(
     fig.savefig(out / "step.png", dpi=110)
     plt.close(fig)
     typer.echo(f"wrote {out}/step.csv, ramp.csv, summary.json, step.png")
+
+
+id_app = typer.Typer(add_completion=False, no_args_is_help=True,
+                     help="Identification of the mechanical subsystem (Section 5.1).")
+app.add_typer(id_app, name="identify")
+
+
+@id_app.command("excite")
+def identify_excite(
+    file: Annotated[Path, typer.Argument(help="design file")],
+    out: Annotated[Path, typer.Option("--out", help="signal CSV")] = Path("signal.csv"),
+    duration: Annotated[str | None, typer.Option(help="length of each record, e.g. 8s")] = None,
+    clock: Annotated[int | None, typer.Option(help="PRBS clock period in samples")] = None,
+    set_: Annotated[list[str] | None, typer.Option("--set", help="KEY=VALUE")] = None,
+    seed: Annotated[int, typer.Option(help="PRBS seed")] = 0,
+) -> None:
+    """The paper's pair of biased PRBS torque commands, sized from the design."""
+    from ._units import to_si
+    from .identify import excitation, write_csv
+
+    try:
+        design = _load(file, set_)
+        length = to_si(duration, "s", "--duration") if duration is not None else None
+        if length is not None and length <= 0:
+            raise DesignError("--duration", "must be > 0")
+        ex = excitation(design, duration=length, clock=clock, seed=seed)
+    except DesignError as exc:
+        _fail(exc)
+    write_csv(out, {"time_s": ex.time_s, "command_v": ex.command_v, "record": ex.record})
+    typer.echo(json.dumps({k: float(v) for k, v in ex.info.items()}))
+
+
+@id_app.command("experiment")
+def identify_experiment(
+    file: Annotated[Path, typer.Argument(help="design file")],
+    out: Annotated[Path, typer.Option("--out", help="data CSV")],
+    signal: Annotated[Path | None, typer.Option(help="signal CSV from identify excite")] = None,
+    output: Annotated[str, typer.Option(help="velocity logged: table or motor")] = "table",
+    closed_loop: Annotated[bool, typer.Option(help="log inside the servo loop instead")] = False,
+    snr: Annotated[float, typer.Option(help="signal-to-noise ratio of the velocity [dB]")] = 30.0,
+    set_: Annotated[list[str] | None, typer.Option("--set", help="KEY=VALUE")] = None,
+    seed: Annotated[int, typer.Option(help="noise seed")] = 0,
+) -> None:
+    """A virtual experiment on the simulator; writes data in a machine log's format."""
+    from .identify import experiment, experiment_closed_loop, read_csv, write_csv
+
+    try:
+        design = _load(file, set_)
+        if output not in ("table", "motor"):
+            raise DesignError("--output", f"expected table or motor, got {output!r}")
+        if closed_loop:
+            data = experiment_closed_loop(design, output, snr, seed)
+        else:
+            if signal is None:
+                raise DesignError("--signal", "give the signal CSV (or --closed-loop)")
+            sig = read_csv(signal)
+            for col in ("time_s", "command_v"):
+                if col not in sig:
+                    raise DesignError(str(signal), f"missing column '{col}'")
+            record = sig.get("record", np.ones(sig["command_v"].size))
+            data = experiment(design, sig["command_v"], record, output, snr, seed)
+    except DesignError as exc:
+        _fail(exc)
+    write_csv(out, data)
+    typer.echo(f"wrote {out}")
+
+
+@id_app.command("fit")
+def identify_fit(
+    data: Annotated[Path, typer.Argument(help="CSV with time_s, command_v, velocity_m_s "
+                                         "[, record, reference]")],
+    sampling_period: Annotated[str, typer.Option("--sampling-period", help="e.g. 0.5ms")],
+    output: Annotated[str, typer.Option(help="which velocity was logged: table or motor")]
+    = "table",
+    columns: Annotated[str | None, typer.Option(help="rename: time=t,command=u,velocity=v")]
+    = None,
+    design_file: Annotated[Path | None, typer.Option("--design", help="design file: recover "
+                                                     "K_eq, B and B_t")] = None,
+    band: Annotated[str | None, typer.Option(help="band weight LO:HI in Hz")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="print one JSON object")] = False,
+    out: Annotated[Path | None, typer.Option(help="folder for bode.png, residuals, coherence")]
+    = None,
+) -> None:
+    """Fit ARMAX (Eq. 31) by the weighted least squares of Eq. 30, and the Eq. 7 structure."""
+    from ._units import to_si
+    from .identify import bode_figure, fit, read_csv, write_csv
+    from .report import json_value
+
+    try:
+        t = to_si(sampling_period, "s", "--sampling-period")
+        if t <= 0:
+            raise DesignError("--sampling-period", "must be > 0")
+        rename = {}
+        for item in (columns.split(",") if columns else []):
+            if "=" not in item:
+                raise DesignError("--columns", f"expected name=column, got {item!r}")
+            ours, theirs = (x.strip() for x in item.split("=", 1))
+            full = {"time": "time_s", "command": "command_v", "velocity": "velocity_m_s"}
+            rename[full.get(ours, ours)] = theirs
+        band_hz = None
+        if band:
+            lo, hi = (float(x) for x in band.split(":"))
+            band_hz = (lo, hi)
+        design = _load(design_file, None) if design_file is not None else None
+        table = read_csv(data, rename)
+        result = fit(table, t, output=output, design=design, band_hz=band_hz, where=str(data))
+    except DesignError as exc:
+        _fail(exc)
+    summary = result.summary()
+
+    def clean(v):
+        if isinstance(v, dict):
+            return {k: clean(x) for k, x in v.items()}
+        if isinstance(v, list):
+            return [clean(x) for x in v]
+        return json_value(v) if isinstance(v, (float, np.floating)) else v
+
+    summary = clean(summary)
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        bode_figure(result, out / "bode.png", design)
+        write_csv(out / "coherence.csv", {"frequency_hz": result.freq_hz_,
+                                          "coherence": result.coherence_})
+        write_csv(out / "residuals.csv", {"sample": np.arange(result.residuals_.size),
+                                          "residual_m_s": result.residuals_})
+        (out / "fit.json").write_text(json.dumps(summary, indent=2) + "\n")
+    if as_json:
+        typer.echo(json.dumps(summary))
+    else:
+        for k in ("natural_frequency_rad_s", "damping_ratio", "dc_gain", "rigid_body_gain",
+                  "simulation_fit_percent", "equivalent_stiffness_n_per_m"):
+            if k in summary:
+                typer.echo(f"{k:32s} {summary[k]:.6g}")
 
 
 class _progress:
