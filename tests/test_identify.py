@@ -1,0 +1,184 @@
+"""Identification against known truth: virtual experiments on the bundled examples."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import feeddrive as fd
+from feeddrive.design import with_values
+from feeddrive.identify import (
+    _zoh_response,
+    excitation,
+    experiment,
+    experiment_closed_loop,
+    fit,
+    physical_model,
+    plant_facts,
+)
+
+from conftest import EXAMPLES
+
+FRICTION = {"friction.table_coulomb": 30.0, "friction.motor_coulomb": 0.02}
+
+
+def truth(design):
+    num, den = physical_model(design)
+    poles = np.roots(den)
+    pair = poles[np.argmax(np.abs(poles.imag))]
+    return num, den, abs(pair), -pair.real / abs(pair)
+
+
+@pytest.fixture(scope="module", params=["lower", "upper"])
+def case(request):
+    design = with_values(fd.load_design(EXAMPLES / f"xy_table_{request.param}_axis.toml"),
+                         FRICTION)
+    ex = excitation(design)
+    data = experiment(design, ex.command_v, ex.record, snr_db=30.0, seed=1)
+    return design, ex, data, fit(data, design.controller.sampling_period, design=design)
+
+
+def check_accuracy(design, result, band=True):
+    num, den, wn, zeta = truth(design)
+    s = result.summary()
+    f = plant_facts(design)
+    assert s["natural_frequency_rad_s"] == pytest.approx(wn, rel=0.01)
+    assert 0.5 * zeta < s["damping_ratio"] < 2 * zeta
+    assert s["rigid_body_gain"] == pytest.approx(f["rigid_gain"], rel=0.02)
+    assert s["dc_gain"] == pytest.approx(f["dc_gain"], rel=0.05)
+    assert s["equivalent_stiffness_n_per_m"] == pytest.approx(f["Keq"], rel=0.05)
+    if band:
+        t = design.controller.sampling_period
+        hz = np.geomspace(5.0, 0.25 / t, 600)  # 5 Hz to half the Nyquist frequency
+        away = np.abs(hz / (wn / (2 * np.pi)) - 1) > 0.03
+        theta = 2 * np.pi * hz[away] * t
+        db = 20 * np.log10(np.abs(result.response(theta) / _zoh_response(num, den, t, theta)))
+        assert np.abs(db).max() < 0.5
+
+
+def test_open_loop_fit_recovers_the_plant(case):
+    design, _, _, result = case
+    check_accuracy(design, result)
+    s = result.summary()
+    assert s["simulation_fit_percent"] > 80  # a free-run simulation, not a one-step prediction
+    assert s["equivalent_stiffness_n_per_m_std"] < 0.05 * s["equivalent_stiffness_n_per_m"]
+    assert s["armax"]["na"] == 3 and len(s["armax"]["b"]) == 4
+
+
+def test_excitation_keeps_direction_and_limits(case):
+    design, ex, data, _ = case
+    info = ex.info
+    assert np.abs(ex.command_v).max() <= 0.9 * design.amplifier.max_command + 1e-12
+    v = data["velocity_m_s"]
+    assert v[ex.record == 1].min() > 0 and v[ex.record == 2].max() < 0  # never reverses
+    assert info["band_hz"] >= 1.5 * info["resonance_hz"] * 0.999
+    assert info["travel_m"] <= design.guides.stroke
+    assert info["record_s"] >= 4 * info["slow_time_constant_s"]
+
+
+def test_closed_loop_fit_with_reference_as_instrument():
+    design = with_values(fd.load_design(EXAMPLES / "xy_table_lower_axis.toml"), FRICTION)
+    data = experiment_closed_loop(design, snr_db=30.0, seed=2)
+    result = fit(data, design.controller.sampling_period, design=design)
+    check_accuracy(design, result, band=False)
+
+
+def test_same_seed_same_data_same_fit():
+    design = with_values(fd.load_design(EXAMPLES / "xy_table_lower_axis.toml"), FRICTION)
+    ex = excitation(design, duration=3.0)
+    a = experiment(design, ex.command_v, ex.record, seed=3)
+    b = experiment(design, ex.command_v, ex.record, seed=3)
+    assert np.array_equal(a["velocity_m_s"], b["velocity_m_s"])
+    t = design.controller.sampling_period
+    assert fit(a, t).summary() == fit(b, t).summary()
+
+
+@pytest.fixture(scope="module")
+def small_data():
+    design = fd.load_design(EXAMPLES / "xy_table_lower_axis.toml")
+    ex = excitation(design, duration=2.0)
+    return design, experiment(design, ex.command_v, ex.record, seed=0)
+
+
+def _bad(data, **changes):
+    out = {k: np.array(v, dtype=float) for k, v in data.items()}
+    for k, v in changes.items():
+        if v is None:
+            out.pop(k)
+        else:
+            out[k] = v
+    return out
+
+
+def test_bad_data_is_named(small_data):
+    design, data = small_data
+    t = design.controller.sampling_period
+    with pytest.raises(fd.DesignError, match="missing column 'velocity_m_s'"):
+        fit(_bad(data, velocity_m_s=None), t)
+    v = data["velocity_m_s"].copy()
+    v[10] = np.nan
+    with pytest.raises(fd.DesignError, match="NaN .* rows 12"):
+        fit(_bad(data, velocity_m_s=v), t)
+    time = data["time_s"].copy()
+    time[5], time[6] = time[6], time[5]
+    with pytest.raises(fd.DesignError, match="not increasing"):
+        fit(_bad(data, time_s=time), t)
+    with pytest.raises(fd.DesignError, match="uniformly sampled"):
+        fit(data, 2 * t)
+    rec = data["record"].copy()
+    first = np.nonzero(rec == 1)[0][0]
+    rec[rec > 0] = 0
+    rec[first:first + 50] = 1
+    with pytest.raises(fd.DesignError, match="too short"):
+        fit(_bad(data, record=rec), t)
+    rev = data["velocity_m_s"].copy()
+    rev[data["record"] == 1] -= rev[data["record"] == 1].mean()  # zero-mean: it reverses
+    with pytest.raises(fd.DesignError, match="reverses"):
+        fit(_bad(data, velocity_m_s=rev), t)
+    low = with_values(design, {"amplifier.max_command": 0.1})
+    with pytest.raises(fd.DesignError, match="saturates"):
+        fit(data, t, design=low)
+
+
+def test_stroke_too_short_is_said():
+    design = with_values(fd.load_design(EXAMPLES / "xy_table_lower_axis.toml"),
+                         {"guides.stroke": 0.001, "friction.table_coulomb": 60.0})
+    with pytest.raises(fd.DesignError, match="guides.stroke"):
+        excitation(design)
+
+
+def run(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "feeddrive", *map(str, args)], cwd=cwd,
+                          capture_output=True, text=True, timeout=300)
+
+
+def test_cli_excite_experiment_fit(tmp_path):
+    lower = EXAMPLES / "xy_table_lower_axis.toml"
+    assert run("identify", "excite", lower, "--out", "signal.csv", "--duration", "3s",
+               cwd=tmp_path).returncode == 0
+    assert run("identify", "experiment", lower, "--signal", "signal.csv", "--out", "data.csv",
+               cwd=tmp_path).returncode == 0
+    text = (tmp_path / "data.csv").read_text().splitlines()[0]
+    assert text == "time_s,command_v,velocity_m_s,record"
+    r = run("identify", "fit", "data.csv", "--sampling-period", "0.5ms", "--design", lower,
+            "--json", "--out", "fig", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    for key in ("a1", "a2", "a3", "b1", "natural_frequency_rad_s", "damping_ratio", "dc_gain",
+                "armax", "simulation_fit_percent", "equivalent_stiffness_n_per_m",
+                "equivalent_stiffness_n_per_m_std", "motor_damping", "motor_damping_std",
+                "table_damping", "table_damping_std"):
+        assert key in out, key
+    assert (tmp_path / "fig" / "bode.png").stat().st_size > 10_000
+    # renamed columns and a bad file
+    data = (tmp_path / "data.csv").read_text().replace("velocity_m_s", "speed", 1)
+    (tmp_path / "renamed.csv").write_text(data)
+    r = run("identify", "fit", "renamed.csv", "--sampling-period", "0.5ms", "--columns",
+            "velocity=speed", "--json", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    r = run("identify", "fit", "renamed.csv", "--sampling-period", "0.5ms", cwd=tmp_path)
+    assert r.returncode == 2 and "velocity_m_s" in r.stderr and "Traceback" not in r.stderr
