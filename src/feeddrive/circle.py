@@ -114,7 +114,7 @@ def circular_tests(pairs: list[tuple[Design, Design]], radius: float | None = No
     out = []
     per = 2 * len(dirs)
     for i, (dx, dy) in enumerate(pairs):
-        traces, summary = {}, {}
+        traces, summary, commands = {}, {}, []
         ok = True
         for j, name in enumerate(dirs):
             a = i * per + 2 * j
@@ -125,8 +125,7 @@ def circular_tests(pairs: list[tuple[Design, Design]], radius: float | None = No
                             "angle_rad": (1.0 if name == "ccw" else -1.0) * s / r,
                             "radial_error_m": radial}
             ok &= not (res.diverged[a] or res.diverged[a + 1])
-            cmd = np.abs(res.raw_command[a:a + 2])
-            summary.setdefault("_cmd", []).append(np.nanmax(cmd))
+            commands.append(np.nanmax(np.abs(res.raw_command[a:a + 2])))
             for ax, idx in (("x", a), ("y", a + 1)):
                 torque = np.nanmax(np.abs(res.command[idx])) * res.torque_per_volt[idx]
                 key = f"peak_torque_{ax}_nm"
@@ -153,7 +152,7 @@ def circular_tests(pairs: list[tuple[Design, Design]], radius: float | None = No
                 summary_out[key] = None
         pred = [float(lin[id(d)].radius_error_m.item()) for d in (dx, dy)]
         summary_out["predicted_radius_error_m"] = (float(np.mean(pred)) if stable_lin else None)
-        max_cmd = float(max(summary.pop("_cmd")))
+        max_cmd = float(max(commands))
         summary_out["max_command_v"] = max_cmd
         summary_out["saturated"] = bool(max_cmd > min(dx.amplifier.max_command,
                                                       dy.amplifier.max_command))

@@ -169,14 +169,17 @@ def experiment(design: Design, command: np.ndarray, record: np.ndarray, output: 
 
     res = simulate_axes([design], np.asarray(command)[None], open_loop=True)
     v = (res.velocity if output == "table" else res.motor_velocity)[0]
-    used = np.asarray(record) > 0
-    signal = np.concatenate([v[record == r] - v[record == r].mean()
-                             for r in np.unique(record[used])])
-    noise = np.sqrt(np.mean(signal**2)) / 10 ** (snr_db / 20)
-    rng = np.random.default_rng(seed)
     t = design.controller.sampling_period
     return {"time_s": np.arange(v.size) * t, "command_v": res.command[0],
-            "velocity_m_s": v + noise * rng.standard_normal(v.size), "record": record}
+            "velocity_m_s": _with_noise(v, np.asarray(record), snr_db, seed), "record": record}
+
+
+def _with_noise(v: np.ndarray, record: np.ndarray, snr_db: float, seed: int) -> np.ndarray:
+    """``v`` plus white noise whose rms is the bias-free signal's over 10^(snr_db/20)."""
+    signal = np.concatenate([v[record == r] - v[record == r].mean()
+                             for r in np.unique(record[record > 0])])
+    noise = np.sqrt(np.mean(signal**2)) / 10 ** (snr_db / 20)
+    return v + noise * np.random.default_rng(seed).standard_normal(v.size)
 
 
 # --- fitting ------------------------------------------------------------------------------------
@@ -216,7 +219,8 @@ class FitResult:
         wn = float(abs(pair))
         out: dict[str, object] = {
             "a1": float(den[1]), "a2": float(den[2]), "a3": float(den[3]),
-            "b1": float(num[-1]) if self.output == "table" else float(num[-1]),
+            # the constant numerator term is R K_t K_eq/(J_1 M_t) for either output
+            "b1": float(num[-1]),
             "natural_frequency_rad_s": wn,
             "damping_ratio": float(-pair.real / wn),
             "dc_gain": float(num[-1] / den[3]),
@@ -521,13 +525,8 @@ def experiment_closed_loop(design: Design, output: str = "table", snr_db: float 
     reference = np.cumsum(velocity_ref) * t
     res = simulate_axes([design], reference[None], bound=0.5 * (design.guides.stroke or 1.0))
     v = (res.velocity if output == "table" else res.motor_velocity)[0]
-    used = ex.record > 0
-    signal = np.concatenate([v[ex.record == r] - v[ex.record == r].mean()
-                             for r in np.unique(ex.record[used])])
-    noise = np.sqrt(np.mean(signal**2)) / 10 ** (snr_db / 20)
-    rng = np.random.default_rng(seed)
     return {"time_s": np.arange(v.size) * t, "command_v": res.command[0],
-            "velocity_m_s": v + noise * rng.standard_normal(v.size), "record": ex.record,
+            "velocity_m_s": _with_noise(v, ex.record, snr_db, seed), "record": ex.record,
             "reference": reference}
 
 
