@@ -67,6 +67,10 @@ def test_open_loop_fit_recovers_the_plant(case):
     assert s["simulation_fit_percent"] > 80  # a free-run simulation, not a one-step prediction
     assert s["equivalent_stiffness_n_per_m_std"] < 0.05 * s["equivalent_stiffness_n_per_m"]
     assert s["armax"]["na"] == 3 and len(s["armax"]["b"]) == 4
+    # the Jacobian's standard deviations are honest: the truth lies within 4 of them
+    _, _, wn, _ = truth(design)
+    assert abs(s["natural_frequency_rad_s"] - wn) < 4 * s["natural_frequency_rad_s_std"] + 1e-9
+    assert s["natural_frequency_rad_s_std"] < 1e-3 * wn
 
 
 def test_excitation_keeps_direction_and_limits(case):

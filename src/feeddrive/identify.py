@@ -222,7 +222,10 @@ class FitResult:
             # the constant numerator term is R K_t K_eq/(J_1 M_t) for either output
             "b1": float(num[-1]),
             "natural_frequency_rad_s": wn,
+            # the fit is in log omega_n and log zeta: relative std = std of the log
+            "natural_frequency_rad_s_std": wn * float(np.sqrt(self.continuous_cov_[1, 1])),
             "damping_ratio": float(-pair.real / wn),
+            "damping_ratio_std": float(-pair.real / wn * np.sqrt(self.continuous_cov_[2, 2])),
             "dc_gain": float(num[-1] / den[3]),
             "rigid_body_gain": float(num[-1] / den[2]),
             "armax": {"na": len(self.armax_a_) - 1, "nb": len(self.armax_b_) - 1,
