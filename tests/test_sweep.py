@@ -168,3 +168,13 @@ def test_paper_figures(tmp_path, lower_axis):
     fig8 = xr.open_dataset(tmp_path / "fig08.nc")
     e_r = fig8.contour_error_ratio.sel({"controller.kv": 120}, method="nearest")
     assert e_r.isel({"controller.kp": 0}) > e_r.isel({"controller.kp": -1})  # falls with K_p
+
+
+def test_plot_a_choice_axis(tmp_path, lower_axis):
+    store = tmp_path / "c.zarr"
+    run_sweep(lower_axis, {"controller.integrator": ["lag", "pi"], "controller.kp": [50.0, 100.0]},
+              store)
+    for kind in ("heatmap", "surface"):
+        r = cli("plot", "surface", store, "--x", "controller.kp", "--y", "controller.integrator",
+                "--z", "pole_radius", "--kind", kind, "--out", tmp_path / f"{kind}.png")
+        assert r.returncode == 0, r.stderr

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -25,7 +26,9 @@ def open_result(path: Path) -> xr.Dataset:
         raise DesignError(str(path), "no such file or store")
     try:
         if path.suffix == ".zarr":
-            return xr.open_zarr(path)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # zarr v3's notes on consolidated metadata
+                return xr.open_zarr(path)
         return xr.open_dataset(path)
     except Exception as exc:  # any reader failure is bad input here
         raise DesignError(str(path), f"cannot read it as a sweep result ({exc})") from None
@@ -72,6 +75,13 @@ def _number(text: str):
         return text
 
 
+def _axis_values(values: np.ndarray, scale: float):
+    """Numeric axis positions, and tick labels for a choice axis (e.g. lag, pi)."""
+    if values.dtype.kind in "fiu":
+        return values * scale, None
+    return np.arange(values.size, dtype=float), [str(v) for v in values]
+
+
 def surface(ds: xr.Dataset, x: str, y: str, z: str, at: dict[str, str] | None = None,
             kind: str = "surface", out: Path | None = None, title: str = "", ax=None):
     """Draw ``z`` over ``x`` and ``y`` as a 3-D surface or a heat map; unstable is masked."""
@@ -82,7 +92,8 @@ def surface(ds: xr.Dataset, x: str, y: str, z: str, at: dict[str, str] | None = 
 
     data, note = select(ds, x, y, z, at or {})
     (xl, xs), (yl, ys), (zl, zs) = _label(ds, x), _label(ds, y), _label(ds, z)
-    xv, yv = ds[x].values * xs, ds[y].values * ys
+    xv, xticks = _axis_values(ds[x].values, xs)
+    yv, yticks = _axis_values(ds[y].values, ys)
     values = np.ma.masked_invalid(data.values * zs)
     own = ax is None
     if own:
@@ -102,6 +113,10 @@ def surface(ds: xr.Dataset, x: str, y: str, z: str, at: dict[str, str] | None = 
         raise DesignError("--kind", f"expected surface or heatmap, got {kind!r}")
     ax.set_xlabel(xl.split("\n")[0])
     ax.set_ylabel(yl.split("\n")[0])
+    if xticks is not None:
+        ax.set_xticks(xv, xticks)
+    if yticks is not None:
+        ax.set_yticks(yv, yticks)
     heading = title or ds[z].attrs.get("long_name", z)
     masked = int(values.mask.sum())
     extra = [note] if note else []

@@ -24,6 +24,7 @@ import itertools
 import json
 import math
 import shutil
+import warnings
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
@@ -161,7 +162,10 @@ class _ZarrStore:
             data[key] = (dims, da.zeros(shape, dtype=dtype, chunks=bshape),
                          {"units": units, "long_name": long_name})
         coords = {k: (k, np.asarray(v), _coord_attrs(k)) for k, v in grid.items()}
-        xr.Dataset(data, coords=coords, attrs=attrs).to_zarr(str(path), compute=False, mode="w")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # zarr v3: consolidated metadata, string coords
+            xr.Dataset(data, coords=coords, attrs=attrs).to_zarr(str(path), compute=False,
+                                                                 mode="w")
         self.marks.mkdir()
 
     def pending(self, n_blocks: int) -> list[int]:
@@ -172,7 +176,9 @@ class _ZarrStore:
         import xarray as xr
 
         block = xr.Dataset({k: (self.region_dims, values[k]) for k in METRICS})
-        block.to_zarr(str(self.path), region=dict(zip(self.region_dims, region, strict=True)))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            block.to_zarr(str(self.path), region=dict(zip(self.region_dims, region, strict=True)))
         (self.marks / str(index)).touch()  # only after the data are in the store
 
     def close(self) -> None:
