@@ -178,3 +178,14 @@ def test_plot_a_choice_axis(tmp_path, lower_axis):
         r = cli("plot", "surface", store, "--x", "controller.kp", "--y", "controller.integrator",
                 "--z", "pole_radius", "--kind", kind, "--out", tmp_path / f"{kind}.png")
         assert r.returncode == 0, r.stderr
+
+
+def test_flag_axis(lower_axis):
+    values = parse_spec("screw.scale_stiffness_with_diameter", "true, false")
+    assert values.tolist() == [True, False]
+    ds = fd.sweep(lower_axis, {"screw.scale_stiffness_with_diameter": values,
+                               "screw.diameter": [0.02, 0.03]})
+    k = ds.axial_stiffness_n_per_m
+    scaled, fixed = k.sel({"screw.scale_stiffness_with_diameter": True}), k.sel(
+        {"screw.scale_stiffness_with_diameter": False})
+    assert float(scaled[1]) > float(fixed[1])  # at 30 mm the scaled nut and bearings are stiffer

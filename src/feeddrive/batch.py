@@ -73,9 +73,11 @@ def coerce_values(key: str, values: Any) -> np.ndarray:
         return out
     annotation = field.annotation
     if annotation is bool:
-        if not all(isinstance(v, (bool, np.bool_)) for v in arr.ravel()):
+        words = {"true": True, "false": False}
+        flat = [words.get(v.strip().lower(), v) if isinstance(v, str) else v for v in arr.ravel()]
+        if not all(isinstance(v, (bool, np.bool_)) for v in flat):
             raise DesignError(key, "expected true or false")
-        return arr.astype(bool)
+        return np.array(flat, dtype=bool).reshape(arr.shape)
     if typing.get_origin(annotation) is typing.Literal:
         allowed = typing.get_args(annotation)
         for v in arr.ravel():
