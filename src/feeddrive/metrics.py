@@ -1,14 +1,15 @@
 """Design requirements of the closed loop (Eqs. 12-18, 28), one vectorised pass over a batch.
 
-Crossings are found, not sampled: every design gets its own frequency grid in theta = omega T_s
-(rad/sample) -- a common logarithmic grid, a cluster that closes on the Nyquist frequency, and
-sinh-spaced clusters around each lightly damped feature: the plant resonance, the motor-side
-anti-resonance and the sharpest closed-loop poles. Each cluster's spacing at its centre is a
-fraction of the feature's half-width -ln|lambda|, so a crossing pair on the flank of a resonance is
-not stepped over. Every sign change on that grid is a bracket; all brackets of the batch are then
-refined together by the Illinois (modified regula falsi) method to a relative width of 1e-12,
-and extrema (modulus margin, peak command gain) by golden-section search. Reductions over the
-crossings of one design (worst margin, first bandwidth crossing) are sorts, not loops.
+Crossings are found, not sampled. Every design gets its own frequency grid in theta = omega T_s
+(rad/sample): a common logarithmic grid, a cluster that closes on the Nyquist frequency, and
+sinh-spaced clusters around each lightly damped feature -- the plant resonance, the motor-side
+anti-resonance, the sharpest closed-loop poles and the sharpest poles of G_o. Each cluster's
+spacing at its centre is a fraction of the feature's half-width -ln|lambda|, so a crossing pair
+on the flank of a resonance is not stepped over. Every sign change on that grid is a bracket;
+all brackets of the batch are then refined together by the Illinois (modified regula falsi)
+method to a relative width of 1e-12, and extrema (modulus margin, peak command gain) by
+golden-section search. Reductions over the crossings of one design (worst margin, first
+bandwidth crossing) are sorts, not loops.
 """
 
 from __future__ import annotations
@@ -122,7 +123,7 @@ def _illinois(fn: Callable[[np.ndarray, np.ndarray], np.ndarray], lo: np.ndarray
 
 
 def _golden(fn: Callable[[np.ndarray, np.ndarray], np.ndarray], lo: np.ndarray, hi: np.ndarray,
-            iters: int = 36) -> tuple[np.ndarray, np.ndarray]:
+            iters: int = 26) -> tuple[np.ndarray, np.ndarray]:
     """Minimum of fn(index, theta) on [lo, hi] by golden-section search, every index at once."""
     idx = np.arange(lo.size)
     a, b = lo.copy(), hi.copy()
