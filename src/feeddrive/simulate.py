@@ -63,6 +63,9 @@ def _augmented_zoh(a: np.ndarray, b: np.ndarray, h: float) -> tuple[np.ndarray, 
     return e[..., :n, :n], e[..., :n, n:]
 
 
+_TABLE_MOTOR = [3, 2]  # state columns of v_t and v_m
+
+
 def _pick(flag: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     if flag.all():
         return a
@@ -226,12 +229,10 @@ def simulate_axes(designs: list[Design], commands: np.ndarray, substeps: int | N
     raw = np.zeros((n_axes, n_samples))
     vel = np.full((n_axes, n_samples), np.nan)
     mvel = np.full((n_axes, n_samples), np.nan)
-    fric_any = bool((f_c > 0).any() or (f_s > 0).any())
     # below these speeds friction may stop the mass within one sample: sub-step that sample
     guard_t = np.where(f_s > 0, 2 * t * np.maximum(f_s, f_c) / mass
                        + np.where(f_s > f_c, 5 * v_s, 0.0), -1.0)
     guard_m = np.where(t_c > 0, 2 * t * ratio * t_c / j1, -1.0)
-    motor_fric = bool((t_c > 0).any())
     has_backlash = bool((backlash > 0).any())
     half_gap = backlash / 2.0
     f_s = np.maximum(f_s, f_c)
@@ -240,8 +241,12 @@ def simulate_axes(designs: list[Design], commands: np.ndarray, substeps: int | N
     any_saturation = bool(saturate.any())
     stribeck = bool((f_s > f_c).any())
     r_eta = ratio / eta
-    inputs = np.zeros((n_axes, 3))
     all_alive = True
+    ab_t = np.concatenate([a_t, b_t_all], axis=2)  # x(k+1) = [A_T | B_T] [x; u; F; tau]
+    state = np.zeros((n_axes, 7))
+    levels = np.column_stack([f_c, t_c])
+    guards = np.column_stack([guard_t, guard_m])
+    rubbing = np.column_stack([(f_c > 0) | (f_s > 0), t_c > 0])
     for k in range(n_samples):
         x_t = x[:, 0]
         x_mot = x_t + x[:, 1]
@@ -287,23 +292,21 @@ def simulate_axes(designs: list[Design], commands: np.ndarray, substeps: int | N
             x = np.einsum("aij,aj->ai", a_t, x) + b_t_u * u_plant[:, None]
             continue
         # one exact step with the friction and backlash forces of the sample's start held...
-        v0, vm0, d0 = x[:, 3], x[:, 2], x[:, 1]
-        inputs[:, 0] = u_plant
-        friction_t = np.sign(v0) * (_level(v0, f_c, f_s, v_s) if stribeck else f_c)
+        vel0 = x[:, _TABLE_MOTOR]  # [v_t, v_m]
+        sgn = np.sign(vel0)
+        if stribeck:
+            levels[:, 0] = _level(vel0[:, 0], f_c, f_s, v_s)
+        state[:, :4] = x
+        state[:, 4] = u_plant
+        state[:, 5:] = -sgn * levels  # force on the table, torque on the motor
         if has_backlash:
+            d0 = x[:, 1]
             corr = -k_eq * (d0 - _dead_zone(d0, half_gap))
-            inputs[:, 1] = corr - friction_t
-            inputs[:, 2] = -r_eta * corr - np.sign(vm0) * t_c
-        else:
-            inputs[:, 1] = -friction_t
-            inputs[:, 2] = -np.sign(vm0) * t_c
-        x1 = np.einsum("aij,aj->ai", a_t, x) + np.einsum("aij,aj->ai", b_t_all, inputs)
+            state[:, 5] += corr
+            state[:, 6] -= r_eta * corr
+        x1 = np.einsum("aij,aj->ai", ab_t, state)
         # ... valid unless a velocity reverses or sticks, or the backlash gap opens or closes
-        event = np.zeros(n_axes, dtype=bool)
-        if fric_any:
-            event |= (np.abs(v0) < guard_t) | (np.sign(x1[:, 3]) != np.sign(v0))
-        if motor_fric:
-            event |= (np.abs(vm0) < guard_m) | (np.sign(x1[:, 2]) != np.sign(vm0))
+        event = (((np.abs(vel0) < guards) | (np.sign(x1[:, _TABLE_MOTOR]) != sgn)) & rubbing).any(1)
         if has_backlash:
             event |= _gap_side(d0, half_gap) != _gap_side(x1[:, 1], half_gap)
         if event.any():
