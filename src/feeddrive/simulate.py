@@ -66,12 +66,13 @@ def _augmented_zoh(a: np.ndarray, b: np.ndarray, h: float) -> tuple[np.ndarray, 
 _TABLE_MOTOR = [3, 2]  # state columns of v_t and v_m
 
 
-def _pick(flag: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def _picker(flag: np.ndarray):
+    """A selector of the motor-side (a) or table (b) value per axis, decided once."""
     if flag.all():
-        return a
+        return lambda a, b: a
     if not flag.any():
-        return b
-    return np.where(flag, a, b)
+        return lambda a, b: b
+    return lambda a, b: np.where(flag, a, b)
 
 
 def _dead_zone(d: np.ndarray, half_gap: np.ndarray) -> np.ndarray:
@@ -242,6 +243,7 @@ def simulate_axes(designs: list[Design], commands: np.ndarray, substeps: int | N
     stribeck = bool((f_s > f_c).any())
     r_eta = ratio / eta
     all_alive = True
+    pick_pos, pick_vel = _picker(pos_motor), _picker(vel_motor)
     ab_t = np.concatenate([a_t, b_t_all], axis=2)  # x(k+1) = [A_T | B_T] [x; u; F; tau]
     state = np.zeros((n_axes, 7))
     levels = np.column_stack([f_c, t_c])
@@ -262,8 +264,8 @@ def simulate_axes(designs: list[Design], commands: np.ndarray, substeps: int | N
         else:
             meas_t = measure(x_t, scale_res)
             meas_m = measure(x_mot, motor_step)
-            y_pos = _pick(pos_motor, meas_m, meas_t)
-            y_vel = _pick(vel_motor, meas_m, meas_t)
+            y_pos = pick_pos(meas_m, meas_t)
+            y_vel = pick_vel(meas_m, meas_t)
             xc = commands[:, k]
             e = kp * (xc - y_pos) + kf_t * (xc - xc_prev) - (y_vel - q) * inv_t
             u = gain_e * e + gain_w * w
