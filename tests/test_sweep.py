@@ -82,6 +82,12 @@ def test_killed_sweep_resumes_to_the_same_store(tmp_path):
         time.sleep(0.05)
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
+    time.sleep(1.5)  # its block workers notice and leave
+    from pathlib import Path
+
+    left = [p for p in Path("/proc").glob("[0-9]*/cmdline")
+            if _reads(p) and str(killed) in _reads(p)]
+    assert not left, "worker processes outlived the killed sweep"
     finished = len(list(marks.iterdir()))
     assert 0 < finished < n_blocks  # it really was interrupted
     r = cli("sweep", LOWER, *SPEC, "--out", killed, "--chunk", "500", "--resume")
@@ -90,6 +96,13 @@ def test_killed_sweep_resumes_to_the_same_store(tmp_path):
     # a resume with another grid is refused
     r = cli("sweep", LOWER, *SPEC[:-1], "controller.kv=30,60", "--out", killed, "--resume")
     assert r.returncode == 2 and "refused" in r.stderr
+
+
+def _reads(path) -> str:
+    try:
+        return path.read_bytes().replace(b"\0", b" ").decode(errors="replace")
+    except OSError:
+        return ""
 
 
 def test_distributed_cluster_equals_local(tmp_path, lower_axis):

@@ -13,7 +13,7 @@ Stores:
   loses at most the blocks in flight, and ``resume`` computes only the blocks not marked.
 * ``.nc``: netCDF4, written block by block; not resumable.
 
-Blocks run on the local machine (two threads per block), or as tasks on a running
+Blocks run on the local machine (one worker process per core), or as tasks on a running
 dask.distributed cluster; the driver writes every block, so workers need no shared disk. The
 result does not depend on where a block ran.
 """
@@ -235,9 +235,51 @@ def _open_store(path: Path, *args):
 
 # --- running ----------------------------------------------------------------------------------
 
+def _worker_init(parent: int) -> None:
+    """A block worker: no threads inside, and gone as soon as its sweep process is."""
+    import os
+    import threading
+    import time
+
+    from . import evaluate
+
+    evaluate.WORKERS = 1  # one process per core
+
+    def watch() -> None:  # a killed sweep must not leave its workers behind
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True).start()
+
+
 def _local(design_json, grid, todo) -> Iterator[tuple[int, dict[str, np.ndarray]]]:
-    for index, region in todo:
-        yield index, evaluate_block(design_json, grid, region)
+    """Blocks on this machine: one worker process per core (the root finders hold the GIL
+    too often for threads to scale), at most two blocks per worker in flight."""
+    import multiprocessing
+    import os
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    workers = min(os.cpu_count() or 1, len(todo))
+    if workers <= 1 or multiprocessing.current_process().daemon:
+        for index, region in todo:
+            yield index, evaluate_block(design_json, grid, region)
+        return
+    ctx = multiprocessing.get_context("fork")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init,
+                             initargs=(os.getpid(),)) as pool:
+        queue = iter(todo)
+        running = {}
+        for index, region in itertools.islice(queue, 2 * workers):
+            running[pool.submit(evaluate_block, design_json, grid, region)] = index
+        while running:
+            done, _ = wait(running, return_when=FIRST_COMPLETED)
+            for fut in done:
+                index = running.pop(fut)
+                nxt = next(queue, None)
+                if nxt is not None:
+                    running[pool.submit(evaluate_block, design_json, grid, nxt[1])] = nxt[0]
+                yield index, fut.result()
 
 
 def _distributed(address: str, design_json, grid, todo):
