@@ -33,6 +33,30 @@ AXES = {  # 25 x 20 x 40 x 50 = 10^6 designs
 }
 
 
+def tree_rss(root: int) -> int:
+    """Resident bytes of ``root`` and all its descendants, from /proc."""
+    parents = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        parents[int(stat.parent.name)] = int(fields[1])
+    tree, grew = {root}, True
+    while grew:
+        new = {pid for pid, ppid in parents.items() if ppid in tree} - tree
+        grew = bool(new)
+        tree |= new
+    total = 0
+    for pid in tree:
+        try:
+            rss_pages = int(Path(f"/proc/{pid}/statm").read_text().split()[1])
+        except OSError:
+            continue
+        total += rss_pages * 4096
+    return total
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--size", choices=["small", "full"], default="full")
@@ -48,11 +72,17 @@ def main() -> None:
     tmp = Path(tempfile.mkdtemp())
     try:
         t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "feeddrive", "sweep", str(EXAMPLE), *vary,
-                        "--out", str(tmp / "bench.zarr"), "--chunk", str(args.chunk)],
-                       check=True, stdout=subprocess.DEVNULL)
+        proc = subprocess.Popen([sys.executable, "-m", "feeddrive", "sweep", str(EXAMPLE), *vary,
+                                 "--out", str(tmp / "bench.zarr"), "--chunk", str(args.chunk)],
+                                stdout=subprocess.DEVNULL)
+        peak_tree = 0
+        while proc.poll() is None:  # the sweep and its block workers, summed
+            peak_tree = max(peak_tree, tree_rss(proc.pid))
+            time.sleep(0.2)
         wall = time.perf_counter() - t0
-        peak_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+        if proc.returncode:
+            raise SystemExit(f"the sweep failed ({proc.returncode})")
+        peak_one = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
@@ -71,7 +101,8 @@ def main() -> None:
     ref_rate = args.sample / (time.perf_counter() - t0)
     rate = total / wall
     print(f"sweep (CLI -> zarr): {total:,} designs in {wall:.1f} s = {rate:,.0f} designs/s")
-    print(f"peak memory (RSS) : {peak_mb:,.0f} MB")
+    print(f"peak memory (RSS) : {peak_tree / 2**20:,.0f} MB for the sweep and its workers together "
+          f"(largest single process {peak_one:,.0f} MB)")
     print(f"python-control     : {ref_rate:,.1f} designs/s on {args.sample} sampled designs")
     print(f"ratio              : {rate / ref_rate:,.0f}x python-control")
 
