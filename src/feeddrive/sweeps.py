@@ -102,6 +102,10 @@ def _blocks(shape: tuple[int, ...], bshape: tuple[int, ...]) -> list[tuple[slice
             for starts in itertools.product(*ranges)]
 
 
+def _size(region: tuple[slice, ...]) -> int:
+    return math.prod(s.stop - s.start for s in region)
+
+
 def evaluate_block(design_json: str, grid: dict[str, np.ndarray],
                    region: tuple[slice, ...]) -> dict[str, np.ndarray]:
     """Every metric of one block (a sub-grid). Pure, so it can run on any dask worker."""
@@ -332,8 +336,7 @@ def run_sweep(design: Design, grid: dict[str, Any], out: Path | None = None,
     store = _open_store(Path(out), design, grid, bshape, meta, resume, overwrite)
     try:
         todo = [(i, regions[i]) for i in store.pending(len(regions))]
-        done_before = sum(math.prod(s.stop - s.start for s in r) for r in regions) - sum(
-            math.prod(s.stop - s.start for s in r) for _, r in todo)
+        done_before = math.prod(shape) - sum(_size(r) for _, r in todo)
         if progress and done_before:
             progress(done_before)
         runner = (_distributed(scheduler, design_json, grid, todo) if scheduler
@@ -341,7 +344,7 @@ def run_sweep(design: Design, grid: dict[str, Any], out: Path | None = None,
         for index, values in runner:
             store.write(index, regions[index], values)
             if progress:
-                progress(math.prod(s.stop - s.start for s in regions[index]))
+                progress(_size(regions[index]))
     finally:
         store.close()
     return None
