@@ -18,7 +18,7 @@ from ._errors import DesignError
 from ._units import to_si
 from .design import Design, key_info
 
-__all__ = ["Batch", "make_batch"]
+__all__ = ["Batch", "designs_batch", "make_batch"]
 
 
 @dataclass(frozen=True)
@@ -33,7 +33,7 @@ class Batch:
     shape: tuple[int, ...]
     varied: tuple[str, ...]
     grid: bool
-    reference_diameter: float
+    reference_diameter: float | np.ndarray
 
     @property
     def size(self) -> int:
@@ -134,3 +134,26 @@ def _check_cross_field(values: dict[str, np.ndarray], shape: tuple[int, ...]) ->
     no_mass = np.broadcast_to(np.isnan(mass), shape)
     if no_mass.any() and any(np.isnan(d).any() for d in dims):
         raise DesignError("table.mass", "missing where the table dimensions are not all given")
+
+
+def designs_batch(designs: list[Design]) -> Batch:
+    """A 1-D batch of already validated designs (dimension ``design``): one array per key that
+    differs between them, NaN where an optional value is not given."""
+    flats = [d.flat() for d in designs]
+    values = _base_values(designs[0])
+    varied = []
+    for key, first in flats[0].items():
+        column = [f[key] for f in flats]
+        if all(v == first for v in column):
+            continue
+        if key == "controller.computation_delay":
+            raise DesignError(key, "designs of one batch must share the computation delay")
+        unit, _ = key_info(key)
+        if unit is not None:
+            values[key] = np.array([np.nan if v is None else float(v) for v in column])
+        else:
+            values[key] = np.array(column)
+        varied.append(key)
+    reference = np.array([d.screw.reference_diameter for d in designs])
+    return Batch(values=values, shape=(len(designs),), varied=tuple(varied), grid=False,
+                 reference_diameter=reference)

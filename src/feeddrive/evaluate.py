@@ -17,7 +17,7 @@ import numpy as np
 import xarray as xr
 
 from . import __version__
-from .batch import Batch, make_batch
+from .batch import Batch, designs_batch, make_batch
 from .design import Design, key_info
 from .loop import Controller
 from .mechanics import derive
@@ -156,7 +156,7 @@ def _to_dataset(batch: Batch, results: dict[str, np.ndarray], design: Design) ->
     if batch.grid:
         dims = list(batch.varied)
         coords: dict[str, Any] = {k: np.ravel(batch.values[k]) for k in batch.varied}
-    elif batch.varied:
+    elif batch.shape:
         dims = ["design"] if len(batch.shape) == 1 else [f"design_{i}" for i in
                                                           range(len(batch.shape))]
         coords = {k: (dims, np.broadcast_to(batch.values[k], batch.shape)) for k in batch.varied}
@@ -187,19 +187,8 @@ def evaluate(design: Design, vary: dict[str, Any] | None = None) -> xr.Dataset:
 def evaluate_designs(designs: list[Design]) -> xr.Dataset:
     """Evaluate a list of designs in one batch (dimension ``design``), e.g. an optimiser's
     population or the axes of a batched simulation."""
-    base = designs[0]
-    vary: dict[str, Any] = {}
-    flat = [d.flat() for d in designs]
-    for key, value in flat[0].items():
-        column = [f[key] for f in flat]
-        if any(v != value for v in column):
-            if any(v is None for v in column):  # an optional value given in some designs only
-                return xr.concat([evaluate(d) for d in designs], dim="design")
-            vary[key] = np.array(column, dtype=float if key_info(key)[0] is not None else object)
-    vary["screw.stiffness_diameter"] = np.array([d.screw.reference_diameter for d in designs])
-    if "controller.computation_delay" in vary:
-        return xr.concat([evaluate(d) for d in designs], dim="design")
-    return evaluate(base, vary=vary)
+    batch = designs_batch(designs)
+    return _to_dataset(batch, evaluate_batch(batch), designs[0])
 
 
 def sweep(design: Design, grid: dict[str, Any]) -> xr.Dataset:

@@ -30,9 +30,10 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from .batch import make_batch
+from .batch import designs_batch
 from .design import Design
-from .evaluate import build_controller, build_plant
+from .evaluate import build_controller
+from .mechanics import derive
 
 __all__ = ["AxisResult", "simulate_axes"]
 
@@ -115,17 +116,6 @@ def _substeps(x, u, a_h, b_h, m, h, k_eq, half_gap, r_eta, f_c, f_s, v_s, mass, 
     return x
 
 
-def _axis_parameters(designs: list[Design]):
-    """Stack the per-axis parameters that the time loop needs (axes,)."""
-    rows = []
-    for d in designs:
-        b = make_batch(d)
-        mech, _ = build_plant(b.values, b.reference_diameter)
-        ctrl = build_controller(b.values)
-        rows.append((mech, ctrl, d))
-    return rows
-
-
 def simulate_axes(designs: list[Design], commands: np.ndarray, substeps: int | None = None,
                   seed: int = 0, friction: bool = True, bound: float = 1.0,
                   open_loop: bool = False) -> AxisResult:
@@ -148,37 +138,36 @@ def simulate_axes(designs: list[Design], commands: np.ndarray, substeps: int | N
         raise ValueError("all axes of one simulation share T_s and the computation delay")
     t = t_s.pop()
     delay = delays.pop()
-    rows = _axis_parameters(designs)
+    batch = designs_batch(designs)  # one batch: no Python loop over the axes
+    mech = derive(batch.values, batch.reference_diameter)
+    ctrl = build_controller(batch.values).broadcast_to((n_axes,))
 
-    def col(f):
-        return np.array([float(np.asarray(f(m, c, d))) for m, c, d in rows])
+    def col(source, key, dtype=float):
+        return np.broadcast_to(np.asarray(source[key], dtype=dtype), (n_axes,)).copy()
 
-    j1 = col(lambda m, c, d: m["motor_side_inertia"])
-    mass = col(lambda m, c, d: m["table_mass"])
-    ratio = col(lambda m, c, d: m["lead_ratio"])
-    eta = col(lambda m, c, d: m["efficiency"])
-    k_eq = col(lambda m, c, d: m["equivalent_stiffness"])
-    b_m = col(lambda m, c, d: m["motor_damping"])
-    b_t = col(lambda m, c, d: m["table_damping"])
-    c_s = col(lambda m, c, d: m["structural_damping"])
-    k_t = col(lambda m, c, d: m["torque_per_volt"])
-    kp, kv, ki = col(lambda m, c, d: c.kp), col(lambda m, c, d: c.kv), col(lambda m, c, d: c.ki)
-    kf = col(lambda m, c, d: c.kf)
-    p = col(lambda m, c, d: c.pole)
-    g = col(lambda m, c, d: c.sampling_period / c.tau_vi)
-    pos_motor = col(lambda m, c, d: c.position_from_motor).astype(bool)
-    vel_motor = col(lambda m, c, d: c.velocity_from_motor).astype(bool)
-    umax = col(lambda m, c, d: d.amplifier.max_command)
-    saturate = col(lambda m, c, d: d.amplifier.saturate).astype(bool)
+    v = batch.values
+    j1, mass, ratio = (col(mech, k) for k in ("motor_side_inertia", "table_mass", "lead_ratio"))
+    eta, k_eq = col(mech, "efficiency"), col(mech, "equivalent_stiffness")
+    b_m, b_t, c_s = (col(mech, k) for k in ("motor_damping", "table_damping",
+                                            "structural_damping"))
+    k_t = col(mech, "torque_per_volt")
+    kp, kv, ki, kf = (np.array(getattr(ctrl, k), dtype=float) for k in ("kp", "kv", "ki", "kf"))
+    p = np.array(ctrl.pole, dtype=float)
+    g = np.array(ctrl.sampling_period / ctrl.tau_vi, dtype=float)
+    pos_motor = np.array(ctrl.position_from_motor, dtype=bool)
+    vel_motor = np.array(ctrl.velocity_from_motor, dtype=bool)
+    umax = col(v, "amplifier.max_command")
+    saturate = col(v, "amplifier.saturate", bool)
     on = 1.0 if friction else 0.0
-    f_c = on * col(lambda m, c, d: d.friction.table_coulomb)
-    f_s = on * col(lambda m, c, d: d.friction.table_static or d.friction.table_coulomb)
-    v_s = col(lambda m, c, d: d.friction.stribeck_velocity)
-    t_c = on * col(lambda m, c, d: d.friction.motor_coulomb)
-    backlash = col(lambda m, c, d: d.transmission.backlash)
-    counts = col(lambda m, c, d: d.sensors.motor_counts_per_rev)
-    scale_res = col(lambda m, c, d: d.sensors.scale_resolution)
-    noise = col(lambda m, c, d: d.sensors.noise_std)
+    f_c = on * col(v, "friction.table_coulomb")
+    f_s = on * col(v, "friction.table_static")
+    f_s = np.where(f_s > 0, f_s, f_c)  # 0 means: the Coulomb level
+    v_s = col(v, "friction.stribeck_velocity")
+    t_c = on * col(v, "friction.motor_coulomb")
+    backlash = col(v, "transmission.backlash")
+    counts = col(v, "sensors.motor_counts_per_rev")
+    scale_res = col(v, "sensors.scale_resolution")
+    noise = col(v, "sensors.noise_std")
 
     nonlinear = bool((f_c > 0).any() or (f_s > 0).any() or (t_c > 0).any() or (backlash > 0).any())
     m_sub = substeps or (16 if nonlinear else 1)
