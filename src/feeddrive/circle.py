@@ -19,8 +19,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ._errors import DesignError
+from .batch import designs_batch
 from .design import Design
-from .evaluate import evaluate, evaluate_designs
+from .evaluate import evaluate, evaluate_batch
 from .simulate import simulate_axes
 
 __all__ = ["CircleRun", "circle_command", "circular_tests", "step_test"]
@@ -102,9 +103,13 @@ def circular_tests(pairs: list[tuple[Design, Design]], radius: float | None = No
             designs += [dx, dy]
             rows += [r * np.cos(phi), r * np.sin(phi)]
     unique = list({id(d): d for pair in pairs for d in pair}.values())
-    linear = evaluate_designs(unique)
-    lin = {id(d): linear.isel(design=i) for i, d in enumerate(unique)}
-    worst = max(float(lin[id(d)].pole_radius.item()) for d in designs)
+    linear = evaluate_batch(designs_batch(unique))  # Eq. 12 and Eq. 17, one batch
+    row = {id(d): i for i, d in enumerate(unique)}
+
+    def lin(d, key):
+        return linear[key][row[id(d)]]
+
+    worst = max(float(lin(d, "pole_radius")) for d in designs)
     skip = int(math.ceil(math.log(1e-6) / math.log(worst))) if 0 < worst < 1 else 0
     k = np.arange(t.size)
     t_a_index = int(np.argmax(steady))
@@ -130,7 +135,7 @@ def circular_tests(pairs: list[tuple[Design, Design]], radius: float | None = No
                 torque = np.nanmax(np.abs(res.command[idx])) * res.torque_per_volt[idx]
                 key = f"peak_torque_{ax}_nm"
                 summary[key] = max(summary.get(key, 0.0), float(torque))
-        stable_lin = bool(lin[id(dx)].stable.item() and lin[id(dy)].stable.item())
+        stable_lin = bool(lin(dx, "stable") and lin(dy, "stable"))
         stable = bool(ok and stable_lin)
         main = traces[dirs[0]]
         sel = steady & np.isfinite(main["radial_error_m"])
@@ -150,7 +155,7 @@ def circular_tests(pairs: list[tuple[Design, Design]], radius: float | None = No
             for key in ("circular_deviation_m", "radial_deviation_max_m",
                         "radial_deviation_min_m", "mean_radius_error_m"):
                 summary_out[key] = None
-        pred = [float(lin[id(d)].radius_error_m.item()) for d in (dx, dy)]
+        pred = [float(lin(d, "radius_error_m")) for d in (dx, dy)]
         summary_out["predicted_radius_error_m"] = (float(np.mean(pred)) if stable_lin else None)
         max_cmd = float(max(commands))
         summary_out["max_command_v"] = max_cmd
