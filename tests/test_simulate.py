@@ -164,3 +164,16 @@ def test_cli_circle_outputs(tmp_path):
 def test_cli_circle_bad_input(tmp_path, args, words):
     r = run_cli("simulate", "circle", LOWER, "--out", tmp_path, *args)
     assert r.returncode == 2 and words in r.stderr and "Traceback" not in r.stderr
+
+
+def test_batched_summaries_do_not_mix(lower_axis):
+    d = with_values(lower_axis, FRICTION)
+    unstable = with_values(d, {"controller.position_feedback": "table",
+                               "controller.velocity_feedback": "table"})
+    other = with_values(d, {"controller.kp": 200.0})
+    alone = circular_tests([(d, d)], direction="both")[0].summary
+    runs = circular_tests([(unstable, unstable), (d, d), (other, other)], direction="both")
+    assert runs[0].summary["stable"] is False and runs[0].summary["hysteresis_m"] is None
+    for key in ("hysteresis_m", "circular_deviation_m", "mean_radius_error_m"):
+        assert runs[1].summary[key] == pytest.approx(alone[key], rel=1e-9), key
+    assert runs[2].summary["mean_radius_error_m"] != pytest.approx(alone["mean_radius_error_m"])

@@ -14,6 +14,7 @@ evaluated on the constant-feed part, after the linear closed loop's transient ha
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -53,13 +54,6 @@ def circle_command(radius: float, feed: float, accel: float, revolutions: float,
                                    length)))
     steady = (t >= t_a) & (t < t_a + t_c)
     return t, s, steady
-
-
-def _lsq_centre(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
-    """Least-squares circle centre (algebraic fit x^2 + y^2 = 2 a x + 2 b y + c)."""
-    m = np.column_stack([2 * x, 2 * y, np.ones_like(x)])
-    (a, b, _), *_ = np.linalg.lstsq(m, x**2 + y**2, rcond=None)
-    return float(a), float(b)
 
 
 @dataclass
@@ -109,81 +103,115 @@ def circular_tests(pairs: list[tuple[Design, Design]], radius: float | None = No
     def lin(d, key):
         return linear[key][row[id(d)]]
 
-    worst = max(float(lin(d, "pole_radius")) for d in designs)
-    skip = int(math.ceil(math.log(1e-6) / math.log(worst))) if 0 < worst < 1 else 0
+    # each pair's steady pass starts once its own slowest closed-loop pole has decayed to 1e-6,
+    # so a pair's summary does not depend on the other designs of the batch
+    worst = np.array([max(float(lin(dx, "pole_radius")), float(lin(dy, "pole_radius")))
+                      for dx, dy in pairs])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        skip = np.where((worst > 0) & (worst < 1), np.ceil(np.log(1e-6) / np.log(worst)), 0)
     k = np.arange(t.size)
-    t_a_index = int(np.argmax(steady))
-    steady = steady & (k >= t_a_index + skip)
+    steady = steady[None, :] & (k[None, :] >= int(np.argmax(steady)) + skip[:, None])
     res = simulate_axes(designs, np.array(rows), substeps=substeps, seed=seed, friction=friction,
                         bound=bound if bound is not None else 0.5 * r)
+    n_pairs, n_dirs = len(pairs), len(dirs)
+    shape = (n_pairs, n_dirs)  # axes are ordered pair, direction, (x, y)
+    pos = res.position.reshape(shape + (2, -1))
+    x_m, y_m = pos[:, :, 0], pos[:, :, 1]
+    radial = np.hypot(x_m, y_m) - r
+    ref = np.array(rows).reshape(shape + (2, -1))
+    diverged = res.diverged.reshape(shape + (2,)).any(axis=(1, 2))
+    peak_cmd = np.nanmax(np.abs(res.raw_command), axis=1).reshape(shape + (2,)).max(axis=(1, 2))
+    torque = (np.nanmax(np.abs(res.command), axis=1) * res.torque_per_volt).reshape(
+        shape + (2,)).max(axis=1)
+    stable_lin = np.array([bool(lin(dx, "stable") and lin(dy, "stable")) for dx, dy in pairs])
+    stable = stable_lin & ~diverged
+    # ISO 230-4 on the first direction's steady pass, for every pair at once
+    mask = steady & np.isfinite(radial[:, 0]) & stable[:, None]
+    rad = np.where(mask, radial[:, 0], np.nan)
+    cx, cy = _lsq_centres(x_m[:, 0], y_m[:, 0], mask)
+    about = np.where(mask, np.hypot(x_m[:, 0] - cx[:, None], y_m[:, 0] - cy[:, None]), np.nan)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN rows: unstable pairs
+        stats = {"circular_deviation_m": np.nanmax(about, 1) - np.nanmin(about, 1),
+                 "radial_deviation_max_m": np.nanmax(rad, 1),
+                 "radial_deviation_min_m": np.nanmin(rad, 1),
+                 "mean_radius_error_m": np.nanmean(rad, 1)}
+    if n_dirs == 2:
+        stats["hysteresis_m"] = _hysteresis(x_m, y_m, radial, steady, stable)
+    angle = np.where(np.array(dirs)[:, None] == "ccw", 1.0, -1.0) * s / r
     out = []
-    per = 2 * len(dirs)
     for i, (dx, dy) in enumerate(pairs):
-        traces, summary, commands = {}, {}, []
-        ok = True
-        for j, name in enumerate(dirs):
-            a = i * per + 2 * j
-            x, y = res.position[a], res.position[a + 1]
-            xr, yr = np.array(rows[a]), np.array(rows[a + 1])
-            radial = np.hypot(x, y) - r
-            traces[name] = {"t_s": t, "x_ref_m": xr, "y_ref_m": yr, "x_m": x, "y_m": y,
-                            "angle_rad": (1.0 if name == "ccw" else -1.0) * s / r,
-                            "radial_error_m": radial}
-            ok &= not (res.diverged[a] or res.diverged[a + 1])
-            commands.append(np.nanmax(np.abs(res.raw_command[a:a + 2])))
-            for ax, idx in (("x", a), ("y", a + 1)):
-                torque = np.nanmax(np.abs(res.command[idx])) * res.torque_per_volt[idx]
-                key = f"peak_torque_{ax}_nm"
-                summary[key] = max(summary.get(key, 0.0), float(torque))
-        stable_lin = bool(lin(dx, "stable") and lin(dy, "stable"))
-        stable = bool(ok and stable_lin)
-        main = traces[dirs[0]]
-        sel = steady & np.isfinite(main["radial_error_m"])
-        summary_out: dict[str, object] = {}
-        if stable and sel.any():
-            rad = main["radial_error_m"][sel]
-            cx, cy = _lsq_centre(main["x_m"][sel], main["y_m"][sel])
-            about = np.hypot(main["x_m"][sel] - cx, main["y_m"][sel] - cy)
-            summary_out.update(
-                circular_deviation_m=float(about.max() - about.min()),
-                radial_deviation_max_m=float(rad.max()),
-                radial_deviation_min_m=float(rad.min()),
-                mean_radius_error_m=float(rad.mean()))
-            if len(dirs) == 2:
-                summary_out["hysteresis_m"] = _hysteresis(traces, steady)
-        else:
-            for key in ("circular_deviation_m", "radial_deviation_max_m",
-                        "radial_deviation_min_m", "mean_radius_error_m"):
-                summary_out[key] = None
+        traces = {name: {"t_s": t, "x_ref_m": ref[i, j, 0], "y_ref_m": ref[i, j, 1],
+                         "x_m": x_m[i, j], "y_m": y_m[i, j], "angle_rad": angle[j],
+                         "radial_error_m": radial[i, j]} for j, name in enumerate(dirs)}
+        summary: dict[str, object] = {
+            k: (float(v[i]) if stable[i] and mask[i].any() else None) for k, v in stats.items()}
         pred = [float(lin(d, "radius_error_m")) for d in (dx, dy)]
-        summary_out["predicted_radius_error_m"] = (float(np.mean(pred)) if stable_lin else None)
-        max_cmd = float(max(commands))
-        summary_out["max_command_v"] = max_cmd
-        summary_out["saturated"] = bool(max_cmd > min(dx.amplifier.max_command,
+        summary["predicted_radius_error_m"] = float(np.mean(pred)) if stable_lin[i] else None
+        summary["max_command_v"] = float(peak_cmd[i])
+        summary["saturated"] = bool(peak_cmd[i] > min(dx.amplifier.max_command,
                                                       dy.amplifier.max_command))
-        summary_out["stable"] = stable
-        if not ok:
-            summary_out["message"] = ("the following error exceeded the bound; the run was "
-                                      "stopped there")
-        summary_out.update(summary)
-        summary_out.update(radius_m=r, feed_m_s=v, revolutions=revolutions, direction=direction,
-                           friction=friction)
-        out.append(CircleRun(traces=traces, summary=summary_out, radius=r,
-                             steady={n: steady for n in dirs}))
+        summary["stable"] = bool(stable[i])
+        if diverged[i]:
+            summary["message"] = ("the following error exceeded the bound; the run was "
+                                  "stopped there")
+        summary["peak_torque_x_nm"], summary["peak_torque_y_nm"] = (float(q) for q in torque[i])
+        summary.update(radius_m=r, feed_m_s=v, revolutions=revolutions, direction=direction,
+                       friction=friction)
+        out.append(CircleRun(traces=traces, summary=summary, radius=r,
+                             steady={n: steady[i] for n in dirs}))
     return out
 
 
-def _hysteresis(traces, steady) -> float:
-    """ISO 230-4 H: the largest radial difference of the ccw and cw passes at equal angle."""
+def _lsq_centres(x: np.ndarray, y: np.ndarray, mask: np.ndarray):
+    """Least-squares circle centres of many traces (rows): the algebraic fit
+    x^2 + y^2 = 2 a x + 2 b y + c over the masked samples, by batched normal equations."""
+    w = mask.astype(float)
+    x0, y0 = np.where(mask, x, 0.0), np.where(mask, y, 0.0)
+    cols = [2 * x0, 2 * y0, w]
+    rhs = (x0**2 + y0**2) * w
+    m = np.empty((x.shape[0], 3, 3))
+    b = np.empty((x.shape[0], 3))
+    for p_, cp in enumerate(cols):
+        b[:, p_] = np.sum(cp * rhs, axis=1)
+        for q_, cq in enumerate(cols):
+            m[:, p_, q_] = np.sum(cp * cq * w, axis=1)
+    ok = w.sum(axis=1) >= 3
+    m[~ok] = np.eye(3)
+    sol = np.linalg.solve(m, b[..., None])[..., 0]
+    return np.where(ok, sol[:, 0], np.nan), np.where(ok, sol[:, 1], np.nan)
+
+
+def _hysteresis(x_m, y_m, radial, steady, stable) -> np.ndarray:
+    """ISO 230-4 H for every pair: the largest radial difference of the ccw and cw passes at
+    equal angle, both interpolated (periodically) onto a 0.5 degree grid. ``steady`` holds
+    each pair's own window (pairs, samples)."""
     grid = np.linspace(0, 2 * np.pi, 721)[:-1]
+    n = x_m.shape[0]
+    rows = np.arange(n)
     curves = []
-    for name in ("ccw", "cw"):
-        tr = traces[name]
-        ang = np.mod(np.arctan2(tr["y_m"][steady], tr["x_m"][steady]), 2 * np.pi)
-        order = np.argsort(ang)
-        curves.append(np.interp(grid, ang[order], tr["radial_error_m"][steady][order],
-                                period=2 * np.pi))
-    return float(np.max(np.abs(curves[0] - curves[1])))
+    for j in range(2):
+        ang = np.mod(np.arctan2(y_m[:, j], x_m[:, j]), 2 * np.pi)
+        val = radial[:, j].copy()
+        ok = steady & np.isfinite(ang) & np.isfinite(val)
+        good = stable & ok.any(axis=1)
+        # samples outside a pair's window repeat its first sample inside (a harmless duplicate);
+        # a pair with no window gets a stand-in, since all rows share one sorted abscissa
+        first = np.argmax(ok, axis=1)
+        ang = np.where(ok, ang, ang[rows, first][:, None])
+        val = np.where(ok, val, val[rows, first][:, None])
+        ang[~good] = np.linspace(0, 2 * np.pi, ang.shape[1], endpoint=False)
+        val[~good] = 0.0
+        order = np.argsort(ang, axis=1)
+        ang, val = np.take_along_axis(ang, order, 1), np.take_along_axis(val, order, 1)
+        # one increasing abscissa for all rows: row k lives on [4 pi k - 2 pi, 4 pi k + 4 pi)
+        ang = np.concatenate([ang[:, -1:] - 2 * np.pi, ang, ang[:, :1] + 2 * np.pi], axis=1)
+        val = np.concatenate([val[:, -1:], val, val[:, :1]], axis=1)
+        shift = 8 * np.pi * rows[:, None]
+        flat = np.interp((grid + shift).ravel(), (ang + shift).ravel(), val.ravel())
+        curves.append((flat.reshape(n, grid.size), good))
+    h = np.max(np.abs(curves[0][0] - curves[1][0]), axis=1)
+    return np.where(curves[0][1] & curves[1][1], h, np.nan)
 
 
 def step_test(design: Design, step: float = 1e-3, duration: float = 0.3,
