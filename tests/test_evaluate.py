@@ -37,7 +37,7 @@ def test_sweep_points_equal_single_designs(lower_axis):
 def test_paired_vary(lower_axis):
     kp = np.array([50.0, 100.0, 150.0])
     ds = fd.evaluate(lower_axis, vary={"controller.kp": kp, "controller.kv": kp})
-    assert ds.sizes == {"design": 3}
+    assert ds.sizes == {"design": 4}
     assert ds["controller.kp"].values.tolist() == kp.tolist()
 
 
@@ -63,3 +63,15 @@ def test_choices_can_be_varied(lower_axis):
     lag = fd.evaluate(lower_axis)
     pi = fd.evaluate(with_values(lower_axis, {"controller.integrator": "pi"}))
     assert ds.pole_radius.values.tolist() == [lag.pole_radius.item(), pi.pole_radius.item()]
+
+
+def test_evaluate_designs_equals_one_by_one(lower_axis, upper_axis):
+    other = with_values(lower_axis, {"controller.kp": 150.0})
+    designs = [lower_axis, other, with_values(lower_axis, {"controller.integrator": "pi"}),
+               upper_axis]
+    ds = fd.evaluate_designs(designs)
+    assert ds.sizes == {"design": 4}
+    for i, d in enumerate(designs):
+        one = fd.evaluate(d)
+        for key in ("pole_radius", "loop_phase_margin_deg", "contour_error_ratio"):
+            assert ds[key].values[i] == pytest.approx(one[key].item(), rel=1e-12)

@@ -16,7 +16,7 @@ except PackageNotFoundError:  # running from a source tree
 
 from ._errors import DesignError  # noqa: E402
 from .design import Design, design_keys, load_design  # noqa: E402
-from .evaluate import METRICS, evaluate, sweep  # noqa: E402
+from .evaluate import METRICS, evaluate, evaluate_designs, sweep  # noqa: E402
 from .sweeps import run_sweep  # noqa: E402
 
 __all__ = [
@@ -26,6 +26,7 @@ __all__ = [
     "__version__",
     "design_keys",
     "evaluate",
+    "evaluate_designs",
     "load_design",
     "run_sweep",
     "sweep",
