@@ -37,7 +37,7 @@ def test_sweep_points_equal_single_designs(lower_axis):
 def test_paired_vary(lower_axis):
     kp = np.array([50.0, 100.0, 150.0])
     ds = fd.evaluate(lower_axis, vary={"controller.kp": kp, "controller.kv": kp})
-    assert ds.sizes == {"design": 4}
+    assert ds.sizes == {"design": 3}
     assert ds["controller.kp"].values.tolist() == kp.tolist()
 
 
