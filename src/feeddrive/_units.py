@@ -13,7 +13,7 @@ import pint
 
 from ._errors import DesignError
 
-__all__ = ["to_si", "ureg"]
+__all__ = ["number_or_text", "to_si", "ureg"]
 
 ureg = pint.UnitRegistry()
 
@@ -51,3 +51,11 @@ def to_si(value: object, unit: str, key: str) -> float:
     if math.isnan(out):
         raise DesignError(key, f"{value!r} is not a number")
     return out
+
+
+def number_or_text(text: str) -> float | str:
+    """A bare number as a float; a quantity ("16mm") or a choice ("pi") as the text itself."""
+    try:
+        return float(text)
+    except ValueError:
+        return text

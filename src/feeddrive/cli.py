@@ -10,7 +10,6 @@ import sys
 from pathlib import Path
 from typing import Annotated
 
-import numpy as np
 import typer
 
 from ._errors import DesignError
@@ -27,10 +26,14 @@ def _fail(exc: DesignError) -> None:
 
 
 def _load(file: Path, sets: list[str] | None):
+    """The design of ``file`` with ``--set`` applied; bad input ends the command (exit 2)."""
     from .design import load_design, parse_assignment
 
-    overrides = dict(parse_assignment(s) for s in sets or [])
-    return load_design(file, overrides)
+    try:
+        overrides = dict(parse_assignment(s) for s in sets or [])
+        return load_design(file, overrides)
+    except DesignError as exc:
+        _fail(exc)
 
 
 @app.command()
@@ -41,10 +44,7 @@ def evaluate(
     as_json: Annotated[bool, typer.Option("--json", help="print one JSON object (SI units)")] = False,
 ) -> None:
     """Evaluate one design: every requirement of Eqs. 3-29."""
-    try:
-        design = _load(file, set_)
-    except DesignError as exc:
-        _fail(exc)
+    design = _load(file, set_)
     from .evaluate import METRICS
     from .evaluate import evaluate as run
     from .report import format_value, metrics_json
@@ -72,10 +72,7 @@ def demo(
     file: Annotated[Path, typer.Option(help="design file")] = BUNDLED,
 ) -> None:
     """Evaluate the bundled lower-axis example; write a report and Bode plots into OUT."""
-    try:
-        design = _load(file, None)
-    except DesignError as exc:
-        _fail(exc)
+    design = _load(file, None)
     from .report import write_report
 
     paths = write_report(design, out, source=str(file))
@@ -168,10 +165,7 @@ def figures(
     file: Annotated[Path, typer.Option(help="design file")] = BUNDLED,
 ) -> None:
     """Reproduce the paper's Figs. 7-13 (parametric study) for the bundled lower-axis example."""
-    try:
-        design = _load(file, None)
-    except DesignError as exc:
-        _fail(exc)
+    design = _load(file, None)
     from .design import load_design
     from .plots import circular_figures, paper_figures
 
@@ -192,14 +186,6 @@ sim_app = typer.Typer(add_completion=False, no_args_is_help=True,
 app.add_typer(sim_app, name="simulate")
 
 
-def _write_csv(path: Path, columns: dict) -> None:
-    import numpy as np
-
-    names = list(columns)
-    data = np.column_stack([np.asarray(columns[n], dtype=float) for n in names])
-    np.savetxt(path, data, delimiter=",", header=",".join(names), comments="", fmt="%.12g")
-
-
 @sim_app.command("circle")
 def simulate_circle(
     file: Annotated[Path, typer.Argument(help="design file of the x axis (and y, by default)")],
@@ -216,6 +202,7 @@ def simulate_circle(
     seed: Annotated[int, typer.Option(help="seed of the measurement noise")] = 0,
 ) -> None:
     """Simulate a two-axis circular test; write trace.csv, summary.json and polar.png."""
+    from ._tables import write_csv
     from .circle import circular_tests
     from .plots import write_polar
 
@@ -235,9 +222,9 @@ def simulate_circle(
         _fail(exc)
     out.mkdir(parents=True, exist_ok=True)
     first = next(iter(run.traces))
-    _write_csv(out / "trace.csv", run.traces[first])
+    write_csv(out / "trace.csv", run.traces[first])
     if len(run.traces) > 1:
-        _write_csv(out / "trace_cw.csv", run.traces["cw"])
+        write_csv(out / "trace_cw.csv", run.traces["cw"])
     from .report import json_value
 
     summary = {k: (json_value(v) if isinstance(v, float) else v) for k, v in run.summary.items()}
@@ -259,6 +246,7 @@ def simulate_step(
     no_friction: Annotated[bool, typer.Option("--no-friction", help="switch friction off")] = False,
 ) -> None:
     """Step and ramp response of one axis; write step.csv, ramp.csv, summary.json, step.png."""
+    from ._tables import write_csv
     from ._units import to_si
     from .circle import step_test
     from .report import json_value
@@ -274,7 +262,7 @@ def simulate_step(
         _fail(exc)
     out.mkdir(parents=True, exist_ok=True)
     for name, tr in traces.items():
-        _write_csv(out / f"{name}.csv", tr)
+        write_csv(out / f"{name}.csv", tr)
     clean = {k: (json_value(v) if isinstance(v, float) else v) for k, v in summary.items()}
     (out / "summary.json").write_text(json.dumps(clean, indent=2) + "\n")
     import matplotlib
@@ -311,8 +299,9 @@ def identify_excite(
     seed: Annotated[int, typer.Option(help="PRBS seed")] = 0,
 ) -> None:
     """The paper's pair of biased PRBS torque commands, sized from the design."""
+    from ._tables import write_csv
     from ._units import to_si
-    from .identify import excitation, write_csv
+    from .identify import excitation
 
     try:
         design = _load(file, set_)
@@ -338,7 +327,10 @@ def identify_experiment(
     seed: Annotated[int, typer.Option(help="noise seed")] = 0,
 ) -> None:
     """A virtual experiment on the simulator; writes data in a machine log's format."""
-    from .identify import experiment, experiment_closed_loop, read_csv, write_csv
+    import numpy as np
+
+    from ._tables import read_csv, write_csv
+    from .identify import experiment, experiment_closed_loop
 
     try:
         design = _load(file, set_)
@@ -378,8 +370,11 @@ def identify_fit(
     = None,
 ) -> None:
     """Fit ARMAX (Eq. 31) by the weighted least squares of Eq. 30, and the Eq. 7 structure."""
+    import numpy as np
+
+    from ._tables import read_csv, write_csv
     from ._units import to_si
-    from .identify import bode_figure, fit, read_csv, write_csv
+    from .identify import bode_figure, fit
     from .report import json_value
 
     try:

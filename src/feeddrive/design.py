@@ -62,6 +62,18 @@ class _Section(BaseModel):
         return out
 
 
+def _given_or_derivable(model: _Section, key: str, parts: tuple[str, ...]) -> None:
+    """``key`` must be given, or every one of ``parts`` it is computed from."""
+    if getattr(model, key) is not None:
+        return
+    missing = [p for p in parts if getattr(model, p) is None]
+    if missing:
+        sec = model.section
+        raise DesignError(f"{sec}.{key}", "missing required key (or give "
+                          + ", ".join(f"{sec}.{p}" for p in parts) + "; missing: "
+                          + ", ".join(f"{sec}.{p}" for p in missing) + ")")
+
+
 class Screw(_Section):
     section: ClassVar[str] = "screw"
     diameter: Float = Q("m", gt=0, doc="D_bs, nominal screw diameter")
@@ -95,15 +107,7 @@ class Coupling(_Section):
 
     @model_validator(mode="after")
     def _stiffness_given(self) -> Coupling:
-        if self.torsional_stiffness is None:
-            missing = [k for k in ("diameter", "length", "shear_modulus") if getattr(self, k) is None]
-            if missing:
-                raise DesignError(
-                    "coupling.torsional_stiffness",
-                    "missing required key (or give coupling.diameter, coupling.length and "
-                    "coupling.shear_modulus; missing: " + ", ".join(f"coupling.{k}" for k in missing)
-                    + ")",
-                )
+        _given_or_derivable(self, "torsional_stiffness", ("diameter", "length", "shear_modulus"))
         return self
 
 
@@ -138,14 +142,7 @@ class Table(_Section):
 
     @model_validator(mode="after")
     def _mass_given(self) -> Table:
-        if self.mass is None:
-            missing = [k for k in ("width", "length", "height", "density") if getattr(self, k) is None]
-            if missing:
-                raise DesignError(
-                    "table.mass",
-                    "missing required key (or give table.width, table.length, table.height and "
-                    "table.density; missing: " + ", ".join(f"table.{k}" for k in missing) + ")",
-                )
+        _given_or_derivable(self, "mass", ("width", "length", "height", "density"))
         return self
 
 

@@ -106,12 +106,6 @@ def build_controller(p: dict[str, np.ndarray]) -> Controller:
     )
 
 
-def _flat_take(arr: np.ndarray, shape: tuple[int, ...], index: tuple[np.ndarray, ...],
-               trailing: int = 0) -> np.ndarray:
-    full = np.broadcast_to(arr, shape + arr.shape[arr.ndim - trailing:])
-    return full[index]
-
-
 def evaluate_batch(batch: Batch) -> dict[str, np.ndarray]:
     """Every metric of ``batch`` as arrays of the batch shape."""
     p = batch.values

@@ -90,9 +90,9 @@ def _prbs(n_samples: int, clock: int, seed: int) -> np.ndarray:
     return np.repeat(seq, clock)[:n_samples]
 
 
-def _velocity_response(design: Design, u: np.ndarray, output: str) -> np.ndarray:
-    """Linear velocity response to ``u`` (zero initial state), exact ZOH."""
-    num, den = physical_model(design, output)
+def _table_velocity_response(design: Design, u: np.ndarray) -> np.ndarray:
+    """Linear table-velocity response to ``u`` (zero initial state), exact ZOH."""
+    num, den = physical_model(design, "table")
     t = design.controller.sampling_period
     sys = scipy.signal.cont2discrete((num, den), t, method="zoh")
     return scipy.signal.lfilter(np.ravel(sys[0]), sys[1], u)
@@ -109,7 +109,7 @@ class Excitation:
 
 
 def excitation(design: Design, duration: float | None = None, clock: int | None = None,
-               seed: int = 0, output: str = "table") -> Excitation:
+               seed: int = 0) -> Excitation:
     """The paper's pair of biased PRBS commands, sized from the design.
 
     * record length (each): 20 slow-pole time constants J_eq/B_eq (between 2 s and 30 s), so
@@ -141,7 +141,7 @@ def excitation(design: Design, duration: float | None = None, clock: int | None 
     bias = v_b / f["dc_gain"] + friction_v
     umax = 0.9 * design.amplifier.max_command
     p1, p2 = _prbs(n_rec, clk, seed), _prbs(n_rec, clk, seed + 1)
-    swing = max(np.abs(_velocity_response(design, p, "table")).max() for p in (p1, p2))
+    swing = max(np.abs(_table_velocity_response(design, p)).max() for p in (p1, p2))
     amp = min(umax - bias, 0.5 * v_b / swing)
     if amp <= 0.02 * bias or bias >= umax:
         raise DesignError("guides.stroke", f"a {rec:.3g} s record cannot fit the stroke of "
@@ -205,7 +205,6 @@ class FitResult:
     pem_simulation_fit_percent_: float
     residuals_: np.ndarray
     physical_: dict[str, float] = field(default_factory=dict)
-    warnings_: list[str] = field(default_factory=list)
 
     def response(self, theta: np.ndarray) -> np.ndarray:
         """The fitted continuous structure's ZOH response at theta = omega T."""
@@ -239,8 +238,6 @@ class FitResult:
         if self.output == "motor":
             out["numerator"] = num.tolist()
         out.update(self.physical_)
-        if self.warnings_:
-            out["warnings"] = self.warnings_
         return out
 
 
@@ -478,7 +475,6 @@ def fit(data: dict[str, np.ndarray], sampling_period: float, output: str = "tabl
         raise DesignError("--output", f"expected table or motor, got {output!r}")
     arrays = _check(data, sampling_period, where)
     closed = "reference" in arrays
-    warnings = []
     if design is not None:
         limit = design.amplifier.max_command
         if np.abs(arrays["command_v"]).max() >= limit * (1 - 1e-9):
@@ -505,7 +501,7 @@ def fit(data: dict[str, np.ndarray], sampling_period: float, output: str = "tabl
                      armax_a_=a, armax_b_=b, continuous_num_=num, continuous_den_=den,
                      continuous_cov_=cov, pem_a_=pa, pem_b_=pb, pem_c_=pc,
                      simulation_fit_percent_=sim_fit, pem_simulation_fit_percent_=pem_fit,
-                     residuals_=residuals, physical_=phys, warnings_=warnings)
+                     residuals_=residuals, physical_=phys)
 
 
 def experiment_closed_loop(design: Design, output: str = "table", snr_db: float = 30.0,
@@ -515,7 +511,7 @@ def experiment_closed_loop(design: Design, output: str = "table", snr_db: float 
     holds the command (``reference``), V_s and the velocity. Fit it with S_yr/S_ur."""
     from .simulate import simulate_axes
 
-    ex = excitation(design, duration=duration, seed=seed, output=output)
+    ex = excitation(design, duration=duration, seed=seed)
     t = design.controller.sampling_period
     v_b = ex.info["bias_velocity_m_s"]
     direction = np.where(ex.record == 2, -1.0, 1.0)
@@ -531,34 +527,6 @@ def experiment_closed_loop(design: Design, output: str = "table", snr_db: float 
     return {"time_s": np.arange(v.size) * t, "command_v": res.command[0],
             "velocity_m_s": _with_noise(v, ex.record, snr_db, seed), "record": ex.record,
             "reference": reference}
-
-
-def read_csv(path, columns: dict[str, str] | None = None) -> dict[str, np.ndarray]:
-    """Read a log CSV with a header row; ``columns`` renames (ours -> theirs)."""
-    from pathlib import Path
-
-    path = Path(path)
-    if not path.exists():
-        raise DesignError(str(path), "no such file")
-    try:
-        table = np.genfromtxt(path, delimiter=",", names=True, dtype=float, encoding="utf-8")
-    except ValueError as exc:
-        raise DesignError(str(path), f"cannot read it as CSV ({exc})") from None
-    if table.dtype.names is None or table.size == 0:
-        raise DesignError(str(path), "no data rows under the header")
-    data = {name: np.atleast_1d(table[name]) for name in table.dtype.names}
-    for ours, theirs in (columns or {}).items():
-        if theirs not in data:
-            raise DesignError(str(path), f"--columns names '{theirs}', which is not a column "
-                              f"(have: {', '.join(data)})")
-        data[ours] = data.pop(theirs)
-    return data
-
-
-def write_csv(path, columns: dict[str, np.ndarray]) -> None:
-    names = list(columns)
-    np.savetxt(path, np.column_stack([np.asarray(columns[n], dtype=float) for n in names]),
-               delimiter=",", header=",".join(names), comments="", fmt="%.12g")
 
 
 def bode_figure(result: FitResult, path, design: Design | None = None) -> None:

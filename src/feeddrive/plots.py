@@ -10,7 +10,7 @@ import numpy as np
 import xarray as xr
 
 from ._errors import DesignError
-from ._units import to_si
+from ._units import number_or_text, to_si
 from .design import Design, key_info
 
 __all__ = ["FIGURES", "open_result", "paper_figures", "surface"]
@@ -54,7 +54,7 @@ def select(ds: xr.Dataset, x: str, y: str, z: str, at: dict[str, str]) -> tuple[
         if key not in ds.dims:
             raise DesignError(key, "--at names a dimension that is not in the result")
         unit, _ = key_info(key)
-        value = to_si(_number(text), unit, key) if unit is not None else text
+        value = to_si(number_or_text(text), unit, key) if unit is not None else text
         coord = ds[key].values
         i = int(np.argmin(np.abs(coord - value))) if unit is not None else list(coord).index(value)
         ds = ds.isel({key: i})
@@ -66,13 +66,6 @@ def select(ds: xr.Dataset, x: str, y: str, z: str, at: dict[str, str]) -> tuple[
         ds = ds.isel({key: 0})
     data = ds[z].where(ds["stable"].astype(bool)).transpose(y, x)
     return data, ", ".join(notes)
-
-
-def _number(text: str):
-    try:
-        return float(text)
-    except ValueError:
-        return text
 
 
 def _axis_values(values: np.ndarray, scale: float):

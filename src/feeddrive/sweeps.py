@@ -33,7 +33,7 @@ import numpy as np
 
 from . import __version__
 from ._errors import DesignError
-from ._units import to_si
+from ._units import number_or_text, to_si
 from .batch import coerce_values, make_batch
 from .design import Design, key_info, parse_design
 from .evaluate import METRICS, evaluate_batch
@@ -55,7 +55,7 @@ def parse_spec(key: str, spec: str) -> np.ndarray:
             raise DesignError(key, f"expected START:STOP:NUM or START:STOP:NUM:log, got {spec!r}")
         if unit is None:
             raise DesignError(key, "a range needs a numeric key; give a comma list")
-        start, stop = to_si(_number(parts[0]), unit, key), to_si(_number(parts[1]), unit, key)
+        start, stop = to_si(number_or_text(parts[0]), unit, key), to_si(number_or_text(parts[1]), unit, key)
         try:
             num = int(parts[2])
         except ValueError:
@@ -72,15 +72,7 @@ def parse_spec(key: str, spec: str) -> np.ndarray:
     items = [s.strip() for s in text.split(",")]
     if any(not s for s in items):
         raise DesignError(key, f"empty item in the list {spec!r}")
-    return coerce_values(key, np.array([_number(s) for s in items], dtype=object))
-
-
-def _number(text: str) -> Any:
-    """A bare number as float, a quantity or a choice as the string itself."""
-    try:
-        return float(text)
-    except ValueError:
-        return text
+    return coerce_values(key, np.array([number_or_text(s) for s in items], dtype=object))
 
 
 def block_shape(shape: tuple[int, ...], chunk: int) -> tuple[int, ...]:
