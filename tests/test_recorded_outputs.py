@@ -1,0 +1,46 @@
+"""The CLI computes what it computed before the package was re-laid in layers.
+
+``tests/data/record_outputs.py`` ran these commands on the flat package and stored every number
+in ``recorded_outputs.json``; here they run again and every number must agree.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent / "data"))
+
+import record_outputs  # noqa: E402
+
+RECORDED = json.loads(record_outputs.RECORD.read_text())
+#: relative tolerance per run; the fits iterate to their own tolerances, so rounding differences
+#: in their inputs may move their last digits
+RTOL = {"identify_fit": 1e-6}
+
+
+def _compare(got, want, rtol: float, where: str) -> None:
+    if isinstance(want, dict):
+        assert sorted(got) == sorted(want), where
+        for k in want:
+            _compare(got[k], want[k], rtol, f"{where}.{k}")
+    elif isinstance(want, list):
+        assert len(got) == len(want), where
+        for i, (g, w) in enumerate(zip(got, want, strict=True)):
+            _compare(g, w, rtol, f"{where}[{i}]")
+    elif isinstance(want, float) and not isinstance(got, bool):
+        if math.isnan(want):
+            assert isinstance(got, float) and math.isnan(got), where
+        else:
+            assert got == pytest.approx(want, rel=rtol, abs=1e-300), where
+    else:
+        assert got == want, where
+
+
+@pytest.mark.parametrize("name", list(record_outputs.RUNS))
+def test_outputs_equal_the_recorded_ones(name):
+    _compare(record_outputs.run(name), RECORDED[name], RTOL.get(name, 1e-9), name)
