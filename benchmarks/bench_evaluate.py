@@ -18,10 +18,9 @@ import control as ct
 import numpy as np
 
 import feeddrive as fd
-from feeddrive.batch import make_batch
 from feeddrive.design import with_values
-from feeddrive.evaluate import build_plant
-from feeddrive.plant import C_MOTOR, C_TABLE, continuous_state_space
+from feeddrive.model import two_mass_of
+from feeddrive.model.plant import C_MOTOR, C_TABLE
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "src/feeddrive/examples/xy_table_lower_axis.toml"
 
@@ -39,12 +38,7 @@ def random_variations(n: int, seed: int = 0) -> dict[str, np.ndarray]:
 
 def python_control_design(design: fd.Design) -> tuple[float, float, float, float]:
     """One design the python-control way: returns (gm, pm, pole radius, contour error)."""
-    b = make_batch(design)
-    mech, _ = build_plant(b.values, b.reference_diameter)
-    a, bb = continuous_state_space(
-        mech["motor_side_inertia"], mech["table_mass"], mech["lead_ratio"], mech["efficiency"],
-        mech["equivalent_stiffness"], mech["motor_damping"], mech["table_damping"],
-        mech["structural_damping"], mech["torque_per_volt"])
+    a, bb = two_mass_of(design).state_space()
     c = design.controller
     t = c.sampling_period
     c_pos = C_MOTOR if c.position_feedback == "motor" else C_TABLE

@@ -21,7 +21,7 @@ import numpy as np
 
 import feeddrive as fd
 from feeddrive.design import with_values
-from feeddrive.identify import _zoh_response, excitation, experiment, fit, physical_model
+from feeddrive.identify import excitation, experiment, fit, physical_model, zoh_response
 
 ROOT = Path(__file__).resolve().parents[1] / "src/feeddrive/examples"
 
@@ -51,7 +51,7 @@ def main() -> None:
     wn = abs(poles[np.argmax(np.abs(poles.imag))])
     omega = np.linspace(0.9 * wn, 1.1 * wn, 4001)
     theta = omega * t
-    true = _zoh_response(num, den, t, theta)
+    true = zoh_response(num, den, t, theta)
 
     t0 = time.perf_counter()
     ours = fit(data, t)

@@ -22,10 +22,9 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 import feeddrive as fd
-from feeddrive.batch import make_batch
-from feeddrive.circle import circle_command, circular_tests
 from feeddrive.design import with_values
-from feeddrive.evaluate import build_plant
+from feeddrive.model import two_mass_of
+from feeddrive.timedomain import circle_command, circular_tests
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "src/feeddrive/examples/xy_table_lower_axis.toml"
 FRICTION = {"friction.table_coulomb": 30.0, "friction.motor_coulomb": 0.02}
@@ -34,12 +33,11 @@ REVOLUTIONS = 1.2  # about 4 s at 3000 mm/min on R = 25 mm with the acceleration
 
 def naive_axis(design: fd.Design, command: np.ndarray) -> np.ndarray:
     """The same sampled loop, the plant integrated by solve_ivp between samples."""
-    b = make_batch(design)
-    m, _ = build_plant(b.values, b.reference_diameter)
-    j, mass, r, eta = (float(m[k]) for k in ("motor_side_inertia", "table_mass", "lead_ratio",
-                                             "efficiency"))
-    k_eq, b_m, b_t, k_t = (float(m[k]) for k in ("equivalent_stiffness", "motor_damping",
-                                                 "table_damping", "torque_per_volt"))
+    m = two_mass_of(design)
+    j, mass, r, eta = (float(getattr(m, k)) for k in ("motor_side_inertia", "table_mass",
+                                                      "lead_ratio", "efficiency"))
+    k_eq, b_m, b_t, k_t = (float(getattr(m, k)) for k in ("equivalent_stiffness", "motor_damping",
+                                                          "table_damping", "torque_per_volt"))
     c = design.controller
     f_c, t_c = design.friction.table_coulomb, design.friction.motor_coulomb
     t = c.sampling_period

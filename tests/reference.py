@@ -12,9 +12,8 @@ import control as ct
 import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 
-from feeddrive.batch import make_batch
-from feeddrive.evaluate import build_plant
-from feeddrive.plant import C_MOTOR, C_TABLE, continuous_state_space
+from feeddrive.model.mechanics import two_mass_of
+from feeddrive.model.plant import C_MOTOR, C_TABLE
 
 DENSE = np.unique(np.concatenate([np.geomspace(1e-6, np.pi, 150_000),
                                   np.pi - np.geomspace(1e-9, 1.0, 2000)]))
@@ -24,12 +23,7 @@ class Reference:
     """One design's loop, assembled independently from the design's physical parameters."""
 
     def __init__(self, design):
-        b = make_batch(design)
-        mech, _ = build_plant(b.values, b.reference_diameter)
-        a, bb = continuous_state_space(
-            mech["motor_side_inertia"], mech["table_mass"], mech["lead_ratio"],
-            mech["efficiency"], mech["equivalent_stiffness"], mech["motor_damping"],
-            mech["table_damping"], mech["structural_damping"], mech["torque_per_volt"])
+        a, bb = two_mass_of(design).state_space()
         c = design.controller
         self.c = c
         self.t = c.sampling_period
@@ -131,8 +125,6 @@ class Reference:
     # --- the closed loop G_c as a python-control system, for time responses ------------------
     def closed_loop_system(self):
         """Command -> table position, assembled from python-control blocks."""
-        from feeddrive.plant import C_TABLE
-
         c, t = self.c, self.t
         sensors = ct.ss(self.discrete.A, self.discrete.B, np.vstack([self.c_pos, self.c_vel]),
                         np.zeros((2, 1)), t)

@@ -12,14 +12,14 @@ import pytest
 import feeddrive as fd
 from feeddrive.design import with_values
 from feeddrive.identify import (
-    _zoh_response,
     excitation,
     experiment,
     experiment_closed_loop,
     fit,
     physical_model,
-    plant_facts,
+    zoh_response,
 )
+from feeddrive.model import two_mass_of
 
 from conftest import EXAMPLES
 
@@ -45,18 +45,18 @@ def case(request):
 def check_accuracy(design, result, band=True):
     num, den, wn, zeta = truth(design)
     s = result.summary()
-    f = plant_facts(design)
+    f = two_mass_of(design)
     assert s["natural_frequency_rad_s"] == pytest.approx(wn, rel=0.01)
     assert 0.5 * zeta < s["damping_ratio"] < 2 * zeta
-    assert s["rigid_body_gain"] == pytest.approx(f["rigid_gain"], rel=0.02)
-    assert s["dc_gain"] == pytest.approx(f["dc_gain"], rel=0.05)
-    assert s["equivalent_stiffness_n_per_m"] == pytest.approx(f["Keq"], rel=0.05)
+    assert s["rigid_body_gain"] == pytest.approx(f.rigid_body_gain, rel=0.02)
+    assert s["dc_gain"] == pytest.approx(f.dc_gain, rel=0.05)
+    assert s["equivalent_stiffness_n_per_m"] == pytest.approx(f.equivalent_stiffness, rel=0.05)
     if band:
         t = design.controller.sampling_period
         hz = np.geomspace(5.0, 0.25 / t, 600)  # 5 Hz to half the Nyquist frequency
         away = np.abs(hz / (wn / (2 * np.pi)) - 1) > 0.03
         theta = 2 * np.pi * hz[away] * t
-        db = 20 * np.log10(np.abs(result.response(theta) / _zoh_response(num, den, t, theta)))
+        db = 20 * np.log10(np.abs(result.response(theta) / zoh_response(num, den, t, theta)))
         assert np.abs(db).max() < 0.5
 
 
@@ -121,30 +121,30 @@ def _bad(data, **changes):
 def test_bad_data_is_named(small_data):
     design, data = small_data
     t = design.controller.sampling_period
-    with pytest.raises(fd.DesignError, match="missing column 'velocity_m_s'"):
+    with pytest.raises(fd.DataError, match="missing column 'velocity_m_s'"):
         fit(_bad(data, velocity_m_s=None), t)
     v = data["velocity_m_s"].copy()
     v[10] = np.nan
-    with pytest.raises(fd.DesignError, match="NaN .* rows 12"):
+    with pytest.raises(fd.DataError, match="NaN .* rows 12"):
         fit(_bad(data, velocity_m_s=v), t)
     time = data["time_s"].copy()
     time[5], time[6] = time[6], time[5]
-    with pytest.raises(fd.DesignError, match="not increasing"):
+    with pytest.raises(fd.DataError, match="not increasing"):
         fit(_bad(data, time_s=time), t)
-    with pytest.raises(fd.DesignError, match="uniformly sampled"):
+    with pytest.raises(fd.DataError, match="uniformly sampled"):
         fit(data, 2 * t)
     rec = data["record"].copy()
     first = np.nonzero(rec == 1)[0][0]
     rec[rec > 0] = 0
     rec[first:first + 50] = 1
-    with pytest.raises(fd.DesignError, match="too short"):
+    with pytest.raises(fd.DataError, match="too short"):
         fit(_bad(data, record=rec), t)
     rev = data["velocity_m_s"].copy()
     rev[data["record"] == 1] -= rev[data["record"] == 1].mean()  # zero-mean: it reverses
-    with pytest.raises(fd.DesignError, match="reverses"):
+    with pytest.raises(fd.DataError, match="reverses"):
         fit(_bad(data, velocity_m_s=rev), t)
     low = with_values(design, {"amplifier.max_command": 0.1})
-    with pytest.raises(fd.DesignError, match="saturates"):
+    with pytest.raises(fd.DataError, match="saturates"):
         fit(data, t, design=low)
 
 

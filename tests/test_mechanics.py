@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import feeddrive as fd
-from feeddrive import mechanics as mech
+from feeddrive.model import mechanics as mech
 
 u = pint.UnitRegistry()
 

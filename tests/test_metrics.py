@@ -9,10 +9,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import feeddrive as fd
-from feeddrive.batch import make_batch
-from feeddrive.design import with_values
-from feeddrive.evaluate import build_controller, build_plant
-from feeddrive.loop import loop_responses
+from feeddrive.design import make_batch, with_values
+from feeddrive.model import build_plant, controller_from_values, loop_responses
 
 from conftest import random_design
 from reference import Reference
@@ -125,7 +123,7 @@ def test_pi_integrator_gives_unit_dc_gain(upper_axis, values):
     design = with_values(upper_axis, {**values, "controller.integrator": "pi"})
     b = make_batch(design)
     _, plant = build_plant(b.values, b.reference_diameter)
-    ctrl = build_controller(b.values)
+    ctrl = controller_from_values(b.values)
     theta = np.array([[1e-12, 1e-10]])
     gc = loop_responses(plant.broadcast_to((1,)), ctrl.broadcast_to((1,)), theta,
                         which=("Gc",))["Gc"][0]

@@ -8,16 +8,14 @@ import numpy as np
 import pytest
 
 import feeddrive as fd
-import feeddrive.plant as plant_mod
-from feeddrive.batch import make_batch
-from feeddrive.evaluate import build_plant
-from feeddrive.plant import (
+import feeddrive.model.plant as plant_mod
+from feeddrive.design import make_batch, with_values
+from feeddrive.model.plant import (
     C_MOTOR,
     C_TABLE,
     C_VELOCITY,
-    continuous_state_space,
+    build_plant,
     direct_response,
-    eq7_coefficients,
     plant_response,
 )
 
@@ -27,41 +25,37 @@ from conftest import random_design
 def _mech(design):
     b = make_batch(design)
     mech, plant = build_plant(b.values, b.reference_diameter)
-    args = (mech["motor_side_inertia"], mech["table_mass"], mech["lead_ratio"],
-            mech["efficiency"], mech["equivalent_stiffness"], mech["motor_damping"],
-            mech["table_damping"], mech["structural_damping"], mech["torque_per_volt"])
-    return args, plant
+    return mech.two_mass, plant
 
 
 @pytest.mark.parametrize("seed", range(6))
 def test_eq7_equals_the_state_space_transfer_function(lower_axis, seed):
     rng = np.random.default_rng(seed)
     design = random_design(lower_axis, rng)
-    args, _ = _mech(design)
-    a, b = continuous_state_space(*args)
+    two, _ = _mech(design)
+    a, b = two.state_space()
     tf = ct.ss2tf(ct.ss(a, b[:, None], C_VELOCITY[None], 0.0))
     num, den = np.asarray(tf.num[0][0], float), np.asarray(tf.den[0][0], float)
     num, den = num / den[0], den / den[0]
-    a1, a2, a3, b1 = eq7_coefficients(*args[:7], c=args[7], k_t=args[8])
+    a1, a2, a3, b1 = two.eq7_coefficients()
     # v_t/V_s = b1 (1 + (c/K) s) / (s^3 + a1 s^2 + a2 s + a3); the position state adds s = 0
     assert den[1:4] == pytest.approx([a1, a2, a3], rel=1e-9)
     assert abs(den[4]) < 1e-9 * a3
-    c, k = args[7], args[4]
+    c, k = two.structural_damping, two.equivalent_stiffness
     # the position state is unobservable from v_t: numerator and denominator share s = 0
     assert abs(num[-1]) < 1e-9 * b1
     assert num[-3:-1] == pytest.approx([b1 * c / k, b1], rel=1e-8, abs=1e-12 * b1)
 
 
 def test_json_plant_coefficients_are_the_c0_form(lower_axis):
-    design = fd.design.with_values(lower_axis, {"structure.damping": 500.0})
+    design = with_values(lower_axis, {"structure.damping": 500.0})
     ds = fd.evaluate(design)
-    args, _ = _mech(design)
-    a1, a2, a3, b1 = eq7_coefficients(*args[:7], c=0.0, k_t=args[8])
+    two, _ = _mech(design)
+    a1, a2, a3, b1 = two.eq7_coefficients(damper=False)
     assert ds.plant_a1.item() == pytest.approx(a1) and ds.plant_b1.item() == pytest.approx(b1)
     # undamped mode: the imaginary part of the continuous poles when B = B_t = c = 0
-    undamped = list(args)
-    undamped[5] = undamped[6] = undamped[7] = 0.0
-    a, _ = continuous_state_space(*undamped)
+    undamped = two.with_values(motor_damping=0.0, table_damping=0.0, structural_damping=0.0)
+    a, _ = undamped.state_space()
     assert np.abs(np.linalg.eigvals(a).imag).max() == pytest.approx(
         ds.natural_frequency_rad_s.item(), rel=1e-9)
 
@@ -70,8 +64,8 @@ def test_json_plant_coefficients_are_the_c0_form(lower_axis):
 def test_zoh_matches_control_sample_system(lower_axis, seed):
     rng = np.random.default_rng(100 + seed)
     design = random_design(lower_axis, rng)
-    args, plant = _mech(design)
-    a, b = continuous_state_space(*args)
+    two, plant = _mech(design)
+    a, b = two.state_space()
     t = design.controller.sampling_period
     sd = ct.sample_system(ct.ss(a, b[:, None], np.vstack([C_TABLE, C_MOTOR]), 0), t, "zoh")
     assert np.abs(plant.ad - sd.A).max() < 1e-9 * np.abs(sd.A).max()

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 import feeddrive as fd
-from feeddrive.circle import circular_tests, step_test
 from feeddrive.design import with_values
-from feeddrive.simulate import simulate_axes
+from feeddrive.io import circle_summary
+from feeddrive.timedomain import circular_tests, simulate_axes, step_response
 
 from conftest import EXAMPLES, random_design
 from reference import Reference
@@ -35,7 +35,7 @@ def test_linear_simulation_equals_python_control(upper_axis, seed):
     sim = simulate_axes([design], command)
     ref = ct.forced_response(Reference(design).closed_loop_system(), T=k * t, U=command)
     y = np.asarray(ref.outputs).ravel()
-    assert np.max(np.abs(sim.position[0] - y)) <= 1e-9 * np.max(np.abs(y))
+    assert np.max(np.abs(sim.position.values[0] - y)) <= 1e-9 * np.max(np.abs(y))
 
 
 @pytest.mark.parametrize("name", ["lower_axis", "upper_axis"])
@@ -43,20 +43,21 @@ def test_steady_radius_error_equals_eq17(request, name):
     design = request.getfixturevalue(name)
     for kp in (100.0, 250.0):
         d = with_values(design, {"controller.kp": kp})
-        run = circular_tests([(d, d)], revolutions=1.0)[0]
+        summary = circle_summary(circular_tests([(d, d)], revolutions=1.0))
         predicted = fd.evaluate(d).radius_error_m.item()
-        got = run.summary["mean_radius_error_m"]
+        got = summary["mean_radius_error_m"]
         assert abs(got - predicted) <= max(0.01 * abs(predicted), 1e-9)
-        assert run.summary["circular_deviation_m"] < 1e-9  # a round circle
+        assert summary["circular_deviation_m"] < 1e-9  # a round circle
 
 
 def _friction_deviation(design, kv):
     d = with_values(design, {**FRICTION, "controller.kv": kv})
-    run = circular_tests([(d, d)], revolutions=1.0, direction="ccw")[0]
-    lin = circular_tests([(d, d)], revolutions=1.0, friction=False)[0]
-    tr, sel = run.traces["ccw"], run.steady["ccw"]
-    delta = tr["radial_error_m"][sel] - lin.traces["ccw"]["radial_error_m"][sel]
-    angle = np.degrees(np.mod(tr["angle_rad"][sel], 2 * np.pi))
+    run = circular_tests([(d, d)], revolutions=1.0, direction="ccw")
+    lin = circular_tests([(d, d)], revolutions=1.0, friction=False)
+    sel = run.steady.values[0]
+    delta = (run.radial_error_m.sel(direction="ccw").values[0][sel]
+             - lin.radial_error_m.sel(direction="ccw").values[0][sel])
+    angle = np.degrees(np.mod(run.angle_rad.sel(direction="ccw").values[sel], 2 * np.pi))
     return angle, delta
 
 
@@ -78,7 +79,8 @@ def test_substeps_converge(lower_axis):
     t = d.controller.sampling_period
     k = np.arange(1500)
     command = 0.005 * np.sin(2 * np.pi * 2 * k * t)
-    runs = {m: simulate_axes([d], command, substeps=m).position[0] for m in (2, 8, 32, 128)}
+    runs = {m: simulate_axes([d], command, substeps=m).position.values[0]
+            for m in (2, 8, 32, 128)}
     err = {m: np.max(np.abs(runs[m] - runs[128])) for m in (2, 8, 32)}
     assert err[2] > err[8] > err[32]
     scale = np.max(np.abs(runs[128] - command))  # the following error
@@ -88,9 +90,10 @@ def test_substeps_converge(lower_axis):
 def test_unstable_design_stops_and_says_so(lower_axis):
     d = with_values(lower_axis, {"controller.position_feedback": "table",
                                  "controller.velocity_feedback": "table"})
-    run = circular_tests([(d, d)], revolutions=1.0)[0]
-    assert run.summary["stable"] is False and "bound" in run.summary["message"]
-    x = run.traces["ccw"]["x_m"]
+    run = circular_tests([(d, d)], revolutions=1.0)
+    summary = circle_summary(run)
+    assert summary["stable"] is False and "bound" in summary["message"]
+    x = run.x_m.sel(direction="ccw").values[0]
     finite = x[np.isfinite(x)]
     assert finite.size < x.size  # stopped early
     assert np.abs(finite).max() < 1.0  # no overflow before the stop
@@ -98,16 +101,16 @@ def test_unstable_design_stops_and_says_so(lower_axis):
 
 def test_saturation_quantisation_backlash(lower_axis):
     d = with_values(lower_axis, {"amplifier.saturate": True, "amplifier.max_command": 0.3})
-    traces, summary = step_test(d, step=0.01, duration=0.2, friction=False)
-    assert np.abs(traces["step"]["command_v"]).max() <= 0.3 + 1e-12
-    free, _ = step_test(lower_axis, step=0.01, duration=0.2, friction=False)
-    assert np.abs(free["step"]["command_v"]).max() > 0.3
+    limited = step_response(d, step=0.01, duration=0.2, friction=False)
+    assert np.abs(limited.command_v.sel(test="step").values).max() <= 0.3 + 1e-12
+    free = step_response(lower_axis, step=0.01, duration=0.2, friction=False)
+    assert np.abs(free.command_v.sel(test="step").values).max() > 0.3
 
     counts = 2**12
     dq = with_values(lower_axis, {"sensors.motor_counts_per_rev": counts})
     res = simulate_axes([dq], np.full(4000, 1.234567e-3))
     step = 2 * np.pi * 0.01 / (2 * np.pi) / counts  # one count at the motor side [m]
-    final = res.motor_position[0, -500:]
+    final = res.motor_position.values[0, -500:]
     assert np.abs(final - 1.234567e-3).max() <= 1.5 * step  # the loop holds within a count
 
     b = 20e-6
@@ -115,24 +118,24 @@ def test_saturation_quantisation_backlash(lower_axis):
     v = lower_axis.operation.feed
     t = lower_axis.controller.sampling_period
     res = simulate_axes([db], v * np.arange(3000) * t)
-    gap = res.motor_position[0, -200:] - res.position[0, -200:]
+    gap = res.motor_position.values[0, -200:] - res.position.values[0, -200:]
     spring = lower_axis.table.damping * v / fd.evaluate(lower_axis).equivalent_stiffness_n_per_m.item()
     assert np.median(gap) == pytest.approx(b / 2 + spring, rel=0.05)
 
 
 def test_hysteresis_needs_friction(lower_axis):
     d = with_values(lower_axis, FRICTION)
-    with_f = circular_tests([(d, d)], direction="both")[0].summary
-    without = circular_tests([(d, d)], direction="both", friction=False)[0].summary
+    with_f = circle_summary(circular_tests([(d, d)], direction="both"))
+    without = circle_summary(circular_tests([(d, d)], direction="both", friction=False))
     assert with_f["hysteresis_m"] > 1e-6 and without["hysteresis_m"] < 1e-10
 
 
 def test_noise_is_deterministic(lower_axis):
     d = with_values(lower_axis, {"sensors.noise_std": 1e-7})
     cmd = np.full(500, 1e-3)
-    a = simulate_axes([d], cmd, seed=4).position
-    b = simulate_axes([d], cmd, seed=4).position
-    c = simulate_axes([d], cmd, seed=5).position
+    a = simulate_axes([d], cmd, seed=4).position.values
+    b = simulate_axes([d], cmd, seed=4).position.values
+    c = simulate_axes([d], cmd, seed=5).position.values
     assert np.array_equal(a, b) and not np.array_equal(a, c)
 
 
@@ -171,9 +174,10 @@ def test_batched_summaries_do_not_mix(lower_axis):
     unstable = with_values(d, {"controller.position_feedback": "table",
                                "controller.velocity_feedback": "table"})
     other = with_values(d, {"controller.kp": 200.0})
-    alone = circular_tests([(d, d)], direction="both")[0].summary
-    runs = circular_tests([(unstable, unstable), (d, d), (other, other)], direction="both")
-    assert runs[0].summary["stable"] is False and runs[0].summary["hysteresis_m"] is None
+    alone = circle_summary(circular_tests([(d, d)], direction="both"))
+    ds = circular_tests([(unstable, unstable), (d, d), (other, other)], direction="both")
+    runs = [circle_summary(ds, i) for i in range(3)]
+    assert runs[0]["stable"] is False and runs[0]["hysteresis_m"] is None
     for key in ("hysteresis_m", "circular_deviation_m", "mean_radius_error_m"):
-        assert runs[1].summary[key] == pytest.approx(alone[key], rel=1e-9), key
-    assert runs[2].summary["mean_radius_error_m"] != pytest.approx(alone["mean_radius_error_m"])
+        assert runs[1][key] == pytest.approx(alone[key], rel=1e-9), key
+    assert runs[2]["mean_radius_error_m"] != pytest.approx(alone["mean_radius_error_m"])

@@ -157,7 +157,7 @@ def test_plot_surface_and_heatmap(tmp_path, lower_axis):
 
 
 def test_unstable_designs_are_masked(lower_axis):
-    from feeddrive.plots import select
+    from feeddrive.plot import select
 
     ds = fd.sweep(with_values(lower_axis, {"controller.position_feedback": "table",
                                            "controller.velocity_feedback": "table"}),

@@ -1,33 +1,38 @@
 """feeddrive: integrated design of ball-screw feed drives with discrete controllers.
 
-The public face: load a design file, evaluate it (or paired variations of it), sweep a grid.
+The public face: load a design file, evaluate it (or paired variations of it, or a list of
+designs), evaluate a grid in memory or stream a large one to a store. The layers behind it are
+``design -> model -> analysis -> {sweeps, timedomain, identify} -> {io, plot, paper} -> cli``
+(docs/model.md, the README's layout).
 
 >>> import feeddrive as fd
 >>> design = fd.load_design("examples/xy_table_lower_axis.toml")   # doctest: +SKIP
 >>> fd.evaluate(design)                                              # doctest: +SKIP
 """
 
-from importlib.metadata import PackageNotFoundError, version
-
-try:
-    __version__ = version("feeddrive")
-except PackageNotFoundError:  # running from a source tree
-    __version__ = "0.0.0"
-
-from ._errors import DesignError  # noqa: E402
-from .design import Design, design_keys, load_design  # noqa: E402
-from .evaluate import METRICS, evaluate, evaluate_designs, sweep  # noqa: E402
-from .sweeps import run_sweep  # noqa: E402
+from ._version import __version__
+from .analysis.catalog import METRICS
+from .analysis.evaluation import evaluate, evaluate_designs
+from .analysis.evaluation import evaluate_grid as sweep
+from .design.files import load_design
+from .design.schema import Design, design_keys
+from .errors import DataError, DesignError, FeeddriveError, StoreError
+from .sweeps.run import run_sweep
+from .sweeps.stores import open_sweep
 
 __all__ = [
     "METRICS",
+    "DataError",
     "Design",
     "DesignError",
+    "FeeddriveError",
+    "StoreError",
     "__version__",
     "design_keys",
     "evaluate",
     "evaluate_designs",
     "load_design",
+    "open_sweep",
     "run_sweep",
     "sweep",
 ]

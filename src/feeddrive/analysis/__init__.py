@@ -1,0 +1,22 @@
+"""The analysis layer: every design requirement of a batch, as a labelled Dataset.
+
+Root finding (:mod:`.roots`), the per-design frequency grid (:mod:`.grid`), the closed-loop
+metrics (:mod:`.metrics`, Eqs. 12-18, 28), the metric catalogue (:mod:`.catalog`) and the batch
+evaluation (:mod:`.evaluation`). See docs/model.md.
+"""
+
+from .catalog import CATALOG, METRICS, NAN_ON_UNSTABLE, Metric
+from .evaluation import evaluate, evaluate_batch, evaluate_designs, evaluate_grid
+from .responses import frequency_responses
+
+__all__ = [
+    "CATALOG",
+    "METRICS",
+    "NAN_ON_UNSTABLE",
+    "Metric",
+    "evaluate",
+    "evaluate_batch",
+    "evaluate_designs",
+    "evaluate_grid",
+    "frequency_responses",
+]

@@ -1,0 +1,65 @@
+"""The metric catalogue: every output variable of an evaluation, in one table.
+
+Each :class:`Metric` has its JSON key, SI units, a long name citing its equation, and whether it
+has meaning only for a stable closed loop (then it is NaN for an unstable design). The Dataset
+attributes, the JSON output, the report, the sweep stores and the NaN-on-unstable rule all read
+this table (docs/cli.md lists the keys).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+__all__ = ["CATALOG", "METRICS", "NAN_ON_UNSTABLE", "Metric"]
+
+
+class Metric(NamedTuple):
+    """One output variable: its key, units, long name, and whether it needs a stable loop."""
+
+    name: str
+    units: str
+    long_name: str
+    needs_stable: bool
+
+
+CATALOG: tuple[Metric, ...] = (
+    Metric("stable", "1", "closed loop stable (Eq. 12)", False),
+    Metric("pole_radius", "1", "largest closed-loop pole modulus (Eq. 12)", False),
+    Metric("loop_gain_margin_db", "dB", "gain margin of L at the plant input", True),
+    Metric("loop_phase_margin_deg", "deg", "phase margin of L at the plant input", True),
+    Metric("loop_gain_crossover_rad_s", "rad/s", "gain crossover of L (worst phase margin)", True),
+    Metric("loop_phase_crossover_rad_s", "rad/s", "phase crossover of L (worst gain margin)", True),
+    Metric("loop_reduction_margin_db", "dB", "gain reduction margin of L (conditionally stable)", True),
+    Metric("modulus_margin", "1", "modulus margin min |1 + L|", True),
+    Metric("gain_margin_db", "dB", "gain margin A_m of G_o (Eq. 13a)", True),
+    Metric("phase_margin_deg", "deg", "phase margin phi_m of G_o (Eq. 13b)", True),
+    Metric("gain_crossover_rad_s", "rad/s", "gain crossover of G_o", True),
+    Metric("phase_crossover_rad_s", "rad/s", "phase crossover of G_o", True),
+    Metric("bandwidth_rad_s", "rad/s", "bandwidth omega_B (Eq. 16)", True),
+    Metric("bandwidth_w_rad_s", "rad/s", "w-plane bandwidth omega_wB (Eq. 15)", True),
+    Metric("contour_error_ratio", "1", "circular contour error ratio E_r (Eq. 17)", True),
+    Metric("radius_error_m", "m", "radius error R_o - R_i (Eq. 18)", True),
+    Metric("max_command_v", "V", "largest torque reference on the circle (Eq. 28a)", True),
+    Metric("peak_command_gain_v_per_m", "V/m", "peak of |G_sat| over frequency (Eq. 28b)", True),
+    Metric("required_torque_nm", "N*m", "torque for the maximum acceleration (Eq. 29)", False),
+    Metric("critical_speed_m_s", "m/s", "critical speed of the screw (Eq. 21)", False),
+    Metric("buckling_load_n", "N", "buckling load of the screw (Eq. 22)", False),
+    Metric("abbe_offset_m", "m", "Abbe offset D_a (Eq. 19)", False),
+    Metric("abbe_error_m", "m", "Abbe error D_a alpha_a (Eq. 19)", False),
+    Metric("deformation_m", "m", "table deformation on the guides (Eq. 27)", False),
+    Metric("torsional_stiffness_nm_per_rad", "N*m/rad", "torsional stiffness K_theta (Eq. 3)", False),
+    Metric("axial_stiffness_n_per_m", "N/m", "axial stiffness K_l (Eq. 5)", False),
+    Metric("equivalent_stiffness_n_per_m", "N/m", "equivalent stiffness K_eq (Eq. 6)", False),
+    Metric("motor_side_inertia_kg_m2", "kg*m^2", "motor-side inertia J_1", False),
+    Metric("plant_a1", "1/s", "G_m denominator a1 (Eq. 7, c = 0)", False),
+    Metric("plant_a2", "1/s^2", "G_m denominator a2 (Eq. 7, c = 0)", False),
+    Metric("plant_a3", "1/s^3", "G_m denominator a3 (Eq. 7, c = 0)", False),
+    Metric("plant_b1", "m/(V*s^4)", "G_m numerator b1 (Eq. 7, c = 0)", False),
+    Metric("natural_frequency_rad_s", "rad/s", "undamped two-mass natural frequency", False),
+)
+
+#: key -> (units, long_name), the public form (``fd.METRICS``)
+METRICS: dict[str, tuple[str, str]] = {m.name: (m.units, m.long_name) for m in CATALOG}
+
+#: the metrics that are NaN for an unstable closed loop (frequency-domain ones)
+NAN_ON_UNSTABLE: tuple[str, ...] = tuple(m.name for m in CATALOG if m.needs_stable)

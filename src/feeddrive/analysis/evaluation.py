@@ -1,0 +1,179 @@
+"""The batch path: a design plus variations -> every requirement, as a labelled xarray.Dataset.
+
+Flow (docs/model.md): batch -> mechanics (Eqs. 3-6, 19-27, 29) -> plant (Eq. 7, ZOH Eq. 9) ->
+loop (Eqs. 8, 10, 11, 28) -> metrics (Eqs. 12-18, 28). The mechanical stage and the plant are
+computed on the broadcast shape of the keys they depend on, so a sweep over controller gains
+discretises the plant once. The closed-loop stage runs over the full batch in chunks of
+``CHUNK`` designs (bounded memory, cache-friendly arrays); no Python loop runs over designs.
+"""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from .._version import __version__
+from ..design.batch import Batch, designs_batch, make_batch
+from ..design.schema import Design, key_info
+from ..model.controller import DiscreteController, controller_from_values
+from ..model.mechanics import Mechanics
+from ..model.plant import DiscretePlant, build_plant
+from .catalog import METRICS
+from .metrics import closed_loop_metrics
+
+__all__ = ["evaluate", "evaluate_batch", "evaluate_designs", "evaluate_grid",
+           "mechanical_metrics", "to_dataset"]
+
+CHUNK = 1024
+WORKERS = max(1, min(4, os.cpu_count() or 1))
+
+#: metric key -> attribute of :class:`~feeddrive.model.mechanics.Mechanics` (or of its two_mass)
+_MECHANICAL = {
+    "required_torque_nm": "required_torque",
+    "critical_speed_m_s": "critical_speed",
+    "buckling_load_n": "buckling_load",
+    "abbe_offset_m": "abbe_offset",
+    "abbe_error_m": "abbe_error",
+    "deformation_m": "deformation",
+    "torsional_stiffness_nm_per_rad": "torsional_stiffness",
+    "axial_stiffness_n_per_m": "axial_stiffness",
+}
+_TWO_MASS = {
+    "equivalent_stiffness_n_per_m": "equivalent_stiffness",
+    "motor_side_inertia_kg_m2": "motor_side_inertia",
+    "natural_frequency_rad_s": "natural_frequency",
+}
+
+
+def mechanical_metrics(mech: Mechanics, shape: tuple[int, ...]) -> dict[str, np.ndarray]:
+    """The metrics that follow from the mechanics alone (Eqs. 3-7, 19-22, 27, 29)."""
+    two = mech.two_mass
+    out = {k: getattr(mech, v) for k, v in _MECHANICAL.items()}
+    out.update({k: getattr(two, v) for k, v in _TWO_MASS.items()})
+    a1, a2, a3, b1 = two.eq7_coefficients(damper=False)
+    out.update(plant_a1=a1, plant_a2=a2, plant_a3=a3, plant_b1=b1)
+    return {k: np.broadcast_to(v, shape).copy() for k, v in out.items()}
+
+
+def evaluate_batch(batch: Batch) -> dict[str, np.ndarray]:
+    """Every metric of ``batch`` as arrays of the batch shape."""
+    p = batch.values
+    shape = batch.shape
+    mech, plant = build_plant(p, batch.reference_diameter)
+    out = mechanical_metrics(mech, shape)
+    out.update(_closed_loop(plant, controller_from_values(p), p, shape, batch.size))
+    return out
+
+
+def _closed_loop(plant: DiscretePlant, ctrl: DiscreteController, p: dict[str, np.ndarray],
+                 shape: tuple[int, ...], size: int) -> dict[str, np.ndarray]:
+    """The closed-loop metrics of the whole batch, in chunks of ``CHUNK`` designs on threads."""
+    work = shape or (1,)  # a single design is a batch of one
+    radius = np.broadcast_to(p["operation.circle_radius"], work)
+    feed = np.broadcast_to(p["operation.feed"], work)
+    plant_full = plant.broadcast_to(work)
+    ctrl_full = ctrl.broadcast_to(work)
+
+    def run(start: int):
+        flat = np.arange(start, min(start + CHUNK, size))
+        index = np.unravel_index(flat, work)
+        return flat, closed_loop_metrics(plant_full.take(index), ctrl_full.take(index),
+                                         radius[index], feed[index])
+
+    closed: dict[str, np.ndarray] = {}
+    starts = range(0, size, CHUNK)
+    # numpy releases the GIL inside its kernels: chunks on two threads use both cores
+    with ThreadPoolExecutor(max_workers=min(WORKERS, len(starts))) as pool:
+        for flat, chunk in pool.map(run, starts):
+            for k, v in chunk.items():
+                closed.setdefault(k, np.empty(size, dtype=v.dtype))[flat] = v
+    return {k: v.reshape(shape) for k, v in closed.items()}
+
+
+def to_dataset(batch: Batch, results: dict[str, np.ndarray], design: Design) -> xr.Dataset:
+    """The metrics of ``batch`` as a Dataset: grid keys as dimensions, paired keys as
+    coordinates along ``design``; attributes carry the design and the version."""
+    if batch.grid:
+        dims = list(batch.varied)
+        coords: dict[str, Any] = {k: np.ravel(batch.values[k]) for k in batch.varied}
+    elif batch.shape:
+        dims = ["design"] if len(batch.shape) == 1 else [f"design_{i}" for i in
+                                                          range(len(batch.shape))]
+        coords = {k: (dims, np.broadcast_to(batch.values[k], batch.shape)) for k in batch.varied}
+    else:
+        dims, coords = [], {}
+    data = {}
+    for key, (units, long_name) in METRICS.items():
+        data[key] = xr.Variable(dims, results[key], attrs={"units": units, "long_name": long_name})
+    ds = xr.Dataset(data, coords=coords)
+    for k in batch.varied:
+        unit, field = key_info(k)
+        ds[k].attrs.update(units=unit if unit else "1", long_name=field.description or k)
+    ds.attrs.update(design_name=design.name, feeddrive_version=__version__,
+                    design_json=design.model_dump_json())
+    return ds
+
+
+def evaluate(design: Design, vary: dict[str, Any] | None = None) -> xr.Dataset:
+    """Evaluate one design, or paired variations of it, in one vectorised pass.
+
+    Parameters
+    ----------
+    design : Design
+        The validated design (:func:`feeddrive.load_design`).
+    vary : dict, optional
+        Dotted keys mapped to arrays of one shape (SI numbers or unit strings); element i of
+        every array together makes design i.
+
+    Returns
+    -------
+    xarray.Dataset
+        Every metric of the catalogue (:data:`feeddrive.METRICS`, Eqs. 3-29), each with
+        ``units`` and ``long_name``; varied keys are coordinates along ``design``. An unstable
+        design has ``stable = False`` and NaN frequency-domain metrics; it never raises.
+    """
+    batch = make_batch(design, vary=vary)
+    return to_dataset(batch, evaluate_batch(batch), design)
+
+
+def evaluate_designs(designs: list[Design]) -> xr.Dataset:
+    """Evaluate a list of designs in one batch, e.g. an optimiser's population.
+
+    Parameters
+    ----------
+    designs : list of Design
+        Designs that share the computation delay (the loop's order).
+
+    Returns
+    -------
+    xarray.Dataset
+        Every metric along the dimension ``design``; the keys that differ between the designs
+        are coordinates.
+    """
+    batch = designs_batch(designs)
+    return to_dataset(batch, evaluate_batch(batch), designs[0])
+
+
+def evaluate_grid(design: Design, grid: dict[str, Any]) -> xr.Dataset:
+    """Evaluate the outer product of ``grid`` in memory (public as :func:`feeddrive.sweep`).
+
+    Parameters
+    ----------
+    design : Design
+        The design every grid point starts from.
+    grid : dict
+        Dotted keys mapped to 1-D value lists (SI numbers or unit strings); one dimension per
+        key, in the order given.
+
+    Returns
+    -------
+    xarray.Dataset
+        Every metric over the grid's dimensions. For grids too large for memory, stream them
+        to a store with :func:`feeddrive.run_sweep`.
+    """
+    batch = make_batch(design, grid=grid)
+    return to_dataset(batch, evaluate_batch(batch), design)

@@ -1,0 +1,161 @@
+"""What every command shares: loading a design with ``--set``, quantity and list options,
+one-line errors with exit code 2, the progress bar, and the figure backend."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
+from enum import StrEnum
+from pathlib import Path
+
+import typer
+
+from ..errors import DesignError, FeeddriveError
+
+BUNDLED = Path(__file__).resolve().parents[1] / "examples" / "xy_table_lower_axis.toml"
+
+#: Python parameter of the core -> the CLI's flag, for messages
+FLAGS = {"revolutions": "--revolutions", "step": "--step", "duration": "--duration",
+         "clock": "--clock", "chunk": "--chunk", "grid": "--vary", "band_hz": "--band",
+         "direction": "--direction", "output": "--output", "kind": "--kind", "at": "--at",
+         "columns": "--columns", "substeps": "--substeps", "commands": "--signal"}
+
+
+class Kind(StrEnum):
+    surface = "surface"
+    heatmap = "heatmap"
+
+
+class Direction(StrEnum):
+    ccw = "ccw"
+    cw = "cw"
+    both = "both"
+
+
+class Output(StrEnum):
+    table = "table"
+    motor = "motor"
+
+
+def message(exc: FeeddriveError) -> str:
+    """The one-line message of a core error, with Python parameters named as flags."""
+    where = FLAGS.get(exc.where, exc.where)
+    text = f"{where}: {exc.problem}" if where else exc.problem
+    if exc.parameter in FLAGS and exc.where != exc.parameter:
+        text += f" ({FLAGS[exc.parameter]})"
+    return text
+
+
+def fail(text: str) -> None:
+    typer.echo(f"feeddrive: error: {text}", err=True)
+    raise typer.Exit(code=2)
+
+
+@contextmanager
+def bad_input() -> Iterator[None]:
+    """Bad input inside the block ends the command with one line and exit code 2."""
+    try:
+        yield
+    except FeeddriveError as exc:
+        fail(message(exc))
+    except OSError as exc:
+        fail(str(exc))
+
+
+def load(file: Path, sets: list[str] | None):
+    """The design of ``file`` with ``--set`` applied; bad input ends the command (exit 2)."""
+    from ..design.files import load_design, parse_assignment
+
+    with bad_input():
+        overrides = dict(parse_assignment(s) for s in sets or [])
+        return load_design(file, overrides)
+
+
+def quantity(text: str, unit: str, flag: str, *, positive: bool = True) -> float:
+    """A quantity option ("0.5ms", "25 mm", or a bare SI number) in ``unit``."""
+    from ..design.units import number_or_text, to_si
+
+    value = to_si(number_or_text(text), unit, flag)
+    if positive and not value > 0:
+        raise DesignError(flag, f"must be > 0, got {text!r}")
+    return value
+
+
+def pairs(items: list[str] | None, flag: str) -> dict[str, str]:
+    """``KEY=VALUE`` items of a repeated option, as a mapping of stripped strings."""
+    out = {}
+    for item in items or []:
+        if "=" not in item:
+            raise DesignError(flag, f"expected KEY=VALUE, got {item!r}")
+        key, value = (s.strip() for s in item.split("=", 1))
+        out[key] = value
+    return out
+
+
+def band(text: str | None) -> tuple[float, float] | None:
+    """``LO:HI`` in Hz, 0 <= LO < HI."""
+    if text is None:
+        return None
+    parts = text.split(":")
+    try:
+        lo, hi = (float(p) for p in parts)
+    except ValueError:
+        raise DesignError("--band", f"expected LO:HI in Hz, got {text!r}") from None
+    if not 0 <= lo < hi:
+        raise DesignError("--band", f"expected 0 <= LO < HI, got {text!r}")
+    return lo, hi
+
+
+def pyplot():
+    """matplotlib's pyplot on the Agg backend: the CLI writes files and shows no window."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def save(fig, path: Path, dpi: int = 110) -> None:
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    pyplot().close(fig)
+
+
+class progress:
+    """A rich progress bar on stderr (designs, rate, time left); silent when not a terminal."""
+
+    def __init__(self, total: int):
+        self.total = total
+        self.bar = None
+
+    def __enter__(self):
+        if not sys.stderr.isatty():
+            return lambda n: None
+        from rich.console import Console
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeRemainingColumn,
+        )
+
+        self.bar = Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(),
+                            TextColumn("{task.fields[rate]}"), TimeRemainingColumn(),
+                            console=Console(stderr=True))
+        self.bar.start()
+        task = self.bar.add_task("sweep", total=self.total, rate="")
+
+        def advance(n: int) -> None:
+            self.bar.advance(task, n)
+            speed = self.bar.tasks[0].speed
+            self.bar.update(task, rate=f"{speed:,.0f} designs/s" if speed else "")
+
+        return advance
+
+    def __exit__(self, *exc):
+        if self.bar is not None:
+            self.bar.stop()
+        return False

@@ -1,0 +1,54 @@
+"""``feeddrive evaluate`` and ``feeddrive demo``."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from ._common import BUNDLED, load
+
+SetOption = Annotated[list[str] | None, typer.Option(
+    "--set", help="KEY=VALUE, e.g. controller.kp=150 or screw.lead='16 mm'")]
+
+
+def evaluate(
+    file: Annotated[Path, typer.Argument(help="design file (TOML)")],
+    set_: SetOption = None,
+    as_json: Annotated[bool, typer.Option("--json", help="print one JSON object (SI units)")] = False,
+) -> None:
+    """Evaluate one design: every requirement of Eqs. 3-29."""
+    design = load(file, set_)
+    from ..analysis.catalog import METRICS
+    from ..analysis.evaluation import evaluate as run
+    from ..io.jsonout import format_value, metrics_json
+
+    values = metrics_json(run(design))
+    if as_json:
+        typer.echo(json.dumps(values))
+        return
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title=design.name or str(file))
+    table.add_column("requirement")
+    table.add_column("key", style="dim")
+    table.add_column("value", justify="right")
+    table.add_column("unit")
+    for key, (units, long_name) in METRICS.items():
+        table.add_row(long_name, key, format_value(values[key]), units)
+    Console().print(table)
+
+
+def demo(
+    out: Annotated[Path, typer.Option(help="output folder")] = Path("feeddrive-demo"),
+    file: Annotated[Path, typer.Option(help="design file")] = BUNDLED,
+) -> None:
+    """Evaluate the bundled lower-axis example; write a report and Bode plots into OUT."""
+    design = load(file, None)
+    from ..io.report import write_report
+
+    for p in write_report(design, out, source=str(file)).values():
+        typer.echo(f"wrote {p}")

@@ -1,0 +1,117 @@
+"""``feeddrive sweep``, ``feeddrive plot surface`` and ``feeddrive figures``."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from ..errors import DesignError
+from ._common import BUNDLED, Kind, bad_input, load, pairs, progress, pyplot, save
+from .evaluate import SetOption
+
+
+def sweep(
+    file: Annotated[Path, typer.Argument(help="design file (TOML)")],
+    vary: Annotated[list[str], typer.Option("--vary", help="KEY=START:STOP:NUM[:log] or "
+                                            "KEY=v1,v2,...; one grid dimension each, in order")],
+    out: Annotated[Path, typer.Option("--out", help="result store: PATH.zarr or PATH.nc")],
+    set_: SetOption = None,
+    chunk: Annotated[int, typer.Option(help="designs per block (memory is set by this)")] = 65536,
+    scheduler: Annotated[str | None, typer.Option(help="dask.distributed scheduler address, "
+                                                  "e.g. tcp://127.0.0.1:8786")] = None,
+    resume: Annotated[bool, typer.Option(help="finish an interrupted .zarr sweep")] = False,
+    overwrite: Annotated[bool, typer.Option(help="replace an existing store")] = False,
+) -> None:
+    """Evaluate the outer product of the --vary axes, block by block, into a zarr or netCDF store."""
+    from ..design.schema import split_key
+    from ..sweeps.grid import parse_spec
+    from ..sweeps.run import run_sweep
+
+    design = load(file, set_)
+    with bad_input():
+        grid = {}
+        for item in vary:
+            if "=" not in item:
+                raise DesignError(item, "expected KEY=SPEC")
+            key, spec = (s.strip() for s in item.split("=", 1))
+            split_key(key)  # names an unknown key with a suggestion
+            if key in grid:
+                raise DesignError(key, "varied twice")
+            grid[key] = parse_spec(key, spec)
+        if chunk < 1:
+            raise DesignError("--chunk", "must be at least 1")
+        attrs = {"design_file": str(file), "design_text": file.read_text(encoding="utf-8"),
+                 "set_values": json.dumps(set_ or []), "vary": json.dumps(vary)}
+        with progress(math.prod(len(v) for v in grid.values())) as advance:
+            run_sweep(design, grid, out, chunk=chunk, scheduler=scheduler, resume=resume,
+                      overwrite=overwrite, attrs=attrs, progress=advance)
+    typer.echo(f"wrote {out}")
+
+
+def plot_surface(
+    result: Annotated[Path, typer.Argument(help="sweep result (.zarr or .nc)")],
+    x: Annotated[str, typer.Option("--x", help="grid dimension on the x axis")],
+    y: Annotated[str, typer.Option("--y", help="grid dimension on the y axis")],
+    z: Annotated[str, typer.Option("--z", help="metric to draw, e.g. contour_error_ratio")],
+    at: Annotated[list[str] | None, typer.Option("--at", help="KEY=VALUE fixing another "
+                                                 "dimension (nearest grid value)")] = None,
+    kind: Annotated[Kind, typer.Option(help="surface or heatmap")] = Kind.surface,
+    out: Annotated[Path | None, typer.Option(help="image file")] = None,
+) -> None:
+    """Draw one metric over two grid dimensions; unstable designs are masked."""
+    from ..plot.surface import surface
+    from ..sweeps.stores import open_sweep
+
+    plt = pyplot()
+    with bad_input():
+        fixed = pairs(at, "--at")
+        ds = open_sweep(result)
+        target = out or result.with_name(f"{result.stem}_{z}.png")
+        fig = plt.figure(figsize=(7, 5.5))
+        ax = fig.add_subplot(projection="3d" if kind is Kind.surface else None)
+        try:
+            surface(ds, x, y, z, at=fixed, kind=kind.value, ax=ax)
+            save(fig, target)
+        finally:
+            plt.close(fig)
+    typer.echo(f"wrote {target}")
+
+
+def figures(
+    out: Annotated[Path, typer.Option(help="output folder")] = Path("feeddrive-figures"),
+    file: Annotated[Path, typer.Option(help="design file")] = BUNDLED,
+) -> None:
+    """Reproduce the paper's Figs. 7-13 (parametric study) and 17-18 (circular tests)."""
+    from ..analysis.evaluation import evaluate_grid
+    from ..io.jsonout import circle_summary
+    from ..paper.figures import CIRCLE_FIGURES, CIRCLE_GAINS, FIGURES
+    from ..plot.polar import circle_panels
+    from ..plot.surface import surface
+    from ..timedomain.circle import circular_tests
+
+    design = load(file, None)
+    plt = pyplot()
+    out.mkdir(parents=True, exist_ok=True)
+    for spec in FIGURES:
+        ds = evaluate_grid(spec.base(design), spec.grid)
+        fig = plt.figure(figsize=(7, 5.5))
+        surface(ds, spec.x[0], spec.y[0], spec.metric, title=spec.title,
+                ax=fig.add_subplot(projection="3d"))
+        save(fig, out / f"{spec.name}.png")
+        ds.to_netcdf(out / f"{spec.name}.nc")
+        typer.echo(f"wrote {out / f'{spec.name}.png'}")
+    summaries = {}
+    for i, spec in enumerate(CIRCLE_FIGURES):
+        axis = design if i == 0 else load(BUNDLED.with_name(spec.example), None)
+        runs = circular_tests([(v, v) for v in spec.variants(axis)], revolutions=1.0)
+        fig = plt.figure(figsize=(10, 10))
+        circle_panels(runs, spec.panel_labels, fig=fig, title=spec.title)
+        save(fig, out / f"{spec.name}.png", dpi=100)
+        typer.echo(f"wrote {out / f'{spec.name}.png'}")
+        summaries[spec.label] = {str(kp): circle_summary(runs, j)
+                                 for j, kp in enumerate(CIRCLE_GAINS)}
+    (out / "circular_tests.json").write_text(json.dumps(summaries, indent=2) + "\n")

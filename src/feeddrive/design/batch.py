@@ -1,0 +1,140 @@
+"""A batch of designs: one array per dotted key, all broadcastable to one batch shape.
+
+A key that is not varied stays a 0-d array, so everything computed from it alone is computed once;
+a varied key is an array of the batch shape (``vary``, paired values) or lies along its own axis
+(``grid``, an outer product). numpy broadcasting then carries the batch through the whole flow.
+"""
+
+from __future__ import annotations
+
+import typing
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..errors import DesignError
+from .schema import Design, bounds, key_info
+from .units import to_si
+
+__all__ = ["Batch", "coerce_values", "designs_batch", "make_batch"]
+
+
+@dataclass(frozen=True)
+class Batch:
+    """Designs as a struct of arrays.
+
+    ``values`` maps every dotted key to an array broadcastable to ``shape``; ``varied`` names the
+    keys that change across the batch, in the order of ``dims`` for a grid.
+    """
+
+    values: dict[str, np.ndarray]
+    shape: tuple[int, ...]
+    varied: tuple[str, ...]
+    grid: bool
+    reference_diameter: float | np.ndarray
+
+    @property
+    def size(self) -> int:
+        return int(np.prod(self.shape, dtype=np.int64))
+
+
+def coerce_values(key: str, values: Any) -> np.ndarray:
+    """Validate and convert the values of one varied key to an SI array (or a choice array)."""
+    unit, field = key_info(key)
+    arr = np.asarray(values, dtype=object) if not isinstance(values, np.ndarray) else values
+    if arr.ndim == 0:
+        arr = arr.reshape(1)
+    if arr.size == 0:
+        raise DesignError(key, "no values to vary over")
+    if unit is not None:
+        if arr.dtype.kind in "fiu":
+            out = arr.astype(float)
+        else:
+            out = np.array([to_si(v, unit, key) for v in arr.ravel()]).reshape(arr.shape)
+        bad = ~np.isfinite(out)
+        if bad.any():
+            raise DesignError(key, f"values must be finite, got {out[bad][0]!r}")
+        ops = {">": np.greater, ">=": np.greater_equal, "<": np.less, "<=": np.less_equal}
+        for op, bound in bounds(key):
+            fails = ~ops[op](out, bound)
+            if fails.any():
+                raise DesignError(key, f"must be {op} {bound}, got {out[fails][0]!r}")
+        return out
+    annotation = field.annotation
+    if annotation is bool:
+        words = {"true": True, "false": False}
+        flat = [words.get(v.strip().lower(), v) if isinstance(v, str) else v for v in arr.ravel()]
+        if not all(isinstance(v, (bool, np.bool_)) for v in flat):
+            raise DesignError(key, "expected true or false")
+        return np.array(flat, dtype=bool).reshape(arr.shape)
+    if typing.get_origin(annotation) is typing.Literal:
+        allowed = typing.get_args(annotation)
+        for v in arr.ravel():
+            if v not in allowed:
+                raise DesignError(key, f"expected one of {', '.join(allowed)}, got {v!r}")
+        return arr.astype(str)
+    raise DesignError(key, "this key cannot be varied (it changes the model's order)")
+
+
+def _base_values(design: Design) -> dict[str, np.ndarray]:
+    out = {}
+    for key, value in design.flat().items():
+        unit, _ = key_info(key)
+        if unit is not None:
+            out[key] = np.asarray(np.nan if value is None else float(value))
+        else:
+            out[key] = np.asarray(value)
+    return out
+
+
+def make_batch(design: Design, vary: dict[str, Any] | None = None,
+               grid: dict[str, Any] | None = None) -> Batch:
+    """The batch of ``design`` with ``vary`` (paired arrays of one shape) or ``grid`` (an outer
+    product, one axis per key in the order given)."""
+    if vary and grid:
+        raise DesignError("vary", "give either paired values (vary) or a grid, not both")
+    values = _base_values(design)
+    shape: tuple[int, ...] = ()
+    keys: tuple[str, ...] = ()
+    if vary:
+        arrays = {k: coerce_values(k, v) for k, v in vary.items()}
+        shapes = {a.shape for a in arrays.values()}
+        if len(shapes) != 1:
+            detail = ", ".join(f"{k}: {a.shape}" for k, a in arrays.items())
+            raise DesignError("vary", f"paired values need one shape, got {detail}")
+        shape = shapes.pop()
+        values.update(arrays)
+        keys = tuple(arrays)
+    elif grid:
+        arrays = {k: coerce_values(k, v).ravel() for k, v in grid.items()}
+        n = len(arrays)
+        for axis, (k, a) in enumerate(arrays.items()):
+            values[k] = a.reshape([-1 if i == axis else 1 for i in range(n)])
+        shape = tuple(a.size for a in arrays.values())
+        keys = tuple(arrays)
+    return Batch(values=values, shape=shape, varied=keys, grid=bool(grid),
+                 reference_diameter=float(design.screw.reference_diameter))
+
+
+def designs_batch(designs: list[Design]) -> Batch:
+    """A 1-D batch of already validated designs (dimension ``design``): one array per key that
+    differs between them, NaN where an optional value is not given."""
+    flats = [d.flat() for d in designs]
+    values = _base_values(designs[0])
+    varied = []
+    for key, first in flats[0].items():
+        column = [f[key] for f in flats]
+        if all(v == first for v in column):
+            continue
+        if key == "controller.computation_delay":
+            raise DesignError(key, "designs of one batch must share the computation delay")
+        unit, _ = key_info(key)
+        if unit is not None:
+            values[key] = np.array([np.nan if v is None else float(v) for v in column])
+        else:
+            values[key] = np.array(column)
+        varied.append(key)
+    reference = np.array([d.screw.reference_diameter for d in designs])
+    return Batch(values=values, shape=(len(designs),), varied=tuple(varied), grid=False,
+                 reference_diameter=reference)

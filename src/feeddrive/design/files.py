@@ -1,0 +1,129 @@
+"""Design files: TOML read and validated into a :class:`~feeddrive.design.schema.Design`.
+
+Also the ``KEY=VALUE`` assignments of ``--set`` and copies of a design with new values. Every
+error is a :class:`~feeddrive.errors.DesignError` naming the file and the dotted key
+(docs/design-file.md).
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from pydantic import ValidationError
+
+from ..errors import DesignError
+from .schema import SECTION_MODELS, Design, design_keys, split_key, suggest
+
+__all__ = ["load_design", "parse_assignment", "parse_design", "with_values"]
+
+
+def _describe(err: dict[str, Any]) -> DesignError:
+    loc = [str(p) for p in err.get("loc", ())]
+    key = ".".join(loc[:2])
+    cause = (err.get("ctx") or {}).get("error")
+    if isinstance(cause, DesignError):
+        return cause
+    kind = err.get("type", "")
+    if kind == "extra_forbidden":
+        options = list(SECTION_MODELS) + ["name"] if len(loc) == 1 else design_keys()
+        return DesignError(key, "unknown key" + suggest(key, options))
+    if kind == "missing":
+        return DesignError(key, "missing required key")
+    if kind in ("greater_than", "greater_than_equal", "less_than_equal", "less_than"):
+        op = {"greater_than": "> ", "greater_than_equal": ">= ", "less_than": "< ",
+              "less_than_equal": "<= "}[kind]
+        bound = next(iter((err.get("ctx") or {}).values()), "")
+        return DesignError(key, f"must be {op}{bound}, got {err.get('input')!r}")
+    if kind == "finite_number":
+        return DesignError(key, f"must be a finite number, got {err.get('input')!r}")
+    return DesignError(key, f"{err.get('msg', 'invalid value')} (got {err.get('input')!r})")
+
+
+def parse_design(data: dict[str, Any]) -> Design:
+    """Validate a raw (TOML-shaped) mapping into a :class:`Design`, or raise DesignError."""
+    try:
+        return Design.model_validate(data)
+    except ValidationError as exc:
+        # a typo shows as an unknown key and a missing one: name the typo first
+        errors = sorted(exc.errors(), key=lambda e: e.get("type") != "extra_forbidden")
+        raise _describe(errors[0]) from None
+
+
+def load_design(path: str | Path, overrides: dict[str, Any] | None = None) -> Design:
+    """Read and validate a TOML design file (docs/design-file.md).
+
+    Parameters
+    ----------
+    path : str or Path
+        The design file. Values are SI numbers or strings with units ("25 mm").
+    overrides : dict, optional
+        Dotted keys mapped to new values (SI numbers or unit strings), applied before
+        validation, as ``--set`` does.
+
+    Returns
+    -------
+    Design
+        The validated design, every quantity in SI units.
+
+    Raises
+    ------
+    DesignError
+        Naming the file and the key: unknown or missing keys, wrong dimensions, values out of
+        range, a file that is missing, empty or not TOML.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise DesignError(str(path), "no such file") from None
+    except (IsADirectoryError, PermissionError, UnicodeDecodeError) as exc:
+        raise DesignError(str(path), f"cannot read the file ({exc.__class__.__name__})") from None
+    if not text.strip():
+        raise DesignError(str(path), "the file is empty")
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise DesignError(str(path), f"not a valid TOML file ({exc})") from None
+    overrides = dict(overrides or {})
+    if "screw.diameter" in overrides and isinstance(data.get("screw"), dict):
+        # K_nt and K_sb stay "at the file's diameter", so --set scales them as a sweep would
+        data["screw"].setdefault("stiffness_diameter", data["screw"].get("diameter"))
+    for key, value in overrides.items():
+        _set_raw(data, key, value)
+    try:
+        return parse_design(data)
+    except DesignError as exc:
+        raise DesignError(f"{path}: {exc.where}", exc.problem) from None
+
+
+def _set_raw(data: dict[str, Any], key: str, value: Any) -> None:
+    sec, name = split_key(key)
+    data.setdefault(sec, {})[name] = value
+
+
+def with_values(design: Design, values: dict[str, Any]) -> Design:
+    """A copy of ``design`` with the dotted keys set to new (SI or unit-string) values."""
+    data = design.model_dump(exclude_none=True)
+    if "screw.diameter" in values:
+        data["screw"].setdefault("stiffness_diameter", design.screw.diameter)
+    for key, value in values.items():
+        _set_raw(data, key, value)
+    return parse_design(data)
+
+
+def parse_assignment(text: str) -> tuple[str, Any]:
+    """Parse ``KEY=VALUE`` from the CLI; VALUE is read as a TOML literal, else as a string."""
+    if "=" not in text:
+        raise DesignError(text, "expected KEY=VALUE")
+    key, raw = (s.strip() for s in text.split("=", 1))
+    split_key(key)
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw
+    if isinstance(value, float) and not math.isfinite(value):
+        raise DesignError(key, f"must be a finite number, got {raw!r}")
+    return key, value

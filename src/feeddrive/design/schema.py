@@ -1,0 +1,318 @@
+"""The design file: TOML with units, validated by pydantic into SI floats.
+
+A design is a handful of sections (``screw``, ``motor``, ``controller`` ...). Every value has a
+dotted key, ``section.field``, used by ``--set``, ``vary``, sweep grids and Dataset coordinates.
+Quantities may be SI numbers or strings with units ("25 mm", "400 N/um"); pint converts them at
+this edge, so everything past :func:`load_design` is plain SI floats.
+"""
+
+from __future__ import annotations
+
+import difflib
+from typing import Any, ClassVar, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from ..errors import DesignError
+from .units import to_si
+
+__all__ = [
+    "SECTION_MODELS",
+    "Amplifier",
+    "Controller",
+    "Coupling",
+    "Design",
+    "Friction",
+    "Guides",
+    "Motor",
+    "Operation",
+    "Screw",
+    "Sensors",
+    "Structure",
+    "Table",
+    "Transmission",
+    "bounds",
+    "design_keys",
+    "key_info",
+    "split_key",
+    "suggest",
+]
+
+Mounting = Literal["fixed-fixed", "fixed-supported", "supported-supported", "fixed-free"]
+
+
+def Q(unit: str, default: Any = ..., *, gt: float | None = None, ge: float | None = None,
+      le: float | None = None, doc: str = "") -> Any:
+    """A quantity field: stored in SI ``unit``, finite, with optional bounds."""
+    return Field(default, gt=gt, ge=ge, le=le, allow_inf_nan=False, description=doc,
+                 json_schema_extra={"unit": unit})
+
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    section: ClassVar[str] = ""
+
+    @model_validator(mode="before")
+    @classmethod
+    def _units(cls, data: Any) -> Any:
+        if not isinstance(data, dict):
+            raise DesignError(cls.section, f"expected a table [{cls.section}], got {data!r}")
+        out = dict(data)
+        for name, value in data.items():
+            field = cls.model_fields.get(name)
+            if field is None or value is None:
+                continue
+            unit = (field.json_schema_extra or {}).get("unit")
+            if unit is not None:
+                out[name] = to_si(value, unit, f"{cls.section}.{name}")
+        return out
+
+
+def _given_or_derivable(model: _Section, key: str, parts: tuple[str, ...]) -> None:
+    """``key`` must be given, or every one of ``parts`` it is computed from."""
+    if getattr(model, key) is not None:
+        return
+    missing = [p for p in parts if getattr(model, p) is None]
+    if missing:
+        sec = model.section
+        raise DesignError(f"{sec}.{key}", "missing required key (or give "
+                          + ", ".join(f"{sec}.{p}" for p in parts) + "; missing: "
+                          + ", ".join(f"{sec}.{p}" for p in missing) + ")")
+
+
+class Screw(_Section):
+    section: ClassVar[str] = "screw"
+    diameter: float = Q("m", gt=0, doc="D_bs, nominal screw diameter")
+    lead: float = Q("m", gt=0, doc="l, screw lead")
+    length: float = Q("m", gt=0, doc="L_bs, screw length between supports")
+    efficiency: float = Q("", 0.9, gt=0, le=1, doc="eta, screw efficiency")
+    elastic_modulus: float = Q("Pa", 206e9, gt=0, doc="E_bs")
+    shear_modulus: float = Q("Pa", 79.3e9, gt=0, doc="G_bs")
+    density: float = Q("kg/m^3", 7850.0, gt=0, doc="rho_bs")
+    nut_stiffness: float = Q("N/m", gt=0, doc="K_nt at the file's diameter")
+    support_stiffness: float = Q("N/m", gt=0, doc="K_sb per bearing set")
+    mounting: Mounting = "fixed-fixed"
+    scale_stiffness_with_diameter: bool = True
+    stiffness_diameter: float | None = Q(
+        "m", None, gt=0, doc="diameter at which K_nt and K_sb are given (default: the diameter "
+        "written in the file, kept when --set or vary changes screw.diameter)")
+
+    @property
+    def reference_diameter(self) -> float:
+        """The diameter K_nt and K_sb refer to; they scale by diameter / this (Eq. 5)."""
+        return self.stiffness_diameter if self.stiffness_diameter is not None else self.diameter
+
+
+class Coupling(_Section):
+    section: ClassVar[str] = "coupling"
+    torsional_stiffness: float | None = Q("N*m/rad", None, gt=0, doc="K_cp")
+    diameter: float | None = Q("m", None, gt=0, doc="D_cp, when K_cp is not given")
+    length: float | None = Q("m", None, gt=0, doc="L_cp, when K_cp is not given")
+    shear_modulus: float | None = Q("Pa", None, gt=0, doc="G_cp, when K_cp is not given")
+    inertia: float = Q("kg*m^2", 0.0, ge=0, doc="coupling inertia")
+
+    @model_validator(mode="after")
+    def _stiffness_given(self) -> Coupling:
+        _given_or_derivable(self, "torsional_stiffness", ("diameter", "length", "shear_modulus"))
+        return self
+
+
+class Motor(_Section):
+    section: ClassVar[str] = "motor"
+    inertia: float = Q("kg*m^2", gt=0, doc="rotor inertia")
+    torque_constant: float = Q("N*m/A", gt=0, doc="K_t of the motor")
+    damping: float = Q("N*m*s/rad", 0.0, ge=0, doc="B_m")
+    peak_torque: float | None = Q("N*m", None, gt=0, doc="peak torque")
+    max_speed: float | None = Q("rad/s", None, gt=0, doc="maximum speed")
+    back_emf_constant: float = Q("V*s/rad", 0.0, ge=0, doc="K_emf")
+
+
+class Amplifier(_Section):
+    section: ClassVar[str] = "amplifier"
+    mode: Literal["current", "voltage"] = "current"
+    gain: float = Q("A/V", 1.0, gt=0, doc="current mode: torque = K_t * gain * V_s")
+    resistance: float = Q("ohm", 1.0, gt=0, doc="voltage mode: torque = K_t / R_a * V_s")
+    max_command: float = Q("V", 10.0, gt=0, doc="saturation limit of V_s")
+    saturate: bool = Field(False, description="clip V_s at max_command in time simulations")
+
+
+class Table(_Section):
+    section: ClassVar[str] = "table"
+    mass: float | None = Q("kg", None, gt=0, doc="M_t, table plus workpiece")
+    damping: float = Q("N*s/m", 0.0, ge=0, doc="B_t")
+    width: float | None = Q("m", None, gt=0, doc="B_tb")
+    length: float | None = Q("m", None, gt=0, doc="L_tb")
+    height: float | None = Q("m", None, gt=0, doc="H_tb")
+    density: float | None = Q("kg/m^3", None, gt=0, doc="rho_tb")
+    elastic_modulus: float = Q("Pa", 206e9, gt=0, doc="E_tb")
+
+    @model_validator(mode="after")
+    def _mass_given(self) -> Table:
+        _given_or_derivable(self, "mass", ("width", "length", "height", "density"))
+        return self
+
+
+class Guides(_Section):
+    section: ClassVar[str] = "guides"
+    elastic_modulus: float = Q("Pa", 206e9, gt=0, doc="E_lg")
+    area_moment: float | None = Q("m^4", None, gt=0, doc="I_lg")
+    stroke: float | None = Q("m", None, gt=0, doc="L_str")
+
+
+class Structure(_Section):
+    section: ClassVar[str] = "structure"
+    damping: float = Q("N*s/m", 0.0, ge=0, doc="c, structural damper across K_eq")
+
+
+class Friction(_Section):
+    """Friction for time simulations (the frequency-domain analysis is linear)."""
+
+    section: ClassVar[str] = "friction"
+    table_coulomb: float = Q("N", 0.0, ge=0, doc="Coulomb friction at the table")
+    table_static: float = Q("N", 0.0, ge=0, doc="static (breakaway) friction at the table; "
+                            "0 means equal to the Coulomb level")
+    stribeck_velocity: float = Q("m/s", 1e-3, gt=0, doc="Stribeck velocity of the table friction")
+    motor_coulomb: float = Q("N*m", 0.0, ge=0, doc="Coulomb friction torque at the motor")
+
+
+class Transmission(_Section):
+    section: ClassVar[str] = "transmission"
+    backlash: float = Q("m", 0.0, ge=0, doc="total backlash between nut and table (a dead zone)")
+
+
+class Sensors(_Section):
+    section: ClassVar[str] = "sensors"
+    motor_counts_per_rev: float = Q("", 0.0, ge=0, doc="encoder counts per revolution (0: ideal)")
+    scale_resolution: float = Q("m", 0.0, ge=0, doc="linear scale resolution (0: ideal)")
+    noise_std: float = Q("m", 0.0, ge=0, doc="white measurement noise on each position sensor")
+
+
+class Controller(_Section):
+    section: ClassVar[str] = "controller"
+    sampling_period: float = Q("s", gt=0, doc="T_s")
+    kp: float = Q("1/s", gt=0, doc="K_p, position P gain")
+    kv: float = Q("V*s/m", gt=0, doc="K_v, velocity P gain")
+    ki: float = Q("", 0.0, ge=0, doc="K_i, integral gain")
+    tau_vi: float = Q("s", gt=0, doc="tau_vi, integral time constant")
+    kf: float = Q("", 0.0, ge=0, doc="K_f, velocity feed-forward gain")
+    integrator: Literal["lag", "pi"] = "lag"
+    position_feedback: Literal["table", "motor"] = "table"
+    velocity_feedback: Literal["table", "motor"] = "table"
+    computation_delay: int = Field(0, ge=0, le=16, strict=True)
+
+
+class Operation(_Section):
+    section: ClassVar[str] = "operation"
+    circle_radius: float = Q("m", 0.025, gt=0, doc="R_i")
+    feed: float = Q("m/s", 0.05, gt=0, doc="v")
+    max_acceleration: float | None = Q("m/s^2", None, gt=0,
+                                       doc="a_max; default: the circle's v^2/R_i")
+    vertical_load: float = Q("N", 0.0, ge=0, doc="F_zc")
+    angular_error: float = Q("rad", 0.0, doc="alpha_a")
+
+
+class Design(BaseModel):
+    """A validated design, every quantity in SI units."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    name: str = ""
+    screw: Screw
+    coupling: Coupling
+    motor: Motor
+    amplifier: Amplifier = Field(default_factory=Amplifier)
+    table: Table
+    guides: Guides = Field(default_factory=Guides)
+    structure: Structure = Field(default_factory=Structure)
+    friction: Friction = Field(default_factory=Friction)
+    transmission: Transmission = Field(default_factory=Transmission)
+    sensors: Sensors = Field(default_factory=Sensors)
+    controller: Controller
+    operation: Operation = Field(default_factory=Operation)
+
+    def flat(self) -> dict[str, Any]:
+        """Every value by its dotted key (``None`` for an optional value not given)."""
+        out: dict[str, Any] = {}
+        for sec in _SECTIONS:
+            model = getattr(self, sec)
+            for name in type(model).model_fields:
+                out[f"{sec}.{name}"] = getattr(model, name)
+        return out
+
+    def get(self, key: str) -> Any:
+        sec, name = split_key(key)
+        return getattr(getattr(self, sec), name)
+
+
+SECTION_MODELS: dict[str, type[_Section]] = {
+    m.section: m
+    for m in (Screw, Coupling, Motor, Amplifier, Table, Guides, Structure, Friction, Transmission,
+              Sensors, Controller, Operation)
+}
+_SECTIONS = tuple(SECTION_MODELS)
+
+
+def design_keys() -> list[str]:
+    """All dotted keys a design file may hold.
+
+    Returns
+    -------
+    list of str
+        Every ``section.field`` key, in the order of the sections and their fields.
+    """
+    return [f"{s}.{f}" for s, m in SECTION_MODELS.items() for f in m.model_fields]
+
+
+def key_info(key: str) -> tuple[str | None, Any]:
+    """``(unit, field)`` of a dotted key; unit is ``None`` for a choice, flag or count.
+
+    Parameters
+    ----------
+    key : str
+        A dotted design key such as ``"screw.diameter"``.
+
+    Returns
+    -------
+    tuple
+        The SI unit string of the key (``None`` for a choice, flag or count) and its pydantic
+        ``FieldInfo``.
+    """
+    sec, name = split_key(key)
+    field = SECTION_MODELS[sec].model_fields[name]
+    return (field.json_schema_extra or {}).get("unit"), field
+
+
+#: the comparison of each pydantic bound, as written in messages
+BOUND_OPS = {"gt": ">", "ge": ">=", "lt": "<", "le": "<="}
+
+
+def bounds(key: str) -> list[tuple[str, float]]:
+    """The bounds of a dotted key as ``(operator, value)``, read from its pydantic field.
+
+    The same table drives the validation of a design file (pydantic), of varied values
+    (:mod:`feeddrive.design.batch`) and the schema-driven tests.
+    """
+    _, field = key_info(key)
+    out = []
+    for meta in field.metadata:
+        for attr, op in BOUND_OPS.items():
+            value = getattr(meta, attr, None)
+            if value is not None:
+                out.append((op, value))
+    return out
+
+
+def suggest(word: str, options: list[str]) -> str:
+    close = difflib.get_close_matches(word, options, n=1, cutoff=0.5)
+    return f"; did you mean '{close[0]}'?" if close else ""
+
+
+def split_key(key: str) -> tuple[str, str]:
+    parts = key.split(".")
+    if len(parts) != 2 or parts[0] not in SECTION_MODELS:
+        raise DesignError(key, "unknown key" + suggest(key, design_keys()))
+    if parts[1] not in SECTION_MODELS[parts[0]].model_fields:
+        raise DesignError(key, "unknown key" + suggest(key, design_keys()))
+    return parts[0], parts[1]
+
+

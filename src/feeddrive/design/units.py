@@ -1,0 +1,61 @@
+"""Units at the edge: pint turns "25 mm" or "3000 mm/min" into SI floats.
+
+The core never sees a pint quantity. Every value that enters a design passes through
+:func:`to_si`, which checks the dimension against the unit the key expects.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import cache
+
+import pint
+
+from ..errors import DesignError
+
+__all__ = ["number_or_text", "to_si", "ureg"]
+
+ureg = pint.UnitRegistry()
+
+
+@cache
+def _unit(unit: str) -> pint.Quantity:
+    return ureg.Quantity(1.0, unit)
+
+
+def to_si(value: object, unit: str, key: str) -> float:
+    """Convert ``value`` (an SI number or a string with a unit) to a float in ``unit``.
+
+    ``key`` is the dotted design key, used in every error message.
+    """
+    if isinstance(value, bool):
+        raise DesignError(key, f"expected a number or a quantity in {unit or 'no unit'}, got {value!r}")
+    if isinstance(value, (int, float)):
+        return float(value)
+    if not isinstance(value, str):
+        raise DesignError(key, f"expected a number or a quantity string, got {type(value).__name__}")
+    text = value.strip()
+    if not text:
+        raise DesignError(key, "empty value")
+    try:
+        q = ureg.Quantity(text)
+    except Exception as exc:  # pint raises many kinds of parse errors
+        raise DesignError(key, f"cannot read {value!r} as a quantity ({exc})") from None
+    if not isinstance(q, pint.Quantity):  # a bare number
+        return float(q)
+    target = _unit(unit)
+    if q.dimensionality != target.dimensionality:
+        want = f"{unit} ({target.dimensionality})" if unit else "a dimensionless number"
+        raise DesignError(key, f"{value!r} has dimension {q.dimensionality}; expected {want}")
+    out = float(q.to(target.units).magnitude)
+    if math.isnan(out):
+        raise DesignError(key, f"{value!r} is not a number")
+    return out
+
+
+def number_or_text(text: str) -> float | str:
+    """A bare number as a float; a quantity ("16mm") or a choice ("pi") as the text itself."""
+    try:
+        return float(text)
+    except ValueError:
+        return text

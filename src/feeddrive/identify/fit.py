@@ -1,0 +1,348 @@
+"""Identification of the mechanical subsystem (Section 5.1, Eqs. 30-31, Fig. 16).
+
+1. **Excitation**: two biased PRBS torque commands, one per direction. Each record is preceded
+   by a bias-only lead-in, so the axis is already moving. The bias keeps the velocity from
+   reversing, so stiction and backlash never act and Coulomb friction is a constant offset.
+2. **Experiment**: the simulator run open loop (or a real machine's log): columns
+   ``time_s, command_v, velocity_m_s, record``. Record 0 rows (lead-ins) are not used.
+3. **Fit**:
+   - remove each record's bias and join the records (Fig. 15);
+   - take the spectral estimate, Welch H1 = S_yu/S_uu with coherence (S_yr/S_ur when a
+     ``reference`` column is logged inside a loop);
+   - fit ARMAX (Eq. 31) by the frequency-weighted least squares of Eq. 30: linearised,
+     Sanathanan-Koerner iterations, then Levenberg-Marquardt on the true weighted cost.
+     The weights are the inverse variance of H1 from the coherence, gamma^2/((1 - gamma^2)|H|^2),
+     times an optional band weight;
+   - fit the continuous structure of Eq. 7 (a slow real pole and the resonance pair), evaluated
+     exactly as its ZOH equivalent, by LM from the ARMAX poles;
+   - a time-domain prediction-error ARMAX for comparison;
+   - with a design, recover K_eq, B and B_t, holding J_1, M_t, R, K_t and eta at the design's
+     values. Standard deviations come from the LM Jacobian, propagated.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.optimize
+import scipy.signal
+
+from ..design.schema import Design
+from ..errors import DataError, DesignError
+from ..model.mechanics import two_mass_of
+from .structure import params_to_poly, zoh_response
+
+__all__ = ["COLUMNS", "PlantFit", "fit"]
+
+COLUMNS = ("time_s", "command_v", "velocity_m_s")
+
+
+@dataclass(frozen=True)
+class PlantFit:
+    """Everything ``feeddrive identify fit`` reports: the spectral estimate, the ARMAX and
+    continuous fits with their covariance, the PEM comparison and the physical parameters."""
+
+    sampling_period: float
+    output: str
+    freq_hz: np.ndarray
+    spectral: np.ndarray
+    coherence: np.ndarray
+    armax_a: np.ndarray
+    armax_b: np.ndarray
+    continuous_num: np.ndarray
+    continuous_den: np.ndarray
+    continuous_cov: np.ndarray
+    pem_a: np.ndarray
+    pem_b: np.ndarray
+    pem_c: np.ndarray
+    simulation_fit_percent: float
+    pem_simulation_fit_percent: float
+    residuals: np.ndarray
+    physical: dict[str, float] = field(default_factory=dict)
+
+    def response(self, theta: np.ndarray) -> np.ndarray:
+        """The fitted continuous structure's ZOH response at theta = omega T."""
+        return zoh_response(self.continuous_num, self.continuous_den, self.sampling_period,
+                             theta)
+
+    def summary(self) -> dict[str, object]:
+        den, num = self.continuous_den, self.continuous_num
+        poles = np.roots(den)
+        pair = poles[np.argmax(np.abs(poles.imag))]
+        wn = float(abs(pair))
+        out: dict[str, object] = {
+            "a1": float(den[1]), "a2": float(den[2]), "a3": float(den[3]),
+            # the constant numerator term is R K_t K_eq/(J_1 M_t) for either output
+            "b1": float(num[-1]),
+            "natural_frequency_rad_s": wn,
+            # the fit is in log omega_n and log zeta: relative std = std of the log
+            "natural_frequency_rad_s_std": wn * float(np.sqrt(self.continuous_cov[1, 1])),
+            "damping_ratio": float(-pair.real / wn),
+            "damping_ratio_std": float(-pair.real / wn * np.sqrt(self.continuous_cov[2, 2])),
+            "dc_gain": float(num[-1] / den[3]),
+            "rigid_body_gain": float(num[-1] / den[2]),
+            "armax": {"na": len(self.armax_a) - 1, "nb": len(self.armax_b) - 1,
+                      "a": self.armax_a.tolist(), "b": self.armax_b.tolist()},
+            "pem_armax": {"a": self.pem_a.tolist(), "b": self.pem_b.tolist(),
+                          "c": self.pem_c.tolist(),
+                          "simulation_fit_percent": self.pem_simulation_fit_percent},
+            "simulation_fit_percent": self.simulation_fit_percent,
+            "output": self.output,
+        }
+        if self.output == "motor":
+            out["numerator"] = num.tolist()
+        out.update(self.physical)
+        return out
+
+
+def _check(data: dict[str, np.ndarray], sampling_period: float, where: str):
+    for col in COLUMNS:
+        if col not in data:
+            raise DataError(where, f"missing column '{col}' (have: {', '.join(data)})")
+    arrays = {k: np.asarray(v, dtype=float) for k, v in data.items()}
+    n = arrays["time_s"].size
+    bad = ~np.isfinite(np.column_stack([arrays[c] for c in COLUMNS])).all(axis=1)
+    if bad.any():
+        rows = np.nonzero(bad)[0][:5] + 2  # +1 for the header, +1 for 1-based rows
+        raise DataError(where, f"NaN or empty values in rows {', '.join(map(str, rows))}")
+    dt = np.diff(arrays["time_s"])
+    if (dt <= 0).any():
+        row = int(np.nonzero(dt <= 0)[0][0]) + 3
+        raise DataError(f"{where}: time_s", f"time is not increasing at row {row}")
+    if np.abs(dt - sampling_period).max() > 1e-6 * sampling_period + 1e-9:
+        row = int(np.argmax(np.abs(dt - sampling_period))) + 3
+        raise DataError(f"{where}: time_s", f"not uniformly sampled at --sampling-period "
+                          f"{sampling_period:g} s (row {row}: step {dt[row - 3]:g} s)")
+    if "record" not in arrays:
+        arrays["record"] = np.ones(n)
+    return arrays
+
+
+def _records(arrays, order: int, where: str, closed_loop: bool):
+    records = []
+    for r in np.unique(arrays["record"]):
+        if r <= 0:
+            continue
+        sel = arrays["record"] == r
+        u, y = arrays["command_v"][sel], arrays["velocity_m_s"][sel]
+        if u.size < 40 * order:
+            raise DataError(f"{where}: record {r:g}", f"{u.size} samples is too short for a "
+                              f"model of order {order} (need at least {40 * order})")
+        if y.min() < 0 < y.max():
+            k = int(np.nonzero(np.sign(y) != np.sign(np.median(y)))[0][0])
+            tm = arrays["time_s"][sel][k]
+            raise DataError(f"{where}: record {r:g}", f"the velocity reverses at t = {tm:g} s: "
+                              "the bias was too small, so stiction and backlash act")
+        rec = {"u": u - u.mean(), "y": y - y.mean()}
+        if closed_loop:
+            ref = arrays["reference"][sel]
+            rec["r"] = ref - np.linspace(ref[0], ref[-1], ref.size)
+        records.append(rec)
+    if not records:
+        raise DataError(where, "no record with record > 0")
+    return records
+
+
+def _spectral(records, nperseg: int | None, t: float, closed_loop: bool):
+    """Welch H1 = S_xy/S_xu averaged over the records, x = u (open loop) or the reference r
+    (closed loop, r as instrument), with the coherence of x and y."""
+    n_min = min(r["u"].size for r in records)
+    seg = nperseg or int(2 ** math.floor(math.log2(max(n_min // 2, 64))))
+    fs = 1.0 / t
+    acc = {"xu": 0.0, "xy": 0.0, "xx": 0.0, "yy": 0.0}
+    for rec in records:
+        x = rec["r"] if closed_loop else rec["u"]
+        w = rec["u"].size
+        f, p = scipy.signal.csd(x, rec["u"], fs=fs, nperseg=seg)
+        acc["xu"] = acc["xu"] + w * p
+        acc["xy"] = acc["xy"] + w * scipy.signal.csd(x, rec["y"], fs=fs, nperseg=seg)[1]
+        acc["xx"] = acc["xx"] + w * scipy.signal.welch(x, fs=fs, nperseg=seg)[1]
+        acc["yy"] = acc["yy"] + w * scipy.signal.welch(rec["y"], fs=fs, nperseg=seg)[1]
+    h = acc["xy"] / acc["xu"]
+    coh = np.clip(np.abs(acc["xy"]) ** 2 / (acc["xx"] * acc["yy"]), 0, 1)
+    keep = f > 0
+    return f[keep], h[keep], coh[keep]
+
+
+def _sk_armax(h, theta, w, na, nb, iters=20):
+    """Sanathanan-Koerner: min sum w |A h - B|^2 / |A_prev|^2, linear in (a, b)."""
+    zeta = np.exp(-1j * theta)
+    powers_a = zeta[:, None] ** np.arange(1, na + 1)
+    powers_b = zeta[:, None] ** np.arange(1, nb + 1)
+    prev = np.ones_like(h)
+    sqrt_w = np.sqrt(w)
+    x = None
+    for _ in range(iters):
+        scale = sqrt_w / np.abs(prev)
+        m = np.hstack([(h[:, None] * powers_a) * scale[:, None], -powers_b * scale[:, None]])
+        rhs = -h * scale
+        mr = np.vstack([m.real, m.imag])
+        norms = np.linalg.norm(mr, axis=0)
+        sol, *_ = np.linalg.lstsq(mr / norms, np.concatenate([rhs.real, rhs.imag]), rcond=None)
+        x = sol / norms
+        prev = 1 + powers_a @ x[:na]
+    return np.r_[1.0, x[:na]], np.r_[0.0, x[na:]]
+
+
+def _lm_armax(h, theta, w, a, b):
+    na = len(a) - 1
+    zeta = np.exp(-1j * theta)
+
+    def resid(p):
+        aa, bb = np.r_[1.0, p[:na]], np.r_[0.0, p[na:]]
+        model = np.polyval(bb[::-1], zeta) / np.polyval(aa[::-1], zeta)
+        r = np.sqrt(w) * (h - model)
+        return np.concatenate([r.real, r.imag])
+
+    sol = scipy.optimize.least_squares(resid, np.r_[a[1:], b[1:]], method="lm", x_scale="jac")
+    return np.r_[1.0, sol.x[:na]], np.r_[0.0, sol.x[na:]]
+
+
+def _fit_continuous(h, theta, w, t, poles_z, output):
+    s = np.log(poles_z.astype(complex)) / t
+    pair = s[np.argmax(np.abs(s.imag))]
+    real = s[np.argmin(np.abs(s.imag))]
+    wn0 = abs(pair)
+    zeta0 = min(max(-pair.real / wn0, 1e-4), 0.9)
+    sigma0 = max(-real.real, 1e-3)
+    base = [np.log(sigma0), np.log(wn0), np.log(zeta0)]
+    den = np.polymul([1.0, sigma0], [1.0, 2 * zeta0 * wn0, wn0**2])
+    # numerator linear given the poles: least squares for the initial value
+    n_num = 3 if output == "motor" else 1
+    cols = []
+    for k in range(n_num):
+        num = np.zeros(n_num)
+        num[k] = 1.0
+        cols.append(zoh_response(num, den, t, theta))
+    m = np.column_stack(cols) * np.sqrt(w)[:, None]
+    rhs = h * np.sqrt(w)
+    sol, *_ = np.linalg.lstsq(np.vstack([m.real, m.imag]), np.concatenate([rhs.real, rhs.imag]),
+                              rcond=None)
+
+    def resid(p):
+        num, den = params_to_poly(p, output)
+        r = np.sqrt(w) * (h - zoh_response(num, den, t, theta))
+        return np.concatenate([r.real, r.imag])
+
+    x0 = np.r_[base, sol]
+    fit = scipy.optimize.least_squares(resid, x0, method="lm", x_scale="jac")
+    dof = max(2 * theta.size - fit.x.size, 1)
+    s2 = 2 * fit.cost / dof
+    jac = fit.jac
+    cov = np.linalg.pinv(jac.T @ jac) * s2
+    return fit.x, cov
+
+
+def _pem_armax(records, a, b, nc=None):
+    """Time-domain prediction-error ARMAX: e = (A y - B u) / C, least squares on e."""
+    na, nb = len(a) - 1, len(b) - 1
+    nc = na if nc is None else nc
+    skip = 10 * (na + nb)
+
+    def resid(p):
+        aa, bb, cc = np.r_[1.0, p[:na]], np.r_[0.0, p[na:na + nb]], np.r_[1.0, p[na + nb:]]
+        if np.abs(np.roots(cc)).max(initial=0) >= 1:
+            return np.full(sum(r["y"].size - skip for r in records), 1e3)
+        out = [scipy.signal.lfilter(aa, cc, r["y"]) - scipy.signal.lfilter(bb, cc, r["u"])
+               for r in records]
+        return np.concatenate([e[skip:] for e in out])
+
+    x0 = np.r_[a[1:], b[1:], np.zeros(nc)]
+    scale = np.sqrt(np.mean(np.concatenate([r["y"] for r in records]) ** 2))
+    sol = scipy.optimize.least_squares(lambda p: resid(p) / scale, x0, method="lm",
+                                       x_scale="jac", max_nfev=200)
+    p = sol.x
+    return np.r_[1.0, p[:na]], np.r_[0.0, p[na:na + nb]], np.r_[1.0, p[na + nb:]]
+
+
+def _simulation_fit(records, b, a) -> tuple[float, np.ndarray]:
+    """Free-run simulation fit [%] of B/A on the records (never a one-step prediction)."""
+    err, ref, residuals = 0.0, 0.0, []
+    for r in records:
+        yh = scipy.signal.lfilter(b, a, r["u"])
+        e = r["y"] - yh
+        skip = min(len(e) // 10, 200)
+        err += np.sum(e[skip:] ** 2)
+        ref += np.sum((r["y"][skip:] - r["y"][skip:].mean()) ** 2)
+        residuals.append(e)
+    return float(100 * (1 - math.sqrt(err / ref))), np.concatenate(residuals)
+
+
+def _physical(design: Design, p, cov, output):
+    """K_eq, B, B_t from the fitted continuous structure, J_1, M_t, R, K_t and eta held at the
+    design's values; standard deviations propagated from the fit's covariance."""
+    two = two_mass_of(design)
+
+    def model(q):
+        k, b, bt = np.exp(q)
+        num, den = two.with_values(equivalent_stiffness=k, motor_damping=b,
+                                   table_damping=bt).velocity_polynomials(output)
+        return np.r_[den[1:], num]
+
+    def solve(params):
+        num, den = params_to_poly(params, output)
+        target = np.r_[den[1:], num]
+        start = np.log([float(two.equivalent_stiffness), max(float(two.motor_damping), 1e-6),
+                        max(float(two.table_damping), 1e-3)])
+        sol = scipy.optimize.least_squares(lambda q: model(q) / target - 1, start, method="lm")
+        return np.exp(sol.x)
+
+    est = solve(p)
+    jac = np.empty((3, p.size))
+    for i in range(p.size):
+        dp = np.zeros(p.size)
+        dp[i] = 1e-6 * max(abs(p[i]), 1e-3)
+        jac[:, i] = (solve(p + dp) - solve(p - dp)) / (2 * dp[i])
+    std = np.sqrt(np.maximum(np.diag(jac @ cov @ jac.T), 0))
+    return {"equivalent_stiffness_n_per_m": float(est[0]),
+            "equivalent_stiffness_n_per_m_std": float(std[0]),
+            "motor_damping": float(est[1]), "motor_damping_std": float(std[1]),
+            "table_damping": float(est[2]), "table_damping_std": float(std[2])}
+
+
+def fit(data: dict[str, np.ndarray], sampling_period: float, *, output: str = "table",
+        design: Design | None = None, na: int = 3, nb: int = 3,
+        band_hz: tuple[float, float] | None = None, nperseg: int | None = None,
+        where: str = "data") -> PlantFit:
+    """Identify the velocity plant from biased-PRBS data (see the module docstring).
+
+    ``data`` holds the columns of :data:`COLUMNS` (and optionally ``record`` and
+    ``reference``); ``sampling_period`` is T_s [s]; ``output`` says which velocity was logged;
+    with ``design``, K_eq, B and B_t are recovered; ``band_hz`` = (lo, hi) weights that band;
+    ``where`` names the data in messages.
+    """
+    if output not in ("table", "motor"):
+        raise DesignError("output", f"expected table or motor, got {output!r}")
+    if band_hz is not None and not 0 <= band_hz[0] < band_hz[1]:
+        raise DesignError("band_hz", f"expected 0 <= LO < HI, got {band_hz}")
+    arrays = _check(data, sampling_period, where)
+    closed = "reference" in arrays
+    if design is not None:
+        limit = design.amplifier.max_command
+        if np.abs(arrays["command_v"]).max() >= limit * (1 - 1e-9):
+            raise DataError(f"{where}: command_v", f"the command reaches amplifier.max_command "
+                              f"({limit:g} V): it saturates, and the data are not linear")
+    records = _records(arrays, max(na, nb), where, closed)
+    t = sampling_period
+    f, h, coh = _spectral(records, nperseg, t, closed)
+    theta = 2 * np.pi * f * t
+    w = coh / np.maximum(1 - coh, 1e-6) / np.abs(h) ** 2
+    if band_hz is not None:
+        lo, hi = band_hz
+        w = w * np.where((f >= lo) & (f <= hi), 1.0, 1e-3)
+    w = w / w.max()
+    a, b = _sk_armax(h, theta, w, na, nb)
+    a, b = _lm_armax(h, theta, w, a, b)
+    p, cov = _fit_continuous(h, theta, w, t, np.roots(a), output)
+    num, den = params_to_poly(p, output)
+    sim_fit, residuals = _simulation_fit(records, b, a)
+    pa, pb, pc = _pem_armax(records, a, b)
+    pem_fit, _ = _simulation_fit(records, pb, pa)
+    phys = _physical(design, p, cov, output) if design is not None else {}
+    return PlantFit(sampling_period=t, output=output, freq_hz=f, spectral=h, coherence=coh,
+                    armax_a=a, armax_b=b, continuous_num=num, continuous_den=den,
+                    continuous_cov=cov, pem_a=pa, pem_b=pb, pem_c=pc,
+                    simulation_fit_percent=sim_fit, pem_simulation_fit_percent=pem_fit,
+                    residuals=residuals, physical=phys)

@@ -1,0 +1,94 @@
+"""JSON output: SI values, NaN as ``null`` and infinities as ``"inf"`` / ``"-inf"``.
+
+Only this layer turns NaN into null; the core's results are Datasets with NaN. The summaries of
+the time-domain tests keep the keys of ``summary.json`` (docs/cli.md).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+
+from ..analysis.catalog import METRICS
+
+__all__ = ["circle_summary", "circle_trace", "format_value", "json_clean", "json_value",
+           "metrics_json", "step_summary", "step_traces"]
+
+#: the order of the circle's summary.json
+_CIRCLE_KEYS = ("circular_deviation_m", "radial_deviation_max_m", "radial_deviation_min_m",
+                "mean_radius_error_m", "hysteresis_m", "predicted_radius_error_m",
+                "max_command_v", "saturated", "stable")
+_DIVERGED = "the following error exceeded the bound; the run was stopped there"
+
+
+def json_value(v):
+    """SI value for JSON: NaN -> None, +-inf -> "inf"/"-inf" (DESIGN.md)."""
+    if isinstance(v, (bool, np.bool_)):
+        return bool(v)
+    v = float(v)
+    if np.isnan(v):
+        return None
+    if np.isinf(v):
+        return "inf" if v > 0 else "-inf"
+    return v
+
+
+def json_clean(v):
+    """A nested structure with every float made JSON-safe by :func:`json_value`."""
+    if isinstance(v, dict):
+        return {k: json_clean(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [json_clean(x) for x in v]
+    if isinstance(v, (bool, np.bool_, float, np.floating)):
+        return json_value(v)
+    return v
+
+
+def format_value(v) -> str:
+    """A JSON value for a table: 'n/a' for null, 6 significant digits for a number."""
+    return "n/a" if v is None else (f"{v:.6g}" if isinstance(v, float) else str(v))
+
+
+def metrics_json(ds: xr.Dataset) -> dict:
+    """The JSON object of ``feeddrive evaluate --json`` for a single-design Dataset."""
+    return {k: json_value(ds[k].item()) for k in METRICS}
+
+
+def circle_summary(ds: xr.Dataset, pair: int = 0) -> dict[str, object]:
+    """The ``summary.json`` of one pair of a :func:`~feeddrive.timedomain.circular_tests`
+    result; null where there was no steady pass to evaluate."""
+    one = ds.isel(pair=pair)
+    out: dict[str, object] = {k: json_value(one[k].item()) for k in _CIRCLE_KEYS if k in one}
+    if bool(one["diverged"]):
+        out["message"] = _DIVERGED
+    out.update({k: json_value(one[k].item()) for k in ("peak_torque_x_nm", "peak_torque_y_nm")})
+    out.update(radius_m=ds.attrs["radius_m"], feed_m_s=ds.attrs["feed_m_s"],
+               revolutions=ds.attrs["revolutions"], direction=ds.attrs["direction"],
+               friction=bool(ds.attrs["friction"]))
+    return out
+
+
+def circle_trace(ds: xr.Dataset, pair: int = 0, direction: str = "ccw") -> dict[str, np.ndarray]:
+    """The columns of ``trace.csv`` for one pair and direction."""
+    one = ds.isel(pair=pair).sel(direction=direction)
+    return {"t_s": ds.time.values, "x_ref_m": one.x_ref_m.values, "y_ref_m": one.y_ref_m.values,
+            "x_m": one.x_m.values, "y_m": one.y_m.values, "angle_rad": one.angle_rad.values,
+            "radial_error_m": one.radial_error_m.values}
+
+
+def step_summary(ds: xr.Dataset) -> dict[str, object]:
+    """The ``summary.json`` of a :func:`~feeddrive.timedomain.step_response` result: only
+    ``stable`` for an unstable loop."""
+    if not bool(ds.stable):
+        return {"stable": False}
+    keys = ("overshoot_percent", "rise_time_s", "settling_time_s", "final_error_m",
+            "ramp_following_error_m")
+    return {"stable": True, **{k: json_value(ds[k].item()) for k in keys}}
+
+
+def step_traces(ds: xr.Dataset) -> dict[str, dict[str, np.ndarray]]:
+    """The columns of ``step.csv`` and ``ramp.csv``."""
+    return {name: {"t_s": ds.time.values, "ref_m": ds.reference_m.sel(test=name).values,
+                   "x_m": ds.position_m.sel(test=name).values,
+                   "command_v": ds.command_v.sel(test=name).values}
+            for name in ("step", "ramp")}

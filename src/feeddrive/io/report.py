@@ -1,0 +1,44 @@
+"""The demo report: Bode plots of G_m, L and G_c, and a table of the design requirements."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from ..analysis.catalog import METRICS
+from ..analysis.evaluation import evaluate
+from ..analysis.responses import frequency_responses
+from ..design.schema import Design
+from ..plot.bode import bode
+from .jsonout import format_value, metrics_json
+
+__all__ = ["write_report"]
+
+
+def write_report(design: Design, out_dir: Path, source: str = "") -> dict[str, Path]:
+    """Evaluate ``design`` and write bode.png, results.json and report.md into ``out_dir``.
+
+    The figure is drawn on a ``matplotlib.figure.Figure`` of its own, so no pyplot state or
+    backend is touched. Returns the paths written, by kind.
+    """
+    from matplotlib.figure import Figure
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    values = metrics_json(evaluate(design))
+    paths = {"bode": out_dir / "bode.png", "json": out_dir / "results.json",
+             "report": out_dir / "report.md"}
+    fig = Figure(figsize=(13, 6.5))
+    axes = fig.subplots(2, 3, sharex="col")
+    bode(frequency_responses(design), axes=axes, title=design.name or "design")
+    fig.tight_layout()
+    fig.savefig(paths["bode"], dpi=110)
+    paths["json"].write_text(json.dumps(values, indent=2) + "\n")
+    lines = [f"# feeddrive report: {design.name or 'design'}", ""]
+    if source:
+        lines += [f"Design file: `{source}`", ""]
+    lines += ["![Bode plots of G_m, L and G_c](bode.png)", "",
+              "| requirement | value | unit |", "|---|---|---|"]
+    for key, (units, long_name) in METRICS.items():
+        lines.append(f"| {long_name} (`{key}`) | {format_value(values[key])} | {units} |")
+    paths["report"].write_text("\n".join(lines) + "\n")
+    return paths

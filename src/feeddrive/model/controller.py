@@ -1,0 +1,221 @@
+"""The discrete controller of Eq. 8 and the loop transfer functions of Eqs. 10, 11 and 28b.
+
+Controller (Fig. 4), at the sampling period T_s:
+
+* position P: G_pc = K_p [1/s];
+* velocity: G_vc(z) = K_v (1 + (T_s/tau_vi) K_i z / (z - p)) [V s/m], with p = exp(-T_s/tau_vi)
+  as printed (``lag``) or p = 1 (``pi``, a true PI);
+* velocity feed-forward F(z) = K_f (z - 1)/(T_s z); velocity estimate D(z) = (z - 1)/(T_s z);
+* a computation delay of n samples multiplies the plant by z^-n.
+
+With P_pos, P_vel the ZOH plants of the position- and velocity-feedback sensors:
+
+* L = G_vc (K_p P_pos + D P_vel), the loop broken at the plant input;
+* G_c = G_vc P_t (K_p + F) / (1 + L) (Eq. 11), table position per command;
+* G_sat = G_c / P_t (Eq. 28b), the controller output V_s per metre of command;
+* G_o = G_vc P_pos (K_p + F) / (1 + G_vc (D P_vel - F P_pos)) (Eq. 10), the unity-feedback
+  equivalent G_c' / (1 - G_c') of the closed loop on the fed-back position.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from .plant import C_MOTOR, C_TABLE, DiscretePlant, plant_response
+
+__all__ = [
+    "DiscreteController",
+    "StepGains",
+    "closed_loop_matrix",
+    "control_step",
+    "controller_from_values",
+    "loop_responses",
+]
+
+
+@dataclass(frozen=True)
+class DiscreteController:
+    """The controller of Eq. 8 as arrays of one batch shape (``delay`` is one whole number).
+
+    Gains in SI: K_p [1/s], K_v [V s/m], K_i [-], tau_vi [s], K_f [-], T_s [s]; ``pi`` selects
+    the true PI (p = 1) over the printed lag; the two flags pick the motor encoder over the
+    linear scale for position and velocity feedback.
+    """
+
+    sampling_period: np.ndarray
+    kp: np.ndarray
+    kv: np.ndarray
+    ki: np.ndarray
+    tau_vi: np.ndarray
+    kf: np.ndarray
+    pi: np.ndarray
+    position_from_motor: np.ndarray
+    velocity_from_motor: np.ndarray
+    delay: int = 0
+
+    _ARRAYS = ("sampling_period", "kp", "kv", "ki", "tau_vi", "kf", "pi",
+               "position_from_motor", "velocity_from_motor")
+
+    @property
+    def pole(self) -> np.ndarray:
+        """p of Eq. 8a: exp(-T/tau) (lag) or 1 (pi)."""
+        return np.where(self.pi, 1.0, np.exp(-self.sampling_period / self.tau_vi))
+
+    @property
+    def one_minus_pole(self) -> np.ndarray:
+        return np.where(self.pi, 0.0, -np.expm1(-self.sampling_period / self.tau_vi))
+
+    def broadcast_to(self, shape: tuple[int, ...]) -> DiscreteController:
+        arrays = {k: np.broadcast_to(getattr(self, k), shape) for k in self._ARRAYS}
+        return DiscreteController(**arrays, delay=self.delay)
+
+    def take(self, index) -> DiscreteController:
+        return DiscreteController(**{k: getattr(self, k)[index] for k in self._ARRAYS},
+                                  delay=self.delay)
+
+
+def controller_from_values(p) -> DiscreteController:
+    """The controller of a batch (dotted key -> array)."""
+    return DiscreteController(
+        sampling_period=np.asarray(p["controller.sampling_period"], dtype=float),
+        kp=np.asarray(p["controller.kp"], dtype=float),
+        kv=np.asarray(p["controller.kv"], dtype=float),
+        ki=np.asarray(p["controller.ki"], dtype=float),
+        tau_vi=np.asarray(p["controller.tau_vi"], dtype=float),
+        kf=np.asarray(p["controller.kf"], dtype=float),
+        pi=np.asarray(p["controller.integrator"] == "pi"),
+        position_from_motor=np.asarray(p["controller.position_feedback"] == "motor"),
+        velocity_from_motor=np.asarray(p["controller.velocity_feedback"] == "motor"),
+        delay=int(p["controller.computation_delay"]),
+    )
+
+
+class StepGains(NamedTuple):
+    """The per-sample gains of the control law, float arrays of the batch shape."""
+
+    kp: np.ndarray      # K_p [1/s]
+    kf_t: np.ndarray    # K_f / T_s [1/s]
+    inv_t: np.ndarray   # 1 / T_s [1/s]
+    gain_e: np.ndarray  # K_v (1 + g K_i), g = T_s / tau_vi [V s/m]
+    gain_w: np.ndarray  # K_v g K_i p [V s/m]
+    pole: np.ndarray    # p of Eq. 8a
+
+    @classmethod
+    def of(cls, ctrl: DiscreteController) -> StepGains:
+        t = np.asarray(ctrl.sampling_period, dtype=float)
+        g = t / ctrl.tau_vi
+        p = np.asarray(ctrl.pole, dtype=float)
+        return cls(kp=np.asarray(ctrl.kp, dtype=float), kf_t=ctrl.kf / t, inv_t=1.0 / t,
+                   gain_e=ctrl.kv * (1 + g * ctrl.ki), gain_w=ctrl.kv * g * ctrl.ki * p, pole=p)
+
+
+def control_step(gains: StepGains, w, q, previous_command, command, y_pos, y_vel):
+    """One sample of Eq. 8: the controller output V_s and the next controller state.
+
+    The velocity error is e = K_p (x_c - y_pos) + K_f (x_c - x_c,prev)/T - (y_vel - q)/T with
+    q the previous velocity-sensor position; u = K_v (1 + g K_i) e + K_v g K_i p w, and the lag
+    (or PI) state advances as w <- p w + e. Returns ``(u, w, q, command)``, the last three the
+    state for the next sample. :func:`closed_loop_matrix` is the same law in matrix form.
+    """
+    e = (gains.kp * (command - y_pos) + gains.kf_t * (command - previous_command)
+         - (y_vel - q) * gains.inv_t)
+    u = gains.gain_e * e + gains.gain_w * w
+    return u, gains.pole * w + e, y_vel, command
+
+
+def loop_responses(plant: DiscretePlant, ctrl: DiscreteController, theta: np.ndarray,
+                   which: tuple[str, ...] = ("L", "Gc", "Gsat", "Go")) -> dict[str, np.ndarray]:
+    """Frequency responses at z = exp(j theta) [theta = omega T_s, rad/sample].
+
+    ``plant`` and ``ctrl`` have one batch shape; ``theta`` has that shape plus a frequency axis.
+    """
+    zm1 = np.expm1(1j * theta)
+    p_t, p_m = plant_response(plant, theta, zm1)
+    z = zm1 + 1.0
+    t = ctrl.sampling_period[..., None]
+    g = t / ctrl.tau_vi[..., None]
+    gvc = ctrl.kv[..., None] * (1.0 + g * ctrl.ki[..., None] * z
+                                / (zm1 + ctrl.one_minus_pole[..., None]))
+    deriv = zm1 / (t * z)
+    ff = ctrl.kf[..., None] * deriv
+    if ctrl.delay:
+        delay = np.exp(-1j * ctrl.delay * theta)
+        p_t, p_m = p_t * delay, p_m * delay
+    p_pos = _select(ctrl.position_from_motor, p_m, p_t)
+    p_vel = _select(ctrl.velocity_from_motor, p_m, p_t)
+    loop = gvc * (ctrl.kp[..., None] * p_pos + deriv * p_vel)
+    out: dict[str, np.ndarray] = {}
+    if "L" in which:
+        out["L"] = loop
+    forward = gvc * (ctrl.kp[..., None] + ff)
+    if "Gsat" in which or "Gc" in which:
+        gsat = forward / (1.0 + loop)
+        out["Gsat"] = gsat
+        out["Gc"] = gsat * p_t
+    if "Go" in which:
+        out["Go"] = forward * p_pos / (1.0 + gvc * (deriv * p_vel - ff * p_pos))
+    return out
+
+
+def _select(from_motor: np.ndarray, p_m: np.ndarray, p_t: np.ndarray) -> np.ndarray:
+    """The sensor's plant: P_m where ``from_motor``, else P_t (no copy when the batch agrees)."""
+    if from_motor.all():
+        return p_m
+    if not from_motor.any():
+        return p_t
+    return np.where(from_motor[..., None], p_m, p_t)
+
+
+def closed_loop_matrix(plant: DiscretePlant, ctrl: DiscreteController,
+                       paper_open_loop: bool = False) -> np.ndarray:
+    """State matrix of the closed loop 1 + L = 0 (Eq. 12), shape (..., 6 + delay, 6 + delay).
+
+    With ``paper_open_loop`` it is instead the loop whose poles are those of the paper's G_o,
+    1 + G_vc D (P_vel - K_f P_pos) = 0: the same structure with K_p = 0 and the velocity sensor
+    row c_vel - K_f c_pos.
+
+    States: plant [x_t, delta, v_m, v_t], the delayed outputs u(k-1) ... u(k-n), the previous
+    fed-back velocity-sensor position q = y_vel(k-1), and the integrator/lag state w with
+    w(k+1) = p w(k) + e(k). The velocity error is e = -K_p y_pos - (y_vel - q)/T and the
+    controller output u = K_v (1 + g K_i) e + K_v g K_i p w, g = T/tau_vi.
+    """
+    shape = np.broadcast_shapes(plant.shape, ctrl.kp.shape)
+    ad = np.broadcast_to(plant.ad, shape + (4, 4))
+    bd = np.broadcast_to(plant.bd, shape + (4,))
+    c = {k: np.broadcast_to(getattr(ctrl, k), shape) for k in DiscreteController._ARRAYS}
+    t = c["sampling_period"]
+    g = t / c["tau_vi"]
+    p = np.broadcast_to(ctrl.pole, shape)
+    gain_e = c["kv"] * (1.0 + g * c["ki"])
+    gain_w = c["kv"] * g * c["ki"] * p
+    c_pos = np.where(c["position_from_motor"][..., None], C_MOTOR, C_TABLE)
+    c_vel = np.where(c["velocity_from_motor"][..., None], C_MOTOR, C_TABLE)
+    kp = c["kp"]
+    if paper_open_loop:
+        c_vel = c_vel - c["kf"][..., None] * c_pos
+        kp = np.zeros(shape)
+    e_x = -kp[..., None] * c_pos - c_vel / t[..., None]  # e = e_x . x + q / T
+    n = ctrl.delay
+    size = 6 + n
+    iq, iw = 4 + n, 5 + n
+    m = np.zeros(shape + (size, size))
+    m[..., :4, :4] = ad
+    u_row = np.zeros(shape + (size,))
+    u_row[..., :4] = gain_e[..., None] * e_x
+    u_row[..., iq] = gain_e / t
+    u_row[..., iw] = gain_w
+    if n == 0:
+        m[..., :4, :] += bd[..., :, None] * u_row[..., None, :]
+    else:
+        m[..., :4, 4 + n - 1] += bd
+        m[..., 4, :] = u_row
+        for i in range(1, n):
+            m[..., 4 + i, 4 + i - 1] = 1.0
+    m[..., iq, :4] = c_vel
+    m[..., iw, :4] = e_x
+    m[..., iw, iq] = 1.0 / t
+    m[..., iw, iw] += p
+    return m

@@ -1,0 +1,204 @@
+"""Mechanical subsystem: stiffness chain, inertias and the static requirements (Section 2, 3).
+
+Every function takes numpy arrays (or floats) in SI units and broadcasts, so one call serves a
+single design or a whole batch. Equation numbers are the paper's (Kim & Chung, Part I); the
+corrections marked *fix* are those of docs/model.md. :func:`derive` reduces a batch to its
+:class:`~feeddrive.model.twomass.TwoMass` parameters and the static requirements.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..design.batch import make_batch
+from ..design.schema import Design
+from .twomass import TwoMass
+
+__all__ = [
+    "BUCKLING_FACTOR",
+    "GRAVITY",
+    "MODE_FACTOR",
+    "Mechanics",
+    "abbe_offset",
+    "axial_stiffness",
+    "buckling_load",
+    "coupling_stiffness",
+    "critical_speed",
+    "derive",
+    "equivalent_stiffness",
+    "screw_inertia",
+    "table_deformation",
+    "torsional_stiffness",
+    "two_mass_of",
+]
+
+GRAVITY = 9.80665  # m/s^2
+
+#: lambda of Eq. 20 for each mounting (first bending mode of a beam)
+MODE_FACTOR = {"fixed-fixed": 4.730, "fixed-supported": 3.927,
+               "supported-supported": np.pi, "fixed-free": 1.875}
+#: end-fixity factor n of Eq. 22 (Euler buckling)
+BUCKLING_FACTOR = {"fixed-fixed": 4.0, "fixed-supported": 2.046,
+                   "supported-supported": 1.0, "fixed-free": 0.25}
+
+
+def torsional_stiffness(diameter, length, shear_modulus, coupling_stiffness):
+    """Eq. 3: K_theta [N*m/rad] of screw torsion in series with the coupling."""
+    k_screw = np.pi * shear_modulus * diameter**4 / (32.0 * length)
+    return 1.0 / (1.0 / k_screw + 1.0 / coupling_stiffness)
+
+
+def coupling_stiffness(diameter, length, shear_modulus):
+    """Eq. 3's coupling term from its geometry: pi G_cp D_cp^4 / (32 L_cp) [N*m/rad]."""
+    return np.pi * shear_modulus * diameter**4 / (32.0 * length)
+
+
+def axial_stiffness(diameter, length, elastic_modulus, nut_stiffness, support_stiffness):
+    """Eq. 5: K_l [N/m], screw tension/compression, nut and two support-bearing sets in series."""
+    k_screw = np.pi * elastic_modulus * diameter**2 / (4.0 * length)
+    return 1.0 / (1.0 / k_screw + 1.0 / nut_stiffness + 1.0 / (2.0 * support_stiffness))
+
+
+def equivalent_stiffness(lead_ratio, efficiency, k_theta, k_axial):
+    """Eq. 6 (*fix*): K_eq = (R^2/(eta K_theta) + 1/K_l)^-1 [N/m], the series spring at the table."""
+    return 1.0 / (lead_ratio**2 / (efficiency * k_theta) + 1.0 / k_axial)
+
+
+def screw_inertia(diameter, length, density):
+    """Screw rotational inertia pi rho L D^4 / 32 [kg*m^2]."""
+    return np.pi * density * length * diameter**4 / 32.0
+
+
+def critical_speed(diameter, lead, length, elastic_modulus, density, mode_factor):
+    """Eqs. 20-21: V_c = (lambda^2/(8 pi)) (D l / L^2) sqrt(E/rho) [m/s]."""
+    return mode_factor**2 / (8.0 * np.pi) * diameter * lead / length**2 * np.sqrt(
+        elastic_modulus / density)
+
+
+def buckling_load(diameter, length, elastic_modulus, fixity):
+    """Eq. 22 (*fix*): P_b = n pi^2 E I / L^2 with I = pi D^4/64 [N]."""
+    inertia = np.pi * diameter**4 / 64.0
+    return fixity * np.pi**2 * elastic_modulus * inertia / length**2
+
+
+def abbe_offset(table_height, screw_diameter):
+    """Eq. 19: D_a = H_tb + D_bs/2 [m]."""
+    return table_height + screw_diameter / 2.0
+
+
+def table_deformation(width, length, height, table_modulus, guide_modulus, guide_moment,
+                      stroke, load):
+    """Eqs. 23-27: deflection delta_c [m] of the table on its guides under ``load`` [N].
+
+    The guides are an elastic foundation of modulus k_e = 9 E_lg I_lg / (B_tb L_str^3) [N/m^2];
+    the table is a beam of I_tb = L_tb H_tb^3 / 12 and width B_tb.
+    """
+    k_e = 9.0 * guide_modulus * guide_moment / (width * stroke**3)
+    i_tb = length * height**3 / 12.0
+    beta = (k_e / (4.0 * table_modulus * i_tb)) ** 0.25
+    bb = beta * width
+    shape = (2.0 + np.cos(bb) + np.cosh(bb)) / (np.sin(bb) + np.sinh(bb))
+    return beta / (2.0 * k_e) * shape * load
+
+
+@dataclass(frozen=True)
+class Mechanics:
+    """What the mechanics of a batch come to: the two-mass parameters and the static
+    requirements, arrays broadcastable to the batch shape, SI units."""
+
+    two_mass: TwoMass
+    torsional_stiffness: np.ndarray  # K_theta, Eq. 3 [N m/rad]
+    axial_stiffness: np.ndarray      # K_l, Eq. 5 [N/m]
+    critical_speed: np.ndarray       # V_c, Eq. 21 [m/s]
+    buckling_load: np.ndarray        # P_b, Eq. 22 [N]
+    abbe_offset: np.ndarray          # D_a, Eq. 19 [m]
+    abbe_error: np.ndarray           # D_a alpha_a, Eq. 19 [m]
+    deformation: np.ndarray          # delta_c, Eq. 27 [m]
+    required_torque: np.ndarray      # tau_max, Eq. 29 [N m]
+
+
+def derive(p: Mapping[str, np.ndarray], reference_diameter) -> Mechanics:
+    """All mechanical quantities of a batch ``p`` (dotted key -> array), in SI units.
+
+    ``reference_diameter`` is the diameter at which the file gives K_nt and K_sb; when
+    ``screw.scale_stiffness_with_diameter`` is on they scale by D_bs / reference_diameter.
+    """
+    d = p["screw.diameter"]
+    lead = p["screw.lead"]
+    length = p["screw.length"]
+    scale = np.where(p["screw.scale_stiffness_with_diameter"], d / reference_diameter, 1.0)
+    k_cp = np.where(np.isnan(p["coupling.torsional_stiffness"]),
+                    coupling_stiffness(p["coupling.diameter"], p["coupling.length"],
+                                       p["coupling.shear_modulus"]),
+                    p["coupling.torsional_stiffness"])
+    k_theta = torsional_stiffness(d, length, p["screw.shear_modulus"], k_cp)
+    k_axial = axial_stiffness(d, length, p["screw.elastic_modulus"],
+                              p["screw.nut_stiffness"] * scale, p["screw.support_stiffness"] * scale)
+    two_mass = _two_mass(p, k_theta, k_axial)
+    mass, ratio, j1 = two_mass.table_mass, two_mass.lead_ratio, two_mass.motor_side_inertia
+    mounting = p["screw.mounting"]
+    offset = abbe_offset(p["table.height"], d)
+    accel = np.where(np.isnan(p["operation.max_acceleration"]),
+                     p["operation.feed"] ** 2 / p["operation.circle_radius"],
+                     p["operation.max_acceleration"])
+    load = p["operation.vertical_load"] + mass * GRAVITY
+    return Mechanics(
+        two_mass=two_mass,
+        torsional_stiffness=k_theta,
+        axial_stiffness=k_axial,
+        critical_speed=critical_speed(d, lead, length, p["screw.elastic_modulus"],
+                                      p["screw.density"], _lookup(mounting, MODE_FACTOR)),
+        buckling_load=buckling_load(d, length, p["screw.elastic_modulus"],
+                                    _lookup(mounting, BUCKLING_FACTOR)),
+        abbe_offset=offset,
+        abbe_error=offset * p["operation.angular_error"],
+        deformation=table_deformation(p["table.width"], p["table.length"], p["table.height"],
+                                      p["table.elastic_modulus"], p["guides.elastic_modulus"],
+                                      p["guides.area_moment"], p["guides.stroke"], load),
+        # Eq. 29: tau = J_eq a / R with J_eq = J_1 + M_t R^2
+        required_torque=(j1 + mass * ratio**2) * accel / ratio,
+    )
+
+
+def two_mass_of(design: Design) -> TwoMass:
+    """The two-mass parameters of one design, as 0-d float arrays."""
+    batch = make_batch(design)
+    two = derive(batch.values, batch.reference_diameter).two_mass
+    return two.broadcast_to(())
+
+
+def _two_mass(p: Mapping[str, np.ndarray], k_theta, k_axial) -> TwoMass:
+    """The two-mass parameters: K_eq (Eq. 6), J_1, M_t and the amplifier's torque per volt."""
+    d, length = p["screw.diameter"], p["screw.length"]
+    eta = p["screw.efficiency"]
+    ratio = p["screw.lead"] / (2.0 * np.pi)
+    mass = np.where(np.isnan(p["table.mass"]),
+                    p["table.density"] * p["table.width"] * p["table.length"] * p["table.height"],
+                    p["table.mass"])
+    voltage = p["amplifier.mode"] == "voltage"
+    k_t = p["motor.torque_constant"]
+    return TwoMass(
+        motor_side_inertia=(p["motor.inertia"] + p["coupling.inertia"]
+                            + screw_inertia(d, length, p["screw.density"])),
+        table_mass=mass,
+        lead_ratio=ratio,
+        efficiency=eta,
+        equivalent_stiffness=equivalent_stiffness(ratio, eta, k_theta, k_axial),
+        motor_damping=p["motor.damping"] + np.where(
+            voltage, k_t * p["motor.back_emf_constant"] / p["amplifier.resistance"], 0.0),
+        table_damping=p["table.damping"],
+        structural_damping=p["structure.damping"],
+        torque_per_volt=np.where(voltage, k_t / p["amplifier.resistance"],
+                                 k_t * p["amplifier.gain"]),
+    )
+
+
+def _lookup(choice: np.ndarray, table: dict[str, float]) -> np.ndarray:
+    choice = np.asarray(choice)
+    out = np.full(choice.shape, np.nan)
+    for name, value in table.items():
+        out = np.where(choice == name, value, out)
+    return out

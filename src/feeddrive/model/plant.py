@@ -1,0 +1,212 @@
+"""The plant: the two-mass model (Eq. 7), its zero-order-hold equivalent (Eq. 9) and its response.
+
+States, physical SI units: ``[x_t, delta, v_m, v_t]`` with x_t the table position [m],
+delta = R theta_m - x_t the spring deflection seen at the table [m], v_m = R dtheta_m/dt the motor
+side linear velocity [m/s] and v_t the table velocity [m/s]. The input is the torque reference
+V_s [V]. Outputs: table position x_t, motor-side position x_m = x_t + delta, table velocity v_t.
+
+The position integrator is exact and separate: x_t' = v_t, and [delta, v_m, v_t] is the velocity
+block whose transfer function V_s -> v_t is the paper's G_m(s). The ZOH equivalent is the matrix
+exponential of the augmented system [[A, B], [0, 0]] T. It is evaluated through the batched
+eigendecomposition of the 3x3 velocity block (the integrator in closed form, with the phi-functions
+(e^x - 1)/x and (e^x - 1 - x)/x^2), and by ``scipy.linalg.expm`` for any design whose eigenvector
+basis is ill-conditioned (repeated poles). The same modal factors give the frequency response
+P(z) = C (zI - A_d)^-1 B_d as a short partial-fraction sum: nothing goes through expanded
+transfer-function polynomials (MODEL.md, Numerics).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from .mechanics import Mechanics, derive
+from .twomass import TwoMass
+
+__all__ = [
+    "C_MOTOR",
+    "C_TABLE",
+    "C_VELOCITY",
+    "DiscretePlant",
+    "build_plant",
+    "direct_response",
+    "discretize",
+    "plant_response",
+    "zoh_expm",
+]
+
+#: output rows of the continuous and discrete state space
+C_TABLE = np.array([1.0, 0.0, 0.0, 0.0])
+C_MOTOR = np.array([1.0, 1.0, 0.0, 0.0])
+C_VELOCITY = np.array([0.0, 0.0, 0.0, 1.0])
+
+_ILL_CONDITIONED = 1e7
+_EMPTY = np.empty(0)
+
+
+def _phi1(x):
+    small = np.abs(x) < 1e-8
+    xs = np.where(small, 1.0, x)
+    return np.where(small, 1.0 + x / 2.0, np.expm1(xs) / xs)
+
+
+def _phi2(x):
+    small = np.abs(x) < 1e-2
+    xs = np.where(small, 1.0, x)
+    series = 0.5 + x * (1 / 6 + x * (1 / 24 + x * (1 / 120 + x * (1 / 720 + x / 5040))))
+    return np.where(small, series, (np.expm1(xs) - xs) / xs**2)
+
+
+@dataclass(frozen=True)
+class DiscretePlant:
+    """ZOH plant (Eq. 9) in modal form, batch shape ``shape``.
+
+    P_t(z) = (b_x + sum_k rho_k / (z - lam_k)) / (z - 1)
+    P_m(z) = P_t(z) + sum_k sigma_k / (z - lam_k)
+    with lam_k = exp(s_k T) the discrete poles of the velocity block (3 per design), and
+    ``gap = 1 - lam`` computed as -expm1(s T) so that z - lam keeps its digits near z = 1.
+    ``ad``, ``bd`` are the ZOH matrices in the physical states. ``modal`` is False where the
+    eigenvector basis is ill-conditioned; those designs are evaluated from ``ad``, ``bd``.
+    """
+
+    sampling_period: np.ndarray
+    poles_s: np.ndarray
+    lam: np.ndarray
+    gap: np.ndarray
+    bx: np.ndarray
+    rho: np.ndarray
+    sigma: np.ndarray
+    ad: np.ndarray
+    bd: np.ndarray
+    modal: np.ndarray
+    antiresonance: np.ndarray
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return self.modal.shape
+
+    def take(self, index, response_only: bool = False) -> DiscretePlant:
+        """The designs at ``index`` (a tuple of index arrays or a flat index of a 1-D batch).
+
+        ``response_only`` gathers just what :func:`plant_response` reads (the hot path of the
+        root finders); the other fields are left empty.
+        """
+        if not response_only:
+            return DiscretePlant(**{k: getattr(self, k)[index] for k in self.__dataclass_fields__})
+        fields = dict.fromkeys(self.__dataclass_fields__, _EMPTY)
+        needed = ("gap", "bx", "rho", "sigma", "modal")
+        if not self.modal.all():
+            needed += ("ad", "bd")
+        fields.update({k: getattr(self, k)[index] for k in needed})
+        return DiscretePlant(**fields)
+
+    def broadcast_to(self, shape: tuple[int, ...]) -> DiscretePlant:
+        out = {}
+        for k in self.__dataclass_fields__:
+            v = getattr(self, k)
+            extra = v.shape[len(self.shape):]
+            out[k] = np.broadcast_to(v, shape + extra)
+        return DiscretePlant(**out)
+
+
+def build_plant(values, reference_diameter) -> tuple[Mechanics, DiscretePlant]:
+    """Mechanics and the ZOH plant of a batch (dotted key -> array), each on the broadcast shape
+    of its own inputs: a sweep over controller gains discretises the plant once."""
+    mech = derive(values, reference_diameter)
+    return mech, discretize(mech.two_mass, values["controller.sampling_period"])
+
+
+def discretize(two_mass: TwoMass, sampling_period) -> DiscretePlant:
+    """ZOH-discretise the two-mass model (Eq. 9): the velocity block plus the position
+    integrator, at ``sampling_period`` T_s [s]."""
+    a3, b3 = two_mass.velocity_block()
+    t = np.asarray(sampling_period, dtype=float)
+    shape = np.broadcast_shapes(a3.shape[:-2], t.shape)
+    a3 = np.broadcast_to(a3, shape + (3, 3))
+    b3 = np.broadcast_to(b3, shape + (3,))
+    t = np.broadcast_to(t, shape)
+    # balance the deflection state (delta ~ um, velocities ~ m/s) before the eigensolver
+    w_t = np.sqrt(np.maximum(a3[..., 2, 0], 1e-300))
+    scale = np.stack([1.0 / w_t, np.ones(shape), np.ones(shape)], axis=-1)
+    a_bal = a3 / scale[..., :, None] * scale[..., None, :]
+    s, vec_bal = np.linalg.eig(a_bal)
+    vec = vec_bal * scale[..., :, None]  # eigenvectors in physical coordinates
+    with np.errstate(all="ignore"):
+        inv = np.linalg.inv(vec)
+    modal = np.isfinite(inv).all(axis=(-1, -2)) & (
+        np.abs(inv).max(axis=(-1, -2)) * np.abs(vec).max(axis=(-1, -2)) < _ILL_CONDITIONED)
+    inv = np.where(modal[..., None, None], inv, 0.0)
+
+    st = s * t[..., None]
+    p1 = _phi1(st) * t[..., None]
+    p2 = _phi2(st) * t[..., None] ** 2
+    wb = np.einsum("...kj,...j->...k", inv, b3)  # modal input gains
+    out_v = vec[..., 2, :]  # table-velocity row of V
+    out_d = vec[..., 0, :]  # deflection row of V
+    lam = np.exp(st)
+    gap = -np.expm1(st)
+    bx = np.einsum("...k,...k->...", out_v * p2, wb)
+    rho = out_v * wb * p1**2
+    sigma = out_d * wb * p1
+
+    # ZOH matrices in physical coordinates from the same modal factors
+    a3d = np.einsum("...ik,...k,...kj->...ij", vec, lam, inv).real
+    b3d = np.einsum("...ik,...k->...i", vec, p1 * wb).real
+    h = np.einsum("...k,...k,...kj->...j", out_v, p1, inv).real
+    ad = np.zeros(shape + (4, 4))
+    ad[..., 0, 0] = 1.0
+    ad[..., 0, 1:] = h
+    ad[..., 1:, 1:] = a3d
+    bd = np.zeros(shape + (4,))
+    bd[..., 0] = bx.real
+    bd[..., 1:] = b3d
+
+    if not modal.all():
+        for row in np.argwhere(~modal):  # only the ill-conditioned designs
+            index = tuple(row)
+            ad[index], bd[index] = zoh_expm(a3[index], b3[index], float(t[index]))
+    # motor-side anti-resonance: the zero of M s^2 + (B_t + c) s + K_eq in the upper half plane
+    half = a3[..., 2, 2] / 2.0
+    zero_s = half + 1j * np.sqrt((a3[..., 2, 0] - half**2).astype(complex))
+    return DiscretePlant(sampling_period=t, poles_s=s, lam=lam, gap=gap, bx=bx, rho=rho,
+                         sigma=sigma, ad=ad, bd=bd, modal=modal,
+                         antiresonance=np.exp(zero_s * t))
+
+
+def zoh_expm(a3: np.ndarray, b3: np.ndarray, sampling_period: float):
+    """Reference ZOH of one design by ``scipy.linalg.expm`` of the augmented 5x5 matrix."""
+    m = np.zeros((5, 5))
+    m[0, 3] = 1.0
+    m[1:4, 1:4] = a3
+    m[1:4, 4] = b3
+    e = scipy.linalg.expm(m * sampling_period)
+    return e[:4, :4], e[:4, 4]
+
+
+def plant_response(plant: DiscretePlant, theta: np.ndarray, zm1: np.ndarray | None = None):
+    """P_t and P_m at z = exp(j theta); ``theta`` has the plant's batch shape plus one axis.
+
+    ``zm1`` = z - 1 = expm1(j theta) may be passed in when the caller has it already.
+    """
+    if zm1 is None:
+        zm1 = np.expm1(1j * theta)
+    inv = 1.0 / (zm1[..., None] + plant.gap[..., None, :])
+    p_t = (plant.bx[..., None] + np.einsum("...k,...fk->...f", plant.rho, inv)) / zm1
+    p_m = p_t + np.einsum("...k,...fk->...f", plant.sigma, inv)
+    if not plant.modal.all():
+        bad = ~np.broadcast_to(plant.modal, theta.shape[:-1])
+        ad = np.broadcast_to(plant.ad, bad.shape + (4, 4))[bad]
+        bd = np.broadcast_to(plant.bd, bad.shape + (4,))[bad]
+        pt, pm = direct_response(ad, bd, theta[bad])
+        p_t[bad], p_m[bad] = pt, pm
+    return p_t, p_m
+
+
+def direct_response(ad: np.ndarray, bd: np.ndarray, theta: np.ndarray):
+    """P_t, P_m by solving (zI - A_d) x = B_d at every frequency; for ill-conditioned designs."""
+    z = np.exp(1j * theta)
+    m = z[..., None, None] * np.eye(4) - ad[..., None, :, :]
+    x = np.linalg.solve(m, np.broadcast_to(bd[..., None, :, None], m.shape[:-1] + (1,)))[..., 0]
+    return x @ C_TABLE, x @ C_MOTOR

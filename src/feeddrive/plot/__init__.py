@@ -1,0 +1,13 @@
+"""The plot layer: every function takes ``ax`` (or ``axes``/``fig``) and returns what it drew.
+
+Nothing here picks a matplotlib backend or writes a file: the CLI does both. With no axes
+given, a function draws on a new pyplot figure, as a notebook user expects.
+"""
+
+from .bode import bode
+from .identification import identification
+from .polar import circle_panels, polar_error
+from .surface import select, surface
+from .timedomain import step
+
+__all__ = ["bode", "circle_panels", "identification", "polar_error", "select", "step", "surface"]

@@ -1,0 +1,95 @@
+"""Polar charts of circular tests (Figs. 17-18): radial error magnified about the circle."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import xarray as xr
+
+__all__ = ["circle_panels", "polar_error", "radial_scale"]
+
+_COLOURS = {"ccw": "tab:blue", "cw": "tab:red"}
+
+
+def _steady_errors(ds: xr.Dataset, pair: int):
+    """(direction, angle, radial error) on the pair's steady pass, per direction."""
+    one = ds.isel(pair=pair)
+    out = []
+    for name in ds.direction.values:
+        tr = one.sel(direction=name)
+        err = tr.radial_error_m.values
+        sel = one.steady.values & np.isfinite(err)
+        out.append((str(name), np.arctan2(tr.y_m.values[sel], tr.x_m.values[sel]), err[sel]))
+    return out
+
+
+def radial_scale(ds: xr.Dataset, pairs=None) -> float:
+    """A round ring step [m] for the radial errors of ``pairs`` (all by default), stable ones."""
+    spans = [float(np.max(np.abs(e))) for i in (range(ds.sizes["pair"]) if pairs is None else pairs)
+             if bool(ds.stable.values[i]) for _, _, e in _steady_errors(ds, i) if e.size]
+    span = max(spans, default=0.0)
+    return _nice(span / 2 if span > 0 else 1e-6)
+
+
+def polar_error(ds: xr.Dataset, pair: int = 0, *, ax=None, title: str = "",
+                scale: float | None = None) -> list:
+    """Radial error of one circular test on a polar chart, magnified about the nominal circle.
+
+    ``ds`` is :func:`feeddrive.timedomain.circular_tests`'s Dataset. The nominal circle is drawn
+    at radius 1; one ring step is ``scale`` metres of radial error (chosen from the data when
+    None). ``ax`` must be a polar axes; without one a new figure is made. Returns the lines.
+    """
+    if ax is None:
+        import matplotlib.pyplot as plt
+
+        ax = plt.figure(figsize=(5.5, 5.8)).add_subplot(projection="polar")
+    scale = radial_scale(ds, [pair]) if scale is None else scale
+    theta = np.linspace(0, 2 * np.pi, 361)
+    lines = ax.plot(theta, np.ones_like(theta), color="0.4", lw=0.8, ls="--")
+    for name, angle, err in _steady_errors(ds, pair):
+        lines += ax.plot(angle, 1 + err / scale * 0.25, lw=1.0, color=_COLOURS[name], label=name)
+    ax.set_rticks([0.5, 0.75, 1.0, 1.25, 1.5])
+    ax.set_yticklabels([])
+    ax.set_rlim(0.4, 1.6)
+    ax.set_title((title + "\n" if title else "") + f"ring step = {scale * 1e6:g} um radial error",
+                 fontsize=9)
+    if ds.sizes["direction"] > 1:
+        ax.legend(loc="lower right", fontsize=8)
+    return lines
+
+
+def circle_panels(ds: xr.Dataset, labels: list[str], *, fig=None, title: str = "") -> list:
+    """One polar panel per pair (2 x 2 for four), on one shared ring step (Figs. 17-18).
+
+    ``labels`` name the pairs (e.g. "K_p = 100 1/s"); each panel adds the mean radius error
+    and the circular deviation G, or says the loop is unstable. Returns the lines drawn.
+    """
+    if fig is None:
+        import matplotlib.pyplot as plt
+
+        fig = plt.figure(figsize=(10, 10))
+    scale = radial_scale(ds)
+    cols = math.ceil(math.sqrt(len(labels)))
+    rows = math.ceil(len(labels) / cols)
+    lines = []
+    for i, label in enumerate(labels):
+        ax = fig.add_subplot(rows, cols, i + 1, projection="polar")
+        one = ds.isel(pair=i)
+        if bool(one.stable):
+            lines += polar_error(ds, i, ax=ax, scale=scale, title=(
+                f"{label}: mean radius error {one.mean_radius_error_m.item() * 1e6:.2f} um, "
+                f"G {one.circular_deviation_m.item() * 1e6:.2f} um"))
+        else:
+            ax.set_title(f"{label}: unstable", fontsize=9)
+    if title:
+        fig.suptitle(title)
+    return lines
+
+
+def _nice(x: float) -> float:
+    exp = math.floor(math.log10(x))
+    for m in (1, 2, 5, 10):
+        if m * 10**exp >= x:
+            return m * 10**exp
+    return 10 ** (exp + 1)

@@ -1,0 +1,104 @@
+"""Where the blocks of a sweep run: worker processes on this machine, or a dask cluster.
+
+The driver writes every block, so workers need no shared disk, and the result does not depend
+on where a block ran.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+from collections.abc import Iterator
+from typing import Any
+
+import numpy as np
+
+from ..analysis.evaluation import evaluate_batch
+from ..design.batch import make_batch
+from ..design.files import parse_design
+
+__all__ = ["evaluate_block", "run_distributed", "run_local"]
+
+
+def evaluate_block(design_json: str, grid: dict[str, np.ndarray],
+                   region: tuple[slice, ...]) -> dict[str, np.ndarray]:
+    """Every metric of one block (a sub-grid). Pure, so it can run on any dask worker."""
+    design = parse_design(json.loads(design_json))
+    sub = {k: v[s] for (k, v), s in zip(grid.items(), region, strict=True)}
+    return evaluate_batch(make_batch(design, grid=sub))
+
+
+def _worker_init(parent: int) -> None:
+    """A block worker: no threads inside, and gone as soon as its sweep process is."""
+    import os
+    import threading
+    import time
+
+    from ..analysis import evaluation
+
+    evaluation.WORKERS = 1  # one process per core
+
+    def watch() -> None:  # a killed sweep must not leave its workers behind
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True).start()
+
+
+def run_local(design_json, grid, todo) -> Iterator[tuple[int, dict[str, np.ndarray]]]:
+    """Blocks on this machine: one worker process per core (the root finders hold the GIL
+    too often for threads to scale), at most two blocks per worker in flight."""
+    import multiprocessing
+    import os
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    workers = min(os.cpu_count() or 1, len(todo))
+    if workers <= 1 or multiprocessing.current_process().daemon:
+        for index, region in todo:
+            yield index, evaluate_block(design_json, grid, region)
+        return
+    ctx = multiprocessing.get_context("fork")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init,
+                             initargs=(os.getpid(),)) as pool:
+        queue = iter(todo)
+        running = {}
+        for index, region in itertools.islice(queue, 2 * workers):
+            running[pool.submit(evaluate_block, design_json, grid, region)] = index
+        while running:
+            done, _ = wait(running, return_when=FIRST_COMPLETED)
+            for fut in done:
+                index = running.pop(fut)
+                nxt = next(queue, None)
+                if nxt is not None:
+                    running[pool.submit(evaluate_block, design_json, grid, nxt[1])] = nxt[0]
+                yield index, fut.result()
+
+
+def run_distributed(address: str, design_json, grid, todo):
+    from distributed import Client, as_completed
+
+    with Client(address, timeout="20s") as client:
+        grid_future = client.scatter(grid, broadcast=True)
+        width = max(2, 2 * sum(client.nthreads().values()))
+        queue = list(todo)
+        running = as_completed()
+        keys: dict[Any, int] = {}
+
+        def submit(item):
+            index, region = item
+            fut = client.submit(evaluate_block, design_json, grid_future, region, pure=False)
+            keys[fut.key] = index
+            running.add(fut)
+
+        for item in queue[:width]:
+            submit(item)
+        rest = iter(queue[width:])
+        for fut in running:
+            result = fut.result()
+            index = keys.pop(fut.key)
+            fut.release()
+            nxt = next(rest, None)
+            if nxt is not None:
+                submit(nxt)
+            yield index, result

@@ -1,0 +1,115 @@
+"""Design-space sweeps at any size: block by block, streamed to a store, resumable.
+
+A sweep is the outer product of a few varied keys (Section 4's parametric study, Figs. 7-13).
+The grid is cut into N-D blocks of at most ``chunk`` designs. Each block is a sub-grid that goes
+through the ordinary batch path (so the plant is discretised once per mechanical combination in
+the block), and is written to its own region of the store. Memory is set by the block size, not
+the grid size.
+
+Stores:
+
+* ``.zarr``: each block is one zarr chunk of every variable. A block is marked done (an empty
+  file in ``PATH.zarr/.feeddrive-done/``) only after its data are written, so a killed sweep
+  loses at most the blocks in flight, and ``resume`` computes only the blocks not marked.
+* ``.nc``: netCDF4, written block by block; not resumable.
+
+Blocks run on the local machine (one worker process per core), or as tasks on a running
+dask.distributed cluster; the driver writes every block, so workers need no shared disk. The
+result does not depend on where a block ran.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .._version import __version__
+from ..analysis.evaluation import evaluate_grid
+from ..design.batch import coerce_values
+from ..design.schema import Design
+from ..errors import DesignError
+from .executors import run_distributed, run_local
+from .grid import block_shape, blocks, region_size
+from .stores import open_store
+
+__all__ = ["run_sweep"]
+
+
+def _identity(design: Design, grid: dict[str, np.ndarray], bshape: tuple[int, ...]) -> str:
+    return json.dumps({"design": json.loads(design.model_dump_json()),
+                       "grid": {k: np.asarray(v).tolist() for k, v in grid.items()},
+                       "block": list(bshape)}, sort_keys=True)
+
+
+def _attrs(design: Design, grid, bshape, extra: dict[str, Any]) -> dict[str, Any]:
+    return {"feeddrive_version": __version__, "design_name": design.name,
+            "design_json": design.model_dump_json(), "feeddrive_sweep": _identity(design, grid,
+                                                                                   bshape),
+            **extra}
+
+
+def run_sweep(design: Design, grid: dict[str, Any], out: Path | None = None, *,
+              chunk: int = 65536, scheduler: str | None = None, resume: bool = False,
+              overwrite: bool = False, attrs: dict[str, Any] | None = None,
+              progress: Callable[[int], None] | None = None):
+    """Evaluate a grid block by block into a store, or in memory.
+
+    Parameters
+    ----------
+    design : Design
+        The design every grid point starts from.
+    grid : dict
+        Dotted keys mapped to 1-D value lists; one dimension per key, in the order given.
+    out : Path, optional
+        The store, ``PATH.zarr`` (resumable) or ``PATH.nc``. Without it the grid is evaluated
+        in memory and the Dataset returned.
+    chunk : int
+        Designs per block: memory is set by this, not by the grid's size.
+    scheduler : str, optional
+        Address of a running dask.distributed scheduler; blocks then run on its workers.
+    resume : bool
+        Finish an interrupted .zarr sweep: only the blocks not marked done are computed.
+    overwrite : bool
+        Replace an existing store.
+    attrs : dict, optional
+        Extra attributes stored with the result (the CLI stores the design file's text).
+    progress : callable, optional
+        Called with the number of designs of each finished block.
+
+    Returns
+    -------
+    xarray.Dataset or None
+        The in-memory result when ``out`` is None, else None (the store holds it).
+    """
+    grid = {k: coerce_values(k, v).ravel() for k, v in grid.items()}
+    if not grid:
+        raise DesignError("grid", "give at least one key to vary")
+    if chunk < 1:
+        raise DesignError("chunk", "must be at least 1")
+    if out is None:
+        return evaluate_grid(design, grid)
+    shape = tuple(len(v) for v in grid.values())
+    bshape = block_shape(shape, chunk)
+    regions = blocks(shape, bshape)
+    meta = _attrs(design, grid, bshape, attrs or {})
+    store = open_store(Path(out), grid, bshape, meta, resume=resume, overwrite=overwrite)
+    try:
+        todo = [(i, regions[i]) for i in store.pending(len(regions))]
+        done_before = math.prod(shape) - sum(region_size(r) for _, r in todo)
+        if progress and done_before:
+            progress(done_before)
+        design_json = design.model_dump_json()
+        runner = (run_distributed(scheduler, design_json, grid, todo) if scheduler
+                  else run_local(design_json, grid, todo))
+        for index, values in runner:
+            store.write(index, regions[index], values)
+            if progress:
+                progress(region_size(regions[index]))
+    finally:
+        store.close()
+    return None

@@ -1,0 +1,289 @@
+"""The circular test (Section 5.2, Figs. 17-18) on the simulator.
+
+The circle starts at angle 0 on the +x axis about the origin, accelerates tangentially at
+``operation.max_acceleration`` to the feed, runs the requested revolutions (accelerating and
+decelerating within them), decelerates to rest and is held for a short settle. Deviations are
+evaluated on the constant-feed part, after the linear closed loop's transient has decayed to
+1e-6 (from its pole radius), as ISO 230-4 evaluates a steady pass:
+
+* F, radial deviation about the programmed centre (max and min);
+* G, circular deviation: the radial band about the least-squares centre;
+* H, hysteresis: the largest radial difference between a ccw and a cw pass at the same angle.
+
+The steps: :func:`circle_command` -> :func:`simulate_axes` -> ISO 230-4 statistics -> a
+Dataset over (pair, direction, time) with each pair's summary. See docs/simulation.md.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from typing import Literal
+
+import numpy as np
+import xarray as xr
+
+from ..analysis.evaluation import evaluate_batch
+from ..design.batch import designs_batch
+from ..design.schema import Design
+from ..errors import DesignError
+from .simulate import simulate_axes
+
+__all__ = ["SUMMARY", "circle_command", "circular_tests"]
+
+Direction = Literal["ccw", "cw", "both"]
+
+#: per-pair summary variables: name -> (units, long_name)
+SUMMARY = {
+    "circular_deviation_m": ("m", "ISO 230-4 circular deviation G"),
+    "radial_deviation_max_m": ("m", "ISO 230-4 radial deviation F, max"),
+    "radial_deviation_min_m": ("m", "ISO 230-4 radial deviation F, min"),
+    "mean_radius_error_m": ("m", "mean radius error of the steady pass"),
+    "hysteresis_m": ("m", "ISO 230-4 hysteresis H (ccw against cw)"),
+    "predicted_radius_error_m": ("m", "radius error of the linear loop (Eq. 18)"),
+    "max_command_v": ("V", "largest controller output"),
+    "saturated": ("1", "the controller output exceeded amplifier.max_command"),
+    "stable": ("1", "the loop is stable and no axis diverged"),
+    "diverged": ("1", "the following error exceeded the bound; the run was stopped there"),
+    "peak_torque_x_nm": ("N*m", "largest motor torque of the x axis"),
+    "peak_torque_y_nm": ("N*m", "largest motor torque of the y axis"),
+}
+
+
+def circle_command(radius: float, feed: float, accel: float, revolutions: float,
+                   sampling_period: float, settle: float = 0.05):
+    """Arc length s(k) [m] per sample of the trapezoidal feed profile.
+
+    Returns ``(t, s, steady)``: the sample times [s], the arc length [m] and the mask of the
+    constant-feed part.
+    """
+    if radius <= 0:
+        raise DesignError("operation.circle_radius", f"must be > 0, got {radius}")
+    if feed <= 0:
+        raise DesignError("operation.feed", f"must be > 0, got {feed}")
+    if revolutions <= 0:
+        raise DesignError("revolutions", f"must be > 0, got {revolutions}")
+    length = 2 * math.pi * radius * revolutions
+    t_a = feed / accel
+    s_a = feed**2 / (2 * accel)
+    if 2 * s_a > length:
+        raise DesignError("operation.max_acceleration",
+                          f"{accel:g} m/s^2 is too low to reach the feed {feed:g} m/s within "
+                          f"{revolutions:g} revolution(s) of radius {radius:g} m")
+    t_c = (length - 2 * s_a) / feed
+    total = 2 * t_a + t_c + settle
+    t = np.arange(int(math.ceil(total / sampling_period)) + 1) * sampling_period
+    s = np.where(t < t_a, 0.5 * accel * t**2,
+                 np.where(t < t_a + t_c, s_a + feed * (t - t_a),
+                          np.where(t < 2 * t_a + t_c,
+                                   length - 0.5 * accel * np.maximum(2 * t_a + t_c - t, 0) ** 2,
+                                   length)))
+    steady = (t >= t_a) & (t < t_a + t_c)
+    return t, s, steady
+
+
+def circular_tests(pairs: list[tuple[Design, Design]], *, radius: float | None = None,
+                   feed: float | None = None, revolutions: float = 1.0,
+                   direction: Direction = "ccw", friction: bool = True,
+                   substeps: int | None = None, seed: int = 0,
+                   bound: float | None = None) -> xr.Dataset:
+    """Circular tests of several (x design, y design) pairs, all in one batched simulation.
+
+    Parameters
+    ----------
+    pairs : list of (Design, Design)
+        The x and y axis of each test; every design shares the sampling period and delay.
+    radius, feed : float, optional
+        Circle radius [m] and feed [m/s]; default: the first x design's ``operation`` values.
+    revolutions : float
+        Revolutions of the programmed circle, including the acceleration and deceleration.
+    direction : {"ccw", "cw", "both"}
+        "both" runs both senses and gives the hysteresis H.
+    friction : bool
+        Whether the designs' friction acts.
+    substeps : int, optional
+        Plant sub-steps per sample (see :func:`simulate_axes`).
+    seed : int
+        Seed of the measurement noise.
+    bound : float, optional
+        Following error [m] past which an axis stops; default half the radius.
+
+    Returns
+    -------
+    xarray.Dataset
+        Over (pair, direction, time): the commanded and measured ``x_ref_m``, ``y_ref_m``,
+        ``x_m``, ``y_m`` and ``radial_error_m``; ``angle_rad`` (direction, time); each pair's
+        steady window ``steady`` (pair, time); and per pair the :data:`SUMMARY` variables (NaN
+        where there is no steady pass to evaluate). Attributes: ``radius_m``, ``feed_m_s``,
+        ``revolutions``, ``direction``, ``friction``.
+    """
+    if direction not in ("ccw", "cw", "both"):
+        raise DesignError("direction", f"expected ccw, cw or both, got {direction!r}")
+    dirs = ["ccw", "cw"] if direction == "both" else [direction]
+    base = pairs[0][0]
+    r = radius if radius is not None else base.operation.circle_radius
+    v = feed if feed is not None else base.operation.feed
+    accel = base.operation.max_acceleration or v**2 / r
+    _check_shared_timing(pairs)
+    t, s, steady = circle_command(r, v, accel, revolutions, base.controller.sampling_period)
+    angle = np.where(np.array(dirs)[:, None] == "ccw", 1.0, -1.0) * s / r
+    designs = [d for dx, dy in pairs for _ in dirs for d in (dx, dy)]
+    rows = [r * f(a) for _ in pairs for a in angle for f in (np.cos, np.sin)]
+    linear = _linear_facts(pairs)
+    steady = _steady_windows(steady, linear["pole_radius"])
+    sim = simulate_axes(designs, np.array(rows), substeps=substeps, seed=seed, friction=friction,
+                        bound=bound if bound is not None else 0.5 * r)
+    ds = _traces(sim, np.array(rows), t, angle, steady, r, len(pairs), dirs)
+    ds = ds.assign(_summaries(ds, sim, linear, pairs, len(dirs)))
+    ds.attrs.update(radius_m=r, feed_m_s=v, revolutions=revolutions, direction=direction,
+                    friction=int(friction))
+    return ds
+
+
+def _check_shared_timing(pairs: list[tuple[Design, Design]]) -> None:
+    base = pairs[0][0].controller
+    for d in (d for pair in pairs for d in pair):
+        c = d.controller
+        if c.sampling_period != base.sampling_period or (
+                c.computation_delay != base.computation_delay):
+            raise DesignError("controller.sampling_period", "both axes (and every design of "
+                              "one batch) must share the sampling period and delay")
+
+
+def _linear_facts(pairs) -> dict[str, np.ndarray]:
+    """Eq. 12 and Eq. 18 of each pair's axes, (pairs, 2) arrays, from one batch."""
+    unique = list({id(d): d for pair in pairs for d in pair}.values())
+    linear = evaluate_batch(designs_batch(unique))  # Eq. 12 and Eq. 17, one batch
+    row = {id(d): i for i, d in enumerate(unique)}
+    index = np.array([[row[id(dx)], row[id(dy)]] for dx, dy in pairs])
+    return {k: linear[k][index] for k in ("pole_radius", "stable", "radius_error_m")}
+
+
+def _steady_windows(steady: np.ndarray, pole_radius: np.ndarray) -> np.ndarray:
+    """(pairs, samples): each pair's steady pass starts once its own slowest closed-loop pole
+    has decayed to 1e-6, so a pair's summary does not depend on the other designs of the
+    batch."""
+    worst = pole_radius.max(axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        skip = np.where((worst > 0) & (worst < 1), np.ceil(np.log(1e-6) / np.log(worst)), 0)
+    k = np.arange(steady.size)
+    return steady[None, :] & (k[None, :] >= int(np.argmax(steady)) + skip[:, None])
+
+
+def _traces(sim: xr.Dataset, rows: np.ndarray, t, angle, steady, r: float, n_pairs: int,
+            dirs: list[str]) -> xr.Dataset:
+    """The simulated axes as (pair, direction, time) traces; axes are ordered pair,
+    direction, (x, y)."""
+    shape = (n_pairs, len(dirs), 2, -1)
+    pos = sim.position.values.reshape(shape)
+    ref = rows.reshape(shape)
+    x_m, y_m = pos[:, :, 0], pos[:, :, 1]
+    dims = ("pair", "direction", "time")
+
+    def var(values, units, long_name, d=dims):
+        return (d, values, {"units": units, "long_name": long_name})
+
+    return xr.Dataset(
+        {"x_ref_m": var(ref[:, :, 0], "m", "commanded x"),
+         "y_ref_m": var(ref[:, :, 1], "m", "commanded y"),
+         "x_m": var(x_m, "m", "measured x (table position)"),
+         "y_m": var(y_m, "m", "measured y (table position)"),
+         "radial_error_m": var(np.hypot(x_m, y_m) - r, "m", "radial error about the centre"),
+         "angle_rad": var(angle, "rad", "programmed angle", ("direction", "time")),
+         "steady": var(steady, "1", "samples of the evaluated steady pass", ("pair", "time"))},
+        coords={"time": ("time", t, {"units": "s", "long_name": "time"}),
+                "direction": ("direction", dirs)})
+
+
+def _summaries(ds: xr.Dataset, sim: xr.Dataset, linear, pairs, n_dirs: int) -> dict:
+    """The per-pair summary variables of :data:`SUMMARY`."""
+    n_pairs = len(pairs)
+    shape = (n_pairs, n_dirs, 2)
+    diverged = sim.diverged.values.reshape(shape).any(axis=(1, 2))
+    raw = np.nanmax(np.abs(sim.raw_command.values), axis=1).reshape(shape).max(axis=(1, 2))
+    torque = (np.nanmax(np.abs(sim.command.values), axis=1)
+              * sim.torque_per_volt.values).reshape(shape).max(axis=1)
+    stable_lin = linear["stable"].all(axis=1)
+    stable = stable_lin & ~diverged
+    stats = _iso230(ds, stable)
+    limit = np.array([min(dx.amplifier.max_command, dy.amplifier.max_command) for dx, dy in pairs])
+    values = {**stats,
+              "predicted_radius_error_m": np.where(stable_lin,
+                                                   linear["radius_error_m"].mean(axis=1), np.nan),
+              "max_command_v": raw, "saturated": raw > limit, "stable": stable,
+              "diverged": diverged, "peak_torque_x_nm": torque[:, 0],
+              "peak_torque_y_nm": torque[:, 1]}
+    return {k: ("pair", v, {"units": SUMMARY[k][0], "long_name": SUMMARY[k][1]})
+            for k, v in values.items()}
+
+
+def _iso230(ds: xr.Dataset, stable: np.ndarray) -> dict[str, np.ndarray]:
+    """ISO 230-4 F and G on the first direction's steady pass (and H with both directions),
+    for every pair at once; NaN for a pair with no steady pass."""
+    x_m, y_m = ds.x_m.values, ds.y_m.values
+    radial, steady = ds.radial_error_m.values, ds.steady.values
+    mask = steady & np.isfinite(radial[:, 0]) & stable[:, None]
+    rad = np.where(mask, radial[:, 0], np.nan)
+    cx, cy = _lsq_centres(x_m[:, 0], y_m[:, 0], mask)
+    about = np.where(mask, np.hypot(x_m[:, 0] - cx[:, None], y_m[:, 0] - cy[:, None]), np.nan)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN rows: unstable pairs
+        stats = {"circular_deviation_m": np.nanmax(about, 1) - np.nanmin(about, 1),
+                 "radial_deviation_max_m": np.nanmax(rad, 1),
+                 "radial_deviation_min_m": np.nanmin(rad, 1),
+                 "mean_radius_error_m": np.nanmean(rad, 1)}
+    if ds.sizes["direction"] == 2:
+        stats["hysteresis_m"] = _hysteresis(x_m, y_m, radial, steady, stable)
+    evaluated = stable & mask.any(axis=1)
+    return {k: np.where(evaluated, v, np.nan) for k, v in stats.items()}
+
+
+def _lsq_centres(x: np.ndarray, y: np.ndarray, mask: np.ndarray):
+    """Least-squares circle centres of many traces (rows): the algebraic fit
+    x^2 + y^2 = 2 a x + 2 b y + c over the masked samples, by batched normal equations."""
+    w = mask.astype(float)
+    x0, y0 = np.where(mask, x, 0.0), np.where(mask, y, 0.0)
+    cols = [2 * x0, 2 * y0, w]
+    rhs = (x0**2 + y0**2) * w
+    m = np.empty((x.shape[0], 3, 3))
+    b = np.empty((x.shape[0], 3))
+    for p_, cp in enumerate(cols):
+        b[:, p_] = np.sum(cp * rhs, axis=1)
+        for q_, cq in enumerate(cols):
+            m[:, p_, q_] = np.sum(cp * cq * w, axis=1)
+    ok = w.sum(axis=1) >= 3
+    m[~ok] = np.eye(3)
+    sol = np.linalg.solve(m, b[..., None])[..., 0]
+    return np.where(ok, sol[:, 0], np.nan), np.where(ok, sol[:, 1], np.nan)
+
+
+def _hysteresis(x_m, y_m, radial, steady, stable) -> np.ndarray:
+    """ISO 230-4 H for every pair: the largest radial difference of the ccw and cw passes at
+    equal angle, both interpolated (periodically) onto a 0.5 degree grid. ``steady`` holds
+    each pair's own window (pairs, samples)."""
+    grid = np.linspace(0, 2 * np.pi, 721)[:-1]
+    n = x_m.shape[0]
+    rows = np.arange(n)
+    curves = []
+    for j in range(2):
+        ang = np.mod(np.arctan2(y_m[:, j], x_m[:, j]), 2 * np.pi)
+        val = radial[:, j].copy()
+        ok = steady & np.isfinite(ang) & np.isfinite(val)
+        good = stable & ok.any(axis=1)
+        # samples outside a pair's window repeat its first sample inside (a harmless duplicate);
+        # a pair with no window gets a stand-in, since all rows share one sorted abscissa
+        first = np.argmax(ok, axis=1)
+        ang = np.where(ok, ang, ang[rows, first][:, None])
+        val = np.where(ok, val, val[rows, first][:, None])
+        ang[~good] = np.linspace(0, 2 * np.pi, ang.shape[1], endpoint=False)
+        val[~good] = 0.0
+        order = np.argsort(ang, axis=1)
+        ang, val = np.take_along_axis(ang, order, 1), np.take_along_axis(val, order, 1)
+        # one increasing abscissa for all rows: row k lives on [4 pi k - 2 pi, 4 pi k + 4 pi)
+        ang = np.concatenate([ang[:, -1:] - 2 * np.pi, ang, ang[:, :1] + 2 * np.pi], axis=1)
+        val = np.concatenate([val[:, -1:], val, val[:, :1]], axis=1)
+        shift = 8 * np.pi * rows[:, None]
+        flat = np.interp((grid + shift).ravel(), (ang + shift).ravel(), val.ravel())
+        curves.append((flat.reshape(n, grid.size), good))
+    h = np.max(np.abs(curves[0][0] - curves[1][0]), axis=1)
+    return np.where(curves[0][1] & curves[1][1], h, np.nan)
