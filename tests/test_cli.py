@@ -100,3 +100,37 @@ def test_demo_writes_report_and_figures(tmp_path):
     assert values["stable"] is True
     report = (out / "report.md").read_text()
     assert "bode.png" in report and "loop_gain_margin_db" in report
+
+
+BAD_OPTIONS = [
+    (["plot", "surface", "x.nc", "--x", "a", "--y", "b", "--z", "c", "--kind", "bogus"], "--kind"),
+    (["plot", "surface", "x.nc", "--x", "a", "--y", "b", "--z", "c", "--at", "screw.lead"],
+     "--at"),
+    (["simulate", "circle", LOWER, "--out", "c", "--direction", "up"], "--direction"),
+    (["simulate", "circle", LOWER, "--out", "c", "--revolutions", "-1"], "--revolutions"),
+    (["simulate", "step", LOWER, "--out", "s", "--step", "0"], "--step"),
+    (["simulate", "step", LOWER, "--out", "s", "--duration", "3 kg"], "--duration"),
+    (["identify", "experiment", LOWER, "--out", "d.csv", "--output", "side"], "--output"),
+    (["identify", "fit", "d.csv", "--sampling-period", "1ms", "--band", "1:x"], "--band"),
+    (["identify", "fit", "d.csv", "--sampling-period", "1ms", "--band", "5"], "--band"),
+    (["identify", "fit", "d.csv", "--sampling-period", "-1ms"], "--sampling-period"),
+    (["identify", "fit", "d.csv", "--sampling-period", "1ms", "--columns", "speed"],
+     "--columns"),
+    (["identify", "excite", LOWER, "--clock", "0"], "--clock"),
+    (["sweep", LOWER, "--vary", "controller.kp", "--out", "x.zarr"], "controller.kp"),
+    (["sweep", LOWER, "--vary", "controller.kp=1,2", "--out", "x.zarr", "--chunk", "0"],
+     "--chunk"),
+    (["evaluate", LOWER, "--bogus"], "--bogus"),
+    (["evaluate"], "file"),
+]
+
+
+@pytest.mark.parametrize(("args", "flag"), BAD_OPTIONS, ids=lambda v: " ".join(map(str, v))
+                         if isinstance(v, list) else v)
+def test_every_bad_option_is_one_line_and_exit_2(tmp_path, args, flag):
+    (tmp_path / "d.csv").write_text("time_s,command_v,velocity_m_s\n0,0,0\n")
+    r = run(*args, cwd=tmp_path)
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("feeddrive: error:"), r.stderr
+    assert flag in lines[0] and "Traceback" not in r.stderr + r.stdout

@@ -7,7 +7,8 @@ import math
 import pytest
 
 import feeddrive as fd
-from feeddrive.design import parse_assignment, with_values
+from feeddrive.design import key_info, parse_assignment, with_values
+from feeddrive.design.schema import bounds
 
 from conftest import EXAMPLES
 
@@ -92,3 +93,54 @@ def test_every_key_is_listed():
     keys = fd.design_keys()
     assert "screw.diameter" in keys and "controller.computation_delay" in keys
     assert len(keys) == len(set(keys))
+
+
+# --- schema-driven: every key the schema knows, a bad value built from the schema itself ------
+
+def _bad_values(key: str) -> list:
+    """Values that break ``key``'s own constraints: past each bound, a wrong dimension, a
+    choice or flag it does not take."""
+    import typing
+
+    unit, field = key_info(key)
+    out = []
+    for op, bound in bounds(key):
+        if op in (">", ">="):
+            out.append(bound - 1.0 - abs(bound) if op == ">=" else bound - abs(bound) - 0.5)
+        else:
+            out.append(bound + 1.0 + abs(bound))
+    if unit is not None:
+        out.append("3 kg*s^5" if unit else "3 m")  # no key has this dimension
+        out.append(float("inf"))
+    elif field.annotation is bool:
+        out.append("maybe")
+    elif typing.get_origin(field.annotation) is typing.Literal:
+        out.append("no-such-choice")
+    return out
+
+
+SCHEMA_CASES = [(k, v) for k in fd.design_keys() for v in _bad_values(k)]
+
+
+def test_every_constrained_key_has_a_case():
+    keys = {k for k, _ in SCHEMA_CASES}
+    untested = [k for k in fd.design_keys() if k not in keys and k != "name"]
+    # only free-form keys without bounds remain (none today)
+    assert untested == [], untested
+    assert len(SCHEMA_CASES) > 2 * len(fd.design_keys())
+
+
+@pytest.mark.parametrize(("key", "value"), SCHEMA_CASES, ids=lambda v: str(v))
+def test_schema_built_bad_values_name_their_key(lower_axis, key, value):
+    with pytest.raises(fd.DesignError) as info:
+        with_values(lower_axis, {key: value})
+    assert key in str(info.value)
+    # the same value through the CLI's --set path, and as a varied value of a batch
+    with pytest.raises(fd.DesignError) as info:
+        fd.load_design(EXAMPLES / "xy_table_lower_axis.toml", {key: value})
+    assert key in str(info.value)
+    unit, _ = key_info(key)
+    if key != "controller.computation_delay":  # a count, not varied (the loop's order)
+        with pytest.raises(fd.DesignError) as info:
+            fd.evaluate(lower_axis, vary={key: [value]})
+        assert key in str(info.value)

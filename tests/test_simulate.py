@@ -11,8 +11,11 @@ import numpy as np
 import pytest
 
 import feeddrive as fd
-from feeddrive.design import with_values
+from feeddrive.design import make_batch, with_values
 from feeddrive.io import circle_summary
+from feeddrive.model import build_plant, closed_loop_matrix, control_step, controller_from_values
+from feeddrive.model.controller import StepGains
+from feeddrive.model.plant import C_MOTOR, C_TABLE
 from feeddrive.timedomain import circular_tests, simulate_axes, step_response
 
 from conftest import EXAMPLES, random_design
@@ -181,3 +184,23 @@ def test_batched_summaries_do_not_mix(lower_axis):
     for key in ("hysteresis_m", "circular_deviation_m", "mean_radius_error_m"):
         assert runs[1][key] == pytest.approx(alone[key], rel=1e-9), key
     assert runs[2]["mean_radius_error_m"] != pytest.approx(alone["mean_radius_error_m"])
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_controller_step_is_the_closed_loop_matrix(lower_axis, seed):
+    """The simulator's control law, one sample of it, is the closed-loop state matrix of
+    Eq. 12 (the matrix the stability verdict comes from)."""
+    rng = np.random.default_rng(900 + seed)
+    design = random_design(lower_axis, rng, **{"controller.computation_delay": 0})
+    b = make_batch(design)
+    _, plant = build_plant(b.values, b.reference_diameter)
+    ctrl = controller_from_values(b.values)
+    m = closed_loop_matrix(plant, ctrl)
+    x = rng.normal(size=4) * np.array([1e-3, 1e-6, 1e-2, 1e-2])
+    q, w = rng.normal() * 1e-3, rng.normal() * 1e-4
+    c_pos = C_MOTOR if design.controller.position_feedback == "motor" else C_TABLE
+    c_vel = C_MOTOR if design.controller.velocity_feedback == "motor" else C_TABLE
+    u, w1, q1, _ = control_step(StepGains.of(ctrl), w, q, 0.0, 0.0, c_pos @ x, c_vel @ x)
+    got = np.r_[plant.ad @ x + plant.bd * u, q1, w1]
+    want = m @ np.r_[x, q, w]
+    assert np.abs(got - want).max() <= 1e-12 * np.abs(want).max()

@@ -25,7 +25,7 @@ from ..model.plant import DiscretePlant, build_plant
 from .catalog import METRICS
 from .metrics import closed_loop_metrics
 
-__all__ = ["evaluate", "evaluate_batch", "evaluate_designs", "evaluate_grid",
+__all__ = ["CHUNK", "WORKERS", "evaluate", "evaluate_batch", "evaluate_designs", "evaluate_grid",
            "mechanical_metrics", "to_dataset"]
 
 CHUNK = 1024

@@ -13,7 +13,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-__all__ = ["golden_section", "illinois"]
+__all__ = ["RTOL", "golden_section", "illinois"]
 
 RTOL = 1e-12
 _GOLD = (np.sqrt(5.0) - 1.0) / 2.0

@@ -16,7 +16,7 @@ from ._common import BUNDLED, message
 from .evaluate import demo, evaluate
 from .sweep import figures, plot_surface, sweep
 
-__all__ = ["BUNDLED", "app", "main"]
+__all__ = ["BUNDLED", "app", "main", "plot_app"]
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="Integrated design of ball-screw feed drives with discrete controllers.")
@@ -32,9 +32,33 @@ app.add_typer(identify.app, name="identify")
 
 
 def main() -> None:
-    """The ``feeddrive`` console script."""
+    """The ``feeddrive`` console script: bad options and values end in one line, exit code 2."""
     try:
-        app()
+        code = app(standalone_mode=False)
     except FeeddriveError as exc:  # an error from deeper down still gets the short message
         typer.echo(f"feeddrive: error: {message(exc)}", err=True)
         sys.exit(2)
+    except Exception as exc:
+        sys.exit(_usage_error(exc))
+    sys.exit(code if isinstance(code, int) else 0)
+
+
+def _usage_error(exc: Exception) -> int:
+    """Report a command-line usage error (a bad choice, an unknown option, a missing
+    argument) in one line and return its exit code; anything else is re-raised.
+
+    The errors are click's, whichever copy of click typer uses, so they are recognised by what
+    they offer (``format_message`` and ``exit_code``) rather than by class.
+    """
+    name = type(exc).__name__
+    if name == "Abort":
+        return 1
+    if not (hasattr(exc, "format_message") and hasattr(exc, "exit_code")):
+        raise exc
+    if name == "NoArgsIsHelpError":  # a group called without a command: its help
+        exc.show()
+        return exc.exit_code
+    ctx = getattr(exc, "ctx", None)
+    hint = f" (see '{ctx.command_path} --help')" if ctx is not None else ""
+    typer.echo(f"feeddrive: error: {exc.format_message()}{hint}", err=True)
+    return exc.exit_code

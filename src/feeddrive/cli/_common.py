@@ -13,6 +13,9 @@ import typer
 
 from ..errors import DesignError, FeeddriveError
 
+__all__ = ["BUNDLED", "FLAGS", "Direction", "Kind", "Output", "bad_input", "band", "fail", "load",
+           "message", "pairs", "progress", "pyplot", "quantity", "save"]
+
 BUNDLED = Path(__file__).resolve().parents[1] / "examples" / "xy_table_lower_axis.toml"
 
 #: Python parameter of the core -> the CLI's flag, for messages

@@ -10,6 +10,8 @@ import typer
 
 from ._common import BUNDLED, load
 
+__all__ = ["SetOption", "demo", "evaluate"]
+
 SetOption = Annotated[list[str] | None, typer.Option(
     "--set", help="KEY=VALUE, e.g. controller.kp=150 or screw.lead='16 mm'")]
 

@@ -12,6 +12,8 @@ from ..errors import DesignError
 from ._common import Output, bad_input, band, load, pyplot, quantity, save
 from .evaluate import SetOption
 
+__all__ = ["app", "excite", "experiment", "fit"]
+
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="Identification of the mechanical subsystem (Section 5.1).")
 

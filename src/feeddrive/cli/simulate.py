@@ -12,6 +12,8 @@ from ..errors import DesignError
 from ._common import Direction, bad_input, load, pyplot, quantity, save
 from .evaluate import SetOption
 
+__all__ = ["app", "circle", "step"]
+
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="Time-domain simulation: circular test and step response.")
 

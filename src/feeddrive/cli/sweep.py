@@ -13,6 +13,8 @@ from ..errors import DesignError
 from ._common import BUNDLED, Kind, bad_input, load, pairs, progress, pyplot, save
 from .evaluate import SetOption
 
+__all__ = ["figures", "plot_surface", "sweep"]
+
 
 def sweep(
     file: Annotated[Path, typer.Argument(help="design file (TOML)")],

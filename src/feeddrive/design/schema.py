@@ -17,6 +17,7 @@ from ..errors import DesignError
 from .units import to_si
 
 __all__ = [
+    "BOUND_OPS",
     "SECTION_MODELS",
     "Amplifier",
     "Controller",
@@ -25,6 +26,7 @@ __all__ = [
     "Friction",
     "Guides",
     "Motor",
+    "Mounting",
     "Operation",
     "Screw",
     "Sensors",
@@ -41,7 +43,7 @@ __all__ = [
 Mounting = Literal["fixed-fixed", "fixed-supported", "supported-supported", "fixed-free"]
 
 
-def Q(unit: str, default: Any = ..., *, gt: float | None = None, ge: float | None = None,
+def _quantity(unit: str, default: Any = ..., *, gt: float | None = None, ge: float | None = None,
       le: float | None = None, doc: str = "") -> Any:
     """A quantity field: stored in SI ``unit``, finite, with optional bounds."""
     return Field(default, gt=gt, ge=ge, le=le, allow_inf_nan=False, description=doc,
@@ -83,18 +85,18 @@ def _given_or_derivable(model: _Section, key: str, parts: tuple[str, ...]) -> No
 
 class Screw(_Section):
     section: ClassVar[str] = "screw"
-    diameter: float = Q("m", gt=0, doc="D_bs, nominal screw diameter")
-    lead: float = Q("m", gt=0, doc="l, screw lead")
-    length: float = Q("m", gt=0, doc="L_bs, screw length between supports")
-    efficiency: float = Q("", 0.9, gt=0, le=1, doc="eta, screw efficiency")
-    elastic_modulus: float = Q("Pa", 206e9, gt=0, doc="E_bs")
-    shear_modulus: float = Q("Pa", 79.3e9, gt=0, doc="G_bs")
-    density: float = Q("kg/m^3", 7850.0, gt=0, doc="rho_bs")
-    nut_stiffness: float = Q("N/m", gt=0, doc="K_nt at the file's diameter")
-    support_stiffness: float = Q("N/m", gt=0, doc="K_sb per bearing set")
+    diameter: float = _quantity("m", gt=0, doc="D_bs, nominal screw diameter")
+    lead: float = _quantity("m", gt=0, doc="l, screw lead")
+    length: float = _quantity("m", gt=0, doc="L_bs, screw length between supports")
+    efficiency: float = _quantity("", 0.9, gt=0, le=1, doc="eta, screw efficiency")
+    elastic_modulus: float = _quantity("Pa", 206e9, gt=0, doc="E_bs")
+    shear_modulus: float = _quantity("Pa", 79.3e9, gt=0, doc="G_bs")
+    density: float = _quantity("kg/m^3", 7850.0, gt=0, doc="rho_bs")
+    nut_stiffness: float = _quantity("N/m", gt=0, doc="K_nt at the file's diameter")
+    support_stiffness: float = _quantity("N/m", gt=0, doc="K_sb per bearing set")
     mounting: Mounting = "fixed-fixed"
     scale_stiffness_with_diameter: bool = True
-    stiffness_diameter: float | None = Q(
+    stiffness_diameter: float | None = _quantity(
         "m", None, gt=0, doc="diameter at which K_nt and K_sb are given (default: the diameter "
         "written in the file, kept when --set or vary changes screw.diameter)")
 
@@ -106,11 +108,11 @@ class Screw(_Section):
 
 class Coupling(_Section):
     section: ClassVar[str] = "coupling"
-    torsional_stiffness: float | None = Q("N*m/rad", None, gt=0, doc="K_cp")
-    diameter: float | None = Q("m", None, gt=0, doc="D_cp, when K_cp is not given")
-    length: float | None = Q("m", None, gt=0, doc="L_cp, when K_cp is not given")
-    shear_modulus: float | None = Q("Pa", None, gt=0, doc="G_cp, when K_cp is not given")
-    inertia: float = Q("kg*m^2", 0.0, ge=0, doc="coupling inertia")
+    torsional_stiffness: float | None = _quantity("N*m/rad", None, gt=0, doc="K_cp")
+    diameter: float | None = _quantity("m", None, gt=0, doc="D_cp, when K_cp is not given")
+    length: float | None = _quantity("m", None, gt=0, doc="L_cp, when K_cp is not given")
+    shear_modulus: float | None = _quantity("Pa", None, gt=0, doc="G_cp, when K_cp is not given")
+    inertia: float = _quantity("kg*m^2", 0.0, ge=0, doc="coupling inertia")
 
     @model_validator(mode="after")
     def _stiffness_given(self) -> Coupling:
@@ -120,32 +122,32 @@ class Coupling(_Section):
 
 class Motor(_Section):
     section: ClassVar[str] = "motor"
-    inertia: float = Q("kg*m^2", gt=0, doc="rotor inertia")
-    torque_constant: float = Q("N*m/A", gt=0, doc="K_t of the motor")
-    damping: float = Q("N*m*s/rad", 0.0, ge=0, doc="B_m")
-    peak_torque: float | None = Q("N*m", None, gt=0, doc="peak torque")
-    max_speed: float | None = Q("rad/s", None, gt=0, doc="maximum speed")
-    back_emf_constant: float = Q("V*s/rad", 0.0, ge=0, doc="K_emf")
+    inertia: float = _quantity("kg*m^2", gt=0, doc="rotor inertia")
+    torque_constant: float = _quantity("N*m/A", gt=0, doc="K_t of the motor")
+    damping: float = _quantity("N*m*s/rad", 0.0, ge=0, doc="B_m")
+    peak_torque: float | None = _quantity("N*m", None, gt=0, doc="peak torque")
+    max_speed: float | None = _quantity("rad/s", None, gt=0, doc="maximum speed")
+    back_emf_constant: float = _quantity("V*s/rad", 0.0, ge=0, doc="K_emf")
 
 
 class Amplifier(_Section):
     section: ClassVar[str] = "amplifier"
     mode: Literal["current", "voltage"] = "current"
-    gain: float = Q("A/V", 1.0, gt=0, doc="current mode: torque = K_t * gain * V_s")
-    resistance: float = Q("ohm", 1.0, gt=0, doc="voltage mode: torque = K_t / R_a * V_s")
-    max_command: float = Q("V", 10.0, gt=0, doc="saturation limit of V_s")
+    gain: float = _quantity("A/V", 1.0, gt=0, doc="current mode: torque = K_t * gain * V_s")
+    resistance: float = _quantity("ohm", 1.0, gt=0, doc="voltage mode: torque = K_t / R_a * V_s")
+    max_command: float = _quantity("V", 10.0, gt=0, doc="saturation limit of V_s")
     saturate: bool = Field(False, description="clip V_s at max_command in time simulations")
 
 
 class Table(_Section):
     section: ClassVar[str] = "table"
-    mass: float | None = Q("kg", None, gt=0, doc="M_t, table plus workpiece")
-    damping: float = Q("N*s/m", 0.0, ge=0, doc="B_t")
-    width: float | None = Q("m", None, gt=0, doc="B_tb")
-    length: float | None = Q("m", None, gt=0, doc="L_tb")
-    height: float | None = Q("m", None, gt=0, doc="H_tb")
-    density: float | None = Q("kg/m^3", None, gt=0, doc="rho_tb")
-    elastic_modulus: float = Q("Pa", 206e9, gt=0, doc="E_tb")
+    mass: float | None = _quantity("kg", None, gt=0, doc="M_t, table plus workpiece")
+    damping: float = _quantity("N*s/m", 0.0, ge=0, doc="B_t")
+    width: float | None = _quantity("m", None, gt=0, doc="B_tb")
+    length: float | None = _quantity("m", None, gt=0, doc="L_tb")
+    height: float | None = _quantity("m", None, gt=0, doc="H_tb")
+    density: float | None = _quantity("kg/m^3", None, gt=0, doc="rho_tb")
+    elastic_modulus: float = _quantity("Pa", 206e9, gt=0, doc="E_tb")
 
     @model_validator(mode="after")
     def _mass_given(self) -> Table:
@@ -155,47 +157,47 @@ class Table(_Section):
 
 class Guides(_Section):
     section: ClassVar[str] = "guides"
-    elastic_modulus: float = Q("Pa", 206e9, gt=0, doc="E_lg")
-    area_moment: float | None = Q("m^4", None, gt=0, doc="I_lg")
-    stroke: float | None = Q("m", None, gt=0, doc="L_str")
+    elastic_modulus: float = _quantity("Pa", 206e9, gt=0, doc="E_lg")
+    area_moment: float | None = _quantity("m^4", None, gt=0, doc="I_lg")
+    stroke: float | None = _quantity("m", None, gt=0, doc="L_str")
 
 
 class Structure(_Section):
     section: ClassVar[str] = "structure"
-    damping: float = Q("N*s/m", 0.0, ge=0, doc="c, structural damper across K_eq")
+    damping: float = _quantity("N*s/m", 0.0, ge=0, doc="c, structural damper across K_eq")
 
 
 class Friction(_Section):
     """Friction for time simulations (the frequency-domain analysis is linear)."""
 
     section: ClassVar[str] = "friction"
-    table_coulomb: float = Q("N", 0.0, ge=0, doc="Coulomb friction at the table")
-    table_static: float = Q("N", 0.0, ge=0, doc="static (breakaway) friction at the table; "
+    table_coulomb: float = _quantity("N", 0.0, ge=0, doc="Coulomb friction at the table")
+    table_static: float = _quantity("N", 0.0, ge=0, doc="static (breakaway) friction at the table; "
                             "0 means equal to the Coulomb level")
-    stribeck_velocity: float = Q("m/s", 1e-3, gt=0, doc="Stribeck velocity of the table friction")
-    motor_coulomb: float = Q("N*m", 0.0, ge=0, doc="Coulomb friction torque at the motor")
+    stribeck_velocity: float = _quantity("m/s", 1e-3, gt=0, doc="Stribeck velocity of the table friction")
+    motor_coulomb: float = _quantity("N*m", 0.0, ge=0, doc="Coulomb friction torque at the motor")
 
 
 class Transmission(_Section):
     section: ClassVar[str] = "transmission"
-    backlash: float = Q("m", 0.0, ge=0, doc="total backlash between nut and table (a dead zone)")
+    backlash: float = _quantity("m", 0.0, ge=0, doc="total backlash between nut and table (a dead zone)")
 
 
 class Sensors(_Section):
     section: ClassVar[str] = "sensors"
-    motor_counts_per_rev: float = Q("", 0.0, ge=0, doc="encoder counts per revolution (0: ideal)")
-    scale_resolution: float = Q("m", 0.0, ge=0, doc="linear scale resolution (0: ideal)")
-    noise_std: float = Q("m", 0.0, ge=0, doc="white measurement noise on each position sensor")
+    motor_counts_per_rev: float = _quantity("", 0.0, ge=0, doc="encoder counts per revolution (0: ideal)")
+    scale_resolution: float = _quantity("m", 0.0, ge=0, doc="linear scale resolution (0: ideal)")
+    noise_std: float = _quantity("m", 0.0, ge=0, doc="white measurement noise on each position sensor")
 
 
 class Controller(_Section):
     section: ClassVar[str] = "controller"
-    sampling_period: float = Q("s", gt=0, doc="T_s")
-    kp: float = Q("1/s", gt=0, doc="K_p, position P gain")
-    kv: float = Q("V*s/m", gt=0, doc="K_v, velocity P gain")
-    ki: float = Q("", 0.0, ge=0, doc="K_i, integral gain")
-    tau_vi: float = Q("s", gt=0, doc="tau_vi, integral time constant")
-    kf: float = Q("", 0.0, ge=0, doc="K_f, velocity feed-forward gain")
+    sampling_period: float = _quantity("s", gt=0, doc="T_s")
+    kp: float = _quantity("1/s", gt=0, doc="K_p, position P gain")
+    kv: float = _quantity("V*s/m", gt=0, doc="K_v, velocity P gain")
+    ki: float = _quantity("", 0.0, ge=0, doc="K_i, integral gain")
+    tau_vi: float = _quantity("s", gt=0, doc="tau_vi, integral time constant")
+    kf: float = _quantity("", 0.0, ge=0, doc="K_f, velocity feed-forward gain")
     integrator: Literal["lag", "pi"] = "lag"
     position_feedback: Literal["table", "motor"] = "table"
     velocity_feedback: Literal["table", "motor"] = "table"
@@ -204,12 +206,12 @@ class Controller(_Section):
 
 class Operation(_Section):
     section: ClassVar[str] = "operation"
-    circle_radius: float = Q("m", 0.025, gt=0, doc="R_i")
-    feed: float = Q("m/s", 0.05, gt=0, doc="v")
-    max_acceleration: float | None = Q("m/s^2", None, gt=0,
+    circle_radius: float = _quantity("m", 0.025, gt=0, doc="R_i")
+    feed: float = _quantity("m/s", 0.05, gt=0, doc="v")
+    max_acceleration: float | None = _quantity("m/s^2", None, gt=0,
                                        doc="a_max; default: the circle's v^2/R_i")
-    vertical_load: float = Q("N", 0.0, ge=0, doc="F_zc")
-    angular_error: float = Q("rad", 0.0, doc="alpha_a")
+    vertical_load: float = _quantity("N", 0.0, ge=0, doc="F_zc")
+    angular_error: float = _quantity("rad", 0.0, doc="alpha_a")
 
 
 class Design(BaseModel):

@@ -22,7 +22,7 @@ _DIVERGED = "the following error exceeded the bound; the run was stopped there"
 
 
 def json_value(v):
-    """SI value for JSON: NaN -> None, +-inf -> "inf"/"-inf" (DESIGN.md)."""
+    """SI value for JSON: NaN -> None, +-inf -> "inf"/"-inf" (docs/cli.md)."""
     if isinstance(v, (bool, np.bool_)):
         return bool(v)
     v = float(v)

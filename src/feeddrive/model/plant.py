@@ -12,7 +12,7 @@ eigendecomposition of the 3x3 velocity block (the integrator in closed form, wit
 (e^x - 1)/x and (e^x - 1 - x)/x^2), and by ``scipy.linalg.expm`` for any design whose eigenvector
 basis is ill-conditioned (repeated poles). The same modal factors give the frequency response
 P(z) = C (zI - A_d)^-1 B_d as a short partial-fraction sum: nothing goes through expanded
-transfer-function polynomials (MODEL.md, Numerics).
+transfer-function polynomials (docs/model.md, "Numerics").
 """
 
 from __future__ import annotations
@@ -118,15 +118,9 @@ def build_plant(values, reference_diameter) -> tuple[Mechanics, DiscretePlant]:
     return mech, discretize(mech.two_mass, values["controller.sampling_period"])
 
 
-def discretize(two_mass: TwoMass, sampling_period) -> DiscretePlant:
-    """ZOH-discretise the two-mass model (Eq. 9): the velocity block plus the position
-    integrator, at ``sampling_period`` T_s [s]."""
-    a3, b3 = two_mass.velocity_block()
-    t = np.asarray(sampling_period, dtype=float)
-    shape = np.broadcast_shapes(a3.shape[:-2], t.shape)
-    a3 = np.broadcast_to(a3, shape + (3, 3))
-    b3 = np.broadcast_to(b3, shape + (3,))
-    t = np.broadcast_to(t, shape)
+def _modes(a3: np.ndarray, shape: tuple[int, ...]):
+    """Eigenvalues, eigenvectors (physical coordinates) and their inverse of the velocity
+    blocks, and whether each basis is well conditioned (the inverse is 0 where it is not)."""
     # balance the deflection state (delta ~ um, velocities ~ m/s) before the eigensolver
     w_t = np.sqrt(np.maximum(a3[..., 2, 0], 1e-300))
     scale = np.stack([1.0 / w_t, np.ones(shape), np.ones(shape)], axis=-1)
@@ -138,6 +132,19 @@ def discretize(two_mass: TwoMass, sampling_period) -> DiscretePlant:
     modal = np.isfinite(inv).all(axis=(-1, -2)) & (
         np.abs(inv).max(axis=(-1, -2)) * np.abs(vec).max(axis=(-1, -2)) < _ILL_CONDITIONED)
     inv = np.where(modal[..., None, None], inv, 0.0)
+    return s, vec, inv, modal
+
+
+def discretize(two_mass: TwoMass, sampling_period) -> DiscretePlant:
+    """ZOH-discretise the two-mass model (Eq. 9): the velocity block plus the position
+    integrator, at ``sampling_period`` T_s [s]."""
+    a3, b3 = two_mass.velocity_block()
+    t = np.asarray(sampling_period, dtype=float)
+    shape = np.broadcast_shapes(a3.shape[:-2], t.shape)
+    a3 = np.broadcast_to(a3, shape + (3, 3))
+    b3 = np.broadcast_to(b3, shape + (3,))
+    t = np.broadcast_to(t, shape)
+    s, vec, inv, modal = _modes(a3, shape)
 
     st = s * t[..., None]
     p1 = _phi1(st) * t[..., None]
@@ -151,18 +158,7 @@ def discretize(two_mass: TwoMass, sampling_period) -> DiscretePlant:
     rho = out_v * wb * p1**2
     sigma = out_d * wb * p1
 
-    # ZOH matrices in physical coordinates from the same modal factors
-    a3d = np.einsum("...ik,...k,...kj->...ij", vec, lam, inv).real
-    b3d = np.einsum("...ik,...k->...i", vec, p1 * wb).real
-    h = np.einsum("...k,...k,...kj->...j", out_v, p1, inv).real
-    ad = np.zeros(shape + (4, 4))
-    ad[..., 0, 0] = 1.0
-    ad[..., 0, 1:] = h
-    ad[..., 1:, 1:] = a3d
-    bd = np.zeros(shape + (4,))
-    bd[..., 0] = bx.real
-    bd[..., 1:] = b3d
-
+    ad, bd = _physical_zoh(vec, inv, lam, p1, wb, bx, shape)
     if not modal.all():
         for row in np.argwhere(~modal):  # only the ill-conditioned designs
             index = tuple(row)
@@ -173,6 +169,22 @@ def discretize(two_mass: TwoMass, sampling_period) -> DiscretePlant:
     return DiscretePlant(sampling_period=t, poles_s=s, lam=lam, gap=gap, bx=bx, rho=rho,
                          sigma=sigma, ad=ad, bd=bd, modal=modal,
                          antiresonance=np.exp(zero_s * t))
+
+
+def _physical_zoh(vec, inv, lam, p1, wb, bx, shape):
+    """The ZOH matrices (A_d, B_d) in the physical states from the modal factors."""
+    out_v = vec[..., 2, :]
+    a3d = np.einsum("...ik,...k,...kj->...ij", vec, lam, inv).real
+    b3d = np.einsum("...ik,...k->...i", vec, p1 * wb).real
+    h = np.einsum("...k,...k,...kj->...j", out_v, p1, inv).real
+    ad = np.zeros(shape + (4, 4))
+    ad[..., 0, 0] = 1.0
+    ad[..., 0, 1:] = h
+    ad[..., 1:, 1:] = a3d
+    bd = np.zeros(shape + (4,))
+    bd[..., 0] = bx.real
+    bd[..., 1:] = b3d
+    return ad, bd
 
 
 def zoh_expm(a3: np.ndarray, b3: np.ndarray, sampling_period: float):

@@ -6,7 +6,7 @@ identification all take it, so each equation of the model is written once, here:
 
 * the state space, states ``[x_t, delta, v_m, v_t]`` (table position, spring deflection seen at
   the table ``R theta_m - x_t``, motor-side linear velocity ``R dtheta_m/dt``, table velocity);
-* Eq. 7's coefficients a1-a3, b1 (with the *fix* of MODEL.md: b1 = R K_t K_eq / (J_1 M_t));
+* Eq. 7's coefficients a1-a3, b1 (with the *fix* of docs/model.md: b1 = R K_t K_eq / (J_1 M_t));
 * the undamped natural frequency and the rigid-body facts (inertia, damping, DC gain).
 
 See docs/model.md, "Mechanical subsystem".
@@ -107,7 +107,7 @@ class TwoMass:
         """Eq. 7: G_m(s) = b1 (1 + (c/K_eq) s) / (s^3 + a1 s^2 + a2 s + a3), V_s -> v_t.
 
         The a_i are the paper's; b1 = R K_t K_eq / (J_1 M_t) (*fix*: the printed eta is
-        dropped). With ``damper`` the terms of c (MODEL.md) are added; without, c = 0 as in the
+        dropped). With ``damper`` the terms of c (docs/model.md) are added; without, c = 0 as in the
         paper. Returns (a1 [1/s], a2 [1/s^2], a3 [1/s^3], b1 [m/(V s^4)]).
         """
         j1, mass, ratio, eta = (self.motor_side_inertia, self.table_mass, self.lead_ratio,

@@ -41,7 +41,7 @@ class _ZarrStore:
         if resume and path.exists():
             stored = zarr.open_group(str(path), mode="r").attrs.get("feeddrive_sweep")
             if stored != attrs["feeddrive_sweep"]:
-                raise StoreError(str(path), "--resume refused: the stored sweep has a different "
+                raise StoreError(str(path), "resume refused: the stored sweep has a different "
                                   "design, grid or chunk than this command")
             return
         if path.exists():
@@ -85,7 +85,7 @@ class _NetCDFStore:
         import netCDF4
 
         if resume:
-            raise StoreError(str(path), "--resume needs a .zarr store; netCDF is written once")
+            raise StoreError(str(path), "resume needs a .zarr store; netCDF is written once")
         if path.exists() and not overwrite:
             raise StoreError(str(path), "exists; use --overwrite to replace it")
         self.nc = netCDF4.Dataset(str(path), "w", format="NETCDF4")

@@ -29,7 +29,7 @@ from ..design.schema import Design
 from ..errors import DesignError
 from .simulate import simulate_axes
 
-__all__ = ["SUMMARY", "circle_command", "circular_tests"]
+__all__ = ["SUMMARY", "Direction", "circle_command", "circular_tests"]
 
 Direction = Literal["ccw", "cw", "both"]
 

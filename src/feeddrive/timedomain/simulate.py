@@ -40,7 +40,7 @@ from ..model.controller import StepGains, control_step, controller_from_values
 from ..model.mechanics import derive
 from ..model.twomass import TwoMass
 
-__all__ = ["AxisParameters", "DiscreteModels", "axis_parameters", "discrete_models",
+__all__ = ["TRACES", "AxisParameters", "DiscreteModels", "axis_parameters", "discrete_models",
            "simulate_axes"]
 
 _TABLE_MOTOR = [3, 2]  # state columns of v_t and v_m

@@ -1,0 +1,89 @@
+"""Plot functions draw on the axes they are given (or a new figure), return what they drew,
+and leave matplotlib's backend as they found it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import feeddrive as fd
+from feeddrive.analysis import frequency_responses
+from feeddrive.identify import excitation, experiment, fit
+from feeddrive.plot import bode, circle_panels, identification, polar_error, step, surface
+from feeddrive.timedomain import circular_tests, step_response
+
+plt = pytest.importorskip("matplotlib.pyplot")
+
+
+@pytest.fixture(scope="module")
+def results(lower_axis):
+    ex = excitation(lower_axis, duration=2.0)
+    return {
+        "responses": frequency_responses(lower_axis, n=200),
+        "grid": fd.sweep(lower_axis, {"controller.kv": [60.0, 120.0, 240.0],
+                                      "controller.kp": [50.0, 100.0, 200.0]}),
+        "circle": circular_tests([(lower_axis, lower_axis)] * 2, revolutions=0.5,
+                                 direction="both"),
+        "step": step_response(lower_axis, duration=0.05),
+        "fit": fit(experiment(lower_axis, ex.command_v, ex.record, seed=0),
+                   lower_axis.controller.sampling_period),
+    }
+
+
+def _draw_all(results, lower_axis, given: bool) -> list:
+    """Every plot function, on given axes or on figures of its own; what each returned."""
+    def new(*args, **kw):
+        return plt.figure().subplots(*args, **kw) if given else None
+
+    out = [bode(results["responses"], axes=new(2, 3)),
+           step(results["step"], axes=new(1, 2)),
+           identification(results["fit"], lower_axis, axes=new(3, 1))]
+    ax = plt.figure().add_subplot() if given else None
+    out.append([surface(results["grid"], "controller.kp", "controller.kv", "gain_margin_db",
+                        kind="heatmap", ax=ax)])
+    ax3 = plt.figure().add_subplot(projection="3d") if given else None
+    out.append([surface(results["grid"], "controller.kp", "controller.kv", "pole_radius",
+                        ax=ax3)])
+    polar = plt.figure().add_subplot(projection="polar") if given else None
+    out.append(polar_error(results["circle"], 1, ax=polar))
+    out.append(circle_panels(results["circle"], ["a", "b"], fig=plt.figure() if given else None))
+    return out
+
+
+@pytest.mark.parametrize("given", [True, False], ids=["given axes", "own figure"])
+def test_plots_return_their_artists_and_keep_the_backend(results, lower_axis, given):
+    before = plt.get_backend()
+    plt.switch_backend("svg")  # not the Agg that a library might force
+    try:
+        drawn = _draw_all(results, lower_axis, given)
+        assert plt.get_backend() == "svg"
+    finally:
+        plt.close("all")
+        plt.switch_backend(before)
+    for artists in drawn:
+        assert len(artists) > 0 and all(a is not None for a in artists)
+    # the polar chart: one curve per direction plus the nominal circle, on the steady pass
+    assert len(drawn[5]) == 3
+
+
+def test_polar_error_draws_the_steady_radial_error(results):
+    run = results["circle"]
+    try:
+        lines = polar_error(run, 0, scale=1e-6)
+        ccw = lines[1]
+        steady = run.steady.values[0]
+        err = run.radial_error_m.sel(direction="ccw").values[0][steady]
+        # radius 1 is the nominal circle; one ring (0.25) is one scale of radial error
+        assert np.allclose(ccw.get_ydata(), 1 + err / 1e-6 * 0.25)
+    finally:
+        plt.close("all")
+
+
+def test_surface_masks_unstable_designs(results):
+    grid = results["grid"]
+    try:
+        mesh = surface(grid, "controller.kp", "controller.kv", "gain_margin_db", kind="heatmap")
+        unstable = int((~grid.stable.values).sum())
+        assert int(np.ma.getmaskarray(mesh.get_array()).sum()) >= unstable
+    finally:
+        plt.close("all")
