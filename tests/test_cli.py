@@ -134,3 +134,16 @@ def test_every_bad_option_is_one_line_and_exit_2(tmp_path, args, flag):
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("feeddrive: error:"), r.stderr
     assert flag in lines[0] and "Traceback" not in r.stderr + r.stdout
+
+
+def test_core_parameters_are_named_as_flags(tmp_path):
+    (tmp_path / "x.nc").write_text("")
+    r = run("sweep", LOWER, "--vary", "controller.kp=1,2", "--out", "x.nc", cwd=tmp_path)
+    assert r.returncode == 2 and "x.nc: exists" in r.stderr and "(--overwrite)" in r.stderr
+    (tmp_path / "x.zarr").mkdir()
+    r = run("sweep", LOWER, "--vary", "controller.kp=1,2", "--out", "x.zarr", cwd=tmp_path)
+    assert r.returncode == 2 and "(--resume or --overwrite)" in r.stderr
+    (tmp_path / "d.csv").write_text("time_s,command_v,velocity_m_s\n0,0,1\n0.001,0,1\n0.003,0,1\n")
+    r = run("identify", "fit", "d.csv", "--sampling-period", "1ms", cwd=tmp_path)
+    assert r.returncode == 2 and "uniformly sampled" in r.stderr
+    assert "(--sampling-period)" in r.stderr

@@ -18,7 +18,8 @@ class FeeddriveError(ValueError):
     names its flag instead.
     """
 
-    def __init__(self, where: str, problem: str, *, parameter: str | None = None):
+    def __init__(self, where: str, problem: str, *,
+                 parameter: str | tuple[str, ...] | None = None):
         self.where = where
         self.problem = problem
         self.parameter = parameter

@@ -22,7 +22,8 @@ BUNDLED = Path(__file__).resolve().parents[1] / "examples" / "xy_table_lower_axi
 FLAGS = {"revolutions": "--revolutions", "step": "--step", "duration": "--duration",
          "clock": "--clock", "chunk": "--chunk", "grid": "--vary", "band_hz": "--band",
          "direction": "--direction", "output": "--output", "kind": "--kind", "at": "--at",
-         "columns": "--columns", "substeps": "--substeps", "commands": "--signal"}
+         "columns": "--columns", "substeps": "--substeps", "commands": "--signal",
+         "sampling_period": "--sampling-period", "resume": "--resume", "overwrite": "--overwrite"}
 
 
 class Kind(StrEnum):
@@ -45,8 +46,10 @@ def message(exc: FeeddriveError) -> str:
     """The one-line message of a core error, with Python parameters named as flags."""
     where = FLAGS.get(exc.where, exc.where)
     text = f"{where}: {exc.problem}" if where else exc.problem
-    if exc.parameter in FLAGS and exc.where != exc.parameter:
-        text += f" ({FLAGS[exc.parameter]})"
+    named = exc.parameter if isinstance(exc.parameter, tuple) else (exc.parameter,)
+    flags = [FLAGS[p] for p in named if p in FLAGS and p != exc.where]
+    if flags:
+        text += f" ({' or '.join(flags)})"
     return text
 
 

@@ -89,7 +89,7 @@ def excitation(design: Design, duration: float | None = None, clock: int | None 
     if amp <= 0.02 * bias or bias >= umax:
         raise DesignError("guides.stroke", f"a {rec:.3g} s record cannot fit the stroke of "
                           f"{stroke:g} m within amplifier.max_command {design.amplifier.max_command:g} V "
-                          "(shorten it with --duration or widen the stroke)")
+                          "(shorten the record or widen the stroke)", parameter="duration")
     parts = [np.full(n_lead, bias), bias + amp * p1, np.full(n_lead, -bias), -bias - amp * p2]
     record = np.concatenate([np.zeros(n_lead), np.ones(n_rec), np.zeros(n_lead),
                              np.full(n_rec, 2.0)])

@@ -113,8 +113,9 @@ def _check(data: dict[str, np.ndarray], sampling_period: float, where: str):
         raise DataError(f"{where}: time_s", f"time is not increasing at row {row}")
     if np.abs(dt - sampling_period).max() > 1e-6 * sampling_period + 1e-9:
         row = int(np.argmax(np.abs(dt - sampling_period))) + 3
-        raise DataError(f"{where}: time_s", f"not uniformly sampled at --sampling-period "
-                          f"{sampling_period:g} s (row {row}: step {dt[row - 3]:g} s)")
+        raise DataError(f"{where}: time_s", f"not uniformly sampled at the sampling period "
+                        f"{sampling_period:g} s (row {row}: step {dt[row - 3]:g} s)",
+                        parameter="sampling_period")
     if "record" not in arrays:
         arrays["record"] = np.ones(n)
     return arrays

@@ -41,13 +41,13 @@ class _ZarrStore:
         if resume and path.exists():
             stored = zarr.open_group(str(path), mode="r").attrs.get("feeddrive_sweep")
             if stored != attrs["feeddrive_sweep"]:
-                raise StoreError(str(path), "resume refused: the stored sweep has a different "
+                raise StoreError(str(path), "refused to resume: the stored sweep has a different "
                                   "design, grid or chunk than this command")
             return
         if path.exists():
             if not overwrite:
-                raise StoreError(str(path), "exists; use --resume to finish it or --overwrite "
-                                  "to start again")
+                raise StoreError(str(path), "exists; finish it or start it again",
+                                 parameter=("resume", "overwrite"))
             shutil.rmtree(path)
         import dask.array as da
 
@@ -85,9 +85,10 @@ class _NetCDFStore:
         import netCDF4
 
         if resume:
-            raise StoreError(str(path), "resume needs a .zarr store; netCDF is written once")
+            raise StoreError(str(path), "only a .zarr store resumes; netCDF is written once",
+                             parameter="resume")
         if path.exists() and not overwrite:
-            raise StoreError(str(path), "exists; use --overwrite to replace it")
+            raise StoreError(str(path), "exists; replace it (overwrite)", parameter="overwrite")
         self.nc = netCDF4.Dataset(str(path), "w", format="NETCDF4")
         self.nc.setncatts({k: v for k, v in attrs.items()})
         for key, values in grid.items():
