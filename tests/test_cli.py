@@ -22,7 +22,10 @@ gain_margin_db phase_margin_deg gain_crossover_rad_s phase_crossover_rad_s bandw
 bandwidth_w_rad_s contour_error_ratio radius_error_m max_command_v peak_command_gain_v_per_m
 required_torque_nm critical_speed_m_s buckling_load_n abbe_offset_m abbe_error_m deformation_m
 torsional_stiffness_nm_per_rad axial_stiffness_n_per_m equivalent_stiffness_n_per_m
-motor_side_inertia_kg_m2 plant_a1 plant_a2 plant_a3 plant_b1 natural_frequency_rad_s""".split()
+motor_side_inertia_kg_m2 plant_a1 plant_a2 plant_a3 plant_b1 natural_frequency_rad_s
+peak_torque_nm rms_torque_nm
+peak_torque_ratio rms_torque_ratio inertia_ratio motor_speed_ratio screw_speed_ratio
+buckling_safety static_safety life_h resonance_ratio""".split()
 
 
 def run(*args, cwd=None):

@@ -24,8 +24,8 @@ RTOL = {"identify_fit": 1e-6}
 
 
 def _compare(got, want, rtol: float, where: str) -> None:
-    if isinstance(want, dict):
-        assert sorted(got) == sorted(want), where
+    if isinstance(want, dict):  # keys may be added (new metrics), none may go
+        assert not set(want) - set(got), f"{where}: lost {sorted(set(want) - set(got))}"
         for k in want:
             _compare(got[k], want[k], rtol, f"{where}.{k}")
     elif isinstance(want, list):

@@ -55,6 +55,18 @@ CATALOG: tuple[Metric, ...] = (
     Metric("plant_a2", "1/s^2", "G_m denominator a2 (Eq. 7, c = 0)", False),
     Metric("plant_a3", "1/s^3", "G_m denominator a3 (Eq. 7, c = 0)", False),
     Metric("plant_b1", "m/(V*s^4)", "G_m numerator b1 (Eq. 7, c = 0)", False),
+    Metric("peak_torque_nm", "N*m", "largest motor torque of the move cycle", False),
+    Metric("rms_torque_nm", "N*m", "RMS motor torque of the move cycle", False),
+    Metric("peak_torque_ratio", "1", "peak torque over motor.peak_torque", False),
+    Metric("rms_torque_ratio", "1", "RMS torque over motor.rated_torque", False),
+    Metric("inertia_ratio", "1", "load inertia over rotor inertia", False),
+    Metric("motor_speed_ratio", "1", "motor speed at the rapid speed over motor.max_speed", False),
+    Metric("screw_speed_ratio", "1", "screw speed over its permissible speed (0.8 critical, DN)",
+           False),
+    Metric("buckling_safety", "1", "buckling load (Eq. 22) over the largest axial force", False),
+    Metric("static_safety", "1", "static load rating C_0a over the largest axial force", False),
+    Metric("life_h", "h", "rated life L10 of the screw", False),
+    Metric("resonance_ratio", "1", "natural frequency over the bandwidth omega_B", True),
     Metric("natural_frequency_rad_s", "rad/s", "undamped two-mass natural frequency", False),
 )
 

@@ -22,6 +22,7 @@ from ..design.schema import Design, key_info
 from ..model.controller import DiscreteController, controller_from_values
 from ..model.mechanics import Mechanics
 from ..model.plant import DiscretePlant, build_plant
+from ..model.sizing import sizing_metrics
 from .catalog import METRICS
 from .metrics import closed_loop_metrics
 
@@ -49,13 +50,27 @@ _TWO_MASS = {
 }
 
 
-def mechanical_metrics(mech: Mechanics, shape: tuple[int, ...]) -> dict[str, np.ndarray]:
-    """The metrics that follow from the mechanics alone (Eqs. 3-7, 19-22, 27, 29)."""
+#: sizing metric key -> attribute of :class:`~feeddrive.model.sizing.SizingMetrics`
+_SIZING = {"peak_torque_nm": "peak_torque", "rms_torque_nm": "rms_torque",
+           "peak_torque_ratio": "peak_torque_ratio", "rms_torque_ratio": "rms_torque_ratio",
+           "inertia_ratio": "inertia_ratio", "motor_speed_ratio": "motor_speed_ratio",
+           "screw_speed_ratio": "screw_speed_ratio", "buckling_safety": "buckling_safety",
+           "static_safety": "static_safety", "life_h": "life_h"}
+
+
+def mechanical_metrics(mech: Mechanics, p: dict[str, np.ndarray],
+                       shape: tuple[int, ...]) -> dict[str, np.ndarray]:
+    """The metrics that follow from the mechanics alone (Eqs. 3-7, 19-22, 27, 29) and the
+    sizing checks of the move cycle (docs/model.md, "Sizing checks")."""
     two = mech.two_mass
     out = {k: getattr(mech, v) for k, v in _MECHANICAL.items()}
     out.update({k: getattr(two, v) for k, v in _TWO_MASS.items()})
     a1, a2, a3, b1 = two.eq7_coefficients(damper=False)
     out.update(plant_a1=a1, plant_a2=a2, plant_a3=a3, plant_b1=b1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        sizing = sizing_metrics(p, two, mech.critical_speed, mech.buckling_load,
+                                mech.acceleration)
+    out.update({k: getattr(sizing, v) for k, v in _SIZING.items()})
     return {k: np.broadcast_to(v, shape).copy() for k, v in out.items()}
 
 
@@ -64,8 +79,9 @@ def evaluate_batch(batch: Batch) -> dict[str, np.ndarray]:
     p = batch.values
     shape = batch.shape
     mech, plant = build_plant(p, batch.reference_diameter)
-    out = mechanical_metrics(mech, shape)
+    out = mechanical_metrics(mech, p, shape)
     out.update(_closed_loop(plant, controller_from_values(p), p, shape, batch.size))
+    out["resonance_ratio"] = out["natural_frequency_rad_s"] / out["bandwidth_rad_s"]
     return out
 
 

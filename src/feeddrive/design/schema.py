@@ -43,10 +43,11 @@ __all__ = [
 Mounting = Literal["fixed-fixed", "fixed-supported", "supported-supported", "fixed-free"]
 
 
-def _quantity(unit: str, default: Any = ..., *, gt: float | None = None, ge: float | None = None,
-      le: float | None = None, doc: str = "") -> Any:
+def _quantity(unit: str, default: Any = ..., *, gt: float | None = None,
+              ge: float | None = None, lt: float | None = None, le: float | None = None,
+              doc: str = "") -> Any:
     """A quantity field: stored in SI ``unit``, finite, with optional bounds."""
-    return Field(default, gt=gt, ge=ge, le=le, allow_inf_nan=False, description=doc,
+    return Field(default, gt=gt, ge=ge, lt=lt, le=le, allow_inf_nan=False, description=doc,
                  json_schema_extra={"unit": unit})
 
 
@@ -99,6 +100,12 @@ class Screw(_Section):
     stiffness_diameter: float | None = _quantity(
         "m", None, gt=0, doc="diameter at which K_nt and K_sb are given (default: the diameter "
         "written in the file, kept when --set or vary changes screw.diameter)")
+    dynamic_load_rating: float | None = _quantity("N", None, gt=0,
+                                                  doc="C_a, basic dynamic load rating")
+    static_load_rating: float | None = _quantity("N", None, gt=0,
+                                                 doc="C_0a, basic static load rating")
+    ball_diameter: float | None = _quantity("m", None, gt=0, doc="ball diameter, for the DN limit")
+    dn_limit: float | None = _quantity("m/s", None, gt=0, doc="DN limit, e.g. '70000 mm*rpm'")
 
     @property
     def reference_diameter(self) -> float:
@@ -127,6 +134,7 @@ class Motor(_Section):
     damping: float = _quantity("N*m*s/rad", 0.0, ge=0, doc="B_m")
     peak_torque: float | None = _quantity("N*m", None, gt=0, doc="peak torque")
     max_speed: float | None = _quantity("rad/s", None, gt=0, doc="maximum speed")
+    rated_torque: float | None = _quantity("N*m", None, gt=0, doc="rated (continuous) torque")
     back_emf_constant: float = _quantity("V*s/rad", 0.0, ge=0, doc="K_emf")
 
 
@@ -212,6 +220,16 @@ class Operation(_Section):
                                        doc="a_max; default: the circle's v^2/R_i")
     vertical_load: float = _quantity("N", 0.0, ge=0, doc="F_zc")
     angular_error: float = _quantity("rad", 0.0, doc="alpha_a")
+    rapid_speed: float | None = _quantity("m/s", None, gt=0,
+                                          doc="v of the move profile (rapid traverse)")
+    move_length: float | None = _quantity("m", None, gt=0,
+                                          doc="s of the move profile; default: guides.stroke")
+    dwell: float = _quantity("s", 0.0, ge=0, doc="t_d, the dwell after each move")
+    axial_load: float = _quantity("N", 0.0, ge=0,
+                                  doc="F_a, axial load at constant speed (cutting, weight)")
+    load_factor: float = _quantity("", 1.2, ge=1, doc="f_w of the rated life (1.2: normal)")
+    guide_friction: float = _quantity("", 0.005, ge=0, lt=1,
+                                      doc="mu of the guides (0.005: rolling guides with seals)")
 
 
 class Design(BaseModel):

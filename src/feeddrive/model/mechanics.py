@@ -118,6 +118,7 @@ class Mechanics:
     abbe_error: np.ndarray           # D_a alpha_a, Eq. 19 [m]
     deformation: np.ndarray          # delta_c, Eq. 27 [m]
     required_torque: np.ndarray      # tau_max, Eq. 29 [N m]
+    acceleration: np.ndarray         # a_max, the axis's acceleration [m/s^2]
 
 
 def derive(p: Mapping[str, np.ndarray], reference_diameter) -> Mechanics:
@@ -160,6 +161,7 @@ def derive(p: Mapping[str, np.ndarray], reference_diameter) -> Mechanics:
                                       p["guides.area_moment"], p["guides.stroke"], load),
         # Eq. 29: tau = J_eq a / R with J_eq = J_1 + M_t R^2
         required_torque=(j1 + mass * ratio**2) * accel / ratio,
+        acceleration=accel,
     )
 
 

@@ -1,0 +1,143 @@
+"""Sizing checks of the move cycle against closed forms computed by hand, a maker's published
+worked example, and the physical trends a designer relies on."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import feeddrive as fd
+from feeddrive.design import with_values
+from feeddrive.model.sizing import rated_life_hours
+
+G = 9.80665
+SIZED = {"operation.rapid_speed": 0.5, "operation.max_acceleration": 2.0,
+         "operation.move_length": 0.4, "operation.dwell": 0.2, "operation.axial_load": 300.0,
+         "operation.guide_friction": 0.01, "operation.load_factor": 1.2,
+         "motor.rated_torque": 3.18, "screw.dynamic_load_rating": 17100.0,
+         "screw.static_load_rating": 33500.0, "screw.ball_diameter": 0.003175,
+         "screw.dn_limit": "70000 mm*rpm"}
+
+
+def one(design, key):
+    return fd.evaluate(design)[key].item()
+
+
+def hand_cycle(d, j1):
+    """The cycle of MODEL.md's sizing section, one phase at a time, in plain Python."""
+    o, m = d.operation, d.table.mass
+    r, eta = d.screw.lead / (2 * math.pi), d.screw.efficiency
+    v, a, s = o.rapid_speed, o.max_acceleration, o.move_length
+    if s < v * v / a:
+        v = math.sqrt(a * s)
+    t_a, t_c = v / a, (s - v * v / a) / v
+    t_fric = o.guide_friction * m * G * r / eta
+    j = j1 + m * r * r / eta
+    torques = [j * a / r + t_fric + o.axial_load * r / eta, t_fric + o.axial_load * r / eta,
+               -j * a / r + t_fric, 0.0]
+    forces = [m * a + o.guide_friction * m * G + o.axial_load,
+              o.guide_friction * m * G + o.axial_load, -m * a + o.guide_friction * m * G, 0.0]
+    times = [t_a, t_c, t_a, o.dwell]
+    speeds = [v / 2, v, v / 2, 0.0]
+    return torques, forces, times, speeds
+
+
+@pytest.mark.parametrize("length", [0.4, 0.05], ids=["trapezoidal", "triangular"])
+def test_cycle_metrics_equal_the_hand_computation(lower_axis, length):
+    d = with_values(lower_axis, {**SIZED, "operation.move_length": length})
+    ds = fd.evaluate(d)
+    j1 = ds.motor_side_inertia_kg_m2.item()
+    torques, forces, times, speeds = hand_cycle(d, j1)
+    rms = math.sqrt(sum(t * t * dt for t, dt in zip(torques, times, strict=True)) / sum(times))
+    peak = max(abs(t) for t in torques)
+    assert ds.peak_torque_nm.item() == pytest.approx(peak, rel=1e-12)
+    assert ds.rms_torque_nm.item() == pytest.approx(rms, rel=1e-12)
+    assert ds.peak_torque_ratio.item() == pytest.approx(peak / 9.54, rel=1e-12)
+    assert ds.rms_torque_ratio.item() == pytest.approx(rms / 3.18, rel=1e-12)
+    f_max = max(abs(f) for f in forces)
+    p_b = math.pi**3 * 206e9 * 0.025**4 / (16 * 0.7**2)  # Eq. 22, fixed-fixed
+    assert ds.buckling_safety.item() == pytest.approx(p_b / f_max, rel=1e-9)
+    assert ds.static_safety.item() == pytest.approx(33500.0 / f_max, rel=1e-12)
+    # L10: revolutions-weighted cubic mean load, hours at the mean speed (dwell included)
+    lead = d.screw.lead
+    turns = [n / lead * dt for n, dt in zip(speeds, times, strict=True)]
+    f_m = (sum(abs(f) ** 3 * n for f, n in zip(forces, turns, strict=True)) / sum(turns)) ** (1 / 3)
+    n_m = 60 * sum(turns) / sum(times)
+    life = (17100.0 / (1.2 * f_m)) ** 3 * 1e6 / (60 * n_m)
+    assert ds.life_h.item() == pytest.approx(life, rel=1e-10)
+
+
+def test_speed_and_inertia_ratios(lower_axis):
+    d = with_values(lower_axis, SIZED)
+    ds = fd.evaluate(d)
+    rpm = 0.5 / 0.01 * 60  # 3000 rpm at 0.5 m/s on a 10 mm lead
+    assert ds.motor_speed_ratio.item() == pytest.approx(rpm / 5000, rel=1e-12)
+    # permissible speed: the smaller of 0.8 x critical (Eq. 21) and DN / D_ball
+    v_c = ds.critical_speed_m_s.item()
+    dn = rpm * (25 + 3.175) / 70000
+    assert ds.screw_speed_ratio.item() == pytest.approx(max(0.5 / (0.8 * v_c), dn), rel=1e-9)
+    r = 0.01 / (2 * math.pi)
+    j_screw = math.pi * 7850 * 0.7 * 0.025**4 / 32
+    load = j_screw + 2e-5 + 80 * r * r
+    assert ds.inertia_ratio.item() == pytest.approx(load / 1.74e-4, rel=1e-12)
+    w_b = ds.bandwidth_rad_s.item()
+    assert ds.resonance_ratio.item() == pytest.approx(
+        ds.natural_frequency_rad_s.item() / w_b, rel=1e-12)
+
+
+def test_a_makers_worked_example_of_rated_life():
+    """MITCalc's ball-screw example: F_m = 1000 N at n_m = 2400 rpm, f_w = 1.2 and a required
+    life of 20 000 h need C_a = 17 073.1 N; so that rating gives 20 000 h."""
+    assert rated_life_hours(17073.1, 1.2, 1000.0, 2400.0) == pytest.approx(20000.0, rel=1e-5)
+
+
+def test_a_metric_without_its_inputs_is_nan(lower_axis):
+    ds = fd.evaluate(lower_axis)  # no rapid speed, ratings or rated torque in the file
+    for key in ("rms_torque_nm", "rms_torque_ratio", "motor_speed_ratio", "life_h",
+                "static_safety", "screw_speed_ratio"):
+        assert math.isnan(ds[key].item()), key
+    # the acceleration phase needs only the acceleration: its torque and force are known
+    for key in ("inertia_ratio", "peak_torque_nm", "peak_torque_ratio", "buckling_safety"):
+        assert ds[key].item() > 0, key
+    d = with_values(lower_axis, {"operation.rapid_speed": 0.5})
+    ds = fd.evaluate(d)
+    assert ds.peak_torque_nm.item() > 0 and ds.buckling_safety.item() > 0
+    assert math.isnan(ds.rms_torque_ratio.item()) and math.isnan(ds.static_safety.item())
+    assert math.isnan(ds.screw_speed_ratio.item())  # no DN limit given: not guessed
+    for key in ("peak_torque_nm", "life_h", "inertia_ratio", "resonance_ratio"):
+        assert fd.METRICS[key][0] in ("N*m", "h", "1")
+
+
+@settings(max_examples=15, deadline=None)
+@given(mass=st.floats(10, 150), extra=st.floats(1.05, 3.0), dwell=st.floats(0, 2),
+       lead=st.sampled_from([0.005, 0.01, 0.016, 0.02]))
+def test_physical_trends(lower_axis, mass, extra, dwell, lead):
+    base = with_values(lower_axis, {**SIZED, "table.mass": mass, "operation.dwell": dwell,
+                                    "screw.lead": lead})
+    heavier = with_values(base, {"table.mass": mass * extra})
+    longer = with_values(base, {"operation.dwell": dwell + 0.5})
+    finer = with_values(base, {"screw.lead": lead / 2})
+    harder = with_values(base, {"operation.load_factor": 1.2 * extra})
+    b, h = fd.evaluate(base), fd.evaluate(heavier)
+    for key in ("inertia_ratio", "peak_torque_nm", "rms_torque_nm"):
+        assert h[key].item() > b[key].item(), key
+    assert fd.evaluate(longer).rms_torque_nm.item() < b.rms_torque_nm.item()
+    assert fd.evaluate(finer).motor_speed_ratio.item() == pytest.approx(
+        2 * b.motor_speed_ratio.item(), rel=1e-12)
+    # life falls with the cube of the load: f_w scales every load
+    assert fd.evaluate(harder).life_h.item() == pytest.approx(b.life_h.item() / extra**3,
+                                                              rel=1e-9)
+
+
+def test_sizing_is_vectorised(lower_axis):
+    d = with_values(lower_axis, SIZED)
+    masses = np.array([20.0, 80.0, 140.0])
+    ds = fd.evaluate(d, vary={"table.mass": masses})
+    for i, m in enumerate(masses):
+        single = fd.evaluate(with_values(d, {"table.mass": m}))
+        for key in ("rms_torque_nm", "life_h", "static_safety", "inertia_ratio"):
+            assert ds[key].values[i] == pytest.approx(single[key].item(), rel=1e-12), key
