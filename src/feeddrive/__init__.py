@@ -14,6 +14,7 @@ from ._version import __version__
 from .analysis.catalog import METRICS
 from .analysis.evaluation import evaluate, evaluate_designs
 from .analysis.evaluation import evaluate_grid as sweep
+from .analysis.requirements import check
 from .design.files import load_design
 from .design.schema import Design, design_keys
 from .errors import DataError, DesignError, FeeddriveError, StoreError
@@ -28,6 +29,7 @@ __all__ = [
     "FeeddriveError",
     "StoreError",
     "__version__",
+    "check",
     "design_keys",
     "evaluate",
     "evaluate_designs",

@@ -7,6 +7,7 @@ evaluation (:mod:`.evaluation`). See docs/model.md.
 
 from .catalog import CATALOG, METRICS, NAN_ON_UNSTABLE, Metric
 from .evaluation import evaluate, evaluate_batch, evaluate_designs, evaluate_grid
+from .requirements import check, parse_requirements
 from .responses import frequency_responses
 
 __all__ = [
@@ -18,5 +19,7 @@ __all__ = [
     "evaluate_batch",
     "evaluate_designs",
     "evaluate_grid",
+    "check",
     "frequency_responses",
+    "parse_requirements",
 ]

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-__all__ = ["CATALOG", "METRICS", "NAN_ON_UNSTABLE", "Metric"]
+__all__ = ["CATALOG", "INPUTS", "METRICS", "NAN_ON_UNSTABLE", "Metric"]
 
 
 class Metric(NamedTuple):
@@ -20,6 +20,25 @@ class Metric(NamedTuple):
     units: str
     long_name: str
     needs_stable: bool
+
+
+_CYCLE = ("operation.rapid_speed", "operation.move_length|guides.stroke")
+_DEFORMATION = ("table.width", "table.length", "table.height", "guides.area_moment",
+                "guides.stroke")
+
+#: the optional design keys a metric needs ("a|b": either one); NaN names the absent ones
+INPUTS: dict[str, tuple[str, ...]] = {
+    "abbe_offset_m": ("table.height",),
+    "abbe_error_m": ("table.height",),
+    "deformation_m": _DEFORMATION,
+    "peak_torque_ratio": ("motor.peak_torque",),
+    "rms_torque_nm": _CYCLE,
+    "rms_torque_ratio": (*_CYCLE, "motor.rated_torque"),
+    "motor_speed_ratio": ("operation.rapid_speed", "motor.max_speed"),
+    "screw_speed_ratio": ("operation.rapid_speed", "screw.dn_limit"),
+    "static_safety": ("screw.static_load_rating",),
+    "life_h": (*_CYCLE, "screw.dynamic_load_rating"),
+}
 
 
 CATALOG: tuple[Metric, ...] = (

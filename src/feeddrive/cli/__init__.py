@@ -13,7 +13,7 @@ import typer
 from ..errors import FeeddriveError
 from . import identify, simulate
 from ._common import BUNDLED, message
-from .evaluate import demo, evaluate
+from .evaluate import check, demo, evaluate
 from .sweep import figures, plot_surface, sweep
 
 __all__ = ["BUNDLED", "app", "main", "plot_app"]
@@ -21,6 +21,7 @@ __all__ = ["BUNDLED", "app", "main", "plot_app"]
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="Integrated design of ball-screw feed drives with discrete controllers.")
 app.command()(evaluate)
+app.command()(check)
 app.command()(demo)
 app.command()(sweep)
 app.command()(figures)

@@ -1,4 +1,4 @@
-"""``feeddrive evaluate`` and ``feeddrive demo``."""
+"""``feeddrive evaluate``, ``feeddrive check`` and ``feeddrive demo``."""
 
 from __future__ import annotations
 
@@ -8,9 +8,9 @@ from typing import Annotated
 
 import typer
 
-from ._common import BUNDLED, load
+from ._common import BUNDLED, bad_input, load
 
-__all__ = ["SetOption", "demo", "evaluate"]
+__all__ = ["SetOption", "check", "demo", "evaluate"]
 
 SetOption = Annotated[list[str] | None, typer.Option(
     "--set", help="KEY=VALUE, e.g. controller.kp=150 or screw.lead='16 mm'")]
@@ -54,3 +54,43 @@ def demo(
 
     for p in write_report(design, out, source=str(file)).values():
         typer.echo(f"wrote {p}")
+
+
+def check(
+    file: Annotated[Path, typer.Argument(help="design file (TOML) with a [requirements] table")],
+    set_: SetOption = None,
+    as_json: Annotated[bool, typer.Option("--json", help="print one JSON object (SI units)")] = False,
+) -> None:
+    """Hold the design against its [requirements] (and stability): exit 0 if all pass, 1 if not."""
+    from ..analysis.evaluation import evaluate as run
+    from ..analysis.requirements import hold
+    from ..io.jsonout import check_json
+
+    design = load(file, set_)
+    with bad_input():
+        metrics = run(design)
+        out = check_json(hold(design, metrics), metrics)
+    if as_json:
+        typer.echo(json.dumps(out))
+    else:
+        _check_table(out, design.name or str(file))
+    raise typer.Exit(code=0 if out["pass"] else 1)
+
+
+def _check_table(out: dict, title: str) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    from ..io.jsonout import format_value
+
+    table = Table(title=f"{title}: {'PASS' if out['pass'] else 'FAIL'}")
+    table.add_column("requirement", overflow="fold")
+    for name, justify in (("bound", "left"), ("value", "right"), ("slack", "right"),
+                          ("unit", "left"), ("", "left")):
+        table.add_column(name, justify=justify)
+    for row in out["requirements"]:
+        verdict = "[green]pass[/green]" if row["pass"] else "[red]fail[/red]"
+        note = f" (missing {', '.join(row['missing'])})" if "missing" in row else ""
+        table.add_row(row["metric"], row["bound"], format_value(row["value"]),
+                      format_value(row["slack"]), row["units"], verdict + note)
+    Console().print(table)

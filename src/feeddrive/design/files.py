@@ -28,7 +28,8 @@ def _describe(err: dict[str, Any]) -> DesignError:
         return cause
     kind = err.get("type", "")
     if kind == "extra_forbidden":
-        options = list(SECTION_MODELS) + ["name"] if len(loc) == 1 else design_keys()
+        options = (list(SECTION_MODELS) + ["name", "requirements"] if len(loc) == 1
+                   else design_keys())
         return DesignError(key, "unknown key" + suggest(key, options))
     if kind == "missing":
         return DesignError(key, "missing required key")

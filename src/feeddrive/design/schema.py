@@ -249,6 +249,9 @@ class Design(BaseModel):
     sensors: Sensors = Field(default_factory=Sensors)
     controller: Controller
     operation: Operation = Field(default_factory=Operation)
+    #: metric name -> bound (">= 40", "<= 9 V") or a list of two; checked by
+    #: :func:`feeddrive.analysis.requirements.parse_requirements`
+    requirements: dict[str, str | list[str]] = Field(default_factory=dict)
 
     def flat(self) -> dict[str, Any]:
         """Every value by its dotted key (``None`` for an optional value not given)."""

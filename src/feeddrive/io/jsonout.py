@@ -11,7 +11,7 @@ import xarray as xr
 
 from ..analysis.catalog import METRICS
 
-__all__ = ["circle_summary", "circle_trace", "format_value", "json_clean", "json_value",
+__all__ = ["check_json", "circle_summary", "circle_trace", "format_value", "json_clean", "json_value",
            "metrics_json", "step_summary", "step_traces"]
 
 #: the order of the circle's summary.json
@@ -52,6 +52,24 @@ def format_value(v) -> str:
 def metrics_json(ds: xr.Dataset) -> dict:
     """The JSON object of ``feeddrive evaluate --json`` for a single-design Dataset."""
     return {k: json_value(ds[k].item()) for k in METRICS}
+
+
+def check_json(result: xr.Dataset, metrics: xr.Dataset) -> dict:
+    """The JSON object of ``feeddrive check --json`` for one design: the verdict, a row per
+    requirement (``stable`` first), and every metric."""
+    rows = []
+    for name in result.requirement.values:
+        row = result.sel(requirement=name)
+        value = row.value.item()
+        item = {"metric": str(name), "bound": str(row.bound.item()),
+                "value": json_value(bool(value)) if name == "stable" else json_value(value),
+                "slack": json_value(row.slack.item()), "pass": bool(row.passed.item()),
+                "units": str(row.units.item())}
+        if row.missing.item():
+            item["missing"] = str(row.missing.item()).split(", ")
+        rows.append(item)
+    return {"pass": bool(result.all_passed.item()), "requirements": rows,
+            "metrics": metrics_json(metrics)}
 
 
 def circle_summary(ds: xr.Dataset, pair: int = 0) -> dict[str, object]:

@@ -1,0 +1,152 @@
+"""Requirements: bounds on metrics, held against an evaluation (``feeddrive check``).
+
+A design file's ``[requirements]`` maps a metric name (a JSON key of the catalogue) to a bound
+string, a unit allowed: ``loop_phase_margin_deg = ">= 40"``, ``max_command_v = "<= 9 V"``, or a
+list of two, ``radius_error_m = ["> -5 um", "< 5 um"]``. Stability is always required: the
+check's first row is ``stable``, with the slack 1 - pole radius. The slack of a bound is how
+far inside it the value is, in the metric's unit (negative outside). A metric that is NaN
+(unstable, or an input not given) fails, and the check names the missing keys
+(docs/cli.md, ``feeddrive check``).
+"""
+
+from __future__ import annotations
+
+import operator
+import re
+from typing import Any, NamedTuple
+
+import numpy as np
+import xarray as xr
+
+from ..design.schema import Design
+from ..design.units import number_or_text, to_si
+from ..errors import DesignError
+from .catalog import INPUTS, METRICS
+from .evaluation import evaluate
+
+__all__ = ["Bound", "check", "hold", "missing_inputs", "parse_requirements"]
+
+_OPS = {">=": operator.ge, ">": operator.gt, "<=": operator.le, "<": operator.lt}
+_BOUND = re.compile(r"^\s*(>=|<=|>|<)\s*(\S.*?)\s*$")
+
+
+class Bound(NamedTuple):
+    """One bound of a requirement: ``metric op value``, value in the metric's SI unit."""
+
+    metric: str
+    op: str
+    value: float
+    text: str
+
+    def holds(self, x):
+        return _OPS[self.op](x, self.value)
+
+    def slack(self, x):
+        """How far inside the bound ``x`` is (negative outside), in the metric's unit."""
+        return x - self.value if self.op in (">", ">=") else self.value - x
+
+
+def _number(text: str, units: str, key: str) -> float:
+    """A bound's value in the metric's unit; a bare number is in that unit already."""
+    if units == "dB" and text.endswith("dB"):
+        text = text[:-2].strip()  # pint's dB is logarithmic: read the number
+    if units == "rad/s" and re.search(r"\b(Hz|hertz)\b", text):
+        return 2 * np.pi * to_si(text, "1/s", key)  # pint would take 1 Hz as 1 rad/s
+    return to_si(number_or_text(text), "" if units == "1" else units, key)
+
+
+def parse_requirements(design: Design) -> list[list[Bound]]:
+    """The design's requirements as bounds, one list (of one or two) per metric.
+
+    Raises
+    ------
+    DesignError
+        Naming ``requirements.METRIC``: an unknown metric (with the nearest names), a bound that
+        is not ``OP VALUE``, a value of the wrong unit, or a list that is not one or two bounds.
+    """
+    import difflib
+
+    out = []
+    for metric, spec in design.requirements.items():
+        key = f"requirements.{metric}"
+        if metric not in METRICS or metric == "stable":
+            close = difflib.get_close_matches(metric, list(METRICS), n=3, cutoff=0.5)
+            hint = f"; did you mean {', '.join(repr(c) for c in close)}?" if close else ""
+            raise DesignError(key, "not a metric" + hint)
+        texts = [spec] if isinstance(spec, str) else list(spec)
+        if not 1 <= len(texts) <= 2:
+            raise DesignError(key, f"give one bound or a list of two, got {len(texts)}")
+        bounds = []
+        for text in texts:
+            m = _BOUND.match(text)
+            if m is None:
+                raise DesignError(key, f"expected a bound such as '>= 40' or '<= 9 V', got {text!r}")
+            value = _number(m.group(2), METRICS[metric][0], key)
+            bounds.append(Bound(metric, m.group(1), value, text.strip()))
+        out.append(bounds)
+    return out
+
+
+def missing_inputs(design: Design, metric: str) -> list[str]:
+    """The optional keys ``metric`` needs that the design does not give."""
+    out = []
+    for need in INPUTS.get(metric, ()):
+        options = need.split("|")
+        if all(design.get(k) is None for k in options):
+            out.append(" or ".join(options))
+    return out
+
+
+def check(design: Design, vary: dict[str, Any] | None = None) -> xr.Dataset:
+    """Hold every requirement of ``design`` (and stability) against its evaluation.
+
+    Parameters
+    ----------
+    design : Design
+        A design whose ``requirements`` table states the bounds.
+    vary : dict, optional
+        Paired variations, as for :func:`feeddrive.evaluate`: every design of the batch is
+        checked.
+
+    Returns
+    -------
+    xarray.Dataset
+        Along ``requirement`` (the metric names, ``stable`` first): ``bound`` (text),
+        ``value`` and ``slack`` (in the metric's unit, see ``units``) and ``passed``, with the
+        batch's dimensions after it; ``missing`` names the absent inputs of a NaN metric. The
+        scalar (or per-design) ``all_passed`` is the verdict.
+    """
+    return hold(design, evaluate(design, vary=vary))
+
+
+def hold(design: Design, ds: xr.Dataset) -> xr.Dataset:
+    """:func:`check` on an evaluation ``ds`` of ``design`` (or of its variations)."""
+    rules = parse_requirements(design)
+    rows = [_stable_row(ds)] + [_row(ds, bounds, design) for bounds in rules]
+    out = xr.concat(rows, dim="requirement", coords="minimal", compat="override")
+    out = out.assign(all_passed=out.passed.all("requirement"))
+    out.attrs.update(design_name=design.name)
+    return out
+
+
+def _stable_row(ds: xr.Dataset) -> xr.Dataset:
+    value = ds.stable
+    return xr.Dataset({"bound": ((), "true"), "value": value.astype(float),
+                       "slack": 1.0 - ds.pole_radius, "passed": value.astype(bool),
+                       "units": ((), "1"), "missing": ((), "")},
+                      coords={"requirement": "stable"})
+
+
+def _row(ds: xr.Dataset, bounds: list[Bound], design: Design) -> xr.Dataset:
+    metric = bounds[0].metric
+    value = ds[metric].astype(float)
+    slack = bounds[0].slack(value)
+    passed = bounds[0].holds(value)
+    for b in bounds[1:]:
+        slack = np.minimum(slack, b.slack(value))
+        passed = passed & b.holds(value)
+    passed = passed & value.notnull()
+    return xr.Dataset({"bound": ((), ", ".join(b.text for b in bounds)), "value": value,
+                       "slack": slack, "passed": passed, "units": ((), METRICS[metric][0]),
+                       "missing": ((), ", ".join(missing_inputs(design, metric)))},
+                      coords={"requirement": metric})
