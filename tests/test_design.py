@@ -116,6 +116,8 @@ def _bad_values(key: str) -> list:
         out.append("maybe")
     elif typing.get_origin(field.annotation) is typing.Literal:
         out.append("no-such-choice")
+    elif key.endswith(".model"):  # a catalogue model
+        out.append("NO-SUCH-MODEL")
     return out
 
 

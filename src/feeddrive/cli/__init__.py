@@ -13,10 +13,10 @@ import typer
 from ..errors import FeeddriveError
 from . import identify, simulate
 from ._common import BUNDLED, message
-from .evaluate import check, demo, evaluate
+from .evaluate import catalog_list, check, demo, evaluate
 from .sweep import figures, plot_surface, sweep
 
-__all__ = ["BUNDLED", "app", "main", "plot_app"]
+__all__ = ["BUNDLED", "app", "catalog_app", "main", "plot_app"]
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="Integrated design of ball-screw feed drives with discrete controllers.")
@@ -28,6 +28,10 @@ app.command()(figures)
 plot_app = typer.Typer(add_completion=False, no_args_is_help=True, help="Figures of sweep results.")
 plot_app.command("surface")(plot_surface)
 app.add_typer(plot_app, name="plot")
+catalog_app = typer.Typer(add_completion=False, no_args_is_help=True,
+                          help="Catalogues of motors and ball screws.")
+catalog_app.command("list")(catalog_list)
+app.add_typer(catalog_app, name="catalog")
 app.add_typer(simulate.app, name="simulate")
 app.add_typer(identify.app, name="identify")
 

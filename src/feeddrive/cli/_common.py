@@ -69,13 +69,14 @@ def bad_input() -> Iterator[None]:
         fail(str(exc))
 
 
-def load(file: Path, sets: list[str] | None):
-    """The design of ``file`` with ``--set`` applied; bad input ends the command (exit 2)."""
+def load(file: Path, sets: list[str] | None, catalog: Path | None = None):
+    """The design of ``file`` with ``--set`` applied (and ``--catalog``, when given); bad input
+    ends the command (exit 2)."""
     from ..design.files import load_design, parse_assignment
 
     with bad_input():
         overrides = dict(parse_assignment(s) for s in sets or [])
-        return load_design(file, overrides)
+        return load_design(file, overrides, catalog=catalog)
 
 
 def quantity(text: str, unit: str, flag: str, *, positive: bool = True) -> float:

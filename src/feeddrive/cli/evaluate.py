@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from enum import StrEnum
 from pathlib import Path
 from typing import Annotated
 
@@ -10,19 +11,23 @@ import typer
 
 from ._common import BUNDLED, bad_input, load
 
-__all__ = ["SetOption", "check", "demo", "evaluate"]
+__all__ = ["CatalogOption", "SetOption", "catalog_list", "check", "demo", "evaluate"]
 
 SetOption = Annotated[list[str] | None, typer.Option(
     "--set", help="KEY=VALUE, e.g. controller.kp=150 or screw.lead='16 mm'")]
+CatalogOption = Annotated[Path | None, typer.Option(
+    "--catalog", help="catalogue for motor.model / screw.model (default: the file's, "
+    "else the shipped one)")]
 
 
 def evaluate(
     file: Annotated[Path, typer.Argument(help="design file (TOML)")],
     set_: SetOption = None,
+    catalog: CatalogOption = None,
     as_json: Annotated[bool, typer.Option("--json", help="print one JSON object (SI units)")] = False,
 ) -> None:
-    """Evaluate one design: every requirement of Eqs. 3-29."""
-    design = load(file, set_)
+    """Evaluate one design: every requirement of Eqs. 3-29 and the sizing checks."""
+    design = load(file, set_, catalog)
     from ..analysis.catalog import METRICS
     from ..analysis.evaluation import evaluate as run
     from ..io.jsonout import format_value, metrics_json
@@ -59,6 +64,7 @@ def demo(
 def check(
     file: Annotated[Path, typer.Argument(help="design file (TOML) with a [requirements] table")],
     set_: SetOption = None,
+    catalog: CatalogOption = None,
     as_json: Annotated[bool, typer.Option("--json", help="print one JSON object (SI units)")] = False,
 ) -> None:
     """Hold the design against its [requirements] (and stability): exit 0 if all pass, 1 if not."""
@@ -66,7 +72,7 @@ def check(
     from ..analysis.requirements import hold
     from ..io.jsonout import check_json
 
-    design = load(file, set_)
+    design = load(file, set_, catalog)
     with bad_input():
         metrics = run(design)
         out = check_json(hold(design, metrics), metrics)
@@ -94,3 +100,37 @@ def _check_table(out: dict, title: str) -> None:
         table.add_row(row["metric"], row["bound"], format_value(row["value"]),
                       format_value(row["slack"]), row["units"], verdict + note)
     Console().print(table)
+
+
+class _Kind(StrEnum):
+    motor = "motor"
+    screw = "screw"
+
+
+def catalog_list(
+    kind: Annotated[_Kind | None, typer.Option(help="motor or screw (default: both)")] = None,
+    catalog: CatalogOption = None,
+    as_json: Annotated[bool, typer.Option("--json", help="print one JSON object (SI units)")] = False,
+) -> None:
+    """List what a catalogue holds: every model with its values (SI units)."""
+    from ..design.catalog import KINDS, load_catalog
+    from ..design.schema import key_info
+
+    with bad_input():
+        cat = load_catalog(str(catalog) if catalog is not None else None)
+    kinds = [kind.value] if kind is not None else list(KINDS)
+    if as_json:
+        typer.echo(json.dumps({"catalog": cat.path, **{k: cat.entries[k] for k in kinds}}))
+        return
+    from rich.console import Console
+    from rich.table import Table
+
+    for k in kinds:
+        keys = sorted({key for entry in cat.entries[k].values() for key in entry})
+        table = Table(title=f"{k}s in {cat.path}")
+        table.add_column("model")
+        for key in keys:
+            table.add_column(f"{key} [{key_info(f'{k}.{key}')[0] or '1'}]", justify="right")
+        for model, entry in cat.entries[k].items():
+            table.add_row(model, *(f"{entry[c]:.6g}" if c in entry else "" for c in keys))
+        Console().print(table)

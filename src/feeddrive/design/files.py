@@ -15,6 +15,7 @@ from typing import Any
 from pydantic import ValidationError
 
 from ..errors import DesignError
+from .catalog import KINDS, apply_catalog, load_catalog
 from .schema import SECTION_MODELS, Design, design_keys, split_key, suggest
 
 __all__ = ["load_design", "parse_assignment", "parse_design", "with_values"]
@@ -28,7 +29,7 @@ def _describe(err: dict[str, Any]) -> DesignError:
         return cause
     kind = err.get("type", "")
     if kind == "extra_forbidden":
-        options = (list(SECTION_MODELS) + ["name", "requirements"] if len(loc) == 1
+        options = (list(SECTION_MODELS) + ["name", "catalog", "requirements"] if len(loc) == 1
                    else design_keys())
         return DesignError(key, "unknown key" + suggest(key, options))
     if kind == "missing":
@@ -53,7 +54,8 @@ def parse_design(data: dict[str, Any]) -> Design:
         raise _describe(errors[0]) from None
 
 
-def load_design(path: str | Path, overrides: dict[str, Any] | None = None) -> Design:
+def load_design(path: str | Path, overrides: dict[str, Any] | None = None,
+                catalog: str | Path | None = None) -> Design:
     """Read and validate a TOML design file (docs/design-file.md).
 
     Parameters
@@ -63,6 +65,9 @@ def load_design(path: str | Path, overrides: dict[str, Any] | None = None) -> De
     overrides : dict, optional
         Dotted keys mapped to new values (SI numbers or unit strings), applied before
         validation, as ``--set`` does.
+    catalog : str or Path, optional
+        The catalogue that ``motor.model`` and ``screw.model`` refer to; default: the file's
+        top-level ``catalog`` (relative to the file), else the shipped catalogue.
 
     Returns
     -------
@@ -73,9 +78,31 @@ def load_design(path: str | Path, overrides: dict[str, Any] | None = None) -> De
     ------
     DesignError
         Naming the file and the key: unknown or missing keys, wrong dimensions, values out of
-        range, a file that is missing, empty or not TOML.
+        range, an unknown catalogue model, a file that is missing, empty or not TOML.
     """
     path = Path(path)
+    data = _read_toml(path)
+    overrides = dict(overrides or {})
+    try:
+        chosen = _catalog_path(data, path, catalog)
+        if chosen is not None:
+            data["catalog"] = chosen
+        cat = load_catalog(chosen)
+        data = apply_catalog(data, cat)  # the file's own keys win
+        if ("screw.diameter" in overrides or "screw.model" in overrides) and isinstance(
+                data.get("screw"), dict):
+            # K_nt and K_sb stay "at the file's diameter", so --set scales them as a sweep would
+            data["screw"].setdefault("stiffness_diameter", data["screw"].get("diameter"))
+        for key, value in overrides.items():
+            _set_raw(data, key, value)
+        if any(f"{kind}.model" in overrides for kind in KINDS):
+            data = apply_catalog(data, cat, keep=set(overrides))
+        return parse_design(data)
+    except DesignError as exc:
+        raise DesignError(f"{path}: {exc.where}", exc.problem) from None
+
+
+def _read_toml(path: Path) -> dict[str, Any]:
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
@@ -85,19 +112,21 @@ def load_design(path: str | Path, overrides: dict[str, Any] | None = None) -> De
     if not text.strip():
         raise DesignError(str(path), "the file is empty")
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise DesignError(str(path), f"not a valid TOML file ({exc})") from None
-    overrides = dict(overrides or {})
-    if "screw.diameter" in overrides and isinstance(data.get("screw"), dict):
-        # K_nt and K_sb stay "at the file's diameter", so --set scales them as a sweep would
-        data["screw"].setdefault("stiffness_diameter", data["screw"].get("diameter"))
-    for key, value in overrides.items():
-        _set_raw(data, key, value)
-    try:
-        return parse_design(data)
-    except DesignError as exc:
-        raise DesignError(f"{path}: {exc.where}", exc.problem) from None
+
+
+def _catalog_path(data: dict[str, Any], path: Path, given) -> str | None:
+    """The catalogue to use: the caller's, else the file's (relative to it), else None."""
+    if given is not None:
+        return str(given)
+    named = data.get("catalog")
+    if named is None:
+        return None
+    if not isinstance(named, str):
+        raise DesignError("catalog", f"expected a file path, got {named!r}")
+    return str((path.parent / named) if not Path(named).is_absolute() else Path(named))
 
 
 def _set_raw(data: dict[str, Any], key: str, value: Any) -> None:
@@ -106,12 +135,18 @@ def _set_raw(data: dict[str, Any], key: str, value: Any) -> None:
 
 
 def with_values(design: Design, values: dict[str, Any]) -> Design:
-    """A copy of ``design`` with the dotted keys set to new (SI or unit-string) values."""
+    """A copy of ``design`` with the dotted keys set to new (SI or unit-string) values.
+
+    Setting ``motor.model`` or ``screw.model`` fills that section from the design's catalogue;
+    the other keys of ``values`` still win.
+    """
     data = design.model_dump(exclude_none=True)
-    if "screw.diameter" in values:
+    if "screw.diameter" in values or "screw.model" in values:
         data["screw"].setdefault("stiffness_diameter", design.screw.diameter)
     for key, value in values.items():
         _set_raw(data, key, value)
+    if any(f"{kind}.model" in values for kind in KINDS):
+        data = apply_catalog(data, load_catalog(design.catalog), keep=set(values))
     return parse_design(data)
 
 

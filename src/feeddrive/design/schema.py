@@ -86,6 +86,7 @@ def _given_or_derivable(model: _Section, key: str, parts: tuple[str, ...]) -> No
 
 class Screw(_Section):
     section: ClassVar[str] = "screw"
+    model: str | None = Field(None, description="catalogue model that fills this section")
     diameter: float = _quantity("m", gt=0, doc="D_bs, nominal screw diameter")
     lead: float = _quantity("m", gt=0, doc="l, screw lead")
     length: float = _quantity("m", gt=0, doc="L_bs, screw length between supports")
@@ -129,6 +130,7 @@ class Coupling(_Section):
 
 class Motor(_Section):
     section: ClassVar[str] = "motor"
+    model: str | None = Field(None, description="catalogue model that fills this section")
     inertia: float = _quantity("kg*m^2", gt=0, doc="rotor inertia")
     torque_constant: float = _quantity("N*m/A", gt=0, doc="K_t of the motor")
     damping: float = _quantity("N*m*s/rad", 0.0, ge=0, doc="B_m")
@@ -237,6 +239,8 @@ class Design(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
     name: str = ""
+    #: the catalogue that motor.model / screw.model refer to (None: the shipped one)
+    catalog: str | None = None
     screw: Screw
     coupling: Coupling
     motor: Motor
