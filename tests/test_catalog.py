@@ -32,13 +32,13 @@ def test_every_shipped_entry_cites_its_datasheet():
     assert {16, 20, 25, 32, 40} <= diameters
 
 
-def test_units_are_read(lower_axis):
+def test_units_are_read():
     cat = load_catalog()
     m = cat.entry("motor", "SGMSH-10A")
-    # the values the bundled example typed in from the same datasheet
-    assert m["inertia"] == pytest.approx(lower_axis.motor.inertia)
-    assert m["torque_constant"] == pytest.approx(lower_axis.motor.torque_constant)
-    assert m["peak_torque"] == pytest.approx(lower_axis.motor.peak_torque)
+    # the Sigma II manual's table: 1.74 x 10^-4 kg m^2, 0.636 N m/Arms, 9.54 N m
+    assert m["inertia"] == pytest.approx(1.74e-4)
+    assert m["torque_constant"] == pytest.approx(0.636)
+    assert m["peak_torque"] == pytest.approx(9.54)
     assert m["max_speed"] == pytest.approx(5000 * 2 * 3.141592653589793 / 60)
     assert m["rated_torque"] == pytest.approx(3.18)
     assert cat.entry("screw", "32x10") == {"diameter": pytest.approx(0.032),
@@ -46,8 +46,8 @@ def test_units_are_read(lower_axis):
 
 
 def test_a_model_fills_its_section_and_the_file_wins(tmp_path):
-    text = LOWER.read_text().replace('inertia = "1.74e-4 kg*m^2"', 'model = "SGM7A-20A"', 1)
-    text = text.replace('peak_torque = "9.54 N*m"', 'peak_torque = "15 N*m"', 1)
+    text = LOWER.read_text().replace('model = "SGMSH-10A"', 'model = "SGM7A-20A"\n'
+                                     'peak_torque = "15 N*m"\ntorque_constant = "0.636 N*m/A"', 1)
     path = tmp_path / "d.toml"
     path.write_text(text)
     d = fd.load_design(path)
@@ -73,11 +73,11 @@ def test_another_catalogue_replaces_the_shipped_one(tmp_path):
     own.write_text('[[motor]]  # our test bench motor, measured\nmodel = "BENCH-1"\n'
                    'inertia = "3e-4 kg*m^2"\ntorque_constant = "0.7 N*m/A"\n'
                    'rated_torque = "4 N*m"\n')
-    text = LOWER.read_text().replace('inertia = "1.74e-4 kg*m^2"', 'model = "BENCH-1"', 1)
+    text = LOWER.read_text().replace('model = "SGMSH-10A"', 'model = "BENCH-1"', 1)
     design = tmp_path / "d.toml"
     design.write_text('catalog = "own.toml"\n' + text)
     d = fd.load_design(design)  # the file's catalogue, relative to the file
-    assert d.motor.inertia == pytest.approx(3e-4) and d.motor.torque_constant == 0.636
+    assert d.motor.inertia == pytest.approx(3e-4) and d.motor.torque_constant == 0.7
     plain = tmp_path / "plain.toml"
     plain.write_text(text)
     with pytest.raises(fd.DesignError, match="BENCH-1"):

@@ -87,7 +87,8 @@ def cli(*args):
 def file_with(tmp_path):
     def make(requirements: str, name="d.toml"):
         path = tmp_path / name
-        path.write_text(LOWER.read_text() + "\n" + requirements)
+        # the example's own requirements give way to the test's
+        path.write_text(LOWER.read_text().split("[requirements]")[0] + "\n" + requirements)
         return path
     return make
 
@@ -135,8 +136,9 @@ def test_check_bad_input_exits_2(file_with):
 
 
 def test_a_design_without_requirements_checks_stability(lower_axis):
-    result = fd.check(lower_axis)
+    bare = with_requirements(lower_axis, {})
+    result = fd.check(bare)
     assert list(result.requirement.values) == ["stable"] and bool(result.all_passed)
-    unstable = with_values(lower_axis, {"controller.position_feedback": "table",
+    unstable = with_values(bare, {"controller.position_feedback": "table",
                                         "controller.velocity_feedback": "table"})
     assert not bool(fd.check(unstable).all_passed)

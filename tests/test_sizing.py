@@ -96,14 +96,15 @@ def test_a_makers_worked_example_of_rated_life():
 
 
 def test_a_metric_without_its_inputs_is_nan(lower_axis):
-    ds = fd.evaluate(lower_axis)  # no rapid speed, ratings or rated torque in the file
+    bare = with_values(lower_axis, {"operation.rapid_speed": None, "motor.rated_torque": None})
+    ds = fd.evaluate(bare)  # no rapid speed, load ratings or rated torque
     for key in ("rms_torque_nm", "rms_torque_ratio", "motor_speed_ratio", "life_h",
                 "static_safety", "screw_speed_ratio"):
         assert math.isnan(ds[key].item()), key
     # the acceleration phase needs only the acceleration: its torque and force are known
     for key in ("inertia_ratio", "peak_torque_nm", "peak_torque_ratio", "buckling_safety"):
         assert ds[key].item() > 0, key
-    d = with_values(lower_axis, {"operation.rapid_speed": 0.5})
+    d = with_values(bare, {"operation.rapid_speed": 0.5})
     ds = fd.evaluate(d)
     assert ds.peak_torque_nm.item() > 0 and ds.buckling_safety.item() > 0
     assert math.isnan(ds.rms_torque_ratio.item()) and math.isnan(ds.static_safety.item())

@@ -7,10 +7,11 @@ from pathlib import Path
 
 from ..analysis.catalog import METRICS
 from ..analysis.evaluation import evaluate
+from ..analysis.requirements import hold
 from ..analysis.responses import frequency_responses
 from ..design.schema import Design
 from ..plot.bode import bode
-from .jsonout import format_value, metrics_json
+from .jsonout import check_json, format_value, metrics_json
 
 __all__ = ["write_report"]
 
@@ -24,7 +25,8 @@ def write_report(design: Design, out_dir: Path, source: str = "") -> dict[str, P
     from matplotlib.figure import Figure
 
     out_dir.mkdir(parents=True, exist_ok=True)
-    values = metrics_json(evaluate(design))
+    ds = evaluate(design)
+    values = metrics_json(ds)
     paths = {"bode": out_dir / "bode.png", "json": out_dir / "results.json",
              "report": out_dir / "report.md"}
     fig = Figure(figsize=(13, 6.5))
@@ -36,9 +38,24 @@ def write_report(design: Design, out_dir: Path, source: str = "") -> dict[str, P
     lines = [f"# feeddrive report: {design.name or 'design'}", ""]
     if source:
         lines += [f"Design file: `{source}`", ""]
-    lines += ["![Bode plots of G_m, L and G_c](bode.png)", "",
-              "| requirement | value | unit |", "|---|---|---|"]
+    lines += ["![Bode plots of G_m, L and G_c](bode.png)", ""]
+    lines += _check_lines(check_json(hold(design, ds), ds))
+    lines += ["## Every metric", "", "| metric | value | unit |", "|---|---|---|"]
     for key, (units, long_name) in METRICS.items():
         lines.append(f"| {long_name} (`{key}`) | {format_value(values[key])} | {units} |")
     paths["report"].write_text("\n".join(lines) + "\n")
     return paths
+
+
+def _check_lines(out: dict) -> list[str]:
+    """The check table of the report: each requirement with its bound, value, slack and verdict."""
+    lines = [f"## Requirements: {'all pass' if out['pass'] else 'FAIL'}", "",
+             "| requirement | bound | value | slack | unit | verdict |",
+             "|---|---|---|---|---|---|"]
+    for row in out["requirements"]:
+        verdict = "pass" if row["pass"] else "**fail**"
+        if "missing" in row:
+            verdict += f" (missing {', '.join(row['missing'])})"
+        lines.append(f"| `{row['metric']}` | {row['bound']} | {format_value(row['value'])} | "
+                     f"{format_value(row['slack'])} | {row['units']} | {verdict} |")
+    return lines + [""]
