@@ -125,8 +125,23 @@ def hold(design: Design, ds: xr.Dataset) -> xr.Dataset:
     rows = [_stable_row(ds)] + [_row(ds, bounds, design) for bounds in rules]
     out = xr.concat(rows, dim="requirement", coords="minimal", compat="override")
     out = out.assign(all_passed=out.passed.all("requirement"))
+    for name, (units, long_name) in _VARIABLES.items():
+        out[name].attrs.update(units=units, long_name=long_name)
     out.attrs.update(design_name=design.name)
     return out
+
+
+#: the variables of a check: name -> (units, long_name); value and slack are in each row's
+#: ``units``
+_VARIABLES = {
+    "bound": ("1", "the requirement's bound, as written"),
+    "value": ("see units", "the metric's value"),
+    "slack": ("see units", "how far inside the bound the value is (negative: outside)"),
+    "passed": ("1", "the requirement holds"),
+    "units": ("1", "the metric's SI unit"),
+    "missing": ("1", "design keys the metric needs that the file does not give"),
+    "all_passed": ("1", "every requirement holds, stability included"),
+}
 
 
 def _stable_row(ds: xr.Dataset) -> xr.Dataset:
