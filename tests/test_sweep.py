@@ -202,3 +202,60 @@ def test_flag_axis(lower_axis):
     scaled, fixed = k.sel({"screw.scale_stiffness_with_diameter": True}), k.sel(
         {"screw.scale_stiffness_with_diameter": False})
     assert float(scaled[1]) > float(fixed[1])  # at 30 mm the scaled nut and bearings are stiffer
+
+
+class _Stop(Exception):
+    """Stands for a kill: raised from the progress callback after two blocks."""
+
+
+def _interrupted(lower_axis, path, grid):
+    calls = []
+
+    def progress(n):
+        calls.append(n)
+        if len(calls) == 2:
+            raise _Stop
+
+    with pytest.raises(_Stop):
+        run_sweep(lower_axis, grid, path, chunk=6, progress=progress)
+
+
+@pytest.mark.parametrize("suffix", [".zarr", ".nc"])
+def test_an_unfinished_store_reads_as_missing(tmp_path, lower_axis, suffix):
+    grid = {"controller.kp": np.linspace(20, 300, 12), "controller.kv": [40.0, 80.0, 120.0]}
+    path = tmp_path / f"u{suffix}"
+    _interrupted(lower_axis, path, grid)
+    with pytest.warns(UserWarning, match="not finished"):
+        ds = fd.open_sweep(path)
+    n = ds.attrs["designs_computed"]
+    assert ds.attrs["complete"] == 0 and 0 < n < 36 and ds.attrs["designs_total"] == 36
+    stable = ds.stable.values
+    computed = ~np.isnan(stable)
+    assert computed.sum() == n  # never computed reads as missing, not as unstable
+    for key in ("gain_margin_db", "contour_error_ratio", "critical_speed_m_s"):
+        assert np.isnan(ds[key].values[~computed]).all(), key
+    full = fd.sweep(lower_axis, grid)
+    assert np.array_equal(stable[computed].astype(bool), full.stable.values[computed])
+    assert np.allclose(ds.pole_radius.values[computed], full.pole_radius.values[computed],
+                       rtol=1e-12)
+    raw = xr.open_zarr(path) if suffix == ".zarr" else xr.open_dataset(path)
+    assert raw.attrs["complete"] == 0  # the store's own attribute
+    r = cli("plot", "surface", path, "--x", "controller.kp", "--y", "controller.kv",
+            "--z", "pole_radius", "--kind", "heatmap", "--out", tmp_path / "u.png")
+    assert r.returncode == 0 and "not finished" in r.stderr, r.stderr
+
+
+def test_a_resumed_store_is_complete(tmp_path, lower_axis):
+    grid = {"controller.kp": np.linspace(20, 300, 12), "controller.kv": [40.0, 80.0, 120.0]}
+    path = tmp_path / "r.zarr"
+    _interrupted(lower_axis, path, grid)
+    run_sweep(lower_axis, grid, path, chunk=6, resume=True)
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no warning for a finished store
+        ds = fd.open_sweep(path)
+    assert ds.attrs["complete"] == 1 and ds.stable.dtype == bool
+    assert xr.open_zarr(path).attrs["complete"] == 1
+    full = fd.sweep(lower_axis, grid)
+    assert np.array_equal(ds.stable.values, full.stable.values)

@@ -14,7 +14,7 @@ import typer
 from ..errors import DesignError, FeeddriveError
 
 __all__ = ["BUNDLED", "FLAGS", "Direction", "Kind", "Output", "bad_input", "band", "fail", "load",
-           "message", "pairs", "progress", "pyplot", "quantity", "save"]
+           "message", "pairs", "progress", "pyplot", "quantity", "save", "warnings_to_stderr"]
 
 BUNDLED = Path(__file__).resolve().parents[1] / "examples" / "xy_table_lower_axis.toml"
 
@@ -67,6 +67,18 @@ def bad_input() -> Iterator[None]:
         fail(message(exc))
     except OSError as exc:
         fail(str(exc))
+
+
+@contextmanager
+def warnings_to_stderr() -> Iterator[None]:
+    """The core's warnings inside the block, each as one line on stderr."""
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", UserWarning)
+        yield
+    for w in caught:
+        typer.echo(f"feeddrive: warning: {w.message}", err=True)
 
 
 def load(file: Path, sets: list[str] | None, catalog: Path | None = None):

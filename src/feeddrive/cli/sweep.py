@@ -10,7 +10,17 @@ from typing import Annotated
 import typer
 
 from ..errors import DesignError
-from ._common import BUNDLED, Kind, bad_input, load, pairs, progress, pyplot, save
+from ._common import (
+    BUNDLED,
+    Kind,
+    bad_input,
+    load,
+    pairs,
+    progress,
+    pyplot,
+    save,
+    warnings_to_stderr,
+)
 from .evaluate import SetOption
 
 __all__ = ["figures", "plot_surface", "sweep"]
@@ -71,7 +81,8 @@ def plot_surface(
     plt = pyplot()
     with bad_input():
         fixed = pairs(at, "--at")
-        ds = open_sweep(result)
+        with warnings_to_stderr():
+            ds = open_sweep(result)
         target = out or result.with_name(f"{result.stem}_{z}.png")
         fig = plt.figure(figsize=(7, 5.5))
         ax = fig.add_subplot(projection="3d" if kind is Kind.surface else None)

@@ -23,11 +23,18 @@ def _label(ds: xr.Dataset, name: str) -> tuple[str, float]:
 
 def select(ds: xr.Dataset, x: str, y: str, z: str,
            at: dict[str, str] | None = None) -> tuple[xr.DataArray, str]:
-    """The 2-D slice of ``z`` over (y, x), unstable designs masked.
+    """The 2-D slice of ``z`` over (y, x), unstable (and not yet computed) designs masked.
 
     Other dimensions are fixed at the nearest ``at`` values (dotted key -> value, a unit
     allowed). Returns the slice and a note of the fixed values.
     """
+    sl, notes = _slice(ds, x, y, z, at)
+    return sl[z].where(sl["stable"] == 1).transpose(y, x), ", ".join(notes)
+
+
+def _slice(ds: xr.Dataset, x: str, y: str, z: str,
+           at: dict[str, str] | None) -> tuple[xr.Dataset, list[str]]:
+    """``ds`` with every dimension but x and y fixed, and notes of the fixed values."""
     for key in (x, y):
         if key not in ds.dims:
             raise DesignError(key, f"not a dimension of the result; it has {', '.join(ds.dims)}")
@@ -52,8 +59,7 @@ def select(ds: xr.Dataset, x: str, y: str, z: str,
         if ds.sizes[key] > 1:
             raise DesignError(key, "has several values in the result: fix one", parameter="at")
         ds = ds.isel({key: 0})
-    data = ds[z].where(ds["stable"].astype(bool)).transpose(y, x)
-    return data, ", ".join(notes)
+    return ds, notes
 
 
 def _axis_values(values: np.ndarray, scale: float):
@@ -72,7 +78,8 @@ def surface(ds: xr.Dataset, x: str, y: str, z: str, *, at: dict[str, str] | None
     """
     if kind not in ("surface", "heatmap"):
         raise DesignError("kind", f"expected surface or heatmap, got {kind!r}")
-    data, note = select(ds, x, y, z, at)
+    sl, notes = _slice(ds, x, y, z, at)
+    data = sl[z].where(sl["stable"] == 1).transpose(y, x)
     (xl, xs), (yl, ys), (zl, zs) = _label(ds, x), _label(ds, y), _label(ds, z)
     xv, xticks = _axis_values(ds[x].values, xs)
     yv, yticks = _axis_values(ds[y].values, ys)
@@ -99,9 +106,11 @@ def surface(ds: xr.Dataset, x: str, y: str, z: str, *, at: dict[str, str] | None
     if yticks is not None:
         ax.set_yticks(yv, yticks)
     heading = title or ds[z].attrs.get("long_name", z)
-    masked = int(values.mask.sum())
-    extra = [note] if note else []
-    if masked:
-        extra.append(f"{masked} unstable designs masked")
+    extra = [", ".join(notes)] if notes else []
+    unstable, not_computed = int((sl["stable"] == 0).sum()), int(sl["stable"].isnull().sum())
+    if unstable:
+        extra.append(f"{unstable} unstable designs masked")
+    if not_computed:
+        extra.append(f"{not_computed} designs not computed (an unfinished sweep)")
     ax.set_title(heading + ("\n" + "; ".join(extra) if extra else ""), fontsize=9)
     return artist

@@ -98,6 +98,7 @@ def run_sweep(design: Design, grid: dict[str, Any], out: Path | None = None, *,
     regions = blocks(shape, bshape)
     meta = _attrs(design, grid, bshape, attrs or {})
     store = open_store(Path(out), grid, bshape, meta, resume=resume, overwrite=overwrite)
+    complete = False
     try:
         todo = [(i, regions[i]) for i in store.pending(len(regions))]
         done_before = math.prod(shape) - sum(region_size(r) for _, r in todo)
@@ -110,6 +111,7 @@ def run_sweep(design: Design, grid: dict[str, Any], out: Path | None = None, *,
             store.write(index, regions[index], values)
             if progress:
                 progress(region_size(regions[index]))
+        complete = True
     finally:
-        store.close()
+        store.close(complete)
     return None

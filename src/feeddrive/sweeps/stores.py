@@ -18,9 +18,18 @@ from ..analysis.catalog import METRICS
 from ..design.schema import key_info
 from ..errors import StoreError
 
-__all__ = ["DONE_DIR", "open_store", "open_sweep"]
+__all__ = ["DONE_DIR", "NOT_COMPUTED", "open_store", "open_sweep"]
 
 DONE_DIR = ".feeddrive-done"
+#: the stored ``stable`` of a design not computed yet (1: stable, 0: unstable)
+NOT_COMPUTED = -1
+_STABLE_FLAGS = {"flag_values": [0, 1], "flag_meanings": "unstable stable",
+                 "comment": "missing (_FillValue -1) where the design is not computed yet"}
+
+
+def _stored(key: str, values: np.ndarray) -> np.ndarray:
+    """A metric as stored: ``stable`` as int8 0/1, the rest as they are."""
+    return np.asarray(values).astype("i1") if key == "stable" else values
 
 
 def _coord_attrs(key: str) -> dict[str, str]:
@@ -53,16 +62,21 @@ class _ZarrStore:
 
         shape = tuple(len(v) for v in grid.values())
         dims = list(grid)
-        data = {}
+        data, encoding = {}, {}
         for key, (units, long_name) in METRICS.items():
-            dtype = bool if key == "stable" else float
-            data[key] = (dims, da.zeros(shape, dtype=dtype, chunks=bshape),
-                         {"units": units, "long_name": long_name})
+            meta = {"units": units, "long_name": long_name}
+            if key == "stable":  # 1 stable, 0 unstable, -1 (missing) not computed yet
+                data[key] = (dims, da.full(shape, NOT_COMPUTED, dtype="i1", chunks=bshape),
+                             {**meta, **_STABLE_FLAGS})
+                encoding[key] = {"_FillValue": NOT_COMPUTED, "fill_value": NOT_COMPUTED}
+            else:  # NaN until computed
+                data[key] = (dims, da.full(shape, np.nan, chunks=bshape), meta)
+                encoding[key] = {"_FillValue": np.nan, "fill_value": np.nan}
         coords = {k: (k, np.asarray(v), _coord_attrs(k)) for k, v in grid.items()}
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # zarr v3: consolidated metadata, string coords
-            xr.Dataset(data, coords=coords, attrs=attrs).to_zarr(str(path), compute=False,
-                                                                 mode="w")
+            xr.Dataset(data, coords=coords, attrs={**attrs, "complete": 0}).to_zarr(
+                str(path), compute=False, mode="w", encoding=encoding)
         self.marks.mkdir()
 
     def pending(self, n_blocks: int) -> list[int]:
@@ -70,14 +84,20 @@ class _ZarrStore:
         return [i for i in range(n_blocks) if i not in done]
 
     def write(self, index: int, region: tuple[slice, ...], values: dict[str, np.ndarray]) -> None:
-        block = xr.Dataset({k: (self.region_dims, values[k]) for k in METRICS})
+        block = xr.Dataset({k: (self.region_dims, _stored(k, values[k])) for k in METRICS})
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             block.to_zarr(str(self.path), region=dict(zip(self.region_dims, region, strict=True)))
         (self.marks / str(index)).touch()  # only after the data are in the store
 
-    def close(self) -> None:
-        pass
+    def close(self, complete: bool) -> None:
+        if complete:  # say so in the store's own attributes
+            import zarr
+
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                zarr.open_group(str(self.path), mode="a").attrs["complete"] = 1
+                zarr.consolidate_metadata(str(self.path))
 
 
 class _NetCDFStore:
@@ -90,7 +110,7 @@ class _NetCDFStore:
         if path.exists() and not overwrite:
             raise StoreError(str(path), "exists; replace it (overwrite)", parameter="overwrite")
         self.nc = netCDF4.Dataset(str(path), "w", format="NETCDF4")
-        self.nc.setncatts({k: v for k, v in attrs.items()})
+        self.nc.setncatts({**attrs, "complete": 0})
         for key, values in grid.items():
             values = np.asarray(values)
             self.nc.createDimension(key, len(values))
@@ -102,8 +122,9 @@ class _NetCDFStore:
         chunks = list(bshape)
         for key, (units, long_name) in METRICS.items():
             if key == "stable":
-                var = self.nc.createVariable(key, "i1", dims, chunksizes=chunks)
-                var.setncatts({"units": units, "long_name": long_name, "dtype": "bool"})
+                var = self.nc.createVariable(key, "i1", dims, chunksizes=chunks,
+                                             fill_value=NOT_COMPUTED)
+                var.setncatts({"units": units, "long_name": long_name, **_STABLE_FLAGS})
             else:
                 var = self.nc.createVariable(key, "f8", dims, chunksizes=chunks,
                                              fill_value=np.nan)
@@ -114,10 +135,11 @@ class _NetCDFStore:
 
     def write(self, index: int, region, values) -> None:
         for key in METRICS:
-            v = values[key]
-            self.nc.variables[key][region] = v.astype("i1") if key == "stable" else v
+            self.nc.variables[key][region] = _stored(key, values[key])
 
-    def close(self) -> None:
+    def close(self, complete: bool) -> None:
+        if complete:
+            self.nc.setncattr("complete", 1)
         self.nc.close()
 
 
@@ -141,7 +163,11 @@ def open_sweep(path: str | Path) -> xr.Dataset:
     Returns
     -------
     xarray.Dataset
-        The metrics over the grid's dimensions, lazily loaded.
+        The metrics over the grid's dimensions, lazily loaded. Its attributes say whether it
+        is ``complete`` and how many designs are computed (``designs_computed`` of
+        ``designs_total``). A complete store's ``stable`` is boolean; in an unfinished one it is
+        1.0 / 0.0 with NaN, like every metric, where a design is not computed yet, and a
+        ``UserWarning`` says so.
 
     Raises
     ------
@@ -155,7 +181,26 @@ def open_sweep(path: str | Path) -> xr.Dataset:
         if path.suffix == ".zarr":
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # zarr v3's notes on consolidated metadata
-                return xr.open_zarr(path)
-        return xr.open_dataset(path)
+                ds = xr.open_zarr(path)
+        else:
+            ds = xr.open_dataset(path)
     except Exception as exc:  # any reader failure is bad input here
         raise StoreError(str(path), f"cannot read it as a sweep result ({exc})") from None
+    if "stable" not in ds:
+        raise StoreError(str(path), "not a feeddrive sweep (no 'stable' variable)")
+    return _mark_completeness(ds, path)
+
+
+def _mark_completeness(ds: xr.Dataset, path: Path) -> xr.Dataset:
+    stable = ds["stable"]
+    missing = int(stable.isnull().sum()) if stable.dtype.kind == "f" else 0
+    total = int(stable.size)
+    ds.attrs.update(complete=int(missing == 0), designs_computed=total - missing,
+                    designs_total=total)
+    if missing == 0:
+        ds["stable"] = stable.astype(bool)
+        return ds
+    warnings.warn(f"{path}: the sweep is not finished: {total - missing} of {total} designs are "
+                  "computed; the rest read as missing (NaN). Finish it with resume.",
+                  UserWarning, stacklevel=3)
+    return ds
