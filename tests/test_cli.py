@@ -150,3 +150,8 @@ def test_core_parameters_are_named_as_flags(tmp_path):
     r = run("identify", "fit", "d.csv", "--sampling-period", "1ms", cwd=tmp_path)
     assert r.returncode == 2 and "uniformly sampled" in r.stderr
     assert "(--sampling-period)" in r.stderr
+
+
+def test_version():
+    r = run("--version")
+    assert r.returncode == 0 and r.stdout.strip() == f"feeddrive {fd.__version__}"

@@ -146,3 +146,14 @@ def test_schema_built_bad_values_name_their_key(lower_axis, key, value):
         with pytest.raises(fd.DesignError) as info:
             fd.evaluate(lower_axis, vary={key: [value]})
         assert key in str(info.value)
+
+
+def test_the_design_file_page_lists_every_key():
+    doc = (EXAMPLES.parents[2] / "docs" / "design-file.md").read_text()
+    missing = [k for k in fd.design_keys() if f"`{k}`" not in doc]
+    assert missing == [], missing
+    for key in fd.design_keys():  # the unit the page states is the schema's
+        unit, _ = key_info(key)
+        row = next(line for line in doc.splitlines() if line.startswith(f"| `{key}` |"))
+        if unit is not None:
+            assert row.split("|")[2].strip() == (unit or "1"), key

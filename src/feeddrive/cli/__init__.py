@@ -7,6 +7,7 @@ code 2. Only this layer picks a matplotlib backend (Agg) and writes figures.
 from __future__ import annotations
 
 import sys
+from typing import Annotated
 
 import typer
 
@@ -20,6 +21,22 @@ __all__ = ["BUNDLED", "app", "catalog_app", "main", "plot_app"]
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="Integrated design of ball-screw feed drives with discrete controllers.")
+
+
+def _version(value: bool) -> None:
+    if value:
+        from .._version import __version__
+
+        typer.echo(f"feeddrive {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(version: Annotated[bool, typer.Option("--version", callback=_version, is_eager=True,
+                                                help="print the version and exit")] = False):
+    """Integrated design of ball-screw feed drives with discrete controllers."""
+
+
 app.command()(evaluate)
 app.command()(check)
 app.command()(demo)
