@@ -101,7 +101,8 @@ class Reference:
                 gm, wp = -20 * np.log10(mag), r / self.t
             if mag > 1:
                 red = min(red, 20 * np.log10(mag))
-        return {"pm": pm, "wg": wg, "gm": gm, "wp": wp, "red": red}
+        w0 = g_roots.min() / self.t if g_roots.size else np.nan  # the lowest gain crossover
+        return {"pm": pm, "wg": wg, "gm": gm, "wp": wp, "red": red, "w0": w0}
 
     def extremum(self, fun):
         th = DENSE

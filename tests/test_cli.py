@@ -25,7 +25,7 @@ torsional_stiffness_nm_per_rad axial_stiffness_n_per_m equivalent_stiffness_n_pe
 motor_side_inertia_kg_m2 plant_a1 plant_a2 plant_a3 plant_b1 natural_frequency_rad_s
 peak_torque_nm rms_torque_nm
 peak_torque_ratio rms_torque_ratio inertia_ratio motor_speed_ratio screw_speed_ratio
-buckling_safety static_safety life_h resonance_ratio""".split()
+buckling_safety static_safety life_h resonance_ratio loop_main_crossover_rad_s""".split()
 
 
 def run(*args, cwd=None):

@@ -62,6 +62,7 @@ def test_margins_match_dense_reference(upper_axis, lower_axis, pos, vel, integra
         for want, key in zip((m["pm"], m["wg"], m["gm"], m["wp"], m["red"]), keys, strict=True):
             if key is not None:
                 assert _close(ds[key].item(), want), (key, ds[key].item(), want)
+    assert _close(ds.loop_main_crossover_rad_s.item(), ref.margins("L")["w0"])
     assert _close(ds.bandwidth_rad_s.item(), ref.bandwidth())
     mm = ref.extremum(lambda x: np.abs(1 + ref.responses(x)["L"]))
     assert ds.modulus_margin.item() == pytest.approx(mm, rel=1e-9)

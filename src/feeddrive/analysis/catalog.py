@@ -48,6 +48,8 @@ CATALOG: tuple[Metric, ...] = (
     Metric("loop_phase_margin_deg", "deg", "phase margin of L at the plant input", True),
     Metric("loop_gain_crossover_rad_s", "rad/s", "gain crossover of L (worst phase margin)", True),
     Metric("loop_phase_crossover_rad_s", "rad/s", "phase crossover of L (worst gain margin)", True),
+    Metric("loop_main_crossover_rad_s", "rad/s",
+           "lowest gain crossover of L (its main crossover)", True),
     Metric("loop_reduction_margin_db", "dB", "gain reduction margin of L (conditionally stable)", True),
     Metric("modulus_margin", "1", "modulus margin min |1 + L|", True),
     Metric("gain_margin_db", "dB", "gain margin A_m of G_o (Eq. 13a)", True),

@@ -87,6 +87,8 @@ def _margins(h: np.ndarray, theta: np.ndarray, t: np.ndarray, ev: _Evaluator, na
     hr = ev.at(d, root, name)
     pm = 180.0 - np.degrees(np.abs(np.angle(hr)))
     phase_margin, gain_xover = _worst(d, pm, root / t[d], n)
+    main_xover, _ = _worst(d, root / t[d], root, n)  # the lowest gain crossover
+    main_xover[np.isinf(main_xover)] = np.nan
 
     s = _sin_angle(h)
     s[:, -1] = 0.0  # h is real at the Nyquist frequency: handled as an end point below
@@ -103,7 +105,7 @@ def _margins(h: np.ndarray, theta: np.ndarray, t: np.ndarray, ev: _Evaluator, na
     gain_margin, phase_xover = _worst(d[below], -20 * np.log10(mag[below]),
                                       root[below] / t[d[below]], n)
     reduction, _ = _worst(d[~below], 20 * np.log10(mag[~below]), root[~below], n)
-    return phase_margin, gain_xover, gain_margin, phase_xover, reduction
+    return phase_margin, gain_xover, gain_margin, phase_xover, reduction, main_xover
 
 
 def _extremum(values: np.ndarray, theta: np.ndarray, ev: _Evaluator, name: str, transform):
@@ -138,10 +140,10 @@ def _frequency_metrics(plant: DiscretePlant, ctrl: DiscreteController, cl_poles:
     ev = _Evaluator(plant, ctrl)
     out: dict[str, np.ndarray] = {}
     (out["loop_phase_margin_deg"], out["loop_gain_crossover_rad_s"], out["loop_gain_margin_db"],
-     out["loop_phase_crossover_rad_s"], out["loop_reduction_margin_db"]) = _margins(
-        r["L"], theta, t, ev, "L")
+     out["loop_phase_crossover_rad_s"], out["loop_reduction_margin_db"],
+     out["loop_main_crossover_rad_s"]) = _margins(r["L"], theta, t, ev, "L")
     (out["phase_margin_deg"], out["gain_crossover_rad_s"], out["gain_margin_db"],
-     out["phase_crossover_rad_s"], _) = _margins(r["Go"], theta, t, ev, "Go")
+     out["phase_crossover_rad_s"], _, _) = _margins(r["Go"], theta, t, ev, "Go")
 
     out["modulus_margin"] = _extremum(np.abs(1.0 + r["L"]), theta, ev, "L",
                                       lambda h: np.abs(1.0 + h))
