@@ -182,8 +182,8 @@ class Friction(_Section):
 
     section: ClassVar[str] = "friction"
     table_coulomb: float = _quantity("N", 0.0, ge=0, doc="Coulomb friction at the table")
-    table_static: float = _quantity("N", 0.0, ge=0, doc="static (breakaway) friction at the table; "
-                            "0 means equal to the Coulomb level")
+    table_static: float = _quantity("N", 0.0, ge=0, doc="static (breakaway) friction at the "
+                                    "table; 0 means equal to the Coulomb level")
     stribeck_velocity: float = _quantity("m/s", 1e-3, gt=0, doc="Stribeck velocity of the table friction")
     motor_coulomb: float = _quantity("N*m", 0.0, ge=0, doc="Coulomb friction torque at the motor")
 
