@@ -40,7 +40,6 @@ class MoveCycle:
     speed: np.ndarray
     force: np.ndarray
     torque: np.ndarray
-    peak_speed: np.ndarray  # the move's top speed [m/s], below v for a triangular move
 
 
 def move_cycle(two: TwoMass, rapid_speed, acceleration, move_length, dwell, axial_load,
@@ -65,8 +64,7 @@ def move_cycle(two: TwoMass, rapid_speed, acceleration, move_length, dwell, axia
     j1 = np.asarray(two.motor_side_inertia)[..., None]
     torque = j1 * accel / np.asarray(ratio)[..., None] + force * (np.asarray(ratio)
                                                                   / np.asarray(eta))[..., None]
-    return MoveCycle(duration=duration, speed=speed, force=force, torque=torque,
-                     peak_speed=peak + zero)
+    return MoveCycle(duration=duration, speed=speed, force=force, torque=torque)
 
 
 @dataclass(frozen=True)
