@@ -157,3 +157,11 @@ def test_the_design_file_page_lists_every_key():
         row = next(line for line in doc.splitlines() if line.startswith(f"| `{key}` |"))
         if unit is not None:
             assert row.split("|")[2].strip() == (unit or "1"), key
+
+
+def test_hertz_is_a_cycle_per_second_for_angular_speeds(lower_axis):
+    # pint alone takes 1 Hz as 1 rad/s; an angular speed in Hz must gain its 2 pi
+    d = with_values(lower_axis, {"motor.max_speed": "80 Hz"})
+    assert d.motor.max_speed == pytest.approx(2 * math.pi * 80)
+    assert with_values(lower_axis, {"motor.max_speed": "4800 rpm"}).motor.max_speed == \
+        pytest.approx(d.motor.max_speed)

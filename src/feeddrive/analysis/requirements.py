@@ -50,8 +50,6 @@ def _number(text: str, units: str, key: str) -> float:
     """A bound's value in the metric's unit; a bare number is in that unit already."""
     if units == "dB" and text.endswith("dB"):
         text = text[:-2].strip()  # pint's dB is logarithmic: read the number
-    if units == "rad/s" and re.search(r"\b(Hz|hertz)\b", text):
-        return 2 * np.pi * to_si(text, "1/s", key)  # pint would take 1 Hz as 1 rad/s
     return to_si(number_or_text(text), "" if units == "1" else units, key)
 
 
