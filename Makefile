@@ -19,4 +19,5 @@ lint:
 	$(PYTHON) -m ruff check src tests benchmarks
 
 bench: install-test
+	$(PYTHON) -m pip install -q -e ".[test,bench]"
 	$(PYTHON) benchmarks/bench_evaluate.py

@@ -26,11 +26,12 @@ ALLOWED = {
     "sweeps": {"design", "model", "analysis"},
     "timedomain": {"design", "model", "analysis"},
     "identify": {"design", "model", "analysis", "timedomain"},
-    "io": {"design", "model", "analysis", "sweeps", "timedomain", "identify", "plot"},
+    "optimize": {"design", "model", "analysis"},
+    "io": {"design", "model", "analysis", "sweeps", "timedomain", "identify", "optimize", "plot"},
     "plot": {"design", "model", "analysis", "sweeps", "timedomain", "identify"},
     "paper": {"design", "model", "analysis", "sweeps", "timedomain", "identify"},
-    "cli": {"design", "model", "analysis", "sweeps", "timedomain", "identify", "io", "plot",
-            "paper"},
+    "cli": {"design", "model", "analysis", "sweeps", "timedomain", "identify", "optimize", "io",
+            "plot", "paper"},
 }
 FOUNDATION = {"errors", "_version"}
 CORE = ("design", "model", "analysis")

@@ -15,6 +15,7 @@ from ..errors import FeeddriveError
 from . import identify, simulate
 from ._common import BUNDLED, message
 from .evaluate import catalog_list, check, demo, evaluate
+from .optimize import optimize
 from .sweep import figures, plot_surface, sweep
 
 __all__ = ["BUNDLED", "app", "catalog_app", "main", "plot_app"]
@@ -42,6 +43,7 @@ app.command()(check)
 app.command()(demo)
 app.command()(sweep)
 app.command()(figures)
+app.command()(optimize)
 plot_app = typer.Typer(add_completion=False, no_args_is_help=True, help="Figures of sweep results.")
 plot_app.command("surface")(plot_surface)
 app.add_typer(plot_app, name="plot")

@@ -1,0 +1,164 @@
+"""``feeddrive optimize``: the integrated design (and, with --sequential, the baseline)."""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from ..errors import DesignError
+from ._common import bad_input, load, warnings_to_stderr
+from .evaluate import CatalogOption, SetOption
+
+__all__ = ["optimize"]
+
+
+def _progress(label: str):
+    """One line on stderr per generation, at most one a second (and the last)."""
+    last = [0.0]
+
+    def show(row: dict) -> None:
+        now = time.monotonic()
+        done = row["evaluations"] >= row["total"]
+        if now - last[0] < 1.0 and not done:
+            return
+        last[0] = now
+        rate = row["evaluations"] / max(row["elapsed_s"], 1e-9)
+        left = max(row["total"] - row["evaluations"], 0) / rate
+        typer.echo(f"{label}generation {row['generation']}: {row['evaluations']}/{row['total']} "
+                   f"evaluations, {row['feasible_share']:.0%} feasible, front "
+                   f"{row['front_size']}, hypervolume {row['hypervolume']:.4f}, "
+                   f"{left:.0f} s left", err=True)
+
+    return show
+
+
+def _vary(items: list[str]) -> dict:
+    from ..optimize.space import parse_vary
+
+    out: dict = {}
+    for item in items:
+        key, spec = parse_vary(item)
+        if key in out:
+            raise DesignError(key, "varied twice")
+        out[key] = spec
+    return out
+
+
+def _checkpoint_free(out: Path, resume: bool, overwrite: bool) -> None:
+    from ..optimize.search import CHECKPOINT
+
+    if (out / CHECKPOINT).exists() and not (resume or overwrite):
+        raise DesignError(str(out), "holds a run already: --resume continues it, --overwrite "
+                          "starts again")
+    if overwrite and (out / CHECKPOINT).exists():
+        (out / CHECKPOINT).unlink()
+
+
+def optimize(
+    file: Annotated[Path, typer.Argument(help="design file (TOML); its [requirements] are the "
+                                         "constraints")],
+    vary: Annotated[list[str], typer.Option("--vary", help="KEY=LO:HI[:log] (continuous) or "
+                                            "KEY=A,B,C (a choice, e.g. motor.model)")],
+    objective: Annotated[list[str], typer.Option("--objective", help="METRIC, abs(METRIC), "
+                                                 "either with :max (default: minimise)")],
+    out: Annotated[Path, typer.Option("--out", help="output folder")],
+    set_: SetOption = None,
+    catalog: CatalogOption = None,
+    pop: Annotated[int, typer.Option(help="designs per generation (one batch)")] = 40,
+    evaluations: Annotated[int, typer.Option(help="designs to evaluate in all")] = 2000,
+    seed: Annotated[int, typer.Option(help="random seed: the same seed, the same front")] = 1,
+    resume: Annotated[bool, typer.Option(help="continue the killed run in --out")] = False,
+    overwrite: Annotated[bool, typer.Option(help="start again over a run in --out")] = False,
+    sequential: Annotated[bool, typer.Option(
+        "--sequential", help="also run the sequential design (mechanics first, then the "
+        "gains) into OUT/sequential and compare")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="print one JSON object (SI units)")] = False,
+) -> None:
+    """Search the varied keys together for the Pareto front of the objectives under the
+    requirements; write front.nc, history.nc, best.toml and front.png into OUT."""
+    from ..io.optimization import optimization_json, sequential_json, write_optimization
+    from ..optimize.search import run_optimization
+    from ..optimize.sequential import run_sequential
+
+    design = load(file, set_, catalog)
+    quiet = as_json and not sys.stderr.isatty()
+    with bad_input(), warnings_to_stderr():
+        spec = _vary(vary)
+        _checkpoint_free(out, resume, overwrite)
+        out.mkdir(parents=True, exist_ok=True)
+        kwargs = dict(pop=pop, evaluations=evaluations, seed=seed, resume=resume)
+        result = run_optimization(design, spec, objective, checkpoint=out,
+                                  progress=None if quiet else _progress(""), **kwargs)
+        seq = None
+        if sequential:
+            (out / "sequential").mkdir(exist_ok=True)
+            _checkpoint_free(out / "sequential", resume, overwrite)
+            seq = run_sequential(design, spec, objective, checkpoint=out / "sequential",
+                                 progress=None if quiet else _progress("sequential: "), **kwargs)
+            if seq.optimization is not None:
+                write_optimization(seq.optimization, out / "sequential", source=str(file))
+        paths = write_optimization(result, out, source=str(file),
+                                   sequential=seq.optimization if seq else None)
+    summary = optimization_json(result)
+    if seq is not None:
+        summary["sequential"] = sequential_json(result, seq.optimization, seq.mechanism)
+        if seq.hardest is not None:
+            summary["sequential"]["hardest_requirement"] = seq.hardest
+    if as_json:
+        typer.echo(json.dumps(summary))
+    else:
+        _print(result, summary, paths)
+    raise typer.Exit(code=0 if result.best is not None else 1)
+
+
+def _print(result, summary: dict, paths: dict) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    from ..io.jsonout import format_value
+    from ..io.optimization import comparison_rows
+
+    console = Console()
+    if result.best is None:
+        console.print(f"[red]no feasible design[/red] in {summary['evaluations']} evaluations; "
+                      f"the hardest requirement: {summary['hardest_requirement']}")
+    else:
+        console.print(f"{summary['front_size']} designs on the front after "
+                      f"{summary['evaluations']} evaluations (hypervolume "
+                      f"{summary['hypervolume']:.4f}). The compromise in best.toml is "
+                      f"chosen by {summary['compromise_rule']}.")
+        console.print("compromise: " + ", ".join(f"{k} = {format_value(v)}"
+                                                 for k, v in summary["best"].items()))
+    table = Table(title="the compromise against the starting design")
+    for name, justify in (("requirement", "left"), ("bound", "left"), ("start", "right"),
+                          ("", "left"), ("compromise", "right"), (" ", "left"), ("unit", "left")):
+        table.add_column(name, justify=justify)
+
+    def verdict(ok):
+        return "" if ok is None else ("[green]pass[/green]" if ok else "[red]fail[/red]")
+
+    for row in comparison_rows(result):
+        table.add_row(row["metric"], row["bound"], format_value(row["start_value"]),
+                      verdict(row["start_pass"]), format_value(row["best_value"]),
+                      verdict(row["best_pass"]), row["units"])
+    console.print(table)
+    seq = summary.get("sequential")
+    if seq is not None:
+        console.print(f"sequential design: mechanism {seq['mechanism'] or 'none qualified'}, "
+                      f"{seq['front_size']} designs on its front")
+        cmp = seq.get("comparison")
+        if cmp:
+            names = json.loads(result.front.attrs["objectives"])
+            gains = ", ".join(f"{n} by up to {format_value(g)}" for n, g in
+                              zip(names, cmp["improvement"], strict=True))
+            console.print(f"the integrated front dominates {cmp['dominated_share']:.0%} of it; "
+                          f"hypervolume {cmp['hypervolume_integrated']:.4f} against "
+                          f"{cmp['hypervolume_sequential']:.4f} (normalised together); at no "
+                          f"loss elsewhere it improves {gains}")
+    for p in paths.values():
+        console.print(f"wrote {p}")

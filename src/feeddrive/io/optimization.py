@@ -1,0 +1,126 @@
+"""What ``feeddrive optimize`` writes: ``front.nc``, ``history.nc``, ``best.toml``, ``front.png``,
+and the table of the compromise against the starting design, requirement by requirement."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from ..analysis.evaluation import evaluate
+from ..analysis.requirements import hold
+from ..optimize.front import compare_fronts
+from ..optimize.goals import objective_matrix, parse_objective
+from ..optimize.search import Optimization
+from ..plot.front import front as draw_front
+from .designfile import design_toml
+from .jsonout import check_json, json_clean, json_value
+
+__all__ = ["comparison_rows", "optimization_json", "sequential_json", "write_optimization"]
+
+
+def _own_sense(front: xr.Dataset, f: np.ndarray) -> np.ndarray:
+    """Minimisation-form objectives back in their own sense (a maximised one positive)."""
+    signs = [-1.0 if parse_objective(t).maximize else 1.0
+             for t in json.loads(front.attrs["objectives"])]
+    return f * np.array(signs)
+
+
+def write_optimization(result: Optimization, out: Path, *, source: str = "",
+                       sequential: Optimization | None = None) -> dict[str, Path]:
+    """Write the run's files into ``out`` (created); returns them by name."""
+    out.mkdir(parents=True, exist_ok=True)
+    paths = {"front": out / "front.nc", "history": out / "history.nc"}
+    result.front.to_netcdf(paths["front"])
+    result.history.to_netcdf(paths["history"])
+    if result.best is not None:
+        paths["best"] = out / "best.toml"
+        header = (f"The compromise of `feeddrive optimize {source}`.\n"
+                  f"Chosen by {result.front.attrs['compromise_rule']}.\n"
+                  f"Varied: {', '.join(json.loads(result.front.attrs['vary']))}\n"
+                  f"Objectives: {', '.join(json.loads(result.front.attrs['objectives']))}")
+        paths["best"].write_text(design_toml(result.best, header), encoding="utf-8")
+        paths["plot"] = out / "front.png"
+        _figure(result, sequential).savefig(paths["plot"], dpi=110)
+    return paths
+
+
+def _figure(result: Optimization, sequential: Optimization | None):
+    from matplotlib.figure import Figure
+
+    front = result.front
+    labels = [f"{t} [{front[parse_objective(t).metric].attrs['units']}]"
+              for t in json.loads(front.attrs["objectives"])]
+    m = len(labels)
+    n_pairs = max(1, m * (m - 1) // 2)
+    fig = Figure(figsize=(5.5 * min(n_pairs, 3), 4.5 * ((n_pairs + 2) // 3)))
+    axes = fig.subplots((n_pairs + 2) // 3, min(n_pairs, 3), squeeze=False)
+    values = _own_sense(front, objective_matrix(front))
+    history = result.history
+    names = [f"objective_{parse_objective(t).name}" for t in json.loads(front.attrs["objectives"])]
+    feasible = history.feasible.values.astype(bool)
+    evaluated = np.stack([history[n].values[feasible] for n in names], axis=1)
+    start = np.array([result.start[parse_objective(t).metric].item()
+                      for t in json.loads(front.attrs["objectives"])], dtype=float)
+    start = np.where([parse_objective(t).absolute for t in json.loads(front.attrs["objectives"])],
+                     np.abs(start), start)
+    seq = (_own_sense(sequential.front, objective_matrix(sequential.front))
+           if sequential is not None and sequential.front.sizes["design"] else None)
+    pick = int(np.flatnonzero(front.compromise.values)[0])
+    draw_front(axes, labels, values, evaluated=evaluated, start=start, compromise=pick,
+               sequential=seq)
+    fig.suptitle(f"{front.attrs['design_name']}\n{front.sizes['design']} designs on the front, "
+                 f"{front.attrs['evaluations']} evaluated", fontsize="medium")
+    fig.tight_layout()
+    return fig
+
+
+def comparison_rows(result: Optimization) -> list[dict]:
+    """Requirement by requirement: the starting design's value and verdict beside the
+    compromise's (stability first)."""
+    start = check_json(hold(result.design, result.start), result.start)
+    if result.best is None:
+        return [{**r, "best_value": None, "best_pass": None} | {"start_value": r["value"],
+                "start_pass": r["pass"]} for r in start["requirements"]]
+    best = check_json(hold(result.best, evaluate(result.best)), evaluate(result.best))
+    rows = []
+    for s, b in zip(start["requirements"], best["requirements"], strict=True):
+        rows.append({"metric": s["metric"], "bound": s["bound"], "units": s["units"],
+                     "start_value": s["value"], "start_pass": s["pass"],
+                     "best_value": b["value"], "best_pass": b["pass"]})
+    return rows
+
+
+def optimization_json(result: Optimization) -> dict:
+    """The object of ``feeddrive optimize --json``."""
+    front = result.front
+    best: dict = {}
+    if result.best is not None:
+        row = front.isel(design=int(np.flatnonzero(front.compromise.values)[0]))
+        for spec in json.loads(front.attrs["vary"]):
+            key = spec.split("=", 1)[0]
+            value = row[key].item()
+            best[key] = value if isinstance(value, str) else json_value(value)
+        for t in json.loads(front.attrs["objectives"]):
+            best[parse_objective(t).metric] = json_value(row[parse_objective(t).metric].item())
+    out = {"evaluations": int(front.attrs["evaluations"]), "front_size": front.sizes["design"],
+           "hypervolume": json_value(front.attrs["hypervolume"]), "best": best,
+           "compromise_rule": front.attrs["compromise_rule"],
+           "feasible": result.best is not None}
+    if result.hardest is not None:
+        out["hardest_requirement"] = result.hardest
+    return out
+
+
+def sequential_json(integrated: Optimization, sequential, mechanism: dict) -> dict:
+    """The sequential design beside the integrated one: its mechanism, its front and how the
+    integrated front stands against it (:func:`feeddrive.optimize.compare_fronts`)."""
+    out = {"mechanism": mechanism, "front_size": 0, "comparison": None}
+    if sequential is not None and sequential.front.sizes["design"] and \
+            integrated.front.sizes["design"]:
+        out["front_size"] = sequential.front.sizes["design"]
+        out["comparison"] = json_clean(compare_fronts(objective_matrix(integrated.front),
+                                                      objective_matrix(sequential.front)))
+    return out

@@ -1,0 +1,48 @@
+"""The optimisation front: objectives against each other, with every evaluated design behind,
+the starting design, the compromise and (when given) the sequential design's front."""
+
+from __future__ import annotations
+
+import itertools
+from typing import Any
+
+import numpy as np
+
+__all__ = ["front"]
+
+
+def front(axes, labels: list[str], front_values: np.ndarray, *, evaluated: np.ndarray | None = None,
+          start: np.ndarray | None = None, compromise: int | None = None,
+          sequential: np.ndarray | None = None) -> list[Any]:
+    """Draw the front on ``axes``, one axes per pair of objectives (one for two objectives).
+
+    Values are in the objectives' own sense (a maximised one as its value, not negated);
+    ``evaluated`` are the feasible designs seen, ``start`` the starting design's objectives,
+    ``compromise`` the index of the chosen design in ``front_values``. Returns the artists.
+    """
+    m = front_values.shape[1]
+    pairs = list(itertools.combinations(range(m), 2))
+    axes = np.atleast_1d(axes).ravel()
+    drawn: list[Any] = []
+    for ax, (i, j) in zip(axes, pairs, strict=False):
+        if evaluated is not None and len(evaluated):
+            drawn.append(ax.scatter(evaluated[:, i], evaluated[:, j], s=4, c="0.8",
+                                    label="feasible designs evaluated"))
+        order = np.argsort(front_values[:, i])
+        drawn += ax.plot(front_values[order, i], front_values[order, j], "o-", ms=4, lw=1,
+                         color="C0", label="integrated front")
+        if sequential is not None and len(sequential):
+            order = np.argsort(sequential[:, i])
+            drawn += ax.plot(sequential[order, i], sequential[order, j], "s--", ms=4, lw=1,
+                             color="C1", label="sequential design")
+        if start is not None and np.all(np.isfinite(start[[i, j]])):
+            drawn += ax.plot(start[i], start[j], "k^", ms=8, label="starting design")
+        if compromise is not None:
+            drawn += ax.plot(front_values[compromise, i], front_values[compromise, j], "r*",
+                             ms=14, label="compromise (best.toml)")
+        ax.set_xlabel(labels[i])
+        ax.set_ylabel(labels[j])
+        ax.grid(True, alpha=0.3)
+    if len(axes):
+        axes[0].legend(fontsize="small")
+    return drawn
