@@ -26,11 +26,11 @@ ALLOWED = {
     "sweeps": {"design", "model", "analysis"},
     "timedomain": {"design", "model", "analysis"},
     "identify": {"design", "model", "analysis", "timedomain"},
-    "optimize": {"design", "model", "analysis"},
-    "io": {"design", "model", "analysis", "sweeps", "timedomain", "identify", "optimize", "plot"},
+    "optimization": {"design", "model", "analysis"},
+    "io": {"design", "model", "analysis", "sweeps", "timedomain", "identify", "optimization", "plot"},
     "plot": {"design", "model", "analysis", "sweeps", "timedomain", "identify"},
     "paper": {"design", "model", "analysis", "sweeps", "timedomain", "identify"},
-    "cli": {"design", "model", "analysis", "sweeps", "timedomain", "identify", "optimize", "io",
+    "cli": {"design", "model", "analysis", "sweeps", "timedomain", "identify", "optimization", "io",
             "plot", "paper"},
 }
 FOUNDATION = {"errors", "_version"}

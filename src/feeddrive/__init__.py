@@ -1,8 +1,10 @@
 """feeddrive: integrated design of ball-screw feed drives with discrete controllers.
 
 The public face: load a design file, evaluate it (or paired variations of it, or a list of
-designs), evaluate a grid in memory or stream a large one to a store. The layers behind it are
-``design -> model -> analysis -> {sweeps, timedomain, identify} -> {io, plot, paper} -> cli``
+designs), evaluate a grid in memory or stream a large one to a store, and optimise the screw,
+the motor and the gains together. The layers behind it are
+``design -> model -> analysis -> {sweeps, timedomain, identify, optimization} -> {io, plot, paper}
+-> cli``
 (docs/model.md, the README's layout).
 
 >>> import feeddrive as fd
@@ -35,6 +37,16 @@ __all__ = [
     "evaluate_designs",
     "load_design",
     "open_sweep",
+    "optimize",
     "run_sweep",
     "sweep",
 ]
+
+
+def __getattr__(name: str):
+    """``fd.optimize`` loads the optimiser (and pymoo) on first use, not with the package."""
+    if name == "optimize":
+        from .optimization.search import optimize
+
+        return optimize
+    raise AttributeError(f"module 'feeddrive' has no attribute {name!r}")

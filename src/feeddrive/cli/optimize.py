@@ -38,7 +38,7 @@ def _progress(label: str):
 
 
 def _vary(items: list[str]) -> dict:
-    from ..optimize.space import parse_vary
+    from ..optimization.space import parse_vary
 
     out: dict = {}
     for item in items:
@@ -50,7 +50,7 @@ def _vary(items: list[str]) -> dict:
 
 
 def _checkpoint_free(out: Path, resume: bool, overwrite: bool) -> None:
-    from ..optimize.search import CHECKPOINT
+    from ..optimization.search import CHECKPOINT
 
     if (out / CHECKPOINT).exists() and not (resume or overwrite):
         raise DesignError(str(out), "holds a run already: --resume continues it, --overwrite "
@@ -82,8 +82,8 @@ def optimize(
     """Search the varied keys together for the Pareto front of the objectives under the
     requirements; write front.nc, history.nc, best.toml and front.png into OUT."""
     from ..io.optimization import optimization_json, sequential_json, write_optimization
-    from ..optimize.search import run_optimization
-    from ..optimize.sequential import run_sequential
+    from ..optimization.search import run_optimization
+    from ..optimization.sequential import run_sequential
 
     design = load(file, set_, catalog)
     quiet = as_json and not sys.stderr.isatty()

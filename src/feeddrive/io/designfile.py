@@ -1,5 +1,5 @@
 """A validated design written back as a design file (TOML) that :func:`feeddrive.load_design`
-reads to the same design: every value in SI as a bare number (DESIGN.md: a bare number is SI),
+reads to the same design: every value in SI as a bare number (docs/design-file.md: a bare number is SI),
 its unit in a comment, the requirements as written."""
 
 from __future__ import annotations

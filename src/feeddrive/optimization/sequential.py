@@ -26,7 +26,7 @@ from ..design.schema import Design
 from ..errors import DesignError
 from .search import Optimization, _evaluate, _setup, run_optimization
 
-__all__ = ["SIZE_ORDER", "Sequential", "run_sequential"]
+__all__ = ["SIZE_ORDER", "Sequential", "is_control", "run_sequential"]
 
 #: the keys that make a mechanism "smaller", in the order a sizing procedure compares them
 SIZE_ORDER = ("screw.diameter", "screw.lead", "motor.rated_torque", "motor.peak_torque",

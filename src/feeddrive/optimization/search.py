@@ -42,7 +42,7 @@ from .goals import Objective, constraint_names, constraint_values, objective_val
 from .operators import MixedCrossover, MixedMutation
 from .space import Space, make_space
 
-__all__ = ["Optimization", "optimize", "run_optimization"]
+__all__ = ["CHECKPOINT", "COMPROMISE_RULE", "Optimization", "optimize", "run_optimization"]
 
 #: pymoo minimises a finite F; an infeasible design's NaN objective becomes this (never on a front)
 _WORST = 1e30
