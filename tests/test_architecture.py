@@ -90,6 +90,20 @@ def test_the_core_imports_no_presentation_library(path):
         assert module.split(".")[0] not in PRESENTATION, f"{_name(path)}:{line} imports {module}"
 
 
+def test_only_the_optimization_layer_imports_pymoo():
+    for path in MODULES:
+        if _layer(_name(path)) == "optimization":
+            continue
+        for module, line in _imports(path):
+            assert module.split(".")[0] != "pymoo", f"{_name(path)}:{line} imports {module}"
+
+
+def test_importing_the_package_does_not_load_pymoo():
+    code = "import sys, feeddrive; print('pymoo' in sys.modules, callable(feeddrive.optimize))"
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.stdout.split() == ["False", "True"], r.stderr
+
+
 def test_only_the_cli_picks_a_backend():
     for path in MODULES:
         if _layer(_name(path)) != "cli":

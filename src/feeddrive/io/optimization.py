@@ -117,10 +117,11 @@ def optimization_json(result: Optimization) -> dict:
 def sequential_json(integrated: Optimization, sequential, mechanism: dict) -> dict:
     """The sequential design beside the integrated one: its mechanism, its front and how the
     integrated front stands against it (:func:`feeddrive.optimize.compare_fronts`)."""
-    out = {"mechanism": mechanism, "front_size": 0, "comparison": None}
-    if sequential is not None and sequential.front.sizes["design"] and \
-            integrated.front.sizes["design"]:
+    out = {"mechanism": mechanism, "front_size": 0, "best": {}, "comparison": None}
+    if sequential is not None:
         out["front_size"] = sequential.front.sizes["design"]
+        out["best"] = optimization_json(sequential)["best"]
+    if out["front_size"] and integrated.front.sizes["design"]:
         out["comparison"] = json_clean(compare_fronts(objective_matrix(integrated.front),
                                                       objective_matrix(sequential.front)))
     return out

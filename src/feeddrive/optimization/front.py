@@ -58,8 +58,9 @@ def compare_fronts(integrated: np.ndarray, sequential: np.ndarray) -> dict:
         ``dominated_share``: share of sequential designs some integrated design dominates;
         ``hypervolume_integrated`` / ``hypervolume_sequential``: both fronts normalised together
         (0 at the joint best, 1 a tenth of the joint spread beyond the joint worst);
-        ``improvement``: per objective j, the largest gain in j at no loss in the others, over
-        the sequential designs (0 where none improves), in the objective's unit.
+        ``improvement``: per objective j, the largest gain in j at no loss in the others (no
+        worse than by 0.1 % of their joint spread), over the sequential designs (0 where none
+        improves), in the objective's unit.
     """
     both = np.vstack([integrated, sequential])
     lo, hi = both.min(axis=0), both.max(axis=0)
@@ -72,10 +73,11 @@ def compare_fronts(integrated: np.ndarray, sequential: np.ndarray) -> dict:
     le = (integrated[:, None, :] <= sequential[None, :, :])
     lt = (integrated[:, None, :] < sequential[None, :, :])
     dominated = (le.all(axis=2) & lt.any(axis=2)).any(axis=0)
+    near = integrated[:, None, :] <= sequential[None, :, :] + 1e-3 * np.where(hi > lo, hi - lo, 0)
     m = integrated.shape[1]
     improvement = []
     for j in range(m):
-        others = np.delete(le, j, axis=2).all(axis=2)  # (n_int, n_seq): no worse elsewhere
+        others = np.delete(near, j, axis=2).all(axis=2)  # (n_int, n_seq): no worse elsewhere
         gain = np.where(others, sequential[None, :, j] - integrated[:, None, j], 0.0)
         improvement.append(float(max(gain.max(), 0.0)))
     return {"dominated_share": float(dominated.mean()),

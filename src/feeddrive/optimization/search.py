@@ -207,7 +207,7 @@ def _record(archive: _Archive, setup: _Setup, x, f, g, generation: int, seconds:
 
 
 def run_optimization(design: Design, vary: dict[str, Any], objectives: list[str | Objective], *,
-                     pop: int = 40, evaluations: int = 2000, seed: int = 1,
+                     pop: int = 100, evaluations: int = 5000, seed: int = 1,
                      checkpoint: Path | None = None, resume: bool = False,
                      progress: Callable[[dict], None] | None = None) -> Optimization:
     """:func:`optimize`, returning the front, the history, the compromise and the start."""
@@ -346,8 +346,8 @@ def _hardest(setup: _Setup, g: np.ndarray) -> str:
             f"violating design misses it by {max(g[closest, j], 0):.3g} of the bound's scale")
 
 
-def optimize(design: Design, vary: dict[str, Any], objectives: list[str], *, pop: int = 40,
-             evaluations: int = 2000, seed: int = 1) -> xr.Dataset:
+def optimize(design: Design, vary: dict[str, Any], objectives: list[str], *, pop: int = 100,
+             evaluations: int = 5000, seed: int = 1) -> xr.Dataset:
     """Search the screw, the motor and the gains together for the Pareto front (Part II).
 
     Parameters

@@ -78,8 +78,8 @@ def _size_order(setup, x: np.ndarray) -> np.ndarray:
     return np.lexsort(columns[::-1]) if columns else np.arange(len(x))
 
 
-def run_sequential(design: Design, vary: dict[str, Any], objectives: list, *, pop: int = 40,
-                   evaluations: int = 2000, seed: int = 1, checkpoint: Path | None = None,
+def run_sequential(design: Design, vary: dict[str, Any], objectives: list, *, pop: int = 100,
+                   evaluations: int = 5000, seed: int = 1, checkpoint: Path | None = None,
                    resume: bool = False, progress=None) -> Sequential:
     """Size the mechanics first, then optimise the gains (the paper's sequential design).
 
