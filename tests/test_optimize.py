@@ -166,6 +166,16 @@ def test_no_feasible_design_names_the_hardest_requirement(lower_axis):
     assert run.hardest.startswith("bandwidth_rad_s >= 1e5: met by 0.0%")
 
 
+def test_an_objective_without_its_inputs_is_refused(lower_axis):
+    with pytest.raises(DesignError, match="needs screw.dynamic_load_rating") as info:
+        run_optimization(lower_axis, GAINS, ["life_h:max"], pop=8, evaluations=8)
+    assert info.value.where == "objective life_h"
+    given = with_values(lower_axis, {"screw.dynamic_load_rating": 17.1e3})
+    run = run_optimization(given, GAINS, ["life_h:max", "bandwidth_rad_s:max"], pop=8,
+                           evaluations=16)
+    assert np.all(np.isfinite(run.front.life_h.values))
+
+
 def test_more_than_three_objectives_use_reference_directions(lower_axis):
     objectives = ["bandwidth_rad_s:max", "modulus_margin:max", "loop_phase_margin_deg:max",
                   "max_command_v"]
@@ -354,3 +364,34 @@ def test_cli_no_feasible_design_exits_1(tmp_path):
                 "--out", tmp_path / "o")
     assert done.returncode == 1
     assert "no feasible design" in done.stdout and "bandwidth_rad_s >= 1e5" in done.stdout
+
+
+def test_cli_interrupted_by_ctrl_c_resumes_to_the_uninterrupted_front(tmp_path):
+    import json
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    example = fd_example("xy_table_lower_axis.toml")
+    problem = (*CLI_PROBLEM[:-4], "--pop", "20", "--evaluations", "1500", "--json")
+    whole = _cli("optimize", example, *problem, "--out", tmp_path / "whole")
+    assert whole.returncode == 0, whole.stderr
+    out = tmp_path / "cut"
+    proc = subprocess.Popen([sys.executable, "-m", "feeddrive.cli", "optimize", str(example),
+                             *problem, "--out", str(out)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env={**os.environ})
+    deadline = time.monotonic() + 120
+    while not (out / "checkpoint.pkl").exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.3)  # a few generations in
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    if proc.returncode == 0:
+        pytest.skip("the run finished before the interrupt arrived")
+    assert proc.returncode == 130, err
+    assert "--resume to continue" in err and "Traceback" not in err
+    resumed = _cli("optimize", example, *problem, "--out", out, "--resume")
+    assert resumed.returncode == 0, resumed.stderr
+    assert json.loads(resumed.stdout) == json.loads(whole.stdout)

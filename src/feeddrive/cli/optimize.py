@@ -59,6 +59,33 @@ def _checkpoint_free(out: Path, resume: bool, overwrite: bool) -> None:
         (out / CHECKPOINT).unlink()
 
 
+def _run(design, file: Path, vary: list[str], objective: list[str], out: Path, quiet: bool,
+         sequential: bool, kwargs: dict, overwrite: bool):
+    """The integrated run (and the sequential one) with their files written; bad input ends
+    the command (exit 2)."""
+    from ..io.optimization import write_optimization
+    from ..optimization.search import run_optimization
+    from ..optimization.sequential import run_sequential
+
+    with bad_input(), warnings_to_stderr():
+        spec = _vary(vary)
+        _checkpoint_free(out, kwargs["resume"], overwrite)
+        out.mkdir(parents=True, exist_ok=True)
+        result = run_optimization(design, spec, objective, checkpoint=out,
+                                  progress=None if quiet else _progress(""), **kwargs)
+        seq = None
+        if sequential:
+            (out / "sequential").mkdir(exist_ok=True)
+            _checkpoint_free(out / "sequential", kwargs["resume"], overwrite)
+            seq = run_sequential(design, spec, objective, checkpoint=out / "sequential",
+                                 progress=None if quiet else _progress("sequential: "), **kwargs)
+            if seq.optimization is not None:
+                write_optimization(seq.optimization, out / "sequential", source=str(file))
+        paths = write_optimization(result, out, source=str(file),
+                                   sequential=seq.optimization if seq else None)
+    return result, seq, paths
+
+
 def optimize(
     file: Annotated[Path, typer.Argument(help="design file (TOML); its [requirements] are the "
                                          "constraints")],
@@ -81,29 +108,18 @@ def optimize(
 ) -> None:
     """Search the varied keys together for the Pareto front of the objectives under the
     requirements; write front.nc, history.nc, best.toml and front.png into OUT."""
-    from ..io.optimization import optimization_json, sequential_json, write_optimization
-    from ..optimization.search import run_optimization
-    from ..optimization.sequential import run_sequential
+    from ..io.optimization import optimization_json, sequential_json
 
     design = load(file, set_, catalog)
     quiet = as_json and not sys.stderr.isatty()
-    with bad_input(), warnings_to_stderr():
-        spec = _vary(vary)
-        _checkpoint_free(out, resume, overwrite)
-        out.mkdir(parents=True, exist_ok=True)
-        kwargs = dict(pop=pop, evaluations=evaluations, seed=seed, resume=resume)
-        result = run_optimization(design, spec, objective, checkpoint=out,
-                                  progress=None if quiet else _progress(""), **kwargs)
-        seq = None
-        if sequential:
-            (out / "sequential").mkdir(exist_ok=True)
-            _checkpoint_free(out / "sequential", resume, overwrite)
-            seq = run_sequential(design, spec, objective, checkpoint=out / "sequential",
-                                 progress=None if quiet else _progress("sequential: "), **kwargs)
-            if seq.optimization is not None:
-                write_optimization(seq.optimization, out / "sequential", source=str(file))
-        paths = write_optimization(result, out, source=str(file),
-                                   sequential=seq.optimization if seq else None)
+    try:
+        result, seq, paths = _run(design, file, vary, objective, out, quiet, sequential,
+                                  dict(pop=pop, evaluations=evaluations, seed=seed,
+                                       resume=resume), overwrite)
+    except KeyboardInterrupt:
+        typer.echo(f"feeddrive: interrupted; every finished generation is in {out}: run again "
+                   "with --resume to continue", err=True)
+        raise typer.Exit(code=130) from None
     summary = optimization_json(result)
     if seq is not None:
         summary["sequential"] = sequential_json(result, seq.optimization, seq.mechanism)

@@ -33,7 +33,7 @@ from scipy.stats import qmc
 
 from .._version import __version__
 from ..analysis.evaluation import evaluate, evaluate_batch
-from ..analysis.requirements import parse_requirements
+from ..analysis.requirements import missing_inputs, parse_requirements
 from ..design.batch import make_batch
 from ..design.schema import Design
 from ..errors import DesignError, StoreError
@@ -105,11 +105,26 @@ def _setup(design: Design, vary: dict[str, Any], objectives: list[str | Objectiv
     if len({o.label for o in objs}) < len(objs):
         raise DesignError("objective", "an objective is given twice")
     bounds = parse_requirements(design)
+    _inputs_given(space, [o.metric for o in objs], [g[0].metric for g in bounds])
     start = evaluate_batch(make_batch(design))
     flat = [b for group in bounds for b in group]
     scales = np.array([max(abs(float(np.ravel(start[b.metric])[0])), 1e-12)
                        if np.isfinite(np.ravel(start[b.metric])[0]) else 1.0 for b in flat])
     return _Setup(space, objs, bounds, scales, constraint_names(bounds))
+
+
+def _inputs_given(space: Space, objectives: list[str], required: list[str]) -> None:
+    """An objective or requirement whose inputs the design lacks would be NaN for every design:
+    refuse it up front, naming the keys (unless a varied choice supplies them)."""
+    supplied = {k for table in space.choices.values() for k in table}
+    supplied |= {v.key for v in space.variables}
+    for where, metrics in (("objective", objectives), ("requirements", required)):
+        for metric in metrics:
+            missing = [m for m in missing_inputs(space.design, metric)
+                       if not any(k in supplied for k in m.split(" or "))]
+            if missing:
+                raise DesignError(f"{where} {metric}", f"needs {', '.join(missing)}, which the "
+                                  "design does not give")
 
 
 def _evaluate(setup: _Setup, x: np.ndarray):
