@@ -19,6 +19,53 @@ DENSE = np.unique(np.concatenate([np.geomspace(1e-6, np.pi, 150_000),
                                   np.pi - np.geomspace(1e-9, 1.0, 2000)]))
 
 
+def _roots(fun, theta):
+    v = fun(theta)
+    idx = np.nonzero(v[:-1] * v[1:] < 0)[0]
+    return np.array([brentq(lambda x: fun(np.array([x]))[0], theta[i], theta[i + 1],
+                            xtol=1e-15, rtol=1e-15) for i in idx])
+
+
+def dense_margins(get, t):
+    """Worst margins of the response ``get(theta)`` by sign changes on the dense grid, each
+    refined by brentq: phase margin and its crossover, gain margin and its phase crossover,
+    the reduction margin, and the lowest gain crossover."""
+    th = DENSE
+    g_roots = _roots(lambda x: np.log(np.abs(get(x))), th)
+    pm, wg = np.inf, np.nan
+    for r in g_roots:
+        m = 180 - np.degrees(abs(np.angle(get(np.array([r]))[0])))
+        if m < pm:
+            pm, wg = m, r / t
+    h = get(th)
+    cand = list(_roots(lambda x: get(x).imag / np.abs(get(x)), th[:-1]))
+    if h.real[-1] < 0:
+        cand.append(np.pi)
+    gm, wp, red = np.inf, np.nan, np.inf
+    for r in cand:
+        v = get(np.array([r]))[0]
+        if v.real >= 0:
+            continue
+        mag = abs(v)
+        if mag < 1 and -20 * np.log10(mag) < gm:
+            gm, wp = -20 * np.log10(mag), r / t
+        if mag > 1:
+            red = min(red, 20 * np.log10(mag))
+    w0 = g_roots.min() / t if g_roots.size else np.nan  # the lowest gain crossover
+    return {"pm": pm, "wg": wg, "gm": gm, "wp": wp, "red": red, "w0": w0}
+
+
+def dense_minimum(fun):
+    """min over the dense grid of fun(theta), refined by bounded Brent: (value, theta)."""
+    th = DENSE
+    v = fun(th)
+    i = int(np.argmin(v))
+    lo, hi = th[max(i - 1, 0)], th[min(i + 1, th.size - 1)]
+    res = minimize_scalar(lambda x: fun(np.array([x]))[0], bounds=(lo, hi), method="bounded",
+                          options={"xatol": 1e-14})
+    return (res.fun, res.x) if res.fun < v[i] else (v[i], th[i])
+
+
 class Reference:
     """One design's loop, assembled independently from the design's physical parameters."""
 
@@ -70,48 +117,11 @@ class Reference:
         return ct.poles(ct.feedback(chain, 1))
 
     # --- crossings ----------------------------------------------------------------------------
-    def _roots(self, fun, theta):
-        v = fun(theta)
-        idx = np.nonzero(v[:-1] * v[1:] < 0)[0]
-        return np.array([brentq(lambda x: fun(np.array([x]))[0], theta[i], theta[i + 1],
-                                xtol=1e-15, rtol=1e-15) for i in idx])
-
     def margins(self, name="L"):
-        th = DENSE
-        get = lambda x: self.responses(x)[name]  # noqa: E731
-        g_roots = self._roots(lambda x: np.log(np.abs(get(x))), th)
-        pm, wg = np.inf, np.nan
-        for r in g_roots:
-            m = 180 - np.degrees(abs(np.angle(get(np.array([r]))[0])))
-            if m < pm:
-                pm, wg = m, r / self.t
-        h = get(th)
-        sin = h.imag / np.abs(h)
-        sin[-1] = 0.0
-        cand = [r for r in self._roots(lambda x: get(x).imag / np.abs(get(x)), th[:-1])]
-        if h.real[-1] < 0:
-            cand.append(np.pi)
-        gm, wp, red = np.inf, np.nan, np.inf
-        for r in cand:
-            v = get(np.array([r]))[0]
-            if v.real >= 0:
-                continue
-            mag = abs(v)
-            if mag < 1 and -20 * np.log10(mag) < gm:
-                gm, wp = -20 * np.log10(mag), r / self.t
-            if mag > 1:
-                red = min(red, 20 * np.log10(mag))
-        w0 = g_roots.min() / self.t if g_roots.size else np.nan  # the lowest gain crossover
-        return {"pm": pm, "wg": wg, "gm": gm, "wp": wp, "red": red, "w0": w0}
+        return dense_margins(lambda x: self.responses(x)[name], self.t)
 
     def extremum(self, fun):
-        th = DENSE
-        v = fun(th)
-        i = int(np.argmin(v))
-        lo, hi = th[max(i - 1, 0)], th[min(i + 1, th.size - 1)]
-        res = minimize_scalar(lambda x: fun(np.array([x]))[0], bounds=(lo, hi), method="bounded",
-                              options={"xatol": 1e-14})
-        return min(res.fun, v[i])
+        return dense_minimum(fun)[0]
 
     def bandwidth(self):
         th = DENSE

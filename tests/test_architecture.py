@@ -27,11 +27,12 @@ ALLOWED = {
     "timedomain": {"design", "model", "analysis"},
     "identify": {"design", "model", "analysis", "timedomain"},
     "optimization": {"design", "model", "analysis"},
+    "interop": {"design", "model", "analysis"},
     "io": {"design", "model", "analysis", "sweeps", "timedomain", "identify", "optimization", "plot"},
     "plot": {"design", "model", "analysis", "sweeps", "timedomain", "identify"},
     "paper": {"design", "model", "analysis", "sweeps", "timedomain", "identify"},
-    "cli": {"design", "model", "analysis", "sweeps", "timedomain", "identify", "optimization", "io",
-            "plot", "paper"},
+    "cli": {"design", "model", "analysis", "sweeps", "timedomain", "identify", "optimization",
+            "interop", "io", "plot", "paper"},
 }
 FOUNDATION = {"errors", "_version"}
 CORE = ("design", "model", "analysis")
@@ -98,10 +99,19 @@ def test_only_the_optimization_layer_imports_pymoo():
             assert module.split(".")[0] != "pymoo", f"{_name(path)}:{line} imports {module}"
 
 
+def test_only_the_interop_layer_imports_python_control():
+    for path in MODULES:
+        if _layer(_name(path)) == "interop":
+            continue
+        for module, line in _imports(path):
+            assert module.split(".")[0] != "control", f"{_name(path)}:{line} imports {module}"
+
+
 def test_importing_the_package_does_not_load_pymoo():
-    code = "import sys, feeddrive; print('pymoo' in sys.modules, callable(feeddrive.optimize))"
+    code = ("import sys, feeddrive; print('pymoo' in sys.modules, 'control' in sys.modules, "
+            "callable(feeddrive.optimize))")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
-    assert r.stdout.split() == ["False", "True"], r.stderr
+    assert r.stdout.split() == ["False", "False", "True"], r.stderr
 
 
 def test_only_the_cli_picks_a_backend():

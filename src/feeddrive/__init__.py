@@ -2,8 +2,9 @@
 
 The public face: load a design file, evaluate it (or paired variations of it, or a list of
 designs), evaluate a grid in memory or stream a large one to a store, and optimise the screw,
-the motor and the gains together. The layers behind it are
-``design -> model -> analysis -> {sweeps, timedomain, identify, optimization} -> {io, plot, paper}
+the motor and the gains together, and hand the loop to python-control or MATLAB. The layers
+behind it are
+``design -> model -> analysis -> {sweeps, timedomain, identify, optimization, interop} -> {io, plot, paper}
 -> cli``
 (docs/model.md, the README's layout).
 
@@ -20,6 +21,7 @@ from .analysis.requirements import check
 from .design.files import load_design
 from .design.schema import Design, design_keys
 from .errors import DataError, DesignError, FeeddriveError, StoreError
+from .interop.control import margins, to_control
 from .sweeps.run import run_sweep
 from .sweeps.stores import open_sweep
 
@@ -36,10 +38,12 @@ __all__ = [
     "evaluate",
     "evaluate_designs",
     "load_design",
+    "margins",
     "open_sweep",
     "optimize",
     "run_sweep",
     "sweep",
+    "to_control",
 ]
 
 

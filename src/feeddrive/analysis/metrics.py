@@ -109,8 +109,8 @@ def _margins(h: np.ndarray, theta: np.ndarray, t: np.ndarray, ev: _Evaluator, na
 
 
 def _extremum(values: np.ndarray, theta: np.ndarray, ev: _Evaluator, name: str, transform):
-    """Refined minimum over theta of transform(response): the few smallest local minima of the
-    grid are each refined by golden section, and the best is kept."""
+    """Refined minimum over theta of transform(response), and the theta where it is: the few
+    smallest local minima of the grid are each refined by golden section, and the best kept."""
     n, f = values.shape
     padded = np.pad(values, ((0, 0), (1, 1)), constant_values=np.inf)
     local = (values <= padded[:, :-2]) & (values <= padded[:, 2:])
@@ -118,6 +118,7 @@ def _extremum(values: np.ndarray, theta: np.ndarray, ev: _Evaluator, name: str, 
     k = min(_N_EXTREMA, f)
     cand = np.argpartition(masked, k - 1, axis=1)[:, :k]
     grid_best = masked.min(axis=1)
+    at = np.take_along_axis(theta, masked.argmin(axis=1)[:, None], axis=1)[:, 0]
     cand_values = np.take_along_axis(masked, cand, axis=1)
     # a local minimum well above the best one cannot overtake it on refinement
     near = cand_values <= grid_best[:, None] + 0.25 * np.abs(grid_best[:, None])
@@ -125,10 +126,16 @@ def _extremum(values: np.ndarray, theta: np.ndarray, ev: _Evaluator, name: str, 
     i = cand[rows, j]
     lo = theta[rows, np.maximum(i - 1, 0)]
     hi = theta[rows, np.minimum(i + 1, f - 1)]
-    _, v = golden_section(ev.fn(rows, name, transform), lo, hi)
+    x, v = golden_section(ev.fn(rows, name, transform), lo, hi)
     best = grid_best.copy()
-    np.minimum.at(best, rows, v)
-    return best
+    if rows.size:  # per design, its best refined candidate, if it beats the grid
+        order = np.lexsort((v, rows))
+        r = rows[order]
+        first = np.r_[True, r[1:] != r[:-1]]
+        r, xr, vr = r[first], x[order][first], v[order][first]
+        win = vr < best[r]
+        best[r[win]], at[r[win]] = vr[win], xr[win]
+    return best, at
 
 
 def _frequency_metrics(plant: DiscretePlant, ctrl: DiscreteController, cl_poles: np.ndarray,
@@ -145,9 +152,9 @@ def _frequency_metrics(plant: DiscretePlant, ctrl: DiscreteController, cl_poles:
     (out["phase_margin_deg"], out["gain_crossover_rad_s"], out["gain_margin_db"],
      out["phase_crossover_rad_s"], _, _) = _margins(r["Go"], theta, t, ev, "Go")
 
-    out["modulus_margin"] = _extremum(np.abs(1.0 + r["L"]), theta, ev, "L",
-                                      lambda h: np.abs(1.0 + h))
-    peak = _extremum(-np.abs(r["Gsat"]), theta, ev, "Gsat", lambda h: -np.abs(h))
+    out["modulus_margin"], _ = _extremum(np.abs(1.0 + r["L"]), theta, ev, "L",
+                                         lambda h: np.abs(1.0 + h))
+    peak, _ = _extremum(-np.abs(r["Gsat"]), theta, ev, "Gsat", lambda h: -np.abs(h))
     out["peak_command_gain_v_per_m"] = -peak
 
     # Eqs. 15-16: the first frequency where |G_c| falls to |G_c(1)|/sqrt(2); |G_c(1)| = 1, since

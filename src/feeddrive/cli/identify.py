@@ -104,6 +104,9 @@ def fit(
     as_json: Annotated[bool, typer.Option("--json", help="print one JSON object")] = False,
     out: Annotated[Path | None, typer.Option(help="folder for bode.png, residuals, coherence")]
     = None,
+    write_design: Annotated[Path | None, typer.Option(
+        "--write-design", help="write the design with the identified K_eq, B and B_t (needs "
+        "--design)")] = None,
 ) -> None:
     """Fit ARMAX (Eq. 31) by the weighted least squares of Eq. 30, and the Eq. 7 structure."""
     from ..identify.fit import fit as run
@@ -112,6 +115,9 @@ def fit(
 
     design = load(design_file, None) if design_file is not None else None
     with bad_input():
+        if write_design is not None and design is None:
+            raise DesignError("--write-design", "needs --design FILE: the identified values "
+                              "go into that design")
         t = quantity(sampling_period, "s", "--sampling-period")
         table = read_csv(data, _renames(columns))
         result = run(table, t, output=output.value, design=design, band_hz=band(band_hz),
@@ -119,6 +125,8 @@ def fit(
     summary = json_clean(result.summary())
     if out is not None:
         _write_fit(result, summary, design, out)
+    if write_design is not None:
+        _write_identified(result, design, data, write_design)
     if as_json:
         typer.echo(json.dumps(summary))
         return
@@ -126,6 +134,23 @@ def fit(
               "simulation_fit_percent", "equivalent_stiffness_n_per_m"):
         if k in summary:
             typer.echo(f"{k:32s} {summary[k]:.6g}")
+
+
+def _write_identified(result, design, data: Path, path: Path) -> None:
+    """The design with the identified mechanics, as a design file that evaluate reads."""
+    from ..identify.fit import identified_design
+    from ..io.designfile import design_toml
+
+    with bad_input():
+        identified = identified_design(design, result)
+        s = result.physical
+        header = (f"{design.name or 'design'} with the mechanics identified from {data}:\n"
+                  f"K_eq = {s['equivalent_stiffness_n_per_m']:.6g} +- "
+                  f"{s['equivalent_stiffness_n_per_m_std']:.2g} N/m, B = {s['motor_damping']:.6g} "
+                  f"+- {s['motor_damping_std']:.2g} N m s/rad, B_t = {s['table_damping']:.6g} +- "
+                  f"{s['table_damping_std']:.2g} N s/m (feeddrive identify fit)")
+        path.write_text(design_toml(identified, header), encoding="utf-8")
+    typer.echo(f"wrote {path}", err=True)
 
 
 def _write_fit(result, summary: dict, design, out: Path) -> None:

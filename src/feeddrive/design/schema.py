@@ -25,6 +25,7 @@ __all__ = [
     "Design",
     "Friction",
     "Guides",
+    "Measured",
     "Motor",
     "Mounting",
     "Operation",
@@ -214,6 +215,26 @@ class Controller(_Section):
     computation_delay: int = Field(0, ge=0, le=16, strict=True)
 
 
+class Measured(_Section):
+    """Measured values that replace the computed mechanics (docs/design-file.md, [measured]):
+    from an identification (``identify fit --write-design``) or a test of the axis."""
+
+    section: ClassVar[str] = "measured"
+    equivalent_stiffness: float | None = _quantity(
+        "N/m", None, gt=0, doc="K_eq, replaces Eq. 6's chain")
+    motor_side_inertia: float | None = _quantity(
+        "kg*m^2", None, gt=0, doc="J_1, replaces motor + coupling + screw inertia")
+    natural_frequency: float | None = _quantity(
+        "rad/s", None, gt=0, doc="the two-mass mode; sets K_eq (not with equivalent_stiffness)")
+
+    @model_validator(mode="after")
+    def _one_stiffness(self) -> Measured:
+        if self.equivalent_stiffness is not None and self.natural_frequency is not None:
+            raise DesignError("measured.natural_frequency", "give it or "
+                              "measured.equivalent_stiffness, not both: either sets K_eq")
+        return self
+
+
 class Operation(_Section):
     section: ClassVar[str] = "operation"
     circle_radius: float = _quantity("m", 0.025, gt=0, doc="R_i")
@@ -253,6 +274,7 @@ class Design(BaseModel):
     sensors: Sensors = Field(default_factory=Sensors)
     controller: Controller
     operation: Operation = Field(default_factory=Operation)
+    measured: Measured = Field(default_factory=Measured)
     #: metric name -> bound (">= 40", "<= 9 V") or a list of two; checked by
     #: :func:`feeddrive.analysis.requirements.parse_requirements`
     requirements: dict[str, str | list[str]] = Field(default_factory=dict)
@@ -274,7 +296,7 @@ class Design(BaseModel):
 SECTION_MODELS: dict[str, type[_Section]] = {
     m.section: m
     for m in (Screw, Coupling, Motor, Amplifier, Table, Guides, Structure, Friction, Transmission,
-              Sensors, Controller, Operation)
+              Sensors, Controller, Operation, Measured)
 }
 _SECTIONS = tuple(SECTION_MODELS)
 

@@ -6,8 +6,8 @@ See docs/identification.md.
 
 from .excitation import Excitation, excitation
 from .experiment import experiment, experiment_closed_loop
-from .fit import PlantFit, fit
+from .fit import PlantFit, fit, identified_design
 from .structure import physical_model, zoh_response
 
 __all__ = ["Excitation", "PlantFit", "excitation", "experiment", "experiment_closed_loop", "fit",
-           "physical_model", "zoh_response"]
+           "identified_design", "physical_model", "zoh_response"]

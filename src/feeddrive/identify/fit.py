@@ -29,12 +29,13 @@ import numpy as np
 import scipy.optimize
 import scipy.signal
 
+from ..design.files import with_values
 from ..design.schema import Design
 from ..errors import DataError, DesignError
 from ..model.mechanics import two_mass_of
 from .structure import params_to_poly, zoh_response
 
-__all__ = ["COLUMNS", "PlantFit", "fit"]
+__all__ = ["COLUMNS", "PlantFit", "fit", "identified_design"]
 
 COLUMNS = ("time_s", "command_v", "velocity_m_s")
 
@@ -347,3 +348,25 @@ def fit(data: dict[str, np.ndarray], sampling_period: float, *, output: str = "t
                     continuous_cov=cov, pem_a=pa, pem_b=pb, pem_c=pc,
                     simulation_fit_percent=sim_fit, pem_simulation_fit_percent=pem_fit,
                     residuals=residuals, physical=phys)
+
+
+def identified_design(design: Design, result: PlantFit) -> Design:
+    """``design`` with the identified mechanics written back: ``measured.equivalent_stiffness``
+    = K_eq and the damping keys ``motor.damping`` = B (less the back-EMF damping of a voltage
+    amplifier) and ``table.damping`` = B_t, so that its G_m is the identified one (J_1, M_t, R,
+    K_t and eta stay the design's, as the fit held them)."""
+    phys = result.physical
+    if not phys:
+        raise DesignError("design", "writing a design needs the fit's physical parameters: "
+                          "fit with the design given")
+    two = two_mass_of(design)
+    back_emf = float(two.motor_damping) - design.motor.damping
+    motor_damping = phys["motor_damping"] - back_emf
+    if motor_damping < 0:
+        raise DesignError("motor.damping", f"the identified motor-side damping "
+                          f"{phys['motor_damping']:.3g} N m s/rad is below the amplifier's "
+                          f"back-EMF damping {back_emf:.3g}: the fit and the design disagree")
+    return with_values(design, {"measured.equivalent_stiffness":
+                                phys["equivalent_stiffness_n_per_m"],
+                                "motor.damping": motor_damping,
+                                "table.damping": phys["table_damping"]})

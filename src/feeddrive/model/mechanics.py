@@ -182,13 +182,18 @@ def _two_mass(p: Mapping[str, np.ndarray], k_theta, k_axial) -> TwoMass:
                     p["table.mass"])
     voltage = p["amplifier.mode"] == "voltage"
     k_t = p["motor.torque_constant"]
+    j1 = _measured(p["measured.motor_side_inertia"], p["motor.inertia"] + p["coupling.inertia"]
+                   + screw_inertia(d, length, p["screw.density"]))
+    # a measured mode omega_n sets K_eq = omega_n^2 / (1/M_t + R^2/(eta J_1))
+    from_mode = p["measured.natural_frequency"] ** 2 / (1.0 / mass + ratio**2 / (eta * j1))
+    k_eq = _measured(p["measured.equivalent_stiffness"],
+                     _measured(from_mode, equivalent_stiffness(ratio, eta, k_theta, k_axial)))
     return TwoMass(
-        motor_side_inertia=(p["motor.inertia"] + p["coupling.inertia"]
-                            + screw_inertia(d, length, p["screw.density"])),
+        motor_side_inertia=j1,
         table_mass=mass,
         lead_ratio=ratio,
         efficiency=eta,
-        equivalent_stiffness=equivalent_stiffness(ratio, eta, k_theta, k_axial),
+        equivalent_stiffness=k_eq,
         motor_damping=p["motor.damping"] + np.where(
             voltage, k_t * p["motor.back_emf_constant"] / p["amplifier.resistance"], 0.0),
         table_damping=p["table.damping"],
@@ -196,6 +201,11 @@ def _two_mass(p: Mapping[str, np.ndarray], k_theta, k_axial) -> TwoMass:
         torque_per_volt=np.where(voltage, k_t / p["amplifier.resistance"],
                                  k_t * p["amplifier.gain"]),
     )
+
+
+def _measured(measured: np.ndarray, computed: np.ndarray) -> np.ndarray:
+    """A measured value where the design gives one (not NaN), else the computed one."""
+    return np.where(np.isnan(measured), computed, measured)
 
 
 def _lookup(choice: np.ndarray, table: dict[str, float]) -> np.ndarray:
