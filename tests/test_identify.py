@@ -189,30 +189,27 @@ def test_cli_excite_experiment_fit(tmp_path):
 
 
 def test_identified_design_reproduces_the_identified_plant(case):
-    """identify -> write the design -> evaluate: its G_m is the fitted one to well inside the
-    fit's accuracy, and its resonance the fitted one."""
+    """identify -> write the design -> evaluate: its G_m (Eq. 7) is the fitted structure, so
+    its resonance is the fitted one within the fit's standard deviation; and the mechanics it
+    needs are the simulation's truth within the fit's accuracy."""
     from feeddrive.identify import identified_design
 
     design, _, _, result = case
     s = result.summary()
     identified = identified_design(design, result)
-    assert identified.measured.equivalent_stiffness == s["equivalent_stiffness_n_per_m"]
     ds = fd.evaluate(identified)
-    assert ds.equivalent_stiffness_n_per_m.item() == pytest.approx(
-        s["equivalent_stiffness_n_per_m"], rel=1e-12)
-    # the resonance of the written design's G_m (Eq. 7) is the fitted one
-    a1, a2, a3, b1 = (ds[k].item() for k in ("plant_a1", "plant_a2", "plant_a3", "plant_b1"))
-    poles = np.roots([1.0, a1, a2, a3])
+    coefficients = [ds[k].item() for k in ("plant_a1", "plant_a2", "plant_a3", "plant_b1")]
+    fitted = np.r_[result.continuous_den[1:], result.continuous_num]
+    np.testing.assert_allclose(coefficients, fitted, rtol=1e-9)
+    poles = np.roots(np.r_[1.0, coefficients[:3]])
     wn = abs(poles[np.argmax(np.abs(poles.imag))])
-    assert abs(wn / s["natural_frequency_rad_s"] - 1) < 1e-3  # the fit is within 1 % of truth
-    # G_m of the written design against the fitted continuous structure, over the data's band
-    w = 2 * np.pi * np.geomspace(5.0, 0.25 / design.controller.sampling_period, 300)
-    mine = b1 / ((1j * w) ** 3 + a1 * (1j * w) ** 2 + a2 * (1j * w) + a3)
-    fitted = np.polyval(result.continuous_num, 1j * w) / np.polyval(result.continuous_den, 1j * w)
-    away = np.abs(w / s["natural_frequency_rad_s"] - 1) > 0.03
-    # within 0.15 dB, inside the fit's 0.5 dB accuracy against the truth (check_accuracy): the
-    # physical step holds J_1 and M_t and meets four coefficients with three parameters
-    assert np.abs(20 * np.log10(np.abs(mine[away] / fitted[away]))).max() < 0.15
+    assert abs(wn - s["natural_frequency_rad_s"]) < s["natural_frequency_rad_s_std"]
+    truth = two_mass_of(design)
+    assert identified.measured.equivalent_stiffness == pytest.approx(
+        float(truth.equivalent_stiffness), rel=0.05)
+    assert identified.measured.motor_side_inertia == pytest.approx(
+        float(truth.motor_side_inertia), rel=0.02)
+    assert ds.equivalent_stiffness_n_per_m.item() == identified.measured.equivalent_stiffness
 
 
 def test_cli_write_design_is_read_back(tmp_path):
@@ -226,11 +223,11 @@ def test_cli_write_design_is_read_back(tmp_path):
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
     written = fd.load_design(tmp_path / "identified.toml")
+    ds = fd.evaluate(written)
+    for key in ("a1", "a2", "a3", "b1"):  # its G_m is the fitted one
+        assert ds[f"plant_{key}"].item() == pytest.approx(out[key], rel=1e-9), key
     assert written.measured.equivalent_stiffness == pytest.approx(
-        out["equivalent_stiffness_n_per_m"], rel=1e-12)
-    assert written.table.damping == pytest.approx(out["table_damping"], rel=1e-12)
-    assert fd.evaluate(written).equivalent_stiffness_n_per_m.item() == pytest.approx(
-        out["equivalent_stiffness_n_per_m"], rel=1e-12)
+        out["equivalent_stiffness_n_per_m"], rel=0.01)
     r = run("identify", "fit", "data.csv", "--sampling-period", "0.5ms", "--write-design",
             "x.toml", cwd=tmp_path)
     assert r.returncode == 2 and "needs --design" in r.stderr

@@ -144,11 +144,13 @@ def _write_identified(result, design, data: Path, path: Path) -> None:
     with bad_input():
         identified = identified_design(design, result)
         s = result.physical
-        header = (f"{design.name or 'design'} with the mechanics identified from {data}:\n"
+        header = (f"{design.name or 'design'} with the mechanics identified from {data}\n"
+                  "(feeddrive identify fit --write-design): [measured] and the damping keys make\n"
+                  "its G_m the fitted one. The fit's physical parameters, J_1 held at the design's:\n"
                   f"K_eq = {s['equivalent_stiffness_n_per_m']:.6g} +- "
                   f"{s['equivalent_stiffness_n_per_m_std']:.2g} N/m, B = {s['motor_damping']:.6g} "
                   f"+- {s['motor_damping_std']:.2g} N m s/rad, B_t = {s['table_damping']:.6g} +- "
-                  f"{s['table_damping_std']:.2g} N s/m (feeddrive identify fit)")
+                  f"{s['table_damping_std']:.2g} N s/m")
         path.write_text(design_toml(identified, header), encoding="utf-8")
     typer.echo(f"wrote {path}", err=True)
 

@@ -11,10 +11,12 @@ import typer
 from ._common import bad_input, load
 from .evaluate import CatalogOption, SetOption
 
-__all__ = ["export"]
+__all__ = ["Format", "export"]
 
 
 class Format(StrEnum):
+    """The export formats."""
+
     mat = "mat"
     json = "json"
     npz = "npz"

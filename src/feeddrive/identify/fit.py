@@ -350,23 +350,55 @@ def fit(data: dict[str, np.ndarray], sampling_period: float, *, output: str = "t
                     residuals=residuals, physical=phys)
 
 
+def _exact_mechanics(design: Design, result: PlantFit, start: dict[str, float]):
+    """K_eq, B, B_t and J_1 whose G_m is the fitted structure itself (M_t, R, K_t and eta held):
+    four parameters for the four coefficients of the table output's Eq. 7. None when the
+    fitted coefficients admit no such mechanics (a residual above 1e-9)."""
+    two = two_mass_of(design)
+    num, den = result.continuous_num, result.continuous_den
+    target = np.r_[den[1:], num]
+
+    def resid(q):
+        k, b, bt, j1 = np.exp(q)
+        m_num, m_den = two.with_values(equivalent_stiffness=k, motor_damping=b, table_damping=bt,
+                                       motor_side_inertia=j1).velocity_polynomials(result.output)
+        return np.r_[m_den[1:], m_num] / target - 1
+
+    q0 = np.log([start["equivalent_stiffness_n_per_m"], max(start["motor_damping"], 1e-9),
+                 max(start["table_damping"], 1e-9), float(two.motor_side_inertia)])
+    sol = scipy.optimize.least_squares(resid, q0, method="lm", xtol=1e-15, ftol=1e-15)
+    if np.abs(sol.fun).max() > 1e-9:
+        return None
+    return dict(zip(("equivalent_stiffness", "motor_damping", "table_damping",
+                     "motor_side_inertia"), np.exp(sol.x), strict=True))
+
+
 def identified_design(design: Design, result: PlantFit) -> Design:
-    """``design`` with the identified mechanics written back: ``measured.equivalent_stiffness``
-    = K_eq and the damping keys ``motor.damping`` = B (less the back-EMF damping of a voltage
-    amplifier) and ``table.damping`` = B_t, so that its G_m is the identified one (J_1, M_t, R,
-    K_t and eta stay the design's, as the fit held them)."""
+    """``design`` with the identified mechanics written back, so that its G_m is the fitted one.
+
+    ``measured.equivalent_stiffness`` = K_eq, ``measured.motor_side_inertia`` = J_1, and the
+    damping keys ``motor.damping`` = B (less the back-EMF damping of a voltage amplifier) and
+    ``table.damping`` = B_t: the four that make the design's Eq. 7 the fitted structure, with
+    M_t, R, K_t and eta the design's. Where no four do (a motor-side fit has more coefficients),
+    J_1 stays the design's and K_eq, B, B_t are the fit's physical parameters.
+    """
     phys = result.physical
     if not phys:
         raise DesignError("design", "writing a design needs the fit's physical parameters: "
                           "fit with the design given")
+    exact = _exact_mechanics(design, result, phys)
+    values = exact if exact is not None else {
+        "equivalent_stiffness": phys["equivalent_stiffness_n_per_m"],
+        "motor_damping": phys["motor_damping"], "table_damping": phys["table_damping"]}
     two = two_mass_of(design)
     back_emf = float(two.motor_damping) - design.motor.damping
-    motor_damping = phys["motor_damping"] - back_emf
+    motor_damping = values["motor_damping"] - back_emf
     if motor_damping < 0:
         raise DesignError("motor.damping", f"the identified motor-side damping "
-                          f"{phys['motor_damping']:.3g} N m s/rad is below the amplifier's "
+                          f"{values['motor_damping']:.3g} N m s/rad is below the amplifier's "
                           f"back-EMF damping {back_emf:.3g}: the fit and the design disagree")
-    return with_values(design, {"measured.equivalent_stiffness":
-                                phys["equivalent_stiffness_n_per_m"],
-                                "motor.damping": motor_damping,
-                                "table.damping": phys["table_damping"]})
+    out = {"measured.equivalent_stiffness": values["equivalent_stiffness"],
+           "motor.damping": motor_damping, "table.damping": values["table_damping"]}
+    if exact is not None:
+        out["measured.motor_side_inertia"] = exact["motor_side_inertia"]
+    return with_values(design, out)
