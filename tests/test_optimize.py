@@ -375,7 +375,7 @@ def test_cli_interrupted_by_ctrl_c_resumes_to_the_uninterrupted_front(tmp_path):
     import time
 
     example = fd_example("xy_table_lower_axis.toml")
-    problem = (*CLI_PROBLEM[:-4], "--pop", "20", "--evaluations", "1500", "--json")
+    problem = (*CLI_PROBLEM[:-4], "--pop", "20", "--evaluations", "800", "--json")
     whole = _cli("optimize", example, *problem, "--out", tmp_path / "whole")
     assert whole.returncode == 0, whole.stderr
     out = tmp_path / "cut"

@@ -95,6 +95,7 @@ class _Setup:
     bounds: list
     scales: np.ndarray
     names: list[str]
+    start: xr.Dataset
 
 
 def _setup(design: Design, vary: dict[str, Any], objectives: list[str | Objective]) -> _Setup:
@@ -106,11 +107,10 @@ def _setup(design: Design, vary: dict[str, Any], objectives: list[str | Objectiv
         raise DesignError("objective", "an objective is given twice")
     bounds = parse_requirements(design)
     _inputs_given(space, [o.metric for o in objs], [g[0].metric for g in bounds])
-    start = evaluate_batch(make_batch(design))
-    flat = [b for group in bounds for b in group]
-    scales = np.array([max(abs(float(np.ravel(start[b.metric])[0])), 1e-12)
-                       if np.isfinite(np.ravel(start[b.metric])[0]) else 1.0 for b in flat])
-    return _Setup(space, objs, bounds, scales, constraint_names(bounds))
+    start = evaluate(design)
+    values = [float(start[b.metric]) for group in bounds for b in group]
+    scales = np.array([max(abs(v), 1e-12) if np.isfinite(v) else 1.0 for v in values])
+    return _Setup(space, objs, bounds, scales, constraint_names(bounds), start)
 
 
 def _inputs_given(space: Space, objectives: list[str], required: list[str]) -> None:
@@ -266,7 +266,7 @@ def _result(setup: _Setup, archive: _Archive, seed: int) -> Optimization:
     space = setup.space
     ax, af, ag, agen = archive.arrays()
     front_idx = archive.front
-    start = evaluate(space.design)
+    start = setup.start
     hardest = None if len(front_idx) else _hardest(setup, ag)
     if len(front_idx):
         pick = compromise_index(af[front_idx])
