@@ -91,20 +91,14 @@ def test_the_core_imports_no_presentation_library(path):
         assert module.split(".")[0] not in PRESENTATION, f"{_name(path)}:{line} imports {module}"
 
 
-def test_only_the_optimization_layer_imports_pymoo():
+@pytest.mark.parametrize(("library", "layer"), [("pymoo", "optimization"),
+                                              ("control", "interop")])
+def test_an_optional_library_is_imported_by_its_layer_alone(library, layer):
     for path in MODULES:
-        if _layer(_name(path)) == "optimization":
+        if _layer(_name(path)) == layer:
             continue
         for module, line in _imports(path):
-            assert module.split(".")[0] != "pymoo", f"{_name(path)}:{line} imports {module}"
-
-
-def test_only_the_interop_layer_imports_python_control():
-    for path in MODULES:
-        if _layer(_name(path)) == "interop":
-            continue
-        for module, line in _imports(path):
-            assert module.split(".")[0] != "control", f"{_name(path)}:{line} imports {module}"
+            assert module.split(".")[0] != library, f"{_name(path)}:{line} imports {module}"
 
 
 def test_importing_the_package_does_not_load_pymoo():

@@ -160,12 +160,21 @@ def run(*args, cwd):
                           capture_output=True, text=True, timeout=300)
 
 
-def test_cli_excite_experiment_fit(tmp_path):
+@pytest.fixture(scope="module")
+def cli_data(tmp_path_factory):
+    """A folder with the CLI's excitation and virtual experiment of the lower axis."""
+    folder = tmp_path_factory.mktemp("cli")
     lower = EXAMPLES / "xy_table_lower_axis.toml"
     assert run("identify", "excite", lower, "--out", "signal.csv", "--duration", "3s",
-               cwd=tmp_path).returncode == 0
+               cwd=folder).returncode == 0
     assert run("identify", "experiment", lower, "--signal", "signal.csv", "--out", "data.csv",
-               cwd=tmp_path).returncode == 0
+               cwd=folder).returncode == 0
+    return folder
+
+
+def test_cli_excite_experiment_fit(cli_data):
+    tmp_path = cli_data
+    lower = EXAMPLES / "xy_table_lower_axis.toml"
     text = (tmp_path / "data.csv").read_text().splitlines()[0]
     assert text == "time_s,command_v,velocity_m_s,record"
     r = run("identify", "fit", "data.csv", "--sampling-period", "0.5ms", "--design", lower,
@@ -212,12 +221,9 @@ def test_identified_design_reproduces_the_identified_plant(case):
     assert ds.equivalent_stiffness_n_per_m.item() == identified.measured.equivalent_stiffness
 
 
-def test_cli_write_design_is_read_back(tmp_path):
+def test_cli_write_design_is_read_back(cli_data):
+    tmp_path = cli_data
     lower = EXAMPLES / "xy_table_lower_axis.toml"
-    assert run("identify", "excite", lower, "--out", "signal.csv", "--duration", "3s",
-               cwd=tmp_path).returncode == 0
-    assert run("identify", "experiment", lower, "--signal", "signal.csv", "--out", "data.csv",
-               cwd=tmp_path).returncode == 0
     r = run("identify", "fit", "data.csv", "--sampling-period", "0.5ms", "--design", lower,
             "--json", "--write-design", "identified.toml", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
