@@ -155,3 +155,25 @@ def test_core_parameters_are_named_as_flags(tmp_path):
 def test_version():
     r = run("--version")
     assert r.returncode == 0 and r.stdout.strip() == f"feeddrive {fd.__version__}"
+
+
+def test_a_unit_slip_warns_on_stderr_and_strict_refuses_it():
+    r = run("evaluate", LOWER, "--set", "screw.diameter=25", "--json")
+    assert r.returncode == 0
+    assert "screw.diameter: 25 m is far outside" in r.stderr and "did you mean 25 mm?" in r.stderr
+    r = run("--strict", "evaluate", LOWER, "--set", "screw.diameter=25", "--json")
+    assert r.returncode == 2 and "did you mean 25 mm?" in r.stderr and r.stdout == ""
+    r = run("--strict", "evaluate", LOWER, "--json")
+    assert r.returncode == 0 and r.stderr == ""
+
+
+def test_an_absurd_circle_is_refused_before_it_runs():
+    from feeddrive.timedomain.circle import MAX_SAMPLES, circle_command
+
+    with pytest.raises(fd.DesignError, match="samples") as info:
+        circle_command(25.0, 0.05, 2.0, 1.0, 5e-4)  # a 25 m circle: 6.3 million samples
+    assert info.value.where == "operation.circle_radius"
+    t, _, _ = circle_command(0.025, 0.05, 2.0, 1.0, 5e-4)
+    assert t.size < MAX_SAMPLES
+    r = run("simulate", "circle", LOWER, "--radius", "25", "--out", "never")
+    assert r.returncode == 2 and "6,283" in r.stderr and "did you mean 25 mm?" in r.stderr

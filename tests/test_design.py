@@ -165,3 +165,43 @@ def test_hertz_is_a_cycle_per_second_for_angular_speeds(lower_axis):
     assert d.motor.max_speed == pytest.approx(2 * math.pi * 80)
     assert with_values(lower_axis, {"motor.max_speed": "4800 rpm"}).motor.max_speed == \
         pytest.approx(d.motor.max_speed)
+
+
+# --- values no feed drive has --------------------------------------------------------------
+
+@pytest.mark.parametrize(("key", "value", "hint"), [
+    ("screw.diameter", 25, "did you mean 25 mm?"),
+    ("controller.sampling_period", 0.5, "did you mean 0.5 ms?"),
+    ("operation.circle_radius", 25, "did you mean 25 mm?"),
+    ("screw.nut_stiffness", 400, "did you mean 400 N/um?"),
+    ("motor.max_speed", 5000, "did you mean 5000 rpm?"),
+])
+def test_a_unit_slip_is_warned_about_and_strict_refuses_it(key, value, hint):
+    path = EXAMPLES / "xy_table_lower_axis.toml"
+    with pytest.warns(UserWarning, match=hint) as caught:
+        d = fd.load_design(path, {key: value})
+    assert key in str(caught[0].message)
+    assert d.get(key) == value  # a bare number is SI, and it is kept
+    with pytest.raises(fd.DesignError, match=hint) as info:
+        fd.load_design(path, {key: value}, strict=True)
+    assert info.value.where.endswith(key)
+
+
+def test_the_bundled_examples_are_plausible():
+    import warnings
+
+    for name in ("xy_table_lower_axis.toml", "xy_table_upper_axis.toml"):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            fd.load_design(EXAMPLES / name, strict=True)
+
+
+def test_plausible_ranges_name_real_keys_with_units():
+    from feeddrive.design.plausible import PLAUSIBLE, suggest_unit
+    from feeddrive.design.schema import key_info
+
+    for key, (low, high) in PLAUSIBLE.items():
+        unit, _ = key_info(key)
+        assert unit is not None and low < high, key
+    assert suggest_unit(25.0, "m", 3e-3, 0.25) == "25 mm"
+    assert suggest_unit(1e9, "m", 3e-3, 0.25) is None  # no slip explains it: no guess

@@ -12,7 +12,7 @@ from typing import Annotated
 import typer
 
 from ..errors import FeeddriveError
-from . import identify, simulate
+from . import _common, identify, simulate
 from ._common import BUNDLED, message
 from .evaluate import catalog_list, check, demo, evaluate
 from .interop import export
@@ -35,8 +35,12 @@ def _version(value: bool) -> None:
 
 @app.callback()
 def _root(version: Annotated[bool, typer.Option("--version", callback=_version, is_eager=True,
-                                                help="print the version and exit")] = False):
+                                                help="print the version and exit")] = False,
+          strict: Annotated[bool, typer.Option(
+              "--strict", help="make a value no feed drive has (a 25 m screw: a bare number "
+              "is SI) an error, not a warning")] = False):
     """Integrated design of ball-screw feed drives with discrete controllers."""
+    _common.STRICT = strict
 
 
 app.command()(evaluate)

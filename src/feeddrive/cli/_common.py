@@ -13,8 +13,9 @@ import typer
 
 from ..errors import DesignError, FeeddriveError
 
-__all__ = ["BUNDLED", "FLAGS", "Direction", "Kind", "Output", "bad_input", "band", "fail", "load",
-           "message", "pairs", "progress", "pyplot", "quantity", "save", "warnings_to_stderr"]
+__all__ = ["BUNDLED", "FLAGS", "STRICT", "Direction", "Kind", "Output", "bad_input", "band", "fail",
+           "load", "message", "pairs", "progress", "pyplot", "quantity", "save",
+           "warnings_to_stderr"]
 
 BUNDLED = Path(__file__).resolve().parents[1] / "examples" / "xy_table_lower_axis.toml"
 
@@ -81,23 +82,40 @@ def warnings_to_stderr() -> Iterator[None]:
         typer.echo(f"feeddrive: warning: {w.message}", err=True)
 
 
+#: ``feeddrive --strict``: an implausible value (a 25 m screw) is an error, not a warning
+STRICT = False
+
+
 def load(file: Path, sets: list[str] | None, catalog: Path | None = None):
     """The design of ``file`` with ``--set`` applied (and ``--catalog``, when given); bad input
-    ends the command (exit 2)."""
+    ends the command (exit 2), and implausible values are warned about on stderr."""
     from ..design.files import load_design, parse_assignment
 
-    with bad_input():
+    with bad_input(), warnings_to_stderr():
         overrides = dict(parse_assignment(s) for s in sets or [])
-        return load_design(file, overrides, catalog=catalog)
+        return load_design(file, overrides, catalog=catalog, strict=STRICT)
 
 
-def quantity(text: str, unit: str, flag: str, *, positive: bool = True) -> float:
-    """A quantity option ("0.5ms", "25 mm", or a bare SI number) in ``unit``."""
+def quantity(text: str, unit: str, flag: str, *, positive: bool = True,
+             like: str | None = None) -> float:
+    """A quantity option ("0.5ms", "25 mm", or a bare SI number) in ``unit``; ``like`` names
+    the design key whose plausible range it is held to (a warning, or an error with
+    ``--strict``)."""
+
+    from ..design.plausible import PLAUSIBLE, suggest_unit
     from ..design.units import number_or_text, to_si
 
     value = to_si(number_or_text(text), unit, flag)
     if positive and not value > 0:
         raise DesignError(flag, f"must be > 0, got {text!r}")
+    if like is not None and not PLAUSIBLE[like][0] <= value <= PLAUSIBLE[like][1]:
+        low, high = PLAUSIBLE[like]
+        hint = suggest_unit(value, unit, low, high)
+        text = (f"{value:g} {unit} is far outside what it is in a feed drive ({low:g} to "
+                f"{high:g} {unit})" + (f": did you mean {hint}?" if hint else ""))
+        if STRICT:
+            raise DesignError(flag, text + " (--strict)")
+        typer.echo(f"feeddrive: warning: {flag}: {text}", err=True)
     return value
 
 

@@ -118,7 +118,7 @@ def fit(
         if write_design is not None and design is None:
             raise DesignError("--write-design", "needs --design FILE: the identified values "
                               "go into that design")
-        t = quantity(sampling_period, "s", "--sampling-period")
+        t = quantity(sampling_period, "s", "--sampling-period", like="controller.sampling_period")
         table = read_csv(data, _renames(columns))
         result = run(table, t, output=output.value, design=design, band_hz=band(band_hz),
                      where=str(data))

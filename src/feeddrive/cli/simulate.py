@@ -9,7 +9,7 @@ from typing import Annotated
 import typer
 
 from ..errors import DesignError
-from ._common import Direction, bad_input, load, pyplot, quantity, save
+from ._common import Direction, bad_input, load, pyplot, quantity, save, warnings_to_stderr
 from .evaluate import SetOption
 
 __all__ = ["app", "circle", "step"]
@@ -47,7 +47,7 @@ def circle(
         sets.append(f"operation.feed={feed}")
     dx = load(file, sets)
     dy = load(y_design, sets) if y_design is not None else dx
-    with bad_input():
+    with bad_input(), warnings_to_stderr():
         if substeps is not None and substeps < 1:
             raise DesignError("--substeps", "must be at least 1")
         run = circular_tests([(dx, dy)], revolutions=revolutions, direction=direction.value,
@@ -86,7 +86,8 @@ def step(
 
     design = load(file, set_)
     with bad_input():
-        result = step_response(design, step=quantity(size, "m", "--step"),
+        result = step_response(design, step=quantity(size, "m", "--step",
+                                                     like="operation.circle_radius"),
                                duration=quantity(duration, "s", "--duration"),
                                friction=not no_friction)
     out.mkdir(parents=True, exist_ok=True)

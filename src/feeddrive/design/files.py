@@ -16,6 +16,7 @@ from pydantic import ValidationError
 
 from ..errors import DesignError
 from .catalog import KINDS, apply_catalog, load_catalog
+from .plausible import check_plausible
 from .schema import SECTION_MODELS, Design, design_keys, split_key, suggest
 
 __all__ = ["load_design", "parse_assignment", "parse_design", "with_values"]
@@ -55,7 +56,7 @@ def parse_design(data: dict[str, Any]) -> Design:
 
 
 def load_design(path: str | Path, overrides: dict[str, Any] | None = None,
-                catalog: str | Path | None = None) -> Design:
+                catalog: str | Path | None = None, strict: bool = False) -> Design:
     """Read and validate a TOML design file (docs/design-file.md).
 
     Parameters
@@ -68,6 +69,9 @@ def load_design(path: str | Path, overrides: dict[str, Any] | None = None,
     catalog : str or Path, optional
         The catalogue that ``motor.model`` and ``screw.model`` refer to; default: the file's
         top-level ``catalog`` (relative to the file), else the shipped catalogue.
+    strict : bool
+        Make a value no feed drive has (a 25 m screw: a bare number is SI) an error; by
+        default it is a ``UserWarning`` naming the key and the likely unit.
 
     Returns
     -------
@@ -78,7 +82,8 @@ def load_design(path: str | Path, overrides: dict[str, Any] | None = None,
     ------
     DesignError
         Naming the file and the key: unknown or missing keys, wrong dimensions, values out of
-        range, an unknown catalogue model, a file that is missing, empty or not TOML.
+        range, an unknown catalogue model, a file that is missing, empty or not TOML; with
+        ``strict``, an implausible value.
     """
     path = Path(path)
     data = _read_toml(path)
@@ -97,9 +102,11 @@ def load_design(path: str | Path, overrides: dict[str, Any] | None = None,
             _set_raw(data, key, value)
         if any(f"{kind}.model" in overrides for kind in KINDS):
             data = apply_catalog(data, cat, keep=set(overrides))
-        return parse_design(data)
+        design = parse_design(data)
     except DesignError as exc:
         raise DesignError(f"{path}: {exc.where}", exc.problem) from None
+    check_plausible(design, str(path), strict)
+    return design
 
 
 def _read_toml(path: Path) -> dict[str, Any]:

@@ -29,7 +29,13 @@ from ..design.schema import Design
 from ..errors import DesignError
 from .simulate import simulate_axes
 
-__all__ = ["SUMMARY", "Direction", "circle_command", "circular_tests"]
+__all__ = ["LARGE_SAMPLES", "MAX_SAMPLES", "SUMMARY", "Direction", "circle_command",
+           "circular_tests"]
+
+#: a circular test longer than this (samples per axis) says so before it runs
+LARGE_SAMPLES = 500_000
+#: and one longer than this is refused: no feed-drive test needs hours of motion
+MAX_SAMPLES = 5_000_000
 
 Direction = Literal["ccw", "cw", "both"]
 
@@ -72,7 +78,16 @@ def circle_command(radius: float, feed: float, accel: float, revolutions: float,
                           f"{revolutions:g} revolution(s) of radius {radius:g} m")
     t_c = (length - 2 * s_a) / feed
     total = 2 * t_a + t_c + settle
-    t = np.arange(int(math.ceil(total / sampling_period)) + 1) * sampling_period
+    n = int(math.ceil(total / sampling_period)) + 1
+    if n > MAX_SAMPLES:
+        raise DesignError("operation.circle_radius", f"the test would be {n:,} samples "
+                          f"({total:,.0f} s of motion at {sampling_period:g} s): more than "
+                          f"{MAX_SAMPLES:,}; check the radius ({radius:g} m), the feed "
+                          f"({feed:g} m/s) and the revolutions ({revolutions:g})")
+    if n > LARGE_SAMPLES:
+        warnings.warn(f"simulating {n:,} samples per axis ({total:,.1f} s of motion): this takes "
+                      "a while", UserWarning, stacklevel=3)
+    t = np.arange(n) * sampling_period
     s = np.where(t < t_a, 0.5 * accel * t**2,
                  np.where(t < t_a + t_c, s_a + feed * (t - t_a),
                           np.where(t < 2 * t_a + t_c,
