@@ -204,3 +204,46 @@ def test_controller_step_is_the_closed_loop_matrix(lower_axis, seed):
     got = np.r_[plant.ad @ x + plant.bd * u, q1, w1]
     want = m @ np.r_[x, q, w]
     assert np.abs(got - want).max() <= 1e-12 * np.abs(want).max()
+
+
+def test_the_two_commands_have_two_names(lower_axis):
+    """summary.json's peak_command_v is the simulated test's largest command, ramps included;
+    predicted_max_command_v is Eq. 28a's steady circle, evaluate's max_command_v."""
+    run = circular_tests([(lower_axis, lower_axis)], friction=False)
+    s = circle_summary(run, 0)
+    np.testing.assert_allclose(s["predicted_max_command_v"],
+                               fd.evaluate(lower_axis).max_command_v.item(), rtol=1e-12)
+    assert s["max_command_v"] == s["peak_command_v"]  # the old key, kept for scripts
+    # the ramp to the feed at a_max needs far more than the steady circle
+    assert s["peak_command_v"] > 5 * s["predicted_max_command_v"]
+
+
+def test_an_unstable_run_says_so_in_its_figures(lower_axis):
+    from matplotlib.figure import Figure
+
+    from feeddrive.plot import polar_error
+    from feeddrive.plot import step as draw_step
+
+    unstable = with_values(lower_axis, {"controller.kv": 3000.0})
+    assert not bool(fd.evaluate(unstable).stable)
+    result = step_response(unstable, step=1e-3, duration=0.05, friction=False)
+    axes = Figure().subplots(1, 2)
+    draw_step(result, axes=axes)
+    assert all("UNSTABLE" in ax.get_title() for ax in axes)
+    run = circular_tests([(unstable, unstable)], friction=False, revolutions=0.3)
+    ax = Figure().add_subplot(projection="polar")
+    polar_error(run, 0, ax=ax)
+    assert ax.get_title().startswith("UNSTABLE")
+    stable_ax = Figure().add_subplot(projection="polar")
+    polar_error(circular_tests([(lower_axis, lower_axis)], friction=False), 0, ax=stable_ax)
+    assert "UNSTABLE" not in stable_ax.get_title()
+
+
+def test_cli_step_of_an_unstable_loop_warns(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "feeddrive", "simulate", "step",
+                        str(EXAMPLES / "xy_table_lower_axis.toml"), "--set", "controller.kv=3000",
+                        "--duration", "0.05s", "--out", str(tmp_path)], capture_output=True,
+                       text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert "the loop is unstable" in r.stderr
+    assert json.loads((tmp_path / "summary.json").read_text()) == {"stable": False}

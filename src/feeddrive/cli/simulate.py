@@ -64,8 +64,8 @@ def circle(
     polar_error(run, 0, ax=fig.add_subplot(projection="polar"), title=dx.name)
     save(fig, out / "polar.png")
     if not summary["stable"]:
-        typer.echo("the loop is unstable: " + str(summary.get("message", "see summary.json")),
-                   err=True)
+        typer.echo("feeddrive: warning: the loop is unstable: " + str(summary.get(
+            "message", "see summary.json")), err=True)
     typer.echo(f"wrote {out}/trace.csv, summary.json, polar.png")
 
 
@@ -98,4 +98,7 @@ def step(
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
     draw_step(result, axes=axes)
     save(fig, out / "step.png")
+    if not bool(result.stable):
+        typer.echo("feeddrive: warning: the loop is unstable: the step and ramp responses grow "
+                   "without bound (summary.json has only stable: false)", err=True)
     typer.echo(f"wrote {out}/step.csv, ramp.csv, summary.json, step.png")

@@ -17,7 +17,8 @@ __all__ = ["check_json", "circle_summary", "circle_trace", "format_value", "json
 #: the order of the circle's summary.json
 _CIRCLE_KEYS = ("circular_deviation_m", "radial_deviation_max_m", "radial_deviation_min_m",
                 "mean_radius_error_m", "hysteresis_m", "predicted_radius_error_m",
-                "max_command_v", "saturated", "stable")
+                "peak_command_v", "predicted_max_command_v", "max_command_v", "saturated",
+                "stable")
 _DIVERGED = "the following error exceeded the bound; the run was stopped there"
 
 

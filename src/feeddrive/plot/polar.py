@@ -52,8 +52,13 @@ def polar_error(ds: xr.Dataset, pair: int = 0, *, ax=None, title: str = "",
     ax.set_rticks([0.5, 0.75, 1.0, 1.25, 1.5])
     ax.set_yticklabels([])
     ax.set_rlim(0.4, 1.6)
-    ax.set_title((title + "\n" if title else "") + f"ring step = {scale * 1e6:g} um radial error",
-                 fontsize=9)
+    one = ds.isel(pair=pair)
+    verdict = ("" if bool(one.stable) else "UNSTABLE: " + ("the run diverged and was stopped"
+                                                           if bool(one.diverged) else
+                                                           "no steady pass to show") + "\n")
+    ax.set_title(verdict + (title + "\n" if title else "")
+                 + f"ring step = {scale * 1e6:g} um radial error", fontsize=9,
+                 color="red" if verdict else "black")
     if ds.sizes["direction"] > 1:
         ax.legend(loc="lower right", fontsize=8)
     return lines

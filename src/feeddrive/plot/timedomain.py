@@ -25,6 +25,8 @@ def step(ds: xr.Dataset, *, axes=None) -> list:
         lines += ax.plot(t, ds.position_m.sel(test=name).values * 1e3, label="table")
         ax.set_xlabel("t [s]")
         ax.set_ylabel("position [mm]")
-        ax.set_title(name)
+        stable = bool(ds.stable)
+        ax.set_title(name if stable else f"{name}: UNSTABLE loop (the response grows)",
+                     color="black" if stable else "red")
         ax.legend()
     return lines

@@ -47,7 +47,10 @@ SUMMARY = {
     "mean_radius_error_m": ("m", "mean radius error of the steady pass"),
     "hysteresis_m": ("m", "ISO 230-4 hysteresis H (ccw against cw)"),
     "predicted_radius_error_m": ("m", "radius error of the linear loop (Eq. 18)"),
-    "max_command_v": ("V", "largest controller output"),
+    "peak_command_v": ("V", "largest controller output of the simulated test, ramps included"),
+    "predicted_max_command_v": ("V", "command of the steady circle of the linear loop "
+                                "(Eq. 28a, evaluate's max_command_v)"),
+    "max_command_v": ("V", "the same as peak_command_v (kept for scripts; not Eq. 28a)"),
     "saturated": ("1", "the controller output exceeded amplifier.max_command"),
     "stable": ("1", "the loop is stable and no axis diverged"),
     "diverged": ("1", "the following error exceeded the bound; the run was stopped there"),
@@ -171,7 +174,8 @@ def _linear_facts(pairs) -> dict[str, np.ndarray]:
     linear = evaluate_batch(designs_batch(unique))  # Eq. 12 and Eq. 17, one batch
     row = {id(d): i for i, d in enumerate(unique)}
     index = np.array([[row[id(dx)], row[id(dy)]] for dx, dy in pairs])
-    return {k: linear[k][index] for k in ("pole_radius", "stable", "radius_error_m")}
+    return {k: linear[k][index] for k in ("pole_radius", "stable", "radius_error_m",
+                                          "max_command_v")}
 
 
 def _steady_windows(steady: np.ndarray, pole_radius: np.ndarray) -> np.ndarray:
@@ -225,7 +229,10 @@ def _summaries(ds: xr.Dataset, sim: xr.Dataset, linear, pairs, n_dirs: int) -> d
     values = {**stats,
               "predicted_radius_error_m": np.where(stable_lin,
                                                    linear["radius_error_m"].mean(axis=1), np.nan),
-              "max_command_v": raw, "saturated": raw > limit, "stable": stable,
+              "predicted_max_command_v": np.where(stable_lin,
+                                                  linear["max_command_v"].max(axis=1), np.nan),
+              "peak_command_v": raw, "max_command_v": raw, "saturated": raw > limit,
+              "stable": stable,
               "diverged": diverged, "peak_torque_x_nm": torque[:, 0],
               "peak_torque_y_nm": torque[:, 1]}
     return {k: ("pair", v, {"units": SUMMARY[k][0], "long_name": SUMMARY[k][1]})
