@@ -205,3 +205,8 @@ def test_plausible_ranges_name_real_keys_with_units():
         assert unit is not None and low < high, key
     assert suggest_unit(25.0, "m", 3e-3, 0.25) == "25 mm"
     assert suggest_unit(1e9, "m", 3e-3, 0.25) is None  # no slip explains it: no guess
+
+
+def test_rev_per_min_is_a_speed():
+    d = fd.load_design(EXAMPLES / "xy_table_lower_axis.toml", {"motor.max_speed": "5000 rev/min"})
+    assert d.motor.max_speed == pytest.approx(5000 * 2 * math.pi / 60, rel=1e-12)

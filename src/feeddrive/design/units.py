@@ -16,6 +16,7 @@ from ..errors import DesignError
 __all__ = ["number_or_text", "to_si", "ureg"]
 
 ureg = pint.UnitRegistry()
+ureg.define("rev = revolution")  # "5000 rev/min", as datasheets write it
 
 
 @cache
