@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import warnings
 
 import numpy as np
 import pytest
@@ -237,3 +238,29 @@ def test_cli_write_design_is_read_back(cli_data):
     r = run("identify", "fit", "data.csv", "--sampling-period", "0.5ms", "--write-design",
             "x.toml", cwd=tmp_path)
     assert r.returncode == 2 and "needs --design" in r.stderr
+
+
+def test_a_sound_fit_raises_no_doubt(case):
+    _, _, _, result = case
+    assert result.warnings == []
+    assert "warnings" not in result.summary()
+
+
+def test_motor_data_fitted_as_table_data_is_called_out():
+    """The motor-side velocity fitted as the table's: the structure cannot match it, the
+    search overflows, and the resonance and stiffness land far from the design's."""
+    design = fd.load_design(EXAMPLES / "xy_table_lower_axis.toml")
+    ex = excitation(design)
+    data = experiment(design, ex.command_v, ex.record, snr_db=30.0, seed=1, output="motor")
+    with pytest.warns(UserWarning) as caught:
+        result = fit(data, design.controller.sampling_period, design=design)
+    text = " | ".join(result.warnings)
+    assert "misses the data" in text and "--output motor" in text
+    assert "times the design's 1329 rad/s" in text
+    assert len(caught) == len(result.warnings) >= 3
+    assert result.summary()["warnings"] == result.warnings
+    # told which velocity it is, the same data fit soundly
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UserWarning)
+        right = fit(data, design.controller.sampling_period, design=design, output="motor")
+    assert right.warnings == []

@@ -9,7 +9,7 @@ from typing import Annotated
 import typer
 
 from ..errors import DesignError
-from ._common import Output, bad_input, band, load, pyplot, quantity, save
+from ._common import Output, bad_input, band, load, pyplot, quantity, save, warnings_to_stderr
 from .evaluate import SetOption
 
 __all__ = ["app", "excite", "experiment", "fit"]
@@ -120,8 +120,9 @@ def fit(
                               "go into that design")
         t = quantity(sampling_period, "s", "--sampling-period", like="controller.sampling_period")
         table = read_csv(data, _renames(columns))
-        result = run(table, t, output=output.value, design=design, band_hz=band(band_hz),
-                     where=str(data))
+        with warnings_to_stderr():
+            result = run(table, t, output=output.value, design=design, band_hz=band(band_hz),
+                         where=str(data))
     summary = json_clean(result.summary())
     if out is not None:
         _write_fit(result, summary, design, out)

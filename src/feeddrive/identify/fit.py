@@ -23,6 +23,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -62,6 +63,8 @@ class PlantFit:
     pem_simulation_fit_percent: float
     residuals: np.ndarray
     physical: dict[str, float] = field(default_factory=dict)
+    #: why the fit cannot be trusted, when it cannot (empty for a sound fit)
+    warnings: list[str] = field(default_factory=list)
 
     def response(self, theta: np.ndarray) -> np.ndarray:
         """The fitted continuous structure's ZOH response at theta = omega T."""
@@ -95,6 +98,8 @@ class PlantFit:
         if self.output == "motor":
             out["numerator"] = num.tolist()
         out.update(self.physical)
+        if self.warnings:
+            out["warnings"] = list(self.warnings)
         return out
 
 
@@ -320,6 +325,18 @@ def fit(data: dict[str, np.ndarray], sampling_period: float, *, output: str = "t
     if band_hz is not None and not 0 <= band_hz[0] < band_hz[1]:
         raise DesignError("band_hz", f"expected 0 <= LO < HI, got {band_hz}")
     arrays = _check(data, sampling_period, where)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", RuntimeWarning)
+        result = _fit(arrays, sampling_period, output, design, na, nb, band_hz, nperseg, where)
+    overflowed = any("overflow" in str(w.message) for w in caught
+                     if issubclass(w.category, RuntimeWarning))
+    result.warnings.extend(_sanity(result, design, overflowed))
+    for text in result.warnings:
+        warnings.warn(f"{where}: {text}", UserWarning, stacklevel=2)
+    return result
+
+
+def _fit(arrays, sampling_period, output, design, na, nb, band_hz, nperseg, where) -> PlantFit:
     closed = "reference" in arrays
     if design is not None:
         limit = design.amplifier.max_command
@@ -371,6 +388,48 @@ def _exact_mechanics(design: Design, result: PlantFit, start: dict[str, float]):
         return None
     return dict(zip(("equivalent_stiffness", "motor_damping", "table_damping",
                      "motor_side_inertia"), np.exp(sol.x), strict=True))
+
+
+#: the median misfit of the fitted structure to the spectral estimate, over the coherent band,
+#: past which the fit is said not to describe the data (sound fits are near 5 %)
+MISFIT_LIMIT = 0.25
+
+
+def _sanity(result: PlantFit, design: Design | None, overflowed: bool) -> list[str]:
+    """What makes a fit untrustworthy: an overflow in the search, a structure that misses the
+    data, a resonance outside the data's band, or (with the design) a resonance or stiffness
+    far from the design's."""
+    out = []
+    if overflowed:
+        out.append("the search overflowed (numpy): the fitted parameters are unreliable")
+    f, h, coh = result.freq_hz, result.spectral, result.coherence
+    good = coh > 0.9
+    if not good.any():
+        good = coh >= np.quantile(coh, 0.75)
+    theta = 2 * np.pi * f[good] * result.sampling_period
+    with np.errstate(all="ignore"):
+        misfit = float(np.median(np.abs(result.response(theta) / h[good] - 1)))
+    if not misfit <= MISFIT_LIMIT:
+        out.append(f"the fitted structure misses the data by {misfit:.0%} (median over the "
+                   f"coherent band; a sound fit is near 5 %): is the velocity the other one "
+                   f"(--output motor / table), or the data of another plant?")
+    poles = np.roots(result.continuous_den)
+    wn = float(np.abs(poles[np.argmax(np.abs(poles.imag))]))
+    top = float(f[good].max()) if good.any() else float(f.max())
+    if not np.isfinite(wn) or wn / (2 * np.pi) > top:
+        out.append(f"the fitted resonance ({wn / (2 * np.pi):.4g} Hz) lies above the data's "
+                   f"coherent band (up to {top:.4g} Hz): the data do not show it")
+    if design is not None:
+        two = two_mass_of(design)
+        ratio = wn / float(two.natural_frequency)
+        if not 0.5 < ratio < 2:
+            out.append(f"the fitted resonance {wn:.4g} rad/s is {ratio:.3g} times the design's "
+                       f"{float(two.natural_frequency):.4g} rad/s")
+        k = result.physical.get("equivalent_stiffness_n_per_m")
+        if k is not None and not 0.1 < k / float(two.equivalent_stiffness) < 10:
+            out.append(f"the identified K_eq {k:.4g} N/m is {k / float(two.equivalent_stiffness):.3g} "
+                       f"times the design's {float(two.equivalent_stiffness):.4g} N/m")
+    return out
 
 
 def identified_design(design: Design, result: PlantFit) -> Design:
