@@ -36,7 +36,7 @@ from ..errors import DataError, DesignError
 from ..model.mechanics import two_mass_of
 from .structure import params_to_poly, zoh_response
 
-__all__ = ["COLUMNS", "PlantFit", "fit", "identified_design"]
+__all__ = ["COLUMNS", "MISFIT_LIMIT", "PlantFit", "fit", "identified_design"]
 
 COLUMNS = ("time_s", "command_v", "velocity_m_s")
 

@@ -79,18 +79,16 @@ def _figure(result: Optimization, sequential: Optimization | None):
 
 def comparison_rows(result: Optimization) -> list[dict]:
     """Requirement by requirement: the starting design's value and verdict beside the
-    compromise's (stability first)."""
-    start = check_json(hold(result.design, result.start), result.start)
-    if result.best is None:
-        return [{**r, "best_value": None, "best_pass": None} | {"start_value": r["value"],
-                "start_pass": r["pass"]} for r in start["requirements"]]
-    best = check_json(hold(result.best, evaluate(result.best)), evaluate(result.best))
-    rows = []
-    for s, b in zip(start["requirements"], best["requirements"], strict=True):
-        rows.append({"metric": s["metric"], "bound": s["bound"], "units": s["units"],
-                     "start_value": s["value"], "start_pass": s["pass"],
-                     "best_value": b["value"], "best_pass": b["pass"]})
-    return rows
+    compromise's (stability first; None for the compromise when nothing is feasible)."""
+    start = check_json(hold(result.design, result.start), result.start)["requirements"]
+    best: list = [None] * len(start)
+    if result.best is not None:
+        metrics = evaluate(result.best)
+        best = check_json(hold(result.best, metrics), metrics)["requirements"]
+    return [{"metric": s["metric"], "bound": s["bound"], "units": s["units"],
+             "start_value": s["value"], "start_pass": s["pass"],
+             "best_value": b["value"] if b else None, "best_pass": b["pass"] if b else None}
+            for s, b in zip(start, best, strict=True)]
 
 
 def optimization_json(result: Optimization) -> dict:
