@@ -132,7 +132,8 @@ def test_fast_sampled_two_mass_loop_where_python_controls_route_is_wrong(lower_a
     dense = dense_margins(_solve_response(loop), 5e-5)
     mine = fd.margins(loop)
     _close(mine, dense)
-    theirs = ct.stability_margins(loop)
+    with pytest.warns(UserWarning, match="Falling back to 'frd'"):  # its polynomial route
+        theirs = ct.stability_margins(loop)
     assert abs(theirs[1] - dense["pm"]) > 1.0  # python-control's phase margin is off by > 1 deg
     mm, _ = dense_minimum(lambda th: np.abs(1 + _solve_response(loop)(th)))
     np.testing.assert_allclose(mine["modulus_margin"], mm, rtol=1e-9)
