@@ -210,3 +210,16 @@ def test_plausible_ranges_name_real_keys_with_units():
 def test_rev_per_min_is_a_speed():
     d = fd.load_design(EXAMPLES / "xy_table_lower_axis.toml", {"motor.max_speed": "5000 rev/min"})
     assert d.motor.max_speed == pytest.approx(5000 * 2 * math.pi / 60, rel=1e-12)
+
+
+def test_every_missing_key_is_named_at_once(tmp_path):
+    path = tmp_path / "sparse.toml"
+    path.write_text('[screw]\ndiameter = "25 mm"\n[coupling]\ntorsional_stiffness = 1e4\n'
+                    "[motor]\ninertia = 1e-4\n[table]\nmass = 10\n"
+                    "[controller]\nsampling_period = 0.0005\n")
+    with pytest.raises(fd.DesignError) as info:
+        fd.load_design(path)
+    for key in ("screw.lead", "screw.length", "screw.nut_stiffness", "motor.torque_constant",
+                "controller.kp", "controller.kv", "controller.tau_vi"):
+        assert key in info.value.problem, key
+    assert info.value.where.endswith("screw.lead")

@@ -52,6 +52,11 @@ def parse_design(data: dict[str, Any]) -> Design:
     except ValidationError as exc:
         # a typo shows as an unknown key and a missing one: name the typo first
         errors = sorted(exc.errors(), key=lambda e: e.get("type") != "extra_forbidden")
+        missing = [".".join(str(p) for p in e.get("loc", ())[:2]) for e in errors
+                   if e.get("type") == "missing"]
+        if errors[0].get("type") == "missing" and len(missing) > 1:
+            raise DesignError(missing[0], f"missing required keys: {', '.join(missing)}") \
+                from None
         raise _describe(errors[0]) from None
 
 
