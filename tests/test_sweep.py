@@ -259,3 +259,24 @@ def test_a_resumed_store_is_complete(tmp_path, lower_axis):
     assert xr.open_zarr(path).attrs["complete"] == 1
     full = fd.sweep(lower_axis, grid)
     assert np.array_equal(ds.stable.values, full.stable.values)
+
+
+def test_ctrl_c_ends_a_sweep_cleanly_and_it_resumes(tmp_path):
+    cut = tmp_path / "cut.zarr"
+    proc = subprocess.Popen([sys.executable, "-m", "feeddrive", "sweep", str(LOWER), *SPEC,
+                             "--out", str(cut), "--chunk", "500"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    marks = cut / ".feeddrive-done"
+    deadline = time.time() + 120
+    while time.time() < deadline and not (marks.exists() and len(list(marks.iterdir())) >= 3):
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    if proc.returncode == 0:
+        pytest.skip("the sweep finished before the interrupt arrived")
+    assert proc.returncode == 130, err
+    assert "--resume" in err and "Traceback" not in err and "KeyboardInterrupt" not in err
+    r = cli("sweep", LOWER, *SPEC, "--out", cut, "--chunk", "500", "--resume")
+    assert r.returncode == 0, r.stderr
+    ds = xr.open_zarr(cut).load()
+    assert ds.attrs["complete"] and bool((ds.stable >= 0).all())

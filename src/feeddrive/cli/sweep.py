@@ -58,9 +58,14 @@ def sweep(
             raise DesignError("--chunk", "must be at least 1")
         attrs = {"design_file": str(file), "design_text": file.read_text(encoding="utf-8"),
                  "set_values": json.dumps(set_ or []), "vary": json.dumps(vary)}
-        with progress(math.prod(len(v) for v in grid.values())) as advance:
-            run_sweep(design, grid, out, chunk=chunk, scheduler=scheduler, resume=resume,
-                      overwrite=overwrite, attrs=attrs, progress=advance)
+        try:
+            with progress(math.prod(len(v) for v in grid.values())) as advance:
+                run_sweep(design, grid, out, chunk=chunk, scheduler=scheduler, resume=resume,
+                          overwrite=overwrite, attrs=attrs, progress=advance)
+        except KeyboardInterrupt:
+            typer.echo(f"feeddrive: interrupted; every finished block is in {out}: run the same "
+                       "command with --resume to finish it", err=True)
+            raise typer.Exit(code=130) from None
     typer.echo(f"wrote {out}")
 
 

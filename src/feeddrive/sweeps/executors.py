@@ -29,14 +29,17 @@ def evaluate_block(design_json: str, grid: dict[str, np.ndarray],
 
 
 def _worker_init(parent: int) -> None:
-    """A block worker: no threads inside, and gone as soon as its sweep process is."""
+    """A block worker: no threads inside, deaf to Ctrl-C (the sweep process handles it, so no
+    worker prints a traceback), and gone as soon as its sweep process is."""
     import os
+    import signal
     import threading
     import time
 
     from ..analysis import evaluation
 
     evaluation.WORKERS = 1  # one process per core
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
     def watch() -> None:  # a killed sweep must not leave its workers behind
         while os.getppid() == parent:
@@ -59,8 +62,9 @@ def run_local(design_json, grid, todo) -> Iterator[tuple[int, dict[str, np.ndarr
             yield index, evaluate_block(design_json, grid, region)
         return
     ctx = multiprocessing.get_context("fork")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init,
-                             initargs=(os.getpid(),)) as pool:
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init,
+                               initargs=(os.getpid(),))
+    try:
         queue = iter(todo)
         running = {}
         for index, region in itertools.islice(queue, 2 * workers):
@@ -73,6 +77,10 @@ def run_local(design_json, grid, todo) -> Iterator[tuple[int, dict[str, np.ndarr
                 if nxt is not None:
                     running[pool.submit(evaluate_block, design_json, grid, nxt[1])] = nxt[0]
                 yield index, fut.result()
+    except BaseException:  # Ctrl-C, an error or an abandoned sweep: start no more blocks
+        pool.shutdown(wait=True, cancel_futures=True)  # the few in flight end; none is left
+        raise
+    pool.shutdown(wait=True)
 
 
 def run_distributed(address: str, design_json, grid, todo):
