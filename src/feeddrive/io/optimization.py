@@ -21,11 +21,14 @@ from .jsonout import check_json, json_clean, json_value
 __all__ = ["comparison_rows", "optimization_json", "sequential_json", "write_optimization"]
 
 
+def _objectives(front: xr.Dataset) -> list:
+    """The run's objectives, from the front's ``objectives`` attribute."""
+    return [parse_objective(t) for t in json.loads(front.attrs["objectives"])]
+
+
 def _own_sense(front: xr.Dataset, f: np.ndarray) -> np.ndarray:
     """Minimisation-form objectives back in their own sense (a maximised one positive)."""
-    signs = [-1.0 if parse_objective(t).maximize else 1.0
-             for t in json.loads(front.attrs["objectives"])]
-    return f * np.array(signs)
+    return f * np.array([-1.0 if o.maximize else 1.0 for o in _objectives(front)])
 
 
 def write_optimization(result: Optimization, out: Path, *, source: str = "",
@@ -51,21 +54,19 @@ def _figure(result: Optimization, sequential: Optimization | None):
     from matplotlib.figure import Figure
 
     front = result.front
-    labels = [f"{t} [{front[parse_objective(t).metric].attrs['units']}]"
-              for t in json.loads(front.attrs["objectives"])]
+    objectives = _objectives(front)
+    labels = [f"{o.label} [{front[o.metric].attrs['units']}]" for o in objectives]
     m = len(labels)
     n_pairs = max(1, m * (m - 1) // 2)
     fig = Figure(figsize=(5.5 * min(n_pairs, 3), 4.5 * ((n_pairs + 2) // 3)))
     axes = fig.subplots((n_pairs + 2) // 3, min(n_pairs, 3), squeeze=False)
     values = _own_sense(front, objective_matrix(front))
     history = result.history
-    names = [f"objective_{parse_objective(t).name}" for t in json.loads(front.attrs["objectives"])]
     feasible = history.feasible.values.astype(bool)
-    evaluated = np.stack([history[n].values[feasible] for n in names], axis=1)
-    start = np.array([result.start[parse_objective(t).metric].item()
-                      for t in json.loads(front.attrs["objectives"])], dtype=float)
-    start = np.where([parse_objective(t).absolute for t in json.loads(front.attrs["objectives"])],
-                     np.abs(start), start)
+    evaluated = np.stack([history[f"objective_{o.name}"].values[feasible] for o in objectives],
+                         axis=1)
+    start = np.array([result.start[o.metric].item() for o in objectives], dtype=float)
+    start = np.where([o.absolute for o in objectives], np.abs(start), start)
     seq = (_own_sense(sequential.front, objective_matrix(sequential.front))
            if sequential is not None and sequential.front.sizes["design"] else None)
     pick = int(np.flatnonzero(front.compromise.values)[0])
@@ -101,8 +102,8 @@ def optimization_json(result: Optimization) -> dict:
             key = spec.split("=", 1)[0]
             value = row[key].item()
             best[key] = value if isinstance(value, str) else json_value(value)
-        for t in json.loads(front.attrs["objectives"]):
-            best[parse_objective(t).metric] = json_value(row[parse_objective(t).metric].item())
+        for o in _objectives(front):
+            best[o.metric] = json_value(row[o.metric].item())
     out = {"evaluations": int(front.attrs["evaluations"]), "front_size": front.sizes["design"],
            "hypervolume": json_value(front.attrs["hypervolume"]), "best": best,
            "compromise_rule": front.attrs["compromise_rule"],

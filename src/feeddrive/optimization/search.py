@@ -201,7 +201,7 @@ def _fix_normaliser(archive: _Archive, f: np.ndarray, feasible: np.ndarray) -> N
     archive.normaliser = (lo, hi + 0.1 * span)
 
 
-def _record(archive: _Archive, setup: _Setup, x, f, g, generation: int, seconds: float) -> dict:
+def _record(archive: _Archive, x, f, g, generation: int, seconds: float) -> dict:
     archive.x.append(x)
     archive.f.append(f)
     archive.g.append(g)
@@ -254,7 +254,7 @@ def run_optimization(design: Design, vary: dict[str, Any], objectives: list[str 
         Evaluator().eval(StaticProblem(algorithm.problem, F=np.where(np.isnan(f), _WORST, f),
                                        G=g), infills)
         algorithm.tell(infills=infills)
-        row = _record(archive, setup, x, f, g, len(archive.rows) + 1, time.perf_counter() - t0)
+        row = _record(archive, x, f, g, len(archive.rows) + 1, time.perf_counter() - t0)
         if path is not None:
             _save(path, {"fingerprint": fingerprint, "algorithm": algorithm, "archive": archive})
         if progress is not None:

@@ -103,8 +103,8 @@ def run_sequential(design: Design, vary: dict[str, Any], objectives: list, *, po
         return Sequential({}, len(x), 0, None, hardest)
     order = _size_order(setup, x)
     chosen = order[ok[order]][0]
-    values = setup.space.values(x[chosen:chosen + 1])
-    mechanism = {v.key: _plain(values[v.key][0]) for v in mechanical}
+    values = setup.space.row_values(x[chosen])
+    mechanism = {v.key: values[v.key] for v in mechanical}
     fixed = with_values(design, mechanism)
     gains = {k: s for k, s in vary.items() if is_control(k)}
     if not gains:
@@ -114,7 +114,3 @@ def run_sequential(design: Design, vary: dict[str, Any], objectives: list, *, po
                               seed=seed, checkpoint=checkpoint, resume=resume,
                               progress=progress)
     return Sequential(mechanism, len(x), int(ok.sum()), result, result.hardest)
-
-
-def _plain(value):
-    return value.item() if isinstance(value, np.generic) else value

@@ -155,10 +155,13 @@ class Space:
                 row[i] = float(np.clip(x, 0.0, 1.0))
         return row
 
+    def row_values(self, x: np.ndarray) -> dict[str, Any]:
+        """One encoded row -> the varied keys' own values as plain Python scalars."""
+        return {k: _plain(a[0]) for k, a in self.values(np.atleast_2d(x)).items()}
+
     def design_at(self, x: np.ndarray) -> Design:
         """One encoded row as a complete, validated design (for ``best.toml`` and checks)."""
-        values = {k: _plain(a[0]) for k, a in self.values(np.atleast_2d(x)).items()}
-        return with_values(self.design, values)
+        return with_values(self.design, self.row_values(x))
 
 
 def _plain(value: Any) -> Any:
