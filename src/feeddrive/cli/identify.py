@@ -12,13 +12,14 @@ from ..errors import DesignError
 from ._common import Output, bad_input, band, load, pyplot, quantity, save, warnings_to_stderr
 from .evaluate import SetOption
 
-__all__ = ["app", "excite", "experiment", "fit"]
+__all__ = ["app", "excite", "experiment", "fit", "rigid"]
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="Identification of the mechanical subsystem (Section 5.1).")
 
 #: --columns short names -> the data's column names
-_COLUMNS = {"time": "time_s", "command": "command_v", "velocity": "velocity_m_s"}
+_COLUMNS = {"time": "time_s", "command": "command_v", "velocity": "velocity_m_s",
+            "position": "position_m", "reference": "reference_m"}
 
 
 @app.command("excite")
@@ -50,6 +51,8 @@ def experiment(
     output: Annotated[Output, typer.Option(help="velocity logged: table or motor")]
     = Output.table,
     closed_loop: Annotated[bool, typer.Option(help="log inside the servo loop instead")] = False,
+    rigid: Annotated[bool, typer.Option(help="a closed-loop log of reversing motion with "
+                                        "friction, for identify rigid")] = False,
     snr: Annotated[float, typer.Option(help="signal-to-noise ratio of the velocity [dB]")] = 30.0,
     set_: SetOption = None,
     seed: Annotated[int, typer.Option(help="noise seed")] = 0,
@@ -58,12 +61,14 @@ def experiment(
     import numpy as np
 
     from ..identify.experiment import experiment as run
-    from ..identify.experiment import experiment_closed_loop
+    from ..identify.experiment import experiment_closed_loop, experiment_rigid
     from ..io.tables import read_csv, write_csv
 
     design = load(file, set_)
     with bad_input():
-        if closed_loop:
+        if rigid:
+            data = experiment_rigid(design, seed=seed)
+        elif closed_loop:
             data = experiment_closed_loop(design, output=output.value, snr_db=snr, seed=seed)
         else:
             if signal is None:
@@ -173,3 +178,114 @@ def _write_fit(result, summary: dict, design, out: Path) -> None:
     write_csv(out / "residuals.csv", {"sample": np.arange(result.residuals.size),
                                       "residual_m_s": result.residuals})
     (out / "fit.json").write_text(json.dumps(summary, indent=2) + "\n")
+
+
+@app.command("rigid")
+def rigid(
+    data: Annotated[Path, typer.Argument(help="CSV with time_s, command_v, position_m "
+                                         "[, reference_m, record]")],
+    sampling_period: Annotated[str, typer.Option("--sampling-period", help="e.g. 1ms")],
+    force_per_volt: Annotated[str | None, typer.Option(
+        "--force-per-volt", help="drive force per volt of command, e.g. 300N/V (default: "
+        "from --design)")] = None,
+    design_file: Annotated[Path | None, typer.Option("--design", help="design file: G, and "
+                                                     "the table mass and damping implied")] = None,
+    columns: Annotated[str | None, typer.Option(help="rename: time=t,command=u,position=x")]
+    = None,
+    validate_file: Annotated[Path | None, typer.Option("--validate", help="a second log to "
+                                                       "predict the force of")] = None,
+    cutoff: Annotated[str | None, typer.Option(help="position filter cut-off, e.g. 25Hz")]
+    = None,
+    decimation: Annotated[int | None, typer.Option(help="decimation factor")] = None,
+    min_speed: Annotated[str | None, typer.Option("--min-speed", help="samples slower than "
+                                                  "this are left out, e.g. 5mm/s")] = None,
+    command_delay: Annotated[float | None, typer.Option(
+        "--command-delay", help="samples from the logged command to its force (default 0.5 "
+        "+ the design's computation delay)")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="print one JSON object")] = False,
+    out: Annotated[Path | None, typer.Option(help="folder for force.png and fit.json")] = None,
+    write_design: Annotated[Path | None, typer.Option(
+        "--write-design", help="write the design with the identified table mass, motor "
+        "damping and Coulomb friction (needs --design)")] = None,
+) -> None:
+    """Rigid body and friction, F = M a + F_v v + F_c sign(v) + F_off, from a closed-loop
+    position log (IDIM-LS: zero-phase filtering, central differences, decimation)."""
+    from ..identify.rigid import rigid_fit, validate
+    from ..io.jsonout import json_clean
+    from ..io.tables import read_csv
+
+    design = load(design_file, None) if design_file is not None else None
+    with bad_input():
+        if write_design is not None and design is None:
+            raise DesignError("--write-design", "needs --design FILE: the identified values "
+                              "go into that design")
+        if force_per_volt is None and design is None:
+            raise DesignError("--force-per-volt", "give the force per volt of the command, or "
+                              "--design FILE to take it from K_t, eta and the lead")
+        t = quantity(sampling_period, "s", "--sampling-period", like="controller.sampling_period")
+        options = {
+            "force_per_volt": quantity(force_per_volt, "N/V", "--force-per-volt")
+            if force_per_volt is not None else None,
+            "cutoff_hz": quantity(cutoff, "Hz", "--cutoff") if cutoff is not None else None,
+            "min_speed": quantity(min_speed, "m/s", "--min-speed")
+            if min_speed is not None else None,
+        }
+        table = read_csv(data, _renames(columns))
+        result = rigid_fit(table, t, design=design, decimation=decimation,
+                           command_delay=command_delay, where=str(data), **options)
+        summary = result.summary()
+        if validate_file is not None:
+            other = read_csv(validate_file, _renames(columns))
+            summary["validation_relative_error_percent"] = validate(result, other,
+                                                                    where=str(validate_file))
+    summary = json_clean(summary)
+    if out is not None:
+        _write_rigid(result, summary, out)
+    if write_design is not None:
+        _write_rigid_design(result, design, data, write_design)
+    if as_json:
+        typer.echo(json.dumps(summary))
+        return
+    _print_rigid(summary)
+
+
+def _print_rigid(summary: dict) -> None:
+    for k in ("mass_kg", "viscous_n_s_per_m", "coulomb_n", "offset_n", "table_mass_kg",
+              "motor_damping", "table_coulomb_n"):
+        if k in summary:
+            typer.echo(f"{k:32s} {summary[k]:.6g} +- {summary[k + '_std']:.2g}")
+    for k in ("force_relative_error_percent", "validation_relative_error_percent",
+              "condition_number"):
+        if k in summary:
+            typer.echo(f"{k:32s} {summary[k]:.4g}")
+
+
+def _write_rigid(result, summary: dict, out: Path) -> None:
+    """force.png (measured and predicted force, residuals) and fit.json into ``out``."""
+    from ..plot.identification import rigid_force
+
+    out.mkdir(parents=True, exist_ok=True)
+    plt = pyplot()
+    fig, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+    rigid_force(result, axes=axes)
+    save(fig, out / "force.png")
+    (out / "fit.json").write_text(json.dumps(summary, indent=2) + "\n")
+
+
+def _write_rigid_design(result, design, data: Path, path: Path) -> None:
+    """The design with the identified table mass, motor damping and Coulomb friction."""
+    from ..identify.rigid import rigid_design
+    from ..io.designfile import design_toml
+
+    with bad_input():
+        identified = rigid_design(design, result)
+        s = result.summary()
+        header = (f"{design.name or 'design'} with the rigid body and friction identified from "
+                  f"{data}\n(feeddrive identify rigid --write-design): table.mass, motor.damping "
+                  "and friction.table_coulomb\nare the fit's, the rest is the design's. The fit: "
+                  f"M = {s['mass_kg']:.6g} +- {s['mass_kg_std']:.2g} kg, F_v = "
+                  f"{s['viscous_n_s_per_m']:.6g} +- {s['viscous_n_s_per_m_std']:.2g} N s/m,\n"
+                  f"F_c = {s['coulomb_n']:.6g} +- {s['coulomb_n_std']:.2g} N, F_off = "
+                  f"{s['offset_n']:.4g} +- {s['offset_n_std']:.2g} N (no design key holds F_off)")
+        path.write_text(design_toml(identified, header), encoding="utf-8")
+    typer.echo(f"wrote {path}", err=True)

@@ -9,7 +9,7 @@ from ..design.schema import Design
 from ..timedomain.simulate import simulate_axes
 from .excitation import excitation, prbs
 
-__all__ = ["experiment", "experiment_closed_loop"]
+__all__ = ["experiment", "experiment_closed_loop", "experiment_rigid", "rigid_reference"]
 
 
 def experiment(design: Design, command: np.ndarray, record: np.ndarray, *,
@@ -55,3 +55,42 @@ def experiment_closed_loop(design: Design, *, output: str = "table", snr_db: flo
     return {"time_s": np.arange(v.size) * t, "command_v": res.command.values[0],
             "velocity_m_s": _with_noise(v, ex.record, snr_db, seed), "record": ex.record,
             "reference": reference}
+
+
+#: the multi-sine of experiment_rigid: frequencies [Hz] and relative amplitudes of velocity
+_RIGID_TONES = ((0.37, 1.0), (0.91, 0.6), (2.3, 0.35))
+
+
+def rigid_reference(sampling_period: float, duration: float, peak_speed: float,
+                    seed: int = 0) -> np.ndarray:
+    """A reversing position command [m] from rest: three tones of velocity (random phases)
+    faded in and out over 0.5 s, scaled to ``peak_speed`` [m/s]."""
+    time = np.arange(int(round(duration / sampling_period))) * sampling_period
+    phases = np.random.default_rng(seed).uniform(0, 2 * np.pi, len(_RIGID_TONES))
+    velocity = sum(a * np.cos(2 * np.pi * f * time + p)
+                   for (f, a), p in zip(_RIGID_TONES, phases, strict=True))
+    fade = np.clip(np.minimum(time, time[-1] - time) / 0.5, 0, 1)
+    velocity = velocity * (0.5 - 0.5 * np.cos(np.pi * fade))
+    velocity *= peak_speed / np.abs(velocity).max()
+    return np.cumsum(velocity) * sampling_period
+
+
+def experiment_rigid(design: Design, *, duration: float = 6.0, peak_speed: float = 0.1,
+                     resolution: float = 1e-6, records: int = 2, seed: int = 0):
+    """A closed-loop log with reversals, as a servo drive writes it: the design's loop follows
+    :func:`rigid_reference` with its friction acting, and the fed-back position is logged
+    quantised to ``resolution`` [m]. Each of ``records`` experiments has its own reference
+    phases and restarts its time at 0. Columns time_s, command_v, position_m, reference_m,
+    record."""
+    t = design.controller.sampling_period
+    refs = np.array([rigid_reference(t, duration, peak_speed, seed + k) for k in range(records)])
+    res = simulate_axes([design] * records, refs, seed=seed,
+                        bound=0.5 * (design.guides.stroke or 1.0))
+    motor = design.controller.position_feedback == "motor"
+    x = (res.motor_position if motor else res.position).values
+    if resolution > 0:
+        x = np.round(x / resolution) * resolution
+    n = refs.shape[1]
+    return {"time_s": np.tile(np.arange(n) * t, records),
+            "command_v": res.command.values.ravel(), "position_m": x.ravel(),
+            "reference_m": refs.ravel(), "record": np.repeat(np.arange(1, records + 1), n)}

@@ -34,6 +34,7 @@ from ..design.files import with_values
 from ..design.schema import Design
 from ..errors import DataError, DesignError
 from ..model.mechanics import two_mass_of
+from .logs import check_log
 from .structure import params_to_poly, zoh_response
 
 __all__ = ["COLUMNS", "MISFIT_LIMIT", "PlantFit", "fit", "identified_design"]
@@ -101,30 +102,6 @@ class PlantFit:
         if self.warnings:
             out["warnings"] = list(self.warnings)
         return out
-
-
-def _check(data: dict[str, np.ndarray], sampling_period: float, where: str):
-    for col in COLUMNS:
-        if col not in data:
-            raise DataError(where, f"missing column '{col}' (have: {', '.join(data)})")
-    arrays = {k: np.asarray(v, dtype=float) for k, v in data.items()}
-    n = arrays["time_s"].size
-    bad = ~np.isfinite(np.column_stack([arrays[c] for c in COLUMNS])).all(axis=1)
-    if bad.any():
-        rows = np.nonzero(bad)[0][:5] + 2  # +1 for the header, +1 for 1-based rows
-        raise DataError(where, f"NaN or empty values in rows {', '.join(map(str, rows))}")
-    dt = np.diff(arrays["time_s"])
-    if (dt <= 0).any():
-        row = int(np.nonzero(dt <= 0)[0][0]) + 3
-        raise DataError(f"{where}: time_s", f"time is not increasing at row {row}")
-    if np.abs(dt - sampling_period).max() > 1e-6 * sampling_period + 1e-9:
-        row = int(np.argmax(np.abs(dt - sampling_period))) + 3
-        raise DataError(f"{where}: time_s", f"not uniformly sampled at the sampling period "
-                        f"{sampling_period:g} s (row {row}: step {dt[row - 3]:g} s)",
-                        parameter="sampling_period")
-    if "record" not in arrays:
-        arrays["record"] = np.ones(n)
-    return arrays
 
 
 def _records(arrays, order: int, where: str, closed_loop: bool):
@@ -324,7 +301,7 @@ def fit(data: dict[str, np.ndarray], sampling_period: float, *, output: str = "t
         raise DesignError("output", f"expected table or motor, got {output!r}")
     if band_hz is not None and not 0 <= band_hz[0] < band_hz[1]:
         raise DesignError("band_hz", f"expected 0 <= LO < HI, got {band_hz}")
-    arrays = _check(data, sampling_period, where)
+    arrays = check_log(data, COLUMNS, sampling_period, where)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", RuntimeWarning)
         result = _fit(arrays, sampling_period, output, design, na, nb, band_hz, nperseg, where)

@@ -6,10 +6,10 @@ given, a function draws on a new pyplot figure, as a notebook user expects.
 
 from .bode import bode
 from .front import front
-from .identification import identification
+from .identification import identification, rigid_force
 from .polar import circle_panels, polar_error
 from .surface import select, surface
 from .timedomain import step
 
-__all__ = ["bode", "circle_panels", "front", "identification", "polar_error", "select", "step",
-           "surface"]
+__all__ = ["bode", "circle_panels", "front", "identification", "polar_error", "rigid_force",
+           "select", "step", "surface"]

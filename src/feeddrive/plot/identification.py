@@ -1,4 +1,5 @@
-"""Fig. 16: the physical model, the spectral estimate and the fitted Eq. 7 structure."""
+"""Fig. 16: the physical model, the spectral estimate and the fitted Eq. 7 structure; and the
+rigid-body fit's measured and predicted force with its residuals."""
 
 from __future__ import annotations
 
@@ -6,9 +7,10 @@ import numpy as np
 
 from ..design.schema import Design
 from ..identify.fit import PlantFit
+from ..identify.rigid import RigidFit
 from ..identify.structure import physical_model, zoh_response
 
-__all__ = ["identification"]
+__all__ = ["identification", "rigid_force"]
 
 
 def identification(result: PlantFit, design: Design | None = None, *, axes=None) -> list:
@@ -44,3 +46,46 @@ def identification(result: PlantFit, design: Design | None = None, *, axes=None)
         ax.grid(True, which="both", alpha=0.3)
     axes[0].set_title(f"V_s -> {result.output} velocity: identification (Fig. 16)")
     return lines
+
+
+def rigid_force(result: RigidFit, *, axes=None) -> list:
+    """Measured and predicted drive force over the processed samples, and the residuals.
+
+    The samples near rest, which the fit leaves out, are drawn grey. ``axes`` are two axes
+    sharing x (made on a new figure when None); returns the artists drawn. Records are drawn
+    one after another, each from its own time 0, separated by a vertical line.
+    """
+    if axes is None:
+        import matplotlib.pyplot as plt
+
+        _, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+    d = result.data
+    starts = np.r_[0, np.nonzero(np.diff(d.record) != 0)[0] + 1]
+    offset = np.zeros(d.time_s.size)
+    shift = 0.0
+    for a, b in zip(starts, np.r_[starts[1:], d.time_s.size], strict=True):
+        offset[a:b] = shift - d.time_s[a]
+        shift += d.time_s[b - 1] - d.time_s[a] + result.sampling_period * result.decimation
+    t = d.time_s + offset
+    kept = np.where(d.kept, 1.0, np.nan)
+    drawn = axes[0].plot(t, d.force, color="0.6", lw=0.8, label="measured G u")
+    drawn += axes[0].plot(t, result.predicted * kept, color="tab:blue", lw=1.0,
+                          label="predicted (fitted samples)")
+    drawn += axes[1].plot(t, result.residuals * kept, color="tab:red", lw=0.8)
+    drawn += axes[1].plot(t, result.residuals * np.where(d.kept, np.nan, 1.0), color="0.7",
+                          lw=0.6, label="near rest (not fitted)")
+    for a in starts[1:]:
+        for ax in axes:
+            drawn.append(ax.axvline(t[a], color="k", lw=0.6, ls=":"))
+    s = result.summary()
+    axes[0].set_title(f"rigid body and friction: M = {s['mass_kg']:.4g} kg, F_v = "
+                      f"{s['viscous_n_s_per_m']:.4g} N s/m, F_c = {s['coulomb_n']:.4g} N, "
+                      f"F_off = {s['offset_n']:.3g} N", fontsize=9)
+    axes[0].set_ylabel("force [N]")
+    axes[1].set_ylabel("residual [N]")
+    axes[1].set_xlabel("time [s] (records one after another)")
+    axes[0].legend(fontsize=8)
+    axes[1].legend(fontsize=8)
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+    return drawn
