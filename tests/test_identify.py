@@ -27,7 +27,7 @@ from conftest import EXAMPLES
 FRICTION = {"friction.table_coulomb": 30.0, "friction.motor_coulomb": 0.02}
 
 
-def truth(design):
+def truth_of(design):
     num, den = physical_model(design)
     poles = np.roots(den)
     pair = poles[np.argmax(np.abs(poles.imag))]
@@ -44,7 +44,7 @@ def case(request):
 
 
 def check_accuracy(design, result, band=True):
-    num, den, wn, zeta = truth(design)
+    num, den, wn, zeta = truth_of(design)
     s = result.summary()
     f = two_mass_of(design)
     assert s["natural_frequency_rad_s"] == pytest.approx(wn, rel=0.01)
@@ -69,7 +69,7 @@ def test_open_loop_fit_recovers_the_plant(case):
     assert s["equivalent_stiffness_n_per_m_std"] < 0.05 * s["equivalent_stiffness_n_per_m"]
     assert s["armax"]["na"] == 3 and len(s["armax"]["b"]) == 4
     # the Jacobian's standard deviations are honest: the truth lies within 4 of them
-    _, _, wn, _ = truth(design)
+    _, _, wn, _ = truth_of(design)
     assert abs(s["natural_frequency_rad_s"] - wn) < 4 * s["natural_frequency_rad_s_std"] + 1e-9
     assert s["natural_frequency_rad_s_std"] < 1e-3 * wn
 
@@ -264,3 +264,59 @@ def test_motor_data_fitted_as_table_data_is_called_out():
         warnings.simplefilter("error", UserWarning)
         right = fit(data, design.controller.sampling_period, design=design, output="motor")
     assert right.warnings == []
+
+
+def test_short_records_get_the_dc_gain_or_say_how_uncertain_it_is():
+    """Two 1.5 s biased-PRBS records (about three slow-pole time constants), 30 dB, Coulomb
+    friction: the Welch estimate starts at 2 Hz, far above the slow pole, but the time-domain
+    stage gets the DC gain from the records themselves; every quantity's std covers its
+    error (3 seeds), the free-run fit is sound, and the low-frequency limit is 1/1.5 s."""
+    design = with_values(fd.load_design(EXAMPLES / "xy_table_lower_axis.toml"), FRICTION)
+    num, den = physical_model(design)
+    ex = excitation(design, duration=1.5)
+    truth = {"dc_gain": num[-1] / den[3], "rigid_body_gain": num[-1] / den[2],
+             "a1": den[1], "a2": den[2], "a3": den[3], "b1": num[-1],
+             "natural_frequency_rad_s": truth_of(design)[2]}
+    for seed in (1, 2, 3):
+        data = experiment(design, ex.command_v, ex.record, snr_db=30.0, seed=seed)
+        s = fit(data, design.controller.sampling_period).summary()
+        for key, value in truth.items():
+            assert abs(s[key] - value) < 3 * s[f"{key}_std"], (seed, key)
+            assert 0 < s[f"{key}_std"] < 0.05 * abs(value), (seed, key)
+        assert s["simulation_fit_percent"] > 80
+        assert s["low_frequency_limit_hz"] == pytest.approx(1 / 1.5, rel=1e-3)
+
+
+def test_a_logger_file_with_its_own_time_per_record():
+    """Data made without feeddrive's excite or simulator: scipy's ZOH discretisation of the
+    lower axis's Eq. 7 driven by a biased random-phase multisine, two records each starting
+    at t = 0 (as a logger saves two experiments). The fit reads it, recovers the DC gain and
+    the resonance within 3 sigma, and gives what the same rows with one time base give."""
+    import scipy.signal
+
+    design = fd.load_design(EXAMPLES / "xy_table_lower_axis.toml")
+    t = design.controller.sampling_period
+    num, den = physical_model(design)
+    b, a, _ = scipy.signal.cont2discrete((num, den), t, method="zoh")
+    rng = np.random.default_rng(5)
+    n = int(4.0 / t)
+    freqs = np.geomspace(0.3, 0.15 / t, 80)  # 0.3 to 300 Hz, over the 211 Hz resonance
+    records = []
+    for direction in (1.0, -1.0):
+        phases = rng.uniform(0, 2 * np.pi, freqs.size)
+        u = direction * 1.0 + 0.5 * np.sum(np.sin(2 * np.pi * freqs[:, None] * np.arange(n) * t
+                                                  + phases[:, None]), axis=0) / 9
+        y = scipy.signal.lfilter(np.ravel(b), a, u)
+        y = y + 0.02 * np.std(y - y.mean()) * rng.standard_normal(n)
+        records.append((u[n // 4:], y[n // 4:]))  # the start-up transient is not logged
+    m = records[0][0].size
+    data = {"time_s": np.tile(np.arange(m) * t, 2), "record": np.repeat([1.0, 2.0], m),
+            "command_v": np.concatenate([r[0] for r in records]),
+            "velocity_m_s": np.concatenate([r[1] for r in records])}
+    s = fit(data, t).summary()
+    assert "warnings" not in s
+    assert abs(s["dc_gain"] - num[-1] / den[3]) < 3 * s["dc_gain_std"]
+    wn = truth_of(design)[2]
+    assert abs(s["natural_frequency_rad_s"] - wn) < 3 * s["natural_frequency_rad_s_std"]
+    one_base = fit(dict(data, time_s=np.arange(2 * m) * t), t).summary()
+    assert one_base["dc_gain"] == pytest.approx(s["dc_gain"], rel=1e-12)

@@ -35,9 +35,9 @@ from ..design.schema import Design
 from ..errors import DataError, DesignError
 from ..model.mechanics import two_mass_of
 from .logs import check_log
-from .structure import params_to_poly, zoh_response
+from .structure import params_to_poly, zoh_polynomials, zoh_response
 
-__all__ = ["COLUMNS", "MISFIT_LIMIT", "PlantFit", "fit", "identified_design"]
+__all__ = ["COLUMNS", "MISFIT_LIMIT", "SIMULATION_FIT_LIMIT", "PlantFit", "fit", "identified_design"]
 
 COLUMNS = ("time_s", "command_v", "velocity_m_s")
 
@@ -56,7 +56,9 @@ class PlantFit:
     armax_b: np.ndarray
     continuous_num: np.ndarray
     continuous_den: np.ndarray
+    continuous_params: np.ndarray  # log sigma, log omega_n, log zeta, numerator
     continuous_cov: np.ndarray
+    low_frequency_limit_hz: float  # 1 / the shortest record: the data say nothing below
     pem_a: np.ndarray
     pem_b: np.ndarray
     pem_c: np.ndarray
@@ -73,21 +75,15 @@ class PlantFit:
                              theta)
 
     def summary(self) -> dict[str, object]:
-        den, num = self.continuous_den, self.continuous_num
-        poles = np.roots(den)
-        pair = poles[np.argmax(np.abs(poles.imag))]
-        wn = float(abs(pair))
-        out: dict[str, object] = {
-            "a1": float(den[1]), "a2": float(den[2]), "a3": float(den[3]),
-            # the constant numerator term is R K_t K_eq/(J_1 M_t) for either output
-            "b1": float(num[-1]),
-            "natural_frequency_rad_s": wn,
-            # the fit is in log omega_n and log zeta: relative std = std of the log
-            "natural_frequency_rad_s_std": wn * float(np.sqrt(self.continuous_cov[1, 1])),
-            "damping_ratio": float(-pair.real / wn),
-            "damping_ratio_std": float(-pair.real / wn * np.sqrt(self.continuous_cov[2, 2])),
-            "dc_gain": float(num[-1] / den[3]),
-            "rigid_body_gain": float(num[-1] / den[2]),
+        """The keys of ``feeddrive identify fit --json``: every identified quantity with its
+        ``_std`` (propagated from the parameters' covariance by the delta method)."""
+        values, std = _with_std(self.continuous_params, self.continuous_cov, self.output)
+        out: dict[str, object] = {}
+        for name, value in values.items():
+            out[name] = value
+            out[f"{name}_std"] = std[name]
+        out.update({
+            "low_frequency_limit_hz": self.low_frequency_limit_hz,
             "armax": {"na": len(self.armax_a) - 1, "nb": len(self.armax_b) - 1,
                       "a": self.armax_a.tolist(), "b": self.armax_b.tolist()},
             "pem_armax": {"a": self.pem_a.tolist(), "b": self.pem_b.tolist(),
@@ -95,13 +91,39 @@ class PlantFit:
                           "simulation_fit_percent": self.pem_simulation_fit_percent},
             "simulation_fit_percent": self.simulation_fit_percent,
             "output": self.output,
-        }
+        })
         if self.output == "motor":
-            out["numerator"] = num.tolist()
+            out["numerator"] = self.continuous_num.tolist()
         out.update(self.physical)
         if self.warnings:
             out["warnings"] = list(self.warnings)
         return out
+
+
+def _quantities(p: np.ndarray, output: str) -> dict[str, float]:
+    """The identified quantities of the structure's parameters (log sigma, log omega_n,
+    log zeta, numerator)."""
+    num, den = params_to_poly(p, output)
+    return {"a1": float(den[1]), "a2": float(den[2]), "a3": float(den[3]),
+            # the constant numerator term is R K_t K_eq/(J_1 M_t) for either output
+            "b1": float(num[-1]),
+            "natural_frequency_rad_s": float(np.exp(p[1])), "damping_ratio": float(np.exp(p[2])),
+            "slow_pole_rad_s": float(np.exp(p[0])),
+            "dc_gain": float(num[-1] / den[3]), "rigid_body_gain": float(num[-1] / den[2])}
+
+
+def _with_std(p: np.ndarray, cov: np.ndarray, output: str):
+    """:func:`_quantities` and their standard deviations, J cov J^T with J by central
+    differences (steps of 1e-6 of each parameter's scale)."""
+    values = _quantities(p, output)
+    jac = np.empty((len(values), p.size))
+    for i in range(p.size):
+        step = np.zeros(p.size)
+        step[i] = 1e-6 * (1.0 if i < 3 else max(abs(p[i]), 1e-300))
+        hi, lo = _quantities(p + step, output), _quantities(p - step, output)
+        jac[:, i] = [(hi[k] - lo[k]) / (2 * step[i]) for k in values]
+    std = np.sqrt(np.maximum(np.diag(jac @ cov @ jac.T), 0))
+    return values, dict(zip(values, map(float, std), strict=True))
 
 
 def _records(arrays, order: int, where: str, closed_loop: bool):
@@ -213,10 +235,17 @@ def _fit_continuous(h, theta, w, t, poles_z, output):
     x0 = np.r_[base, sol]
     fit = scipy.optimize.least_squares(resid, x0, method="lm", x_scale="jac")
     dof = max(2 * theta.size - fit.x.size, 1)
-    s2 = 2 * fit.cost / dof
-    jac = fit.jac
-    cov = np.linalg.pinv(jac.T @ jac) * s2
-    return fit.x, cov
+    return fit.x, _covariance(fit.jac, 2 * fit.cost / dof)
+
+
+def _covariance(jac: np.ndarray, s2: float) -> np.ndarray:
+    """s^2 (J^T J)^-1, inverted with J's columns scaled to unit norm: the parameters span
+    many decades (log sigma against a numerator near 1e9), and an unscaled pseudo-inverse
+    would drop the small columns' directions and report them exact."""
+    norms = np.linalg.norm(jac, axis=0)
+    norms = np.where(norms > 0, norms, 1.0)
+    js = jac / norms
+    return np.linalg.pinv(js.T @ js) * s2 / np.outer(norms, norms)
 
 
 def _pem_armax(records, a, b, nc=None):
@@ -239,6 +268,33 @@ def _pem_armax(records, a, b, nc=None):
                                        x_scale="jac", max_nfev=200)
     p = sol.x
     return np.r_[1.0, p[:na]], np.r_[0.0, p[na:na + nb]], np.r_[1.0, p[na + nb:]]
+
+
+def _pem_structure(records, p0, c0, t, output):
+    """Refine the continuous structure in the time domain: prediction errors
+    e = (A y - B u)/C of its exact ZOH equivalent B/A (:func:`zoh_polynomials`) with a free
+    noise model C, least squares on e over all records. The Welch estimate only starts at its
+    first bin (fs/nperseg); the records themselves also hold the slow pole and the DC gain.
+    The covariance s^2 (J^T J)^-1 is the prediction-error one: e is white when the model holds.
+    Returns the parameters, their covariance and C."""
+    skip = 60
+    n_p = len(p0)
+    scale = np.sqrt(np.mean(np.concatenate([r["y"] for r in records]) ** 2))
+    n_res = sum(r["y"].size - skip for r in records)
+
+    def resid(q):
+        c = np.r_[1.0, q[n_p:]]
+        if np.abs(np.roots(c)).max(initial=0) >= 1:
+            return np.full(n_res, 1e3)
+        b, a = zoh_polynomials(*params_to_poly(q[:n_p], output), t)
+        out = [scipy.signal.lfilter(a, c, r["y"]) - scipy.signal.lfilter(b, c, r["u"])
+               for r in records]
+        return np.concatenate([e[skip:] for e in out]) / scale
+
+    sol = scipy.optimize.least_squares(resid, np.r_[p0, c0[1:]], method="lm", x_scale="jac",
+                                       max_nfev=400)
+    cov = _covariance(sol.jac, 2 * sol.cost / max(n_res - sol.x.size, 1))
+    return sol.x[:n_p], cov[:n_p, :n_p], np.r_[1.0, sol.x[n_p:]]
 
 
 def _simulation_fit(records, b, a) -> tuple[float, np.ndarray]:
@@ -332,14 +388,18 @@ def _fit(arrays, sampling_period, output, design, na, nb, band_hz, nperseg, wher
     a, b = _sk_armax(h, theta, w, na, nb)
     a, b = _lm_armax(h, theta, w, a, b)
     p, cov = _fit_continuous(h, theta, w, t, np.roots(a), output)
-    num, den = params_to_poly(p, output)
-    sim_fit, residuals = _simulation_fit(records, b, a)
     pa, pb, pc = _pem_armax(records, a, b)
     pem_fit, _ = _simulation_fit(records, pb, pa)
+    if not closed:  # (inside a loop u is correlated with the noise: keep the instrument fit)
+        p, cov, _ = _pem_structure(records, p, pc, t, output)
+    num, den = params_to_poly(p, output)
+    sim_fit, residuals = _simulation_fit(records, *zoh_polynomials(num, den, t))
     phys = _physical(design, p, cov, output) if design is not None else {}
     return PlantFit(sampling_period=t, output=output, freq_hz=f, spectral=h, coherence=coh,
                     armax_a=a, armax_b=b, continuous_num=num, continuous_den=den,
-                    continuous_cov=cov, pem_a=pa, pem_b=pb, pem_c=pc,
+                    continuous_params=p, continuous_cov=cov,
+                    low_frequency_limit_hz=1.0 / (t * min(r["u"].size for r in records)),
+                    pem_a=pa, pem_b=pb, pem_c=pc,
                     simulation_fit_percent=sim_fit, pem_simulation_fit_percent=pem_fit,
                     residuals=residuals, physical=phys)
 
@@ -370,6 +430,8 @@ def _exact_mechanics(design: Design, result: PlantFit, start: dict[str, float]):
 #: the median misfit of the fitted structure to the spectral estimate, over the coherent band,
 #: past which the fit is said not to describe the data (sound fits are near 5 %)
 MISFIT_LIMIT = 0.25
+#: the free-run simulation fit [%] below which the fit explains why it is low
+SIMULATION_FIT_LIMIT = 50.0
 
 
 def _sanity(result: PlantFit, design: Design | None, overflowed: bool) -> list[str]:
@@ -390,10 +452,16 @@ def _sanity(result: PlantFit, design: Design | None, overflowed: bool) -> list[s
         out.append(f"the fitted structure misses the data by {misfit:.0%} (median over the "
                    f"coherent band; a sound fit is near 5 %): is the velocity the other one "
                    f"(--output motor / table), or the data of another plant?")
+    if not result.simulation_fit_percent >= SIMULATION_FIT_LIMIT:
+        out.append(f"simulation_fit_percent is {result.simulation_fit_percent:.3g} %: the "
+                   "fitted model driven by the command alone (free run, 100 % exact) misses "
+                   "the logged velocity. Noise, drift, friction the bias did not hold constant "
+                   "and the slightly wrong phase of a lightly damped resonance all count "
+                   "against a free run; trust the parameters by their _std, not by this")
     poles = np.roots(result.continuous_den)
     wn = float(np.abs(poles[np.argmax(np.abs(poles.imag))]))
     top = float(f[good].max()) if good.any() else float(f.max())
-    if not np.isfinite(wn) or wn / (2 * np.pi) > top:
+    if not np.isfinite(wn) or wn / (2 * np.pi) > 1.25 * top:
         out.append(f"the fitted resonance ({wn / (2 * np.pi):.4g} Hz) lies above the data's "
                    f"coherent band (up to {top:.4g} Hz): the data do not show it")
     if design is not None:

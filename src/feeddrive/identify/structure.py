@@ -12,7 +12,7 @@ import numpy as np
 from ..design.schema import Design
 from ..model.mechanics import two_mass_of
 
-__all__ = ["params_to_poly", "physical_model", "zoh_response"]
+__all__ = ["params_to_poly", "physical_model", "zoh_polynomials", "zoh_response"]
 
 
 def physical_model(design: Design, output: str = "table"):
@@ -30,6 +30,19 @@ def zoh_response(num, den, t, theta):
     st = poles * t
     gain = np.where(np.abs(st) < 1e-12, t, np.expm1(st) / np.where(st == 0, 1, poles))
     return np.sum(res * gain / (zm1 + (-np.expm1(st))), axis=-1)
+
+
+def zoh_polynomials(num, den, t) -> tuple[np.ndarray, np.ndarray]:
+    """The exact ZOH equivalent of num/den (distinct poles) as ``scipy.signal.lfilter``'s
+    (b, a) in powers of z^-1, from the same poles and residues as :func:`zoh_response`:
+    sum_k g_k/(z - z_k) with z_k = exp(p_k T) and g_k = r_k (z_k - 1)/p_k."""
+    poles = np.roots(den)
+    res = np.polyval(num, poles) / np.polyval(np.polyder(den), poles)
+    st = poles * t
+    gains = res * np.where(np.abs(st) < 1e-12, t, np.expm1(st) / np.where(st == 0, 1, poles))
+    z = np.exp(st)
+    numerator = sum(g * np.poly(np.delete(z, k)) for k, g in enumerate(gains))
+    return np.r_[0.0, np.real(numerator)], np.real(np.poly(z))
 
 
 def params_to_poly(p, output):

@@ -1,0 +1,199 @@
+"""The rigid-body and friction fit (IDIM-LS) against known truth, on logs made two ways: an
+independent exact rigid-body simulation (tests/rigid_reference.py) and feeddrive's two-mass
+simulator with its friction."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import feeddrive as fd
+from feeddrive.design import with_values
+from feeddrive.identify import experiment_rigid, rigid_design, rigid_fit, validate
+from feeddrive.identify.rigid import implied_mechanics
+from feeddrive.io.tables import write_csv
+from feeddrive.model import two_mass_of
+
+from conftest import EXAMPLES
+from rigid_reference import rigid_log
+
+#: mass [kg], viscous [N s/m], Coulomb [N], offset [N] of the independent logs
+TRUE = np.array([150.0, 300.0, 40.0, 25.0])
+G = 300.0  # N/V
+
+
+def z_scores(result, true):
+    return (result.parameters - true) / np.sqrt(np.diag(result.covariance))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_independent_log_recovers_truth_within_3_sigma(seed):
+    result = rigid_fit(rigid_log(*TRUE, seed=seed), 1e-3, force_per_volt=G)
+    assert np.abs(z_scores(result, TRUE)).max() < 3
+    np.testing.assert_allclose(result.parameters[:3], TRUE[:3], rtol=0.02)
+    assert result.parameters[3] == pytest.approx(TRUE[3], abs=1.0)
+    assert result.relative_error_percent < 10
+    assert result.condition_number < 20
+
+
+def test_reported_std_covers_the_spread_over_seeds():
+    """The standard deviations are not far too small: over 8 seeds the rms z-score of each
+    parameter stays below 1.5 (a too-small std, e.g. plain OLS on correlated samples, would
+    give several)."""
+    z = np.array([z_scores(rigid_fit(rigid_log(*TRUE, seed=s, disturbance=6.0), 1e-3,
+                                     force_per_volt=G), TRUE) for s in range(8)])
+    assert np.sqrt(np.mean(z**2, axis=0)).max() < 1.5
+
+
+@pytest.fixture(scope="module")
+def machine():
+    """The lower axis with friction, T_s = 1 ms, logged by feeddrive's simulator."""
+    design = with_values(fd.load_design(EXAMPLES / "xy_table_lower_axis.toml"),
+                         {"friction.table_coulomb": 40.0, "friction.motor_coulomb": 0.05,
+                          "controller.sampling_period": 1e-3})
+    return design, experiment_rigid(design, seed=3)
+
+
+def rigid_limit(design):
+    """M, F_v, F_c, F_off of the two-mass design moving as one body (MODEL.md, summed)."""
+    two = two_mass_of(design)
+    r, eta = float(two.lead_ratio), float(two.efficiency)
+    return np.array([float(two.table_mass) + eta * float(two.motor_side_inertia) / r**2,
+                     float(two.table_damping) + eta * float(two.motor_damping) / r**2,
+                     design.friction.table_coulomb + eta * design.friction.motor_coulomb / r,
+                     0.0])
+
+
+def test_two_mass_simulator_log_recovers_the_rigid_limit(machine):
+    design, data = machine
+    two = two_mass_of(design)
+    r, eta = float(two.lead_ratio), float(two.efficiency)
+    true = rigid_limit(design)
+    result = rigid_fit(data, 1e-3, design=design)
+    assert result.force_per_volt == pytest.approx(eta * float(two.torque_per_volt) / r)
+    assert np.abs(z_scores(result, true)).max() < 3
+    s = result.summary()
+    assert s["table_mass_kg"] == pytest.approx(80.0, abs=3 * s["table_mass_kg_std"] + 0.05)
+    assert s["table_coulomb_n"] == pytest.approx(40.0, abs=3 * s["table_coulomb_n_std"] + 0.05)
+    assert s["motor_damping"] == pytest.approx(1e-3, rel=0.01)
+
+
+def test_zero_order_hold_delay_is_why_the_default_is_half_a_sample(machine):
+    """The logged command acts over the next period: fitted as if it acted at its instant, the
+    viscous friction of the multi-tone motion reads low by several sigma (about M omega^2 T/2);
+    the default half-sample shift removes it."""
+    design, data = machine
+    true = rigid_limit(design)
+    plain = rigid_fit(data, 1e-3, design=design, command_delay=0.0)
+    shifted = rigid_fit(data, 1e-3, design=design)
+    assert z_scores(plain, true)[1] < -3
+    assert abs(z_scores(shifted, true)[1]) < 3
+
+
+def test_implied_mechanics_of_the_design_itself_are_its_keys(machine):
+    """Physical identity: fed the design's own rigid-body values, the implied table mass,
+    motor damping and table Coulomb friction are the design's keys, and the design file
+    written from them equals the design in those keys."""
+    design, data = machine
+    result = rigid_fit(data, 1e-3, design=design)
+    own = implied_mechanics(design, result)
+    exact = dataclasses.replace(result, parameters=np.array(
+        [own["design_mass_kg"], own["design_viscous_n_s_per_m"], own["design_coulomb_n"], 0.0]),
+        implied={})
+    implied = implied_mechanics(design, exact)
+    assert implied["table_mass_kg"] == pytest.approx(design.table.mass, rel=1e-12)
+    assert implied["motor_damping"] == pytest.approx(design.motor.damping, rel=1e-9)
+    assert implied["table_coulomb_n"] == pytest.approx(40.0, rel=1e-12)
+    rebuilt = rigid_design(design, exact)
+    assert rebuilt.table.mass == pytest.approx(design.table.mass, rel=1e-12)
+
+
+def test_validation_tells_the_same_machine_from_another():
+    result = rigid_fit(rigid_log(*TRUE, seed=0), 1e-3, force_per_volt=G)
+    same = validate(result, rigid_log(*TRUE, seed=9))
+    heavier = validate(result, rigid_log(2 * TRUE[0], *TRUE[1:], seed=9))
+    assert same < 1.5 * result.relative_error_percent + 1
+    assert heavier > 3 * same
+
+
+def test_records_each_restart_their_time():
+    """A logger's file of two experiments, the time restarting at 0 for the second: fitted as
+    it is, it gives what the same rows with one continuous time give."""
+    a, b = rigid_log(*TRUE, seed=0, duration=5.0), rigid_log(*TRUE, seed=1, duration=5.0)
+    joined = {k: np.concatenate([a[k], b[k]]) for k in a}
+    joined["record"] = np.repeat([1.0, 2.0], a["time_s"].size)
+    continuous = dict(joined, time_s=np.arange(joined["record"].size) * 1e-3)
+    restarted = rigid_fit(joined, 1e-3, force_per_volt=G)
+    np.testing.assert_allclose(restarted.parameters,
+                               rigid_fit(continuous, 1e-3, force_per_volt=G).parameters)
+    assert restarted.data.kept.sum() > 1.5 * rigid_fit(a, 1e-3, force_per_volt=G).data.kept.sum()
+
+
+def test_bad_logs_are_named():
+    data = rigid_log(*TRUE, seed=0, duration=4.0)
+    x = data["position_m"].copy()
+    x[100] = np.nan
+    with pytest.raises(fd.DataError, match=r"position_m: NaN .* rows 102"):
+        rigid_fit(dict(data, position_m=x), 1e-3, force_per_volt=G)
+    with pytest.raises(fd.DataError, match="command_v: the command is constant"):
+        rigid_fit(dict(data, command_v=np.full(x.size, 0.3)), 1e-3, force_per_volt=G)
+    with pytest.raises(fd.DataError, match="record 1 does not move"):
+        rigid_fit(dict(data, position_m=np.zeros(x.size)), 1e-3, force_per_volt=G)
+    record = np.ones(x.size)
+    record[1000:2000] = 2.0
+    time = data["time_s"].copy()
+    time[1000:2000] -= time[1000]
+    time[2000:] -= time[2000]
+    with pytest.raises(fd.DataError, match="record 1 is split"):
+        rigid_fit(dict(data, record=record, time_s=time), 1e-3, force_per_volt=G)
+    time = data["time_s"].copy()
+    time[500] = time[498]
+    with pytest.raises(fd.DataError, match="time_s: time is not increasing at row 502"):
+        rigid_fit(dict(data, time_s=time), 1e-3, force_per_volt=G)
+    with pytest.raises(fd.DataError, match="uniformly sampled"):
+        rigid_fit(data, 2e-3, force_per_volt=G)
+    with pytest.raises(fd.DataError, match="too few"):
+        rigid_fit(data, 1e-3, force_per_volt=G, min_speed=10.0)
+    with pytest.raises(fd.DesignError, match="cutoff_hz"):
+        rigid_fit(data, 1e-3, force_per_volt=G, cutoff_hz=600.0)
+
+
+def cli(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "feeddrive.cli", *map(str, args)],
+                          capture_output=True, text=True, cwd=cwd)
+
+
+def test_cli_rigid_from_a_logger_file_to_a_design(tmp_path, machine):
+    """A logger's own column names, a bare SI period, --validate, --json, --out, and a
+    written design that evaluate reads with the identified mass."""
+    design, data = machine
+    src = tmp_path / "axis.toml"
+    src.write_text((EXAMPLES / "xy_table_lower_axis.toml").read_text().replace(
+        "[table]", '[friction]\ntable_coulomb = "40 N"\nmotor_coulomb = "0.05 N*m"\n\n[table]')
+        .replace('sampling_period = "0.5 ms"', 'sampling_period = "1 ms"'))
+    write_csv(tmp_path / "log.csv", {"t": data["time_s"], "u_cmd": data["command_v"],
+                                     "enc": data["position_m"], "record": data["record"]})
+    out = tmp_path / "identified.toml"
+    r = cli("identify", "rigid", "log.csv", "--sampling-period", "0.001", "--design", src,
+            "--columns", "time=t,command=u_cmd,position=enc", "--validate", "log.csv",
+            "--json", "--out", "fit", "--write-design", out, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    s = json.loads(r.stdout)
+    direct = rigid_fit(data, 1e-3, design=design).summary()
+    assert s["mass_kg"] == pytest.approx(direct["mass_kg"], rel=1e-12)
+    assert s["validation_relative_error_percent"] == pytest.approx(
+        s["force_relative_error_percent"], rel=1e-9)
+    assert (tmp_path / "fit" / "force.png").stat().st_size > 10_000
+    written = fd.load_design(out)
+    assert written.table.mass == pytest.approx(s["table_mass_kg"], rel=1e-9)
+    assert written.friction.table_coulomb == pytest.approx(s["table_coulomb_n"], rel=1e-9)
+    r = cli("identify", "rigid", "log.csv", "--sampling-period", "1ms", cwd=tmp_path)
+    assert r.returncode == 2 and "--force-per-volt" in r.stderr and "Traceback" not in r.stderr
+    r = cli("identify", "rigid", "log.csv", "--sampling-period", "1ms", "--force-per-volt",
+            "300", cwd=tmp_path)
+    assert r.returncode == 2 and "missing column 'time_s'" in r.stderr
