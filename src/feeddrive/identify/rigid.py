@@ -23,7 +23,7 @@ least squares (IDIM-LS) of robotics:
    heteroscedasticity-and-autocorrelation-consistent (Newey-West) ones, so that residuals
    still correlated after decimation do not make them too small.
 
-Relation to the two-mass model (MODEL.md): summing its two equations of motion with x_m = x_t
+Relation to the two-mass model (docs/model.md): summing its two equations of motion with x_m = x_t
 gives M = M_t + eta J_1/R^2, F_v = B_t + eta B/R^2, G = eta K_t/R, and the motor's Coulomb
 torque T_c adds eta T_c/R to F_c. See docs/identification.md, "Rigid body and friction".
 """
@@ -43,7 +43,8 @@ from ..errors import DataError, DesignError
 from ..model.mechanics import two_mass_of
 from .logs import check_log, record_runs
 
-__all__ = ["COLUMNS", "PARAMETERS", "RigidFit", "force_per_volt", "implied_mechanics",
+__all__ = ["COLUMNS", "CUTOFF_FRACTION", "CUTOFF_OF_RESONANCE", "MIN_SPEED_FRACTION",
+           "PARAMETERS", "Processed", "RigidFit", "force_per_volt", "implied_mechanics",
            "predict_force", "rigid_design", "rigid_fit", "validate"]
 
 COLUMNS = ("time_s", "command_v", "position_m")
