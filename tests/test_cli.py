@@ -99,10 +99,13 @@ def test_demo_writes_report_and_figures(tmp_path):
     assert r.returncode == 0, r.stderr
     out = tmp_path / "feeddrive-demo"
     assert (out / "bode.png").stat().st_size > 10_000
+    assert (out / "nyquist.png").stat().st_size > 10_000
     values = json.loads((out / "results.json").read_text())
     assert values["stable"] is True
     report = (out / "report.md").read_text()
-    assert "bode.png" in report and "loop_gain_margin_db" in report
+    assert "bode.png" in report and "nyquist.png" in report and "loop_gain_margin_db" in report
+    r = run("demo", "--out", "rad", "--frequency-unit", "rpm", cwd=tmp_path)
+    assert r.returncode == 2 and "--frequency-unit" in r.stderr
 
 
 BAD_OPTIONS = [

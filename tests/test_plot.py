@@ -9,7 +9,15 @@ import pytest
 import feeddrive as fd
 from feeddrive.analysis import frequency_responses
 from feeddrive.identify import excitation, experiment, fit
-from feeddrive.plot import bode, circle_panels, identification, polar_error, step, surface
+from feeddrive.plot import (
+    bode,
+    circle_panels,
+    identification,
+    nyquist,
+    polar_error,
+    step,
+    surface,
+)
 from feeddrive.timedomain import circular_tests, step_response
 
 plt = pytest.importorskip("matplotlib.pyplot")
@@ -20,6 +28,7 @@ def results(lower_axis):
     ex = excitation(lower_axis, duration=2.0)
     return {
         "responses": frequency_responses(lower_axis, n=200),
+        "metrics": fd.evaluate(lower_axis),
         "grid": fd.sweep(lower_axis, {"controller.kv": [60.0, 120.0, 240.0],
                                       "controller.kp": [50.0, 100.0, 200.0]}),
         "circle": circular_tests([(lower_axis, lower_axis)] * 2, revolutions=0.5,
@@ -35,7 +44,7 @@ def _draw_all(results, lower_axis, given: bool) -> list:
     def new(*args, **kw):
         return plt.figure().subplots(*args, **kw) if given else None
 
-    out = [bode(results["responses"], axes=new(2, 3)),
+    out = [bode(results["responses"], axes=new(2, 3), metrics=results["metrics"]),
            step(results["step"], axes=new(1, 2)),
            identification(results["fit"], lower_axis, axes=new(3, 1))]
     ax = plt.figure().add_subplot() if given else None
@@ -47,6 +56,7 @@ def _draw_all(results, lower_axis, given: bool) -> list:
     polar = plt.figure().add_subplot(projection="polar") if given else None
     out.append(polar_error(results["circle"], 1, ax=polar))
     out.append(circle_panels(results["circle"], ["a", "b"], fig=plt.figure() if given else None))
+    out.append(nyquist(results["responses"], ax=new(), metrics=results["metrics"]))
     return out
 
 
@@ -85,5 +95,63 @@ def test_surface_masks_unstable_designs(results):
         mesh = surface(grid, "controller.kp", "controller.kv", "gain_margin_db", kind="heatmap")
         unstable = int((~grid.stable.values).sum())
         assert int(np.ma.getmaskarray(mesh.get_array()).sum()) >= unstable
+    finally:
+        plt.close("all")
+
+
+def test_bode_marks_the_computed_margins(results):
+    """The gain-margin mark stands at the computed phase crossover and spans |L| there up to
+    0 dB (= the margin, read off the drawn curve); the phase-margin mark spans the computed
+    margin from the phase at the gain crossover; both in the unit asked for."""
+    m = results["metrics"]
+    wp, gm = m.loop_phase_crossover_rad_s.item(), m.loop_gain_margin_db.item()
+    wg, pm = m.loop_gain_crossover_rad_s.item(), m.loop_phase_margin_deg.item()
+    try:
+        for unit, k in (("Hz", 1 / (2 * np.pi)), ("rad/s", 1.0)):
+            axes = plt.figure().subplots(2, 3)
+            bode(results["responses"], axes=axes, metrics=m, frequency_unit=unit)
+            red = [ln for ax in axes[:, 1] for ln in ax.get_lines()
+                   if ln.get_color() == "tab:red"]
+            gm_line, pm_line = red
+            assert np.allclose(gm_line.get_xdata(), wp * k)
+            assert -gm_line.get_ydata()[0] == pytest.approx(gm, abs=0.5)  # 200-point curve
+            assert gm_line.get_ydata()[1] == 0.0
+            assert np.allclose(pm_line.get_xdata(), wg * k)
+            assert np.diff(pm_line.get_ydata())[0] == pytest.approx(-pm, rel=1e-12)
+            assert axes[1, 1].get_xlabel() == f"frequency [{unit}]"
+        with pytest.raises(fd.DesignError, match="frequency_unit"):
+            bode(results["responses"], frequency_unit="rpm")
+    finally:
+        plt.close("all")
+
+
+def test_nyquist_draws_the_modulus_margin_circle_about_minus_one(results):
+    m = results["metrics"]
+    try:
+        lines = nyquist(results["responses"], metrics=m)
+        ring = next(ln for ln in lines if ln.get_color() == "tab:red")
+        distance = np.hypot(ring.get_xdata() + 1.0, ring.get_ydata())
+        assert np.allclose(distance, m.modulus_margin.item())
+        # and the curve drawn is L itself: its closest approach to -1 is the margin (to the
+        # 200-point grid's resolution)
+        curve = lines[0]
+        closest = np.hypot(curve.get_xdata() + 1.0, curve.get_ydata()).min()
+        assert closest == pytest.approx(m.modulus_margin.item(), rel=0.02)
+    finally:
+        plt.close("all")
+
+
+def test_identification_phase_is_wrapped_and_low_coherence_faded(results):
+    from feeddrive.plot.identification import LOW_COHERENCE
+
+    result = results["fit"]
+    try:
+        axes = plt.figure().subplots(3, 1)
+        identification(result, axes=axes)
+        for line in axes[1].get_lines():
+            y = np.asarray(line.get_ydata(), dtype=float)
+            assert np.all((y > -180 - 1e-9) & (y <= 180 + 1e-9))
+        faded = next(ln for ln in axes[0].get_lines() if "coherence <" in ln.get_label())
+        assert len(faded.get_xdata()) == int((result.coherence < LOW_COHERENCE).sum())
     finally:
         plt.close("all")

@@ -8,12 +8,14 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from enum import StrEnum
 from pathlib import Path
+from typing import Annotated
 
 import typer
 
 from ..errors import DesignError, FeeddriveError
 
-__all__ = ["BUNDLED", "FLAGS", "STRICT", "Direction", "Kind", "Output", "bad_input", "band", "fail",
+__all__ = ["BUNDLED", "FLAGS", "STRICT", "Direction", "FrequencyOption", "FrequencyUnit", "Kind",
+           "Output", "bad_input", "band", "fail",
            "load", "message", "pairs", "progress", "pyplot", "quantity", "save",
            "warnings_to_stderr"]
 
@@ -24,7 +26,10 @@ FLAGS = {"revolutions": "--revolutions", "step": "--step", "duration": "--durati
          "clock": "--clock", "chunk": "--chunk", "grid": "--vary", "band_hz": "--band",
          "direction": "--direction", "output": "--output", "kind": "--kind", "at": "--at",
          "columns": "--columns", "substeps": "--substeps", "commands": "--signal",
-         "sampling_period": "--sampling-period", "resume": "--resume", "overwrite": "--overwrite"}
+         "sampling_period": "--sampling-period", "resume": "--resume", "overwrite": "--overwrite",
+         "force_per_volt": "--force-per-volt", "cutoff_hz": "--cutoff",
+         "decimation": "--decimation", "min_speed": "--min-speed",
+         "command_delay": "--command-delay", "frequency_unit": "--frequency-unit"}
 
 
 class Kind(StrEnum):
@@ -41,6 +46,17 @@ class Direction(StrEnum):
 class Output(StrEnum):
     table = "table"
     motor = "motor"
+
+
+class FrequencyUnit(StrEnum):
+    """The frequency axis of every Bode-type figure (plot.FREQUENCY_UNITS; Hz by default)."""
+
+    hz = "Hz"
+    rad_s = "rad/s"
+
+
+FrequencyOption = Annotated[FrequencyUnit, typer.Option(
+    "--frequency-unit", help="frequency axis of the Bode figures: Hz or rad/s")]
 
 
 def message(exc: FeeddriveError) -> str:

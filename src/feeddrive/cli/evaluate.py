@@ -9,7 +9,7 @@ from typing import Annotated
 
 import typer
 
-from ._common import BUNDLED, bad_input, load
+from ._common import BUNDLED, FrequencyOption, FrequencyUnit, bad_input, load
 
 __all__ = ["CatalogOption", "SetOption", "catalog_list", "check", "demo", "evaluate"]
 
@@ -52,12 +52,14 @@ def evaluate(
 def demo(
     out: Annotated[Path, typer.Option(help="output folder")] = Path("feeddrive-demo"),
     file: Annotated[Path, typer.Option(help="design file")] = BUNDLED,
+    frequency_unit: FrequencyOption = FrequencyUnit.hz,
 ) -> None:
-    """Evaluate the bundled lower-axis example; write a report and Bode plots into OUT."""
+    """Evaluate the bundled lower-axis example; write a report, Bode and Nyquist plots into OUT."""
     design = load(file, None)
     from ..io.report import write_report
 
-    for p in write_report(design, out, source=str(file)).values():
+    for p in write_report(design, out, source=str(file),
+                          frequency_unit=frequency_unit.value).values():
         typer.echo(f"wrote {p}")
 
 

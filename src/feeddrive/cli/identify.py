@@ -9,7 +9,18 @@ from typing import Annotated
 import typer
 
 from ..errors import DesignError
-from ._common import Output, bad_input, band, load, pyplot, quantity, save, warnings_to_stderr
+from ._common import (
+    FrequencyOption,
+    FrequencyUnit,
+    Output,
+    bad_input,
+    band,
+    load,
+    pyplot,
+    quantity,
+    save,
+    warnings_to_stderr,
+)
 from .evaluate import SetOption
 
 __all__ = ["app", "excite", "experiment", "fit", "rigid"]
@@ -112,6 +123,7 @@ def fit(
     write_design: Annotated[Path | None, typer.Option(
         "--write-design", help="write the design with the identified K_eq, B and B_t (needs "
         "--design)")] = None,
+    frequency_unit: FrequencyOption = FrequencyUnit.hz,
 ) -> None:
     """Fit ARMAX (Eq. 31) by the weighted least squares of Eq. 30, and the Eq. 7 structure."""
     from ..identify.fit import fit as run
@@ -130,7 +142,7 @@ def fit(
                          where=str(data))
     summary = json_clean(result.summary())
     if out is not None:
-        _write_fit(result, summary, design, out)
+        _write_fit(result, summary, design, out, frequency_unit.value)
     if write_design is not None:
         _write_identified(result, design, data, write_design)
     if as_json:
@@ -161,7 +173,7 @@ def _write_identified(result, design, data: Path, path: Path) -> None:
     typer.echo(f"wrote {path}", err=True)
 
 
-def _write_fit(result, summary: dict, design, out: Path) -> None:
+def _write_fit(result, summary: dict, design, out: Path, frequency_unit: str) -> None:
     """bode.png (Fig. 16), coherence.csv, residuals.csv and fit.json into ``out``."""
     import numpy as np
 
@@ -171,7 +183,7 @@ def _write_fit(result, summary: dict, design, out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
     plt = pyplot()
     fig, axes = plt.subplots(3, 1, figsize=(8, 9), sharex=True)
-    identification(result, design, axes=axes)
+    identification(result, design, axes=axes, frequency_unit=frequency_unit)
     save(fig, out / "bode.png")
     write_csv(out / "coherence.csv", {"frequency_hz": result.freq_hz,
                                       "coherence": result.coherence})

@@ -10,16 +10,19 @@ from ..analysis.evaluation import evaluate
 from ..analysis.requirements import hold
 from ..analysis.responses import frequency_responses
 from ..design.schema import Design
-from ..plot.bode import bode
+from ..plot.bode import bode, nyquist
 from .jsonout import check_json, format_value, metrics_json
 
 __all__ = ["write_report"]
 
 
-def write_report(design: Design, out_dir: Path, source: str = "") -> dict[str, Path]:
-    """Evaluate ``design`` and write bode.png, results.json and report.md into ``out_dir``.
+def write_report(design: Design, out_dir: Path, source: str = "",
+                 frequency_unit: str = "Hz") -> dict[str, Path]:
+    """Evaluate ``design`` and write bode.png (G_m, L and G_c with the margins marked),
+    nyquist.png (L with the modulus-margin circle), results.json and report.md into
+    ``out_dir``; ``frequency_unit`` is ``"Hz"`` or ``"rad/s"``.
 
-    The figure is drawn on a ``matplotlib.figure.Figure`` of its own, so no pyplot state or
+    The figures are drawn on ``matplotlib.figure.Figure``s of their own, so no pyplot state or
     backend is touched. Returns the paths written, by kind.
     """
     from matplotlib.figure import Figure
@@ -27,18 +30,25 @@ def write_report(design: Design, out_dir: Path, source: str = "") -> dict[str, P
     out_dir.mkdir(parents=True, exist_ok=True)
     ds = evaluate(design)
     values = metrics_json(ds)
-    paths = {"bode": out_dir / "bode.png", "json": out_dir / "results.json",
-             "report": out_dir / "report.md"}
+    paths = {"bode": out_dir / "bode.png", "nyquist": out_dir / "nyquist.png",
+             "json": out_dir / "results.json", "report": out_dir / "report.md"}
+    responses = frequency_responses(design)
     fig = Figure(figsize=(13, 6.5))
     axes = fig.subplots(2, 3, sharex="col")
-    bode(frequency_responses(design), axes=axes, title=design.name or "design")
+    bode(responses, axes=axes, title=design.name or "design", metrics=ds,
+         frequency_unit=frequency_unit)
     fig.tight_layout()
     fig.savefig(paths["bode"], dpi=110)
+    fig = Figure(figsize=(6, 6))
+    nyquist(responses, ax=fig.add_subplot(), metrics=ds)
+    fig.tight_layout()
+    fig.savefig(paths["nyquist"], dpi=110)
     paths["json"].write_text(json.dumps(values, indent=2) + "\n")
     lines = [f"# feeddrive report: {design.name or 'design'}", ""]
     if source:
         lines += [f"Design file: `{source}`", ""]
-    lines += ["![Bode plots of G_m, L and G_c](bode.png)", ""]
+    lines += ["![Bode plots of G_m, L and G_c](bode.png)", "",
+              "![Nyquist plot of L with the modulus-margin circle](nyquist.png)", ""]
     lines += _check_lines(check_json(hold(design, ds), ds))
     lines += ["## Every metric", "", "| metric | value | unit |", "|---|---|---|"]
     for key, (units, long_name) in METRICS.items():

@@ -4,12 +4,12 @@ Nothing here picks a matplotlib backend or writes a file: the CLI does both. Wit
 given, a function draws on a new pyplot figure, as a notebook user expects.
 """
 
-from .bode import bode
+from .bode import FREQUENCY_UNITS, bode, nyquist
 from .front import front
 from .identification import identification, rigid_force
 from .polar import circle_panels, polar_error
 from .surface import select, surface
 from .timedomain import step
 
-__all__ = ["bode", "circle_panels", "front", "identification", "polar_error", "rigid_force",
-           "select", "step", "surface"]
+__all__ = ["FREQUENCY_UNITS", "bode", "circle_panels", "front", "identification", "nyquist",
+           "polar_error", "rigid_force", "select", "step", "surface"]

@@ -1,41 +1,159 @@
-"""Bode plots of one design: G_m, L and G_c side by side (the demo's figure)."""
+"""Bode plots of one design (G_m, L and G_c side by side, the demo's figure) and the Nyquist
+plot of L, with the margins marked as MATLAB's ``margin`` does (docs/cli.md, ``demo``)."""
 
 from __future__ import annotations
 
 import numpy as np
 import xarray as xr
 
-__all__ = ["bode"]
+from ..errors import DesignError
+
+__all__ = ["FREQUENCY_UNITS", "bode", "frequency_factor", "nyquist"]
 
 _LABELS = {"Gm": "G_m(s): V_s -> v_t [m/(V s)]", "L": "L(z): loop at the plant input",
            "Gc": "G_c(z): table position / command"}
+#: frequency unit of every Bode-type figure -> its factor from rad/s; the first is the default
+FREQUENCY_UNITS = {"Hz": 1 / (2 * np.pi), "rad/s": 1.0}
+_MARK = dict(color="tab:red", lw=1.2)
 
 
-def bode(responses: xr.Dataset, *, axes=None, title: str = "") -> list:
-    """Magnitude and phase of ``Gm``, ``L`` and ``Gc`` over ``omega``.
+def _scalar(metrics: xr.Dataset | None, name: str) -> float:
+    """One design's metric as a float, NaN when absent."""
+    if metrics is None or name not in metrics:
+        return float("nan")
+    return float(np.asarray(metrics[name]).reshape(-1)[0])
+
+
+def frequency_factor(unit: str) -> float:
+    """The factor from rad/s to ``unit`` (a key of :data:`FREQUENCY_UNITS`)."""
+    if unit not in FREQUENCY_UNITS:
+        raise DesignError("frequency_unit", f"expected one of {', '.join(FREQUENCY_UNITS)}, "
+                          f"got {unit!r}")
+    return FREQUENCY_UNITS[unit]
+
+
+def bode(responses: xr.Dataset, *, axes=None, title: str = "", metrics: xr.Dataset | None = None,
+         frequency_unit: str = "Hz") -> list:
+    """Magnitude and phase of ``Gm``, ``L`` and ``Gc``.
 
     ``responses`` is :func:`feeddrive.analysis.frequency_responses`'s Dataset; ``axes`` a 2 x 3
-    array of axes (magnitudes on top), made on a new figure when None. The 0 dB line of L and
-    the -3 dB line of G_c are marked. Returns the lines drawn.
+    array of axes (magnitudes on top), made on a new figure when None. Drawn: the 0 dB and
+    -180 deg lines of L, the -3 dB line of G_c and the Nyquist frequency on every panel. With
+    ``metrics`` (one design's :func:`feeddrive.evaluate` Dataset) also the worst gain margin at
+    its phase crossover, the worst phase margin at its gain crossover, the main crossover, the
+    bandwidth, and an unstable loop in red. ``frequency_unit`` is ``"Hz"`` or ``"rad/s"``.
+    Returns the artists drawn.
     """
+    k = frequency_factor(frequency_unit)
     if axes is None:
         import matplotlib.pyplot as plt
 
         _, axes = plt.subplots(2, 3, figsize=(13, 6.5), sharex="col")
     w = responses.omega.values
-    lines = []
+    drawn = []
+    phases = {}
     for col, key in enumerate(("Gm", "L", "Gc")):
         h = responses[key].values
-        lines += axes[0, col].semilogx(w, 20 * np.log10(np.abs(h)))
+        phases[key] = np.degrees(np.unwrap(np.angle(h)))
+        drawn += axes[0, col].semilogx(w * k, 20 * np.log10(np.abs(h)))
         axes[0, col].set_title(_LABELS[key], fontsize=10)
         axes[0, col].set_ylabel("magnitude [dB]")
-        lines += axes[1, col].semilogx(w, np.degrees(np.unwrap(np.angle(h))))
+        drawn += axes[1, col].semilogx(w * k, phases[key])
         axes[1, col].set_ylabel("phase [deg]")
-        axes[1, col].set_xlabel("omega [rad/s]")
+        axes[1, col].set_xlabel(f"frequency [{frequency_unit}]")
         for ax in axes[:, col]:
             ax.grid(True, which="both", alpha=0.3)
-    lines.append(axes[0, 1].axhline(0.0, color="k", lw=0.8))
-    lines.append(axes[0, 2].axhline(-3.01, color="k", lw=0.8, ls="--"))
+            drawn.append(ax.axvline(w[-1] * k, color="0.5", lw=0.8, ls="-."))
+    drawn.append(axes[0, 0].text(w[-1] * k, 0.03, "Nyquist ", transform=axes[0, 0]
+                                 .get_xaxis_transform(), fontsize=7, color="0.4", ha="right",
+                                 va="bottom", rotation=90))
+    drawn.append(axes[0, 1].axhline(0.0, color="k", lw=0.8))
+    drawn += _odd_180_lines(axes[1, 1], phases["L"])
+    drawn.append(axes[0, 2].axhline(-3.01, color="k", lw=0.8, ls="--"))
+    if metrics is not None:
+        drawn += _margin_marks(axes, responses, phases["L"], metrics, k, frequency_unit)
     if title:
-        axes[0, 0].figure.suptitle(title)
-    return lines
+        drawn.append(axes[0, 0].figure.suptitle(title))
+    return drawn
+
+
+def _odd_180_lines(ax, phase: np.ndarray) -> list:
+    """-180 deg and its odd multiples within the unwrapped phase's range."""
+    lo, hi = np.nanmin(phase), np.nanmax(phase)
+    first, last = int(np.ceil((lo + 180) / 360)), int(np.floor((hi + 180) / 360))
+    return [ax.axhline(-180.0 + 360 * n, color="k", lw=0.8) for n in range(first, last + 1)]
+
+
+def _at(w: np.ndarray, values: np.ndarray, omega: float) -> float:
+    return float(np.interp(np.log(omega), np.log(w), values))
+
+
+def _margin_marks(axes, responses, phase_l, metrics, k: float, unit: str) -> list:
+    """MATLAB ``margin``-style marks from the computed metrics (never from the plotted grid)."""
+    w = responses.omega.values
+    mag_l = 20 * np.log10(np.abs(responses["L"].values))
+    drawn = []
+    gm, wp = _scalar(metrics, "loop_gain_margin_db"), _scalar(metrics, "loop_phase_crossover_rad_s")
+    if np.isfinite(gm) and np.isfinite(wp):
+        drawn += axes[0, 1].plot([wp * k] * 2, [_at(w, mag_l, wp), 0.0], **_MARK)
+        drawn.append(axes[0, 1].annotate(f"GM {gm:.3g} dB at {wp * k:.4g} {unit}",
+                                         (wp * k, 0.0), fontsize=8, color="tab:red",
+                                         xytext=(4, 6), textcoords="offset points"))
+    pm, wg = _scalar(metrics, "loop_phase_margin_deg"), _scalar(metrics, "loop_gain_crossover_rad_s")
+    if np.isfinite(pm) and np.isfinite(wg):
+        phi = _at(w, phase_l, wg)
+        drawn += axes[1, 1].plot([wg * k] * 2, [phi, phi - pm], **_MARK)
+        drawn.append(axes[1, 1].annotate(f"PM {pm:.3g} deg at {wg * k:.4g} {unit}",
+                                         (wg * k, phi), fontsize=8, color="tab:red",
+                                         xytext=(4, 6), textcoords="offset points"))
+    wc = _scalar(metrics, "loop_main_crossover_rad_s")
+    if np.isfinite(wc):
+        drawn.append(axes[0, 1].axvline(wc * k, color="tab:green", lw=0.8, ls=":",
+                                        label=f"main crossover {wc * k:.4g} {unit}"))
+        axes[0, 1].legend(fontsize=7, loc="lower left")
+    wb = _scalar(metrics, "bandwidth_rad_s")
+    if np.isfinite(wb):
+        drawn.append(axes[0, 2].axvline(wb * k, color="tab:green", lw=0.8, ls=":",
+                                        label=f"bandwidth {wb * k:.4g} {unit}"))
+        axes[0, 2].legend(fontsize=7, loc="lower left")
+    if _scalar(metrics, "stable") == 0:
+        for ax in axes[:, 1]:
+            ax.set_facecolor("#fff0f0")
+        axes[0, 1].set_title("L(z): UNSTABLE closed loop", color="red", fontsize=10)
+    return drawn
+
+
+def nyquist(responses: xr.Dataset, *, ax=None, metrics: xr.Dataset | None = None,
+            span: float = 2.5) -> list:
+    """Nyquist plot of L(e^{j omega T}) for 0 < omega <= pi/T (solid) and its mirror (dashed),
+    the unit circle and the critical point -1, with ``metrics`` also the modulus-margin circle
+    (centre -1, radius min |1 + L| as computed) and an unstable loop in red. The view is the
+    square of half-width ``span`` around -1/2, where margins are read. Returns the artists.
+    """
+    if ax is None:
+        import matplotlib.pyplot as plt
+
+        ax = plt.figure(figsize=(6, 6)).add_subplot()
+    h = responses["L"].values
+    circle = np.exp(1j * np.linspace(0, 2 * np.pi, 361))
+    drawn = ax.plot(h.real, h.imag, color="tab:blue", label="L, 0 < omega <= pi/T")
+    drawn += ax.plot(h.real, -h.imag, color="tab:blue", ls="--", lw=0.8)
+    drawn += ax.plot(circle.real, circle.imag, color="0.5", lw=0.8, label="unit circle")
+    drawn += ax.plot([-1.0], [0.0], "x", color="k", ms=8, mew=2)
+    mm = _scalar(metrics, "modulus_margin")
+    if np.isfinite(mm):
+        ring = -1.0 + mm * circle
+        drawn += ax.plot(ring.real, ring.imag, **_MARK, label=f"modulus margin {mm:.3g}")
+    stable = _scalar(metrics, "stable")
+    ax.set_title("Nyquist plot of L" + (": UNSTABLE closed loop" if stable == 0 else ""),
+                 color="red" if stable == 0 else "black")
+    ax.set_xlim(-0.5 - span, -0.5 + span)
+    ax.set_ylim(-span, span)
+    ax.set_aspect("equal")
+    ax.axhline(0.0, color="k", lw=0.5)
+    ax.axvline(0.0, color="k", lw=0.5)
+    ax.set_xlabel("Re L")
+    ax.set_ylabel("Im L")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, loc="upper right")
+    return drawn

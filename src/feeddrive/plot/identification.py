@@ -9,16 +9,27 @@ from ..design.schema import Design
 from ..identify.fit import PlantFit
 from ..identify.rigid import RigidFit
 from ..identify.structure import physical_model, zoh_response
+from .bode import frequency_factor
 
-__all__ = ["identification", "rigid_force"]
+__all__ = ["LOW_COHERENCE", "identification", "rigid_force"]
 
 
-def identification(result: PlantFit, design: Design | None = None, *, axes=None) -> list:
+#: coherence below which a point of the spectral estimate is drawn faded: there the data say
+#: little (the fit weights it by gamma^2/(1 - gamma^2) too)
+LOW_COHERENCE = 0.5
+
+
+def identification(result: PlantFit, design: Design | None = None, *, axes=None,
+                   frequency_unit: str = "Hz") -> list:
     """Bode magnitude, phase and coherence of an identification (Fig. 16).
 
-    With ``design`` its physical model is drawn too. ``axes`` are three axes sharing x, made on
-    a new figure when None. Returns the lines drawn.
+    With ``design`` its physical model is drawn too. The phase is wrapped to (-180, 180] deg
+    (an unwrapped noisy estimate drifts by whole turns), and the spectral estimate's points of
+    coherence below :data:`LOW_COHERENCE` are faded. ``axes`` are three axes sharing x, made on
+    a new figure when None; ``frequency_unit`` is ``"Hz"`` or ``"rad/s"``. Returns the artists
+    drawn.
     """
+    k = frequency_factor(frequency_unit) * 2 * np.pi
     if axes is None:
         import matplotlib.pyplot as plt
 
@@ -26,26 +37,38 @@ def identification(result: PlantFit, design: Design | None = None, *, axes=None)
     t = result.sampling_period
     f = result.freq_hz
     theta = 2 * np.pi * f * t
-    curves = [("spectral estimate (Welch H1)", result.spectral, dict(color="0.6", lw=0.8)),
-              ("fitted Eq. 7 structure", result.response(theta), dict(color="tab:blue"))]
+    x = f * k
+    low = result.coherence < LOW_COHERENCE
+    drawn = []
+    for faded, style in ((False, dict(color="0.45")), (True, dict(color="0.8", alpha=0.6))):
+        sel = low if faded else ~low
+        label = (f"spectral estimate, coherence < {LOW_COHERENCE:g}" if faded
+                 else "spectral estimate (Welch H1)")
+        h = result.spectral[sel]
+        drawn += axes[0].semilogx(x[sel], 20 * np.log10(np.abs(h)), ".", ms=2.5, label=label,
+                                  **style)
+        drawn += axes[1].semilogx(x[sel], np.degrees(np.angle(h)), ".", ms=2.5, **style)
+    curves = [("fitted Eq. 7 structure", result.response(theta), dict(color="tab:blue"))]
     if design is not None:
         num, den = physical_model(design, result.output)
         curves.insert(0, ("physical model (design)", zoh_response(num, den, t, theta),
                           dict(color="k", ls="--")))
-    lines = []
     for label, h, style in curves:
-        lines += axes[0].semilogx(f, 20 * np.log10(np.abs(h)), label=label, **style)
-        lines += axes[1].semilogx(f, np.degrees(np.unwrap(np.angle(h))), **style)
-    lines += axes[2].semilogx(f, result.coherence, color="tab:green")
+        drawn += axes[0].semilogx(x, 20 * np.log10(np.abs(h)), label=label, **style)
+        drawn += axes[1].semilogx(x, np.degrees(np.angle(h)), **style)
+    drawn += axes[2].semilogx(x, result.coherence, color="tab:green")
+    drawn.append(axes[2].axhline(LOW_COHERENCE, color="0.5", lw=0.8, ls="--"))
     axes[0].set_ylabel("|G_m| [dB re 1 m/(V s)]")
-    axes[1].set_ylabel("phase [deg]")
+    axes[1].set_ylabel("phase [deg], wrapped")
+    axes[1].set_ylim(-185, 185)
+    axes[1].set_yticks([-180, -90, 0, 90, 180])
     axes[2].set_ylabel("coherence")
-    axes[2].set_xlabel("frequency [Hz]")
+    axes[2].set_xlabel(f"frequency [{frequency_unit}]")
     axes[0].legend(fontsize=8)
     for ax in axes:
         ax.grid(True, which="both", alpha=0.3)
     axes[0].set_title(f"V_s -> {result.output} velocity: identification (Fig. 16)")
-    return lines
+    return drawn
 
 
 def rigid_force(result: RigidFit, *, axes=None) -> list:
