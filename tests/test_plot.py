@@ -155,3 +155,20 @@ def test_identification_phase_is_wrapped_and_low_coherence_faded(results):
         assert len(faded.get_xdata()) == int((result.coherence < LOW_COHERENCE).sum())
     finally:
         plt.close("all")
+
+
+def test_polar_rings_are_labelled_in_um_and_the_title_states_the_test(results):
+    run = results["circle"]
+    try:
+        ax = plt.figure().add_subplot(projection="polar")
+        polar_error(run, 0, ax=ax, scale=2e-6)
+        labels = [t.get_text() for t in ax.get_yticklabels()]
+        assert labels == ["-4 um", "-2 um", "0 (nominal)", "+2 um", "+4 um"]
+        title = ax.get_title()
+        g = run.circular_deviation_m.values[0] * 1e6
+        h = run.hysteresis_m.values[0] * 1e6
+        assert f"G = {g:.3g} um" in title and f"H = {h:.3g} um" in title
+        assert f"R = {run.attrs['radius_m'] * 1e3:g} mm" in title
+        assert f"F = {run.attrs['feed_m_s'] * 6e4:g} mm/min" in title
+    finally:
+        plt.close("all")

@@ -32,13 +32,39 @@ def radial_scale(ds: xr.Dataset, pairs=None) -> float:
     return _nice(span / 2 if span > 0 else 1e-6)
 
 
+#: ring radii of the chart: the nominal circle at 1, one ring step (0.25) per ``scale``
+_RINGS = (0.5, 0.75, 1.0, 1.25, 1.5)
+
+
+def _ring_labels(scale: float) -> list[str]:
+    """The rings' radial errors in um: -2 s, -s, nominal, +s, +2 s."""
+    steps = [(r - 1.0) / 0.25 * scale * 1e6 for r in _RINGS]
+    return [f"{v:+g} um" if v else "0 (nominal)" for v in steps]
+
+
+def _summary(ds: xr.Dataset, pair: int) -> str:
+    """G, H (both directions), the radius and the feed of one test, for a title."""
+    one = ds.isel(pair=pair)
+    parts = [f"G = {one.circular_deviation_m.item() * 1e6:.3g} um"]
+    if ds.sizes["direction"] > 1:
+        parts.append(f"H = {one.hysteresis_m.item() * 1e6:.3g} um")
+    radius, feed = ds.attrs.get("radius_m"), ds.attrs.get("feed_m_s")
+    if radius is not None:
+        parts.append(f"R = {radius * 1e3:g} mm")
+    if feed is not None:
+        parts.append(f"F = {feed * 6e4:g} mm/min")
+    return ", ".join(parts)
+
+
 def polar_error(ds: xr.Dataset, pair: int = 0, *, ax=None, title: str = "",
                 scale: float | None = None) -> list:
     """Radial error of one circular test on a polar chart, magnified about the nominal circle.
 
     ``ds`` is :func:`feeddrive.timedomain.circular_tests`'s Dataset. The nominal circle is drawn
-    at radius 1; one ring step is ``scale`` metres of radial error (chosen from the data when
-    None). ``ax`` must be a polar axes; without one a new figure is made. Returns the lines.
+    at radius 1 and labelled; one ring step is ``scale`` metres of radial error (chosen from
+    the data when None), and the rings are labelled in um. The title gives the circular
+    deviation G, the hysteresis H (both directions), the radius and the feed. ``ax`` must be a
+    polar axes; without one a new figure is made. Returns the lines.
     """
     if ax is None:
         import matplotlib.pyplot as plt
@@ -46,21 +72,23 @@ def polar_error(ds: xr.Dataset, pair: int = 0, *, ax=None, title: str = "",
         ax = plt.figure(figsize=(5.5, 5.8)).add_subplot(projection="polar")
     scale = radial_scale(ds, [pair]) if scale is None else scale
     theta = np.linspace(0, 2 * np.pi, 361)
-    lines = ax.plot(theta, np.ones_like(theta), color="0.4", lw=0.8, ls="--")
+    lines = ax.plot(theta, np.ones_like(theta), color="0.4", lw=0.8, ls="--",
+                    label="nominal circle")
     for name, angle, err in _steady_errors(ds, pair):
         lines += ax.plot(angle, 1 + err / scale * 0.25, lw=1.0, color=_COLOURS[name], label=name)
-    ax.set_rticks([0.5, 0.75, 1.0, 1.25, 1.5])
-    ax.set_yticklabels([])
+    ax.set_rticks(list(_RINGS))
+    ax.set_yticklabels(_ring_labels(scale), fontsize=7, color="0.35")
+    ax.set_rlabel_position(67.5)
     ax.set_rlim(0.4, 1.6)
     one = ds.isel(pair=pair)
     verdict = ("" if bool(one.stable) else "UNSTABLE: " + ("the run diverged and was stopped"
                                                            if bool(one.diverged) else
                                                            "no steady pass to show") + "\n")
-    ax.set_title(verdict + (title + "\n" if title else "")
-                 + f"ring step = {scale * 1e6:g} um radial error", fontsize=9,
+    detail = _summary(ds, pair) if bool(one.stable) else ""
+    ax.set_title(verdict + (title + "\n" if title else "") + (detail + "\n" if detail else "")
+                 + f"radial error, ring step {scale * 1e6:g} um", fontsize=9,
                  color="red" if verdict else "black")
-    if ds.sizes["direction"] > 1:
-        ax.legend(loc="lower right", fontsize=8)
+    ax.legend(loc="lower right", fontsize=8, bbox_to_anchor=(1.12, -0.08))
     return lines
 
 
@@ -83,8 +111,7 @@ def circle_panels(ds: xr.Dataset, labels: list[str], *, fig=None, title: str = "
         one = ds.isel(pair=i)
         if bool(one.stable):
             lines += polar_error(ds, i, ax=ax, scale=scale, title=(
-                f"{label}: mean radius error {one.mean_radius_error_m.item() * 1e6:.2f} um, "
-                f"G {one.circular_deviation_m.item() * 1e6:.2f} um"))
+                f"{label}: mean radius error {one.mean_radius_error_m.item() * 1e6:.2f} um"))
         else:
             ax.set_title(f"{label}: unstable", fontsize=9)
     if title:
