@@ -172,3 +172,53 @@ def test_polar_rings_are_labelled_in_um_and_the_title_states_the_test(results):
         assert f"F = {run.attrs['feed_m_s'] * 6e4:g} mm/min" in title
     finally:
         plt.close("all")
+
+
+def _synthetic(values: np.ndarray, units: str, stable=None):
+    """A 4 x 5 sweep-like Dataset of one metric ``z`` over (a, b)."""
+    import xarray as xr
+
+    stable = np.ones(values.shape, bool) if stable is None else stable
+    return xr.Dataset({"z": (("a", "b"), values, {"units": units, "long_name": "a metric"}),
+                       "stable": (("a", "b"), stable)},
+                      coords={"a": np.arange(4.0), "b": np.arange(5.0)})
+
+
+def test_surface_log_scale_power_label_and_bound_contours():
+    import matplotlib.colors as mcolors
+
+    decades = 10.0 ** np.arange(20.0).reshape(4, 5) / 1e3  # 1e-3 .. 1e16
+    try:
+        mesh = surface(_synthetic(decades, "m/s"), "b", "a", "z", kind="heatmap")
+        assert isinstance(mesh.norm, mcolors.LogNorm)
+        same_in_db = surface(_synthetic(decades, "dB"), "b", "a", "z", kind="heatmap")
+        assert not isinstance(same_in_db.norm, mcolors.LogNorm)  # dB is read linearly
+        small = np.linspace(1e-4, 2e-3, 20).reshape(4, 5)
+        ax = plt.figure().add_subplot()
+        mesh = surface(_synthetic(small, "1"), "b", "a", "z", kind="heatmap", ax=ax,
+                       bounds=[1e-3])
+        assert np.allclose(mesh.get_array().ravel(), (small / 1e-3).ravel())  # shown x 1e-3
+        assert "[x 1e-3]" in mesh.colorbar.ax.get_ylabel()
+        contours = [c for c in ax.collections if hasattr(c, "levels")]
+        assert len(contours) == 1 and np.allclose(contours[0].levels, [1.0])
+    finally:
+        plt.close("all")
+
+
+def test_stability_map_shows_the_unstable_region(results):
+    grid = results["grid"]
+    stable = np.array([[True, True, False, True, True]] * 4)
+    stable[0, 0] = False
+    try:
+        ax = plt.figure().add_subplot()
+        mesh = surface(_synthetic(np.ones((4, 5)), "1", stable), "b", "a", "stable", ax=ax)
+        assert np.array_equal(mesh.get_array().reshape(4, 5), stable.astype(float))
+        labels = [t.get_text() for t in ax.get_legend().get_texts()]
+        assert labels == ["stable (15)", "unstable (5)"]
+        # the requirement bounds stored with a sweep are the design's own
+        from feeddrive.plot.surface import requirement_bounds
+
+        assert requirement_bounds(grid, "loop_gain_margin_db") == [10.0]
+        assert requirement_bounds(grid, "radius_error_m") == pytest.approx([-5e-6, 5e-6])
+    finally:
+        plt.close("all")

@@ -142,10 +142,12 @@ def test_plot_surface_and_heatmap(tmp_path, lower_axis):
             "screw.lead": [0.005, 0.01]}
     store = tmp_path / "p.zarr"
     run_sweep(lower_axis, grid, store, chunk=100)
-    for kind in ("surface", "heatmap"):
-        out = tmp_path / f"{kind}.png"
+    for kind, z, extra in (("surface", "gain_margin_db", []),
+                           ("heatmap", "gain_margin_db", ["--bound", "20 dB", "--linear"]),
+                           ("surface", "stable", [])):  # the stability map, drawn in 2-D
+        out = tmp_path / f"{kind}_{z}.png"
         r = cli("plot", "surface", store, "--x", "screw.diameter", "--y", "controller.kp",
-                "--z", "gain_margin_db", "--at", "screw.lead=9mm", "--kind", kind, "--out", out)
+                "--z", z, "--at", "screw.lead=9mm", "--kind", kind, "--out", out, *extra)
         assert r.returncode == 0, r.stderr
         assert out.stat().st_size > 5000
     r = cli("plot", "surface", store, "--x", "screw.diameter", "--y", "controller.kp",

@@ -18,6 +18,7 @@ from ._common import (
     pairs,
     progress,
     pyplot,
+    quantity,
     save,
     warnings_to_stderr,
 )
@@ -78,8 +79,14 @@ def plot_surface(
                                                  "dimension (nearest grid value)")] = None,
     kind: Annotated[Kind, typer.Option(help="surface or heatmap")] = Kind.surface,
     out: Annotated[Path | None, typer.Option(help="image file")] = None,
+    log: Annotated[bool | None, typer.Option("--log/--linear", help="colour (or z) scale; "
+                                             "default: log when z spans decades")] = None,
+    bound: Annotated[list[str] | None, typer.Option(
+        "--bound", help="a level to draw as a contour, in z's unit (default: the stored "
+        "design's requirement bounds on z)")] = None,
 ) -> None:
-    """Draw one metric over two grid dimensions; unstable designs are masked."""
+    """Draw one metric over two grid dimensions; unstable designs are masked, and --z stable
+    draws the stability map itself."""
     from ..plot.surface import surface
     from ..sweeps.stores import open_sweep
 
@@ -89,10 +96,19 @@ def plot_surface(
         with warnings_to_stderr():
             ds = open_sweep(result)
         target = out or result.with_name(f"{result.stem}_{z}.png")
+        levels = None
+        if bound:
+            units = ds[z].attrs.get("units", "") if z in ds else ""
+            if units == "dB":  # pint's dB is logarithmic: read the number
+                bound = [b.strip().removesuffix("dB") for b in bound]
+                units = ""
+            levels = [quantity(b, "" if units == "1" else units, "--bound", positive=False)
+                      for b in bound]
         fig = plt.figure(figsize=(7, 5.5))
-        ax = fig.add_subplot(projection="3d" if kind is Kind.surface else None)
+        three_d = kind is Kind.surface and z != "stable"
+        ax = fig.add_subplot(projection="3d" if three_d else None)
         try:
-            surface(ds, x, y, z, at=fixed, kind=kind.value, ax=ax)
+            surface(ds, x, y, z, at=fixed, kind=kind.value, ax=ax, log=log, bounds=levels)
             save(fig, target)
         finally:
             plt.close(fig)

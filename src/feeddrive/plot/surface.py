@@ -9,7 +9,7 @@ from ..design.schema import key_info
 from ..design.units import number_or_text, to_si
 from ..errors import DesignError
 
-__all__ = ["select", "surface"]
+__all__ = ["requirement_bounds", "select", "surface"]
 
 #: display scale for SI units that read badly on an axis
 _DISPLAY = {"m": ("mm", 1e3)}
@@ -69,48 +69,149 @@ def _axis_values(values: np.ndarray, scale: float):
     return np.arange(values.size, dtype=float), [str(v) for v in values]
 
 
-def surface(ds: xr.Dataset, x: str, y: str, z: str, *, at: dict[str, str] | None = None,
-            kind: str = "surface", title: str = "", ax=None):
-    """Draw ``z`` over ``x`` and ``y`` as a 3-D surface or a heat map; unstable is masked.
+def requirement_bounds(ds: xr.Dataset, z: str) -> list[float]:
+    """The bounds [SI] that the design stored with a sweep (``design_json``) puts on ``z``."""
+    import json
 
-    ``ax`` must be a 3-D axes for ``kind="surface"``; without one, a new figure is made.
-    Returns the artist drawn (a ``Poly3DCollection`` or a ``QuadMesh``).
+    from ..analysis.requirements import parse_requirements
+    from ..design.files import parse_design
+
+    text = ds.attrs.get("design_json")
+    if not text:
+        return []
+    try:
+        design = parse_design(json.loads(text))
+        rows = parse_requirements(design)
+    except (ValueError, TypeError):
+        return []
+    return [b.value for row in rows for b in row if b.metric == z]
+
+
+def _power(values: np.ndarray) -> int:
+    """The power of ten shown in the label when the values read badly (|z| < 0.01 or >= 1e4)."""
+    finite = np.abs(values[np.isfinite(values)])
+    top = float(finite.max()) if finite.size else 0.0
+    if top == 0 or 1e-2 <= top < 1e4:
+        return 0
+    return int(np.floor(np.log10(top)))
+
+
+def _scaled_label(label: str, power: int) -> str:
+    """``name [unit]`` with the power of ten the values are shown in: ``name [unit x 1e-3]``."""
+    name, unit = label[:-1].split(" [", 1)
+    return f"{name} [x 1e{power}]" if unit in ("", "1") else f"{name} [{unit} x 1e{power}]"
+
+
+def _spans_decades(values: np.ndarray) -> bool:
+    """Positive values whose max over min exceeds 100: a log colour scale reads them."""
+    finite = values[np.isfinite(values)]
+    return bool(finite.size and finite.min() > 0 and finite.max() / finite.min() > 100)
+
+
+def surface(ds: xr.Dataset, x: str, y: str, z: str, *, at: dict[str, str] | None = None,
+            kind: str = "surface", title: str = "", ax=None, log: bool | None = None,
+            bounds: list[float] | None = None):
+    """Draw ``z`` over ``x`` and ``y`` as a 3-D surface or a heat map.
+
+    Unstable designs are masked, except for ``z = "stable"``, which draws the stability map
+    itself (stable / unstable / not computed, in colour). ``log`` puts a heat map's colours on
+    a log scale (a surface: log10 of z); by default it is on when z is positive, spans more
+    than two decades and is not in dB or degrees. ``bounds`` [SI] are drawn as contour lines,
+    by default the requirement bounds on z of the design stored with the sweep. A power of ten
+    that the values need goes into the label, not onto the axis, so no label collides with it.
+    ``ax`` must be a 3-D axes for ``kind="surface"``; without one, a new figure is made (2-D
+    for the stability map). Returns the artist drawn (a ``Poly3DCollection`` or a ``QuadMesh``).
     """
     if kind not in ("surface", "heatmap"):
         raise DesignError("kind", f"expected surface or heatmap, got {kind!r}")
     sl, notes = _slice(ds, x, y, z, at)
-    data = sl[z].where(sl["stable"] == 1).transpose(y, x)
-    (xl, xs), (yl, ys), (zl, zs) = _label(ds, x), _label(ds, y), _label(ds, z)
+    (xl, xs), (yl, ys) = _label(ds, x), _label(ds, y)
     xv, xticks = _axis_values(ds[x].values, xs)
     yv, yticks = _axis_values(ds[y].values, ys)
-    values = np.ma.masked_invalid(data.values * zs)
     if ax is None:
         import matplotlib.pyplot as plt
 
         fig = plt.figure(figsize=(7, 5.5))
-        ax = fig.add_subplot(projection="3d" if kind == "surface" else None)
-    if kind == "surface":
-        gx, gy = np.meshgrid(xv, yv)
-        artist = ax.plot_surface(gx, gy, np.where(values.mask, np.nan, values.filled(0)),
-                                 cmap="viridis", edgecolor="none", antialiased=True)
-        ax.set_zlabel(zl)
-        ax.ticklabel_format(axis="z", style="sci", scilimits=(-2, 4), useMathText=True)
+        three_d = kind == "surface" and z != "stable"
+        ax = fig.add_subplot(projection="3d" if three_d else None)
+    if z == "stable":
+        artist = _stability_map(ax, sl, x, y, xv, yv)
     else:
-        artist = ax.pcolormesh(xv, yv, values, cmap="viridis", shading="nearest")
-        long_name = ds[z].attrs.get("long_name", z)
-        ax.figure.colorbar(artist, ax=ax, label=f"{zl}\n{long_name}" if long_name != z else zl)
+        artist = _draw_metric(ax, ds, sl, x, y, z, xv, yv, kind, log, bounds)
     ax.set_xlabel(xl)
     ax.set_ylabel(yl)
     if xticks is not None:
         ax.set_xticks(xv, xticks)
     if yticks is not None:
         ax.set_yticks(yv, yticks)
+    ax.set_title(_heading(ds, sl, z, title, notes), fontsize=9)
+    return artist
+
+
+def _draw_metric(ax, ds, sl, x, y, z, xv, yv, kind, log, bounds):
+    zl, zs = _label(ds, z)
+    data = sl[z].where(sl["stable"] == 1).transpose(y, x).values * zs
+    if log is None:  # dB and degrees are read linearly whatever their span
+        log = ds[z].attrs.get("units") not in ("dB", "deg") and _spans_decades(data)
+    if log and not (np.isfinite(data).any() and np.nanmin(data) > 0):
+        raise DesignError("log", f"a log scale needs positive values of {z}")
+    power = 0 if log else _power(data)
+    shown = data / 10.0**power
+    label = zl if not power else _scaled_label(zl, power)
+    levels = sorted(v * zs / 10.0**power for v in
+                    (requirement_bounds(ds, z) if bounds is None else bounds))
+    if kind == "surface":
+        gx, gy = np.meshgrid(xv, yv)
+        values = np.log10(shown) if log else shown
+        artist = ax.plot_surface(gx, gy, values, cmap="viridis", edgecolor="none",
+                                 antialiased=True)
+        ax.set_zlabel(f"log10 {label}" if log else label, labelpad=8)
+        for level in levels:
+            lv = np.log10(level) if log else level
+            if np.nanmin(values) < lv < np.nanmax(values):
+                ax.contour(gx, gy, values, levels=[lv], colors="red", linewidths=1.5)
+        return artist
+    import matplotlib.colors as mcolors
+
+    norm = mcolors.LogNorm() if log else None
+    artist = ax.pcolormesh(xv, yv, np.ma.masked_invalid(shown), cmap="viridis",
+                           shading="nearest", norm=norm)
+    long_name = ds[z].attrs.get("long_name", z)
+    bar = ax.figure.colorbar(artist, ax=ax, label=f"{label}\n{long_name}" if long_name != z
+                             else label)
+    inside = [v for v in levels if np.nanmin(shown) < v < np.nanmax(shown)]
+    if inside and len(xv) > 1 and len(yv) > 1:
+        lines = ax.contour(xv, yv, np.ma.masked_invalid(shown), levels=inside, colors="red",
+                           linewidths=1.5)
+        ax.clabel(lines, fmt=lambda v: f"bound {v:.3g}", fontsize=7)
+        for v in inside:
+            bar.ax.axhline(v, color="red", lw=1.5)
+    return artist
+
+
+def _stability_map(ax, sl, x, y, xv, yv):
+    """Stable (1), unstable (0) and not computed (NaN) as three colours, nothing masked."""
+    import matplotlib.colors as mcolors
+    from matplotlib.patches import Patch
+
+    state = sl["stable"].transpose(y, x).values.astype(float)
+    codes = np.where(np.isnan(state), 2.0, np.where(state == 1, 1.0, 0.0))
+    cmap = mcolors.ListedColormap(["#d62728", "#2ca02c", "#c7c7c7"])
+    artist = ax.pcolormesh(xv, yv, codes, cmap=cmap, vmin=-0.5, vmax=2.5, shading="nearest")
+    handles = [Patch(color="#2ca02c", label=f"stable ({int((codes == 1).sum())})"),
+               Patch(color="#d62728", label=f"unstable ({int((codes == 0).sum())})")]
+    if (codes == 2).any():
+        handles.append(Patch(color="#c7c7c7", label=f"not computed ({int((codes == 2).sum())})"))
+    ax.legend(handles=handles, fontsize=8, loc="upper right", framealpha=0.9)
+    return artist
+
+
+def _heading(ds, sl, z, title, notes) -> str:
     heading = title or ds[z].attrs.get("long_name", z)
     extra = [", ".join(notes)] if notes else []
     unstable, not_computed = int((sl["stable"] == 0).sum()), int(sl["stable"].isnull().sum())
-    if unstable:
+    if unstable and z != "stable":
         extra.append(f"{unstable} unstable designs masked")
     if not_computed:
         extra.append(f"{not_computed} designs not computed (an unfinished sweep)")
-    ax.set_title(heading + ("\n" + "; ".join(extra) if extra else ""), fontsize=9)
-    return artist
+    return heading + ("\n" + "; ".join(extra) if extra else "")
