@@ -169,18 +169,20 @@ def cli(*args, cwd):
 
 
 def test_cli_rigid_from_a_logger_file_to_a_design(tmp_path, machine):
-    """A logger's own column names, a bare SI period, --validate, --json, --out, and a
-    written design that evaluate reads with the identified mass."""
+    """A logger's own column names (its record column too), time in ms, a bare SI period,
+    --validate, --json, --out, and a written design that evaluate reads with the identified
+    mass."""
     design, data = machine
     src = tmp_path / "axis.toml"
     src.write_text((EXAMPLES / "xy_table_lower_axis.toml").read_text().replace(
         "[table]", '[friction]\ntable_coulomb = "40 N"\nmotor_coulomb = "0.05 N*m"\n\n[table]')
         .replace('sampling_period = "0.5 ms"', 'sampling_period = "1 ms"'))
-    write_csv(tmp_path / "log.csv", {"t": data["time_s"], "u_cmd": data["command_v"],
-                                     "enc": data["position_m"], "record": data["record"]})
+    write_csv(tmp_path / "log.csv", {"t_ms": 1e3 * data["time_s"], "u_cmd": data["command_v"],
+                                     "enc": data["position_m"], "exp": data["record"]})
     out = tmp_path / "identified.toml"
     r = cli("identify", "rigid", "log.csv", "--sampling-period", "0.001", "--design", src,
-            "--columns", "time=t,command=u_cmd,position=enc", "--validate", "log.csv",
+            "--columns", "time=t_ms,command=u_cmd,position=enc,record=exp", "--time-unit", "ms",
+            "--validate", "log.csv",
             "--json", "--out", "fit", "--write-design", out, cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     s = json.loads(r.stdout)

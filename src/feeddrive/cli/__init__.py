@@ -13,7 +13,7 @@ import typer
 
 from ..errors import FeeddriveError
 from . import _common, identify, simulate
-from ._common import BUNDLED, message
+from ._common import BUNDLED, flag, message
 from .evaluate import catalog_list, check, demo, evaluate
 from .interop import export
 from .optimize import optimize
@@ -34,9 +34,9 @@ def _version(value: bool) -> None:
 
 
 @app.callback()
-def _root(version: Annotated[bool, typer.Option("--version", callback=_version, is_eager=True,
+def _root(version: Annotated[bool, flag("--version", callback=_version, is_eager=True,
                                                 help="print the version and exit")] = False,
-          strict: Annotated[bool, typer.Option(
+          strict: Annotated[bool, flag(
               "--strict", help="make a value no feed drive has (a 25 m screw: a bare number "
               "is SI) an error, not a warning")] = False):
     """Integrated design of ball-screw feed drives with discrete controllers."""

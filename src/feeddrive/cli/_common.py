@@ -15,7 +15,7 @@ import typer
 from ..errors import DesignError, FeeddriveError
 
 __all__ = ["BUNDLED", "FLAGS", "STRICT", "Direction", "FrequencyOption", "FrequencyUnit", "Kind",
-           "Output", "bad_input", "band", "fail",
+           "Output", "bad_input", "flag", "band", "fail",
            "load", "message", "pairs", "progress", "pyplot", "quantity", "save",
            "warnings_to_stderr"]
 
@@ -57,6 +57,11 @@ class FrequencyUnit(StrEnum):
 
 FrequencyOption = Annotated[FrequencyUnit, typer.Option(
     "--frequency-unit", help="frequency axis of the Bode figures: Hz or rad/s")]
+
+
+def flag(*decls: str, **kwargs):
+    """``typer.Option`` of an on/off flag, shown in --help without a ``<bool>`` type."""
+    return typer.Option(*decls, metavar="", **kwargs)
 
 
 def message(exc: FeeddriveError) -> str:

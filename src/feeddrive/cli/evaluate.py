@@ -9,7 +9,7 @@ from typing import Annotated
 
 import typer
 
-from ._common import BUNDLED, FrequencyOption, FrequencyUnit, bad_input, load
+from ._common import BUNDLED, FrequencyOption, FrequencyUnit, bad_input, flag, load
 
 __all__ = ["CatalogOption", "SetOption", "catalog_list", "check", "demo", "evaluate"]
 
@@ -24,7 +24,7 @@ def evaluate(
     file: Annotated[Path, typer.Argument(help="design file (TOML)")],
     set_: SetOption = None,
     catalog: CatalogOption = None,
-    as_json: Annotated[bool, typer.Option("--json", help="print one JSON object (SI units)")] = False,
+    as_json: Annotated[bool, flag("--json", help="print one JSON object (SI units)")] = False,
 ) -> None:
     """Evaluate one design: every requirement of Eqs. 3-29 and the sizing checks."""
     design = load(file, set_, catalog)
@@ -67,7 +67,7 @@ def check(
     file: Annotated[Path, typer.Argument(help="design file (TOML) with a [requirements] table")],
     set_: SetOption = None,
     catalog: CatalogOption = None,
-    as_json: Annotated[bool, typer.Option("--json", help="print one JSON object (SI units)")] = False,
+    as_json: Annotated[bool, flag("--json", help="print one JSON object (SI units)")] = False,
 ) -> None:
     """Hold the design against its [requirements] (and stability): exit 0 if all pass, 1 if not."""
     from ..analysis.evaluation import evaluate as run
@@ -112,7 +112,7 @@ class _Kind(StrEnum):
 def catalog_list(
     kind: Annotated[_Kind | None, typer.Option(help="motor or screw (default: both)")] = None,
     catalog: CatalogOption = None,
-    as_json: Annotated[bool, typer.Option("--json", help="print one JSON object (SI units)")] = False,
+    as_json: Annotated[bool, flag("--json", help="print one JSON object (SI units)")] = False,
 ) -> None:
     """List what a catalogue holds: every model with its values (SI units)."""
     from ..design.catalog import KINDS, load_catalog

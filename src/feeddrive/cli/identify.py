@@ -1,4 +1,4 @@
-"""``feeddrive identify excite``, ``experiment`` and ``fit`` (Section 5.1)."""
+"""``feeddrive identify excite``, ``experiment``, ``fit`` (Section 5.1) and ``rigid`` (IDIM-LS)."""
 
 from __future__ import annotations
 
@@ -15,6 +15,7 @@ from ._common import (
     Output,
     bad_input,
     band,
+    flag,
     load,
     pyplot,
     quantity,
@@ -61,8 +62,8 @@ def experiment(
     signal: Annotated[Path | None, typer.Option(help="signal CSV from identify excite")] = None,
     output: Annotated[Output, typer.Option(help="velocity logged: table or motor")]
     = Output.table,
-    closed_loop: Annotated[bool, typer.Option(help="log inside the servo loop instead")] = False,
-    rigid: Annotated[bool, typer.Option(help="a closed-loop log of reversing motion with "
+    closed_loop: Annotated[bool, flag(help="log inside the servo loop instead")] = False,
+    rigid: Annotated[bool, flag(help="a closed-loop log of reversing motion with "
                                         "friction, for identify rigid")] = False,
     snr: Annotated[float, typer.Option(help="signal-to-noise ratio of the velocity [dB]")] = 30.0,
     set_: SetOption = None,
@@ -105,6 +106,23 @@ def _renames(columns: str | None) -> dict[str, str]:
     return rename
 
 
+def _read_log(path: Path, columns: str | None, time_unit: str) -> dict:
+    """The log with our column names, its time column converted from ``time_unit`` to s."""
+    from ..io.tables import read_csv
+
+    table = read_csv(path, _renames(columns))
+    if time_unit != "s" and "time_s" in table:
+        table["time_s"] = table["time_s"] * quantity(f"1 {time_unit}", "s", "--time-unit")
+    return table
+
+
+#: --columns and --time-unit, shared by fit and rigid
+_COLUMNS_HELP = ("rename: ours=theirs, ours one of time, command, velocity, position, reference, "
+                 "record")
+TimeUnitOption = Annotated[str, typer.Option("--time-unit", help="unit of the time column, "
+                                             "e.g. ms")]
+
+
 @app.command("fit")
 def fit(
     data: Annotated[Path, typer.Argument(help="CSV with time_s, command_v, velocity_m_s "
@@ -112,12 +130,12 @@ def fit(
     sampling_period: Annotated[str, typer.Option("--sampling-period", help="e.g. 0.5ms")],
     output: Annotated[Output, typer.Option(help="which velocity was logged: table or motor")]
     = Output.table,
-    columns: Annotated[str | None, typer.Option(help="rename: time=t,command=u,velocity=v")]
-    = None,
+    columns: Annotated[str | None, typer.Option(help=_COLUMNS_HELP)] = None,
+    time_unit: TimeUnitOption = "s",
     design_file: Annotated[Path | None, typer.Option("--design", help="design file: recover "
                                                      "K_eq, B and B_t")] = None,
     band_hz: Annotated[str | None, typer.Option("--band", help="band weight LO:HI in Hz")] = None,
-    as_json: Annotated[bool, typer.Option("--json", help="print one JSON object")] = False,
+    as_json: Annotated[bool, flag("--json", help="print one JSON object")] = False,
     out: Annotated[Path | None, typer.Option(help="folder for bode.png, residuals, coherence")]
     = None,
     write_design: Annotated[Path | None, typer.Option(
@@ -128,7 +146,6 @@ def fit(
     """Fit ARMAX (Eq. 31) by the weighted least squares of Eq. 30, and the Eq. 7 structure."""
     from ..identify.fit import fit as run
     from ..io.jsonout import json_clean
-    from ..io.tables import read_csv
 
     design = load(design_file, None) if design_file is not None else None
     with bad_input():
@@ -136,7 +153,7 @@ def fit(
             raise DesignError("--write-design", "needs --design FILE: the identified values "
                               "go into that design")
         t = quantity(sampling_period, "s", "--sampling-period", like="controller.sampling_period")
-        table = read_csv(data, _renames(columns))
+        table = _read_log(data, columns, time_unit)
         with warnings_to_stderr():
             result = run(table, t, output=output.value, design=design, band_hz=band(band_hz),
                          where=str(data))
@@ -202,8 +219,8 @@ def rigid(
         "from --design)")] = None,
     design_file: Annotated[Path | None, typer.Option("--design", help="design file: G, and "
                                                      "the table mass and damping implied")] = None,
-    columns: Annotated[str | None, typer.Option(help="rename: time=t,command=u,position=x")]
-    = None,
+    columns: Annotated[str | None, typer.Option(help=_COLUMNS_HELP)] = None,
+    time_unit: TimeUnitOption = "s",
     validate_file: Annotated[Path | None, typer.Option("--validate", help="a second log to "
                                                        "predict the force of")] = None,
     cutoff: Annotated[str | None, typer.Option(help="position filter cut-off, e.g. 25Hz")]
@@ -214,7 +231,7 @@ def rigid(
     command_delay: Annotated[float | None, typer.Option(
         "--command-delay", help="samples from the logged command to its force (default 0.5 "
         "+ the design's computation delay)")] = None,
-    as_json: Annotated[bool, typer.Option("--json", help="print one JSON object")] = False,
+    as_json: Annotated[bool, flag("--json", help="print one JSON object")] = False,
     out: Annotated[Path | None, typer.Option(help="folder for force.png and fit.json")] = None,
     write_design: Annotated[Path | None, typer.Option(
         "--write-design", help="write the design with the identified table mass, motor "
@@ -224,7 +241,6 @@ def rigid(
     position log (IDIM-LS: zero-phase filtering, central differences, decimation)."""
     from ..identify.rigid import rigid_fit, validate
     from ..io.jsonout import json_clean
-    from ..io.tables import read_csv
 
     design = load(design_file, None) if design_file is not None else None
     with bad_input():
@@ -242,12 +258,12 @@ def rigid(
             "min_speed": quantity(min_speed, "m/s", "--min-speed")
             if min_speed is not None else None,
         }
-        table = read_csv(data, _renames(columns))
+        table = _read_log(data, columns, time_unit)
         result = rigid_fit(table, t, design=design, decimation=decimation,
                            command_delay=command_delay, where=str(data), **options)
         summary = result.summary()
         if validate_file is not None:
-            other = read_csv(validate_file, _renames(columns))
+            other = _read_log(validate_file, columns, time_unit)
             summary["validation_relative_error_percent"] = validate(result, other,
                                                                     where=str(validate_file))
     summary = json_clean(summary)

@@ -11,7 +11,7 @@ from typing import Annotated
 import typer
 
 from ..errors import DesignError
-from ._common import bad_input, load, warnings_to_stderr
+from ._common import bad_input, flag, load, warnings_to_stderr
 from .evaluate import CatalogOption, SetOption
 
 __all__ = ["optimize"]
@@ -99,12 +99,12 @@ def optimize(
     pop: Annotated[int, typer.Option(help="designs per generation (one batch)")] = 100,
     evaluations: Annotated[int, typer.Option(help="designs to evaluate in all")] = 5000,
     seed: Annotated[int, typer.Option(help="random seed: the same seed, the same front")] = 1,
-    resume: Annotated[bool, typer.Option(help="continue the killed run in --out")] = False,
-    overwrite: Annotated[bool, typer.Option(help="start again over a run in --out")] = False,
-    sequential: Annotated[bool, typer.Option(
+    resume: Annotated[bool, flag(help="continue the killed run in --out")] = False,
+    overwrite: Annotated[bool, flag(help="start again over a run in --out")] = False,
+    sequential: Annotated[bool, flag(
         "--sequential", help="also run the sequential design (mechanics first, then the "
         "gains) into OUT/sequential and compare")] = False,
-    as_json: Annotated[bool, typer.Option("--json", help="print one JSON object (SI units)")] = False,
+    as_json: Annotated[bool, flag("--json", help="print one JSON object (SI units)")] = False,
 ) -> None:
     """Search the varied keys together for the Pareto front of the objectives under the
     requirements; write front.nc, history.nc, best.toml and front.png into OUT."""

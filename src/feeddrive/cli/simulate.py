@@ -9,7 +9,7 @@ from typing import Annotated
 import typer
 
 from ..errors import DesignError
-from ._common import Direction, bad_input, load, pyplot, quantity, save, warnings_to_stderr
+from ._common import Direction, bad_input, flag, load, pyplot, quantity, save, warnings_to_stderr
 from .evaluate import SetOption
 
 __all__ = ["app", "circle", "step"]
@@ -30,7 +30,7 @@ def circle(
     revolutions: Annotated[float, typer.Option(help="revolutions")] = 1.0,
     direction: Annotated[Direction, typer.Option(help="ccw, cw or both (both gives hysteresis)")]
     = Direction.ccw,
-    no_friction: Annotated[bool, typer.Option("--no-friction", help="switch friction off")] = False,
+    no_friction: Annotated[bool, flag("--no-friction", help="switch friction off")] = False,
     substeps: Annotated[int | None, typer.Option(help="plant sub-steps per sample")] = None,
     seed: Annotated[int, typer.Option(help="seed of the measurement noise")] = 0,
 ) -> None:
@@ -76,7 +76,7 @@ def step(
     set_: SetOption = None,
     size: Annotated[str, typer.Option("--step", help="step size, e.g. 1mm")] = "1mm",
     duration: Annotated[str, typer.Option(help="duration, e.g. 0.3s")] = "0.3 s",
-    no_friction: Annotated[bool, typer.Option("--no-friction", help="switch friction off")] = False,
+    no_friction: Annotated[bool, flag("--no-friction", help="switch friction off")] = False,
 ) -> None:
     """Step and ramp response of one axis; write step.csv, ramp.csv, summary.json, step.png."""
     from ..io.jsonout import step_summary, step_traces

@@ -14,6 +14,7 @@ from ._common import (
     BUNDLED,
     Kind,
     bad_input,
+    flag,
     load,
     pairs,
     progress,
@@ -36,8 +37,8 @@ def sweep(
     chunk: Annotated[int, typer.Option(help="designs per block (memory is set by this)")] = 65536,
     scheduler: Annotated[str | None, typer.Option(help="dask.distributed scheduler address, "
                                                   "e.g. tcp://127.0.0.1:8786")] = None,
-    resume: Annotated[bool, typer.Option(help="finish an interrupted .zarr sweep")] = False,
-    overwrite: Annotated[bool, typer.Option(help="replace an existing store")] = False,
+    resume: Annotated[bool, flag(help="finish an interrupted .zarr sweep")] = False,
+    overwrite: Annotated[bool, flag(help="replace an existing store")] = False,
 ) -> None:
     """Evaluate the outer product of the --vary axes, block by block, into a zarr or netCDF store."""
     from ..design.schema import split_key
@@ -79,7 +80,7 @@ def plot_surface(
                                                  "dimension (nearest grid value)")] = None,
     kind: Annotated[Kind, typer.Option(help="surface or heatmap")] = Kind.surface,
     out: Annotated[Path | None, typer.Option(help="image file")] = None,
-    log: Annotated[bool | None, typer.Option("--log/--linear", help="colour (or z) scale; "
+    log: Annotated[bool | None, flag("--log/--linear", help="colour (or z) scale; "
                                              "default: log when z spans decades")] = None,
     bound: Annotated[list[str] | None, typer.Option(
         "--bound", help="a level to draw as a contour, in z's unit (default: the stored "

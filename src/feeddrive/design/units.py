@@ -7,13 +7,14 @@ The core never sees a pint quantity. Every value that enters a design passes thr
 from __future__ import annotations
 
 import math
+import re
 from functools import cache
 
 import pint
 
 from ..errors import DesignError
 
-__all__ = ["number_or_text", "to_si", "ureg"]
+__all__ = ["number_or_text", "refuse_dash_range", "to_si", "ureg"]
 
 ureg = pint.UnitRegistry()
 ureg.define("rev = revolution")  # "5000 rev/min", as datasheets write it
@@ -62,3 +63,17 @@ def number_or_text(text: str) -> float | str:
         return float(text)
     except ValueError:
         return text
+
+
+#: "16mm-40mm" or "16-40": a range typed with a dash, which pint reads as a subtraction
+_DASH_RANGE = re.compile(r"^\s*\d[\d.]*(?:[eE][+-]?\d+)?(?![\d.]|[eE][+-]?\d)\s*[a-zA-Z\u00b5/*^]*\s*-\s*\d")
+
+
+def refuse_dash_range(text: str, key: str) -> None:
+    """Raise :class:`DesignError` naming ``key`` when ``text`` is a range typed with a dash
+    (``16mm-40mm``): pint would read it as 16 mm minus 40 mm."""
+    if _DASH_RANGE.match(text):
+        lo, hi = (p.strip() for p in text.split("-", 1)) if text.count("-") == 1 else (text, "")
+        hint = f" ({lo}:{hi})" if hi else ""
+        raise DesignError(key, f"{text!r} reads as a subtraction: write a range as "
+                          f"LO:HI{hint}")

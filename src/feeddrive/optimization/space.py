@@ -17,7 +17,7 @@ import numpy as np
 
 from ..design.files import with_values
 from ..design.schema import Design, key_info, split_key
-from ..design.units import number_or_text, to_si
+from ..design.units import number_or_text, refuse_dash_range, to_si
 from ..errors import DesignError
 
 __all__ = ["Space", "Variable", "make_space", "parse_vary"]
@@ -51,6 +51,8 @@ def parse_vary(text: str) -> tuple[str, Any]:
         raise DesignError(text, "expected KEY=LO:HI[:log] or KEY=A,B,C")
     key, raw = (s.strip() for s in text.split("=", 1))
     split_key(key)
+    for item in raw.replace(":", ",").split(","):
+        refuse_dash_range(item, key)
     if "," in raw:
         options = [number_or_text(s.strip()) for s in raw.split(",")]
         if any(o == "" for o in options):

@@ -37,9 +37,10 @@ def _slice(ds: xr.Dataset, x: str, y: str, z: str,
     """``ds`` with every dimension but x and y fixed, and notes of the fixed values."""
     for key in (x, y):
         if key not in ds.dims:
-            raise DesignError(key, f"not a dimension of the result; it has {', '.join(ds.dims)}")
+            raise DesignError(key, f"not a dimension of the result; it has {', '.join(ds.dims)}"
+                              + _nearest(key, list(ds.dims)))
     if z not in ds.data_vars:
-        raise DesignError(z, "not a metric of the result")
+        raise DesignError(z, "not a metric of the result" + _nearest(z, list(ds.data_vars)))
     notes = []
     for key, text in (at or {}).items():
         if key not in ds.dims:
@@ -60,6 +61,14 @@ def _slice(ds: xr.Dataset, x: str, y: str, z: str,
             raise DesignError(key, "has several values in the result: fix one", parameter="at")
         ds = ds.isel({key: 0})
     return ds, notes
+
+
+def _nearest(name: str, names: list[str]) -> str:
+    """"; did you mean ...?" with the nearest of ``names``, or nothing."""
+    import difflib
+
+    close = difflib.get_close_matches(name, [str(n) for n in names], n=3, cutoff=0.5)
+    return f"; did you mean {', '.join(repr(c) for c in close)}?" if close else ""
 
 
 def _axis_values(values: np.ndarray, scale: float):

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..design.batch import coerce_values
 from ..design.schema import key_info
-from ..design.units import number_or_text, to_si
+from ..design.units import number_or_text, refuse_dash_range, to_si
 from ..errors import DesignError
 
 __all__ = ["block_shape", "blocks", "parse_spec", "region_size"]
@@ -21,6 +21,8 @@ def parse_spec(key: str, spec: str) -> np.ndarray:
     text = spec.strip()
     if not text:
         raise DesignError(key, "empty value list")
+    for item in text.replace(":", ",").split(","):
+        refuse_dash_range(item, key)
     if ":" in text:
         parts = [p.strip() for p in text.split(":")]
         if len(parts) not in (3, 4) or (len(parts) == 4 and parts[3] != "log"):
