@@ -247,3 +247,22 @@ def test_cli_step_of_an_unstable_loop_warns(tmp_path):
     assert r.returncode == 0, r.stderr
     assert "the loop is unstable" in r.stderr
     assert json.loads((tmp_path / "summary.json").read_text()) == {"stable": False}
+
+
+def test_axes_with_different_sampling_periods_run_together(lower_axis, upper_axis):
+    """The two bundled axes (0.5 ms and 0.25 ms) in one circular test: each axis runs at its
+    own rate, so its trace at the shared 0.5 ms instants is the trace of that axis run alone
+    (x and y do not interact); a pair of periods with no common time base is refused."""
+    assert upper_axis.controller.sampling_period * 2 == lower_axis.controller.sampling_period
+    mixed = circular_tests([(lower_axis, upper_axis)], revolutions=0.3)
+    alone_x = circular_tests([(lower_axis, lower_axis)], revolutions=0.3)
+    alone_y = circular_tests([(upper_axis, upper_axis)], revolutions=0.3)
+    n = mixed.sizes["time"]
+    assert np.allclose(mixed.time.values, alone_x.time.values)
+    np.testing.assert_allclose(mixed.x_m.values, alone_x.x_m.values, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(mixed.y_m.values, alone_y.y_m.values[..., ::2][..., :n],
+                               rtol=0, atol=1e-13)
+    assert bool(mixed.stable.item()) and np.isfinite(mixed.circular_deviation_m.item())
+    odd = with_values(upper_axis, {"controller.sampling_period": 0.3e-3})
+    with pytest.raises(fd.DesignError, match="whole number of times"):
+        circular_tests([(lower_axis, odd)], revolutions=0.3)

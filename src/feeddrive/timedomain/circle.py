@@ -91,13 +91,21 @@ def circle_command(radius: float, feed: float, accel: float, revolutions: float,
         warnings.warn(f"simulating {n:,} samples per axis ({total:,.1f} s of motion): this takes "
                       "a while", UserWarning, stacklevel=3)
     t = np.arange(n) * sampling_period
+    s, steady = _arc(t, feed, accel, length)
+    return t, s, steady
+
+
+def _arc(t: np.ndarray, feed: float, accel: float, length: float):
+    """Arc length [m] at the times ``t`` of the trapezoidal profile, and its constant-feed
+    mask."""
+    t_a, s_a = feed / accel, feed**2 / (2 * accel)
+    t_c = (length - 2 * s_a) / feed
     s = np.where(t < t_a, 0.5 * accel * t**2,
                  np.where(t < t_a + t_c, s_a + feed * (t - t_a),
                           np.where(t < 2 * t_a + t_c,
                                    length - 0.5 * accel * np.maximum(2 * t_a + t_c - t, 0) ** 2,
                                    length)))
-    steady = (t >= t_a) & (t < t_a + t_c)
-    return t, s, steady
+    return s, (t >= t_a) & (t < t_a + t_c)
 
 
 def circular_tests(pairs: list[tuple[Design, Design]], *, radius: float | None = None,
@@ -110,7 +118,10 @@ def circular_tests(pairs: list[tuple[Design, Design]], *, radius: float | None =
     Parameters
     ----------
     pairs : list of (Design, Design)
-        The x and y axis of each test; every design shares the sampling period and delay.
+        The x and y axis of each test. Axes may sample at different periods (and have
+        different computation delays) when the longest period is a whole multiple of each
+        other one: each runs at its own rate, and all are evaluated at the longest period's
+        instants.
     radius, feed : float, optional
         Circle radius [m] and feed [m/s]; default: the first x design's ``operation`` values.
     revolutions : float
@@ -142,30 +153,60 @@ def circular_tests(pairs: list[tuple[Design, Design]], *, radius: float | None =
     r = radius if radius is not None else base.operation.circle_radius
     v = feed if feed is not None else base.operation.feed
     accel = base.operation.max_acceleration or v**2 / r
-    _check_shared_timing(pairs)
-    t, s, steady = circle_command(r, v, accel, revolutions, base.controller.sampling_period)
-    angle = np.where(np.array(dirs)[:, None] == "ccw", 1.0, -1.0) * s / r
     designs = [d for dx, dy in pairs for _ in dirs for d in (dx, dy)]
-    rows = [r * f(a) for _ in pairs for a in angle for f in (np.cos, np.sin)]
+    period = _time_base(designs)
+    t, s, steady = circle_command(r, v, accel, revolutions, period)
+    sign = np.where(np.array(dirs)[:, None] == "ccw", 1.0, -1.0)
+    angle = sign * s / r
+    rows = np.array([r * f(a) for _ in pairs for a in angle for f in (np.cos, np.sin)])
     linear = _linear_facts(pairs)
     steady = _steady_windows(steady, linear["pole_radius"])
-    sim = simulate_axes(designs, np.array(rows), substeps=substeps, seed=seed, friction=friction,
-                        bound=bound if bound is not None else 0.5 * r)
-    ds = _traces(sim, np.array(rows), t, angle, steady, r, len(pairs), dirs)
+    length = 2 * math.pi * r * revolutions
+    sim = _simulate_groups(designs, t, lambda tg: np.array(
+        [r * f(a) for _ in pairs for a in sign * _arc(tg, v, accel, length)[0] / r
+         for f in (np.cos, np.sin)]), dict(substeps=substeps, seed=seed, friction=friction,
+                                           bound=bound if bound is not None else 0.5 * r))
+    ds = _traces(sim, rows, t, angle, steady, r, len(pairs), dirs)
     ds = ds.assign(_summaries(ds, sim, linear, pairs, len(dirs)))
     ds.attrs.update(radius_m=r, feed_m_s=v, revolutions=revolutions, direction=direction,
                     friction=int(friction))
     return ds
 
 
-def _check_shared_timing(pairs: list[tuple[Design, Design]]) -> None:
-    base = pairs[0][0].controller
-    for d in (d for pair in pairs for d in pair):
-        c = d.controller
-        if c.sampling_period != base.sampling_period or (
-                c.computation_delay != base.computation_delay):
-            raise DesignError("controller.sampling_period", "both axes (and every design of "
-                              "one batch) must share the sampling period and delay")
+def _time_base(designs: list[Design]) -> float:
+    """The evaluation's sampling period: the longest of the designs'. Each other period must
+    divide it a whole number of times, so every axis is sampled at the evaluation's times."""
+    periods = sorted({d.controller.sampling_period for d in designs})
+    longest = periods[-1]
+    for p in periods[:-1]:
+        ratio = longest / p
+        if abs(ratio - round(ratio)) > 1e-9 * ratio:
+            raise DesignError("controller.sampling_period", f"the axes sample at {p:g} s and "
+                              f"{longest:g} s: one must divide the other a whole number of "
+                              "times, so that both are measured at the same instants")
+    return longest
+
+
+def _simulate_groups(designs: list[Design], t: np.ndarray, commands, options: dict):
+    """Simulate the axes in one batch per (sampling period, computation delay), each group
+    at its own rate on ``commands(t_group)``; return the traces at the times ``t`` and the
+    per-axis peaks taken over each group's every sample."""
+    keys = [(d.controller.sampling_period, d.controller.computation_delay) for d in designs]
+    n = t.size
+    out = {"position": np.empty((len(designs), n)), "diverged": np.empty(len(designs), bool),
+           "raw_peak": np.empty(len(designs)), "command_peak": np.empty(len(designs)),
+           "torque_per_volt": np.empty(len(designs))}
+    for key in dict.fromkeys(keys):
+        idx = [i for i, k in enumerate(keys) if k == key]
+        step = int(round((t[1] - t[0]) / key[0])) if n > 1 else 1
+        t_group = np.arange((n - 1) * step + 1) * key[0]
+        sim = simulate_axes([designs[i] for i in idx], commands(t_group)[idx], **options)
+        out["position"][idx] = sim.position.values[:, ::step]
+        out["diverged"][idx] = sim.diverged.values
+        out["raw_peak"][idx] = np.nanmax(np.abs(sim.raw_command.values), axis=1)
+        out["command_peak"][idx] = np.nanmax(np.abs(sim.command.values), axis=1)
+        out["torque_per_volt"][idx] = sim.torque_per_volt.values
+    return out
 
 
 def _linear_facts(pairs) -> dict[str, np.ndarray]:
@@ -189,12 +230,12 @@ def _steady_windows(steady: np.ndarray, pole_radius: np.ndarray) -> np.ndarray:
     return steady[None, :] & (k[None, :] >= int(np.argmax(steady)) + skip[:, None])
 
 
-def _traces(sim: xr.Dataset, rows: np.ndarray, t, angle, steady, r: float, n_pairs: int,
+def _traces(sim: dict, rows: np.ndarray, t, angle, steady, r: float, n_pairs: int,
             dirs: list[str]) -> xr.Dataset:
     """The simulated axes as (pair, direction, time) traces; axes are ordered pair,
     direction, (x, y)."""
     shape = (n_pairs, len(dirs), 2, -1)
-    pos = sim.position.values.reshape(shape)
+    pos = sim["position"].reshape(shape)
     ref = rows.reshape(shape)
     x_m, y_m = pos[:, :, 0], pos[:, :, 1]
     dims = ("pair", "direction", "time")
@@ -214,14 +255,13 @@ def _traces(sim: xr.Dataset, rows: np.ndarray, t, angle, steady, r: float, n_pai
                 "direction": ("direction", dirs)})
 
 
-def _summaries(ds: xr.Dataset, sim: xr.Dataset, linear, pairs, n_dirs: int) -> dict:
+def _summaries(ds: xr.Dataset, sim: dict, linear, pairs, n_dirs: int) -> dict:
     """The per-pair summary variables of :data:`SUMMARY`."""
     n_pairs = len(pairs)
     shape = (n_pairs, n_dirs, 2)
-    diverged = sim.diverged.values.reshape(shape).any(axis=(1, 2))
-    raw = np.nanmax(np.abs(sim.raw_command.values), axis=1).reshape(shape).max(axis=(1, 2))
-    torque = (np.nanmax(np.abs(sim.command.values), axis=1)
-              * sim.torque_per_volt.values).reshape(shape).max(axis=1)
+    diverged = sim["diverged"].reshape(shape).any(axis=(1, 2))
+    raw = sim["raw_peak"].reshape(shape).max(axis=(1, 2))
+    torque = (sim["command_peak"] * sim["torque_per_volt"]).reshape(shape).max(axis=1)
     stable_lin = linear["stable"].all(axis=1)
     stable = stable_lin & ~diverged
     stats = _iso230(ds, stable)
