@@ -136,6 +136,8 @@ def test_records_each_restart_their_time():
 
 def test_bad_logs_are_named():
     data = rigid_log(*TRUE, seed=0, duration=4.0)
+    with pytest.raises(fd.DataError, match="missing column 'position_m'"):
+        rigid_fit({k: v for k, v in data.items() if k != "position_m"}, 1e-3, force_per_volt=G)
     x = data["position_m"].copy()
     x[100] = np.nan
     with pytest.raises(fd.DataError, match=r"position_m: NaN .* rows 102"):
@@ -196,6 +198,3 @@ def test_cli_rigid_from_a_logger_file_to_a_design(tmp_path, machine):
     assert written.friction.table_coulomb == pytest.approx(s["table_coulomb_n"], rel=1e-9)
     r = cli("identify", "rigid", "log.csv", "--sampling-period", "1ms", cwd=tmp_path)
     assert r.returncode == 2 and "--force-per-volt" in r.stderr and "Traceback" not in r.stderr
-    r = cli("identify", "rigid", "log.csv", "--sampling-period", "1ms", "--force-per-volt",
-            "300", cwd=tmp_path)
-    assert r.returncode == 2 and "missing column 'time_s'" in r.stderr

@@ -119,7 +119,7 @@ def _read_log(path: Path, columns: str | None, time_unit: str) -> dict:
 #: --columns and --time-unit, shared by fit and rigid
 _COLUMNS_HELP = ("rename: ours=theirs, ours one of time, command, velocity, position, reference, "
                  "record")
-TimeUnitOption = Annotated[str, typer.Option("--time-unit", help="unit of the time column, "
+_TimeUnitOption = Annotated[str, typer.Option("--time-unit", help="unit of the time column, "
                                              "e.g. ms")]
 
 
@@ -131,7 +131,7 @@ def fit(
     output: Annotated[Output, typer.Option(help="which velocity was logged: table or motor")]
     = Output.table,
     columns: Annotated[str | None, typer.Option(help=_COLUMNS_HELP)] = None,
-    time_unit: TimeUnitOption = "s",
+    time_unit: _TimeUnitOption = "s",
     design_file: Annotated[Path | None, typer.Option("--design", help="design file: recover "
                                                      "K_eq, B and B_t")] = None,
     band_hz: Annotated[str | None, typer.Option("--band", help="band weight LO:HI in Hz")] = None,
@@ -220,7 +220,7 @@ def rigid(
     design_file: Annotated[Path | None, typer.Option("--design", help="design file: G, and "
                                                      "the table mass and damping implied")] = None,
     columns: Annotated[str | None, typer.Option(help=_COLUMNS_HELP)] = None,
-    time_unit: TimeUnitOption = "s",
+    time_unit: _TimeUnitOption = "s",
     validate_file: Annotated[Path | None, typer.Option("--validate", help="a second log to "
                                                        "predict the force of")] = None,
     cutoff: Annotated[str | None, typer.Option(help="position filter cut-off, e.g. 25Hz")]
