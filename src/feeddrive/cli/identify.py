@@ -165,10 +165,12 @@ def fit(
     if as_json:
         typer.echo(json.dumps(summary))
         return
-    for k in ("natural_frequency_rad_s", "damping_ratio", "dc_gain", "rigid_body_gain",
-              "simulation_fit_percent", "equivalent_stiffness_n_per_m"):
+    for k in ("natural_frequency_rad_s", "damping_ratio", "slow_pole_rad_s", "dc_gain",
+              "rigid_body_gain", "equivalent_stiffness_n_per_m", "motor_damping", "table_damping",
+              "low_frequency_limit_hz", "simulation_fit_percent"):
         if k in summary:
-            typer.echo(f"{k:32s} {summary[k]:.6g}")
+            std = f" +- {summary[k + '_std']:.2g}" if k + "_std" in summary else ""
+            typer.echo(f"{k:32s} {summary[k]:.6g}{std}")
 
 
 def _write_identified(result, design, data: Path, path: Path) -> None:
