@@ -21,6 +21,11 @@ RECORDED = json.loads(record_outputs.RECORD.read_text())
 #: relative tolerance per run; the fits iterate to their own tolerances, so rounding differences
 #: in their inputs may move their last digits
 RTOL = {"identify_fit": 1e-6}
+#: standard deviations come from numerical Jacobians of those fits: their last digits move more
+STD_RTOL = 1e-4
+#: absolute tolerance [SI] of values that are roundoff themselves: the step's final error is
+#: near 1e-13 m, so the time loop's order of operations moves it at 1e-19 m
+ABS = {"final_error_m": 1e-15}
 
 
 def _compare(got, want, rtol: float, where: str) -> None:
@@ -36,7 +41,9 @@ def _compare(got, want, rtol: float, where: str) -> None:
         if math.isnan(want):
             assert isinstance(got, float) and math.isnan(got), where
         else:
-            assert got == pytest.approx(want, rel=rtol, abs=1e-300), where
+            key = where.rsplit(".", 1)[-1]
+            tol = max(rtol, STD_RTOL) if key.endswith("_std") else rtol
+            assert got == pytest.approx(want, rel=tol, abs=ABS.get(key, 1e-300)), where
     else:
         assert got == want, where
 

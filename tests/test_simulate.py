@@ -266,3 +266,75 @@ def test_axes_with_different_sampling_periods_run_together(lower_axis, upper_axi
     odd = with_values(upper_axis, {"controller.sampling_period": 0.3e-3})
     with pytest.raises(fd.DesignError, match="whole number of times"):
         circular_tests([(lower_axis, odd)], revolutions=0.3)
+
+
+def _engines_agree(designs, commands, **options):
+    """The compiled and the numpy time loops on one batch: every trace to 1e-9 (relative to
+    each trace's scale), the same stops."""
+    a = simulate_axes(designs, commands, engine="numba", **options)
+    b = simulate_axes(designs, commands, engine="numpy", **options)
+    assert np.array_equal(a.stopped_at.values, b.stopped_at.values)
+    for name in ("position", "motor_position", "command", "raw_command", "velocity",
+                 "motor_velocity"):
+        x, y = a[name].values, b[name].values
+        assert np.array_equal(np.isnan(x), np.isnan(y)), name
+        scale = max(float(np.nanmax(np.abs(y), initial=0.0)), 1e-12)
+        assert float(np.nanmax(np.abs(x - y), initial=0.0)) <= 1e-9 * scale, name
+    return a
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_compiled_loop_equals_the_numpy_loop(lower_axis, seed):
+    """Random designs (every feedback, integrator and mechanics) with table and motor friction,
+    Stribeck, backlash, saturation, quantisation and noise, one shared T_s and delay per batch;
+    reversing commands, so friction and backlash events and sub-steps happen. Unstable random
+    designs diverge and stop on both paths alike."""
+    rng = np.random.default_rng(seed)
+    t = float(rng.choice([2.5e-4, 5e-4, 1e-3]))
+    delay = int(rng.choice([0, 1, 2]))
+    designs = []
+    for i in range(6):
+        d = random_design(lower_axis, rng, **{"controller.sampling_period": t,
+                                              "controller.computation_delay": delay})
+        designs.append(with_values(d, {
+            "friction.table_coulomb": rng.uniform(0, 60), "friction.table_static":
+            float(rng.choice([0.0, 80.0])), "friction.motor_coulomb": rng.uniform(0, 0.05),
+            "transmission.backlash": float(rng.choice([0.0, 4e-6])),
+            "amplifier.saturate": bool(i % 2), "amplifier.max_command": 2.0,
+            "sensors.scale_resolution": float(rng.choice([0.0, 1e-6])),
+            "sensors.motor_counts_per_rev": float(rng.choice([0.0, 2**17])),
+            "sensors.noise_std": float(rng.choice([0.0, 2e-7]))}))
+    n = int(0.3 / t)
+    time = np.arange(n) * t
+    commands = np.array([2e-3 * np.sin(2 * np.pi * rng.uniform(2, 8) * time) for _ in designs])
+    _engines_agree(designs, commands, seed=seed, bound=0.01)
+
+
+def test_compiled_loop_equals_numpy_open_loop_and_with_a_stop(lower_axis, upper_axis):
+    """Open loop (an identification experiment), and a batch in which every axis diverges, so
+    the numpy loop ends early and the compiled one must leave the same traces."""
+    rng = np.random.default_rng(7)
+    u = 0.3 + 0.1 * np.sign(rng.standard_normal((2, 600)))
+    _engines_agree([upper_axis, with_values(upper_axis, {"friction.table_coulomb": 20.0})], u,
+                   open_loop=True)
+    unstable = with_values(lower_axis, {"controller.position_feedback": "table",
+                                        "controller.velocity_feedback": "table"})
+    step = np.r_[0.0, np.full(3999, 1e-3)]
+    ds = _engines_agree([unstable, with_values(unstable, {"controller.kv": 200.0})],
+                        np.array([step, step]), bound=2e-3)
+    assert ds.diverged.values.all()
+
+
+def test_without_numba_the_numpy_loop_runs(lower_axis, monkeypatch):
+    """Where numba is absent the package still simulates (the numpy loop), and asking for the
+    compiled loop says why it cannot."""
+    from feeddrive.timedomain import _kernel
+
+    monkeypatch.setattr(_kernel, "AVAILABLE", False)
+    commands = np.linspace(0, 1e-3, 200)[None]
+    ds = simulate_axes([lower_axis], commands)
+    assert np.isfinite(ds.position.values).all()
+    with pytest.raises(fd.DesignError, match="numba is not installed"):
+        simulate_axes([lower_axis], commands, engine="numba")
+    with pytest.raises(fd.DesignError, match="engine"):
+        simulate_axes([lower_axis], commands, engine="fortran")

@@ -39,8 +39,9 @@ from ..errors import DesignError
 from ..model.controller import StepGains, control_step, controller_from_values
 from ..model.mechanics import derive
 from ..model.twomass import TwoMass
+from . import _kernel as compiled
 
-__all__ = ["TRACES", "AxisParameters", "DiscreteModels", "axis_parameters", "discrete_models",
+__all__ = ["ENGINES", "TRACES", "AxisParameters", "DiscreteModels", "axis_parameters", "discrete_models",
            "simulate_axes"]
 
 _TABLE_MOTOR = [3, 2]  # state columns of v_t and v_m
@@ -312,9 +313,14 @@ def _clipper(params: AxisParameters):
 
 # --- the time loop ----------------------------------------------------------------------------
 
+#: the time loops of simulate_axes: "numba" (compiled, the default where numba is installed)
+#: and "numpy" (the reference it is tested against)
+ENGINES = ("auto", "numba", "numpy")
+
+
 def simulate_axes(designs: list[Design], commands: np.ndarray, *, substeps: int | None = None,
                   seed: int = 0, friction: bool = True, bound: float = 1.0,
-                  open_loop: bool = False) -> xr.Dataset:
+                  open_loop: bool = False, engine: str = "auto") -> xr.Dataset:
     """Simulate axis i of ``designs`` following ``commands[i]``, all axes in one batch.
 
     Parameters
@@ -335,6 +341,9 @@ def simulate_axes(designs: list[Design], commands: np.ndarray, *, substeps: int 
         Following error [m] past which an axis is frozen and reported as diverged.
     open_loop : bool
         Feed ``commands`` as V_s instead of closing the loop.
+    engine : {"auto", "numba", "numpy"}
+        The time loop: compiled by numba (``"auto"`` where numba is installed) or the numpy
+        loop it is tested against (equal to 1e-9).
 
     Returns
     -------
@@ -348,9 +357,16 @@ def simulate_axes(designs: list[Design], commands: np.ndarray, *, substeps: int 
     if len(designs) != commands.shape[0]:
         raise DesignError("commands", f"one row per design: {commands.shape[0]} rows for "
                           f"{len(designs)} designs")
+    if engine not in ENGINES:
+        raise DesignError("engine", f"expected one of {', '.join(ENGINES)}, got {engine!r}")
     params = axis_parameters(designs, friction)
     models = discrete_models(params, substeps)
-    traces, stopped = _run(params, models, commands, seed, bound, open_loop)
+    if engine == "numba" or (engine == "auto" and compiled.AVAILABLE):
+        if not compiled.AVAILABLE:
+            raise DesignError("engine", "numba is not installed: use engine='numpy'")
+        traces, stopped = compiled.run_compiled(params, models, commands, seed, bound, open_loop)
+    else:
+        traces, stopped = _run(params, models, commands, seed, bound, open_loop)
     return _dataset(params, traces, stopped)
 
 

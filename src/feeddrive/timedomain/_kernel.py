@@ -1,0 +1,232 @@
+"""The simulator's time loop compiled with numba: one loop per axis, the axes over the cores.
+
+It is the loop of :func:`feeddrive.timedomain.simulate._run` step for step (measure, control
+(Eq. 8), saturate, delay, advance exactly or in sub-steps with friction and backlash, check the
+bound every 8 samples), written per axis so that numba compiles it without the per-sample
+numpy calls on arrays of two that dominate the numpy loop. The numpy loop stays the reference:
+``tests/test_simulate.py`` holds the two to 1e-9 on random batches. Measurement noise is drawn
+by numpy beforehand in the numpy loop's order, so both paths see the same noise.
+
+Importing this module compiles nothing; the first call compiles (cached on disk by numba's
+``cache=True``), see docs/simulation.md, "Speed".
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+try:  # numba is a dependency, but the package works without it (the numpy loop)
+    import numba
+except ImportError:  # pragma: no cover - exercised only where numba is absent
+    numba = None
+
+__all__ = ["AVAILABLE", "run_compiled"]
+
+AVAILABLE = numba is not None
+
+
+def _level(v, f_c, f_s, v_s):
+    return f_c + (f_s - f_c) * np.exp(-((v / v_s) ** 2))
+
+
+def _gap_side(d, half_gap):
+    return 1 if d > half_gap else (-1 if d < -half_gap else 0)
+
+
+def _sign(v):
+    return 1.0 if v > 0 else (-1.0 if v < 0 else 0.0)
+
+
+def _measure(x, step, noise_std, noise):
+    q = np.rint(x / step) * step if step > 0 else x
+    return q + noise_std * noise
+
+
+def _substeps(x, u, a_h, b_h, m, h, mass, f_c, f_s, v_s, torque_lim, k_eq, half_gap, ratio):
+    """Advance one axis over one sample in ``m`` sub-steps of h (simulate._substeps)."""
+    out = x.copy()
+    w = np.zeros(3)
+    w[0] = u
+    nxt = np.zeros(4)
+    for _ in range(m):
+        if half_gap > 0:
+            d = out[1]
+            dead = _sign(d) * max(abs(d) - half_gap, 0.0)
+            corr = -k_eq * (d - dead)
+            w[1], w[2] = corr, -ratio * corr
+        for i in range(4):
+            acc = 0.0
+            for j in range(4):
+                acc += a_h[i, j] * out[j]
+            for j in range(3):
+                acc += b_h[i, j] * w[j]
+            nxt[i] = acc
+        out[:] = nxt
+        v = out[3]
+        lim = h * _level(v, f_c, f_s, v_s) / mass
+        out[3] = v - min(max(v, -lim), lim)
+        vm = out[2]
+        lim_m = h * torque_lim
+        out[2] = vm - min(max(vm, -lim_m), lim_m)
+    return out
+
+
+def _axis(a, commands, noise, noisy, open_loop, nonlinear, stribeck, backlash, bound,
+          ab_t, a_h, b_h, m, h, p, traces, stopped):
+    """Simulate axis ``a`` over every sample (it keeps running after its stop, with u = 0,
+    as the numpy loop does until every axis has stopped)."""
+    n = commands.shape[1]
+    (kp, kf_t, inv_t, gain_e, gain_w, pole, mass, f_c, f_s, v_s, torque_lim, lev_m, guard_t,
+     guard_m, rub_t, rub_m, k_eq, half_gap, ratio, scale_res, motor_step, noise_std, pos_motor,
+     vel_motor, saturate, max_cmd, delay) = p
+    x = np.zeros(4)
+    x[0] = 0.0 if open_loop else commands[a, 0]
+    w = 0.0
+    q = x[0] + x[1] if vel_motor else x[0]
+    xc_prev = x[0]
+    line = np.zeros(max(delay, 1))
+    alive = True
+    state = np.zeros(7)
+    x1 = np.zeros(4)
+    for k in range(n):
+        x_t, x_mot = x[0], x[0] + x[1]
+        traces[0, a, k], traces[1, a, k] = x_t, x_mot
+        traces[4, a, k], traces[5, a, k] = x[3], x[2]
+        if open_loop:
+            u = commands[a, k]
+        else:
+            nt = noise[k, 0, a] if noisy else 0.0
+            nm = noise[k, 1, a] if noisy else 0.0
+            meas_t = _measure(x_t, scale_res, noise_std, nt)
+            meas_m = _measure(x_mot, motor_step, noise_std, nm)
+            y_pos = meas_m if pos_motor else meas_t
+            y_vel = meas_m if vel_motor else meas_t
+            cmd = commands[a, k]
+            e = kp * (cmd - y_pos) + kf_t * (cmd - xc_prev) - (y_vel - q) * inv_t
+            u = gain_e * e + gain_w * w
+            w, q, xc_prev = pole * w + e, y_vel, cmd
+        traces[3, a, k] = u
+        u_plant = min(max(u, -max_cmd), max_cmd) if saturate else u
+        traces[2, a, k] = u_plant
+        if not open_loop:
+            if delay > 0:
+                out = line[delay - 1]
+                for i in range(delay - 1, 0, -1):
+                    line[i] = line[i - 1]
+                line[0] = u_plant
+                u_plant = out
+            if k % 8 == 0 and alive and not abs(commands[a, k] - x_t) < bound:
+                alive = False
+                stopped[a] = k
+        if not alive:
+            u_plant = 0.0
+        if not nonlinear:
+            for i in range(4):
+                acc = ab_t[i, 4] * u_plant
+                for j in range(4):
+                    acc += ab_t[i, j] * x[j]
+                x1[i] = acc
+            x[:] = x1
+            continue
+        v0t, v0m = x[3], x[2]
+        st, sm = _sign(v0t), _sign(v0m)
+        lev_t = _level(v0t, f_c, f_s, v_s) if stribeck else f_c
+        state[:4] = x
+        state[4] = u_plant
+        state[5], state[6] = -st * lev_t, -sm * lev_m
+        if backlash:
+            d = x[1]
+            dead = _sign(d) * max(abs(d) - half_gap, 0.0)
+            corr = -k_eq * (d - dead)
+            state[5] += corr
+            state[6] += -ratio * corr
+        for i in range(4):
+            acc = 0.0
+            for j in range(7):
+                acc += ab_t[i, j] * state[j]
+            x1[i] = acc
+        event = ((abs(v0t) < guard_t or _sign(x1[3]) != st) and rub_t) or (
+            (abs(v0m) < guard_m or _sign(x1[2]) != sm) and rub_m)
+        if backlash and _gap_side(x[1], half_gap) != _gap_side(x1[1], half_gap):
+            event = True
+        if event:
+            x[:] = _substeps(x, u_plant, a_h, b_h, m, h, mass, f_c, f_s, v_s, torque_lim,
+                             k_eq, half_gap, ratio)
+        else:
+            x[:] = x1
+
+
+def _run_all(commands, noise, noisy, open_loop, nonlinear, stribeck, backlash, bound, ab_t,
+             a_h, b_h, m, h, table, ints, traces, stopped):
+    n_axes = commands.shape[0]
+    for a in numba.prange(n_axes):
+        f = table[a]
+        p = (f[0], f[1], f[2], f[3], f[4], f[5], f[6], f[7], f[8], f[9], f[10], f[11], f[12],
+             f[13], ints[a, 0] != 0, ints[a, 1] != 0, f[14], f[15], f[16], f[17], f[18], f[19],
+             ints[a, 2] != 0, ints[a, 3] != 0, ints[a, 4] != 0, f[20], ints[a, 5])
+        _axis(a, commands, noise, noisy, open_loop, nonlinear, stribeck, backlash, bound,
+              ab_t[a], a_h[a], b_h[a], m, h, p, traces, stopped)
+
+
+if numba is not None:
+    _options = dict(cache=True, nogil=True)
+    _level = numba.njit(**_options)(_level)
+    _gap_side = numba.njit(**_options)(_gap_side)
+    _sign = numba.njit(**_options)(_sign)
+    _measure = numba.njit(**_options)(_measure)
+    _substeps = numba.njit(**_options)(_substeps)
+    _axis = numba.njit(**_options)(_axis)
+    _run_all = numba.njit(parallel=True, **_options)(_run_all)
+
+
+def run_compiled(params, models, commands: np.ndarray, seed: int, bound: float,
+                 open_loop: bool):
+    """:func:`feeddrive.timedomain.simulate._run` by the compiled loop: the same traces
+    (dict of (axes, samples) arrays, NaN past a stop) and stop indices."""
+    n_axes, n = commands.shape
+    two, g = params.two_mass, params.gains
+    table = np.column_stack([
+        g.kp, g.kf_t, g.inv_t, g.gain_e, g.gain_w, g.pole, two.table_mass,
+        params.table_coulomb, params.table_static, params.stribeck_velocity,
+        params.torque_limit, params.motor_coulomb,
+        *_guards(params), two.equivalent_stiffness, params.half_gap,
+        two.lead_ratio / two.efficiency, params.scale_resolution, params.motor_step,
+        params.noise_std, params.max_command]).astype(float)
+    ints = np.column_stack([params.table_static > 0, params.motor_coulomb > 0,
+                            params.position_from_motor, params.velocity_from_motor,
+                            params.saturate, np.full(n_axes, params.delay)]).astype(np.int64)
+    noisy = bool((params.noise_std > 0).any()) and not open_loop
+    noise = (np.random.default_rng(seed).standard_normal((n, 2, n_axes)) if noisy
+             else np.zeros((1, 2, 1)))
+    traces = np.empty((6, n_axes, n))
+    stopped = np.full(n_axes, n, dtype=np.int64)
+    nonlinear = bool(params.nonlinear)
+    _run_all(np.ascontiguousarray(commands, dtype=float), noise, noisy, open_loop, nonlinear,
+             bool((params.table_static > params.table_coulomb).any()),
+             bool((params.half_gap > 0).any()), float(bound),
+             np.ascontiguousarray(models.ab_t), np.ascontiguousarray(models.a_h),
+             np.ascontiguousarray(models.b_h), int(models.substeps), float(models.h), table,
+             ints, traces, stopped)
+    names = ("position", "motor_position", "command", "raw_command", "velocity",
+             "motor_velocity")
+    out = dict(zip(names, traces, strict=True))
+    if (stopped < n).all():  # the numpy loop ends when the last axis stops
+        last = int(stopped.max())
+        out["command"][:, last + 1:] = 0.0
+        out["raw_command"][:, last + 1:] = 0.0
+    for a in np.nonzero(stopped < n)[0]:
+        for name in ("position", "motor_position", "velocity", "motor_velocity"):
+            out[name][a, stopped[a]:] = np.nan
+    return out, stopped
+
+
+def _guards(params):
+    """The speeds below which friction may stop a mass within one sample (simulate._Advance)."""
+    p, t = params, params.sampling_period
+    mass, j1 = p.two_mass.table_mass, p.two_mass.motor_side_inertia
+    guard_t = np.where(p.table_static > 0, 2 * t * p.table_static / mass
+                       + np.where(p.table_static > p.table_coulomb, 5 * p.stribeck_velocity,
+                                  0.0), -1.0)
+    guard_m = np.where(p.motor_coulomb > 0,
+                       2 * t * p.two_mass.lead_ratio * p.motor_coulomb / j1, -1.0)
+    return guard_t, guard_m
