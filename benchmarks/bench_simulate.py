@@ -1,8 +1,11 @@
-"""Wall time of the circular-test simulator against a naive scipy solve_ivp simulation.
+"""Wall time of the circular-test simulator, its numba and numpy time loops, against a naive
+scipy solve_ivp simulation.
 
 Cases (lower-axis example with Coulomb friction at the table and the motor, T_s = 0.5 ms):
-1. one two-axis circular test of about 4 s;
-2. a batch of 1000 designs (K_p and K_v varied), all in one batched simulation.
+1. one two-axis circular test of about 4 s, with the compiled (numba, the default) and the
+   numpy time loop;
+2. a batch of 1000 designs (K_p and K_v varied), all in one batched simulation, compiled; the
+   numpy loop on the first 100 of them (measured, not extrapolated).
 
 The naive simulation runs the same controller sample by sample and integrates the continuous
 nonlinear plant between samples with solve_ivp (RK45, friction smoothed by tanh(v/1e-4) so that
@@ -24,7 +27,9 @@ from scipy.integrate import solve_ivp
 import feeddrive as fd
 from feeddrive.design import with_values
 from feeddrive.model import two_mass_of
+from feeddrive.timedomain import circle as circle_module
 from feeddrive.timedomain import circle_command, circular_tests
+from feeddrive.timedomain.simulate import simulate_axes
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "src/feeddrive/examples/xy_table_lower_axis.toml"
 FRICTION = {"friction.table_coulomb": 30.0, "friction.motor_coulomb": 0.02}
@@ -66,6 +71,20 @@ def naive_axis(design: fd.Design, command: np.ndarray) -> np.ndarray:
     return out
 
 
+def with_engine(engine: str) -> None:
+    """circular_tests with the simulator's time loop chosen."""
+    circle_module.simulate_axes = lambda *a, **k: simulate_axes(*a, engine=engine, **k)
+
+
+def best_of(repeat: int, fun) -> float:
+    runs = []
+    for _ in range(repeat):  # the best: the machine is shared
+        t0 = time.perf_counter()
+        fun()
+        runs.append(time.perf_counter() - t0)
+    return min(runs)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--batch", type=int, default=1000)
@@ -76,21 +95,27 @@ def main() -> None:
     times, s, _ = circle_command(op.circle_radius, op.feed, op.max_acceleration, REVOLUTIONS, t_s)
     duration = times[-1]
 
-    circular_tests([(design, design)], revolutions=0.2)  # warm up
-    runs = []
-    for _ in range(3):  # best of three: the machine is shared
-        t0 = time.perf_counter()
-        circular_tests([(design, design)], revolutions=REVOLUTIONS)
-        runs.append(time.perf_counter() - t0)
-    ours_one = min(runs)
+    t0 = time.perf_counter()
+    circular_tests([(design, design)], revolutions=0.2)  # compiles, or loads numba's cache
+    first = time.perf_counter() - t0
+    one = {}
+    for engine, repeat in (("numba", 3), ("numpy", 2)):
+        with_engine(engine)
+        one[engine] = best_of(repeat, lambda: circular_tests([(design, design)],
+                                                             revolutions=REVOLUTIONS))
+    ours_one = one["numba"]
 
     rng = np.random.default_rng(0)
     batch = [with_values(design, {"controller.kp": rng.uniform(80, 250),
                                   "controller.kv": rng.uniform(60, 200)})
              for _ in range(args.batch)]
-    t0 = time.perf_counter()
-    circular_tests([(d, d) for d in batch], revolutions=REVOLUTIONS)
-    ours_batch = time.perf_counter() - t0
+    batch_s = {}
+    for engine, designs in (("numba", batch), ("numpy", batch[:100])):
+        with_engine(engine)
+        t0 = time.perf_counter()
+        circular_tests([(d, d) for d in designs], revolutions=REVOLUTIONS)
+        batch_s[engine] = (len(designs), time.perf_counter() - t0)
+    ours_batch = batch_s["numba"][1]
 
     phi = s / op.circle_radius
     t0 = time.perf_counter()
@@ -99,9 +124,14 @@ def main() -> None:
     naive_one = time.perf_counter() - t0
 
     print(f"circle: {duration:.2f} s of motion at T_s = {t_s * 1e3:g} ms, with friction")
-    print(f"one two-axis test : feeddrive {ours_one:.3f} s (best of 3), naive solve_ivp "
-          f"{naive_one:.2f} s, "
-          f"ratio {naive_one / ours_one:,.0f}x")
+    print(f"first call of the compiled loop (compile, or load numba's cache): {first:.2f} s")
+    print(f"one two-axis test : feeddrive {ours_one * 1e3:.1f} ms (numba, best of 3), numpy loop "
+          f"{one['numpy'] * 1e3:.1f} ms (ratio {one['numpy'] / ours_one:.1f}x), naive solve_ivp "
+          f"{naive_one:.2f} s (ratio {naive_one / ours_one:,.0f}x)")
+    n_np, t_np = batch_s["numpy"]
+    print(f"batch of {n_np} designs with the numpy loop: {t_np:.2f} s, "
+          f"{t_np / n_np * 1e3:.1f} ms per design; numba {ours_batch / args.batch * 1e3:.2f} ms "
+          f"per design (ratio {(t_np / n_np) / (ours_batch / args.batch):.1f}x)")
     print(f"batch of {args.batch} designs: feeddrive {ours_batch:.2f} s, naive (estimated "
           f"{args.batch} x one test) {naive_one * args.batch:,.0f} s, "
           f"ratio {naive_one * args.batch / ours_batch:,.0f}x")

@@ -158,19 +158,30 @@ def circular_tests(pairs: list[tuple[Design, Design]], *, radius: float | None =
     t, s, steady = circle_command(r, v, accel, revolutions, period)
     sign = np.where(np.array(dirs)[:, None] == "ccw", 1.0, -1.0)
     angle = sign * s / r
-    rows = np.array([r * f(a) for _ in pairs for a in angle for f in (np.cos, np.sin)])
+    rows = _rows(angle, r, len(pairs))
     linear = _linear_facts(pairs)
     steady = _steady_windows(steady, linear["pole_radius"])
     length = 2 * math.pi * r * revolutions
-    sim = _simulate_groups(designs, t, lambda tg: np.array(
-        [r * f(a) for _ in pairs for a in sign * _arc(tg, v, accel, length)[0] / r
-         for f in (np.cos, np.sin)]), dict(substeps=substeps, seed=seed, friction=friction,
-                                           bound=bound if bound is not None else 0.5 * r))
+
+    def commands(t_group: np.ndarray) -> np.ndarray:
+        if t_group.size == t.size:
+            return rows
+        return _rows(sign * _arc(t_group, v, accel, length)[0] / r, r, len(pairs))
+
+    sim = _simulate_groups(designs, t, commands, dict(
+        substeps=substeps, seed=seed, friction=friction,
+        bound=bound if bound is not None else 0.5 * r))
     ds = _traces(sim, rows, t, angle, steady, r, len(pairs), dirs)
     ds = ds.assign(_summaries(ds, sim, linear, pairs, len(dirs)))
     ds.attrs.update(radius_m=r, feed_m_s=v, revolutions=revolutions, direction=direction,
                     friction=int(friction))
     return ds
+
+
+def _rows(angle: np.ndarray, r: float, n_pairs: int) -> np.ndarray:
+    """The axes' position commands [m], ordered pair, direction, (x, y): (axes, samples)."""
+    xy = r * np.stack([np.cos(angle), np.sin(angle)], axis=1)  # (directions, 2, samples)
+    return np.broadcast_to(xy, (n_pairs,) + xy.shape).reshape(-1, angle.shape[-1])
 
 
 def _time_base(designs: list[Design]) -> float:
@@ -193,15 +204,21 @@ def _simulate_groups(designs: list[Design], t: np.ndarray, commands, options: di
     per-axis peaks taken over each group's every sample."""
     keys = [(d.controller.sampling_period, d.controller.computation_delay) for d in designs]
     n = t.size
-    out = {"position": np.empty((len(designs), n)), "diverged": np.empty(len(designs), bool),
+    out = {"position": None, "diverged": np.empty(len(designs), bool),
            "raw_peak": np.empty(len(designs)), "command_peak": np.empty(len(designs)),
            "torque_per_volt": np.empty(len(designs))}
-    for key in dict.fromkeys(keys):
+    groups = list(dict.fromkeys(keys))
+    if len(groups) > 1:
+        out["position"] = np.empty((len(designs), n))
+    for key in groups:
         idx = [i for i, k in enumerate(keys) if k == key]
         step = int(round((t[1] - t[0]) / key[0])) if n > 1 else 1
         t_group = np.arange((n - 1) * step + 1) * key[0]
         sim = simulate_axes([designs[i] for i in idx], commands(t_group)[idx], **options)
-        out["position"][idx] = sim.position.values[:, ::step]
+        if len(idx) == len(designs):  # one group: no copy of the traces
+            out["position"] = sim.position.values
+        else:
+            out["position"][idx] = sim.position.values[:, ::step]
         out["diverged"][idx] = sim.diverged.values
         out["raw_peak"][idx] = np.nanmax(np.abs(sim.raw_command.values), axis=1)
         out["command_peak"][idx] = np.nanmax(np.abs(sim.command.values), axis=1)
