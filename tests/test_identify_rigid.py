@@ -95,6 +95,17 @@ def test_zero_order_hold_delay_is_why_the_default_is_half_a_sample(machine):
     assert abs(z_scores(shifted, true)[1]) < 3
 
 
+def test_two_mass_logs_with_noise_over_seeds_lie_within_3_sigma(machine):
+    """Three more logs of the simulator, each with its own reference and 10 mV of noise on
+    the logged command (3.6 N): every parameter within 3 sigma of the rigid limit."""
+    design, _ = machine
+    true = rigid_limit(design)
+    for seed in (11, 12, 13):
+        data = experiment_rigid(design, seed=seed, command_noise=0.01, duration=4.0)
+        result = rigid_fit(data, 1e-3, design=design)
+        assert np.abs(z_scores(result, true)).max() < 3, seed
+
+
 def test_implied_mechanics_of_the_design_itself_are_its_keys(machine):
     """Physical identity: fed the design's own rigid-body values, the implied table mass,
     motor damping and table Coulomb friction are the design's keys, and the design file

@@ -76,12 +76,14 @@ def rigid_reference(sampling_period: float, duration: float, peak_speed: float,
 
 
 def experiment_rigid(design: Design, *, duration: float = 6.0, peak_speed: float = 0.1,
-                     resolution: float = 1e-6, records: int = 2, seed: int = 0):
+                     resolution: float = 1e-6, command_noise: float = 0.0, records: int = 2,
+                     seed: int = 0):
     """A closed-loop log with reversals, as a servo drive writes it: the design's loop follows
     :func:`rigid_reference` with its friction acting, and the fed-back position is logged
-    quantised to ``resolution`` [m]. Each of ``records`` experiments has its own reference
-    phases and restarts its time at 0. Columns time_s, command_v, position_m, reference_m,
-    record."""
+    quantised to ``resolution`` [m]. ``command_noise`` [V] is the std of white noise on the
+    logged command (its measurement, not what drives the axis). Each of ``records``
+    experiments has its own reference phases and restarts its time at 0. Columns time_s,
+    command_v, position_m, reference_m, record."""
     t = design.controller.sampling_period
     refs = np.array([rigid_reference(t, duration, peak_speed, seed + k) for k in range(records)])
     res = simulate_axes([design] * records, refs, seed=seed,
@@ -91,6 +93,7 @@ def experiment_rigid(design: Design, *, duration: float = 6.0, peak_speed: float
     if resolution > 0:
         x = np.round(x / resolution) * resolution
     n = refs.shape[1]
+    noise = command_noise * np.random.default_rng(seed + 101).standard_normal(records * n)
     return {"time_s": np.tile(np.arange(n) * t, records),
-            "command_v": res.command.values.ravel(), "position_m": x.ravel(),
+            "command_v": res.command.values.ravel() + noise, "position_m": x.ravel(),
             "reference_m": refs.ravel(), "record": np.repeat(np.arange(1, records + 1), n)}

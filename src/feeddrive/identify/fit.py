@@ -276,7 +276,8 @@ def _pem_structure(records, p0, c0, t, output):
     noise model C, least squares on e over all records. The Welch estimate only starts at its
     first bin (fs/nperseg); the records themselves also hold the slow pole and the DC gain.
     The covariance s^2 (J^T J)^-1 is the prediction-error one: e is white when the model holds.
-    Returns the parameters, their covariance and C."""
+    Returns the parameters, their covariance and C, or None when the search leaves the
+    starting cost or the finite numbers behind (then the frequency-domain fit stands)."""
     skip = 60
     n_p = len(p0)
     scale = np.sqrt(np.mean(np.concatenate([r["y"] for r in records]) ** 2))
@@ -284,15 +285,21 @@ def _pem_structure(records, p0, c0, t, output):
 
     def resid(q):
         c = np.r_[1.0, q[n_p:]]
-        if np.abs(np.roots(c)).max(initial=0) >= 1:
+        num, den = params_to_poly(q[:n_p], output)
+        if not (np.isfinite(num).all() and np.isfinite(den).all() and np.isfinite(c).all()) or (
+                np.abs(np.roots(c)).max(initial=0) >= 1):
             return np.full(n_res, 1e3)
-        b, a = zoh_polynomials(*params_to_poly(q[:n_p], output), t)
+        b, a = zoh_polynomials(num, den, t)
+        if not (np.isfinite(b).all() and np.isfinite(a).all()):
+            return np.full(n_res, 1e3)
         out = [scipy.signal.lfilter(a, c, r["y"]) - scipy.signal.lfilter(b, c, r["u"])
                for r in records]
         return np.concatenate([e[skip:] for e in out]) / scale
 
-    sol = scipy.optimize.least_squares(resid, np.r_[p0, c0[1:]], method="lm", x_scale="jac",
-                                       max_nfev=400)
+    start = np.r_[p0, c0[1:]]
+    sol = scipy.optimize.least_squares(resid, start, method="lm", x_scale="jac", max_nfev=400)
+    if not (np.isfinite(sol.x).all() and sol.cost <= 0.5 * float(resid(start) @ resid(start))):
+        return None  # the search went astray: keep the frequency-domain fit
     cov = _covariance(sol.jac, 2 * sol.cost / max(n_res - sol.x.size, 1))
     return sol.x[:n_p], cov[:n_p, :n_p], np.r_[1.0, sol.x[n_p:]]
 
@@ -390,8 +397,15 @@ def _fit(arrays, sampling_period, output, design, na, nb, band_hz, nperseg, wher
     p, cov = _fit_continuous(h, theta, w, t, np.roots(a), output)
     pa, pb, pc = _pem_armax(records, a, b)
     pem_fit, _ = _simulation_fit(records, pb, pa)
+    notes = []
     if not closed:  # (inside a loop u is correlated with the noise: keep the instrument fit)
-        p, cov, _ = _pem_structure(records, p, pc, t, output)
+        refined = _pem_structure(records, p, pc, t, output)
+        if refined is not None:
+            p, cov, _ = refined
+        else:
+            notes.append("the time-domain refinement went astray, so the frequency-domain fit "
+                         "is reported: below the Welch estimate's first bin (the slow pole, "
+                         "the DC gain) it is extrapolated")
     num, den = params_to_poly(p, output)
     sim_fit, residuals = _simulation_fit(records, *zoh_polynomials(num, den, t))
     phys = _physical(design, p, cov, output) if design is not None else {}
@@ -401,7 +415,7 @@ def _fit(arrays, sampling_period, output, design, na, nb, band_hz, nperseg, wher
                     low_frequency_limit_hz=1.0 / (t * min(r["u"].size for r in records)),
                     pem_a=pa, pem_b=pb, pem_c=pc,
                     simulation_fit_percent=sim_fit, pem_simulation_fit_percent=pem_fit,
-                    residuals=residuals, physical=phys)
+                    residuals=residuals, physical=phys, warnings=notes)
 
 
 def _exact_mechanics(design: Design, result: PlantFit, start: dict[str, float]):
