@@ -176,7 +176,6 @@ def fit(
 def _write_identified(result, design, data: Path, path: Path) -> None:
     """The design with the identified mechanics, as a design file that evaluate reads."""
     from ..identify.fit import identified_design
-    from ..io.designfile import design_toml
 
     with bad_input():
         identified = identified_design(design, result)
@@ -184,11 +183,21 @@ def _write_identified(result, design, data: Path, path: Path) -> None:
         header = (f"{design.name or 'design'} with the mechanics identified from {data}\n"
                   "(feeddrive identify fit --write-design): [measured] and the damping keys make\n"
                   "its G_m the fitted one. The fit's physical parameters, J_1 held at the design's:\n"
-                  f"K_eq = {s['equivalent_stiffness_n_per_m']:.6g} +- "
-                  f"{s['equivalent_stiffness_n_per_m_std']:.2g} N/m, B = {s['motor_damping']:.6g} "
-                  f"+- {s['motor_damping_std']:.2g} N m s/rad, B_t = {s['table_damping']:.6g} +- "
-                  f"{s['table_damping_std']:.2g} N s/m")
-        path.write_text(design_toml(identified, header), encoding="utf-8")
+                  f"K_eq = {_pm(s, 'equivalent_stiffness_n_per_m', 'N/m')}, "
+                  f"B = {_pm(s, 'motor_damping', 'N m s/rad')}, "
+                  f"B_t = {_pm(s, 'table_damping', 'N s/m')}")
+        _write_toml(path, identified, header)
+
+
+def _pm(summary: dict, key: str, unit: str) -> str:
+    """``value +- std unit`` of one identified quantity, for a design file's header."""
+    return f"{summary[key]:.6g} +- {summary[key + '_std']:.2g} {unit}"
+
+
+def _write_toml(path: Path, design, header: str) -> None:
+    from ..io.designfile import design_toml
+
+    path.write_text(design_toml(design, header), encoding="utf-8")
     typer.echo(f"wrote {path}", err=True)
 
 
@@ -305,7 +314,6 @@ def _write_rigid(result, summary: dict, out: Path) -> None:
 def _write_rigid_design(result, design, data: Path, path: Path) -> None:
     """The design with the identified table mass, motor damping and Coulomb friction."""
     from ..identify.rigid import rigid_design
-    from ..io.designfile import design_toml
 
     with bad_input():
         identified = rigid_design(design, result)
@@ -313,9 +321,7 @@ def _write_rigid_design(result, design, data: Path, path: Path) -> None:
         header = (f"{design.name or 'design'} with the rigid body and friction identified from "
                   f"{data}\n(feeddrive identify rigid --write-design): table.mass, motor.damping "
                   "and friction.table_coulomb\nare the fit's, the rest is the design's. The fit: "
-                  f"M = {s['mass_kg']:.6g} +- {s['mass_kg_std']:.2g} kg, F_v = "
-                  f"{s['viscous_n_s_per_m']:.6g} +- {s['viscous_n_s_per_m_std']:.2g} N s/m,\n"
-                  f"F_c = {s['coulomb_n']:.6g} +- {s['coulomb_n_std']:.2g} N, F_off = "
-                  f"{s['offset_n']:.4g} +- {s['offset_n_std']:.2g} N (no design key holds F_off)")
-        path.write_text(design_toml(identified, header), encoding="utf-8")
-    typer.echo(f"wrote {path}", err=True)
+                  f"M = {_pm(s, 'mass_kg', 'kg')}, F_v = {_pm(s, 'viscous_n_s_per_m', 'N s/m')},"
+                  f"\nF_c = {_pm(s, 'coulomb_n', 'N')}, F_off = {_pm(s, 'offset_n', 'N')} (no "
+                  "design key holds F_off)")
+        _write_toml(path, identified, header)
