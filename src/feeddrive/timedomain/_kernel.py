@@ -71,37 +71,73 @@ def _substeps(x, u, a_h, b_h, m, h, mass, f_c, f_s, v_s, torque_lim, k_eq, half_
     return out
 
 
+def _feedback(x_t, x_mot, nt, nm, scale_res, motor_step, noise_std, pos_motor, vel_motor):
+    """(y_pos, y_vel): the measured positions fed back to the position and velocity loops."""
+    meas_t = _measure(x_t, scale_res, noise_std, nt)
+    meas_m = _measure(x_mot, motor_step, noise_std, nm)
+    return (meas_m if pos_motor else meas_t), (meas_m if vel_motor else meas_t)
+
+
+def _delayed(line, delay, u):
+    """Push ``u`` into the computation-delay line of length ``delay``; return what leaves."""
+    if delay == 0:
+        return u
+    out = line[delay - 1]
+    for i in range(delay - 1, 0, -1):
+        line[i] = line[i - 1]
+    line[0] = u
+    return out
+
+
+def _matvec(m, v, out):
+    """out = m @ v for a 4 x len(v) matrix."""
+    for i in range(4):
+        acc = 0.0
+        for j in range(v.shape[0]):
+            acc += m[i, j] * v[j]
+        out[i] = acc
+
+
+def _held_inputs(x, u, state, lev_t, lev_m, backlash, k_eq, half_gap, ratio):
+    """[x, V_s, F_table, T_motor] with the friction and contact forces of the sample's start."""
+    state[:4] = x
+    state[4] = u
+    state[5], state[6] = -_sign(x[3]) * lev_t, -_sign(x[2]) * lev_m
+    if backlash:
+        d = x[1]
+        corr = -k_eq * (d - _sign(d) * max(abs(d) - half_gap, 0.0))
+        state[5] += corr
+        state[6] += -ratio * corr
+
+
+def _has_event(x, x1, guard_t, guard_m, rub_t, rub_m, backlash, half_gap):
+    """A velocity near zero or reversing (where friction acts), or a backlash flank changing."""
+    table = (abs(x[3]) < guard_t or _sign(x1[3]) != _sign(x[3])) and rub_t
+    motor = (abs(x[2]) < guard_m or _sign(x1[2]) != _sign(x[2])) and rub_m
+    return table or motor or (backlash and _gap_side(x[1], half_gap) != _gap_side(x1[1], half_gap))
+
+
 def _axis(a, commands, noise, noisy, open_loop, nonlinear, stribeck, backlash, bound,
           ab_t, a_h, b_h, m, h, p, traces, stopped):
     """Simulate axis ``a`` over every sample (it keeps running after its stop, with u = 0,
     as the numpy loop does until every axis has stopped)."""
-    n = commands.shape[1]
     (kp, kf_t, inv_t, gain_e, gain_w, pole, mass, f_c, f_s, v_s, torque_lim, lev_m, guard_t,
      guard_m, rub_t, rub_m, k_eq, half_gap, ratio, scale_res, motor_step, noise_std, pos_motor,
      vel_motor, saturate, max_cmd, delay) = p
-    x = np.zeros(4)
+    x, x1, state, line = np.zeros(4), np.zeros(4), np.zeros(7), np.zeros(max(delay, 1))
     x[0] = 0.0 if open_loop else commands[a, 0]
-    w = 0.0
-    q = x[0] + x[1] if vel_motor else x[0]
-    xc_prev = x[0]
-    line = np.zeros(max(delay, 1))
-    alive = True
-    state = np.zeros(7)
-    x1 = np.zeros(4)
-    for k in range(n):
-        x_t, x_mot = x[0], x[0] + x[1]
-        traces[0, a, k], traces[1, a, k] = x_t, x_mot
-        traces[4, a, k], traces[5, a, k] = x[3], x[2]
+    w, q, xc_prev, alive = 0.0, (x[0] + x[1] if vel_motor else x[0]), x[0], True
+    for k in range(commands.shape[1]):
+        x_t = x[0]
+        traces[0, a, k], traces[1, a, k], traces[4, a, k], traces[5, a, k] = (
+            x_t, x_t + x[1], x[3], x[2])
+        cmd = commands[a, k]
         if open_loop:
-            u = commands[a, k]
+            u = cmd
         else:
-            nt = noise[k, 0, a] if noisy else 0.0
-            nm = noise[k, 1, a] if noisy else 0.0
-            meas_t = _measure(x_t, scale_res, noise_std, nt)
-            meas_m = _measure(x_mot, motor_step, noise_std, nm)
-            y_pos = meas_m if pos_motor else meas_t
-            y_vel = meas_m if vel_motor else meas_t
-            cmd = commands[a, k]
+            y_pos, y_vel = _feedback(x_t, x_t + x[1], noise[k, 0, a] if noisy else 0.0,
+                                     noise[k, 1, a] if noisy else 0.0, scale_res, motor_step,
+                                     noise_std, pos_motor, vel_motor)
             e = kp * (cmd - y_pos) + kf_t * (cmd - xc_prev) - (y_vel - q) * inv_t
             u = gain_e * e + gain_w * w
             w, q, xc_prev = pole * w + e, y_vel, cmd
@@ -109,47 +145,20 @@ def _axis(a, commands, noise, noisy, open_loop, nonlinear, stribeck, backlash, b
         u_plant = min(max(u, -max_cmd), max_cmd) if saturate else u
         traces[2, a, k] = u_plant
         if not open_loop:
-            if delay > 0:
-                out = line[delay - 1]
-                for i in range(delay - 1, 0, -1):
-                    line[i] = line[i - 1]
-                line[0] = u_plant
-                u_plant = out
-            if k % 8 == 0 and alive and not abs(commands[a, k] - x_t) < bound:
-                alive = False
-                stopped[a] = k
+            u_plant = _delayed(line, delay, u_plant)
+            if k % 8 == 0 and alive and not abs(cmd - x_t) < bound:
+                alive, stopped[a] = False, k
         if not alive:
             u_plant = 0.0
         if not nonlinear:
-            for i in range(4):
-                acc = ab_t[i, 4] * u_plant
-                for j in range(4):
-                    acc += ab_t[i, j] * x[j]
-                x1[i] = acc
+            state[:4], state[4] = x, u_plant
+            _matvec(ab_t[:, :5], state[:5], x1)
             x[:] = x1
             continue
-        v0t, v0m = x[3], x[2]
-        st, sm = _sign(v0t), _sign(v0m)
-        lev_t = _level(v0t, f_c, f_s, v_s) if stribeck else f_c
-        state[:4] = x
-        state[4] = u_plant
-        state[5], state[6] = -st * lev_t, -sm * lev_m
-        if backlash:
-            d = x[1]
-            dead = _sign(d) * max(abs(d) - half_gap, 0.0)
-            corr = -k_eq * (d - dead)
-            state[5] += corr
-            state[6] += -ratio * corr
-        for i in range(4):
-            acc = 0.0
-            for j in range(7):
-                acc += ab_t[i, j] * state[j]
-            x1[i] = acc
-        event = ((abs(v0t) < guard_t or _sign(x1[3]) != st) and rub_t) or (
-            (abs(v0m) < guard_m or _sign(x1[2]) != sm) and rub_m)
-        if backlash and _gap_side(x[1], half_gap) != _gap_side(x1[1], half_gap):
-            event = True
-        if event:
+        lev_t = _level(x[3], f_c, f_s, v_s) if stribeck else f_c
+        _held_inputs(x, u_plant, state, lev_t, lev_m, backlash, k_eq, half_gap, ratio)
+        _matvec(ab_t, state, x1)
+        if _has_event(x, x1, guard_t, guard_m, rub_t, rub_m, backlash, half_gap):
             x[:] = _substeps(x, u_plant, a_h, b_h, m, h, mass, f_c, f_s, v_s, torque_lim,
                              k_eq, half_gap, ratio)
         else:
@@ -175,6 +184,11 @@ if numba is not None:
     _sign = numba.njit(**_options)(_sign)
     _measure = numba.njit(**_options)(_measure)
     _substeps = numba.njit(**_options)(_substeps)
+    _feedback = numba.njit(**_options)(_feedback)
+    _delayed = numba.njit(**_options)(_delayed)
+    _matvec = numba.njit(**_options)(_matvec)
+    _held_inputs = numba.njit(**_options)(_held_inputs)
+    _has_event = numba.njit(**_options)(_has_event)
     _axis = numba.njit(**_options)(_axis)
     _run_all = numba.njit(parallel=True, **_options)(_run_all)
 
