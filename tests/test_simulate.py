@@ -338,3 +338,31 @@ def test_without_numba_the_numpy_loop_runs(lower_axis, monkeypatch):
         simulate_axes([lower_axis], commands, engine="numba")
     with pytest.raises(fd.DesignError, match="engine"):
         simulate_axes([lower_axis], commands, engine="fortran")
+
+
+def test_least_squares_centres_equal_a_per_trace_lstsq():
+    """The batched algebraic circle fit of ISO 230-4's G: exact on a circle off the origin, and
+    on noisy partial traces the same as numpy's lstsq of x^2 + y^2 = 2ax + 2by + c per trace."""
+    from feeddrive.timedomain.circle import _lsq_centres
+
+    rng = np.random.default_rng(3)
+    angle = np.linspace(0, 2 * np.pi, 2000)
+    centres = rng.normal(0, 5e-6, (4, 2))
+    x = 0.025 * np.cos(angle) + centres[:, :1] + rng.normal(0, 1e-6, (4, angle.size)) * [
+        [0], [1], [1], [1]]
+    y = 0.025 * np.sin(angle) + centres[:, 1:] + rng.normal(0, 1e-6, (4, angle.size)) * [
+        [0], [1], [1], [1]]
+    mask = np.ones(x.shape, bool)
+    mask[2, :700] = False
+    mask[3] = False
+    mask[3, 5:7] = True  # two points: no fit
+    cx, cy = _lsq_centres(x, y, mask)
+    assert cx[0] == pytest.approx(centres[0, 0], abs=1e-12)
+    assert cy[0] == pytest.approx(centres[0, 1], abs=1e-12)
+    for i in (1, 2):
+        sel = mask[i]
+        a = np.column_stack([2 * x[i, sel], 2 * y[i, sel], np.ones(sel.sum())])
+        sol, *_ = np.linalg.lstsq(a, x[i, sel] ** 2 + y[i, sel] ** 2, rcond=None)
+        assert cx[i] == pytest.approx(sol[0], abs=1e-11)
+        assert cy[i] == pytest.approx(sol[1], abs=1e-11)
+    assert np.isnan(cx[3]) and np.isnan(cy[3])

@@ -319,18 +319,21 @@ def _iso230(ds: xr.Dataset, stable: np.ndarray) -> dict[str, np.ndarray]:
 
 def _lsq_centres(x: np.ndarray, y: np.ndarray, mask: np.ndarray):
     """Least-squares circle centres of many traces (rows): the algebraic fit
-    x^2 + y^2 = 2 a x + 2 b y + c over the masked samples, by batched normal equations."""
-    w = mask.astype(float)
+    x^2 + y^2 = 2 a x + 2 b y + c over the masked samples, by batched normal equations whose
+    moments are row dot products (no temporary per product)."""
     x0, y0 = np.where(mask, x, 0.0), np.where(mask, y, 0.0)
-    cols = [2 * x0, 2 * y0, w]
-    rhs = (x0**2 + y0**2) * w
-    m = np.empty((x.shape[0], 3, 3))
-    b = np.empty((x.shape[0], 3))
-    for p_, cp in enumerate(cols):
-        b[:, p_] = np.sum(cp * rhs, axis=1)
-        for q_, cq in enumerate(cols):
-            m[:, p_, q_] = np.sum(cp * cq * w, axis=1)
-    ok = w.sum(axis=1) >= 3
+    r2 = x0 * x0 + y0 * y0
+
+    def dot(a, b):
+        return np.einsum("ij,ij->i", a, b)
+
+    n_w, s_x, s_y = mask.sum(axis=1).astype(float), x0.sum(axis=1), y0.sum(axis=1)
+    s_xx, s_yy, s_xy = dot(x0, x0), dot(y0, y0), dot(x0, y0)
+    m = np.stack([np.stack([4 * s_xx, 4 * s_xy, 2 * s_x], -1),
+                  np.stack([4 * s_xy, 4 * s_yy, 2 * s_y], -1),
+                  np.stack([2 * s_x, 2 * s_y, n_w], -1)], 1)
+    b = np.stack([2 * dot(r2, x0), 2 * dot(r2, y0), r2.sum(axis=1)], -1)
+    ok = n_w >= 3
     m[~ok] = np.eye(3)
     sol = np.linalg.solve(m, b[..., None])[..., 0]
     return np.where(ok, sol[:, 0], np.nan), np.where(ok, sol[:, 1], np.nan)
