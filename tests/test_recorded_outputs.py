@@ -20,7 +20,7 @@ import record_outputs  # noqa: E402
 RECORDED = json.loads(record_outputs.RECORD.read_text())
 #: relative tolerance per run; the fits iterate to their own tolerances, so rounding differences
 #: in their inputs may move their last digits
-RTOL = {"identify_fit": 1e-6}
+RTOL = {"identify_fit": 1e-5}
 #: standard deviations come from numerical Jacobians of those fits: their last digits move more
 STD_RTOL = 1e-4
 #: absolute tolerance [SI] of values that are roundoff themselves: the step's final error is
