@@ -7,6 +7,9 @@ install:
 
 install-test:
 	$(PYTHON) -m pip install -q -e ".[test]"
+	@# the explorer's browser test drives Debian's chromium; without it that one test is skipped
+	-@command -v chromium >/dev/null 2>&1 || (apt-get update -qq && DEBIAN_FRONTEND=noninteractive \
+		apt-get install -y -qq chromium) >/dev/null 2>&1 || echo "chromium not installed: the browser test is skipped"
 
 demo: install
 	$(PYTHON) -m feeddrive demo

@@ -32,7 +32,9 @@ ALLOWED = {
     "plot": {"design", "model", "analysis", "sweeps", "timedomain", "identify"},
     "paper": {"design", "model", "analysis", "sweeps", "timedomain", "identify"},
     "cli": {"design", "model", "analysis", "sweeps", "timedomain", "identify", "optimization",
-            "interop", "io", "plot", "paper"},
+            "interop", "io", "plot", "paper", "explore"},
+    "explore": {"design", "model", "analysis", "sweeps", "timedomain", "identify",
+                "optimization", "interop", "io", "plot", "paper"},
 }
 FOUNDATION = {"errors", "_version"}
 CORE = ("design", "model", "analysis")

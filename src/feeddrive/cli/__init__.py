@@ -15,6 +15,7 @@ from ..errors import FeeddriveError
 from . import _common, identify, simulate
 from ._common import BUNDLED, flag, message
 from .evaluate import catalog_list, check, demo, evaluate
+from .explore import explore
 from .interop import export
 from .optimize import optimize
 from .sweep import figures, plot_surface, sweep
@@ -50,6 +51,7 @@ app.command()(sweep)
 app.command()(figures)
 app.command()(optimize)
 app.command()(export)
+app.command()(explore)
 plot_app = typer.Typer(add_completion=False, no_args_is_help=True, help="Figures of sweep results.")
 plot_app.command("surface")(plot_surface)
 app.add_typer(plot_app, name="plot")

@@ -1,0 +1,192 @@
+"""The explorer page (Panel): sliders and selectors for the design, and the views that follow
+every change -- the margins, the Bode plots of G_m, L and G_c with the margins marked, the
+Nyquist plot of L with the modulus-margin circle, and the check table (docs/explore.md).
+
+A slider acts when it is released (``value_throttled``), so a drag stays smooth; each change
+is evaluated once (:func:`feeddrive.explore.state.snapshot`) and every view drawn from that.
+The design lives in the page's URL query, so a link opens the explorer at a design.
+"""
+
+from __future__ import annotations
+
+import html
+from typing import Any
+
+import numpy as np
+import panel as pn
+import param
+from matplotlib.figure import Figure
+
+from ..design.schema import Design
+from ..errors import FeeddriveError
+from ..plot.bode import bode, nyquist
+from .state import CHOICES, SLIDERS, Session, Slider, Snapshot, choices_of, from_query, snapshot
+
+__all__ = ["Explorer", "serve"]
+
+
+def _value(design: Design, key: str) -> Any:
+    section, name = key.split(".", 1)
+    return getattr(getattr(design, section), name)
+
+
+def _options(slider: Slider, current: float) -> dict[str, float]:
+    """The slider's stops as ``{label: SI value}``, the current value among them."""
+    shown = np.unique(np.r_[slider.values(), current / slider.factor])
+    unit = f" {slider.unit}" if slider.unit else ""
+    return {f"{v:.4g}{unit}": float(v * slider.factor) for v in shown}
+
+
+def _check_html(check: dict) -> str:
+    """The check table: requirement, bound, value, slack, verdict in colour."""
+    if "error" in check:
+        return f"<p style='color:#b00'>{html.escape(check['error'])}</p>"
+    rows = []
+    for row in check["requirements"]:
+        colour = "#1a7f37" if row["pass"] else "#cf222e"
+        verdict = "pass" if row["pass"] else "fail"
+        value = "n/a" if row["value"] is None else f"{row['value']:.4g}"
+        slack = "n/a" if row["slack"] is None else f"{row['slack']:.3g}"
+        rows.append(f"<tr><td>{html.escape(row['metric'])}</td><td>{html.escape(row['bound'])}"
+                    f"</td><td>{value}</td><td>{slack}</td><td>{html.escape(row['units'])}</td>"
+                    f"<td style='color:{colour};font-weight:bold'>{verdict}</td></tr>")
+    head = ("<tr><th>requirement</th><th>bound</th><th>value</th><th>slack</th><th>unit</th>"
+            "<th></th></tr>")
+    verdict = "all pass" if check["pass"] else "FAIL"
+    return (f"<b>Requirements: {verdict}</b><table class='check'>{head}{''.join(rows)}"
+            "</table>")
+
+
+class Explorer:
+    """One page: its session, widgets (by design key) and views.
+
+    ``design`` is the starting design and ``query`` the URL's (``{"controller.kp": "170"}``);
+    ``layout`` is the Panel object to show or serve.
+    """
+
+    def __init__(self, design: Design, query: dict[str, str] | None = None):
+        self.alert = pn.pane.Alert("", alert_type="danger", visible=False)
+        try:
+            self.session = from_query(design, query or {})
+        except FeeddriveError as exc:
+            self.session = Session(design)
+            self._say(f"the link's design was refused: {exc}")
+        self.widgets: dict[str, Any] = {}
+        self._quiet = False
+        self._build_widgets()
+        self.margins = pn.pane.Markdown("", styles={"font-size": "1.1em"})
+        self.check = pn.pane.HTML("")
+        self.bode = pn.pane.Matplotlib(Figure(), tight=True, dpi=72, sizing_mode="stretch_width")
+        self.nyquist = pn.pane.Matplotlib(Figure(), tight=True, dpi=72, width=420)
+        self.undo_button = pn.widgets.Button(label="Undo")
+        self.undo_button.on_click(lambda _: self.undo())
+        self.download = pn.widgets.FileDownload(callback=self._toml_file, filename="design.toml",
+                                                label="Save design.toml")
+        self.snapshot: Snapshot | None = None
+        controls = pn.Column(*self.widgets.values(), self.undo_button, self.download, width=320)
+        views = pn.Column(self.alert, self.margins, self.bode, pn.Row(self.nyquist, self.check),
+                          sizing_mode="stretch_width")
+        self.layout = pn.Row(controls, views, sizing_mode="stretch_width")
+        self.refresh()
+
+    def _build_widgets(self) -> None:
+        design = self.session.design()
+        for s in SLIDERS:
+            options = _options(s, float(_value(design, s.key)))
+            current = float(_value(design, s.key))
+            label = next(k for k, v in options.items() if v == current)
+            w = pn.widgets.DiscreteSlider(label=f"{s.label} ({s.key})", options=options,
+                                          value=options[label])
+            w.param.watch(self._watcher(s.key), "value_throttled")
+            self.widgets[s.key] = w
+        for key in ("motor.model", *CHOICES):
+            current = _value(design, key)
+            options = choices_of(key, design)
+            if current is not None and current not in options:
+                options = [current, *options]
+            w = pn.widgets.Select(label=key, options=options, value=current)
+            w.param.watch(self._watcher(key), "value")
+            self.widgets[key] = w
+
+    def _watcher(self, key: str):
+        def moved(event) -> None:
+            if not self._quiet:
+                self.move(key, event.new)
+        return moved
+
+    def _say(self, text: str) -> None:
+        self.alert.object = text
+        self.alert.visible = bool(text)
+
+    def move(self, key: str, value: Any) -> None:
+        """Set ``key`` to ``value`` (SI, or text with a unit) and redraw; a refused value is
+        said in the page and changes nothing."""
+        try:
+            self.session.set(key, value)
+        except FeeddriveError as exc:
+            self._say(str(exc))
+            return
+        self.refresh()
+
+    def undo(self) -> None:
+        """Step back one change, widgets included."""
+        if not self.session.undo():
+            self._say("nothing to undo")
+            return
+        design = self.session.design()
+        self._quiet = True
+        try:
+            for key, w in self.widgets.items():
+                current = _value(design, key)
+                if isinstance(w, pn.widgets.DiscreteSlider):
+                    nearest = min(w.values, key=lambda v: abs(v - current))
+                    with param.edit_constant(w):
+                        w.value = w.value_throttled = nearest
+                else:
+                    w.value = current
+        finally:
+            self._quiet = False
+        self.refresh()
+
+    def refresh(self) -> None:
+        """Evaluate the current design once and redraw every view from it."""
+        try:
+            snap = snapshot(self.session.design())
+        except FeeddriveError as exc:
+            self._say(f"the design cannot be evaluated: {exc}")
+            return
+        self.snapshot = snap
+        self._say("")
+        self.margins.object = f"**{snap.margins_text()}**"
+        self.check.object = _check_html(snap.check)
+        fig = Figure(figsize=(11, 5.2))
+        bode(snap.responses, axes=fig.subplots(2, 3, sharex="col"), metrics=snap.metrics)
+        self.bode.object = fig
+        fig = Figure(figsize=(5, 5))
+        nyquist(snap.responses, ax=fig.add_subplot(), metrics=snap.metrics)
+        self.nyquist.object = fig
+        self._sync_url()
+
+    def _sync_url(self) -> None:
+        location = pn.state.location
+        if location is not None:
+            location.update_query(**self.session.query())
+
+    def _toml_file(self):
+        import io
+
+        return io.StringIO(self.session.toml())
+
+
+def serve(design: Design, *, port: int = 5006, host: str = "127.0.0.1", show: bool = True,
+          threaded: bool = False):
+    """Serve the explorer of ``design`` on ``host:port`` (127.0.0.1 unless told otherwise);
+    each page opens at the design of its URL query."""
+
+    def page():
+        query = dict(pn.state.location.query_params) if pn.state.location else {}
+        return Explorer(design, {k: str(v) for k, v in query.items()}).layout
+
+    return pn.serve({"/": page}, port=port, address=host, show=show, threaded=threaded,
+                    title="feeddrive explore", websocket_origin=[f"{host}:{port}",
+                                                                 f"localhost:{port}"])

@@ -1,0 +1,171 @@
+"""The explorer's state, without a browser: the design being explored as its base design plus
+the values moved, an undo history, the URL query that names it, and what one change computes.
+
+Everything here is a pure function or a small dataclass, so the page's logic is tested without
+Panel (docs/explore.md).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from ..analysis.evaluation import evaluate
+from ..analysis.requirements import hold
+from ..analysis.responses import frequency_responses
+from ..design.catalog import load_catalog
+from ..design.files import with_values
+from ..design.schema import Design, key_info
+from ..design.units import number_or_text
+from ..errors import DesignError
+from ..io.designfile import design_toml
+from ..io.jsonout import check_json
+
+__all__ = ["CHOICES", "SLIDERS", "Session", "Slider", "Snapshot", "choices_of", "from_query",
+           "snapshot"]
+
+
+@dataclass(frozen=True)
+class Slider:
+    """A design key on a slider: its range in the shown unit, log-spaced or not."""
+
+    key: str
+    label: str
+    unit: str      # the unit shown (and written in the URL)
+    factor: float  # SI value = shown value * factor
+    low: float
+    high: float
+    log: bool
+    steps: int = 97
+
+    def values(self) -> np.ndarray:
+        """The slider's stops, in the shown unit."""
+        space = np.geomspace if self.log else np.linspace
+        return space(self.low, self.high, self.steps)
+
+
+#: the design variables a user moves, in the order of the page
+SLIDERS = (
+    Slider("screw.diameter", "screw diameter D_bs", "mm", 1e-3, 10.0, 63.0, False, 107),
+    Slider("screw.lead", "lead l", "mm", 1e-3, 2.0, 50.0, False, 97),
+    Slider("table.mass", "table mass M_t", "kg", 1.0, 5.0, 500.0, True),
+    Slider("controller.kp", "K_p", "1/s", 1.0, 5.0, 600.0, True),
+    Slider("controller.kv", "K_v", "V*s/m", 1.0, 1.0, 2000.0, True),
+    Slider("controller.ki", "K_i", "", 1.0, 0.0, 5.0, False, 101),
+    Slider("controller.tau_vi", "tau_vi", "ms", 1e-3, 1.0, 500.0, True),
+    Slider("controller.kf", "K_f", "", 1.0, 0.0, 1.0, False, 101),
+    Slider("controller.sampling_period", "T_s", "ms", 1e-3, 0.05, 5.0, True),
+)
+#: the choices on selectors (the motor's come from the catalogue)
+CHOICES = ("controller.position_feedback", "controller.velocity_feedback",
+           "controller.integrator")
+
+
+def choices_of(key: str, design: Design) -> list[str]:
+    """The options of a selector: the catalogue's motors, or the key's literal values."""
+    if key == "motor.model":
+        return list(load_catalog(design.catalog).entries["motor"])
+    _, info = key_info(key)
+    return [str(v) for v in info.annotation.__args__]
+
+
+def _shown(key: str, value: Any) -> str:
+    """A value as the URL writes it: in the slider's unit (``16 mm``), or as it is."""
+    for s in SLIDERS:
+        if s.key == key and isinstance(value, (int, float)):
+            text = f"{value / s.factor:.6g}"
+            return f"{text} {s.unit}".strip() if s.unit else text
+    return str(value)
+
+
+@dataclass
+class Session:
+    """The base design, the values moved away from it (SI, or a choice), and the history."""
+
+    base: Design
+    values: dict[str, Any] = field(default_factory=dict)
+    history: list[dict[str, Any]] = field(default_factory=list)
+
+    def design(self) -> Design:
+        return with_values(self.base, self.values) if self.values else self.base
+
+    def set(self, key: str, value: Any) -> Design:
+        """Move ``key`` to ``value`` (SI, or a string with a unit); the design it gives.
+
+        Raises :class:`DesignError` naming the key when the value is refused; the session is
+        then unchanged."""
+        if isinstance(value, str):
+            value = number_or_text(value)  # a bare number is SI, as everywhere
+        values = {**self.values, key: value}
+        design = with_values(self.base, values)  # refuses a bad value before anything moves
+        self.history.append(dict(self.values))
+        self.values = values
+        return design
+
+    def undo(self) -> bool:
+        """Step back one change; False when there is none."""
+        if not self.history:
+            return False
+        self.values = self.history.pop()
+        return True
+
+    def query(self) -> dict[str, str]:
+        """The URL query of the moved values, e.g. ``{"controller.kp": "170 1/s"}``."""
+        return {k: _shown(k, v) for k, v in self.values.items()}
+
+    def toml(self) -> str:
+        """The current design as a design file that ``feeddrive check`` reads."""
+        moved = ", ".join(f"{k} = {v}" for k, v in self.query().items()) or "nothing moved"
+        return design_toml(self.design(), f"{self.base.name or 'design'} from feeddrive "
+                                          f"explore ({moved})")
+
+
+def from_query(base: Design, query: dict[str, str]) -> Session:
+    """A session at the design a URL names: each ``key=value`` (units allowed) applied in
+    turn. Raises :class:`DesignError` naming the first key the design refuses."""
+    session = Session(base)
+    for key, text in query.items():
+        session.set(key, text)
+    session.history.clear()
+    return session
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """What one change computes: the metrics, the check against the requirements, and the
+    frequency responses of the figures."""
+
+    design: Design
+    metrics: xr.Dataset
+    check: dict
+    responses: xr.Dataset
+
+    def margins_text(self) -> str:
+        """One line of the loop's margins, as the page prints it."""
+        m = {k: float(self.metrics[k].item()) for k in (
+            "loop_gain_margin_db", "loop_phase_margin_deg", "modulus_margin",
+            "loop_main_crossover_rad_s", "bandwidth_rad_s")}
+        if not bool(self.metrics.stable.item()):
+            return "UNSTABLE closed loop"
+        return (f"GM {_num(m['loop_gain_margin_db'])} dB, PM {_num(m['loop_phase_margin_deg'])}"
+                f" deg, modulus margin {_num(m['modulus_margin'])}, crossover "
+                f"{_num(m['loop_main_crossover_rad_s'] / (2 * math.pi))} Hz, bandwidth "
+                f"{_num(m['bandwidth_rad_s'] / (2 * math.pi))} Hz")
+
+
+def _num(x: float) -> str:
+    return f"{x:.4g}" if math.isfinite(x) else "n/a"
+
+
+def snapshot(design: Design, n: int = 600) -> Snapshot:
+    """Evaluate ``design`` once for every view: metrics, check table and responses."""
+    metrics = evaluate(design)
+    try:
+        check = check_json(hold(design, metrics), metrics)
+    except DesignError as exc:  # a requirements table the design cannot hold against
+        check = {"pass": False, "requirements": [], "error": str(exc)}
+    return Snapshot(design, metrics, check, frequency_responses(design, n=n))

@@ -1,0 +1,155 @@
+"""The explorer: its logic without a browser (session, URL query, undo, save), the Panel page's
+callbacks against fd.evaluate, and the served page in a real headless browser (Debian's
+chromium driven by Playwright)."""
+
+from __future__ import annotations
+
+import re
+import shutil
+import socket
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import feeddrive as fd
+from feeddrive.explore.state import SLIDERS, Session, from_query, snapshot
+
+from conftest import EXAMPLES
+
+LOWER = EXAMPLES / "xy_table_lower_axis.toml"
+
+
+@pytest.fixture(scope="module")
+def base():
+    return fd.load_design(LOWER)
+
+
+def test_a_link_names_a_design_and_the_session_writes_its_link(base):
+    session = from_query(base, {"controller.kp": "170 1/s", "screw.lead": "16mm",
+                                "controller.integrator": "pi"})
+    d = session.design()
+    assert (d.controller.kp, d.screw.lead, d.controller.integrator) == (170.0, 0.016, "pi")
+    again = from_query(base, session.query()).design()
+    assert again.model_dump() == d.model_dump()
+    with pytest.raises(fd.DesignError, match="screw.diameter"):
+        from_query(base, {"screw.diameter": "-3 mm"})
+
+
+def test_undo_and_a_refused_value(base):
+    session = Session(base)
+    session.set("controller.kv", 200.0)
+    session.set("table.mass", "40 kg")
+    with pytest.raises(fd.DesignError, match="table.mass"):
+        session.set("table.mass", -1.0)
+    assert session.design().table.mass == 40.0  # the refused value moved nothing
+    assert session.undo() and session.design().table.mass == base.table.mass
+    assert session.undo() and session.design().model_dump() == base.model_dump()
+    assert not session.undo()
+
+
+def test_saved_design_is_read_back_by_check(base, tmp_path):
+    session = from_query(base, {"controller.kp": "170", "table.mass": "60 kg"})
+    path = tmp_path / "saved.toml"
+    path.write_text(session.toml())
+    assert fd.load_design(path).model_dump() == session.design().model_dump()
+
+
+def test_snapshot_margins_are_evaluate_s(base):
+    design = from_query(base, {"controller.kp": "170"}).design()
+    snap = snapshot(design)
+    ds = fd.evaluate(design)
+    text = snap.margins_text()
+    assert f"GM {ds.loop_gain_margin_db.item():.4g} dB" in text
+    assert f"PM {ds.loop_phase_margin_deg.item():.4g} deg" in text
+    assert f"modulus margin {ds.modulus_margin.item():.4g}" in text
+    assert len(snap.check["requirements"]) == len(base.requirements) + 1  # and stability
+
+
+def test_slider_stops_cover_their_ranges():
+    for s in SLIDERS:
+        v = s.values()
+        assert v[0] == pytest.approx(s.low) and v[-1] == pytest.approx(s.high)
+        assert np.all(np.diff(v) > 0)
+
+
+pn = pytest.importorskip("panel")
+param = pytest.importorskip("param")
+
+
+@pytest.fixture()
+def page(base):
+    from feeddrive.explore.app import Explorer
+
+    return Explorer(base)
+
+
+def test_a_released_slider_redraws_with_evaluate_s_numbers(page, base):
+    slider = page.widgets["controller.kp"]
+    new = min(slider.values, key=lambda v: abs(v - 170.0))
+    before = page.margins.object
+    slider.value = new  # a drag alone does not evaluate
+    assert page.margins.object == before
+    with param.edit_constant(slider):  # the release, as the browser sends it
+        slider.value_throttled = new
+    expected = snapshot(fd.design.with_values(base, {"controller.kp": new})).margins_text()
+    assert page.margins.object == f"**{expected}**"
+    assert page.snapshot.design.controller.kp == new
+    assert "fail" in page.check.object or "pass" in page.check.object
+    page.undo()
+    assert page.snapshot.design.controller.kp == base.controller.kp
+    assert page.widgets["controller.kp"].value == pytest.approx(base.controller.kp)
+
+
+def test_a_refused_value_is_said_in_the_page(page, base):
+    page.move("screw.diameter", -0.01)
+    assert page.alert.visible and "screw.diameter" in page.alert.object
+    assert page.snapshot.design.screw.diameter == base.screw.diameter
+    page.widgets["controller.integrator"].value = "pi"
+    assert not page.alert.visible and page.snapshot.design.controller.integrator == "pi"
+
+
+def test_the_download_is_the_current_design(page, tmp_path):
+    page.move("controller.kv", 150.0)
+    path = tmp_path / "d.toml"
+    path.write_text(page.download.callback().getvalue())
+    assert fd.load_design(path).controller.kv == 150.0
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+CHROMIUM = shutil.which("chromium")
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="Debian's chromium is not installed")
+def test_the_served_page_in_a_real_browser(base):
+    """Open a link at K_p = 170, see evaluate's margins, change the integrator in the page,
+    and see the margins of the new design."""
+    sync_api = pytest.importorskip("playwright.sync_api")
+    from feeddrive.explore.app import serve
+
+    port = _free_port()
+    server = serve(base, port=port, show=False, threaded=True)
+    try:
+        time.sleep(1.0)
+        first = snapshot(fd.design.with_values(base, {"controller.kp": 170})).margins_text()
+        second = snapshot(fd.design.with_values(base, {"controller.kp": 170,
+                                                       "controller.integrator": "pi"}))
+        with sync_api.sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
+            tab = browser.new_page()
+            tab.goto(f"http://127.0.0.1:{port}/?controller.kp=170", timeout=60_000)
+            tab.get_by_text(first).wait_for(timeout=60_000)
+            tab.locator("select").nth(3).select_option("pi")
+            tab.get_by_text(second.margins_text()).wait_for(timeout=60_000)
+            tab.wait_for_url(re.compile(r"controller\.integrator=pi"), timeout=30_000)
+            assert "controller.kp=170" in tab.url
+            browser.close()
+    finally:
+        server.stop()
+        threading.Event().wait(0.2)
