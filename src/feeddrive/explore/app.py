@@ -76,8 +76,8 @@ class Explorer:
         self._build_widgets()
         self.margins = pn.pane.Markdown("", styles={"font-size": "1.1em"})
         self.check = pn.pane.HTML("")
-        self.bode = pn.pane.Matplotlib(Figure(), tight=True, dpi=72, sizing_mode="stretch_width")
-        self.nyquist = pn.pane.Matplotlib(Figure(), tight=True, dpi=72, width=420)
+        self.bode = pn.pane.Matplotlib(Figure(), dpi=72, sizing_mode="stretch_width")
+        self.nyquist = pn.pane.Matplotlib(Figure(), dpi=72, width=420)
         self.undo_button = pn.widgets.Button(label="Undo")
         self.undo_button.on_click(lambda _: self.undo())
         self.download = pn.widgets.FileDownload(callback=self._toml_file, filename="design.toml",
@@ -160,9 +160,14 @@ class Explorer:
         self.margins.object = f"**{snap.margins_text()}**"
         self.check.object = _check_html(snap.check)
         fig = Figure(figsize=(11, 5.2))
-        bode(snap.responses, axes=fig.subplots(2, 3, sharex="col"), metrics=snap.metrics)
+        fig.subplots_adjust(left=0.07, right=0.98, bottom=0.1, top=0.92, wspace=0.3, hspace=0.2)
+        axes = fig.subplots(2, 3, sharex="col")
+        bode(snap.responses, axes=axes, metrics=snap.metrics)
+        for ax in axes.ravel():  # minor ticks of six log axes cost more to draw than the rest
+            ax.minorticks_off()
         self.bode.object = fig
         fig = Figure(figsize=(5, 5))
+        fig.subplots_adjust(left=0.15, right=0.97, bottom=0.1, top=0.93)
         nyquist(snap.responses, ax=fig.add_subplot(), metrics=snap.metrics)
         self.nyquist.object = fig
         self._sync_url()
