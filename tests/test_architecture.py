@@ -94,7 +94,8 @@ def test_the_core_imports_no_presentation_library(path):
 
 
 @pytest.mark.parametrize(("library", "layer"), [("pymoo", "optimization"),
-                                              ("control", "interop")])
+                                              ("control", "interop"), ("panel", "explore"),
+                                              ("numba", "timedomain")])
 def test_an_optional_library_is_imported_by_its_layer_alone(library, layer):
     for path in MODULES:
         if _layer(_name(path)) == layer:
@@ -105,9 +106,9 @@ def test_an_optional_library_is_imported_by_its_layer_alone(library, layer):
 
 def test_importing_the_package_does_not_load_pymoo():
     code = ("import sys, feeddrive; print('pymoo' in sys.modules, 'control' in sys.modules, "
-            "callable(feeddrive.optimize))")
+            "'panel' in sys.modules, callable(feeddrive.optimize), callable(feeddrive.explore))")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
-    assert r.stdout.split() == ["False", "False", "True"], r.stderr
+    assert r.stdout.split() == ["False", "False", "False", "True", "True"], r.stderr
 
 
 def test_only_the_cli_picks_a_backend():

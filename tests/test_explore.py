@@ -117,6 +117,13 @@ def test_the_download_is_the_current_design(page, tmp_path):
     assert fd.load_design(path).controller.kv == 150.0
 
 
+def test_fd_explore_opens_at_a_link_s_design(base):
+    page = fd.explore(base, {"controller.kp": "170"})
+    margins = snapshot(fd.design.with_values(base, {"controller.kp": 170.0})).margins_text()
+    assert isinstance(page, pn.Row) and f"**{margins}**" in [
+        getattr(o, "object", None) for o in page.select(pn.pane.Markdown)]
+
+
 def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))

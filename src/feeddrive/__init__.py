@@ -21,6 +21,7 @@ from .analysis.requirements import check
 from .design.files import load_design
 from .design.schema import Design, design_keys
 from .errors import DataError, DesignError, FeeddriveError, StoreError
+from .explore import explore  # the function: Panel loads only when it is called
 from .interop.control import margins, to_control
 from .sweeps.run import run_sweep
 from .sweeps.stores import open_sweep
@@ -37,6 +38,7 @@ __all__ = [
     "design_keys",
     "evaluate",
     "evaluate_designs",
+    "explore",
     "load_design",
     "margins",
     "open_sweep",

@@ -9,14 +9,25 @@ from __future__ import annotations
 
 from typing import Any
 
-from .state import SLIDERS, Session, Snapshot, from_query, snapshot
-
-__all__ = ["SLIDERS", "Session", "Snapshot", "explore", "from_query", "snapshot"]
+__all__ = ["explore"]  # the page's logic is explore.state; nothing heavy loads with the package
 
 
 def explore(design, query: dict[str, str] | None = None) -> Any:
-    """The explorer page of ``design`` as a Panel object: show it in a notebook, or
-    ``.servable()`` it. ``query`` opens it at a design (``{"controller.kp": "170"}``)."""
+    """The explorer page of a design, for a notebook (docs/explore.md).
+
+    Parameters
+    ----------
+    design : Design
+        The design to start from.
+    query : dict of str to str, optional
+        Values to open the page at, as a URL query gives them: dotted key to value, units
+        allowed (``{"controller.kp": "170", "screw.lead": "16 mm"}``).
+
+    Returns
+    -------
+    panel.Row
+        The page: show it in a notebook, or ``.servable()`` it. Panel is imported here.
+    """
     from .app import Explorer
 
     return Explorer(design, query).layout
