@@ -38,10 +38,13 @@ def _pole_feature(lam: np.ndarray):
 
 
 def _sharpest(poles: np.ndarray, count: int) -> list[np.ndarray]:
-    """Clusters around the ``count`` most lightly damped upper-half-plane poles of each design."""
+    """Clusters around the ``count`` most lightly damped upper-half-plane poles of each design.
+
+    Ties (the ``inf`` keys of real and lower-half-plane poles, when a design has fewer than
+    ``count`` upper-half poles) go to the lowest index: a stable sort, the same on every CPU."""
     ang, hw = _pole_feature(poles)
     sharp = np.where(poles.imag > 0, hw / np.maximum(ang, 1e-300), np.inf)
-    pick = np.argsort(sharp, axis=-1)[:, :count]
+    pick = np.argsort(sharp, axis=-1, kind="stable")[:, :count]
     return [_cluster(np.take_along_axis(ang, pick[:, j:j + 1], -1)[:, 0],
                      np.take_along_axis(hw, pick[:, j:j + 1], -1)[:, 0]) for j in range(count)]
 
