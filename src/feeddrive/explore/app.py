@@ -25,11 +25,6 @@ from .state import CHOICES, SLIDERS, Session, Slider, Snapshot, choices_of, from
 __all__ = ["Explorer", "serve"]
 
 
-def _value(design: Design, key: str) -> Any:
-    section, name = key.split(".", 1)
-    return getattr(getattr(design, section), name)
-
-
 def _options(slider: Slider, current: float) -> dict[str, float]:
     """The slider's stops as ``{label: SI value}``, the current value among them."""
     shown = np.unique(np.r_[slider.values(), current / slider.factor])
@@ -92,15 +87,15 @@ class Explorer:
     def _build_widgets(self) -> None:
         design = self.session.design()
         for s in SLIDERS:
-            options = _options(s, float(_value(design, s.key)))
-            current = float(_value(design, s.key))
+            current = float(design.get(s.key))
+            options = _options(s, current)
             label = next(k for k, v in options.items() if v == current)
             w = pn.widgets.DiscreteSlider(label=f"{s.label} ({s.key})", options=options,
                                           value=options[label])
             w.param.watch(self._watcher(s.key), "value_throttled")
             self.widgets[s.key] = w
         for key in ("motor.model", *CHOICES):
-            current = _value(design, key)
+            current = design.get(key)
             options = choices_of(key, design)
             if current is not None and current not in options:
                 options = [current, *options]
@@ -137,7 +132,7 @@ class Explorer:
         self._quiet = True
         try:
             for key, w in self.widgets.items():
-                current = _value(design, key)
+                current = design.get(key)
                 if isinstance(w, pn.widgets.DiscreteSlider):
                     nearest = min(w.values, key=lambda v: abs(v - current))
                     with param.edit_constant(w):

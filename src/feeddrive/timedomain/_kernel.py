@@ -203,7 +203,7 @@ def run_compiled(params, models, commands: np.ndarray, seed: int, bound: float,
         g.kp, g.kf_t, g.inv_t, g.gain_e, g.gain_w, g.pole, two.table_mass,
         params.table_coulomb, params.table_static, params.stribeck_velocity,
         params.torque_limit, params.motor_coulomb,
-        *_guards(params), two.equivalent_stiffness, params.half_gap,
+        *params.friction_guards(), two.equivalent_stiffness, params.half_gap,
         two.lead_ratio / two.efficiency, params.scale_resolution, params.motor_step,
         params.noise_std, params.max_command]).astype(float)
     ints = np.column_stack([params.table_static > 0, params.motor_coulomb > 0,
@@ -216,8 +216,7 @@ def run_compiled(params, models, commands: np.ndarray, seed: int, bound: float,
     stopped = np.full(n_axes, n, dtype=np.int64)
     nonlinear = bool(params.nonlinear)
     _run_all(np.ascontiguousarray(commands, dtype=float), noise, noisy, open_loop, nonlinear,
-             bool((params.table_static > params.table_coulomb).any()),
-             bool((params.half_gap > 0).any()), float(bound),
+             params.stribeck, params.backlash, float(bound),
              np.ascontiguousarray(models.ab_t), np.ascontiguousarray(models.a_h),
              np.ascontiguousarray(models.b_h), int(models.substeps), float(models.h), table,
              ints, traces, stopped)
@@ -232,15 +231,3 @@ def run_compiled(params, models, commands: np.ndarray, seed: int, bound: float,
         for name in ("position", "motor_position", "velocity", "motor_velocity"):
             out[name][a, stopped[a]:] = np.nan
     return out, stopped
-
-
-def _guards(params):
-    """The speeds below which friction may stop a mass within one sample (simulate._Advance)."""
-    p, t = params, params.sampling_period
-    mass, j1 = p.two_mass.table_mass, p.two_mass.motor_side_inertia
-    guard_t = np.where(p.table_static > 0, 2 * t * p.table_static / mass
-                       + np.where(p.table_static > p.table_coulomb, 5 * p.stribeck_velocity,
-                                  0.0), -1.0)
-    guard_m = np.where(p.motor_coulomb > 0,
-                       2 * t * p.two_mass.lead_ratio * p.motor_coulomb / j1, -1.0)
-    return guard_t, guard_m

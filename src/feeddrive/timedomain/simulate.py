@@ -84,7 +84,28 @@ class AxisParameters:
     @property
     def nonlinear(self) -> bool:
         return bool((self.table_coulomb > 0).any() or (self.table_static > 0).any()
-                    or (self.motor_coulomb > 0).any() or (self.half_gap > 0).any())
+                    or (self.motor_coulomb > 0).any() or self.backlash)
+
+    @property
+    def stribeck(self) -> bool:
+        """Whether any axis has a Stribeck hump (static above Coulomb friction)."""
+        return bool((self.table_static > self.table_coulomb).any())
+
+    @property
+    def backlash(self) -> bool:
+        return bool((self.half_gap > 0).any())
+
+    def friction_guards(self) -> tuple[np.ndarray, np.ndarray]:
+        """(table, motor) speeds [m/s] below which friction may stop the mass within one
+        sample, so that sample is sub-stepped; -1 where that friction is absent."""
+        t, mass, j1 = (self.sampling_period, self.two_mass.table_mass,
+                       self.two_mass.motor_side_inertia)
+        guard_t = np.where(self.table_static > 0, 2 * t * self.table_static / mass
+                           + np.where(self.table_static > self.table_coulomb,
+                                      5 * self.stribeck_velocity, 0.0), -1.0)
+        guard_m = np.where(self.motor_coulomb > 0,
+                           2 * t * self.two_mass.lead_ratio * self.motor_coulomb / j1, -1.0)
+        return guard_t, guard_m
 
     @property
     def torque_limit(self) -> np.ndarray:
@@ -201,7 +222,7 @@ def _substeps(x: np.ndarray, u: np.ndarray, params: AxisParameters, models: Disc
     mass = params.two_mass.table_mass[i]
     f_c, f_s = params.table_coulomb[i], params.table_static[i]
     v_s, torque_lim = params.stribeck_velocity[i], params.torque_limit[i]
-    backlash = bool((params.half_gap > 0).any())
+    backlash = params.backlash
     a_h, b_h = models.a_h[i], models.b_h[i]
     inputs = np.zeros((x.shape[0], 3))
     inputs[:, 0] = u
@@ -222,18 +243,10 @@ class _Advance:
 
     def __init__(self, params: AxisParameters, models: DiscreteModels):
         self.params, self.models = params, models
-        p, t = params, params.sampling_period
-        mass, j1 = p.two_mass.table_mass, p.two_mass.motor_side_inertia
-        self.stribeck = bool((p.table_static > p.table_coulomb).any())
-        self.backlash = bool((p.half_gap > 0).any())
+        p = params
+        self.stribeck, self.backlash = p.stribeck, p.backlash
         self.levels = np.column_stack([p.table_coulomb, p.motor_coulomb])
-        # below these speeds friction may stop the mass within one sample: sub-step that sample
-        guard_t = np.where(p.table_static > 0, 2 * t * p.table_static / mass
-                           + np.where(p.table_static > p.table_coulomb,
-                                      5 * p.stribeck_velocity, 0.0), -1.0)
-        guard_m = np.where(p.motor_coulomb > 0,
-                           2 * t * p.two_mass.lead_ratio * p.motor_coulomb / j1, -1.0)
-        self.guards = np.column_stack([guard_t, guard_m])
+        self.guards = np.column_stack(p.friction_guards())
         self.rubbing = np.column_stack([p.table_static > 0, p.motor_coulomb > 0])
         self.state = np.zeros((p.size, 7))
 
