@@ -298,7 +298,8 @@ def _pem_structure(records, p0, c0, t, output):
 
     start = np.r_[p0, c0[1:]]
     sol = scipy.optimize.least_squares(resid, start, method="lm", x_scale="jac", max_nfev=400)
-    if not (np.isfinite(sol.x).all() and sol.cost <= 0.5 * float(resid(start) @ resid(start))):
+    r0 = resid(start)
+    if not (np.isfinite(sol.x).all() and sol.cost <= 0.5 * float(r0 @ r0)):
         return None  # the search went astray: keep the frequency-domain fit
     cov = _covariance(sol.jac, 2 * sol.cost / max(n_res - sol.x.size, 1))
     return sol.x[:n_p], cov[:n_p, :n_p], np.r_[1.0, sol.x[n_p:]]
