@@ -2,20 +2,22 @@
 
 Measured in this run on the bundled lower axis, the median of 20 changes (K_p stepped along
 its slider), each split into its stages: the evaluation shared by every view (metrics, check
-table, responses: ``snapshot``), and the Bode and Nyquist figures and the text panes
-(``Explorer.refresh`` less the snapshot), and the PNG encoding of the two figures as the
-Matplotlib panes do it. The issue's target is 150 ms for the Bode, margins and check table;
-printed as a ratio. The browser's own display of the PNGs is not included.
+table, responses: ``snapshot``), and the rest of ``Explorer.refresh`` (the new data of the
+Bokeh Bode and Nyquist plots, the text panes, the URL) and the JSON the page sends the browser
+for those plots' new data. The issue's target is 150 ms for the Bode, margins and check table;
+printed as a ratio. The browser's own drawing is not included.
 
 Run: python benchmarks/bench_explore.py
 """
 
 from __future__ import annotations
 
-import io
+import json
 import statistics
 import time
 from pathlib import Path
+
+from bokeh.core.serialization import Serializer
 
 import feeddrive as fd
 from feeddrive.explore.app import Explorer
@@ -29,25 +31,25 @@ def main() -> None:
     design = fd.load_design(EXAMPLE)
     page = Explorer(design)
     stops = page.widgets["controller.kp"].values[20:60:2]
-    totals, evals, pngs = [], [], []
+    sources = [*page.bode.curves.values(), page.nyquist.curve, page.nyquist.ring]
+    totals, evals, sends, sent = [], [], [], 0
     for kp in stops:
         start = time.perf_counter()
         page.move("controller.kp", kp)
         moved = time.perf_counter()
-        for pane in (page.bode, page.nyquist):  # the PNGs the panes send, as Panel makes them
-            pane.object.savefig(io.BytesIO(), format="png", dpi=pane.dpi,
-                                bbox_inches="tight" if pane.tight else None)
-        pngs.append(time.perf_counter() - moved)
+        sent = sum(len(json.dumps(Serializer(deferred=False).serialize(dict(s.data)).content))
+                   for s in sources)  # the new data the page sends
+        sends.append(time.perf_counter() - moved)
         totals.append(time.perf_counter() - start)
         start = time.perf_counter()
         snapshot(page.session.design())
         evals.append(time.perf_counter() - start)
     total, evaluation = statistics.median(totals), statistics.median(evals)
-    png = statistics.median(pngs)
+    send = statistics.median(sends)
     print(f"one slider change (median of {len(stops)}): {1e3 * total:.0f} ms = evaluation "
-          f"{1e3 * evaluation:.0f} ms + figures and panes {1e3 * (total - evaluation - png):.0f}"
-          f" ms + PNG encoding {1e3 * png:.0f} ms; target {1e3 * TARGET_S:.0f} ms, ratio "
-          f"{total / TARGET_S:.2f}")
+          f"{1e3 * evaluation:.0f} ms + views and panes {1e3 * (total - evaluation - send):.0f}"
+          f" ms + plot data to JSON {1e3 * send:.0f} ms ({sent / 1e3:.0f} kB); target "
+          f"{1e3 * TARGET_S:.0f} ms, ratio {total / TARGET_S:.2f}")
 
 
 if __name__ == "__main__":

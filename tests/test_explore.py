@@ -102,6 +102,34 @@ def test_a_released_slider_redraws_with_evaluate_s_numbers(page, base):
     assert page.widgets["controller.kp"].value == pytest.approx(base.controller.kp)
 
 
+def test_the_bokeh_figures_show_evaluate_s_marks(page, base):
+    """The Bode and Nyquist plots' data after a change are the new design's responses, and
+    the marks sit at the metrics fd.evaluate computes (not at the plotted grid)."""
+    page.move("controller.kp", 170.0)
+    design = fd.design.with_values(base, {"controller.kp": 170.0})
+    ds = fd.evaluate(design)
+    h = fd.analysis.frequency_responses(design, n=600)["L"].values
+    curve = page.bode.curves["L"].data
+    np.testing.assert_allclose(curve["mag_db"], 20 * np.log10(np.abs(h)), rtol=1e-12)
+    np.testing.assert_allclose(page.nyquist.curve.data["im"], h.imag, rtol=1e-12)
+    hz = 1 / (2 * np.pi)
+    assert page.bode.gain_mark.data["f_hz"][0] == pytest.approx(
+        ds.loop_phase_crossover_rad_s.item() * hz, rel=1e-12)
+    assert page.bode.gain_mark.data["y"][0] == pytest.approx(-ds.loop_gain_margin_db.item(),
+                                                             abs=0.05)
+    pm = page.bode.phase_mark.data["y"]
+    assert pm[0] - pm[1] == pytest.approx(ds.loop_phase_margin_deg.item(), rel=1e-12)
+    assert page.bode.spans["bandwidth"].location == pytest.approx(
+        ds.bandwidth_rad_s.item() * hz, rel=1e-12)
+    ring = page.nyquist.ring.data
+    radius = np.hypot(np.asarray(ring["re"]) + 1.0, ring["im"])
+    np.testing.assert_allclose(radius, ds.modulus_margin.item(), rtol=1e-12)
+    page.move("controller.kp", 5000.0)  # past the slider; an unstable loop is a result
+    assert not page.snapshot.metrics.stable.item()
+    assert "UNSTABLE" in page.bode.l_panels[0].title.text
+    assert page.nyquist.figure.background_fill_color != "white"
+
+
 def test_a_refused_value_is_said_in_the_page(page, base):
     page.move("screw.diameter", -0.01)
     assert page.alert.visible and "screw.diameter" in page.alert.object

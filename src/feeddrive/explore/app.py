@@ -15,12 +15,11 @@ from typing import Any
 import numpy as np
 import panel as pn
 import param
-from matplotlib.figure import Figure
 
 from ..design.schema import Design
 from ..errors import FeeddriveError
-from ..plot.bode import bode, nyquist
 from .state import CHOICES, SLIDERS, Session, Slider, Snapshot, choices_of, from_query, snapshot
+from .views import bode_view, nyquist_view
 
 __all__ = ["Explorer", "serve"]
 
@@ -71,15 +70,16 @@ class Explorer:
         self._build_widgets()
         self.margins = pn.pane.Markdown("", styles={"font-size": "1.1em"})
         self.check = pn.pane.HTML("")
-        self.bode = pn.pane.Matplotlib(Figure(), dpi=72, sizing_mode="stretch_width")
-        self.nyquist = pn.pane.Matplotlib(Figure(), dpi=72, width=420)
+        self.bode, self.nyquist = bode_view(), nyquist_view()
         self.undo_button = pn.widgets.Button(label="Undo")
         self.undo_button.on_click(lambda _: self.undo())
         self.download = pn.widgets.FileDownload(callback=self._toml_file, filename="design.toml",
                                                 label="Save design.toml")
         self.snapshot: Snapshot | None = None
         controls = pn.Column(*self.widgets.values(), self.undo_button, self.download, width=320)
-        views = pn.Column(self.alert, self.margins, self.bode, pn.Row(self.nyquist, self.check),
+        views = pn.Column(self.alert, self.margins,
+                          pn.pane.Bokeh(self.bode.layout, sizing_mode="stretch_width"),
+                          pn.Row(pn.pane.Bokeh(self.nyquist.figure), self.check),
                           sizing_mode="stretch_width")
         self.layout = pn.Row(controls, views, sizing_mode="stretch_width")
         self.refresh()
@@ -154,17 +154,8 @@ class Explorer:
         self._say("")
         self.margins.object = f"**{snap.margins_text()}**"
         self.check.object = _check_html(snap.check)
-        fig = Figure(figsize=(11, 5.2))
-        fig.subplots_adjust(left=0.07, right=0.98, bottom=0.1, top=0.92, wspace=0.3, hspace=0.2)
-        axes = fig.subplots(2, 3, sharex="col")
-        bode(snap.responses, axes=axes, metrics=snap.metrics)
-        for ax in axes.ravel():  # minor ticks of six log axes cost more to draw than the rest
-            ax.minorticks_off()
-        self.bode.object = fig
-        fig = Figure(figsize=(5, 5))
-        fig.subplots_adjust(left=0.15, right=0.97, bottom=0.1, top=0.93)
-        nyquist(snap.responses, ax=fig.add_subplot(), metrics=snap.metrics)
-        self.nyquist.object = fig
+        self.bode.update(snap.responses, snap.metrics)
+        self.nyquist.update(snap.responses, snap.metrics)
         self._sync_url()
 
     def _sync_url(self) -> None:

@@ -3,12 +3,15 @@ plot of L, with the margins marked as MATLAB's ``margin`` does (docs/cli.md, ``d
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import xarray as xr
 
 from ..errors import DesignError
 
-__all__ = ["FREQUENCY_UNITS", "bode", "frequency_factor", "nyquist"]
+__all__ = ["FREQUENCY_UNITS", "MarginMarks", "bode", "bode_lines", "frequency_factor", "margin_marks",
+           "nyquist", "odd_180"]
 
 _LABELS = {"Gm": "G_m(s): V_s -> v_t [m/(V s)]", "L": "L(z): loop at the plant input",
            "Gc": "G_c(z): table position / command"}
@@ -32,6 +35,52 @@ def frequency_factor(unit: str) -> float:
     return FREQUENCY_UNITS[unit]
 
 
+def bode_lines(responses: xr.Dataset) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Magnitude [dB] and unwrapped phase [deg] of ``Gm``, ``L`` and ``Gc`` over
+    ``responses.omega`` -- what :func:`bode` draws, for any drawing library."""
+    out = {}
+    for key in ("Gm", "L", "Gc"):
+        h = responses[key].values
+        out[key] = (20 * np.log10(np.abs(h)), np.degrees(np.unwrap(np.angle(h))))
+    return out
+
+
+def odd_180(phase: np.ndarray) -> list[float]:
+    """-180 deg and its odd multiples within the unwrapped phase's range."""
+    lo, hi = np.nanmin(phase), np.nanmax(phase)
+    first, last = int(np.ceil((lo + 180) / 360)), int(np.floor((hi + 180) / 360))
+    return [-180.0 + 360 * n for n in range(first, last + 1)]
+
+
+@dataclass(frozen=True)
+class MarginMarks:
+    """MATLAB ``margin``-style marks of one design, from its computed metrics (never from the
+    plotted grid). Frequencies in rad/s, NaN where a mark does not exist.
+
+    ``gain`` is (margin dB, phase crossover, |L| there in dB), ``phase`` (margin deg, gain
+    crossover, phase of L there in deg), either None; ``stable`` is None without metrics."""
+
+    gain: tuple[float, float, float] | None
+    phase: tuple[float, float, float] | None
+    main_crossover: float
+    bandwidth: float
+    stable: bool | None
+
+
+def margin_marks(responses: xr.Dataset, metrics: xr.Dataset | None) -> MarginMarks:
+    """The marks :func:`bode` draws from ``metrics`` (one design's evaluation)."""
+    w = responses.omega.values
+    mag_l, phase_l = bode_lines(responses)["L"]
+    gm, wp = _scalar(metrics, "loop_gain_margin_db"), _scalar(metrics, "loop_phase_crossover_rad_s")
+    pm, wg = _scalar(metrics, "loop_phase_margin_deg"), _scalar(metrics, "loop_gain_crossover_rad_s")
+    gain = (gm, wp, _at(w, mag_l, wp)) if np.isfinite(gm) and np.isfinite(wp) else None
+    phase = (pm, wg, _at(w, phase_l, wg)) if np.isfinite(pm) and np.isfinite(wg) else None
+    stable = _scalar(metrics, "stable")
+    return MarginMarks(gain, phase, _scalar(metrics, "loop_main_crossover_rad_s"),
+                       _scalar(metrics, "bandwidth_rad_s"),
+                       None if np.isnan(stable) else bool(stable))
+
+
 def bode(responses: xr.Dataset, *, axes=None, title: str = "", metrics: xr.Dataset | None = None,
          frequency_unit: str = "Hz") -> list:
     """Magnitude and phase of ``Gm``, ``L`` and ``Gc``.
@@ -41,8 +90,8 @@ def bode(responses: xr.Dataset, *, axes=None, title: str = "", metrics: xr.Datas
     -180 deg lines of L, the -3 dB line of G_c and the Nyquist frequency on every panel. With
     ``metrics`` (one design's :func:`feeddrive.evaluate` Dataset) also the worst gain margin at
     its phase crossover, the worst phase margin at its gain crossover, the main crossover, the
-    bandwidth, and an unstable loop in red. ``frequency_unit`` is ``"Hz"`` or ``"rad/s"``.
-    Returns the artists drawn.
+    bandwidth, and an unstable loop in red (:func:`margin_marks`). ``frequency_unit`` is
+    ``"Hz"`` or ``"rad/s"``. Returns the artists drawn.
     """
     k = frequency_factor(frequency_unit)
     if axes is None:
@@ -51,14 +100,12 @@ def bode(responses: xr.Dataset, *, axes=None, title: str = "", metrics: xr.Datas
         _, axes = plt.subplots(2, 3, figsize=(13, 6.5), sharex="col")
     w = responses.omega.values
     drawn = []
-    phases = {}
-    for col, key in enumerate(("Gm", "L", "Gc")):
-        h = responses[key].values
-        phases[key] = np.degrees(np.unwrap(np.angle(h)))
-        drawn += axes[0, col].semilogx(w * k, 20 * np.log10(np.abs(h)))
+    lines = bode_lines(responses)
+    for col, (key, (mag, phase)) in enumerate(lines.items()):
+        drawn += axes[0, col].semilogx(w * k, mag)
         axes[0, col].set_title(_LABELS[key], fontsize=10)
         axes[0, col].set_ylabel("magnitude [dB]")
-        drawn += axes[1, col].semilogx(w * k, phases[key])
+        drawn += axes[1, col].semilogx(w * k, phase)
         axes[1, col].set_ylabel("phase [deg]")
         axes[1, col].set_xlabel(f"frequency [{frequency_unit}]")
         for ax in axes[:, col]:
@@ -68,55 +115,42 @@ def bode(responses: xr.Dataset, *, axes=None, title: str = "", metrics: xr.Datas
                                  .get_xaxis_transform(), fontsize=7, color="0.4", ha="right",
                                  va="bottom", rotation=90))
     drawn.append(axes[0, 1].axhline(0.0, color="k", lw=0.8))
-    drawn += _odd_180_lines(axes[1, 1], phases["L"])
+    drawn += [axes[1, 1].axhline(p, color="k", lw=0.8) for p in odd_180(lines["L"][1])]
     drawn.append(axes[0, 2].axhline(-3.01, color="k", lw=0.8, ls="--"))
     if metrics is not None:
-        drawn += _margin_marks(axes, responses, phases["L"], metrics, k, frequency_unit)
+        drawn += _margin_marks(axes, margin_marks(responses, metrics), k, frequency_unit)
     if title:
         drawn.append(axes[0, 0].figure.suptitle(title))
     return drawn
 
 
-def _odd_180_lines(ax, phase: np.ndarray) -> list:
-    """-180 deg and its odd multiples within the unwrapped phase's range."""
-    lo, hi = np.nanmin(phase), np.nanmax(phase)
-    first, last = int(np.ceil((lo + 180) / 360)), int(np.floor((hi + 180) / 360))
-    return [ax.axhline(-180.0 + 360 * n, color="k", lw=0.8) for n in range(first, last + 1)]
-
-
 def _at(w: np.ndarray, values: np.ndarray, omega: float) -> float:
+    if not np.isfinite(omega):
+        return float("nan")
     return float(np.interp(np.log(omega), np.log(w), values))
 
 
-def _margin_marks(axes, responses, phase_l, metrics, k: float, unit: str) -> list:
-    """MATLAB ``margin``-style marks from the computed metrics (never from the plotted grid)."""
-    w = responses.omega.values
-    mag_l = 20 * np.log10(np.abs(responses["L"].values))
+def _margin_marks(axes, marks: MarginMarks, k: float, unit: str) -> list:
     drawn = []
-    gm, wp = _scalar(metrics, "loop_gain_margin_db"), _scalar(metrics, "loop_phase_crossover_rad_s")
-    if np.isfinite(gm) and np.isfinite(wp):
-        drawn += axes[0, 1].plot([wp * k] * 2, [_at(w, mag_l, wp), 0.0], **_MARK)
+    if marks.gain is not None:
+        gm, wp, mag = marks.gain
+        drawn += axes[0, 1].plot([wp * k] * 2, [mag, 0.0], **_MARK)
         drawn.append(axes[0, 1].annotate(f"GM {gm:.3g} dB at {wp * k:.4g} {unit}",
                                          (wp * k, 0.0), fontsize=8, color="tab:red",
                                          xytext=(4, 6), textcoords="offset points"))
-    pm, wg = _scalar(metrics, "loop_phase_margin_deg"), _scalar(metrics, "loop_gain_crossover_rad_s")
-    if np.isfinite(pm) and np.isfinite(wg):
-        phi = _at(w, phase_l, wg)
+    if marks.phase is not None:
+        pm, wg, phi = marks.phase
         drawn += axes[1, 1].plot([wg * k] * 2, [phi, phi - pm], **_MARK)
         drawn.append(axes[1, 1].annotate(f"PM {pm:.3g} deg at {wg * k:.4g} {unit}",
                                          (wg * k, phi), fontsize=8, color="tab:red",
                                          xytext=(4, 6), textcoords="offset points"))
-    wc = _scalar(metrics, "loop_main_crossover_rad_s")
-    if np.isfinite(wc):
-        drawn.append(axes[0, 1].axvline(wc * k, color="tab:green", lw=0.8, ls=":",
-                                        label=f"main crossover {wc * k:.4g} {unit}"))
-        axes[0, 1].legend(fontsize=7, loc="lower left")
-    wb = _scalar(metrics, "bandwidth_rad_s")
-    if np.isfinite(wb):
-        drawn.append(axes[0, 2].axvline(wb * k, color="tab:green", lw=0.8, ls=":",
-                                        label=f"bandwidth {wb * k:.4g} {unit}"))
-        axes[0, 2].legend(fontsize=7, loc="lower left")
-    if _scalar(metrics, "stable") == 0:
+    for col, (w, name) in ((1, (marks.main_crossover, "main crossover")),
+                           (2, (marks.bandwidth, "bandwidth"))):
+        if np.isfinite(w):
+            drawn.append(axes[0, col].axvline(w * k, color="tab:green", lw=0.8, ls=":",
+                                              label=f"{name} {w * k:.4g} {unit}"))
+            axes[0, col].legend(fontsize=7, loc="lower left")
+    if marks.stable is False:
         for ax in axes[:, 1]:
             ax.set_facecolor("#fff0f0")
         axes[0, 1].set_title("L(z): UNSTABLE closed loop", color="red", fontsize=10)

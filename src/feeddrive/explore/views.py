@@ -1,0 +1,170 @@
+"""The explorer's live figures as Bokeh plots that are built once per page and then only sent
+new data: the Bode plots of G_m, L and G_c with the margins marked, and the Nyquist plot of L
+with the modulus-margin circle (docs/explore.md).
+
+What is drawn comes from the same pure functions as the matplotlib figures of ``feeddrive
+demo`` (:func:`feeddrive.plot.bode.bode_lines`, :func:`~feeddrive.plot.bode.margin_marks`), so
+the page and the report never disagree. Frequencies are shown in Hz.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import xarray as xr
+from bokeh.layouts import gridplot
+from bokeh.models import ColumnDataSource, Span
+from bokeh.plotting import figure
+
+from ..plot.bode import bode_lines, margin_marks, odd_180
+
+__all__ = ["BodeView", "NyquistView", "bode_view", "nyquist_view"]
+
+HZ = 1 / (2 * math.pi)
+_TITLES = {"Gm": "G_m(s): V_s -> v_t [m/(V s)]", "L": "L(z): loop at the plant input",
+           "Gc": "G_c(z): table position / command"}
+_RED, _GREEN, _UNSTABLE = "#d62728", "#2ca02c", "#fff0f0"
+_SPAN = 2.5  # Nyquist view: the square of this half-width around -1/2
+
+
+def _lines(xs: list, ys: list) -> dict[str, list]:
+    return {"xs": xs, "ys": ys}
+
+
+@dataclass
+class BodeView:
+    """The 2 x 3 Bode grid (magnitudes on top) and the sources and marks it is redrawn by."""
+
+    layout: object
+    curves: dict[str, ColumnDataSource]   # "Gm", "L", "Gc": f_hz, mag_db, phase_deg
+    guides: ColumnDataSource               # the odd multiples of -180 deg on L's phase
+    gain_mark: ColumnDataSource            # GM and PM segments
+    phase_mark: ColumnDataSource
+    spans: dict[str, Span]                 # "nyquist*", "main_crossover", "bandwidth"
+    l_panels: tuple                        # the two panels of L (turned red when unstable)
+
+    def update(self, responses: xr.Dataset, metrics: xr.Dataset) -> None:
+        """Send the new design's curves and marks (no figure is rebuilt)."""
+        f = responses.omega.values * HZ
+        lines = bode_lines(responses)
+        for key, (mag, phase) in lines.items():
+            self.curves[key].data = {"f_hz": f, "mag_db": mag, "phase_deg": phase}
+        ends = [f[0], f[-1]]
+        self.guides.data = _lines([ends] * len(odd := odd_180(lines["L"][1])),
+                                  [[p, p] for p in odd])
+        marks = margin_marks(responses, metrics)
+        self.gain_mark.data = _segment(marks.gain, lambda m: [m[2], 0.0])
+        self.phase_mark.data = _segment(marks.phase, lambda m: [m[2], m[2] - m[0]])
+        for name in ("nyquist_gm", "nyquist_l", "nyquist_gc"):
+            self.spans[name].location = f[-1]
+        for name, w in (("main_crossover", marks.main_crossover),
+                        ("bandwidth", marks.bandwidth)):
+            self.spans[name].visible = bool(np.isfinite(w))
+            self.spans[name].location = float(w * HZ) if np.isfinite(w) else f[-1]
+        unstable = marks.stable is False
+        for panel in self.l_panels:
+            panel.background_fill_color = _UNSTABLE if unstable else "white"
+        self.l_panels[0].title.text = ("L(z): UNSTABLE closed loop" if unstable
+                                       else _TITLES["L"])
+
+
+def _segment(mark, ends) -> dict[str, list]:
+    """A vertical margin segment at the mark's frequency, or none."""
+    if mark is None:
+        return {"f_hz": [], "y": []}
+    return {"f_hz": [mark[1] * HZ] * 2, "y": ends(mark)}
+
+
+def _panel(title: str, y_label: str, x_range=None, x_label: str = ""):
+    kwargs = {"x_range": x_range} if x_range is not None else {}
+    p = figure(x_axis_type="log", height=230, sizing_mode="stretch_width", title=title,
+               tools="pan,wheel_zoom,box_zoom,reset,save", toolbar_location="right",
+               **kwargs)
+    p.yaxis.axis_label = y_label
+    p.xaxis.axis_label = x_label
+    p.title.text_font_size = "10pt"
+    return p
+
+
+def bode_view() -> BodeView:
+    """An empty Bode grid; :meth:`BodeView.update` draws a design into it."""
+    curves, spans, top, bottom = {}, {}, [], []
+    guides = ColumnDataSource(_lines([], []))
+    gain_mark = ColumnDataSource({"f_hz": [], "y": []})
+    phase_mark = ColumnDataSource({"f_hz": [], "y": []})
+    for key, short in (("Gm", "gm"), ("L", "l"), ("Gc", "gc")):
+        curves[key] = source = ColumnDataSource({"f_hz": [], "mag_db": [], "phase_deg": []})
+        mag = _panel(_TITLES[key], "magnitude [dB]")
+        phase = _panel("", "phase [deg]", mag.x_range, "frequency [Hz]")
+        mag.line("f_hz", "mag_db", source=source, line_width=1.5)
+        phase.line("f_hz", "phase_deg", source=source, line_width=1.5)
+        spans[f"nyquist_{short}"] = Span(location=1.0, dimension="height", line_color="gray",
+                                         line_dash="dashdot", line_width=1)
+        for p in (mag, phase):
+            p.add_layout(spans[f"nyquist_{short}"])
+        top.append(mag)
+        bottom.append(phase)
+    top[1].add_layout(Span(location=0.0, dimension="width", line_color="black", line_width=1))
+    top[2].add_layout(Span(location=-3.01, dimension="width", line_color="black",
+                           line_dash="dashed", line_width=1))
+    bottom[1].multi_line("xs", "ys", source=guides, line_color="black", line_width=1)
+    top[1].line("f_hz", "y", source=gain_mark, line_color=_RED, line_width=2.5,
+                legend_label="gain margin")
+    bottom[1].line("f_hz", "y", source=phase_mark, line_color=_RED, line_width=2.5,
+                   legend_label="phase margin")
+    for col, name in ((1, "main_crossover"), (2, "bandwidth")):
+        spans[name] = Span(location=1.0, dimension="height", line_color=_GREEN,
+                           line_dash="dotted", line_width=1.5)
+        top[col].add_layout(spans[name])
+    for p in (top[1], bottom[1]):
+        p.legend.location = "bottom_left"
+        p.legend.label_text_font_size = "8pt"
+    layout = gridplot([top, bottom], sizing_mode="stretch_width", merge_tools=True)
+    return BodeView(layout, curves, guides, gain_mark, phase_mark, spans, (top[1], bottom[1]))
+
+
+@dataclass
+class NyquistView:
+    """The Nyquist plot of L and the sources it is redrawn by."""
+
+    figure: object
+    curve: ColumnDataSource   # re, im (and the mirror's -im)
+    ring: ColumnDataSource    # the modulus-margin circle about -1
+
+    def update(self, responses: xr.Dataset, metrics: xr.Dataset) -> None:
+        h = responses["L"].values
+        self.curve.data = {"re": h.real, "im": h.imag, "mirror": -h.imag}
+        mm = float(np.asarray(metrics["modulus_margin"]).reshape(-1)[0])
+        ring = -1.0 + (mm if np.isfinite(mm) else 0.0) * _CIRCLE
+        self.ring.data = {"re": ring.real, "im": ring.imag}
+        stable = bool(np.asarray(metrics["stable"]).reshape(-1)[0])
+        self.figure.title.text = ("Nyquist plot of L" if stable else
+                                  "Nyquist plot of L: UNSTABLE closed loop")
+        self.figure.background_fill_color = "white" if stable else _UNSTABLE
+
+
+_CIRCLE = np.exp(1j * np.linspace(0, 2 * np.pi, 181))
+
+
+def nyquist_view() -> NyquistView:
+    """An empty Nyquist plot (the unit circle and -1 drawn); :meth:`NyquistView.update` draws
+    a design's L and modulus-margin circle."""
+    p = figure(width=420, height=420, match_aspect=True, title="Nyquist plot of L",
+               x_range=(-0.5 - _SPAN, -0.5 + _SPAN), y_range=(-_SPAN, _SPAN),
+               tools="pan,wheel_zoom,box_zoom,reset,save")
+    curve = ColumnDataSource({"re": [], "im": [], "mirror": []})
+    ring = ColumnDataSource({"re": [], "im": []})
+    p.line("re", "im", source=curve, line_width=1.5, legend_label="L, 0 < omega <= pi/T")
+    p.line("re", "mirror", source=curve, line_dash="dashed", line_width=1)
+    p.line(_CIRCLE.real, _CIRCLE.imag, line_color="gray", legend_label="unit circle")
+    p.line("re", "im", source=ring, line_color=_RED, line_width=1.5,
+           legend_label="modulus margin")
+    p.scatter([-1.0], [0.0], marker="x", size=12, line_width=2, color="black")
+    p.add_layout(Span(location=0.0, dimension="width", line_color="black", line_width=0.5))
+    p.add_layout(Span(location=0.0, dimension="height", line_color="black", line_width=0.5))
+    p.xaxis.axis_label, p.yaxis.axis_label = "Re L", "Im L"
+    p.legend.location = "top_right"
+    p.legend.label_text_font_size = "8pt"
+    return NyquistView(p, curve, ring)
