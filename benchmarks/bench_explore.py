@@ -5,7 +5,9 @@ its slider), each split into its stages: the evaluation shared by every view (me
 table, responses: ``snapshot``), and the rest of ``Explorer.refresh`` (the new data of the
 Bokeh Bode and Nyquist plots, the text panes, the URL) and the JSON the page sends the browser
 for those plots' new data. The issue's target is 150 ms for the Bode, margins and check table;
-printed as a ratio. The browser's own drawing is not included.
+printed as a ratio. The design map (a 21 x 21 sweep) is computed after the page has sent those
+(on the server's next tick); it is timed on its own here. The browser's own drawing is not
+included.
 
 Run: python benchmarks/bench_explore.py
 """
@@ -20,6 +22,7 @@ from pathlib import Path
 from bokeh.core.serialization import Serializer
 
 import feeddrive as fd
+from feeddrive.explore import app
 from feeddrive.explore.app import Explorer
 from feeddrive.explore.state import snapshot
 
@@ -29,10 +32,12 @@ TARGET_S = 0.150
 
 def main() -> None:
     design = fd.load_design(EXAMPLE)
+    later = []
+    app._after_this_change = later.append  # as served: the map waits for the next tick
     page = Explorer(design)
     stops = page.widgets["controller.kp"].values[20:60:2]
     sources = [*page.bode.curves.values(), page.nyquist.curve, page.nyquist.ring]
-    totals, evals, sends, sent = [], [], [], 0
+    totals, evals, sends, maps, sent = [], [], [], [], 0
     for kp in stops:
         start = time.perf_counter()
         page.move("controller.kp", kp)
@@ -42,6 +47,9 @@ def main() -> None:
         sends.append(time.perf_counter() - moved)
         totals.append(time.perf_counter() - start)
         start = time.perf_counter()
+        later.pop()()
+        maps.append(time.perf_counter() - start)
+        start = time.perf_counter()
         snapshot(page.session.design())
         evals.append(time.perf_counter() - start)
     total, evaluation = statistics.median(totals), statistics.median(evals)
@@ -50,6 +58,8 @@ def main() -> None:
           f"{1e3 * evaluation:.0f} ms + views and panes {1e3 * (total - evaluation - send):.0f}"
           f" ms + plot data to JSON {1e3 * send:.0f} ms ({sent / 1e3:.0f} kB); target "
           f"{1e3 * TARGET_S:.0f} ms, ratio {total / TARGET_S:.2f}")
+    print(f"then the design map (21 x 21 designs, next tick): {1e3 * statistics.median(maps):.0f}"
+          " ms")
 
 
 if __name__ == "__main__":

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import feeddrive as fd
-from feeddrive.explore.state import SLIDERS, Session, from_query, snapshot
+from feeddrive.explore.state import SLIDERS, Session, design_map, from_query, map_axis, snapshot
 
 from conftest import EXAMPLES
 
@@ -74,8 +74,31 @@ def test_slider_stops_cover_their_ranges():
         assert np.all(np.diff(v) > 0)
 
 
+def test_the_design_map_is_evaluate_s_and_check_s(base):
+    """Spot cells of the map against a design evaluated and checked on its own."""
+    m = design_map(base, "screw.diameter", "controller.kp", "loop_phase_margin_deg", n=9)
+    assert m.value.dims == ("controller.kp", "screw.diameter") and m.value.shape == (9, 9)
+    xs, ys = m["screw.diameter"].values, m["controller.kp"].values
+    assert xs[0] < base.screw.diameter < xs[-1] and ys[0] < base.controller.kp < ys[-1]
+    assert ys[-1] / ys[0] == pytest.approx(9.0)  # a factor 3 either way on a log slider
+    for j, i in ((0, 0), (4, 4), (8, 2), (3, 7)):
+        design = fd.design.with_values(base, {"screw.diameter": xs[i], "controller.kp": ys[j]})
+        one = fd.evaluate(design)
+        assert m.value.values[j, i] == pytest.approx(one.loop_phase_margin_deg.item(),
+                                                     rel=1e-9, nan_ok=True)
+        assert bool(m.feasible.values[j, i]) == bool(fd.check(design).all_passed.item())
+    assert 0 < int(m.feasible.sum()) < 81  # the example's requirements cut the map
+    with pytest.raises(fd.DesignError, match="differ"):
+        design_map(base, "table.mass", "table.mass", "bandwidth_rad_s")
+    with pytest.raises(fd.DesignError, match="motor.inertia"):
+        map_axis("motor.inertia", 1e-4)
+
+
 pn = pytest.importorskip("panel")
 param = pytest.importorskip("param")
+
+
+from bokeh.events import Tap  # noqa: E402  (bokeh comes with panel)
 
 
 @pytest.fixture()
@@ -128,6 +151,23 @@ def test_the_bokeh_figures_show_evaluate_s_marks(page, base):
     assert not page.snapshot.metrics.stable.item()
     assert "UNSTABLE" in page.bode.l_panels[0].title.text
     assert page.nyquist.figure.background_fill_color != "white"
+
+
+def test_a_click_on_the_map_moves_the_design_there(page, base):
+    """The click's nearest cell becomes the design (sliders included) in one undo step, and
+    the map re-centres on it."""
+    xs, ys = page.map.grid
+    page.map.figure._trigger_event(Tap(page.map.figure, x=xs[3] * 1e3 * 1.01, y=ys[15]))
+    design = page.snapshot.design
+    assert (design.screw.diameter, design.controller.kp) == (xs[3], ys[15])
+    assert page.widgets["screw.diameter"].value == xs[3]
+    assert page.widgets["controller.kp"].value == ys[15]
+    assert page.map.current.data["x"] == [pytest.approx(xs[3] * 1e3)]
+    assert page.map.grid[1][10] == pytest.approx(ys[15])  # re-centred on the new K_p
+    page.map_choice["metric"].value = "bandwidth_rad_s"
+    assert page.map.bar.title.startswith("bandwidth_rad_s")
+    page.undo()
+    assert page.snapshot.design.model_dump() == base.model_dump()
 
 
 def test_a_refused_value_is_said_in_the_page(page, base):

@@ -16,10 +16,25 @@ import numpy as np
 import panel as pn
 import param
 
+from ..analysis.catalog import METRICS
 from ..design.schema import Design
 from ..errors import FeeddriveError
-from .state import CHOICES, SLIDERS, Session, Slider, Snapshot, choices_of, from_query, snapshot
-from .views import bode_view, nyquist_view
+from .state import (
+    CHOICES,
+    SLIDERS,
+    Session,
+    Slider,
+    Snapshot,
+    choices_of,
+    design_map,
+    from_query,
+    slider_of,
+    snapshot,
+)
+from .views import bode_view, map_view, nyquist_view
+
+#: the design map's first view: the paper's point, the screw against the loop gain
+MAP_DEFAULT = ("screw.diameter", "controller.kp", "loop_phase_margin_deg")
 
 __all__ = ["Explorer", "serve"]
 
@@ -76,10 +91,13 @@ class Explorer:
         self.download = pn.widgets.FileDownload(callback=self._toml_file, filename="design.toml",
                                                 label="Save design.toml")
         self.snapshot: Snapshot | None = None
+        self._build_map()
         controls = pn.Column(*self.widgets.values(), self.undo_button, self.download, width=320)
         views = pn.Column(self.alert, self.margins,
                           pn.pane.Bokeh(self.bode.layout, sizing_mode="stretch_width"),
                           pn.Row(pn.pane.Bokeh(self.nyquist.figure), self.check),
+                          pn.Row(pn.Column(*self.map_choice.values(), width=260),
+                                 self.map_pane),
                           sizing_mode="stretch_width")
         self.layout = pn.Row(controls, views, sizing_mode="stretch_width")
         self.refresh()
@@ -103,6 +121,38 @@ class Explorer:
             w.param.watch(self._watcher(key), "value")
             self.widgets[key] = w
 
+    def _build_map(self) -> None:
+        x, y, metric = MAP_DEFAULT
+        keys = [s.key for s in SLIDERS]
+        self.map_choice = {
+            "x": pn.widgets.Select(label="map: across", options=keys, value=x),
+            "y": pn.widgets.Select(label="map: up", options=keys, value=y),
+            "metric": pn.widgets.Select(label="map: colour", options=sorted(METRICS),
+                                        value=metric)}
+        for w in self.map_choice.values():
+            w.param.watch(lambda _: self._rebuild_map(), "value")
+        self.map_pane = pn.pane.Bokeh(None)
+        self.map = None
+        self._rebuild_map(draw=False)
+
+    def _rebuild_map(self, draw: bool = True) -> None:
+        """A new map figure for the chosen pair (a log axis is fixed when a figure is
+        built), drawn at the current design."""
+        x, y = self.map_choice["x"].value, self.map_choice["y"].value
+        self.map = map_view(slider_of(x), slider_of(y), self.move_many)
+        self.map_pane.object = self.map.figure
+        if draw:
+            self.refresh_map()
+
+    def refresh_map(self) -> None:
+        """The map around the current design (a vectorised sweep of 21 x 21 designs)."""
+        c = self.map_choice
+        try:
+            self.map.update(design_map(self.session.design(), c["x"].value, c["y"].value,
+                                       c["metric"].value))
+        except FeeddriveError as exc:
+            self._say(f"the map cannot be drawn: {exc}")
+
     def _watcher(self, key: str):
         def moved(event) -> None:
             if not self._quiet:
@@ -123,25 +173,39 @@ class Explorer:
             return
         self.refresh()
 
+    def move_many(self, values: dict[str, Any]) -> None:
+        """Set several keys at once (one undo step), widgets included, and redraw."""
+        try:
+            self.session.set_many(values)
+        except FeeddriveError as exc:
+            self._say(str(exc))
+            return
+        self._show_design()
+        self.refresh()
+
     def undo(self) -> None:
         """Step back one change, widgets included."""
         if not self.session.undo():
             self._say("nothing to undo")
             return
+        self._show_design()
+        self.refresh()
+
+    def _show_design(self) -> None:
+        """Every widget at the session's design, without evaluating (a slider gets the
+        value as one of its stops)."""
         design = self.session.design()
         self._quiet = True
         try:
-            for key, w in self.widgets.items():
-                current = design.get(key)
-                if isinstance(w, pn.widgets.DiscreteSlider):
-                    nearest = min(w.values, key=lambda v: abs(v - current))
-                    with param.edit_constant(w):
-                        w.value = w.value_throttled = nearest
-                else:
-                    w.value = current
+            for s in SLIDERS:
+                w, current = self.widgets[s.key], float(design.get(s.key))
+                options = _options(s, current)
+                with param.edit_constant(w):
+                    w.param.update(options=options, value=current, value_throttled=current)
+            for key in ("motor.model", *CHOICES):
+                self.widgets[key].value = design.get(key)
         finally:
             self._quiet = False
-        self.refresh()
 
     def refresh(self) -> None:
         """Evaluate the current design once and redraw every view from it."""
@@ -157,6 +221,7 @@ class Explorer:
         self.bode.update(snap.responses, snap.metrics)
         self.nyquist.update(snap.responses, snap.metrics)
         self._sync_url()
+        _after_this_change(self.refresh_map)
 
     def _sync_url(self) -> None:
         location = pn.state.location
@@ -167,6 +232,16 @@ class Explorer:
         import io
 
         return io.StringIO(self.session.toml())
+
+
+def _after_this_change(work) -> None:
+    """Run ``work`` once the page has sent this change (a served page's next tick), so the
+    slower views never hold up the Bode plots and margins; at once outside a server."""
+    doc = pn.state.curdoc
+    if doc is not None and doc.session_context is not None:
+        doc.add_next_tick_callback(work)
+    else:
+        work()
 
 
 def serve(design: Design, *, port: int = 5006, host: str = "127.0.0.1", show: bool = True,

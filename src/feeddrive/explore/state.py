@@ -14,7 +14,8 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from ..analysis.evaluation import evaluate
+from ..analysis.catalog import METRICS
+from ..analysis.evaluation import evaluate, evaluate_grid
 from ..analysis.requirements import hold
 from ..analysis.responses import frequency_responses
 from ..design.catalog import load_catalog
@@ -25,8 +26,8 @@ from ..errors import DesignError
 from ..io.designfile import design_toml
 from ..io.jsonout import check_json
 
-__all__ = ["CHOICES", "SLIDERS", "Session", "Slider", "Snapshot", "choices_of", "from_query",
-           "snapshot"]
+__all__ = ["CHOICES", "MAP_POINTS", "SLIDERS", "Session", "Slider", "Snapshot", "choices_of",
+           "design_map", "from_query", "map_axis", "slider_of", "snapshot"]
 
 
 @dataclass(frozen=True)
@@ -98,9 +99,13 @@ class Session:
 
         Raises :class:`DesignError` naming the key when the value is refused; the session is
         then unchanged."""
-        if isinstance(value, str):
-            value = number_or_text(value)  # a bare number is SI, as everywhere
-        values = {**self.values, key: value}
+        return self.set_many({key: value})
+
+    def set_many(self, moved: dict[str, Any]) -> Design:
+        """Move several keys at once (a click on the map, a front design): one undo step."""
+        # a bare number is SI, as everywhere
+        moved = {k: number_or_text(v) if isinstance(v, str) else v for k, v in moved.items()}
+        values = {**self.values, **moved}
         design = with_values(self.base, values)  # refuses a bad value before anything moves
         self.history.append(dict(self.values))
         self.values = values
@@ -169,3 +174,55 @@ def snapshot(design: Design, n: int = 600) -> Snapshot:
     except DesignError as exc:  # a requirements table the design cannot hold against
         check = {"pass": False, "requirements": [], "error": str(exc)}
     return Snapshot(design, metrics, check, frequency_responses(design, n=n))
+
+
+#: points along each axis of the design map (21 x 21 designs, one vectorised evaluation)
+MAP_POINTS = 21
+
+
+def slider_of(key: str) -> Slider:
+    """The slider of a design key; a key without one is refused, naming the keys that have."""
+    for s in SLIDERS:
+        if s.key == key:
+            return s
+    raise DesignError("map", f"{key!r} has no slider; expected one of "
+                      f"{', '.join(s.key for s in SLIDERS)}")
+
+
+def map_axis(key: str, current: float, n: int = MAP_POINTS) -> np.ndarray:
+    """The map's values of ``key`` [SI] around ``current``: a factor of 3 either way on a log
+    slider, a quarter of the slider's range either way on a linear one, within the slider."""
+    s = slider_of(key)
+    lo, hi = s.low * s.factor, s.high * s.factor
+    c = min(max(current, lo), hi)
+    if s.log:
+        return np.geomspace(max(lo, c / 3), min(hi, c * 3), n)
+    half = (hi - lo) / 4
+    return np.linspace(max(lo, c - half), min(hi, c + half), n)
+
+
+def design_map(design: Design, x: str, y: str, metric: str, n: int = MAP_POINTS) -> xr.Dataset:
+    """``metric`` over ``x`` and ``y`` (slider keys) around ``design``: one vectorised sweep
+    of n x n designs (:func:`feeddrive.sweep`).
+
+    Returns a Dataset over (y, x) [SI coordinates] with ``value`` (the metric, NaN where it
+    has no meaning), ``stable`` and ``feasible`` (every requirement of the design file holds,
+    stability included; only stability without a requirements table). Attributes: ``metric``,
+    ``units``, ``long_name``, ``x``, ``y`` and the design's ``x_value``, ``y_value``.
+    """
+    if metric not in METRICS:
+        raise DesignError("map", f"unknown metric {metric!r}")
+    if x == y:
+        raise DesignError("map", f"the two variables must differ (both {x})")
+    grid = {y: map_axis(y, float(design.get(y)), n), x: map_axis(x, float(design.get(x)), n)}
+    ds = evaluate_grid(design, grid)
+    try:
+        feasible = hold(design, ds).all_passed
+    except DesignError:  # a requirements table the design cannot hold against
+        feasible = ds.stable.astype(bool)
+    out = xr.Dataset({"value": ds[metric].astype(float), "stable": ds.stable.astype(bool),
+                      "feasible": feasible.astype(bool)}).transpose(y, x)
+    units, long_name = METRICS[metric]
+    out.attrs.update(metric=metric, units=units, long_name=long_name, x=x, y=y,
+                     x_value=float(design.get(x)), y_value=float(design.get(y)))
+    return out

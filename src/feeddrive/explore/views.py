@@ -1,6 +1,6 @@
 """The explorer's live figures as Bokeh plots that are built once per page and then only sent
-new data: the Bode plots of G_m, L and G_c with the margins marked, and the Nyquist plot of L
-with the modulus-margin circle (docs/explore.md).
+new data: the Bode plots of G_m, L and G_c with the margins marked, the Nyquist plot of L with
+the modulus-margin circle, and the design map (docs/explore.md).
 
 What is drawn comes from the same pure functions as the matplotlib figures of ``feeddrive
 demo`` (:func:`feeddrive.plot.bode.bode_lines`, :func:`~feeddrive.plot.bode.margin_marks`), so
@@ -14,13 +14,17 @@ from dataclasses import dataclass
 
 import numpy as np
 import xarray as xr
+from bokeh.events import Tap
 from bokeh.layouts import gridplot
-from bokeh.models import ColumnDataSource, Span
+from bokeh.models import ColorBar, ColumnDataSource, LinearColorMapper, Span
+from bokeh.palettes import Viridis256
 from bokeh.plotting import figure
 
 from ..plot.bode import bode_lines, margin_marks, odd_180
+from ..plot.surface import reads_in_log
+from .state import Slider
 
-__all__ = ["BodeView", "NyquistView", "bode_view", "nyquist_view"]
+__all__ = ["BodeView", "MapView", "NyquistView", "bode_view", "map_view", "nyquist_view"]
 
 HZ = 1 / (2 * math.pi)
 _TITLES = {"Gm": "G_m(s): V_s -> v_t [m/(V s)]", "L": "L(z): loop at the plant input",
@@ -168,3 +172,92 @@ def nyquist_view() -> NyquistView:
     p.legend.location = "top_right"
     p.legend.label_text_font_size = "8pt"
     return NyquistView(p, curve, ring)
+
+
+def _edges(values: np.ndarray, log: bool) -> np.ndarray:
+    """Cell edges about grid values: midpoints (geometric on a log axis), the ends half a
+    step out."""
+    v = np.log(values) if log else np.asarray(values, dtype=float)
+    step = np.diff(v)
+    edges = np.r_[v[0] - step[0] / 2, v[:-1] + step / 2, v[-1] + step[-1] / 2]
+    return np.exp(edges) if log else edges
+
+
+@dataclass
+class MapView:
+    """The design map of one pair of variables: cells coloured by the metric, the infeasible
+    ones hatched, the current design starred. Built per pair (a log axis is fixed at build);
+    :meth:`update` sends a new map."""
+
+    figure: object
+    x: Slider
+    y: Slider
+    cells: ColumnDataSource
+    infeasible: ColumnDataSource
+    current: ColumnDataSource
+    mapper: LinearColorMapper
+    bar: ColorBar
+    grid: tuple[np.ndarray, np.ndarray] = (np.empty(0), np.empty(0))  # SI values of x, y
+
+    def update(self, m: xr.Dataset) -> None:
+        xs, ys = m[self.x.key].values, m[self.y.key].values
+        self.grid = (xs, ys)
+        xe = _edges(xs / self.x.factor, self.x.log)
+        ye = _edges(ys / self.y.factor, self.y.log)
+        j, i = np.meshgrid(np.arange(ys.size), np.arange(xs.size), indexing="ij")
+        value = m["value"].values
+        log = reads_in_log(value, m.attrs["units"])
+        shade = np.where(np.isfinite(value), value, np.nan)
+        shade = np.log10(shade) if log else shade
+        cells = {"left": xe[i].ravel(), "right": xe[i + 1].ravel(), "bottom": ye[j].ravel(),
+                 "top": ye[j + 1].ravel(), "shade": shade.ravel(), "value": value.ravel()}
+        self.cells.data = cells
+        bad = ~m["feasible"].values.ravel()
+        self.infeasible.data = {k: np.asarray(v)[bad] for k, v in cells.items()}
+        finite = shade[np.isfinite(shade)]
+        lo, hi = (finite.min(), finite.max()) if finite.size else (0.0, 1.0)
+        self.mapper.low, self.mapper.high = float(lo), float(hi if hi > lo else lo + 1)
+        unit = f" [{m.attrs['units']}]" if m.attrs["units"] not in ("", "1") else ""
+        self.bar.title = f"{'log10 ' if log else ''}{m.attrs['metric']}{unit}"
+        self.current.data = {"x": [m.attrs["x_value"] / self.x.factor],
+                             "y": [m.attrs["y_value"] / self.y.factor]}
+        self.figure.title.text = (f"{m.attrs['long_name']} around the design "
+                                  f"(hatched: a requirement fails; click to move there)")
+
+    def pick(self, x_shown: float, y_shown: float) -> dict[str, float]:
+        """The grid point [SI] nearest a click at (x, y) in the shown units."""
+        return {s.key: float(values[np.argmin(np.abs(_scale(values / s.factor, s.log)
+                                                       - _scale(shown, s.log)))])
+                for s, values, shown in ((self.x, self.grid[0], x_shown),
+                                         (self.y, self.grid[1], y_shown))}
+
+
+def _scale(v, log: bool):
+    return np.log(np.maximum(v, 1e-300)) if log else v
+
+
+def map_view(x: Slider, y: Slider, on_pick) -> MapView:
+    """An empty map of ``y`` over ``x``; a click calls ``on_pick({key: SI value})`` with the
+    nearest grid point."""
+    p = figure(width=560, height=420, x_axis_type="log" if x.log else "linear",
+               y_axis_type="log" if y.log else "linear", tools="tap,hover,reset,save",
+               tooltips=[("value", "@value{0.0000g}")], title="design map")
+    p.title.text_font_size = "9pt"
+    p.xaxis.axis_label = f"{x.label} [{x.unit}]" if x.unit else x.label
+    p.yaxis.axis_label = f"{y.label} [{y.unit}]" if y.unit else y.label
+    columns = {k: [] for k in ("left", "right", "bottom", "top", "shade", "value")}
+    cells, infeasible = ColumnDataSource(dict(columns)), ColumnDataSource(dict(columns))
+    current = ColumnDataSource({"x": [], "y": []})
+    mapper = LinearColorMapper(palette=Viridis256, nan_color="#dddddd")
+    p.quad(left="left", right="right", bottom="bottom", top="top", source=cells,
+           fill_color={"field": "shade", "transform": mapper}, line_color=None)
+    p.quad(left="left", right="right", bottom="bottom", top="top", source=infeasible,
+           fill_color="white", fill_alpha=0.35, line_color=None, hatch_pattern="/",
+           hatch_color="black", hatch_alpha=0.45, hatch_scale=8)
+    p.scatter("x", "y", source=current, marker="star", size=18, fill_color="#ff7f0e",
+              line_color="black")
+    bar = ColorBar(color_mapper=mapper, title="", label_standoff=6)
+    p.add_layout(bar, "right")
+    view = MapView(p, x, y, cells, infeasible, current, mapper, bar)
+    p.on_event(Tap, lambda event: on_pick(view.pick(event.x, event.y)))
+    return view

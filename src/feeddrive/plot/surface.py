@@ -9,7 +9,7 @@ from ..design.schema import key_info
 from ..design.units import number_or_text, to_si
 from ..errors import DesignError
 
-__all__ = ["requirement_bounds", "select", "surface"]
+__all__ = ["reads_in_log", "requirement_bounds", "select", "surface"]
 
 #: display scale for SI units that read badly on an axis
 _DISPLAY = {"m": ("mm", 1e3)}
@@ -111,10 +111,12 @@ def _scaled_label(label: str, power: int) -> str:
     return f"{name} [x 1e{power}]" if unit in ("", "1") else f"{name} [{unit} x 1e{power}]"
 
 
-def _spans_decades(values: np.ndarray) -> bool:
-    """Positive values whose max over min exceeds 100: a log colour scale reads them."""
+def reads_in_log(values: np.ndarray, units: str | None) -> bool:
+    """Whether a log colour scale reads ``values``: positive, their max over min above 100,
+    and not in dB or degrees (read linearly whatever their span)."""
     finite = values[np.isfinite(values)]
-    return bool(finite.size and finite.min() > 0 and finite.max() / finite.min() > 100)
+    return bool(units not in ("dB", "deg") and finite.size and finite.min() > 0
+                and finite.max() / finite.min() > 100)
 
 
 def surface(ds: xr.Dataset, x: str, y: str, z: str, *, at: dict[str, str] | None = None,
@@ -160,8 +162,8 @@ def surface(ds: xr.Dataset, x: str, y: str, z: str, *, at: dict[str, str] | None
 def _draw_metric(ax, ds, sl, x, y, z, xv, yv, kind, log, bounds):
     zl, zs = _label(ds, z)
     data = sl[z].where(sl["stable"] == 1).transpose(y, x).values * zs
-    if log is None:  # dB and degrees are read linearly whatever their span
-        log = ds[z].attrs.get("units") not in ("dB", "deg") and _spans_decades(data)
+    if log is None:
+        log = reads_in_log(data, ds[z].attrs.get("units"))
     if log and not (np.isfinite(data).any() and np.nanmin(data) > 0):
         raise DesignError("log", f"a log scale needs positive values of {z}")
     power = 0 if log else _power(data)
