@@ -7,14 +7,26 @@ from __future__ import annotations
 import re
 import shutil
 import socket
+import subprocess
+import sys
 import threading
 import time
 
 import numpy as np
 import pytest
+import xarray as xr
 
 import feeddrive as fd
-from feeddrive.explore.state import SLIDERS, Session, design_map, from_query, map_axis, snapshot
+from feeddrive.explore.state import (
+    SLIDERS,
+    Session,
+    design_map,
+    from_query,
+    load_front,
+    map_axis,
+    snapshot,
+)
+from feeddrive.timedomain import circular_tests
 
 from conftest import EXAMPLES
 
@@ -100,6 +112,8 @@ param = pytest.importorskip("param")
 
 from bokeh.events import Tap  # noqa: E402  (bokeh comes with panel)
 
+from feeddrive.explore.circle import circle_of  # noqa: E402
+
 
 @pytest.fixture()
 def page(base):
@@ -168,6 +182,83 @@ def test_a_click_on_the_map_moves_the_design_there(page, base):
     assert page.map.bar.title.startswith("bandwidth_rad_s")
     page.undo()
     assert page.snapshot.design.model_dump() == base.model_dump()
+
+
+def test_the_circular_test_on_demand_is_simulate_circle_s(page, base):
+    """The page's test is circular_tests of the explored design with the friction set in the
+    page, and Coulomb friction at the table widens the hysteresis of the two senses."""
+    page.circle.direction.value = "both"
+    smooth = page.circle.run()
+    page.widgets["friction.table_coulomb"].value = 80.0
+    assert "changed" in page.circle.summary.object  # the chart shown is of the old design
+    rough = page.circle.run()
+    design = fd.design.with_values(base, {"friction.table_coulomb": 80.0})
+    direct = circular_tests([(design, design)], direction="both")
+    for name in ("circular_deviation_m", "hysteresis_m", "mean_radius_error_m"):
+        assert rough[name].item() == pytest.approx(direct[name].item(), rel=1e-12)
+    assert rough.hysteresis_m.item() > 2 * smooth.hysteresis_m.item()
+    assert f"G {direct.circular_deviation_m.item() * 1e6:.3g} um" in page.circle.summary.object
+
+
+def test_the_circle_s_y_axis_gets_the_page_s_friction(base):
+    upper = fd.load_design(EXAMPLES / "xy_table_upper_axis.toml")
+    design = fd.design.with_values(base, {"friction.motor_coulomb": 0.2})
+    ds = circle_of(design, upper, "ccw")
+    y = fd.design.with_values(upper, {"friction.table_coulomb": base.friction.table_coulomb,
+                                      "friction.table_static": base.friction.table_static,
+                                      "friction.motor_coulomb": 0.2})
+    direct = circular_tests([(design, y)], direction="ccw")
+    assert ds.circular_deviation_m.item() == pytest.approx(direct.circular_deviation_m.item(),
+                                                           rel=1e-12)
+
+
+@pytest.fixture(scope="module")
+def front_file(base, tmp_path_factory):
+    from feeddrive.io.optimization import write_optimization
+    from feeddrive.optimization import run_optimization
+
+    vary = {"screw.lead": (0.005, 0.02), "motor.model": ["SGM7J-08A", "SGMSH-10A"],
+            "controller.kp": (30, 400, "log")}
+    result = run_optimization(base, vary, ["bandwidth_rad_s:max", "modulus_margin:max"],
+                              pop=12, evaluations=96, seed=5)
+    return write_optimization(result, tmp_path_factory.mktemp("run"))["front"]
+
+
+def test_a_front_design_picked_is_the_optimiser_s(base, front_file):
+    """A click on a front point moves the design onto it: its metrics are those the
+    optimiser stored for that point."""
+    from feeddrive.explore.app import Explorer
+
+    front = load_front(front_file)
+    page = Explorer(base, front=front)
+    n = front.sizes["design"]
+    assert n >= 2 and len(page.front_view.source.data["x"]) == n
+    i = n - 1
+    page.front_view.source.selected.indices = [i]
+    design = page.snapshot.design
+    assert design.screw.lead == pytest.approx(front["screw.lead"].values[i], rel=1e-12)
+    assert design.motor.model == str(front["motor.model"].values[i])
+    for name in ("bandwidth_rad_s", "modulus_margin"):
+        assert page.snapshot.metrics[name].item() == pytest.approx(front[name].values[i],
+                                                                   rel=1e-9)
+    assert page.widgets["motor.model"].value == design.motor.model
+    page.undo()
+    assert page.snapshot.design.model_dump() == base.model_dump()
+
+
+def test_a_file_that_is_not_a_front_is_refused(tmp_path, front_file):
+    text = tmp_path / "front.nc"
+    text.write_text("not a netCDF file")
+    with pytest.raises(fd.DesignError, match="front.nc"):
+        load_front(text)
+    bare = tmp_path / "bare.nc"
+    xr.Dataset({"a": ("x", [1.0])}).to_netcdf(bare)
+    with pytest.raises(fd.DesignError, match="not an optimisation front"):
+        load_front(bare)
+    r = subprocess.run([sys.executable, "-m", "feeddrive.cli", "explore", str(LOWER),
+                        "--front", str(bare), "--no-browser"], capture_output=True,
+                       text=True, timeout=120)
+    assert r.returncode == 2 and "bare.nc" in r.stderr and "Traceback" not in r.stderr
 
 
 def test_a_refused_value_is_said_in_the_page(page, base):

@@ -15,12 +15,15 @@ from typing import Any
 import numpy as np
 import panel as pn
 import param
+import xarray as xr
 
 from ..analysis.catalog import METRICS
 from ..design.schema import Design
 from ..errors import FeeddriveError
+from .circle import CirclePanel
 from .state import (
     CHOICES,
+    FRICTION,
     SLIDERS,
     Session,
     Slider,
@@ -28,10 +31,12 @@ from .state import (
     choices_of,
     design_map,
     from_query,
+    front_objectives,
+    front_values,
     slider_of,
     snapshot,
 )
-from .views import bode_view, map_view, nyquist_view
+from .views import bode_view, front_view, map_view, nyquist_view
 
 #: the design map's first view: the paper's point, the screw against the loop gain
 MAP_DEFAULT = ("screw.diameter", "controller.kp", "loop_phase_margin_deg")
@@ -70,10 +75,13 @@ class Explorer:
     """One page: its session, widgets (by design key) and views.
 
     ``design`` is the starting design and ``query`` the URL's (``{"controller.kp": "170"}``);
-    ``layout`` is the Panel object to show or serve.
+    ``y_design`` the y axis of the circular test (the explored design itself when None);
+    ``front`` an optimisation front (:func:`~feeddrive.explore.state.load_front`) to pick
+    designs from. ``layout`` is the Panel object to show or serve.
     """
 
-    def __init__(self, design: Design, query: dict[str, str] | None = None):
+    def __init__(self, design: Design, query: dict[str, str] | None = None, *,
+                 y_design: Design | None = None, front: xr.Dataset | None = None):
         self.alert = pn.pane.Alert("", alert_type="danger", visible=False)
         try:
             self.session = from_query(design, query or {})
@@ -90,15 +98,26 @@ class Explorer:
         self.undo_button.on_click(lambda _: self.undo())
         self.download = pn.widgets.FileDownload(callback=self._toml_file, filename="design.toml",
                                                 label="Save design.toml")
+        self.any_key = pn.widgets.TextInput(label="set any key", placeholder="key = value, "
+                                            "e.g. guides.stroke = 600 mm")
+        self.any_key.param.watch(lambda event: self._set_any(event.new), "value")
         self.snapshot: Snapshot | None = None
         self._build_map()
-        controls = pn.Column(*self.widgets.values(), self.undo_button, self.download, width=320)
+        self.circle = CirclePanel(self.session.design, y_design, self._say)
+        self.front, tabs = front, [
+            ("Design map", pn.Row(pn.Column(*self.map_choice.values(), width=260),
+                                  self.map_pane)),
+            ("Circular test", self.circle.layout)]
+        if front is not None:
+            objectives = front_objectives(front)
+            self.front_view = front_view(front, objectives, self.pick_front)
+            tabs.append(("Front", pn.pane.Bokeh(self.front_view.figure)))
+        controls = pn.Column(*self.widgets.values(), self.any_key, self.undo_button,
+                             self.download, width=320)
         views = pn.Column(self.alert, self.margins,
                           pn.pane.Bokeh(self.bode.layout, sizing_mode="stretch_width"),
                           pn.Row(pn.pane.Bokeh(self.nyquist.figure), self.check),
-                          pn.Row(pn.Column(*self.map_choice.values(), width=260),
-                                 self.map_pane),
-                          sizing_mode="stretch_width")
+                          pn.Tabs(*tabs, dynamic=False), sizing_mode="stretch_width")
         self.layout = pn.Row(controls, views, sizing_mode="stretch_width")
         self.refresh()
 
@@ -118,6 +137,11 @@ class Explorer:
             if current is not None and current not in options:
                 options = [current, *options]
             w = pn.widgets.Select(label=key, options=options, value=current)
+            w.param.watch(self._watcher(key), "value")
+            self.widgets[key] = w
+        for key, label in FRICTION:
+            w = pn.widgets.FloatInput(label=f"{label} ({key})", value=float(design.get(key)),
+                                      start=0.0)
             w.param.watch(self._watcher(key), "value")
             self.widgets[key] = w
 
@@ -163,6 +187,22 @@ class Explorer:
         self.alert.object = text
         self.alert.visible = bool(text)
 
+    def _set_any(self, text: str) -> None:
+        if not text.strip():
+            return
+        key, sep, value = text.partition("=")
+        if not sep or not key.strip() or not value.strip():
+            self._say(f"set any key: expected key = value, got {text!r}")
+            return
+        self.move_many({key.strip(): value.strip()})
+
+    def pick_front(self, i: int) -> None:
+        """Move the design onto the front's design ``i`` (its varied keys, one undo step)."""
+        self.move_many(front_values(self.front, i))
+        name = self.front.attrs.get("design_name")
+        if name and name != self.session.base.name:
+            self._say(f"the front was optimised from {name!r}, not from this file's design")
+
     def move(self, key: str, value: Any) -> None:
         """Set ``key`` to ``value`` (SI, or text with a unit) and redraw; a refused value is
         said in the page and changes nothing."""
@@ -202,7 +242,7 @@ class Explorer:
                 options = _options(s, current)
                 with param.edit_constant(w):
                     w.param.update(options=options, value=current, value_throttled=current)
-            for key in ("motor.model", *CHOICES):
+            for key in ("motor.model", *CHOICES, *(k for k, _ in FRICTION)):
                 self.widgets[key].value = design.get(key)
         finally:
             self._quiet = False
@@ -221,6 +261,7 @@ class Explorer:
         self.bode.update(snap.responses, snap.metrics)
         self.nyquist.update(snap.responses, snap.metrics)
         self._sync_url()
+        self.circle.design_changed()
         _after_this_change(self.refresh_map)
 
     def _sync_url(self) -> None:
@@ -245,13 +286,16 @@ def _after_this_change(work) -> None:
 
 
 def serve(design: Design, *, port: int = 5006, host: str = "127.0.0.1", show: bool = True,
-          threaded: bool = False):
+          threaded: bool = False, y_design: Design | None = None,
+          front: xr.Dataset | None = None):
     """Serve the explorer of ``design`` on ``host:port`` (127.0.0.1 unless told otherwise);
-    each page opens at the design of its URL query."""
+    each page opens at the design of its URL query. ``y_design`` and ``front`` as for
+    :class:`Explorer`."""
 
     def page():
         query = dict(pn.state.location.query_params) if pn.state.location else {}
-        return Explorer(design, {k: str(v) for k, v in query.items()}).layout
+        return Explorer(design, {k: str(v) for k, v in query.items()}, y_design=y_design,
+                        front=front).layout
 
     return pn.serve({"/": page}, port=port, address=host, show=show, threaded=threaded,
                     title="feeddrive explore", websocket_origin=[f"{host}:{port}",

@@ -7,8 +7,10 @@ Panel (docs/explore.md).
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -26,8 +28,9 @@ from ..errors import DesignError
 from ..io.designfile import design_toml
 from ..io.jsonout import check_json
 
-__all__ = ["CHOICES", "MAP_POINTS", "SLIDERS", "Session", "Slider", "Snapshot", "choices_of",
-           "design_map", "from_query", "map_axis", "slider_of", "snapshot"]
+__all__ = ["CHOICES", "FRICTION", "MAP_POINTS", "SLIDERS", "Session", "Slider", "Snapshot", "choices_of",
+           "design_map", "from_query", "front_objectives", "front_values", "load_front", "map_axis",
+           "slider_of", "snapshot"]
 
 
 @dataclass(frozen=True)
@@ -61,6 +64,10 @@ SLIDERS = (
     Slider("controller.kf", "K_f", "", 1.0, 0.0, 1.0, False, 101),
     Slider("controller.sampling_period", "T_s", "ms", 1e-3, 0.05, 5.0, True),
 )
+#: the friction of the circular test (time domain only), on number inputs: key -> label
+FRICTION = (("friction.table_coulomb", "table Coulomb friction [N]"),
+            ("friction.table_static", "table static friction [N] (0: Coulomb)"),
+            ("friction.motor_coulomb", "motor Coulomb friction [N m]"))
 #: the choices on selectors (the motor's come from the catalogue)
 CHOICES = ("controller.position_feedback", "controller.velocity_feedback",
            "controller.integrator")
@@ -225,4 +232,42 @@ def design_map(design: Design, x: str, y: str, metric: str, n: int = MAP_POINTS)
     units, long_name = METRICS[metric]
     out.attrs.update(metric=metric, units=units, long_name=long_name, x=x, y=y,
                      x_value=float(design.get(x)), y_value=float(design.get(y)))
+    return out
+
+
+def load_front(path: str | Path) -> xr.Dataset:
+    """An optimisation front (``feeddrive optimize``'s ``front.nc``), loaded into memory.
+
+    Raises :class:`DesignError` naming the file when it cannot be read or is not a front."""
+    path = Path(path)
+    try:
+        with xr.open_dataset(path) as ds:
+            front = ds.load()
+    except (OSError, ValueError) as exc:
+        raise DesignError(str(path), f"cannot be read as a front.nc: {exc}") from None
+    for attr in ("objectives", "vary"):
+        if attr not in front.attrs:
+            raise DesignError(str(path), f"is not an optimisation front (no {attr!r} "
+                              "attribute; feeddrive optimize writes front.nc)")
+    front.attrs["path"] = str(path)
+    return front
+
+
+def front_objectives(front: xr.Dataset) -> list[str]:
+    """The metrics of the front's objectives, in the run's order."""
+    from ..optimization.goals import parse_objective
+
+    return [parse_objective(t).metric for t in json.loads(front.attrs["objectives"])]
+
+
+def front_values(front: xr.Dataset, i: int) -> dict[str, Any]:
+    """The varied keys of the front's design ``i`` [SI, or the choice]: what moves the
+    explored design onto it."""
+    from ..optimization.space import parse_vary
+
+    keys = [parse_vary(t)[0] for t in json.loads(front.attrs["vary"])]
+    out = {}
+    for key in keys:
+        value = front[key].values[i]
+        out[key] = str(value) if isinstance(value, str | np.str_) else float(value)
     return out

@@ -1,6 +1,6 @@
 """The explorer's live figures as Bokeh plots that are built once per page and then only sent
 new data: the Bode plots of G_m, L and G_c with the margins marked, the Nyquist plot of L with
-the modulus-margin circle, and the design map (docs/explore.md).
+the modulus-margin circle, the design map and an optimisation front (docs/explore.md).
 
 What is drawn comes from the same pure functions as the matplotlib figures of ``feeddrive
 demo`` (:func:`feeddrive.plot.bode.bode_lines`, :func:`~feeddrive.plot.bode.margin_marks`), so
@@ -24,7 +24,8 @@ from ..plot.bode import bode_lines, margin_marks, odd_180
 from ..plot.surface import reads_in_log
 from .state import Slider
 
-__all__ = ["BodeView", "MapView", "NyquistView", "bode_view", "map_view", "nyquist_view"]
+__all__ = ["BodeView", "FrontView", "MapView", "NyquistView", "bode_view", "front_view", "map_view",
+           "nyquist_view"]
 
 HZ = 1 / (2 * math.pi)
 _TITLES = {"Gm": "G_m(s): V_s -> v_t [m/(V s)]", "L": "L(z): loop at the plant input",
@@ -261,3 +262,44 @@ def map_view(x: Slider, y: Slider, on_pick) -> MapView:
     view = MapView(p, x, y, cells, infeasible, current, mapper, bar)
     p.on_event(Tap, lambda event: on_pick(view.pick(event.x, event.y)))
     return view
+
+
+@dataclass
+class FrontView:
+    """An optimisation front's designs over its first two objectives (one objective: over
+    the design index), the compromise starred; a click picks a design."""
+
+    figure: object
+    source: ColumnDataSource  # x, y, design
+
+
+def front_view(front: xr.Dataset, objectives: list[str], on_pick) -> FrontView:
+    """The front's scatter; selecting a point calls ``on_pick(design index)``."""
+    n = front.sizes["design"]
+    first = front[objectives[0]].values
+    xs, x_name = (first, objectives[0]) if len(objectives) > 1 else (np.arange(n), "design")
+    ys, y_name = (front[objectives[1]].values, objectives[1]) if len(objectives) > 1 else (
+        first, objectives[0])
+    source = ColumnDataSource({"x": xs, "y": ys, "design": np.arange(n)})
+    p = figure(width=480, height=380, tools="tap,hover,reset,save",
+               tooltips=[("design", "@design"), (x_name, "@x{0.0000g}"),
+                         (y_name, "@y{0.0000g}")],
+               title=f"front ({n} designs): click one to explore it")
+    p.title.text_font_size = "9pt"
+    p.scatter("x", "y", source=source, size=9, fill_color="#1f77b4", line_color="black",
+              selection_fill_color="#ff7f0e", nonselection_fill_alpha=0.5)
+    if "compromise" in front and front.compromise.values.any():
+        i = int(np.argmax(front.compromise.values))
+        p.scatter([xs[i]], [ys[i]], marker="star", size=20, fill_alpha=0, line_color="#d62728",
+                  line_width=2, legend_label="compromise")
+        p.legend.location = "top_right"
+        p.legend.label_text_font_size = "8pt"
+    p.xaxis.axis_label = _metric_label(front, x_name)
+    p.yaxis.axis_label = _metric_label(front, y_name)
+    source.selected.on_change("indices", lambda _attr, _old, new: new and on_pick(int(new[0])))
+    return FrontView(p, source)
+
+
+def _metric_label(ds: xr.Dataset, name: str) -> str:
+    units = ds[name].attrs.get("units", "") if name in ds else ""
+    return f"{name} [{units}]" if units not in ("", "1") else name
