@@ -4,13 +4,15 @@ chromium driven by Playwright)."""
 
 from __future__ import annotations
 
-import re
+import os
 import shutil
 import socket
 import subprocess
 import sys
 import threading
 import time
+from pathlib import Path
+from urllib.parse import parse_qsl
 
 import numpy as np
 import pytest
@@ -20,6 +22,7 @@ import feeddrive as fd
 from feeddrive.explore.state import (
     SLIDERS,
     Session,
+    Snapshot,
     design_map,
     from_query,
     load_front,
@@ -292,10 +295,24 @@ def _free_port() -> int:
 CHROMIUM = shutil.which("chromium")
 
 
+FIGURES = Path(__file__).resolve().parents[1] / "docs" / "figures"
+
+
+def _margins_of(base, query: dict[str, str]) -> Snapshot:
+    return snapshot(from_query(base, query).design())
+
+
+def _mark_hz(tab) -> float:
+    """The gain-margin mark's frequency as the browser holds it."""
+    return tab.evaluate("Bokeh.documents[0].get_model_by_name('gain_margin_mark').data.f_hz[0]")
+
+
 @pytest.mark.skipif(CHROMIUM is None, reason="Debian's chromium is not installed")
-def test_the_served_page_in_a_real_browser(base):
-    """Open a link at K_p = 170, see evaluate's margins, change the integrator in the page,
-    and see the margins of the new design."""
+def test_the_served_page_in_a_real_browser(base, tmp_path):
+    """Open a link at K_p = 170 and see evaluate's margins and marks; drag the K_p slider and
+    see the margins and marks of the design the URL now names; change the integrator; save
+    the design, open the saved file in the page and see its margins; take a screenshot
+    (into docs/figures with FEEDDRIVE_UPDATE_FIGURES=1, the README's)."""
     sync_api = pytest.importorskip("playwright.sync_api")
     from feeddrive.explore.app import serve
 
@@ -303,18 +320,50 @@ def test_the_served_page_in_a_real_browser(base):
     server = serve(base, port=port, show=False, threaded=True)
     try:
         time.sleep(1.0)
-        first = snapshot(fd.design.with_values(base, {"controller.kp": 170})).margins_text()
-        second = snapshot(fd.design.with_values(base, {"controller.kp": 170,
-                                                       "controller.integrator": "pi"}))
         with sync_api.sync_playwright() as p:
             browser = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
-            tab = browser.new_page()
+            tab = browser.new_page(viewport={"width": 1500, "height": 1100},
+                                   accept_downloads=True)
             tab.goto(f"http://127.0.0.1:{port}/?controller.kp=170", timeout=60_000)
-            tab.get_by_text(first).wait_for(timeout=60_000)
+            first = _margins_of(base, {"controller.kp": "170"})
+            tab.get_by_text(first.margins_text()).wait_for(timeout=60_000)
+            assert _mark_hz(tab) == pytest.approx(
+                first.metrics.loop_phase_crossover_rad_s.item() / (2 * np.pi), rel=1e-9)
+            # drag the K_p slider's handle (the fourth slider) to the right
+            box = tab.locator(".noUi-handle").nth(3).bounding_box()
+            y = box["y"] + box["height"] / 2
+            tab.mouse.move(box["x"] + box["width"] / 2, y)
+            tab.mouse.down()
+            tab.mouse.move(box["x"] + 40, y, steps=5)
+            tab.mouse.up()
+            tab.wait_for_function("!window.location.search.includes('controller.kp=170')",
+                                  timeout=30_000)
+            query = dict(parse_qsl(tab.evaluate("window.location.search")[1:]))
+            dragged = _margins_of(base, query)
+            assert dragged.design.controller.kp > 200  # moved to the right
+            tab.get_by_text(dragged.margins_text()).wait_for(timeout=60_000)
+            assert _mark_hz(tab) == pytest.approx(
+                dragged.metrics.loop_phase_crossover_rad_s.item() / (2 * np.pi), rel=1e-5)
             tab.locator("select").nth(3).select_option("pi")
+            second = _margins_of(base, {**query, "controller.integrator": "pi"})
             tab.get_by_text(second.margins_text()).wait_for(timeout=60_000)
-            tab.wait_for_url(re.compile(r"controller\.integrator=pi"), timeout=30_000)
-            assert "controller.kp=170" in tab.url
+            with tab.expect_download() as download:
+                tab.get_by_text("Save design.toml").click()
+            saved = tmp_path / "saved.toml"
+            download.value.save_as(saved)
+            design = fd.load_design(saved)
+            assert design.controller.integrator == "pi"
+            assert design.controller.kp == pytest.approx(second.design.controller.kp, rel=1e-5)
+            tab.locator("select").nth(3).select_option("lag")  # move away, then open the file
+            tab.get_by_text(_margins_of(base, query).margins_text()).wait_for(timeout=60_000)
+            tab.locator("input[type=file]").set_input_files(saved)
+            tab.get_by_text(snapshot(design).margins_text()).wait_for(timeout=60_000)
+            time.sleep(1.0)  # the design map follows on the next tick
+            shot = tmp_path / "explorer.png"
+            tab.screenshot(path=shot, full_page=True)
+            assert shot.stat().st_size > 50_000
+            if os.environ.get("FEEDDRIVE_UPDATE_FIGURES"):
+                shutil.copy(shot, FIGURES / "explorer.png")
             browser.close()
     finally:
         server.stop()

@@ -10,6 +10,8 @@ The design lives in the page's URL query, so a link opens the explorer at a desi
 from __future__ import annotations
 
 import html
+import tempfile
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -18,6 +20,7 @@ import param
 import xarray as xr
 
 from ..analysis.catalog import METRICS
+from ..design.files import load_design
 from ..design.schema import Design
 from ..errors import FeeddriveError
 from .circle import CirclePanel
@@ -98,22 +101,27 @@ class Explorer:
         self.undo_button.on_click(lambda _: self.undo())
         self.download = pn.widgets.FileDownload(callback=self._toml_file, filename="design.toml",
                                                 label="Save design.toml")
+        self.upload = pn.widgets.FileInput(accept=".toml", multiple=False)
+        self.upload.param.watch(lambda _: self.open_file(self.upload.filename,
+                                                         self.upload.value), "value")
         self.any_key = pn.widgets.TextInput(label="set any key", placeholder="key = value, "
                                             "e.g. guides.stroke = 600 mm")
         self.any_key.param.watch(lambda event: self._set_any(event.new), "value")
         self.snapshot: Snapshot | None = None
         self._build_map()
-        self.circle = CirclePanel(self.session.design, y_design, self._say)
+        self.circle = CirclePanel(lambda: self.session.design(), y_design, self._say)
         self.front, tabs = front, [
-            ("Design map", pn.Row(pn.Column(*self.map_choice.values(), width=260),
-                                  self.map_pane)),
+            ("Design map", pn.Row(pn.Column(*self.map_choice.values(), pn.pane.Markdown(
+                "Hatched: a requirement of the file fails there. A click on a cell moves the "
+                "design to it (Undo steps back)."), width=260), self.map_pane)),
             ("Circular test", self.circle.layout)]
         if front is not None:
             objectives = front_objectives(front)
             self.front_view = front_view(front, objectives, self.pick_front)
             tabs.append(("Front", pn.pane.Bokeh(self.front_view.figure)))
         controls = pn.Column(*self.widgets.values(), self.any_key, self.undo_button,
-                             self.download, width=320)
+                             self.download, pn.pane.Markdown("Open a design file:"),
+                             self.upload, width=320)
         views = pn.Column(self.alert, self.margins,
                           pn.pane.Bokeh(self.bode.layout, sizing_mode="stretch_width"),
                           pn.Row(pn.pane.Bokeh(self.nyquist.figure), self.check),
@@ -195,6 +203,24 @@ class Explorer:
             self._say(f"set any key: expected key = value, got {text!r}")
             return
         self.move_many({key.strip(): value.strip()})
+
+    def open_file(self, filename: str | None, content: bytes | None) -> None:
+        """Explore the design of an uploaded design file from here on (the history starts
+        again); a file the design reader refuses is said in the page, naming it."""
+        if not content:
+            return
+        name = Path(filename or "design.toml").name
+        with tempfile.TemporaryDirectory() as folder:
+            path = Path(folder) / name
+            path.write_bytes(content)
+            try:
+                design = load_design(path)
+            except FeeddriveError as exc:
+                self._say(str(exc).replace(str(path), name))
+                return
+        self.session = Session(design)
+        self._show_design()
+        self.refresh()
 
     def pick_front(self, i: int) -> None:
         """Move the design onto the front's design ``i`` (its varied keys, one undo step)."""

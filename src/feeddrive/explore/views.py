@@ -97,8 +97,8 @@ def bode_view() -> BodeView:
     """An empty Bode grid; :meth:`BodeView.update` draws a design into it."""
     curves, spans, top, bottom = {}, {}, [], []
     guides = ColumnDataSource(_lines([], []))
-    gain_mark = ColumnDataSource({"f_hz": [], "y": []})
-    phase_mark = ColumnDataSource({"f_hz": [], "y": []})
+    gain_mark = ColumnDataSource({"f_hz": [], "y": []}, name="gain_margin_mark")
+    phase_mark = ColumnDataSource({"f_hz": [], "y": []}, name="phase_margin_mark")
     for key, short in (("Gm", "gm"), ("L", "l"), ("Gc", "gc")):
         curves[key] = source = ColumnDataSource({"f_hz": [], "mag_db": [], "phase_deg": []})
         mag = _panel(_TITLES[key], "magnitude [dB]")
@@ -222,8 +222,7 @@ class MapView:
         self.bar.title = f"{'log10 ' if log else ''}{m.attrs['metric']}{unit}"
         self.current.data = {"x": [m.attrs["x_value"] / self.x.factor],
                              "y": [m.attrs["y_value"] / self.y.factor]}
-        self.figure.title.text = (f"{m.attrs['long_name']} around the design "
-                                  f"(hatched: a requirement fails; click to move there)")
+        self.figure.title.text = f"{m.attrs['long_name']} around the design (star)"
 
     def pick(self, x_shown: float, y_shown: float) -> dict[str, float]:
         """The grid point [SI] nearest a click at (x, y) in the shown units."""
