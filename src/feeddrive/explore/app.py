@@ -44,7 +44,7 @@ from .views import bode_view, front_view, map_view, nyquist_view
 #: the design map's first view: the paper's point, the screw against the loop gain
 MAP_DEFAULT = ("screw.diameter", "controller.kp", "loop_phase_margin_deg")
 
-__all__ = ["Explorer", "serve"]
+__all__ = ["MAP_DEFAULT", "Explorer", "serve"]
 
 
 def _options(slider: Slider, current: float) -> dict[str, float]:

@@ -27,7 +27,7 @@ from .state import Slider
 __all__ = ["BodeView", "FrontView", "MapView", "NyquistView", "bode_view", "front_view", "map_view",
            "nyquist_view"]
 
-HZ = 1 / (2 * math.pi)
+_HZ = 1 / (2 * math.pi)
 _TITLES = {"Gm": "G_m(s): V_s -> v_t [m/(V s)]", "L": "L(z): loop at the plant input",
            "Gc": "G_c(z): table position / command"}
 _RED, _GREEN, _UNSTABLE = "#d62728", "#2ca02c", "#fff0f0"
@@ -52,7 +52,7 @@ class BodeView:
 
     def update(self, responses: xr.Dataset, metrics: xr.Dataset) -> None:
         """Send the new design's curves and marks (no figure is rebuilt)."""
-        f = responses.omega.values * HZ
+        f = responses.omega.values * _HZ
         lines = bode_lines(responses)
         for key, (mag, phase) in lines.items():
             self.curves[key].data = {"f_hz": f, "mag_db": mag, "phase_deg": phase}
@@ -67,7 +67,7 @@ class BodeView:
         for name, w in (("main_crossover", marks.main_crossover),
                         ("bandwidth", marks.bandwidth)):
             self.spans[name].visible = bool(np.isfinite(w))
-            self.spans[name].location = float(w * HZ) if np.isfinite(w) else f[-1]
+            self.spans[name].location = float(w * _HZ) if np.isfinite(w) else f[-1]
         unstable = marks.stable is False
         for panel in self.l_panels:
             panel.background_fill_color = _UNSTABLE if unstable else "white"
@@ -79,7 +79,7 @@ def _segment(mark, ends) -> dict[str, list]:
     """A vertical margin segment at the mark's frequency, or none."""
     if mark is None:
         return {"f_hz": [], "y": []}
-    return {"f_hz": [mark[1] * HZ] * 2, "y": ends(mark)}
+    return {"f_hz": [mark[1] * _HZ] * 2, "y": ends(mark)}
 
 
 def _panel(title: str, y_label: str, x_range=None, x_label: str = ""):
