@@ -19,6 +19,7 @@ import xarray as xr
 from .._version import __version__
 from ..design.batch import Batch, designs_batch, make_batch
 from ..design.schema import Design, key_info
+from ..errors import DesignError
 from ..model.controller import DiscreteController, controller_from_values
 from ..model.mechanics import Mechanics
 from ..model.plant import DiscretePlant, build_plant
@@ -26,7 +27,7 @@ from ..model.sizing import sizing_metrics
 from .catalog import METRICS
 from .metrics import closed_loop_metrics
 
-__all__ = ["CHUNK", "WORKERS", "evaluate", "evaluate_batch", "evaluate_designs", "evaluate_grid",
+__all__ = ["CHUNK", "SEARCHES", "WORKERS", "evaluate", "evaluate_batch", "evaluate_designs", "evaluate_grid",
            "mechanical_metrics", "to_dataset"]
 
 CHUNK = 1024
@@ -74,19 +75,21 @@ def mechanical_metrics(mech: Mechanics, p: dict[str, np.ndarray],
     return {k: np.broadcast_to(v, shape).copy() for k, v in out.items()}
 
 
-def evaluate_batch(batch: Batch) -> dict[str, np.ndarray]:
-    """Every metric of ``batch`` as arrays of the batch shape."""
+def evaluate_batch(batch: Batch, search: str = "grid") -> dict[str, np.ndarray]:
+    """Every metric of ``batch`` as arrays of the batch shape (``search`` as for
+    :func:`evaluate`)."""
     p = batch.values
     shape = batch.shape
     mech, plant = build_plant(p, batch.reference_diameter)
     out = mechanical_metrics(mech, p, shape)
-    out.update(_closed_loop(plant, controller_from_values(p), p, shape, batch.size))
+    out.update(_closed_loop(plant, controller_from_values(p), p, shape, batch.size, search))
     out["resonance_ratio"] = out["natural_frequency_rad_s"] / out["bandwidth_rad_s"]
     return out
 
 
 def _closed_loop(plant: DiscretePlant, ctrl: DiscreteController, p: dict[str, np.ndarray],
-                 shape: tuple[int, ...], size: int) -> dict[str, np.ndarray]:
+                 shape: tuple[int, ...], size: int, search: str = "grid"
+                 ) -> dict[str, np.ndarray]:
     """The closed-loop metrics of the whole batch, in chunks of ``CHUNK`` designs on threads."""
     work = shape or (1,)  # a single design is a batch of one
     radius = np.broadcast_to(p["operation.circle_radius"], work)
@@ -98,7 +101,7 @@ def _closed_loop(plant: DiscretePlant, ctrl: DiscreteController, p: dict[str, np
         flat = np.arange(start, min(start + CHUNK, size))
         index = np.unravel_index(flat, work)
         return flat, closed_loop_metrics(plant_full.take(index), ctrl_full.take(index),
-                                         radius[index], feed[index])
+                                         radius[index], feed[index], search)
 
     closed: dict[str, np.ndarray] = {}
     starts = range(0, size, CHUNK)
@@ -134,7 +137,13 @@ def to_dataset(batch: Batch, results: dict[str, np.ndarray], design: Design) -> 
     return ds
 
 
-def evaluate(design: Design, vary: dict[str, Any] | None = None) -> xr.Dataset:
+#: how crossings and extrema are found: "grid" searches the per-design grid (every sign change
+#: refined), "certified" proves that no grid interval hides one (docs/model.md)
+SEARCHES = ("grid", "certified")
+
+
+def evaluate(design: Design, vary: dict[str, Any] | None = None, *,
+             search: str = "grid") -> xr.Dataset:
     """Evaluate one design, or paired variations of it, in one vectorised pass.
 
     Parameters
@@ -144,6 +153,12 @@ def evaluate(design: Design, vary: dict[str, Any] | None = None) -> xr.Dataset:
     vary : dict, optional
         Dotted keys mapped to arrays of one shape (SI numbers or unit strings); element i of
         every array together makes design i.
+    search : {"grid", "certified"}
+        "grid" (the default) refines every sign change and local extremum of each design's
+        frequency grid; "certified" also proves, from the responses' poles and residues,
+        that no grid interval hides a crossing or a smaller extremum (subdividing where it
+        cannot), so none is missed. It is about 12 times slower (docs/model.md, "The
+        guarantee").
 
     Returns
     -------
@@ -153,16 +168,24 @@ def evaluate(design: Design, vary: dict[str, Any] | None = None) -> xr.Dataset:
         design has ``stable = False`` and NaN frequency-domain metrics; it never raises.
     """
     batch = make_batch(design, vary=vary)
-    return to_dataset(batch, evaluate_batch(batch), design)
+    return to_dataset(batch, evaluate_batch(batch, _checked(search)), design)
 
 
-def evaluate_designs(designs: list[Design]) -> xr.Dataset:
+def _checked(search: str) -> str:
+    if search not in SEARCHES:
+        raise DesignError("search", f"expected one of {', '.join(SEARCHES)}, got {search!r}")
+    return search
+
+
+def evaluate_designs(designs: list[Design], *, search: str = "grid") -> xr.Dataset:
     """Evaluate a list of designs in one batch, e.g. an optimiser's population.
 
     Parameters
     ----------
     designs : list of Design
         Designs that share the computation delay (the loop's order).
+    search : {"grid", "certified"}
+        As for :func:`evaluate`.
 
     Returns
     -------
@@ -171,7 +194,7 @@ def evaluate_designs(designs: list[Design]) -> xr.Dataset:
         are coordinates.
     """
     batch = designs_batch(designs)
-    return to_dataset(batch, evaluate_batch(batch), designs[0])
+    return to_dataset(batch, evaluate_batch(batch, _checked(search)), designs[0])
 
 
 def evaluate_grid(design: Design, grid: dict[str, Any]) -> xr.Dataset:

@@ -2,8 +2,9 @@
 
 A user's loop ``(A, B, C, D, dt)`` gets the treatment a design's L gets (docs/model.md,
 "Numerics"): a frequency grid in theta = omega dt with sinh-spaced clusters around its most
-lightly damped open-loop poles, zeros and closed-loop poles; every sign change of log|L| and of
-Im L/|L| refined by the Illinois method; the modulus margin by golden section. The response
+lightly damped open-loop poles, zeros and closed-loop poles; every grid interval certified
+from the poles and residues (:mod:`.certify`), so no crossing is missed, each crossing refined
+by the Illinois method; the modulus margin as a certified minimum. The response
 is evaluated in modal form, ``D + sum r_k / (z - lambda_k)``, or by a linear solve when A is
 not safely diagonalisable. Worst margins over all crossings, as for a design.
 """
@@ -16,8 +17,9 @@ import numpy as np
 import scipy.linalg
 
 from ..errors import DesignError
+from .bounds import Bound, arc_distance, modal_bound, tighten
 from .grid import _BASE, _NYQUIST, THETA_MIN, _sharpest
-from .metrics import _extremum, _margins
+from .metrics import _extremum, _margins, _modulus_squared
 
 __all__ = ["LoopMargins", "system_margins"]
 
@@ -65,6 +67,18 @@ class _Response:
 
     def fn(self, designs, name, transform):
         return lambda sel, x: transform(self(np.asarray(x, dtype=float)))
+
+    def bounds(self, designs, a, b, name) -> Bound:
+        """Bounds of L on each interval [a, b] from its poles and residues; infinite where the
+        system is not in modal form (nothing is then certified)."""
+        if self.a is not None or self.lam.size == 0:
+            inf = np.full(a.shape, np.inf if self.a is not None else 0.0)
+            return Bound(inf + abs(self.d), inf, inf)
+        m = a.size
+        gap = np.broadcast_to(1.0 - self.lam, (m, self.lam.size))
+        bound = modal_bound(np.full(m, self.d), np.broadcast_to(self.res, gap.shape),
+                            arc_distance(gap, a, b))
+        return tighten(bound, self(a), self(b), b - a)
 
 
 def _matrices(a, b, c, d, dt):
@@ -127,7 +141,11 @@ def system_margins(a, b, c, d, dt) -> LoopMargins:
     response = _Response(a, b, c, d)
     h = response(theta)
     t = np.array([dt])
-    pm, wg, gm, wp, red, _ = _margins(h, theta, t, response, "L")
-    mm, at = _extremum(np.abs(1.0 + h), theta, response, "L", lambda x: np.abs(1.0 + x))
+    d = np.zeros(theta.shape[1] - 1, dtype=int)
+    first = response.bounds(d, theta[0, :-1], theta[0, 1:], "L")
+    pm, wg, gm, wp, red, _ = _margins(h, theta, t, response, "L", first)
+    mm2, at = _extremum(np.abs(1.0 + h) ** 2, theta, response, "L",
+                        lambda x: np.abs(1.0 + x) ** 2, lambda x: _modulus_squared(x, 1.0), first)
+    mm = np.sqrt(mm2)
     return LoopMargins(float(gm[0]), float(pm[0]), float(red[0]), float(mm[0]), float(wp[0]),
                        float(wg[0]), float(at[0] / dt), stable)

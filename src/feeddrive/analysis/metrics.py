@@ -1,11 +1,13 @@
 """Design requirements of the closed loop (Eqs. 12-18, 28), one vectorised pass over a batch.
 
 Crossings are found, not sampled. Every design gets its own frequency grid in theta = omega T_s
-(rad/sample, :mod:`feeddrive.analysis.grid`). Every sign change on that grid is a bracket;
-all brackets of the batch are then refined together by the Illinois (modified regula falsi)
-method to a relative width of 1e-12, and extrema (modulus margin, peak command gain) by
-golden-section search. Reductions over the crossings of one design (worst margin, first
-bandwidth crossing) are sorts, not loops.
+(rad/sample, :mod:`feeddrive.analysis.grid`). With ``search="grid"`` every sign change on that
+grid is a bracket, and extrema (modulus margin, peak command gain) are refined by
+golden-section search; with ``search="certified"`` every grid interval is certified from the
+responses' poles and residues to hide no crossing and no smaller extremum, or bisected until it
+is (:mod:`.bounds`, :mod:`.certify`). The brackets of the batch are refined together by the
+Illinois (modified regula falsi) method. Reductions over the crossings of one design (worst
+margin, first bandwidth crossing) are sorts, not loops. See docs/model.md, "The guarantee".
 """
 
 from __future__ import annotations
@@ -16,7 +18,9 @@ import numpy as np
 
 from ..model.controller import DiscreteController, closed_loop_matrix, loop_responses
 from ..model.plant import DiscretePlant
+from .bounds import Bound, loop_bounds, modal_forms
 from .catalog import NAN_ON_UNSTABLE
+from .certify import certified_minimum, isolate_roots
 from .grid import frequency_grid
 from .roots import golden_section, illinois
 
@@ -46,10 +50,12 @@ def _worst(design: np.ndarray, value: np.ndarray, freq: np.ndarray, n: int):
 
 
 class _Evaluator:
-    """Evaluates one transformed response of a 1-D batch at one theta per selected design."""
+    """Evaluates one transformed response of a 1-D batch at one theta per selected design, and
+    bounds it on intervals (:func:`feeddrive.analysis.bounds.loop_bounds`)."""
 
-    def __init__(self, plant: DiscretePlant, ctrl: DiscreteController):
+    def __init__(self, plant: DiscretePlant, ctrl: DiscreteController, certified: bool = False):
         self.plant, self.ctrl = plant, ctrl
+        self.forms = modal_forms(plant, ctrl) if certified else None
 
     def at(self, designs: np.ndarray, theta: np.ndarray, name: str) -> np.ndarray:
         r = loop_responses(self.plant.take(designs, response_only=True),
@@ -59,58 +65,108 @@ class _Evaluator:
     def fn(self, designs: np.ndarray, name: str, transform: Callable[[np.ndarray], np.ndarray]):
         return lambda sel, x: transform(self.at(designs[sel], x, name))
 
+    def all_bounds(self, designs: np.ndarray, a: np.ndarray, b: np.ndarray) -> dict[str, Bound]:
+        forms = None if self.forms is None else self.forms.take(designs)
+        return loop_bounds(self.plant.take(designs), self.ctrl.take(designs), a, b, forms)
 
-def _log_abs(h):
-    return np.log(np.abs(h))
-
-
-def _sin_angle(h):
-    return h.imag / np.abs(h)
-
-
-def _roots(f: np.ndarray, theta: np.ndarray, ev: _Evaluator, name: str, transform, mask=None):
-    """All sign changes of ``f`` (n, F) on the grid, refined: (design index, theta root)."""
-    change = f[:, :-1] * f[:, 1:] < 0
-    if mask is not None:
-        change &= mask
-    d, i = np.nonzero(change)
-    if d.size == 0:
-        return d, np.empty(0)
-    return d, illinois(ev.fn(d, name, transform), theta[d, i], theta[d, i + 1],
-                        f[d, i], f[d, i + 1])
+    def bounds(self, designs: np.ndarray, a: np.ndarray, b: np.ndarray, name: str) -> Bound:
+        return self.all_bounds(designs, a, b)[name]
 
 
-def _margins(h: np.ndarray, theta: np.ndarray, t: np.ndarray, ev: _Evaluator, name: str):
-    """Eq. 13 over every crossing of ``h`` (n, F): the worst phase, gain and reduction margins."""
+# What each searched function needs of its response H's bounds: (M1, M2) of the function.
+def _modulus_squared(x: Bound, shift: float = 0.0):
+    """|H + shift|^2: 2 |H| |H'| and 2 (|H'|^2 + |H| |H''|)."""
+    v0 = x.v0 + abs(shift)
+    return 2 * v0 * x.v1, 2 * (x.v1**2 + v0 * x.v2)
+
+
+def _imaginary(x: Bound):
+    return x.v1, x.v2
+
+
+def _grid_intervals(theta: np.ndarray):
+    n, f = theta.shape
+    return np.repeat(np.arange(n), f - 1), theta[:, :-1].ravel(), theta[:, 1:].ravel()
+
+
+def _search(ev, name: str, transform, of_bound, d, a, b, fa, fb, first=None, keep=None):
+    """The roots of transform(H) on the intervals (design ``d``, ends ``a``, ``b``, values
+    ``fa``, ``fb``), refined: (design, root). With ``first`` (H's bounds on these intervals)
+    every root is certified alone in its bracket (:mod:`.certify`); without, the brackets are
+    the intervals whose ends differ in sign (the grid search). ``keep`` masks the intervals
+    that may count."""
+    if keep is not None:
+        d, a, b, fa, fb = d[keep], a[keep], b[keep], fa[keep], fb[keep]
+        first = None if first is None else Bound(*(v[keep] for v in first))
+    if first is None:
+        change = fa * fb < 0
+        lo, hi, flo, fhi, sel = a[change], b[change], fa[change], fb[change], d[change]
+    else:
+        br = isolate_roots(lambda i, x: transform(ev.at(i, x, name)),
+                           lambda i, x0, x1: of_bound(ev.bounds(i, x0, x1, name)), d, a, b,
+                           fa, fb, first=of_bound(first))
+        lo, hi, flo, fhi, sel = br.lo, br.hi, br.flo, br.fhi, br.design
+    if sel.size == 0:
+        return sel, np.empty(0)
+    root = illinois(lambda i, x: transform(ev.at(sel[i], x, name)), lo, hi, flo, fhi)
+    return sel, root
+
+
+def _margins(h: np.ndarray, theta: np.ndarray, t: np.ndarray, ev, name: str, first=None):
+    """Eq. 13 over every crossing of ``h`` (n, F): the worst phase, gain and reduction margins.
+
+    Every crossing is found: no grid interval is left uncertified (:mod:`.certify`).
+    ``first`` may give the bounds of the response on the grid's intervals."""
     n = h.shape[0]
-    d, root = _roots(_log_abs(h), theta, ev, name, _log_abs)
-    hr = ev.at(d, root, name)
+    d, a, b = _grid_intervals(theta)
+    g = (np.abs(h) ** 2 - 1.0)
+    d_g, root = _search(ev, name, lambda x: np.abs(x) ** 2 - 1.0, _modulus_squared, d, a,
+                           b, g[:, :-1].ravel(), g[:, 1:].ravel(), first)
+    hr = ev.at(d_g, root, name)
     pm = 180.0 - np.degrees(np.abs(np.angle(hr)))
-    phase_margin, gain_xover = _worst(d, pm, root / t[d], n)
-    main_xover, _ = _worst(d, root / t[d], root, n)  # the lowest gain crossover
+    phase_margin, gain_xover = _worst(d_g, pm, root / t[d_g], n)
+    main_xover, _ = _worst(d_g, root / t[d_g], root, n)  # the lowest gain crossover
     main_xover[np.isinf(main_xover)] = np.nan
 
-    s = _sin_angle(h)
-    s[:, -1] = 0.0  # h is real at the Nyquist frequency: handled as an end point below
-    neg = (h.real[:, :-1] < 0) | (h.real[:, 1:] < 0)
-    d, root = _roots(s, theta, ev, name, _sin_angle, mask=neg)
-    hr = ev.at(d, root, name)
+    im = h.imag.copy()
+    im[:, -1] = 0.0  # h is real at the Nyquist frequency: handled as an end point below
+    re_a, re_b = h.real[:, :-1].ravel(), h.real[:, 1:].ravel()
+    if first is None:  # the grid search: a crossing counts where Re H < 0 at an end
+        keep = (re_a < 0) | (re_b < 0)
+    else:  # intervals on which Re H > 0 for certain hold no crossing that counts
+        lower = np.maximum(0.5 * (re_a + re_b - first.v1 * (b - a)),
+                           np.minimum(re_a, re_b) - first.v2 * (b - a) ** 2 / 8)
+        keep = ~(lower > 0)
+    d_p, root = _search(ev, name, lambda x: x.imag, _imaginary, d, a, b,
+                           im[:, :-1].ravel(), im[:, 1:].ravel(), first, keep)
+    at_nyquist = root >= np.pi * (1 - 1e-12)  # the end point, counted below
+    d_p, root = d_p[~at_nyquist], root[~at_nyquist]
+    hr = ev.at(d_p, root, name)
     end = np.nonzero(h.real[:, -1] < 0)[0]
-    d = np.concatenate([d, end])
+    d_p = np.concatenate([d_p, end])
     root = np.concatenate([root, theta[end, -1]])
     hr = np.concatenate([hr, h[end, -1]])
     keep = hr.real < 0
-    d, root, mag = d[keep], root[keep], np.abs(hr[keep])
+    d_p, root, mag = d_p[keep], root[keep], np.abs(hr[keep])
     below = mag < 1.0
-    gain_margin, phase_xover = _worst(d[below], -20 * np.log10(mag[below]),
-                                      root[below] / t[d[below]], n)
-    reduction, _ = _worst(d[~below], 20 * np.log10(mag[~below]), root[~below], n)
+    gain_margin, phase_xover = _worst(d_p[below], -20 * np.log10(mag[below]),
+                                      root[below] / t[d_p[below]], n)
+    reduction, _ = _worst(d_p[~below], 20 * np.log10(mag[~below]), root[~below], n)
     return phase_margin, gain_xover, gain_margin, phase_xover, reduction, main_xover
 
 
-def _extremum(values: np.ndarray, theta: np.ndarray, ev: _Evaluator, name: str, transform):
-    """Refined minimum over theta of transform(response), and the theta where it is: the few
-    smallest local minima of the grid are each refined by golden section, and the best kept."""
+def _extremum(values: np.ndarray, theta: np.ndarray, ev, name: str, transform, of_bound,
+              first=None):
+    """The minimum over theta of transform(response), and the theta where it is.
+
+    With ``first`` (the response's bounds on the grid's intervals) it is certified
+    (:func:`.certify.certified_minimum`; ``of_bound`` maps the response's bounds to the
+    function's (M1, M2)); without, the few smallest local minima of the grid are each refined
+    by golden section, and the best kept."""
+    if first is not None:
+        return certified_minimum(lambda i, x: transform(ev.at(i, x, name)),
+                                 lambda i, lo, hi: of_bound(ev.bounds(i, lo, hi, name)),
+                                 theta, values, first=of_bound(first))
     n, f = values.shape
     padded = np.pad(values, ((0, 0), (1, 1)), constant_values=np.inf)
     local = (values <= padded[:, :-2]) & (values <= padded[:, 2:])
@@ -131,43 +187,62 @@ def _extremum(values: np.ndarray, theta: np.ndarray, ev: _Evaluator, name: str, 
     if rows.size:  # per design, its best refined candidate, if it beats the grid
         order = np.lexsort((v, rows))
         r = rows[order]
-        first = np.r_[True, r[1:] != r[:-1]]
-        r, xr, vr = r[first], x[order][first], v[order][first]
+        head = np.r_[True, r[1:] != r[:-1]]
+        r, xr, vr = r[head], x[order][head], v[order][head]
         win = vr < best[r]
         best[r[win]], at[r[win]] = vr[win], xr[win]
     return best, at
 
 
+def _bandwidth(r: dict, theta: np.ndarray, ev, first=None) -> np.ndarray:
+    """Eqs. 15-16: the first theta where |G_c| falls to |G_c(1)|/sqrt(2), certified: no
+    earlier crossing hides between grid points. |G_c(1)| = 1, since the plant integrates and
+    F(1) = 0, for every feedback configuration and integrator form."""
+    n, f_len = theta.shape
+    f = np.abs(r["Gc"]) ** 2 - 0.5
+    below = f < 0
+    i = np.where(below.any(axis=1), np.argmax(below, axis=1), f_len - 1)
+    d, a, b = _grid_intervals(theta)
+    j = np.tile(np.arange(f_len - 1), n)
+    # certified: every interval up to the first grid dip; the grid search: that dip's own
+    upto = (j < i[d]) if first is not None else (j == i[d] - 1) & below.any(axis=1)[d]
+    bw = np.full(n, np.nan)
+    d_b, root = _search(ev, "Gc", lambda x: np.abs(x) ** 2 - 0.5, _modulus_squared, d, a,
+                           b, f[:, :-1].ravel(), f[:, 1:].ravel(), first, upto)
+    if d_b.size:
+        first_root, _ = _worst(d_b, root, root, n)
+        ok = np.isfinite(first_root) & (i > 0)
+        bw[ok] = first_root[ok]
+    return bw
+
+
 def _frequency_metrics(plant: DiscretePlant, ctrl: DiscreteController, cl_poles: np.ndarray,
-                       radius: np.ndarray, feed: np.ndarray) -> dict[str, np.ndarray]:
+                       radius: np.ndarray, feed: np.ndarray,
+                       search: str = "grid") -> dict[str, np.ndarray]:
     t = ctrl.sampling_period
     go_poles = np.linalg.eigvals(closed_loop_matrix(plant, ctrl, paper_open_loop=True))
     theta = frequency_grid(plant, cl_poles, go_poles)
     r = loop_responses(plant, ctrl, theta)
-    ev = _Evaluator(plant, ctrl)
+    ev = _Evaluator(plant, ctrl, certified=search == "certified")
+    first = dict.fromkeys(("L", "Go", "Gsat", "Gc"))
+    if search == "certified":  # the grid's intervals, bounded once for every search
+        first = ev.all_bounds(*_grid_intervals(theta))
     out: dict[str, np.ndarray] = {}
     (out["loop_phase_margin_deg"], out["loop_gain_crossover_rad_s"], out["loop_gain_margin_db"],
      out["loop_phase_crossover_rad_s"], out["loop_reduction_margin_db"],
-     out["loop_main_crossover_rad_s"]) = _margins(r["L"], theta, t, ev, "L")
+     out["loop_main_crossover_rad_s"]) = _margins(r["L"], theta, t, ev, "L", first["L"])
     (out["phase_margin_deg"], out["gain_crossover_rad_s"], out["gain_margin_db"],
-     out["phase_crossover_rad_s"], _, _) = _margins(r["Go"], theta, t, ev, "Go")
+     out["phase_crossover_rad_s"], _, _) = _margins(r["Go"], theta, t, ev, "Go", first["Go"])
 
-    out["modulus_margin"], _ = _extremum(np.abs(1.0 + r["L"]), theta, ev, "L",
-                                         lambda h: np.abs(1.0 + h))
-    peak, _ = _extremum(-np.abs(r["Gsat"]), theta, ev, "Gsat", lambda h: -np.abs(h))
-    out["peak_command_gain_v_per_m"] = -peak
+    mm2, _ = _extremum(np.abs(1.0 + r["L"]) ** 2, theta, ev, "L",
+                       lambda h: np.abs(1.0 + h) ** 2, lambda x: _modulus_squared(x, 1.0),
+                       first["L"])
+    out["modulus_margin"] = np.sqrt(mm2)
+    peak2, _ = _extremum(-np.abs(r["Gsat"]) ** 2, theta, ev, "Gsat", lambda h: -np.abs(h) ** 2,
+                         _modulus_squared, first["Gsat"])
+    out["peak_command_gain_v_per_m"] = np.sqrt(-peak2)
 
-    # Eqs. 15-16: the first frequency where |G_c| falls to |G_c(1)|/sqrt(2); |G_c(1)| = 1, since
-    # the plant integrates and F(1) = 0, for every feedback configuration and integrator form
-    f = np.abs(r["Gc"]) ** 2 - 0.5
-    below = f < 0
-    i = np.argmax(below, axis=1)
-    ok = below.any(axis=1) & (i > 0)
-    d = np.nonzero(ok)[0]
-    bw = np.full(theta.shape[0], np.nan)
-    if d.size:
-        bw[d] = illinois(ev.fn(d, "Gc", lambda h: np.abs(h) ** 2 - 0.5),
-                          theta[d, i[d] - 1], theta[d, i[d]], f[d, i[d] - 1], f[d, i[d]])
+    bw = _bandwidth(r, theta, ev, first["Gc"])
     out["bandwidth_rad_s"] = bw / t
     out["bandwidth_w_rad_s"] = 2.0 / t * np.tan(bw / 2.0)
 
@@ -183,8 +258,9 @@ def _frequency_metrics(plant: DiscretePlant, ctrl: DiscreteController, cl_poles:
 
 
 def closed_loop_metrics(plant: DiscretePlant, ctrl: DiscreteController, radius: np.ndarray,
-                        feed: np.ndarray) -> dict[str, np.ndarray]:
-    """Eqs. 12-18 and 28 for a 1-D batch. Unstable designs get NaN frequency-domain metrics."""
+                        feed: np.ndarray, search: str = "grid") -> dict[str, np.ndarray]:
+    """Eqs. 12-18 and 28 for a 1-D batch. Unstable designs get NaN frequency-domain metrics.
+    ``search`` is "grid" or "certified" (:func:`feeddrive.evaluate`)."""
     n = plant.shape[0]
     poles, rad = pole_radius(plant, ctrl)
     out = {k: np.full(n, np.nan) for k in NAN_ON_UNSTABLE}
@@ -192,7 +268,8 @@ def closed_loop_metrics(plant: DiscretePlant, ctrl: DiscreteController, radius: 
     out["stable"] = rad < 1.0
     s = np.nonzero(out["stable"])[0]
     if s.size:
-        sub = _frequency_metrics(plant.take(s), ctrl.take(s), poles[s], radius[s], feed[s])
+        sub = _frequency_metrics(plant.take(s), ctrl.take(s), poles[s], radius[s], feed[s],
+                                 search)
         for k, v in sub.items():
             out[k][s] = v
     return out

@@ -1,7 +1,7 @@
 """Vectorised one-dimensional solvers: every bracket or interval of a batch at once.
 
 * :func:`illinois`: roots in sign-change brackets, by the Illinois (modified regula falsi)
-  method, to a relative width of 1e-12;
+  method, to a relative width of 1e-15 (a few units in the last place);
 * :func:`golden_section`: minima on intervals, by golden-section search.
 
 ``fn(index, x)`` evaluates the function of the brackets ``index`` at ``x`` (arrays of one size).
@@ -15,7 +15,7 @@ import numpy as np
 
 __all__ = ["RTOL", "golden_section", "illinois"]
 
-RTOL = 1e-12
+RTOL = 1e-15
 _GOLD = (np.sqrt(5.0) - 1.0) / 2.0
 
 
@@ -24,7 +24,7 @@ def illinois(fn: Callable[[np.ndarray, np.ndarray], np.ndarray], lo: np.ndarray,
     """Roots of fn(index, theta) in brackets [lo, hi] with sign(flo) != sign(fhi), all at once.
 
     Illinois method: regula falsi, halving the value kept at an end that survives twice in a row.
-    Brackets leave the active set once their width is below 1e-12 relative.
+    Brackets leave the active set once their width is below RTOL relative.
     """
     lo, hi, flo, fhi = lo.copy(), hi.copy(), flo.copy(), fhi.copy()
     active = np.arange(lo.size)

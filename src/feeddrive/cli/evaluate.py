@@ -11,7 +11,8 @@ import typer
 
 from ._common import BUNDLED, FrequencyOption, FrequencyUnit, bad_input, flag, load
 
-__all__ = ["CatalogOption", "SetOption", "catalog_list", "check", "demo", "evaluate"]
+__all__ = ["CatalogOption", "Search", "SearchOption", "SetOption", "catalog_list", "check", "demo",
+           "evaluate"]
 
 SetOption = Annotated[list[str] | None, typer.Option(
     "--set", help="KEY=VALUE, e.g. controller.kp=150 or screw.lead='16 mm'")]
@@ -20,11 +21,22 @@ CatalogOption = Annotated[Path | None, typer.Option(
     "else the shipped one)")]
 
 
+class Search(StrEnum):
+    grid = "grid"
+    certified = "certified"
+
+
+SearchOption = Annotated[Search, typer.Option(
+    help="grid: refine every sign change of the frequency grid; certified: also prove that "
+    "no crossing or extremum hides between grid points (docs/model.md)")]
+
+
 def evaluate(
     file: Annotated[Path, typer.Argument(help="design file (TOML)")],
     set_: SetOption = None,
     catalog: CatalogOption = None,
     as_json: Annotated[bool, flag("--json", help="print one JSON object (SI units)")] = False,
+    search: SearchOption = Search.grid,
 ) -> None:
     """Evaluate one design: every requirement of Eqs. 3-29 and the sizing checks."""
     design = load(file, set_, catalog)
@@ -32,7 +44,7 @@ def evaluate(
     from ..analysis.evaluation import evaluate as run
     from ..io.jsonout import format_value, metrics_json
 
-    values = metrics_json(run(design))
+    values = metrics_json(run(design, search=search.value))
     if as_json:
         typer.echo(json.dumps(values))
         return
@@ -68,6 +80,7 @@ def check(
     set_: SetOption = None,
     catalog: CatalogOption = None,
     as_json: Annotated[bool, flag("--json", help="print one JSON object (SI units)")] = False,
+    search: SearchOption = Search.grid,
 ) -> None:
     """Hold the design against its [requirements] (and stability): exit 0 if all pass, 1 if not."""
     from ..analysis.evaluation import evaluate as run
@@ -76,7 +89,7 @@ def check(
 
     design = load(file, set_, catalog)
     with bad_input():
-        metrics = run(design)
+        metrics = run(design, search=search.value)
         out = check_json(hold(design, metrics), metrics)
     if as_json:
         typer.echo(json.dumps(out))

@@ -28,10 +28,12 @@ from .plant import C_MOTOR, C_TABLE, DiscretePlant, plant_response
 
 __all__ = [
     "DiscreteController",
+    "LoopPieces",
     "StepGains",
     "closed_loop_matrix",
     "control_step",
     "controller_from_values",
+    "loop_pieces",
     "loop_responses",
 ]
 
@@ -126,12 +128,22 @@ def control_step(gains: StepGains, w, q, previous_command, command, y_pos, y_vel
     return u, gains.pole * w + e, y_vel, command
 
 
-def loop_responses(plant: DiscretePlant, ctrl: DiscreteController, theta: np.ndarray,
-                   which: tuple[str, ...] = ("L", "Gc", "Gsat", "Go")) -> dict[str, np.ndarray]:
-    """Frequency responses at z = exp(j theta) [theta = omega T_s, rad/sample].
+class LoopPieces(NamedTuple):
+    """The factors every loop response is made of, at z = exp(j theta): the plants seen by
+    the position and velocity sensors (delay included), the velocity controller G_vc, the
+    differentiator (z - 1)/(T z) and the feed-forward K_f (z - 1)/(T z), and P_t."""
 
-    ``plant`` and ``ctrl`` have one batch shape; ``theta`` has that shape plus a frequency axis.
-    """
+    p_t: np.ndarray
+    p_pos: np.ndarray
+    p_vel: np.ndarray
+    gvc: np.ndarray
+    deriv: np.ndarray
+    ff: np.ndarray
+    kp: np.ndarray
+
+
+def loop_pieces(plant: DiscretePlant, ctrl: DiscreteController, theta: np.ndarray) -> LoopPieces:
+    """The factors of :func:`loop_responses` (``theta`` as there)."""
     zm1 = np.expm1(1j * theta)
     p_t, p_m = plant_response(plant, theta, zm1)
     z = zm1 + 1.0
@@ -146,17 +158,30 @@ def loop_responses(plant: DiscretePlant, ctrl: DiscreteController, theta: np.nda
         p_t, p_m = p_t * delay, p_m * delay
     p_pos = _select(ctrl.position_from_motor, p_m, p_t)
     p_vel = _select(ctrl.velocity_from_motor, p_m, p_t)
-    loop = gvc * (ctrl.kp[..., None] * p_pos + deriv * p_vel)
+    return LoopPieces(p_t, p_pos, p_vel, gvc, deriv, ff, ctrl.kp[..., None])
+
+
+def loop_responses(plant: DiscretePlant, ctrl: DiscreteController, theta: np.ndarray,
+                   which: tuple[str, ...] = ("L", "Gc", "Gsat", "Go")) -> dict[str, np.ndarray]:
+    """Frequency responses at z = exp(j theta) [theta = omega T_s, rad/sample].
+
+    ``plant`` and ``ctrl`` have one batch shape; ``theta`` has that shape plus a frequency axis.
+    ``Go_den`` (the denominator of the paper's G_o) is given when asked for.
+    """
+    p = loop_pieces(plant, ctrl, theta)
+    loop = p.gvc * (p.kp * p.p_pos + p.deriv * p.p_vel)
     out: dict[str, np.ndarray] = {}
     if "L" in which:
         out["L"] = loop
-    forward = gvc * (ctrl.kp[..., None] + ff)
+    forward = p.gvc * (p.kp + p.ff)
     if "Gsat" in which or "Gc" in which:
         gsat = forward / (1.0 + loop)
         out["Gsat"] = gsat
-        out["Gc"] = gsat * p_t
-    if "Go" in which:
-        out["Go"] = forward * p_pos / (1.0 + gvc * (deriv * p_vel - ff * p_pos))
+        out["Gc"] = gsat * p.p_t
+    if "Go" in which or "Go_den" in which:
+        den = 1.0 + p.gvc * (p.deriv * p.p_vel - p.ff * p.p_pos)
+        out["Go"] = forward * p.p_pos / den
+        out["Go_den"] = den
     return out
 
 
@@ -170,12 +195,17 @@ def _select(from_motor: np.ndarray, p_m: np.ndarray, p_t: np.ndarray) -> np.ndar
 
 
 def closed_loop_matrix(plant: DiscretePlant, ctrl: DiscreteController,
-                       paper_open_loop: bool = False) -> np.ndarray:
+                       paper_open_loop: bool = False, reference: bool = False):
     """State matrix of the closed loop 1 + L = 0 (Eq. 12), shape (..., 6 + delay, 6 + delay).
 
     With ``paper_open_loop`` it is instead the loop whose poles are those of the paper's G_o,
     1 + G_vc D (P_vel - K_f P_pos) = 0: the same structure with K_p = 0 and the velocity sensor
     row c_vel - K_f c_pos.
+
+    With ``reference`` it returns the loop driven by a reference, ``(A, B, C_u, D_u)``: the
+    state r(k-1) appended, the reference entering the velocity error as K_p r + K_f (r(k) -
+    r(k-1))/T, and the controller output u = C_u x + D_u r. Then G_sat = u/r, G_c = x_t/r
+    and, with ``paper_open_loop``, G_o = y_pos/r (the input gain keeps the true K_p).
 
     States: plant [x_t, delta, v_m, v_t], the delayed outputs u(k-1) ... u(k-n), the previous
     fed-back velocity-sensor position q = y_vel(k-1), and the integrator/lag state w with
@@ -218,4 +248,29 @@ def closed_loop_matrix(plant: DiscretePlant, ctrl: DiscreteController,
     m[..., iw, :4] = e_x
     m[..., iw, iq] = 1.0 / t
     m[..., iw, iw] += p
+    if reference:
+        return _with_reference(m, u_row, bd, gain_e, c, n, iw)
     return m
+
+
+def _with_reference(m, u_row, bd, gain_e, c, n: int, iw: int):
+    """The loop driven by a reference r that enters the velocity error as K_p r + K_f (r -
+    r_prev)/T (the state r_prev appended): (A, B, C_u, D_u), u the controller's output."""
+    t = c["sampling_period"]
+    e_r = c["kp"] + c["kf"] / t       # r(k) into e
+    e_rp = -c["kf"] / t               # r(k-1) into e
+    size = m.shape[-1]
+    a = np.zeros(m.shape[:-2] + (size + 1, size + 1))
+    a[..., :size, :size] = m
+    b = np.zeros(m.shape[:-2] + (size + 1,))
+    if n == 0:  # u enters the plant at once
+        a[..., :4, size] += bd * (gain_e * e_rp)[..., None]
+        b[..., :4] += bd * (gain_e * e_r)[..., None]
+    else:  # u enters the first delayed output
+        a[..., 4, size] += gain_e * e_rp
+        b[..., 4] += gain_e * e_r
+    a[..., iw, size] += e_rp
+    b[..., iw] += e_r
+    b[..., size] = 1.0
+    c_u = np.concatenate([u_row, (gain_e * e_rp)[..., None]], axis=-1)
+    return a, b, c_u, gain_e * e_r

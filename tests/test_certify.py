@@ -1,0 +1,183 @@
+"""The certified search (docs/model.md, "The guarantee"): its derivative bounds hold
+against dense samples; its engine finds close root pairs and minima of closed-form functions;
+on random designs it agrees with the grid search or, where they differ, with the independent
+dense reference of tests/reference.py; a finer tolerance changes no metric."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import feeddrive as fd
+from feeddrive.analysis import certify
+from feeddrive.analysis.bounds import loop_bounds, modal_forms
+from feeddrive.analysis.certify import certified_minimum, isolate_roots
+from feeddrive.analysis.evaluation import evaluate_designs
+from feeddrive.design.batch import designs_batch
+from feeddrive.model.controller import controller_from_values, loop_responses
+from feeddrive.model.plant import build_plant
+
+from conftest import EXAMPLES, random_design
+from reference import Reference
+
+LOWER = EXAMPLES / "xy_table_lower_axis.toml"
+CHECKED = ["loop_gain_margin_db", "loop_phase_margin_deg", "loop_reduction_margin_db",
+           "gain_margin_db", "phase_margin_deg", "modulus_margin", "peak_command_gain_v_per_m",
+           "bandwidth_rad_s", "loop_gain_crossover_rad_s", "loop_phase_crossover_rad_s"]
+
+
+def _relative(x, y):
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rel = np.abs(x - y) / np.maximum(np.abs(y), 1e-300)
+    return np.where((x == y) | (np.isnan(x) & np.isnan(y)), 0.0, rel)
+
+
+def _loop(designs):
+    batch = designs_batch(designs)
+    _, plant = build_plant(batch.values, batch.reference_diameter)
+    n = len(designs)
+    return plant.broadcast_to((n,)), controller_from_values(batch.values).broadcast_to((n,))
+
+
+@pytest.mark.parametrize("delay", [0, 1, 2])
+def test_the_bounds_hold_against_dense_samples(lower_axis, delay):
+    """sup |H|, |H'|, |H''| sampled on 4001 points of random intervals never exceed the
+    bounds, for L, G_sat, G_c and G_o, with and without the modal forms."""
+    rng = np.random.default_rng(delay)
+    designs = [random_design(lower_axis, rng, **{"controller.computation_delay": delay})
+               for _ in range(80)]
+    plant, ctrl = _loop(designs)
+    a = rng.uniform(1e-3, 3.0, len(designs))
+    b = np.minimum(a * rng.uniform(1.001, 1.3, len(designs)), np.pi)
+    theta = a[:, None] + (b - a)[:, None] * np.linspace(0.0, 1.0, 4001)
+    step = (b - a)[:, None] / 4000
+    r = loop_responses(plant, ctrl, theta)
+    for forms in (None, modal_forms(plant, ctrl)):
+        bounds = loop_bounds(plant, ctrl, a, b, forms)
+        for name in ("L", "Gsat", "Gc", "Go"):
+            h = r[name]
+            sampled = (np.abs(h).max(1), (np.abs(np.diff(h, axis=1)) / step).max(1),
+                       (np.abs(np.diff(h, 2, axis=1)) / step**2).max(1))
+            for order, (seen, bound) in enumerate(zip(sampled, bounds[name], strict=True)):
+                assert np.all(seen <= bound * (1 + 1e-9)), (name, order, forms is None)
+
+
+def test_close_root_pairs_of_a_closed_form_are_all_found():
+    """f = sin(w x) - s with s just below 1: pairs of roots 2 arccos(s)/w apart, none of them
+    at a sign change of a coarse grid. Each comes out in its own bracket."""
+    w, s = 7.0, 1.0 - 1e-10
+    grid = np.linspace(0.05, 6.0, 9)
+    f = lambda d, x: np.sin(w * x) - s  # noqa: E731
+    bounds = lambda d, a, b: (np.full(a.shape, w), np.full(a.shape, w * w))  # noqa: E731
+    d = np.zeros(grid.size - 1, dtype=int)
+    br = isolate_roots(f, bounds, d, grid[:-1], grid[1:], f(d, grid[:-1]), f(d, grid[1:]))
+    peaks = (np.pi / 2 + 2 * np.pi * np.arange(7)) / w
+    peaks = peaks[(peaks > grid[0]) & (peaks < grid[-1])]
+    half = np.arccos(s) / w
+    truth = np.sort(np.r_[peaks - half, peaks + half])
+    assert br.lo.size == truth.size and br.unresolved == 0
+    for root, lo, hi in zip(truth, np.sort(br.lo), np.sort(br.hi), strict=True):
+        assert lo <= root <= hi
+
+
+def test_a_narrow_minimum_of_a_closed_form_is_found():
+    """v = 1 - exp(-((x - x0)/w)^2) / 2 has its minimum 1/2 between two grid points."""
+    x0, w = 1.2345, 1e-3
+    grid = np.linspace(0.1, 3.0, 40)[None, :]
+    v = lambda d, x: 1 - 0.5 * np.exp(-((x - x0) / w) ** 2)  # noqa: E731
+    # |v'| <= 0.5 sqrt(2/e)/w and |v''| <= 1/w^2 everywhere
+    bounds = lambda d, a, b: (np.full(a.shape, 0.43 / w), np.full(a.shape, 1.0 / w**2))  # noqa: E731
+    best, at = certified_minimum(v, bounds, grid, v(0, grid))
+    assert v(0, grid).min() > 0.99  # the grid alone does not see it
+    assert best[0] == pytest.approx(0.5, rel=1e-11) and at[0] == pytest.approx(x0, abs=1e-5)
+
+
+#: designs on which the grid search misses, found by benchmarks/bench_certify.py (seed 11):
+#: (screw diameter, lead, K_p, K_v, K_f, table mass, table damping) -> the metric it misses
+HARD = [
+    ((0.048776142622387914, 0.015007235435880107, 180.30451986153474, 11.043503359831421,
+      0.6706509821990358, 100.95461044450506, 1930.7440958929392), "loop_gain_margin_db"),
+    ((0.02485379657863346, 0.026365352009892692, 179.93334233699122, 40.35353901037231,
+      0.6719096143750162, 295.39636334762287, 1005.8383959857197), "loop_reduction_margin_db"),
+    ((0.02577642543695112, 0.028833392440383094, 220.64211700645168, 5.205278385638568,
+      0.26695591745625435, 80.45003973976559, 1583.9850091889346), "gain_margin_db"),
+    ((0.02622994456032612, 0.010207760903839885, 294.23034457690693, 242.55433218548563,
+      0.7335750097954787, 37.69508202252442, 22.3835991180298), "bandwidth_rad_s"),
+    ((0.04327782299331426, 0.009195525693542293, 91.23141527415588, 11.489310705062861,
+      0.5721375813511084, 115.60085597885075, 11.211169023106192), "peak_command_gain_v_per_m"),
+]
+KEYS = ("screw.diameter", "screw.lead", "controller.kp", "controller.kv", "controller.kf",
+        "table.mass", "table.damping")
+
+
+def _reference(design, name):
+    ref = Reference(design)
+    if name == "bandwidth_rad_s":
+        return ref.bandwidth()
+    if name == "modulus_margin":
+        return ref.extremum(lambda th: np.abs(1 + ref.responses(th)["L"]))
+    if name == "peak_command_gain_v_per_m":
+        return -ref.extremum(lambda th: -np.abs(ref.responses(th)["Gsat"]))
+    which = "Go" if name in ("gain_margin_db", "phase_margin_deg") else "L"
+    key = {"loop_gain_margin_db": "gm", "gain_margin_db": "gm", "loop_phase_margin_deg": "pm",
+           "phase_margin_deg": "pm", "loop_reduction_margin_db": "red",
+           "loop_gain_crossover_rad_s": "wg", "loop_phase_crossover_rad_s": "wp"}[name]
+    return ref.margins(which)[key]
+
+
+@pytest.mark.parametrize(("values", "name"), HARD, ids=[h[1] for h in HARD])
+def test_the_hard_designs_against_the_dense_reference(lower_axis, values, name):
+    """Where the grid search misses (a gain margin of 56 dB read for 2.6 dB, a reduction
+    margin of inf for 8.7 dB, a -3 dB dip), the certified search gives the dense reference's
+    value."""
+    design = fd.design.with_values(lower_axis, dict(zip(KEYS, values, strict=True)))
+    ds = fd.evaluate(design, search="certified")
+    assert _relative(ds[name].item(), _reference(design, name)) < 1e-8
+
+
+def test_random_designs_agree_with_the_grid_or_with_the_reference(lower_axis):
+    rng = np.random.default_rng(23)
+    designs = [random_design(lower_axis, rng, **{"controller.computation_delay": 1})
+               for _ in range(300)]
+    grid = evaluate_designs(designs)
+    cert = evaluate_designs(designs, search="certified")
+    assert int(cert.stable.sum()) > 120
+    for name in CHECKED:
+        differ = np.nonzero(_relative(grid[name].values, cert[name].values) > 1e-9)[0]
+        for i in differ[:3]:
+            assert _relative(cert[name].values[i], _reference(designs[i], name)) < 1e-8
+
+
+def test_a_finer_tolerance_changes_no_metric(lower_axis, monkeypatch):
+    rng = np.random.default_rng(5)
+    designs = [random_design(lower_axis, rng, **{"controller.computation_delay": 0})
+               for _ in range(60)]
+    coarse = evaluate_designs(designs, search="certified")
+    monkeypatch.setattr(certify, "RTOL", 1e-14)
+    fine = evaluate_designs(designs, search="certified")
+    for name in CHECKED:
+        assert np.all(_relative(coarse[name].values, fine[name].values) <= 1e-9), name
+
+
+def test_an_unknown_search_is_refused(lower_axis):
+    with pytest.raises(fd.DesignError, match="search"):
+        fd.evaluate(lower_axis, search="dense")
+
+
+def test_check_with_the_certified_search_from_the_command_line():
+    def run(*extra):
+        r = subprocess.run([sys.executable, "-m", "feeddrive.cli", "check", str(LOWER), "--json",
+                            *extra], capture_output=True, text=True, timeout=120)
+        assert r.returncode in (0, 1), r.stderr
+        return {row["metric"]: row["value"] for row in json.loads(r.stdout)["requirements"]}
+
+    grid, cert = run(), run("--search", "certified")
+    assert grid.keys() == cert.keys()
+    for k, v in grid.items():
+        if isinstance(v, float):
+            assert cert[k] == pytest.approx(v, rel=1e-9), k
