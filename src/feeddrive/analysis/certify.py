@@ -9,7 +9,9 @@ batch at once, until every one is certified:
   min |f(a)|, |f(b)| > M2 h^2 / 8 (the linear interpolant's error), rule out any root; a sign
   change with |f(b) - f(a)| > M2 h^2 makes f strictly monotone, so the bracket holds exactly
   one root. An interval narrower than ``rtol`` b is not split further: a pair of roots that
-  close moves no margin by more than M1 rtol b.
+  close moves no margin by more than M1 rtol b. Nor is one without a finite bound (a response
+  not in modal form), nor any once a round would hold more than :data:`MAX_LIVE` intervals:
+  those are taken as the grid shows them, and counted as ``unresolved``.
 * **the minimum** of a real v: an interval whose lower bound max((v(a) + v(b) - M1 h) / 2,
   min v(a), v(b) - M2 h^2 / 8) is within the tolerance of the best value sampled so far cannot
   hold a smaller one; the others are bisected and their midpoints sampled. The best sample is
@@ -27,10 +29,12 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["MAX_ROUNDS", "RTOL", "Brackets", "certified_minimum", "isolate_roots"]
+__all__ = ["MAX_LIVE", "MAX_ROUNDS", "RTOL", "Brackets", "certified_minimum", "isolate_roots"]
 
 RTOL = 1e-12
 MAX_ROUNDS = 64
+#: at most this many intervals in one round of a batch: past it, no more are split
+MAX_LIVE = 1_000_000
 
 _Fn = Callable[[np.ndarray, np.ndarray], np.ndarray]
 _BoundsFn = Callable[[np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
@@ -75,7 +79,9 @@ def isolate_roots(f: _Fn, bounds: _BoundsFn, d: np.ndarray, a: np.ndarray, b: np
         with np.errstate(invalid="ignore"):
             empty = same & ((np.abs(fa) + np.abs(fb) > m1 * h) | (small > m2 * h**2 / 8))
             single = ~same & (np.abs(fb - fa) > m2 * h**2)
-        tiny = h <= rtol * b
+        # an interval without a finite bound (no modal form) is taken as the grid shows it, as
+        # is every interval once a round would hold too many
+        tiny = (h <= rtol * b) | ~np.isfinite(m2) | (2 * d.size > MAX_LIVE)
         drop = empty.copy()
         done = ~drop & ~same & (single | tiny)
         unresolved += int((~drop & same & tiny).sum())
@@ -112,7 +118,9 @@ def certified_minimum(v: _Fn, bounds: _BoundsFn, theta: np.ndarray, values: np.n
         with np.errstate(invalid="ignore"):
             lower = np.maximum(0.5 * (va + vb - m1 * h), np.minimum(va, vb) - m2 * h**2 / 8)
         tol = rtol * np.abs(best[d]) + 1e-300
-        rest = ~(lower >= best[d] - tol) & (h > rtol * b)
+        rest = ~(lower >= best[d] - tol) & (h > rtol * b) & np.isfinite(m2)
+        if 2 * rest.sum() > MAX_LIVE:
+            break
         d, a, b, va, vb = _split(d[rest], a[rest], b[rest], va[rest], vb[rest], v)
         k = d.size // 2
         mids, vm = b[:k], vb[:k]  # the new midpoints and their values

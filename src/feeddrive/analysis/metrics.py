@@ -159,14 +159,22 @@ def _extremum(values: np.ndarray, theta: np.ndarray, ev, name: str, transform, o
               first=None):
     """The minimum over theta of transform(response), and the theta where it is.
 
-    With ``first`` (the response's bounds on the grid's intervals) it is certified
-    (:func:`.certify.certified_minimum`; ``of_bound`` maps the response's bounds to the
-    function's (M1, M2)); without, the few smallest local minima of the grid are each refined
-    by golden section, and the best kept."""
+    The few smallest local minima of the grid are each refined by golden section, and the
+    best kept. With ``first`` (the response's bounds on the grid's intervals) the minimum is
+    also certified (:func:`.certify.certified_minimum`; ``of_bound`` maps the response's
+    bounds to the function's (M1, M2)), and the smaller of the two kept: both are values the
+    function takes, and where no bound is finite only the refined grid has looked."""
+    best, at = _refined_grid_minimum(values, theta, ev, name, transform)
     if first is not None:
-        return certified_minimum(lambda i, x: transform(ev.at(i, x, name)),
-                                 lambda i, lo, hi: of_bound(ev.bounds(i, lo, hi, name)),
-                                 theta, values, first=of_bound(first))
+        c_best, c_at = certified_minimum(lambda i, x: transform(ev.at(i, x, name)),
+                                         lambda i, lo, hi: of_bound(ev.bounds(i, lo, hi, name)),
+                                         theta, values, first=of_bound(first))
+        win = c_best < best
+        best, at = np.where(win, c_best, best), np.where(win, c_at, at)
+    return best, at
+
+
+def _refined_grid_minimum(values, theta, ev, name: str, transform):
     n, f = values.shape
     padded = np.pad(values, ((0, 0), (1, 1)), constant_values=np.inf)
     local = (values <= padded[:, :-2]) & (values <= padded[:, 2:])
