@@ -157,7 +157,7 @@ def evaluate(design: Design, vary: dict[str, Any] | None = None, *,
         "grid" (the default) refines every sign change and local extremum of each design's
         frequency grid; "certified" also proves, from the responses' poles and residues,
         that no grid interval hides a crossing or a smaller extremum (subdividing where it
-        cannot), so none is missed. It is about 12 times slower (docs/model.md, "The
+        cannot), so none is missed. It is about 11 times slower (docs/model.md, "The
         guarantee").
 
     Returns
