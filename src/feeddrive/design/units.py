@@ -16,7 +16,18 @@ from ..errors import DesignError
 
 __all__ = ["number_or_text", "refuse_dash_range", "to_si", "ureg"]
 
-ureg = pint.UnitRegistry()
+
+
+def _registry() -> pint.UnitRegistry:
+    """pint's registry, its parsed definitions cached on disk (a tenth of the start-up time of
+    every command); without a writable cache folder, parsed afresh."""
+    try:
+        return pint.UnitRegistry(cache_folder=":auto:")
+    except OSError:
+        return pint.UnitRegistry()
+
+
+ureg = _registry()
 ureg.define("rev = revolution")  # "5000 rev/min", as datasheets write it
 
 
