@@ -27,7 +27,7 @@ from ..model.controller import DiscreteController, LoopPieces, loop_pieces
 from ..model.plant import DiscretePlant
 
 __all__ = ["Bound", "ModalForms", "arc_distance", "loop_bounds", "lower_modulus", "modal_bound",
-           "modal_forms", "modal_loop_bounds", "tighten"]
+           "modal_forms", "modal_loop_bounds", "response_bounds", "tighten"]
 
 
 class Bound(NamedTuple):
@@ -217,15 +217,19 @@ def modal_forms(plant: DiscretePlant, ctrl: DiscreteController) -> ModalForms:
 
 
 def modal_loop_bounds(forms: ModalForms, a: np.ndarray, b: np.ndarray,
-                      ends: dict[str, tuple[np.ndarray, np.ndarray]]) -> dict[str, Bound]:
-    """Bounds of G_sat, G_c and G_o on [a_i, b_i] from their own poles and residues
-    (``forms`` taken at the intervals' designs); infinite where ``forms.ok`` is False."""
+                      ends: dict[str, tuple[np.ndarray, np.ndarray]],
+                      only: str | None = None) -> dict[str, Bound]:
+    """Bounds of G_sat, G_c and G_o (or ``only`` one of them) on [a_i, b_i] from their own
+    poles and residues (``forms`` taken at the intervals' designs); infinite where
+    ``forms.ok`` is False."""
     h = b - a
-    dist = arc_distance(forms.gap_cl, a, b)
     zero = np.zeros_like(a)
-    out = {"Gsat": modal_bound(forms.d_sat, forms.r_sat, dist),
-           "Gc": modal_bound(zero, forms.r_c, dist),
-           "Go": modal_bound(zero, forms.r_go, arc_distance(forms.gap_go, a, b))}
+    if only in (None, "Gsat", "Gc"):
+        dist = arc_distance(forms.gap_cl, a, b)
+    make = {"Gsat": lambda: modal_bound(forms.d_sat, forms.r_sat, dist),
+            "Gc": lambda: modal_bound(zero, forms.r_c, dist),
+            "Go": lambda: modal_bound(zero, forms.r_go, arc_distance(forms.gap_go, a, b))}
+    out = {k: f() for k, f in make.items() if only in (None, k)}
     for k, v in out.items():
         v = Bound(*(np.where(forms.ok, x * _SAFETY, np.inf) for x in v))
         out[k] = tighten(v, *ends[k], h)
@@ -235,3 +239,17 @@ def modal_loop_bounds(forms: ModalForms, a: np.ndarray, b: np.ndarray,
 def _least(x: Bound, y: Bound) -> Bound:
     """Both bound the same function: the smaller of each."""
     return Bound(*(np.minimum(p, q) for p, q in zip(x, y, strict=True)))
+
+
+def response_bounds(plant: DiscretePlant, ctrl: DiscreteController, a: np.ndarray,
+                    b: np.ndarray, name: str, forms: ModalForms | None = None) -> Bound:
+    """The bounds of one response (``"L"``, ``"Gsat"``, ``"Gc"`` or ``"Go"``) as
+    :func:`loop_bounds` gives them, computing only what that one needs: a closed-loop response
+    with well-conditioned modal forms everywhere is bounded from those alone."""
+    if name == "L" or forms is None or not forms.ok.all():
+        return loop_bounds(plant, ctrl, a, b, forms)[name]
+    from ..model.controller import loop_responses
+
+    h = loop_responses(plant, ctrl, np.stack([a, b], axis=-1), which=(name,))[name]
+    ends = {name: (h[:, 0], h[:, 1])}
+    return modal_loop_bounds(forms, a, b, ends, only=name)[name]

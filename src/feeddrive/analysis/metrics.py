@@ -18,7 +18,7 @@ import numpy as np
 
 from ..model.controller import DiscreteController, closed_loop_matrix, loop_responses
 from ..model.plant import DiscretePlant
-from .bounds import Bound, loop_bounds, modal_forms
+from .bounds import Bound, loop_bounds, modal_forms, response_bounds
 from .catalog import NAN_ON_UNSTABLE
 from .certify import certified_minimum, isolate_roots
 from .grid import frequency_grid
@@ -70,7 +70,9 @@ class _Evaluator:
         return loop_bounds(self.plant.take(designs), self.ctrl.take(designs), a, b, forms)
 
     def bounds(self, designs: np.ndarray, a: np.ndarray, b: np.ndarray, name: str) -> Bound:
-        return self.all_bounds(designs, a, b)[name]
+        forms = None if self.forms is None else self.forms.take(designs)
+        return response_bounds(self.plant.take(designs), self.ctrl.take(designs), a, b, name,
+                               forms)
 
 
 # What each searched function needs of its response H's bounds: (M1, M2) of the function.
