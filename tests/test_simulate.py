@@ -218,6 +218,24 @@ def test_the_two_commands_have_two_names(lower_axis):
     assert s["peak_command_v"] > 5 * s["predicted_max_command_v"]
 
 
+def test_the_predictions_are_evaluate_s_for_unlike_and_unstable_axes(lower_axis, upper_axis):
+    """The linear predictions of a test (Eqs. 12, 18, 28a) are what fd.evaluate gives each
+    axis: the mean radius error and the larger command of an unlike pair, NaN when an axis is
+    unstable."""
+    unstable = fd.design.with_values(lower_axis, {"controller.kp": 5000.0})
+    run = circular_tests([(lower_axis, upper_axis), (unstable, upper_axis)], friction=False,
+                         revolutions=0.3)
+    ex, ey = fd.evaluate(lower_axis), fd.evaluate(upper_axis)
+    first = run.isel(pair=0)
+    assert first.predicted_radius_error_m.item() == pytest.approx(
+        (ex.radius_error_m.item() + ey.radius_error_m.item()) / 2, rel=1e-12)
+    assert first.predicted_max_command_v.item() == pytest.approx(
+        max(ex.max_command_v.item(), ey.max_command_v.item()), rel=1e-12)
+    assert not fd.evaluate(unstable).stable.item()
+    assert np.isnan(run.isel(pair=1).predicted_radius_error_m.item())
+    assert not bool(run.isel(pair=1).stable)
+
+
 def test_an_unstable_run_says_so_in_its_figures(lower_axis):
     from matplotlib.figure import Figure
 

@@ -24,7 +24,7 @@ from .certify import certified_minimum, isolate_roots
 from .grid import frequency_grid
 from .roots import golden_section, illinois
 
-__all__ = ["closed_loop_metrics", "pole_radius"]
+__all__ = ["circle_metrics", "closed_loop_metrics", "pole_radius"]
 
 _N_EXTREMA = 3
 
@@ -256,15 +256,21 @@ def _frequency_metrics(plant: DiscretePlant, ctrl: DiscreteController, cl_poles:
     out["bandwidth_rad_s"] = bw / t
     out["bandwidth_w_rad_s"] = 2.0 / t * np.tan(bw / 2.0)
 
-    # Eqs. 17-18 and 28a at the circle's angular frequency
-    theta_i = feed / radius * t
+    out.update(circle_metrics(plant, ctrl, radius, feed))
+    return out
+
+
+def circle_metrics(plant: DiscretePlant, ctrl: DiscreteController, radius: np.ndarray,
+                   feed: np.ndarray) -> dict[str, np.ndarray]:
+    """Eqs. 17-18 and 28a at the circle's angular frequency v/R_i of a 1-D batch: the contour
+    error ratio, the radius error [m] and the command amplitude [V] (NaN past the Nyquist
+    frequency; the caller masks unstable designs)."""
+    theta_i = feed / radius * ctrl.sampling_period
     inside = theta_i <= np.pi
     at = loop_responses(plant, ctrl, np.where(inside, theta_i, np.pi)[:, None], which=("Gc",))
     gain = np.where(inside, np.abs(at["Gc"][:, 0]), np.nan)
-    out["contour_error_ratio"] = 1.0 - gain
-    out["radius_error_m"] = (gain - 1.0) * radius
-    out["max_command_v"] = np.where(inside, np.abs(at["Gsat"][:, 0]), np.nan) * radius
-    return out
+    return {"contour_error_ratio": 1.0 - gain, "radius_error_m": (gain - 1.0) * radius,
+            "max_command_v": np.where(inside, np.abs(at["Gsat"][:, 0]), np.nan) * radius}
 
 
 def closed_loop_metrics(plant: DiscretePlant, ctrl: DiscreteController, radius: np.ndarray,

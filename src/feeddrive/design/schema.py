@@ -9,6 +9,7 @@ this edge, so everything past :func:`load_design` is plain SI floats.
 from __future__ import annotations
 
 import difflib
+from functools import cached_property
 from typing import Any, ClassVar, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
@@ -280,7 +281,12 @@ class Design(BaseModel):
     requirements: dict[str, str | list[str]] = Field(default_factory=dict)
 
     def flat(self) -> dict[str, Any]:
-        """Every value by its dotted key (``None`` for an optional value not given)."""
+        """Every value by its dotted key (``None`` for an optional value not given); a new
+        dict each call, read once per design (the design is frozen)."""
+        return dict(self._flat)
+
+    @cached_property
+    def _flat(self) -> dict[str, Any]:
         out: dict[str, Any] = {}
         for sec in _SECTIONS:
             model = getattr(self, sec)

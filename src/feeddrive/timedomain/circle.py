@@ -23,10 +23,12 @@ from typing import Literal
 import numpy as np
 import xarray as xr
 
-from ..analysis.evaluation import evaluate_batch
+from ..analysis.metrics import circle_metrics, pole_radius
 from ..design.batch import designs_batch
 from ..design.schema import Design
 from ..errors import DesignError
+from ..model.controller import controller_from_values
+from ..model.plant import build_plant
 from .simulate import simulate_axes
 
 __all__ = ["LARGE_SAMPLES", "MAX_SAMPLES", "SUMMARY", "Direction", "circle_command",
@@ -227,9 +229,23 @@ def _simulate_groups(designs: list[Design], t: np.ndarray, commands, options: di
 
 
 def _linear_facts(pairs) -> dict[str, np.ndarray]:
-    """Eq. 12 and Eq. 18 of each pair's axes, (pairs, 2) arrays, from one batch."""
+    """Eq. 12 and Eqs. 18, 28a of each pair's axes, (pairs, 2) arrays, from one batch: the
+    closed-loop poles and the response at the circle's frequency, nothing else of an
+    evaluation (NaN for an unstable axis, as :func:`feeddrive.evaluate` gives them)."""
     unique = list({id(d): d for pair in pairs for d in pair}.values())
-    linear = evaluate_batch(designs_batch(unique))  # Eq. 12 and Eq. 17, one batch
+    batch = designs_batch(unique)
+    n = len(unique)
+    _, plant = build_plant(batch.values, batch.reference_diameter)
+    plant = plant.broadcast_to((n,))
+    ctrl = controller_from_values(batch.values).broadcast_to((n,))
+    _, radius = pole_radius(plant, ctrl)
+    p = {k: np.broadcast_to(batch.values[k], (n,)) for k in ("operation.circle_radius",
+                                                             "operation.feed")}
+    circle = circle_metrics(plant, ctrl, p["operation.circle_radius"], p["operation.feed"])
+    stable = radius < 1.0
+    linear = {"pole_radius": radius, "stable": stable,
+              **{k: np.where(stable, circle[k], np.nan) for k in ("radius_error_m",
+                                                                  "max_command_v")}}
     row = {id(d): i for i, d in enumerate(unique)}
     index = np.array([[row[id(dx)], row[id(dy)]] for dx, dy in pairs])
     return {k: linear[k][index] for k in ("pole_radius", "stable", "radius_error_m",
