@@ -236,6 +236,25 @@ def test_the_predictions_are_evaluate_s_for_unlike_and_unstable_axes(lower_axis,
     assert not bool(run.isel(pair=1).stable)
 
 
+def test_the_compiled_iso_statistics_are_the_numpy_ones(lower_axis):
+    """G, the radial deviations and the mean radius error of a batch of circles (one of them
+    unstable) by the one-pass compiled kernel and by the numpy reference, to 1e-15 m."""
+    from feeddrive.timedomain import circle as circle_module
+
+    rng = np.random.default_rng(4)
+    d = fd.design.with_values(lower_axis, {"friction.table_coulomb": 30.0})
+    pairs = [(fd.design.with_values(d, {"controller.kp": float(rng.uniform(60, 400))}),) * 2
+             for _ in range(12)] + [(fd.design.with_values(d, {"controller.kp": 5000.0}), d)]
+    run = circular_tests(pairs, revolutions=0.6)
+    stable = run.stable.values
+    fast = circle_module._iso230(run, stable, compiled=True)
+    slow = circle_module._iso230(run, stable, compiled=False)
+    assert not stable[-1] and stable[:-1].all()
+    for k, v in slow.items():
+        np.testing.assert_allclose(fast[k], v, rtol=0, atol=1e-15, err_msg=k)
+        assert np.isnan(fast[k][-1]) and np.isfinite(fast[k][:-1]).all()
+
+
 def test_an_unstable_run_says_so_in_its_figures(lower_axis):
     from matplotlib.figure import Figure
 

@@ -1,4 +1,5 @@
-"""The simulator's time loop compiled with numba: one loop per axis, the axes over the cores.
+"""The simulator's time loop compiled with numba: one loop per axis, the axes over the cores;
+and the ISO 230-4 statistics of many circle traces, one pass per trace.
 
 It is the loop of :func:`feeddrive.timedomain.simulate._run` step for step (measure, control
 (Eq. 8), saturate, delay, advance exactly or in sub-steps with friction and backlash, check the
@@ -20,7 +21,7 @@ try:  # numba is a dependency, but the package works without it (the numpy loop)
 except ImportError:  # pragma: no cover - exercised only where numba is absent
     numba = None
 
-__all__ = ["AVAILABLE", "run_compiled"]
+__all__ = ["AVAILABLE", "circle_statistics", "run_compiled"]
 
 AVAILABLE = numba is not None
 
@@ -177,6 +178,53 @@ def _run_all(commands, noise, noisy, open_loop, nonlinear, stribeck, backlash, b
               ab_t[a], a_h[a], b_h[a], m, h, p, traces, stopped)
 
 
+def _circle_rows(x, y, radial, mask, out):
+    """ISO 230-4 statistics of each trace (row) over its masked samples, in one pass per
+    row: the algebraic least-squares centre (the normal equations of x^2 + y^2 = 2 a x +
+    2 b y + c), then G (max - min distance about that centre) and the max, min and mean of
+    ``radial``. ``out`` (rows, 6): cx, cy, G, max, min, mean; NaN for a
+    row with fewer than 3 samples."""
+    for i in numba.prange(x.shape[0]):
+        m = np.zeros((3, 3))
+        b = np.zeros(3)
+        count = 0
+        for k in range(x.shape[1]):
+            if mask[i, k]:
+                xv, yv = x[i, k], y[i, k]
+                r2 = xv * xv + yv * yv
+                m[0, 0] += 4 * xv * xv
+                m[0, 1] += 4 * xv * yv
+                m[1, 1] += 4 * yv * yv
+                m[0, 2] += 2 * xv
+                m[1, 2] += 2 * yv
+                b[0] += 2 * r2 * xv
+                b[1] += 2 * r2 * yv
+                b[2] += r2
+                count += 1
+        if count < 3:
+            out[i, :] = np.nan
+            continue
+        m[1, 0], m[2, 0], m[2, 1], m[2, 2] = m[0, 1], m[0, 2], m[1, 2], count
+        c = np.linalg.solve(m, b)
+        lo, hi, r_lo, r_hi, r_sum = np.inf, -np.inf, np.inf, -np.inf, 0.0
+        for k in range(x.shape[1]):
+            if mask[i, k]:
+                d = np.hypot(x[i, k] - c[0], y[i, k] - c[1])
+                rad = radial[i, k]
+                lo, hi = min(lo, d), max(hi, d)
+                r_lo, r_hi, r_sum = min(r_lo, rad), max(r_hi, rad), r_sum + rad
+        out[i, 0], out[i, 1], out[i, 2] = c[0], c[1], hi - lo
+        out[i, 3], out[i, 4], out[i, 5] = r_hi, r_lo, r_sum / count
+
+
+def circle_statistics(x: np.ndarray, y: np.ndarray, radial: np.ndarray, mask: np.ndarray):
+    """:func:`_circle_rows` on (rows, samples) arrays: a (rows, 6) array."""
+    out = np.empty((x.shape[0], 6))
+    _circle_rows(*(np.ascontiguousarray(v, dtype=float) for v in (x, y, radial)),
+                 np.ascontiguousarray(mask), out)
+    return out
+
+
 if numba is not None:
     _options = dict(cache=True, nogil=True)
     _level = numba.njit(**_options)(_level)
@@ -191,6 +239,7 @@ if numba is not None:
     _has_event = numba.njit(**_options)(_has_event)
     _axis = numba.njit(**_options)(_axis)
     _run_all = numba.njit(parallel=True, **_options)(_run_all)
+    _circle_rows = numba.njit(parallel=True, **_options)(_circle_rows)
 
 
 def run_compiled(params, models, commands: np.ndarray, seed: int, bound: float,

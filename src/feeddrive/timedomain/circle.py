@@ -29,6 +29,7 @@ from ..design.schema import Design
 from ..errors import DesignError
 from ..model.controller import controller_from_values
 from ..model.plant import build_plant
+from . import _kernel
 from .simulate import simulate_axes
 
 __all__ = ["LARGE_SAMPLES", "MAX_SAMPLES", "SUMMARY", "Direction", "circle_command",
@@ -312,25 +313,36 @@ def _summaries(ds: xr.Dataset, sim: dict, linear, pairs, n_dirs: int) -> dict:
             for k, v in values.items()}
 
 
-def _iso230(ds: xr.Dataset, stable: np.ndarray) -> dict[str, np.ndarray]:
+def _iso230(ds: xr.Dataset, stable: np.ndarray, compiled: bool = True) -> dict[str, np.ndarray]:
     """ISO 230-4 F and G on the first direction's steady pass (and H with both directions),
-    for every pair at once; NaN for a pair with no steady pass."""
+    for every pair at once; NaN for a pair with no steady pass. ``compiled`` takes the numba
+    pass where numba is installed; the numpy one is the reference."""
     x_m, y_m = ds.x_m.values, ds.y_m.values
     radial, steady = ds.radial_error_m.values, ds.steady.values
     mask = steady & np.isfinite(radial[:, 0]) & stable[:, None]
-    rad = np.where(mask, radial[:, 0], np.nan)
-    cx, cy = _lsq_centres(x_m[:, 0], y_m[:, 0], mask)
-    about = np.where(mask, np.hypot(x_m[:, 0] - cx[:, None], y_m[:, 0] - cy[:, None]), np.nan)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN rows: unstable pairs
-        stats = {"circular_deviation_m": np.nanmax(about, 1) - np.nanmin(about, 1),
-                 "radial_deviation_max_m": np.nanmax(rad, 1),
-                 "radial_deviation_min_m": np.nanmin(rad, 1),
-                 "mean_radius_error_m": np.nanmean(rad, 1)}
+    if compiled and _kernel.AVAILABLE:  # one pass per trace
+        s = _kernel.circle_statistics(x_m[:, 0], y_m[:, 0], radial[:, 0], mask)
+        stats = dict(zip(("circular_deviation_m", "radial_deviation_max_m",
+                          "radial_deviation_min_m", "mean_radius_error_m"), s[:, 2:].T,
+                         strict=True))
+    else:
+        stats = _iso230_numpy(x_m[:, 0], y_m[:, 0], radial[:, 0], mask)
     if ds.sizes["direction"] == 2:
         stats["hysteresis_m"] = _hysteresis(x_m, y_m, radial, steady, stable)
     evaluated = stable & mask.any(axis=1)
     return {k: np.where(evaluated, v, np.nan) for k, v in stats.items()}
+
+
+def _iso230_numpy(x: np.ndarray, y: np.ndarray, radial: np.ndarray, mask: np.ndarray) -> dict:
+    rad = np.where(mask, radial, np.nan)
+    cx, cy = _lsq_centres(x, y, mask)
+    about = np.where(mask, np.hypot(x - cx[:, None], y - cy[:, None]), np.nan)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN rows: unstable pairs
+        return {"circular_deviation_m": np.nanmax(about, 1) - np.nanmin(about, 1),
+                "radial_deviation_max_m": np.nanmax(rad, 1),
+                "radial_deviation_min_m": np.nanmin(rad, 1),
+                "mean_radius_error_m": np.nanmean(rad, 1)}
 
 
 def _lsq_centres(x: np.ndarray, y: np.ndarray, mask: np.ndarray):
