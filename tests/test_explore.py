@@ -272,6 +272,20 @@ def test_a_refused_value_is_said_in_the_page(page, base):
     assert not page.alert.visible and page.snapshot.design.controller.integrator == "pi"
 
 
+def test_an_opened_file_with_another_motor_is_explored(page, base, tmp_path):
+    """A design file with a catalogue of its own, whose motor is not among the page's
+    options, opens, selector included."""
+    catalog = tmp_path / "own.toml"
+    catalog.write_text('[[motor]]  # a test motor\nmodel = "custom-1"\ninertia = "2e-4 kg*m^2"\n'
+                       'torque_constant = "0.6 N*m/A"\n')
+    text = page.session.toml().replace(f'model = "{base.motor.model}"', 'model = "custom-1"')
+    text = f'catalog = "{catalog}"\n' + text
+    page.open_file("other.toml", text.encode())
+    assert not page.alert.visible, page.alert.object
+    assert page.widgets["motor.model"].value == "custom-1"
+    assert page.snapshot.design.motor.model == "custom-1"
+
+
 def test_the_download_is_the_current_design(page, tmp_path):
     page.move("controller.kv", 150.0)
     path = tmp_path / "d.toml"

@@ -269,7 +269,10 @@ class Explorer:
                 with param.edit_constant(w):
                     w.param.update(options=options, value=current, value_throttled=current)
             for key in ("motor.model", *CHOICES, *(k for k, _ in FRICTION)):
-                self.widgets[key].value = design.get(key)
+                w, value = self.widgets[key], design.get(key)
+                if isinstance(w, pn.widgets.Select) and value not in w.options:
+                    w.options = [value, *w.options]  # an opened file's motor, say
+                w.value = value
         finally:
             self._quiet = False
 
