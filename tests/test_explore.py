@@ -249,6 +249,21 @@ def test_a_front_design_picked_is_the_optimiser_s(base, front_file):
     assert page.snapshot.design.model_dump() == base.model_dump()
 
 
+def test_a_front_opened_in_the_page_is_shown_and_picked(page, base, front_file):
+    """An uploaded front.nc gets its tab; a second one replaces it; a pick moves the design."""
+    content = front_file.read_bytes()
+    page.open_file("front.nc", content)
+    assert not page.alert.visible and len(page.tabs) == 3
+    page.open_file("again.nc", content)
+    assert len(page.tabs) == 3
+    page.front_view.source.selected.indices = [0]
+    front = load_front(front_file)
+    assert page.snapshot.design.screw.lead == pytest.approx(front["screw.lead"].values[0],
+                                                            rel=1e-12)
+    page.open_file("broken.nc", b"not netCDF")
+    assert page.alert.visible and "broken.nc" in page.alert.object
+
+
 def test_a_file_that_is_not_a_front_is_refused(tmp_path, front_file):
     text = tmp_path / "front.nc"
     text.write_text("not a netCDF file")

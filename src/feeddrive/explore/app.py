@@ -36,6 +36,7 @@ from .state import (
     from_query,
     front_objectives,
     front_values,
+    load_front,
     slider_of,
     snapshot,
 )
@@ -93,41 +94,56 @@ class Explorer:
             self._say(f"the link's design was refused: {exc}")
         self.widgets: dict[str, Any] = {}
         self._quiet = False
+        self.snapshot: Snapshot | None = None
+        self.front: xr.Dataset | None = None
         self._build_widgets()
-        self.margins = pn.pane.Markdown("", styles={"font-size": "1.1em"})
-        self.check = pn.pane.HTML("")
-        self.bode, self.nyquist = bode_view(), nyquist_view()
+        self._build_map()
+        self.circle = CirclePanel(lambda: self.session.design(), y_design, self._say)
+        self.layout = pn.Row(self._controls(), self._views(), sizing_mode="stretch_width")
+        if front is not None:
+            self.show_front(front)
+        self.refresh()
+
+    def _controls(self) -> pn.Column:
+        """The left column: the design's widgets, any key, undo, save and open."""
+        self.any_key = pn.widgets.TextInput(label="set any key", placeholder="key = value, "
+                                            "e.g. guides.stroke = 600 mm")
+        self.any_key.param.watch(lambda event: self._set_any(event.new), "value")
         self.undo_button = pn.widgets.Button(label="Undo")
         self.undo_button.on_click(lambda _: self.undo())
         self.download = pn.widgets.FileDownload(callback=self._toml_file, filename="design.toml",
                                                 label="Save design.toml")
-        self.upload = pn.widgets.FileInput(accept=".toml", multiple=False)
+        self.upload = pn.widgets.FileInput(accept=".toml,.nc", multiple=False)
         self.upload.param.watch(lambda _: self.open_file(self.upload.filename,
                                                          self.upload.value), "value")
-        self.any_key = pn.widgets.TextInput(label="set any key", placeholder="key = value, "
-                                            "e.g. guides.stroke = 600 mm")
-        self.any_key.param.watch(lambda event: self._set_any(event.new), "value")
-        self.snapshot: Snapshot | None = None
-        self._build_map()
-        self.circle = CirclePanel(lambda: self.session.design(), y_design, self._say)
-        self.front, tabs = front, [
+        return pn.Column(*self.widgets.values(), self.any_key, self.undo_button, self.download,
+                         pn.pane.Markdown("Open a design file (.toml) or a front (.nc):"),
+                         self.upload, width=320)
+
+    def _views(self) -> pn.Column:
+        """The right column: margins, Bode, Nyquist, check table, and the tabs."""
+        self.margins = pn.pane.Markdown("", styles={"font-size": "1.1em"})
+        self.check = pn.pane.HTML("")
+        self.bode, self.nyquist = bode_view(), nyquist_view()
+        self.tabs = pn.Tabs(
             ("Design map", pn.Row(pn.Column(*self.map_choice.values(), pn.pane.Markdown(
                 "Hatched: a requirement of the file fails there. A click on a cell moves the "
                 "design to it (Undo steps back)."), width=260), self.map_pane)),
-            ("Circular test", self.circle.layout)]
-        if front is not None:
-            objectives = front_objectives(front)
-            self.front_view = front_view(front, objectives, self.pick_front)
-            tabs.append(("Front", pn.pane.Bokeh(self.front_view.figure)))
-        controls = pn.Column(*self.widgets.values(), self.any_key, self.undo_button,
-                             self.download, pn.pane.Markdown("Open a design file:"),
-                             self.upload, width=320)
-        views = pn.Column(self.alert, self.margins,
-                          pn.pane.Bokeh(self.bode.layout, sizing_mode="stretch_width"),
-                          pn.Row(pn.pane.Bokeh(self.nyquist.figure), self.check),
-                          pn.Tabs(*tabs, dynamic=False), sizing_mode="stretch_width")
-        self.layout = pn.Row(controls, views, sizing_mode="stretch_width")
-        self.refresh()
+            ("Circular test", self.circle.layout), dynamic=False)
+        return pn.Column(self.alert, self.margins,
+                         pn.pane.Bokeh(self.bode.layout, sizing_mode="stretch_width"),
+                         pn.Row(pn.pane.Bokeh(self.nyquist.figure), self.check), self.tabs,
+                         sizing_mode="stretch_width")
+
+    def show_front(self, front: xr.Dataset) -> None:
+        """Show an optimisation front in its tab (replacing one shown before)."""
+        self.front = front
+        self.front_view = front_view(front, front_objectives(front), self.pick_front)
+        pane = pn.pane.Bokeh(self.front_view.figure)
+        if len(self.tabs) > 2:  # the map, the circle, and a front shown before
+            self.tabs[2] = ("Front", pane)
+        else:
+            self.tabs.append(("Front", pane))
 
     def _build_widgets(self) -> None:
         design = self.session.design()
@@ -205,8 +221,9 @@ class Explorer:
         self.move_many({key.strip(): value.strip()})
 
     def open_file(self, filename: str | None, content: bytes | None) -> None:
-        """Explore the design of an uploaded design file from here on (the history starts
-        again); a file the design reader refuses is said in the page, naming it."""
+        """Open an uploaded file: a design file (explored from here on, the history starting
+        again) or, by its ``.nc`` name, an optimisation front (shown in its tab). A file that
+        cannot be read is said in the page, naming it."""
         if not content:
             return
         name = Path(filename or "design.toml").name
@@ -214,11 +231,15 @@ class Explorer:
             path = Path(folder) / name
             path.write_bytes(content)
             try:
-                design = load_design(path)
+                opened = load_front(path) if path.suffix == ".nc" else load_design(path)
             except FeeddriveError as exc:
                 self._say(str(exc).replace(str(path), name))
                 return
-        self.session = Session(design)
+        if path.suffix == ".nc":
+            self.show_front(opened)
+            self._say("")
+            return
+        self.session = Session(opened)
         self._show_design()
         self.refresh()
 
