@@ -340,8 +340,9 @@ def _mark_hz(tab) -> float:
 def test_the_served_page_in_a_real_browser(base, tmp_path):
     """Open a link at K_p = 170 and see evaluate's margins and marks; drag the K_p slider and
     see the margins and marks of the design the URL now names; change the integrator; save
-    the design, open the saved file in the page and see its margins; take a screenshot
-    (into docs/figures with FEEDDRIVE_UPDATE_FIGURES=1, the README's)."""
+    the design, open the saved file in the page and see its margins (and an empty query);
+    click the design map and see the margins of the design the URL then names; take a
+    screenshot (into docs/figures with FEEDDRIVE_UPDATE_FIGURES=1, the README's)."""
     sync_api = pytest.importorskip("playwright.sync_api")
     from feeddrive.explore.app import serve
 
@@ -387,7 +388,20 @@ def test_the_served_page_in_a_real_browser(base, tmp_path):
             tab.get_by_text(_margins_of(base, query).margins_text()).wait_for(timeout=60_000)
             tab.locator("input[type=file]").set_input_files(saved)
             tab.get_by_text(snapshot(design).margins_text()).wait_for(timeout=60_000)
+            tab.wait_for_function("window.location.search === ''", timeout=30_000)
+            # a click on the design map (the page's last canvas) moves the design there
             time.sleep(1.0)  # the design map follows on the next tick
+            tab.locator("canvas").last.scroll_into_view_if_needed()
+            box = tab.locator("canvas").last.bounding_box()
+            tab.mouse.click(box["x"] + 150, box["y"] + 120)
+            tab.wait_for_function("window.location.search.includes('screw.diameter=')",
+                                  timeout=30_000)
+            query = dict(parse_qsl(tab.evaluate("window.location.search")[1:]))
+            assert set(query) == {"screw.diameter", "controller.kp"}
+            clicked = snapshot(from_query(design, query).design())
+            tab.get_by_text(clicked.margins_text()).wait_for(timeout=60_000)
+            tab.mouse.move(5, 5)  # no hover tooltip in the screenshot
+            time.sleep(1.0)
             shot = tmp_path / "explorer.png"
             tab.screenshot(path=shot, full_page=True)
             assert shot.stat().st_size > 50_000

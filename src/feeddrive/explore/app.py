@@ -13,6 +13,7 @@ import html
 import tempfile
 from pathlib import Path
 from typing import Any
+from urllib.parse import urlencode
 
 import numpy as np
 import panel as pn
@@ -315,9 +316,12 @@ class Explorer:
         _after_this_change(self.refresh_map)
 
     def _sync_url(self) -> None:
+        """The URL's query is the session's moved values, and nothing else (an undone value
+        leaves it)."""
         location = pn.state.location
         if location is not None:
-            location.update_query(**self.session.query())
+            query = urlencode(self.session.query())
+            location.search = f"?{query}" if query else ""
 
     def _toml_file(self):
         import io

@@ -250,10 +250,12 @@ def map_view(x: Slider, y: Slider, on_pick) -> MapView:
     current = ColumnDataSource({"x": [], "y": []})
     mapper = LinearColorMapper(palette=Viridis256, nan_color="#dddddd")
     p.quad(left="left", right="right", bottom="bottom", top="top", source=cells,
-           fill_color={"field": "shade", "transform": mapper}, line_color=None)
+           fill_color={"field": "shade", "transform": mapper}, line_color=None,
+           nonselection_fill_alpha=1.0)  # a click moves the design; it selects nothing
     p.quad(left="left", right="right", bottom="bottom", top="top", source=infeasible,
            fill_color="white", fill_alpha=0.35, line_color=None, hatch_pattern="/",
-           hatch_color="black", hatch_alpha=0.45, hatch_scale=8)
+           hatch_color="black", hatch_alpha=0.45, hatch_scale=8,
+           nonselection_fill_alpha=0.35, nonselection_hatch_alpha=0.45)
     p.scatter("x", "y", source=current, marker="star", size=18, fill_color="#ff7f0e",
               line_color="black")
     bar = ColorBar(color_mapper=mapper, title="", label_standoff=6)
