@@ -67,12 +67,13 @@ class _Evaluator:
 
     def all_bounds(self, designs: np.ndarray, a: np.ndarray, b: np.ndarray) -> dict[str, Bound]:
         forms = None if self.forms is None else self.forms.take(designs)
-        return loop_bounds(self.plant.take(designs), self.ctrl.take(designs), a, b, forms)
+        return loop_bounds(self.plant.take(designs, response_only=True), self.ctrl.take(designs),
+                           a, b, forms)
 
     def bounds(self, designs: np.ndarray, a: np.ndarray, b: np.ndarray, name: str) -> Bound:
         forms = None if self.forms is None else self.forms.take(designs)
-        return response_bounds(self.plant.take(designs), self.ctrl.take(designs), a, b, name,
-                               forms)
+        return response_bounds(self.plant.take(designs, response_only=True),
+                               self.ctrl.take(designs), a, b, name, forms)
 
 
 # What each searched function needs of its response H's bounds: (M1, M2) of the function.
