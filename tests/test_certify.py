@@ -67,6 +67,33 @@ def test_the_bounds_hold_against_dense_samples(lower_axis, delay):
                 assert np.all(seen <= bound * (1 + 1e-9)), (name, order, forms is None)
 
 
+@pytest.mark.parametrize("delay", [0, 2])
+def test_the_reference_driven_realisations_are_the_loop_s_responses(lower_axis, delay):
+    """G_sat, G_c and G_o of the realisations whose poles and residues bound them (the
+    reference as input, r(k-1) a state) equal loop_responses at sampled frequencies."""
+    from feeddrive.model.controller import closed_loop_matrix
+    from feeddrive.model.plant import C_MOTOR, C_TABLE
+
+    rng = np.random.default_rng(10 + delay)
+    designs = [random_design(lower_axis, rng, **{"controller.computation_delay": delay})
+               for _ in range(40)]
+    plant, ctrl = _loop(designs)
+    theta = np.array([0.01, 0.3, 1.0, 2.5])
+    r = loop_responses(plant, ctrl, np.broadcast_to(theta, (len(designs), theta.size)))
+    z = np.exp(1j * theta)
+    c_pos = np.where(ctrl.position_from_motor[:, None], C_MOTOR, C_TABLE)
+    for paper in (False, True):
+        a, b, c_u, d_u = closed_loop_matrix(plant, ctrl, paper_open_loop=paper, reference=True)
+        eye = np.eye(a.shape[-1])
+        x = np.linalg.solve(z[None, :, None, None] * eye - a[:, None],
+                            np.broadcast_to(b[:, None, :, None], a.shape[:1] + (4,) + b.shape[1:]
+                                            + (1,)))[..., 0]
+        got = ({"Go": (x[..., :4] * c_pos[:, None]).sum(-1)} if paper else
+               {"Gsat": (x * c_u[:, None]).sum(-1) + d_u[:, None], "Gc": x[..., 0]})
+        for name, h in got.items():
+            np.testing.assert_allclose(h, r[name], rtol=1e-7, err_msg=name)
+
+
 def test_close_root_pairs_of_a_closed_form_are_all_found():
     """f = sin(w x) - s with s just below 1: pairs of roots 2 arccos(s)/w apart, none of them
     at a sign change of a coarse grid. Each comes out in its own bracket."""
