@@ -118,13 +118,13 @@ def _search(ev, name: str, transform, of_bound, d, a, b, fa, fb, first=None, kee
 def _margins(h: np.ndarray, theta: np.ndarray, t: np.ndarray, ev, name: str, first=None):
     """Eq. 13 over every crossing of ``h`` (n, F): the worst phase, gain and reduction margins.
 
-    Every crossing is found: no grid interval is left uncertified (:mod:`.certify`).
-    ``first`` may give the bounds of the response on the grid's intervals."""
+    With ``first`` (the response's bounds on the grid's intervals) every crossing is found,
+    none left between grid points (:mod:`.certify`); without, those the grid shows."""
     n = h.shape[0]
     d, a, b = _grid_intervals(theta)
-    g = (np.abs(h) ** 2 - 1.0)
-    d_g, root = _search(ev, name, lambda x: np.abs(x) ** 2 - 1.0, _modulus_squared, d, a,
-                           b, g[:, :-1].ravel(), g[:, 1:].ravel(), first)
+    g = np.abs(h) ** 2 - 1.0
+    d_g, root = _search(ev, name, lambda x: np.abs(x) ** 2 - 1.0, _modulus_squared, d, a, b,
+                        g[:, :-1].ravel(), g[:, 1:].ravel(), first)
     hr = ev.at(d_g, root, name)
     pm = 180.0 - np.degrees(np.abs(np.angle(hr)))
     phase_margin, gain_xover = _worst(d_g, pm, root / t[d_g], n)
@@ -141,7 +141,7 @@ def _margins(h: np.ndarray, theta: np.ndarray, t: np.ndarray, ev, name: str, fir
                            np.minimum(re_a, re_b) - first.v2 * (b - a) ** 2 / 8)
         keep = ~(lower > 0)
     d_p, root = _search(ev, name, lambda x: x.imag, _imaginary, d, a, b,
-                           im[:, :-1].ravel(), im[:, 1:].ravel(), first, keep)
+                        im[:, :-1].ravel(), im[:, 1:].ravel(), first, keep)
     at_nyquist = root >= np.pi * (1 - 1e-12)  # the end point, counted below
     d_p, root = d_p[~at_nyquist], root[~at_nyquist]
     hr = ev.at(d_p, root, name)
@@ -206,9 +206,10 @@ def _refined_grid_minimum(values, theta, ev, name: str, transform):
 
 
 def _bandwidth(r: dict, theta: np.ndarray, ev, first=None) -> np.ndarray:
-    """Eqs. 15-16: the first theta where |G_c| falls to |G_c(1)|/sqrt(2), certified: no
-    earlier crossing hides between grid points. |G_c(1)| = 1, since the plant integrates and
-    F(1) = 0, for every feedback configuration and integrator form."""
+    """Eqs. 15-16: the first theta where |G_c| falls to |G_c(1)|/sqrt(2); with ``first`` (G_c's
+    bounds on the grid's intervals) certified, no earlier crossing hiding between grid points.
+    |G_c(1)| = 1, since the plant integrates and F(1) = 0, for every feedback configuration
+    and integrator form."""
     n, f_len = theta.shape
     f = np.abs(r["Gc"]) ** 2 - 0.5
     below = f < 0
@@ -218,8 +219,8 @@ def _bandwidth(r: dict, theta: np.ndarray, ev, first=None) -> np.ndarray:
     # certified: every interval up to the first grid dip; the grid search: that dip's own
     upto = (j < i[d]) if first is not None else (j == i[d] - 1) & below.any(axis=1)[d]
     bw = np.full(n, np.nan)
-    d_b, root = _search(ev, "Gc", lambda x: np.abs(x) ** 2 - 0.5, _modulus_squared, d, a,
-                           b, f[:, :-1].ravel(), f[:, 1:].ravel(), first, upto)
+    d_b, root = _search(ev, "Gc", lambda x: np.abs(x) ** 2 - 0.5, _modulus_squared, d, a, b,
+                        f[:, :-1].ravel(), f[:, 1:].ravel(), first, upto)
     if d_b.size:
         first_root, _ = _worst(d_b, root, root, n)
         ok = np.isfinite(first_root) & (i > 0)
