@@ -23,7 +23,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..model.controller import DiscreteController, LoopPieces, loop_pieces
+from ..model.controller import DiscreteController, LoopPieces, loop_pieces, responses_of
 from ..model.plant import DiscretePlant
 
 __all__ = ["Bound", "ModalForms", "arc_distance", "loop_bounds", "lower_modulus", "modal_bound",
@@ -112,14 +112,8 @@ def _reciprocal(x: Bound, low: np.ndarray) -> Bound:
 
 def _ends(pieces: LoopPieces) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """The responses at the two ends, from the pieces evaluated at (a, b)."""
-    p = pieces
-    loop = p.gvc * (p.kp * p.p_pos + p.deriv * p.p_vel)
-    forward = p.gvc * (p.kp + p.ff)
-    gsat = forward / (1.0 + loop)
-    den = 1.0 + p.gvc * (p.deriv * p.p_vel - p.ff * p.p_pos)
-    values = {"p_t": p.p_t, "p_pos": p.p_pos, "p_vel": p.p_vel, "L": loop,
-              "forward": forward, "Gsat": gsat, "Gc": gsat * p.p_t, "den": den,
-              "Go": forward * p.p_pos / den}
+    values = responses_of(pieces, ("L", "Gsat", "Gc", "Go", "Go_den", "forward"))
+    values.update(p_t=pieces.p_t, p_pos=pieces.p_pos, p_vel=pieces.p_vel)
     return {k: (v[:, 0], v[:, 1]) for k, v in values.items()}
 
 
@@ -157,7 +151,7 @@ def loop_bounds(plant: DiscretePlant, ctrl: DiscreteController, a: np.ndarray,
     gsat = tighten(forward * _reciprocal(loop, one_plus), *e["Gsat"], h)
     gc = tighten(gsat * pick["p_t"], *e["Gc"], h)
     den = gvc * (deriv * pick["p_vel"] + ff * pick["p_pos"])
-    den_low = lower_modulus(*e["den"], den, h)
+    den_low = lower_modulus(*e["Go_den"], den, h)
     go = tighten(forward * pick["p_pos"] * _reciprocal(den, den_low), *e["Go"], h)
     out = {"L": loop, "Gsat": gsat, "Gc": gc, "Go": go}
     if not plant.modal.all():

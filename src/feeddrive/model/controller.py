@@ -35,6 +35,7 @@ __all__ = [
     "controller_from_values",
     "loop_pieces",
     "loop_responses",
+    "responses_of",
 ]
 
 
@@ -168,12 +169,18 @@ def loop_responses(plant: DiscretePlant, ctrl: DiscreteController, theta: np.nda
     ``plant`` and ``ctrl`` have one batch shape; ``theta`` has that shape plus a frequency axis.
     ``Go_den`` (the denominator of the paper's G_o) is given when asked for.
     """
-    p = loop_pieces(plant, ctrl, theta)
+    return responses_of(loop_pieces(plant, ctrl, theta), which)
+
+
+def responses_of(p: LoopPieces, which: tuple[str, ...] = ("L", "Gc", "Gsat", "Go")
+                 ) -> dict[str, np.ndarray]:
+    """The loop responses made of the pieces: L, G_sat, G_c, G_o and, asked for, G_o's
+    denominator ``Go_den`` and the forward path ``forward`` = G_vc (K_p + F)."""
     loop = p.gvc * (p.kp * p.p_pos + p.deriv * p.p_vel)
-    out: dict[str, np.ndarray] = {}
+    forward = p.gvc * (p.kp + p.ff)
+    out: dict[str, np.ndarray] = {"forward": forward} if "forward" in which else {}
     if "L" in which:
         out["L"] = loop
-    forward = p.gvc * (p.kp + p.ff)
     if "Gsat" in which or "Gc" in which:
         gsat = forward / (1.0 + loop)
         out["Gsat"] = gsat
