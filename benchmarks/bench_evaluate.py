@@ -1,9 +1,13 @@
-"""Throughput of fd.evaluate against a python-control loop on the same designs.
+"""Throughput of fd.evaluate, compiled and numpy, against a python-control loop on the same
+designs.
 
 10^5 random designs of the bundled lower-axis example (screw diameter, lead, K_p, K_v and K_f
-varied) go through fd.evaluate in one call. A sample of the same designs goes through
-python-control one by one: ZOH (sample_system), loop algebra, stability_margins, closed-loop
-poles and the contour error. Both rates and their ratio are printed.
+varied) go through fd.evaluate in one call, by the compiled kernel (engine="numba", over both
+cores) and by the numpy stages it replaces (engine="numpy"); the largest difference between
+the two is printed. A sample of the same designs goes through python-control one by one: ZOH
+(sample_system), loop algebra, stability_margins, closed-loop poles and the contour error.
+The rates and their ratios are printed, and the compiled rate against the target of 10^5
+designs/s.
 
 Run: python benchmarks/bench_evaluate.py [--designs N] [--sample M]
 """
@@ -68,11 +72,18 @@ def main() -> None:
 
     design = fd.load_design(EXAMPLE)
     vary = random_variations(args.designs)
-    fd.evaluate(design, vary={k: v[:100] for k, v in vary.items()})  # warm up
     t0 = time.perf_counter()
-    ds = fd.evaluate(design, vary=vary)
+    fd.evaluate(design, vary={k: v[:100] for k, v in vary.items()}, engine="numba")
+    first = time.perf_counter() - t0
+    fd.evaluate(design, vary={k: v[:100] for k, v in vary.items()}, engine="numpy")
+    t0 = time.perf_counter()
+    ds = fd.evaluate(design, vary=vary, engine="numba")
     ours = time.perf_counter() - t0
     rate = args.designs / ours
+    t0 = time.perf_counter()
+    ref = fd.evaluate(design, vary=vary, engine="numpy")
+    numpy_rate = args.designs / (time.perf_counter() - t0)
+    worst, worst_name, tiny = _largest_difference(ds, ref, design.operation.circle_radius)
 
     sample = [with_values(design, {k: float(v[i]) for k, v in vary.items()})
               for i in range(args.sample)]
@@ -82,10 +93,42 @@ def main() -> None:
     theirs = time.perf_counter() - t0
     ref_rate = args.sample / theirs
 
-    print(f"feeddrive.evaluate : {args.designs} designs in {ours:.2f} s = {rate:,.0f} designs/s "
-          f"({float(ds.stable.mean()):.1%} stable)")
-    print(f"python-control loop: {args.sample} designs in {theirs:.2f} s = {ref_rate:,.1f} designs/s")
-    print(f"ratio              : {rate / ref_rate:,.0f}x python-control")
+    print(f"first compiled call (compile, or load numba's cache): {first:.2f} s")
+    print(f"feeddrive.evaluate, compiled: {args.designs} designs in {ours:.2f} s = {rate:,.0f} "
+          f"designs/s ({float(ds.stable.mean()):.1%} stable); target 100,000 designs/s, "
+          f"ratio {rate / 1e5:.2f}")
+    print(f"feeddrive.evaluate, numpy   : {numpy_rate:,.0f} designs/s; compiled / numpy "
+          f"{rate / numpy_rate:.1f}x; largest relative difference {worst:.1e} ({worst_name}), "
+          f"|G_c| at the circle's frequency within {tiny:.1e}")
+    print(f"python-control loop         : {args.sample} designs in {theirs:.2f} s = "
+          f"{ref_rate:,.1f} designs/s; compiled / python-control {rate / ref_rate:,.0f}x")
+
+
+#: metrics that are 1 - |G_c| (times R): compared as |G_c|, absolutely
+_NEAR_ONE = {"contour_error_ratio": None, "radius_error_m": "operation.circle_radius"}
+
+
+def _largest_difference(a, b, radius: float) -> tuple[float, str, float]:
+    """The largest relative difference between two evaluations over the metrics, and the
+    largest absolute difference of |G_c| at the circle's frequency (the contour error ratio
+    and radius error are 1 - |G_c|, a difference of numbers near 1, times R). A value finite
+    in one and not in the other counts as inf."""
+    worst, name, gain = 0.0, "none", 0.0
+    for key in a.data_vars:
+        x, y = np.asarray(a[key], dtype=float), np.asarray(b[key], dtype=float)
+        if not np.array_equal(np.isfinite(x), np.isfinite(y)):
+            return np.inf, key, np.inf
+        ok = np.isfinite(x)
+        if not ok.any():
+            continue
+        diff = np.abs(x[ok] - y[ok])
+        if key in _NEAR_ONE:
+            gain = max(gain, float(diff.max()) / (radius if _NEAR_ONE[key] else 1.0))
+            continue
+        rel = diff / np.maximum(np.abs(y[ok]), 1e-300)
+        if rel.max() > worst:
+            worst, name = float(rel.max()), key
+    return worst, name, gain
 
 
 if __name__ == "__main__":

@@ -94,14 +94,27 @@ def test_the_core_imports_no_presentation_library(path):
 
 
 @pytest.mark.parametrize(("library", "layer"), [("pymoo", "optimization"),
-                                              ("control", "interop"), ("panel", "explore"),
-                                              ("numba", "timedomain")])
+                                              ("control", "interop"), ("panel", "explore")])
 def test_an_optional_library_is_imported_by_its_layer_alone(library, layer):
     for path in MODULES:
         if _layer(_name(path)) == layer:
             continue
         for module, line in _imports(path):
             assert module.split(".")[0] != library, f"{_name(path)}:{line} imports {module}"
+
+
+def test_numba_is_imported_by_the_compiled_kernels_alone():
+    """Each layer's compiled kernel is its private ``_kernel`` module, which says whether
+    numba is there (``AVAILABLE``): where it is absent, the numpy stages run."""
+    kernels = []
+    for path in MODULES:
+        imports = [module for module, _ in _imports(path) if module.split(".")[0] == "numba"]
+        if _name(path).endswith("._kernel"):
+            kernels.append(_name(path))
+            assert "AVAILABLE = " in path.read_text(), _name(path)
+        else:
+            assert not imports, f"{_name(path)} imports {imports}"
+    assert sorted(kernels) == ["feeddrive.analysis._kernel", "feeddrive.timedomain._kernel"]
 
 
 def test_importing_the_package_does_not_load_pymoo():

@@ -24,13 +24,20 @@ from ..model.controller import DiscreteController, controller_from_values
 from ..model.mechanics import Mechanics
 from ..model.plant import DiscretePlant, build_plant
 from ..model.sizing import sizing_metrics
+from . import _kernel
 from .catalog import METRICS
 from .metrics import closed_loop_metrics
 
-__all__ = ["CHUNK", "SEARCHES", "WORKERS", "evaluate", "evaluate_batch", "evaluate_designs", "evaluate_grid",
-           "mechanical_metrics", "to_dataset"]
+__all__ = ["AUTO_COMPILED", "CHUNK", "COMPILED_CHUNK", "ENGINES", "SEARCHES", "WORKERS", "evaluate",
+           "evaluate_batch", "evaluate_designs", "evaluate_grid", "mechanical_metrics",
+           "to_dataset"]
 
 CHUNK = 1024
+#: designs per call of the compiled kernel (its matrices and outputs bound the memory)
+COMPILED_CHUNK = 65536
+#: the smallest batch that engine="auto" gives the compiled kernel: loading it from numba's
+#: cache costs a process about 0.5 s, the time of some 2000 designs in numpy
+AUTO_COMPILED = 2048
 WORKERS = max(1, min(4, os.cpu_count() or 1))
 
 #: metric key -> attribute of :class:`~feeddrive.model.mechanics.Mechanics` (or of its two_mass)
@@ -75,14 +82,19 @@ def mechanical_metrics(mech: Mechanics, p: dict[str, np.ndarray],
     return {k: np.broadcast_to(v, shape).copy() for k, v in out.items()}
 
 
-def evaluate_batch(batch: Batch, search: str = "grid") -> dict[str, np.ndarray]:
-    """Every metric of ``batch`` as arrays of the batch shape (``search`` as for
-    :func:`evaluate`)."""
+def evaluate_batch(batch: Batch, search: str = "grid", engine: str = "auto"
+                   ) -> dict[str, np.ndarray]:
+    """Every metric of ``batch`` as arrays of the batch shape (``search`` and ``engine`` as
+    for :func:`evaluate`)."""
     p = batch.values
     shape = batch.shape
     mech, plant = build_plant(p, batch.reference_diameter)
     out = mechanical_metrics(mech, p, shape)
-    out.update(_closed_loop(plant, controller_from_values(p), p, shape, batch.size, search))
+    ctrl = controller_from_values(p)
+    if _compiled(search, engine, batch.size):
+        out.update(_closed_loop_compiled(plant, ctrl, p, shape, batch.size))
+    else:
+        out.update(_closed_loop(plant, ctrl, p, shape, batch.size, search))
     out["resonance_ratio"] = out["natural_frequency_rad_s"] / out["bandwidth_rad_s"]
     return out
 
@@ -113,6 +125,43 @@ def _closed_loop(plant: DiscretePlant, ctrl: DiscreteController, p: dict[str, np
     return {k: v.reshape(shape) for k, v in closed.items()}
 
 
+def _compiled(search: str, engine: str, size: int) -> bool:
+    """Whether the compiled kernel runs: the grid search asked of "numba", or of "auto" for
+    ``AUTO_COMPILED`` designs or more where numba is installed."""
+    if engine not in ENGINES:
+        raise DesignError("engine", f"expected one of {', '.join(ENGINES)}, got {engine!r}")
+    if engine == "numba" and not _kernel.AVAILABLE:
+        raise DesignError("engine", "numba is not installed: use engine='numpy'")
+    if engine == "auto":
+        return _kernel.AVAILABLE and search == "grid" and size >= AUTO_COMPILED
+    return engine == "numba" and search == "grid"
+
+
+def _closed_loop_compiled(plant: DiscretePlant, ctrl: DiscreteController,
+                          p: dict[str, np.ndarray], shape: tuple[int, ...], size: int
+                          ) -> dict[str, np.ndarray]:
+    """:func:`_closed_loop` by the compiled kernel over every core (one thread in a sweep's
+    worker processes), ``COMPILED_CHUNK`` designs a call; the designs it leaves (no modal
+    form of the plant) by the numpy stages."""
+    work = shape or (1,)
+    radius = np.broadcast_to(p["operation.circle_radius"], work)
+    feed = np.broadcast_to(p["operation.feed"], work)
+    plant_full = plant.broadcast_to(work)
+    ctrl_full = ctrl.broadcast_to(work)
+    closed: dict[str, np.ndarray] = {}
+    for start in range(0, size, COMPILED_CHUNK):
+        index = np.unravel_index(np.arange(start, min(start + COMPILED_CHUNK, size)), work)
+        pl, ct, r, f = plant_full.take(index), ctrl_full.take(index), radius[index], feed[index]
+        chunk, left = _kernel.closed_loop_compiled(pl, ct, r, f, parallel=WORKERS > 1)
+        if left.size:
+            rest = closed_loop_metrics(pl.take(left), ct.take(left), r[left], f[left])
+            for k, v in rest.items():
+                chunk[k][left] = v
+        for k, v in chunk.items():
+            closed.setdefault(k, np.empty(size, dtype=v.dtype))[start:start + v.size] = v
+    return {k: v.reshape(shape) for k, v in closed.items()}
+
+
 def to_dataset(batch: Batch, results: dict[str, np.ndarray], design: Design) -> xr.Dataset:
     """The metrics of ``batch`` as a Dataset: grid keys as dimensions, paired keys as
     coordinates along ``design``; attributes carry the design and the version."""
@@ -140,10 +189,13 @@ def to_dataset(batch: Batch, results: dict[str, np.ndarray], design: Design) -> 
 #: how crossings and extrema are found: "grid" searches the per-design grid (every sign change
 #: refined), "certified" proves that no grid interval hides one (docs/model.md)
 SEARCHES = ("grid", "certified")
+#: what runs the grid search: "numba" the compiled kernel, "numpy" the numpy stages (its
+#: reference), "auto" the kernel where numba is installed
+ENGINES = ("auto", "numba", "numpy")
 
 
 def evaluate(design: Design, vary: dict[str, Any] | None = None, *,
-             search: str = "grid") -> xr.Dataset:
+             search: str = "grid", engine: str = "auto") -> xr.Dataset:
     """Evaluate one design, or paired variations of it, in one vectorised pass.
 
     Parameters
@@ -159,6 +211,11 @@ def evaluate(design: Design, vary: dict[str, Any] | None = None, *,
         that no grid interval hides a crossing or a smaller extremum (subdividing where it
         cannot), so none is missed. It is about 11 times slower (docs/model.md, "The
         guarantee").
+    engine : {"auto", "numba", "numpy"}
+        What runs the grid search: the compiled kernel ("numba") or the numpy stages, its
+        tested reference; they agree to 1e-9. "auto" (the default) picks the kernel for
+        batches of ``AUTO_COMPILED`` (2048) designs or more where numba is installed. The
+        certified search always runs in numpy (docs/model.md, "Speed").
 
     Returns
     -------
@@ -168,7 +225,7 @@ def evaluate(design: Design, vary: dict[str, Any] | None = None, *,
         design has ``stable = False`` and NaN frequency-domain metrics; it never raises.
     """
     batch = make_batch(design, vary=vary)
-    return to_dataset(batch, evaluate_batch(batch, _checked(search)), design)
+    return to_dataset(batch, evaluate_batch(batch, _checked(search), engine), design)
 
 
 def _checked(search: str) -> str:
@@ -177,7 +234,8 @@ def _checked(search: str) -> str:
     return search
 
 
-def evaluate_designs(designs: list[Design], *, search: str = "grid") -> xr.Dataset:
+def evaluate_designs(designs: list[Design], *, search: str = "grid",
+                     engine: str = "auto") -> xr.Dataset:
     """Evaluate a list of designs in one batch, e.g. an optimiser's population.
 
     Parameters
@@ -185,6 +243,8 @@ def evaluate_designs(designs: list[Design], *, search: str = "grid") -> xr.Datas
     designs : list of Design
         Designs that share the computation delay (the loop's order).
     search : {"grid", "certified"}
+        As for :func:`evaluate`.
+    engine : {"auto", "numba", "numpy"}
         As for :func:`evaluate`.
 
     Returns
@@ -194,10 +254,10 @@ def evaluate_designs(designs: list[Design], *, search: str = "grid") -> xr.Datas
         are coordinates.
     """
     batch = designs_batch(designs)
-    return to_dataset(batch, evaluate_batch(batch, _checked(search)), designs[0])
+    return to_dataset(batch, evaluate_batch(batch, _checked(search), engine), designs[0])
 
 
-def evaluate_grid(design: Design, grid: dict[str, Any]) -> xr.Dataset:
+def evaluate_grid(design: Design, grid: dict[str, Any], *, engine: str = "auto") -> xr.Dataset:
     """Evaluate the outer product of ``grid`` in memory (public as :func:`feeddrive.sweep`).
 
     Parameters
@@ -207,6 +267,8 @@ def evaluate_grid(design: Design, grid: dict[str, Any]) -> xr.Dataset:
     grid : dict
         Dotted keys mapped to 1-D value lists (SI numbers or unit strings); one dimension per
         key, in the order given.
+    engine : {"auto", "numba", "numpy"}
+        As for :func:`evaluate`.
 
     Returns
     -------
@@ -215,4 +277,4 @@ def evaluate_grid(design: Design, grid: dict[str, Any]) -> xr.Dataset:
         to a store with :func:`feeddrive.run_sweep`.
     """
     batch = make_batch(design, grid=grid)
-    return to_dataset(batch, evaluate_batch(batch), design)
+    return to_dataset(batch, evaluate_batch(batch, engine=engine), design)

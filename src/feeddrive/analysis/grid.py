@@ -41,10 +41,12 @@ def _sharpest(poles: np.ndarray, count: int) -> list[np.ndarray]:
     """Clusters around the ``count`` most lightly damped upper-half-plane poles of each design.
 
     Ties (the ``inf`` keys of real and lower-half-plane poles, when a design has fewer than
-    ``count`` upper-half poles) go to the lowest index: a stable sort, the same on every CPU."""
+    ``count`` upper-half poles) go to the smaller angle, then the smaller half-width: the
+    pick depends on the poles alone, not on the order an eigensolver lists them in, so it is
+    the same on every CPU and in the compiled kernel (:mod:`._kernel`)."""
     ang, hw = _pole_feature(poles)
     sharp = np.where(poles.imag > 0, hw / np.maximum(ang, 1e-300), np.inf)
-    pick = np.argsort(sharp, axis=-1, kind="stable")[:, :count]
+    pick = np.lexsort((hw, ang, sharp), axis=-1)[:, :count]
     return [_cluster(np.take_along_axis(ang, pick[:, j:j + 1], -1)[:, 0],
                      np.take_along_axis(hw, pick[:, j:j + 1], -1)[:, 0]) for j in range(count)]
 

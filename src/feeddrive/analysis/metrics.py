@@ -277,8 +277,9 @@ def circle_metrics(plant: DiscretePlant, ctrl: DiscreteController, radius: np.nd
 
 def closed_loop_metrics(plant: DiscretePlant, ctrl: DiscreteController, radius: np.ndarray,
                         feed: np.ndarray, search: str = "grid") -> dict[str, np.ndarray]:
-    """Eqs. 12-18 and 28 for a 1-D batch. Unstable designs get NaN frequency-domain metrics.
-    ``search`` is "grid" or "certified" (:func:`feeddrive.evaluate`)."""
+    """Eqs. 12-18 and 28 for a 1-D batch, by the numpy stages (the reference of the compiled
+    kernel, :mod:`._kernel`). Unstable designs get NaN frequency-domain metrics. ``search``
+    is "grid" or "certified" (:func:`feeddrive.evaluate`)."""
     n = plant.shape[0]
     poles, rad = pole_radius(plant, ctrl)
     out = {k: np.full(n, np.nan) for k in NAN_ON_UNSTABLE}

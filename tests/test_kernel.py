@@ -1,0 +1,116 @@
+"""The compiled grid search (feeddrive.analysis._kernel) against the numpy stages it
+replaces: random designs of every configuration, the hard designs of the certified search, a
+sweep's grid, the bundled examples; designs without a modal form; numba absent."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from test_certify import HARD, KEYS
+
+import feeddrive as fd
+from feeddrive.analysis import _kernel, evaluation
+from feeddrive.analysis.catalog import METRICS
+from feeddrive.analysis.evaluation import evaluate_designs
+from feeddrive.model import plant as plant_mod
+
+from conftest import EXAMPLES, random_design
+
+pytestmark = pytest.mark.skipif(not _kernel.AVAILABLE, reason="numba is not installed")
+
+
+def assert_agree(got, ref, rtol=1e-9):
+    """Every metric within ``rtol`` relative, or within 1e-12 of the metric's largest
+    magnitude in the batch (the contour error ratio 1 - |G_c| is a difference of numbers near
+    1); NaN and inf where the reference has them."""
+    for name in METRICS:
+        a = np.asarray(got[name].values, dtype=float)
+        e = np.asarray(ref[name].values, dtype=float)
+        np.testing.assert_array_equal(np.isnan(a), np.isnan(e), err_msg=name)
+        np.testing.assert_array_equal(np.isinf(a), np.isinf(e), err_msg=name)
+        finite = np.isfinite(e)
+        scale = np.abs(e[finite]).max(initial=0.0)
+        np.testing.assert_allclose(a[finite], e[finite], rtol=rtol, atol=1e-12 * scale,
+                                   err_msg=name)
+
+
+@pytest.mark.parametrize("delay", [0, 1, 2])
+def test_random_designs_of_every_configuration_agree(lower_axis, delay):
+    rng = np.random.default_rng(40 + delay)
+    designs = [random_design(lower_axis, rng, **{"controller.computation_delay": delay})
+               for _ in range(150)]
+    compiled = evaluate_designs(designs, engine="numba")
+    reference = evaluate_designs(designs, engine="numpy")
+    assert 30 < int(reference.stable.sum()) < 150  # stable and unstable designs both
+    assert_agree(compiled, reference)
+
+
+def test_the_hard_designs_agree(lower_axis):
+    """The designs on which the grid search misses a crossing: the kernel runs the same
+    grid search, so it finds (and misses) the same."""
+    designs = [fd.design.with_values(lower_axis, dict(zip(KEYS, values, strict=True)))
+               for values, _ in HARD]
+    assert_agree(evaluate_designs(designs, engine="numba"),
+                 evaluate_designs(designs, engine="numpy"))
+
+
+def test_a_sweep_grid_agrees(lower_axis):
+    """Inputs not drawn by our generator: a sweep's outer product over the gains, which
+    discretises one plant for every point, through ``fd.sweep``."""
+    grid = {"controller.kp": np.linspace(20, 400, 12), "controller.kv": np.geomspace(5, 500, 12),
+            "controller.kf": [0.0, 1.0]}
+    compiled = fd.sweep(lower_axis, grid, engine="numba")
+    reference = fd.sweep(lower_axis, grid, engine="numpy")
+    assert compiled.gain_margin_db.dims == ("controller.kp", "controller.kv", "controller.kf")
+    assert_agree(compiled, reference)
+
+
+@pytest.mark.parametrize("path", sorted(EXAMPLES.glob("*.toml")), ids=lambda p: p.stem)
+def test_the_bundled_examples_agree(path):
+    design = fd.load_design(path)
+    assert_agree(fd.evaluate(design, engine="numba"), fd.evaluate(design, engine="numpy"))
+
+
+def test_designs_without_a_modal_form_are_left_to_numpy(lower_axis, monkeypatch):
+    rng = np.random.default_rng(8)
+    designs = [random_design(lower_axis, rng, **{"controller.computation_delay": 1})
+               for _ in range(20)]
+    modal = evaluate_designs(designs, engine="numba")
+    monkeypatch.setattr(plant_mod, "_ILL_CONDITIONED", 0.0)  # no design has a modal form
+    fallback = evaluate_designs(designs, engine="numba")
+    assert_agree(fallback, evaluate_designs(designs, engine="numpy"), rtol=0.0)
+    assert_agree(fallback, modal, rtol=1e-7)  # the plant's response from (A_d, B_d) instead
+
+
+def test_auto_picks_the_kernel_for_large_batches(lower_axis, monkeypatch):
+    calls = []
+    monkeypatch.setattr(_kernel, "closed_loop_compiled",
+                        _counted(_kernel.closed_loop_compiled, calls))
+    monkeypatch.setattr(evaluation, "AUTO_COMPILED", 50)
+    vary = {"controller.kp": np.linspace(30, 300, 49)}
+    fd.evaluate(lower_axis, vary)
+    assert calls == []
+    fd.evaluate(lower_axis, {"controller.kp": np.linspace(30, 300, 50)})
+    assert calls == [50]
+    fd.evaluate(lower_axis, {"controller.kp": np.linspace(30, 300, 50)}, search="certified")
+    assert calls == [50]  # the certified search runs in numpy
+
+
+def _counted(fn, calls):
+    def counted(plant, *args, **kwargs):
+        calls.append(plant.shape[0])
+        return fn(plant, *args, **kwargs)
+    return counted
+
+
+def test_without_numba_the_numpy_stages_run(lower_axis, monkeypatch):
+    monkeypatch.setattr(_kernel, "AVAILABLE", False)
+    monkeypatch.setattr(evaluation, "AUTO_COMPILED", 1)
+    assert_agree(fd.evaluate(lower_axis), fd.evaluate(lower_axis, engine="numpy"), rtol=0.0)
+    with pytest.raises(fd.DesignError, match="engine"):
+        fd.evaluate(lower_axis, engine="numba")
+
+
+def test_an_unknown_engine_is_refused(lower_axis):
+    with pytest.raises(fd.DesignError, match="engine"):
+        fd.evaluate(lower_axis, engine="fortran")
