@@ -49,12 +49,12 @@ _DEGREES = 180.0 / math.pi
 # the searched functions of the responses (L, Gc, Gsat, Go)
 _GAIN_L, _IMAG_L, _GAIN_GO, _IMAG_GO, _BANDWIDTH, _MODULUS, _PEAK = range(7)
 
-# which responses _responses computes
-_L, _GO, _GC, _ALL = 0, 1, 2, 3
-
-# columns of the per-design tables
-_C_GAP, _C_RHO, _C_SIGMA, _C_BX, _C_RES, _C_ANTI = 0, 3, 6, 9, 10, 11
-_R_T, _R_KP, _R_KV, _R_GKI, _R_OMP, _R_KF, _R_RADIUS, _R_FEED, _R_POS, _R_VEL = range(10)
+# columns of the per-design table: complex values as (real, imaginary) pairs. A design's row
+# travels as a tuple of floats (_params), passed by value: no reference counting per call.
+_P_GAP, _P_RHO, _P_SIGMA, _P_BX = 0, 6, 12, 18   # 1 - lambda_k, rho_k, sigma_k (3 each), b_x
+_P_T, _P_KP, _P_KV, _P_GKI, _P_OMP, _P_KF, _P_POS, _P_VEL, _P_RADIUS, _P_FEED = range(20, 30)
+_P_RES, _P_ANTI = 30, 32  # the plant's resonance pole and the anti-resonance zero (z-plane)
+_N_P = 34
 
 
 def _eigvals(m):
@@ -75,78 +75,131 @@ def _eigvals(m):
     return out
 
 
-def _inv(z):
-    """1 / z for |z| well inside the floating-point range (one real division)."""
-    q = 1.0 / (z.real * z.real + z.imag * z.imag)
-    return complex(z.real * q, -z.imag * q)
+def _cmul(ar, ai, br, bi):
+    """(ar + j ai)(br + j bi) in real arithmetic (so that loops over arrays vectorise)."""
+    return ar * br - ai * bi, ar * bi + ai * br
 
 
-def _responses(c, r, delay, th, need):
-    """L, G_c, G_sat, G_o at z = exp(j th) (controller.loop_responses, one frequency); ``need``
-    is _L (L alone), _GO (G_o alone), _GC (L, G_c, G_sat) or _ALL; the others are 0."""
+def _cinv(ar, ai):
+    """1 / (ar + j ai) for a modulus well inside the floating-point range (one division)."""
+    q = 1.0 / (ar * ar + ai * ai)
+    return ar * q, -ai * q
+
+
+def _abs2(z):
+    """|z|^2 without the square root of abs (numpy's np.abs(z) ** 2 to a few ulps)."""
+    return z.real * z.real + z.imag * z.imag
+
+
+def _trig(th, delay):
+    """z - 1 = expm1(j th) and the delay z^-n at th: (Re, Im, Re, Im)."""
     half = math.sin(0.5 * th)
-    zm1 = complex(-2.0 * half * half, math.sin(th))  # expm1(j th)
-    i0 = _inv(zm1 + c[_C_GAP])
-    i1 = _inv(zm1 + c[_C_GAP + 1])
-    i2 = _inv(zm1 + c[_C_GAP + 2])
-    p_t = (c[_C_BX] + (c[_C_RHO] * i0 + c[_C_RHO + 1] * i1 + c[_C_RHO + 2] * i2)) * _inv(zm1)
-    p_m = p_t + (c[_C_SIGMA] * i0 + c[_C_SIGMA + 1] * i1 + c[_C_SIGMA + 2] * i2)
-    z = zm1 + 1.0
-    gvc = r[_R_KV] * (1.0 + r[_R_GKI] * z * _inv(zm1 + r[_R_OMP]))
-    deriv = zm1 * _inv(r[_R_T] * z)
     if delay:
-        d = complex(math.cos(delay * th), -math.sin(delay * th))
-        p_t, p_m = p_t * d, p_m * d
-    p_pos = p_m if r[_R_POS] else p_t
-    p_vel = p_m if r[_R_VEL] else p_t
-    kp = r[_R_KP]
-    loop = gc = gsat = go = 0j
-    if need != _GO:
-        loop = gvc * (kp * p_pos + deriv * p_vel)
-    if need >= _GO:
-        forward = gvc * (kp + r[_R_KF] * deriv)
-        if need != _GO:
-            gsat = forward * _inv(1.0 + loop)
-            gc = gsat * p_t
-        if need != _GC:
-            go = forward * p_pos * _inv(1.0 + gvc * deriv * (p_vel - r[_R_KF] * p_pos))
-    return loop, gc, gsat, go
+        return -2.0 * half * half, math.sin(th), math.cos(delay * th), -math.sin(delay * th)
+    return -2.0 * half * half, math.sin(th), 1.0, 0.0
 
 
-def _value(kind, c, r, delay, th):
+def _point(p, xr, xi, dr, di):
+    """L, G_c, G_sat, G_o (real and imaginary parts, in that order) at z - 1 = xr + j xi with
+    the delay z^-n = dr + j di: controller.loop_responses at one frequency, branch-free."""
+    i0r, i0i = _cinv(xr + p[_P_GAP], xi + p[_P_GAP + 1])
+    i1r, i1i = _cinv(xr + p[_P_GAP + 2], xi + p[_P_GAP + 3])
+    i2r, i2i = _cinv(xr + p[_P_GAP + 4], xi + p[_P_GAP + 5])
+    ar, ai = _cmul(p[_P_RHO], p[_P_RHO + 1], i0r, i0i)
+    br, bi = _cmul(p[_P_RHO + 2], p[_P_RHO + 3], i1r, i1i)
+    er, ei = _cmul(p[_P_RHO + 4], p[_P_RHO + 5], i2r, i2i)
+    zr, zi = _cinv(xr, xi)
+    ptr, pti = _cmul(p[_P_BX] + (ar + br + er), p[_P_BX + 1] + (ai + bi + ei), zr, zi)
+    ar, ai = _cmul(p[_P_SIGMA], p[_P_SIGMA + 1], i0r, i0i)
+    br, bi = _cmul(p[_P_SIGMA + 2], p[_P_SIGMA + 3], i1r, i1i)
+    er, ei = _cmul(p[_P_SIGMA + 4], p[_P_SIGMA + 5], i2r, i2i)
+    pmr, pmi = ptr + (ar + br + er), pti + (ai + bi + ei)
+    ptr, pti = _cmul(ptr, pti, dr, di)
+    pmr, pmi = _cmul(pmr, pmi, dr, di)
+    # G_vc = K_v (1 + g K_i z / (z - 1 + 1 - p)), D = (z - 1) / (T z)
+    wr, wi = _cinv(xr + p[_P_OMP], xi)
+    ar, ai = _cmul(p[_P_GKI] * (xr + 1.0), p[_P_GKI] * xi, wr, wi)
+    gr, gi = p[_P_KV] * (1.0 + ar), p[_P_KV] * ai
+    wr, wi = _cinv(p[_P_T] * (xr + 1.0), p[_P_T] * xi)
+    dvr, dvi = _cmul(xr, xi, wr, wi)
+    pos, vel = p[_P_POS], p[_P_VEL]  # 1.0: the motor encoder's P_m; 0.0: the scale's P_t
+    ppr, ppi = pos * pmr + (1.0 - pos) * ptr, pos * pmi + (1.0 - pos) * pti
+    pvr, pvi = vel * pmr + (1.0 - vel) * ptr, vel * pmi + (1.0 - vel) * pti
+    kp, kf = p[_P_KP], p[_P_KF]
+    ar, ai = _cmul(dvr, dvi, pvr, pvi)
+    lr, li = _cmul(gr, gi, kp * ppr + ar, kp * ppi + ai)
+    fr, fi = _cmul(gr, gi, kp + kf * dvr, kf * dvi)
+    wr, wi = _cinv(1.0 + lr, li)
+    sr, si = _cmul(fr, fi, wr, wi)
+    cr, ci = _cmul(sr, si, ptr, pti)
+    ar, ai = _cmul(gr, gi, dvr, dvi)
+    br, bi = _cmul(ar, ai, pvr - kf * ppr, pvi - kf * ppi)
+    wr, wi = _cinv(1.0 + br, bi)
+    er, ei = _cmul(fr, fi, ppr, ppi)
+    or_, oi = _cmul(er, ei, wr, wi)
+    return lr, li, cr, ci, sr, si, or_, oi
+
+
+def _responses(p, delay, th):
+    """L, G_c, G_sat, G_o at z = exp(j th) (controller.loop_responses, one frequency)."""
+    xr, xi, dr, di = _trig(th, delay)
+    lr, li, cr, ci, sr, si, or_, oi = _point(p, xr, xi, dr, di)
+    return complex(lr, li), complex(cr, ci), complex(sr, si), complex(or_, oi)
+
+
+def _grid_responses(p, delay, th, src, fixed_trig, hl, hgc, hsat, hgo):
+    """The four responses on the grid th: the trigonometry first (from ``fixed_trig`` where
+    ``src`` names a point of the fixed grid), then one branch-free loop that vectorises."""
+    f = th.size
+    x = np.empty((4, f))
+    for j in range(f):
+        if src[j] >= 0:
+            x[0, j], x[1, j], x[2, j], x[3, j] = fixed_trig[src[j]]
+        else:
+            x[0, j], x[1, j], x[2, j], x[3, j] = _trig(th[j], delay)
+    y = np.empty((8, f))
+    for j in range(f):
+        y[0, j], y[1, j], y[2, j], y[3, j], y[4, j], y[5, j], y[6, j], y[7, j] = _point(
+            p, x[0, j], x[1, j], x[2, j], x[3, j])
+    for j in range(f):
+        hl[j] = complex(y[0, j], y[1, j])
+        hgc[j] = complex(y[2, j], y[3, j])
+        hsat[j] = complex(y[4, j], y[5, j])
+        hgo[j] = complex(y[6, j], y[7, j])
+
+
+def _value(kind, p, delay, th):
     """The searched function ``kind`` at th."""
-    need = _L if kind <= _IMAG_L or kind == _MODULUS else (_GO if kind <= _IMAG_GO else _GC)
-    loop, gc, gsat, go = _responses(c, r, delay, th, need)
+    loop, gc, gsat, go = _responses(p, delay, th)
     if kind == _GAIN_L:
-        return abs(loop) ** 2 - 1.0
+        return _abs2(loop) - 1.0
     if kind == _IMAG_L:
         return loop.imag
     if kind == _GAIN_GO:
-        return abs(go) ** 2 - 1.0
+        return _abs2(go) - 1.0
     if kind == _IMAG_GO:
         return go.imag
     if kind == _BANDWIDTH:
-        return abs(gc) ** 2 - 0.5
+        return _abs2(gc) - 0.5
     if kind == _MODULUS:
-        return abs(1.0 + loop) ** 2
-    return -abs(gsat) ** 2
+        return _abs2(1.0 + loop)
+    return -_abs2(gsat)
 
 
-def _response(kind, c, r, delay, th):
+def _response(kind, p, delay, th):
     """L (kinds of L) or G_o (kinds of G_o) at th."""
-    if kind <= _IMAG_L:
-        return _responses(c, r, delay, th, _L)[0]
-    return _responses(c, r, delay, th, _GO)[3]
+    loop, _, _, go = _responses(p, delay, th)
+    return loop if kind <= _IMAG_L else go
 
 
-def _illinois(kind, c, r, delay, lo, hi, flo, fhi):
+def _illinois(kind, p, delay, lo, hi, flo, fhi):
     """The root in [lo, hi] (roots.illinois, one bracket)."""
     side = 0
     for _ in range(80):
         x = (lo * fhi - hi * flo) / (fhi - flo)
         if not (x > lo and x < hi):
             x = 0.5 * (lo + hi)
-        fx = _value(kind, c, r, delay, x)
+        fx = _value(kind, p, delay, x)
         if np.sign(fx) == np.sign(flo):
             fhi = 0.5 * fhi if side == -1 else fhi
             lo, flo, side = x, fx, -1
@@ -160,14 +213,14 @@ def _illinois(kind, c, r, delay, lo, hi, flo, fhi):
     return 0.5 * (lo + hi)
 
 
-def _brent(kind, c, r, delay, a, b):
+def _brent(kind, p, delay, a, b):
     """The minimum on [a, b] by Brent's method (parabolic steps, golden-section steps where
     they fail; the bounded form of scipy.optimize.fminbound), x to 1e-8 of the interval's
     width: (x, value)."""
     xtol = 1e-8 * (b - a) / 3.0
     step = 0.5 * (3.0 - math.sqrt(5.0))
     x = far = near = a + step * (b - a)
-    fx = f_far = f_near = _value(kind, c, r, delay, x)
+    fx = f_far = f_near = _value(kind, p, delay, x)
     e = rat = 0.0
     for _ in range(100):
         xm = 0.5 * (a + b)
@@ -179,22 +232,22 @@ def _brent(kind, c, r, delay, a, b):
         if abs(e) > tol1:
             q1 = (x - near) * (fx - f_far)
             q = (x - far) * (fx - f_near)
-            p = (x - far) * q - (x - near) * q1
+            num = (x - far) * q - (x - near) * q1
             q = 2.0 * (q - q1)
             if q > 0.0:
-                p = -p
+                num = -num
             q = abs(q)
             e_old, e = e, rat
-            if abs(p) < abs(0.5 * q * e_old) and q * (a - x) < p < q * (b - x):
+            if abs(num) < abs(0.5 * q * e_old) and q * (a - x) < num < q * (b - x):
                 parabolic = True
-                rat = p / q
+                rat = num / q
                 if (x + rat - a) < tol2 or (b - x - rat) < tol2:
                     rat = tol1 if xm >= x else -tol1
         if not parabolic:
             e = (a - x) if x >= xm else (b - x)
             rat = step * e
         u = x + (max(abs(rat), tol1) if rat >= 0 else -max(abs(rat), tol1))
-        fu = _value(kind, c, r, delay, u)
+        fu = _value(kind, p, delay, u)
         if fu <= fx:
             if u >= x:
                 a = x
@@ -213,13 +266,13 @@ def _brent(kind, c, r, delay, a, b):
     return x, fx
 
 
-def _cluster(th, k0, center, half_width, u):
-    """grid._cluster of one feature into th[k0:k0 + len(u)]."""
+def _cluster(th, k0, center, half_width, u, theta_min):
+    """grid._cluster of one feature into th[k0:k0 + len(u)], clipped to [theta_min, pi]."""
     hw = max(1.0 if math.isnan(half_width) else half_width, 1e-15)
     c = 1.0 if math.isnan(center) else center
     span = math.asinh(min(max(c / hw, 1.0), 1e12))
     for m in range(u.size):
-        th[k0 + m] = c + hw * math.sinh(span * u[m])
+        th[k0 + m] = min(max(c + hw * math.sinh(span * u[m]), theta_min), math.pi)
 
 
 def _feature(lam):
@@ -227,7 +280,7 @@ def _feature(lam):
     return abs(math.atan2(lam.imag, lam.real)), -math.log(max(abs(lam), 1e-300))
 
 
-def _sharpest(th, k0, poles, count, u):
+def _sharpest(th, k0, poles, count, u, theta_min):
     """grid._sharpest: clusters around the ``count`` most lightly damped poles, ties to the
     smaller angle, then the smaller half-width."""
     s = poles.size
@@ -246,37 +299,54 @@ def _sharpest(th, k0, poles, count, u):
                                                                key[best, 2]):
                 best = k
         used[best] = True
-        _cluster(th, k0 + j * u.size, key[best, 1], key[best, 2], u)
+        _cluster(th, k0 + j * u.size, key[best, 1], key[best, 2], u, theta_min)
 
 
-def _grid(c, cl_poles, go_poles, fixed, u, n_cl, n_go, theta_min):
-    """grid.frequency_grid of one design."""
+def _grid(p, cl_poles, go_poles, fixed, u, n_cl, n_go, theta_min):
+    """grid.frequency_grid of one design: the sorted grid, and for each point its index in
+    ``fixed`` (the sorted design-independent part), or -1 for a cluster's point. The clusters
+    are each sorted already, so the runs are merged, not sorted."""
     nu = u.size
-    th = np.empty(fixed.size + nu * (2 + n_cl + n_go))
-    th[:fixed.size] = fixed
-    k0 = fixed.size
-    ang, hw = _feature(c[_C_RES])
-    _cluster(th, k0, ang, hw, u)
-    ang, hw = _feature(c[_C_ANTI])
-    _cluster(th, k0 + nu, ang, hw, u)
-    _sharpest(th, k0 + 2 * nu, cl_poles, n_cl, u)
-    _sharpest(th, k0 + (2 + n_cl) * nu, go_poles, n_go, u)
+    runs = 2 + n_cl + n_go
+    cl = np.empty(runs * nu)
+    ang, hw = _feature(complex(p[_P_RES], p[_P_RES + 1]))
+    _cluster(cl, 0, ang, hw, u, theta_min)
+    ang, hw = _feature(complex(p[_P_ANTI], p[_P_ANTI + 1]))
+    _cluster(cl, nu, ang, hw, u, theta_min)
+    _sharpest(cl, 2 * nu, cl_poles, n_cl, u, theta_min)
+    _sharpest(cl, (2 + n_cl) * nu, go_poles, n_go, u, theta_min)
+    th = np.empty(fixed.size + cl.size)
+    src = np.empty(th.size, np.int64)
+    head = np.zeros(runs, np.int64)
+    i_fixed = 0
     for m in range(th.size):
-        th[m] = min(max(th[m], theta_min), math.pi)
-    th.sort()
-    return th
+        best, value = -1, np.inf
+        if i_fixed < fixed.size:
+            value = fixed[i_fixed]
+        for k in range(runs):
+            if head[k] < nu and (best < 0 and i_fixed >= fixed.size
+                                 or cl[k * nu + head[k]] < value):
+                best, value = k, cl[k * nu + head[k]]
+        th[m] = value
+        if best < 0:
+            src[m] = i_fixed
+            i_fixed += 1
+        else:
+            src[m] = -1
+            head[best] += 1
+    return th, src
 
 
-def _margins(kind, h, th, c, r, delay, out, o):
+def _margins(kind, h, th, p, delay, out, o):
     """metrics._margins of L or G_o (``kind`` its gain search) into out[o:o + 6]."""
-    t = r[_R_T]
+    t = p[_P_T]
     f = th.size
     pm, gxo, main = np.inf, np.nan, np.inf
     for j in range(f - 1):
-        ga, gb = abs(h[j]) ** 2 - 1.0, abs(h[j + 1]) ** 2 - 1.0
+        ga, gb = _abs2(h[j]) - 1.0, _abs2(h[j + 1]) - 1.0
         if ga * gb < 0:
-            root = _illinois(kind, c, r, delay, th[j], th[j + 1], ga, gb)
-            hr = _response(kind, c, r, delay, root)
+            root = _illinois(kind, p, delay, th[j], th[j + 1], ga, gb)
+            hr = _response(kind, p, delay, root)
             margin = 180.0 - abs(math.atan2(hr.imag, hr.real)) * _DEGREES
             if margin < pm:
                 pm, gxo = margin, root / t
@@ -287,10 +357,10 @@ def _margins(kind, h, th, c, r, delay, out, o):
             ia, ib = h[j].imag, (h[j + 1].imag if j + 1 < f - 1 else 0.0)
             if not (h[j].real < 0 or h[j + 1].real < 0) or not ia * ib < 0:
                 continue
-            root = _illinois(kind + 1, c, r, delay, th[j], th[j + 1], ia, ib)
+            root = _illinois(kind + 1, p, delay, th[j], th[j + 1], ia, ib)
             if root >= math.pi * (1 - 1e-12):
                 continue
-            hr = _response(kind, c, r, delay, root)
+            hr = _response(kind, p, delay, root)
         elif h[j].real < 0:  # the Nyquist end, where h is real
             root, hr = th[j], h[j]
         else:
@@ -307,7 +377,7 @@ def _margins(kind, h, th, c, r, delay, out, o):
     out[o + 5] = main if main < np.inf else np.nan
 
 
-def _minimum(kind, v, th, c, r, delay):
+def _minimum(kind, v, th, p, delay):
     """metrics._refined_grid_minimum: the grid's few smallest local minima of v, refined."""
     f = v.size
     masked = np.full(f, np.inf)
@@ -321,28 +391,37 @@ def _minimum(kind, v, th, c, r, delay):
         if not masked[j] <= grid_best + 0.25 * abs(grid_best):
             break
         masked[j] = np.inf
-        _, val = _brent(kind, c, r, delay, th[max(j - 1, 0)], th[min(j + 1, f - 1)])
+        _, val = _brent(kind, p, delay, th[max(j - 1, 0)], th[min(j + 1, f - 1)])
         best = min(best, val)
     return best
 
 
-def _bandwidth(gc, th, c, r, delay):
+def _bandwidth(gc, th, p, delay):
     """metrics._bandwidth, the grid search: the root in the interval of the first dip."""
     f = th.size
     for i in range(f):
-        fb = abs(gc[i]) ** 2 - 0.5
+        fb = _abs2(gc[i]) - 0.5
         if fb < 0:
             if i == 0:
                 return np.nan
-            fa = abs(gc[i - 1]) ** 2 - 0.5
+            fa = _abs2(gc[i - 1]) - 0.5
             if fa * fb < 0:
-                return _illinois(_BANDWIDTH, c, r, delay, th[i - 1], th[i], fa, fb)
+                return _illinois(_BANDWIDTH, p, delay, th[i - 1], th[i], fa, fb)
             return np.nan
     return np.nan
 
 
-def _design(cl, go_m, c, r, delay, fixed, u, n_cl, n_go, theta_min, out):
-    """Every closed-loop metric of one design into ``out`` (OUTPUTS' order)."""
+def _params(q):
+    """A design's row of the table as a tuple (passed by value)."""
+    return (q[0], q[1], q[2], q[3], q[4], q[5], q[6], q[7], q[8], q[9], q[10], q[11], q[12],
+            q[13], q[14], q[15], q[16], q[17], q[18], q[19], q[20], q[21], q[22], q[23], q[24],
+            q[25], q[26], q[27], q[28], q[29], q[30], q[31], q[32], q[33])
+
+
+def _design(cl, go_m, q, delay, fixed, fixed_trig, u, n_cl, n_go, theta_min, out):
+    """Every closed-loop metric of one design (its table row ``q``) into ``out`` (OUTPUTS'
+    order)."""
+    p = _params(q)
     out[:] = np.nan
     poles = _eigvals(cl)
     rad = np.abs(poles).max()
@@ -350,37 +429,36 @@ def _design(cl, go_m, c, r, delay, fixed, u, n_cl, n_go, theta_min, out):
     out[_N_OUT - 1] = 1.0 if rad < 1.0 else 0.0
     if not rad < 1.0:
         return
-    th = _grid(c, poles, _eigvals(go_m), fixed, u, n_cl, n_go, theta_min)
+    th, src = _grid(p, poles, _eigvals(go_m), fixed, u, n_cl, n_go, theta_min)
     f = th.size
     hl = np.empty(f, np.complex128)
     hgo = np.empty(f, np.complex128)
     hgc = np.empty(f, np.complex128)
     hsat = np.empty(f, np.complex128)
-    for j in range(f):
-        hl[j], hgc[j], hsat[j], hgo[j] = _responses(c, r, delay, th[j], _ALL)
-    _margins(_GAIN_L, hl, th, c, r, delay, out, 0)
-    _margins(_GAIN_GO, hgo, th, c, r, delay, out, 6)
+    _grid_responses(p, delay, th, src, fixed_trig, hl, hgc, hsat, hgo)
+    _margins(_GAIN_L, hl, th, p, delay, out, 0)
+    _margins(_GAIN_GO, hgo, th, p, delay, out, 6)
     mod = np.empty(f)
     peak = np.empty(f)
     for j in range(f):
-        mod[j] = abs(1.0 + hl[j]) ** 2
-        peak[j] = -abs(hsat[j]) ** 2
-    out[12] = math.sqrt(_minimum(_MODULUS, mod, th, c, r, delay))
-    out[13] = math.sqrt(-_minimum(_PEAK, peak, th, c, r, delay))
-    t = r[_R_T]
-    bw = _bandwidth(hgc, th, c, r, delay)
+        mod[j] = _abs2(1.0 + hl[j])
+        peak[j] = -_abs2(hsat[j])
+    out[12] = math.sqrt(_minimum(_MODULUS, mod, th, p, delay))
+    out[13] = math.sqrt(-_minimum(_PEAK, peak, th, p, delay))
+    t = p[_P_T]
+    bw = _bandwidth(hgc, th, p, delay)
     out[14], out[15] = bw / t, 2.0 / t * math.tan(bw / 2.0)
-    theta_i = r[_R_FEED] / r[_R_RADIUS] * t
+    theta_i = p[_P_FEED] / p[_P_RADIUS] * t
     if theta_i <= math.pi:
-        _, gc, gsat, _ = _responses(c, r, delay, theta_i, _GC)
+        _, gc, gsat, _ = _responses(p, delay, theta_i)
         gain = abs(gc)
-        out[16], out[17] = 1.0 - gain, (gain - 1.0) * r[_R_RADIUS]
-        out[18] = abs(gsat) * r[_R_RADIUS]
+        out[16], out[17] = 1.0 - gain, (gain - 1.0) * p[_P_RADIUS]
+        out[18] = abs(gsat) * p[_P_RADIUS]
 
 
-def _all(cl, go_m, c, r, delay, fixed, u, n_cl, n_go, theta_min, out):
+def _all(cl, go_m, q, delay, fixed, fixed_trig, u, n_cl, n_go, theta_min, out):
     for i in _prange(cl.shape[0]):
-        _design(cl[i], go_m[i], c[i], r[i], delay, fixed, u, n_cl, n_go, theta_min, out[i])
+        _design(cl[i], go_m[i], q[i], delay, fixed, fixed_trig, u, n_cl, n_go, theta_min, out[i])
 
 
 _prange = range  # numba.prange once compiled
@@ -406,27 +484,43 @@ def _drivers() -> dict[bool, object]:
                                                  types.void(*([types.voidptr] * 14)))
         space["_prange"] = numba.prange
         options = dict(cache=True, nogil=True)
-        for name in ("_eigvals", "_inv", "_responses", "_value", "_response", "_illinois",
+        for name in ("_eigvals", "_abs2", "_cmul", "_cinv", "_trig", "_point", "_grid_responses",
+                     "_responses", "_value", "_response", "_illinois",
                      "_brent", "_cluster", "_feature", "_sharpest", "_grid", "_margins",
-                     "_minimum", "_bandwidth", "_design"):
+                     "_minimum", "_bandwidth", "_params", "_design"):
             space[name] = numba.njit(**options)(space[name])
         _DRIVERS[True] = numba.njit(parallel=True, **options)(_all)
         _DRIVERS[False] = numba.njit(**options)(_all)
     return _DRIVERS
 
 
-def _tables(plant: DiscretePlant, ctrl: DiscreteController, radius, feed):
-    """The per-design complex and real tables the kernel reads (the columns above)."""
+def _table(plant: DiscretePlant, ctrl: DiscreteController, radius, feed) -> np.ndarray:
+    """The per-design table the kernel reads (the _P_ columns), (n, _N_P)."""
     n = plant.shape[0]
     k = np.argmax(np.abs(plant.poles_s.imag), axis=-1)
     res = np.take_along_axis(plant.lam, k[:, None], axis=-1)[:, 0]
-    c = np.column_stack([plant.gap, plant.rho, plant.sigma, plant.bx, res,
-                         plant.antiresonance]).astype(complex)
     t = np.broadcast_to(ctrl.sampling_period, n)
-    r = np.column_stack([t, ctrl.kp, ctrl.kv, (t / ctrl.tau_vi) * ctrl.ki,
-                         ctrl.one_minus_pole, ctrl.kf, radius, feed,
-                         ctrl.position_from_motor, ctrl.velocity_from_motor]).astype(float)
-    return np.ascontiguousarray(c), np.ascontiguousarray(r)
+    columns = []
+    for v in (plant.gap, plant.rho, plant.sigma, plant.bx[:, None]):
+        v = np.asarray(v, dtype=complex)
+        columns.append(np.stack([v.real, v.imag], axis=-1).reshape(n, -1))
+    columns.append(np.column_stack([t, ctrl.kp, ctrl.kv, (t / ctrl.tau_vi) * ctrl.ki,
+                                    ctrl.one_minus_pole, ctrl.kf, ctrl.position_from_motor,
+                                    ctrl.velocity_from_motor, radius, feed, res.real, res.imag,
+                                    plant.antiresonance.real, plant.antiresonance.imag]))
+    table = np.concatenate(columns, axis=1).astype(float)
+    assert table.shape == (n, _N_P)
+    return np.ascontiguousarray(table)
+
+
+def _fixed_grid(delay: int) -> tuple[np.ndarray, np.ndarray]:
+    """The design-independent part of the grid, sorted and clipped, and its trigonometry
+    (the columns of :func:`_trig`), computed once per call."""
+    fixed = np.sort(np.clip(np.concatenate([grid._BASE, grid._NYQUIST]), grid.THETA_MIN, np.pi))
+    half = np.sin(0.5 * fixed)
+    trig = np.column_stack([-2.0 * half * half, np.sin(fixed), np.cos(delay * fixed),
+                            -np.sin(delay * fixed)])
+    return fixed, np.ascontiguousarray(trig)
 
 
 def closed_loop_compiled(plant: DiscretePlant, ctrl: DiscreteController, radius: np.ndarray,
@@ -440,11 +534,11 @@ def closed_loop_compiled(plant: DiscretePlant, ctrl: DiscreteController, radius:
     """
     cl = np.ascontiguousarray(closed_loop_matrix(plant, ctrl))
     go_m = np.ascontiguousarray(closed_loop_matrix(plant, ctrl, paper_open_loop=True))
-    c, r = _tables(plant, ctrl, radius, feed)
-    fixed = np.concatenate([grid._BASE, grid._NYQUIST])
+    q = _table(plant, ctrl, radius, feed)
+    fixed, fixed_trig = _fixed_grid(int(ctrl.delay))
     out = np.empty((cl.shape[0], _N_OUT))
-    _drivers()[parallel](cl, go_m, c, r, int(ctrl.delay), fixed, grid._CLUSTER_U, grid._N_CL_CLUSTERS,
-         grid._N_GO_CLUSTERS, grid.THETA_MIN, out)
+    _drivers()[parallel](cl, go_m, q, int(ctrl.delay), fixed, fixed_trig, grid._CLUSTER_U,
+                         grid._N_CL_CLUSTERS, grid._N_GO_CLUSTERS, grid.THETA_MIN, out)
     metrics = {k: np.full(out.shape[0], np.nan) for k in NAN_ON_UNSTABLE}  # as the numpy stages
     metrics.update({k: out[:, i] for i, k in enumerate(OUTPUTS) if not k.startswith("_")})
     metrics["stable"] = metrics["stable"] > 0.5
