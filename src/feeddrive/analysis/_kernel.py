@@ -457,7 +457,15 @@ def _design(cl, go_m, q, delay, fixed, fixed_trig, u, n_cl, n_go, theta_min, out
 
 
 def _all(cl, go_m, q, delay, fixed, fixed_trig, u, n_cl, n_go, theta_min, out):
+    """Every design, over the cores."""
     for i in _prange(cl.shape[0]):
+        _design(cl[i], go_m[i], q[i], delay, fixed, fixed_trig, u, n_cl, n_go, theta_min, out[i])
+
+
+def _each(cl, go_m, q, delay, fixed, fixed_trig, u, n_cl, n_go, theta_min, out):
+    """Every design, on this thread (a function of its own: numba's cache does not tell a
+    parallel compilation of one function from a serial one)."""
+    for i in range(cl.shape[0]):
         _design(cl[i], go_m[i], q[i], delay, fixed, fixed_trig, u, n_cl, n_go, theta_min, out[i])
 
 
@@ -484,13 +492,17 @@ def _drivers() -> dict[bool, object]:
                                                  types.void(*([types.voidptr] * 14)))
         space["_prange"] = numba.prange
         options = dict(cache=True, nogil=True)
-        for name in ("_eigvals", "_abs2", "_cmul", "_cinv", "_trig", "_point", "_grid_responses",
-                     "_responses", "_value", "_response", "_illinois",
+        # the arithmetic of one frequency, inlined into its loops (numba compiles each other
+        # function apart, and LLVM does not inline across them)
+        for name in ("_abs2", "_cmul", "_cinv", "_trig", "_point", "_responses", "_value",
+                     "_response"):
+            space[name] = numba.njit(inline="always", **options)(space[name])
+        for name in ("_eigvals", "_grid_responses", "_illinois",
                      "_brent", "_cluster", "_feature", "_sharpest", "_grid", "_margins",
                      "_minimum", "_bandwidth", "_params", "_design"):
             space[name] = numba.njit(**options)(space[name])
         _DRIVERS[True] = numba.njit(parallel=True, **options)(_all)
-        _DRIVERS[False] = numba.njit(**options)(_all)
+        _DRIVERS[False] = numba.njit(**options)(_each)
     return _DRIVERS
 
 
