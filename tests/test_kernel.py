@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.optimize import linear_sum_assignment
 from test_certify import HARD, KEYS
 
 import feeddrive as fd
@@ -109,6 +110,40 @@ def test_without_numba_the_numpy_stages_run(lower_axis, monkeypatch):
     assert_agree(fd.evaluate(lower_axis), fd.evaluate(lower_axis, engine="numpy"), rtol=0.0)
     with pytest.raises(fd.DesignError, match="engine"):
         fd.evaluate(lower_axis, engine="numba")
+
+
+def _matched_error(got, expected):
+    """The largest distance between two multisets of eigenvalues, paired optimally, relative
+    to the largest modulus."""
+    cost = np.abs(got[:, None] - expected[None, :])
+    rows, cols = linear_sum_assignment(cost)
+    return cost[rows, cols].max() / np.abs(expected).max()
+
+
+def test_the_compiled_eigenvalues_against_lapack(lower_axis):
+    """The kernel's balancing, Hessenberg reduction and QR iteration against numpy's LAPACK:
+    random, graded and triangular matrices, and the closed-loop matrices of random designs;
+    its LAPACK fallback is LAPACK's answer exactly."""
+    from feeddrive.design.batch import designs_batch
+    from feeddrive.model.controller import closed_loop_matrix, controller_from_values
+    from feeddrive.model.plant import build_plant
+
+    _kernel._drivers()
+    rng = np.random.default_rng(3)
+    rng_designs = np.random.default_rng(4)
+    designs = [random_design(lower_axis, rng_designs, **{"controller.computation_delay": 1})
+               for _ in range(200)]
+    batch = designs_batch(designs)
+    _, plant = build_plant(batch.values, batch.reference_diameter)
+    ctrl = controller_from_values(batch.values)
+    matrices = [*rng.normal(size=(300, 6, 6)), *(rng.normal(size=(200, 8, 8)) *
+                                                 np.logspace(-6, 6, 8)),
+                *np.triu(rng.normal(size=(50, 6, 6))), *closed_loop_matrix(plant, ctrl),
+                *closed_loop_matrix(plant, ctrl, paper_open_loop=True)]
+    for m in matrices:
+        expected = np.linalg.eigvals(m)
+        assert _matched_error(_kernel._eigvals(m), expected) < 1e-12
+        np.testing.assert_array_equal(_kernel._lapack_eigvals(m), expected)
 
 
 def test_an_unknown_engine_is_refused(lower_axis):
