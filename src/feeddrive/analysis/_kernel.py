@@ -261,7 +261,9 @@ def _eigvals(m):
     eigenvalues miss the trace (sum of eigenvalues) by more than 1e-10 of its scale."""
     n = m.shape[0]
     a = np.zeros((n + 1, n + 1))
-    a[1:, 1:] = m
+    for i in range(n):
+        for j in range(n):
+            a[i + 1, j + 1] = m[i, j]
     _balance(a, n)
     _hessenberg(a, n)
     wr = np.zeros(n + 1)
@@ -400,6 +402,11 @@ def _response(kind, p, delay, th):
     return loop if kind <= _IMAG_L else go
 
 
+def _sign(x):
+    """np.sign of a float (NaN for NaN)."""
+    return 1.0 if x > 0 else (-1.0 if x < 0 else (0.0 if x == 0 else x))
+
+
 def _illinois(kind, p, delay, lo, hi, flo, fhi):
     """The root in [lo, hi] (roots.illinois, one bracket)."""
     side = 0
@@ -408,7 +415,7 @@ def _illinois(kind, p, delay, lo, hi, flo, fhi):
         if not (x > lo and x < hi):
             x = 0.5 * (lo + hi)
         fx = _value(kind, p, delay, x)
-        if np.sign(fx) == np.sign(flo):
+        if _sign(fx) == _sign(flo):
             fhi = 0.5 * fhi if side == -1 else fhi
             lo, flo, side = x, fx, -1
         else:
@@ -595,7 +602,10 @@ def _minimum(kind, v, th, p, delay):
     grid_best = masked.min()
     best = grid_best
     for _ in range(min(_N_EXTREMA, f)):
-        j = np.argmin(masked)
+        j = 0
+        for k in range(f):
+            if masked[k] < masked[j]:
+                j = k
         if not masked[j] <= grid_best + 0.25 * abs(grid_best):
             break
         masked[j] = np.inf
@@ -630,9 +640,14 @@ def _design(cl, go_m, q, delay, fixed, fixed_trig, u, n_cl, n_go, theta_min, out
     """Every closed-loop metric of one design (its table row ``q``) into ``out`` (OUTPUTS'
     order)."""
     p = _params(q)
-    out[:] = np.nan
+    for k in range(out.size):
+        out[k] = np.nan
     poles = _eigvals(cl)
-    rad = np.abs(poles).max()
+    rad = 0.0
+    for k in range(poles.size):  # the largest modulus, NaN if one is NaN (as numpy's max)
+        v = abs(poles[k])
+        if math.isnan(v) or v > rad:
+            rad = v
     out[_N_OUT - 2] = rad
     out[_N_OUT - 1] = 1.0 if rad < 1.0 else 0.0
     if not rad < 1.0:
@@ -702,11 +717,10 @@ def _drivers() -> dict[bool, object]:
         options = dict(cache=True, nogil=True)
         # the arithmetic of one frequency, inlined into its loops (numba compiles each other
         # function apart, and LLVM does not inline across them)
-        for name in ("_abs2", "_cmul", "_cinv", "_trig", "_point", "_responses", "_value",
-                     "_response"):
+        for name in ("_abs2", "_cmul", "_cinv", "_trig", "_point"):
             space[name] = numba.njit(inline="always", **options)(space[name])
         for name in ("_lapack_eigvals", "_balance", "_hessenberg", "_hqr", "_eigvals",
-                     "_grid_responses", "_illinois",
+                     "_grid_responses", "_responses", "_value", "_response", "_sign", "_illinois",
                      "_brent", "_cluster", "_feature", "_sharpest", "_grid", "_margins",
                      "_minimum", "_bandwidth", "_params", "_design"):
             space[name] = numba.njit(**options)(space[name])
