@@ -23,7 +23,8 @@ sys.path.insert(0, str(Path(__file__).parent))
 from bench_evaluate import EXAMPLE, python_control_design  # noqa: E402
 
 import feeddrive as fd  # noqa: E402
-from feeddrive.design import with_values  # noqa: E402
+from feeddrive.design import key_info, with_values  # noqa: E402
+from feeddrive.design.units import to_si  # noqa: E402
 
 AXES = {  # 25 x 20 x 40 x 50 = 10^6 designs
     "screw.diameter": ("16mm", "40mm", 25),
@@ -92,7 +93,7 @@ def main() -> None:
     for _ in range(args.sample):
         values = {}
         for k, (a, b, _) in axes.items():
-            lo, hi = (float(fd._units.to_si(x, fd.design.key_info(k)[0], k)) for x in (a, b))
+            lo, hi = (float(to_si(x, key_info(k)[0], k)) for x in (a, b))
             values[k] = rng.uniform(lo, hi)
         sample.append(with_values(design, values))
     t0 = time.perf_counter()
