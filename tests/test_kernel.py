@@ -16,6 +16,7 @@ from feeddrive.analysis.evaluation import evaluate_designs
 from feeddrive.model import plant as plant_mod
 
 from conftest import EXAMPLES, random_design
+from reference import Reference
 
 pytestmark = pytest.mark.skipif(not _kernel.AVAILABLE, reason="numba is not installed")
 
@@ -55,6 +56,21 @@ def test_the_hard_designs_agree(lower_axis):
                  evaluate_designs(designs, engine="numpy"))
 
 
+def test_a_minimum_beside_two_clusters_that_meet(lower_axis):
+    """Two clusters of this design's grid meet: two points 4e-15 apart, with min |1 + L|
+    between the second and the next. Refined only out to the nearest points, the search
+    missed it (0.72271 read for 0.72260); out to the distinct neighbours, both engines find
+    the dense reference's value."""
+    design = fd.design.with_values(lower_axis, {"controller.kp": 45.33333333333333,
+                                                "controller.kv": 107.72173450159421,
+                                                "controller.kf": 1.0})
+    ref = Reference(design)
+    expected = ref.extremum(lambda th: np.abs(1 + ref.responses(th)["L"]))
+    for engine in ("numba", "numpy"):
+        got = evaluate_designs([design], engine=engine).modulus_margin.item()
+        assert got == pytest.approx(expected, rel=1e-9), engine
+
+
 def test_a_sweep_grid_agrees(lower_axis):
     """Inputs not drawn by our generator: a sweep's outer product over the gains, which
     discretises one plant for every point, through ``fd.sweep``."""
@@ -64,6 +80,19 @@ def test_a_sweep_grid_agrees(lower_axis):
     reference = fd.sweep(lower_axis, grid, engine="numpy")
     assert compiled.gain_margin_db.dims == ("controller.kp", "controller.kv", "controller.kf")
     assert_agree(compiled, reference)
+
+
+def test_a_streamed_sweep_runs_the_kernel_in_its_worker_processes(lower_axis, tmp_path):
+    """Blocks of 2048 designs go to the kernel in forked worker processes, one core each,
+    after this process has run the kernel over both (GNU OpenMP is not fork-safe: the
+    workers run a serial compilation of their own)."""
+    from feeddrive.sweeps import run_sweep
+
+    fd.evaluate(lower_axis, {"controller.kp": np.linspace(30, 300, 64)}, engine="numba")
+    grid = {"controller.kp": np.linspace(20, 400, 16), "controller.kv": np.geomspace(5, 500, 16),
+            "controller.kf": np.linspace(0, 1, 16)}
+    run_sweep(lower_axis, grid, tmp_path / "s.zarr", chunk=evaluation.AUTO_COMPILED)
+    assert_agree(fd.open_sweep(tmp_path / "s.zarr"), fd.sweep(lower_axis, grid, engine="numpy"))
 
 
 @pytest.mark.parametrize("path", sorted(EXAMPLES.glob("*.toml")), ids=lambda p: p.stem)

@@ -26,6 +26,7 @@ from ..model.controller import DiscreteController, closed_loop_matrix
 from ..model.plant import DiscretePlant
 from . import grid
 from .catalog import NAN_ON_UNSTABLE
+from .metrics import DISTINCT
 from .roots import RTOL
 
 __all__ = ["AVAILABLE", "OUTPUTS", "closed_loop_compiled"]
@@ -592,7 +593,7 @@ def _margins(kind, h, th, p, delay, out, o):
     out[o + 5] = main if main < np.inf else np.nan
 
 
-def _minimum(kind, v, th, p, delay):
+def _minimum(kind, v, th, p, delay, distinct):
     """metrics._refined_grid_minimum: the grid's few smallest local minima of v, refined."""
     f = v.size
     masked = np.full(f, np.inf)
@@ -609,7 +610,13 @@ def _minimum(kind, v, th, p, delay):
         if not masked[j] <= grid_best + 0.25 * abs(grid_best):
             break
         masked[j] = np.inf
-        _, val = _brent(kind, p, delay, th[max(j - 1, 0)], th[min(j + 1, f - 1)])
+        lo, hi = max(j - 1, 0), min(j + 1, f - 1)
+        for _ in range(8):  # out to the distinct neighbours (metrics._distinct_neighbours)
+            if lo > 0 and th[lo] >= th[j] * (1 - distinct):
+                lo -= 1
+            if hi < f - 1 and th[hi] <= th[j] * (1 + distinct):
+                hi += 1
+        _, val = _brent(kind, p, delay, th[lo], th[hi])
         best = min(best, val)
     return best
 
@@ -636,7 +643,7 @@ def _params(q):
             q[25], q[26], q[27], q[28], q[29], q[30], q[31], q[32], q[33])
 
 
-def _design(cl, go_m, q, delay, fixed, fixed_trig, u, n_cl, n_go, theta_min, out):
+def _design(cl, go_m, q, delay, fixed, fixed_trig, u, n_cl, n_go, theta_min, distinct, out):
     """Every closed-loop metric of one design (its table row ``q``) into ``out`` (OUTPUTS'
     order)."""
     p = _params(q)
@@ -666,8 +673,8 @@ def _design(cl, go_m, q, delay, fixed, fixed_trig, u, n_cl, n_go, theta_min, out
     for j in range(f):
         mod[j] = _abs2(1.0 + hl[j])
         peak[j] = -_abs2(hsat[j])
-    out[12] = math.sqrt(_minimum(_MODULUS, mod, th, p, delay))
-    out[13] = math.sqrt(-_minimum(_PEAK, peak, th, p, delay))
+    out[12] = math.sqrt(_minimum(_MODULUS, mod, th, p, delay, distinct))
+    out[13] = math.sqrt(-_minimum(_PEAK, peak, th, p, delay, distinct))
     t = p[_P_T]
     bw = _bandwidth(hgc, th, p, delay)
     out[14], out[15] = bw / t, 2.0 / t * math.tan(bw / 2.0)
@@ -679,17 +686,19 @@ def _design(cl, go_m, q, delay, fixed, fixed_trig, u, n_cl, n_go, theta_min, out
         out[18] = abs(gsat) * p[_P_RADIUS]
 
 
-def _all(cl, go_m, q, delay, fixed, fixed_trig, u, n_cl, n_go, theta_min, out):
+def _all(cl, go_m, q, delay, fixed, fixed_trig, u, n_cl, n_go, theta_min, distinct, out):
     """Every design, over the cores."""
     for i in _prange(cl.shape[0]):
-        _design(cl[i], go_m[i], q[i], delay, fixed, fixed_trig, u, n_cl, n_go, theta_min, out[i])
+        _design(cl[i], go_m[i], q[i], delay, fixed, fixed_trig, u, n_cl, n_go, theta_min, distinct,
+                out[i])
 
 
-def _each(cl, go_m, q, delay, fixed, fixed_trig, u, n_cl, n_go, theta_min, out):
+def _each(cl, go_m, q, delay, fixed, fixed_trig, u, n_cl, n_go, theta_min, distinct, out):
     """Every design, on this thread (a function of its own: numba's cache does not tell a
     parallel compilation of one function from a serial one)."""
     for i in range(cl.shape[0]):
-        _design(cl[i], go_m[i], q[i], delay, fixed, fixed_trig, u, n_cl, n_go, theta_min, out[i])
+        _design(cl[i], go_m[i], q[i], delay, fixed, fixed_trig, u, n_cl, n_go, theta_min, distinct,
+                out[i])
 
 
 _prange = range  # numba.prange once compiled
@@ -773,7 +782,7 @@ def closed_loop_compiled(plant: DiscretePlant, ctrl: DiscreteController, radius:
     fixed, fixed_trig = _fixed_grid(int(ctrl.delay))
     out = np.empty((cl.shape[0], _N_OUT))
     _drivers()[parallel](cl, go_m, q, int(ctrl.delay), fixed, fixed_trig, grid._CLUSTER_U,
-                         grid._N_CL_CLUSTERS, grid._N_GO_CLUSTERS, grid.THETA_MIN, out)
+                         grid._N_CL_CLUSTERS, grid._N_GO_CLUSTERS, grid.THETA_MIN, DISTINCT, out)
     metrics = {k: np.full(out.shape[0], np.nan) for k in NAN_ON_UNSTABLE}  # as the numpy stages
     metrics.update({k: out[:, i] for i, k in enumerate(OUTPUTS) if not k.startswith("_")})
     metrics["stable"] = metrics["stable"] > 0.5

@@ -27,6 +27,10 @@ from .roots import golden_section, illinois
 __all__ = ["circle_metrics", "closed_loop_metrics", "pole_radius"]
 
 _N_EXTREMA = 3
+#: grid points closer than this (relative) are one frequency: an extremum is refined out to the
+#: nearest distinct neighbours, so that a near-duplicate point (two clusters meeting) does not
+#: shut the refinement out of the side where the extremum lies
+DISTINCT = 1e-13
 
 
 def pole_radius(plant: DiscretePlant, ctrl: DiscreteController) -> tuple[np.ndarray, np.ndarray]:
@@ -191,8 +195,7 @@ def _refined_grid_minimum(values, theta, ev, name: str, transform):
     near = cand_values <= grid_best[:, None] + 0.25 * np.abs(grid_best[:, None])
     rows, j = np.nonzero(near)
     i = cand[rows, j]
-    lo = theta[rows, np.maximum(i - 1, 0)]
-    hi = theta[rows, np.minimum(i + 1, f - 1)]
+    lo, hi = _distinct_neighbours(theta, rows, i)
     x, v = golden_section(ev.fn(rows, name, transform), lo, hi)
     best = grid_best.copy()
     if rows.size:  # per design, its best refined candidate, if it beats the grid
@@ -203,6 +206,19 @@ def _refined_grid_minimum(values, theta, ev, name: str, transform):
         win = vr < best[r]
         best[r[win]], at[r[win]] = vr[win], xr[win]
     return best, at
+
+
+def _distinct_neighbours(theta: np.ndarray, rows: np.ndarray, i: np.ndarray):
+    """The grid points either side of theta[rows, i] that differ from it by more than
+    ``DISTINCT`` (relative), or the grid's ends. Near-duplicates come a few at a time (where
+    clusters meet), so a few steps reach past them."""
+    f = theta.shape[1]
+    at = theta[rows, i]
+    lo, hi = np.maximum(i - 1, 0), np.minimum(i + 1, f - 1)
+    for _ in range(8):
+        lo = np.where((lo > 0) & (theta[rows, lo] >= at * (1 - DISTINCT)), lo - 1, lo)
+        hi = np.where((hi < f - 1) & (theta[rows, hi] <= at * (1 + DISTINCT)), hi + 1, hi)
+    return theta[rows, lo], theta[rows, hi]
 
 
 def _bandwidth(r: dict, theta: np.ndarray, ev, first=None) -> np.ndarray:
