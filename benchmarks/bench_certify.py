@@ -2,8 +2,9 @@
 reference where they differ.
 
 Random designs of the lower axis (screw diameter and lead, K_p, K_v, K_f, table mass and
-damping varied) are evaluated by ``fd.evaluate`` with ``search="grid"`` and with
-``search="certified"``, in the same run. Every design whose margins, modulus margin, peak
+damping varied) are evaluated by ``fd.evaluate`` with ``search="grid"`` (by the compiled
+kernel, engine="numba") and with ``search="certified"`` (which runs in numpy), in the same
+run. Every design whose margins, modulus margin, peak
 command gain or bandwidth differ by more than 1e-9 (relative) is then computed by the
 independent dense reference of the test suite (tests/reference.py: python-control's ZOH, a
 dense linear solve on 152 000 frequencies, brentq): the line says which search it agrees with.
@@ -68,15 +69,15 @@ def main() -> None:
     design = fd.load_design(EXAMPLE)
     vary = variations(args.designs, args.seed)
     few = {k: v[:50] for k, v in vary.items()}
-    fd.evaluate(design, vary=few), fd.evaluate(design, vary=few, search="certified")
+    fd.evaluate(design, vary=few, engine="numba"), fd.evaluate(design, vary=few, search="certified")
     start = time.perf_counter()
-    grid = fd.evaluate(design, vary=vary)
+    grid = fd.evaluate(design, vary=vary, engine="numba")
     t_grid = time.perf_counter() - start
     start = time.perf_counter()
     cert = fd.evaluate(design, vary=vary, search="certified")
     t_cert = time.perf_counter() - start
     n = args.designs
-    print(f"{n} designs: grid search {n / t_grid:,.0f} designs/s, certified {n / t_cert:,.0f} "
+    print(f"{n} designs: grid search (compiled) {n / t_grid:,.0f} designs/s, certified {n / t_cert:,.0f} "
           f"designs/s (certified / grid time {t_cert / t_grid:.1f}x); "
           f"{float(grid.stable.mean()):.1%} stable")
     tally = {"grid": 0, "certified": 0, "both": 0, "neither": 0}
