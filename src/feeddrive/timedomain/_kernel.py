@@ -220,23 +220,35 @@ def _circle_rows(x, y, radial, mask, out):
 def circle_statistics(x: np.ndarray, y: np.ndarray, radial: np.ndarray, mask: np.ndarray):
     """:func:`_circle_rows` on (rows, samples) arrays: a (rows, 6) array."""
     out = np.empty((x.shape[0], 6))
-    _circle_rows(*(np.ascontiguousarray(v, dtype=float) for v in (x, y, radial)),
-                 np.ascontiguousarray(mask), out)
+    _circle_rows(*(_rows_contiguous(v) for v in (x, y, radial, mask)), out)
     return out
+
+
+def _rows_contiguous(v: np.ndarray) -> np.ndarray:
+    """``v`` itself when each row is contiguous (a (pair, time) slice of a trace), else a
+    contiguous copy: the pass reads row by row."""
+    v = np.asarray(v)
+    if v.ndim == 2 and v.strides[1] == v.itemsize and v.dtype in (np.float64, np.bool_):
+        return v
+    return np.ascontiguousarray(v, dtype=np.float64 if v.dtype != np.bool_ else np.bool_)
 
 
 if numba is not None:
     _options = dict(cache=True, nogil=True)
-    _level = numba.njit(**_options)(_level)
-    _gap_side = numba.njit(**_options)(_gap_side)
-    _sign = numba.njit(**_options)(_sign)
-    _measure = numba.njit(**_options)(_measure)
+    # the per-sample helpers are inlined into the time loop: numba compiles each function
+    # apart, LLVM does not inline across them, and a call with array arguments costs
+    # reference counting on every sample
+    _inline = dict(inline="always", **_options)
+    _level = numba.njit(**_inline)(_level)
+    _gap_side = numba.njit(**_inline)(_gap_side)
+    _sign = numba.njit(**_inline)(_sign)
+    _measure = numba.njit(**_inline)(_measure)
     _substeps = numba.njit(**_options)(_substeps)
-    _feedback = numba.njit(**_options)(_feedback)
-    _delayed = numba.njit(**_options)(_delayed)
-    _matvec = numba.njit(**_options)(_matvec)
-    _held_inputs = numba.njit(**_options)(_held_inputs)
-    _has_event = numba.njit(**_options)(_has_event)
+    _feedback = numba.njit(**_inline)(_feedback)
+    _delayed = numba.njit(**_inline)(_delayed)
+    _matvec = numba.njit(**_inline)(_matvec)
+    _held_inputs = numba.njit(**_inline)(_held_inputs)
+    _has_event = numba.njit(**_inline)(_has_event)
     _axis = numba.njit(**_options)(_axis)
     _run_all = numba.njit(parallel=True, **_options)(_run_all)
     _circle_rows = numba.njit(parallel=True, **_options)(_circle_rows)

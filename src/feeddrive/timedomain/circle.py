@@ -223,10 +223,16 @@ def _simulate_groups(designs: list[Design], t: np.ndarray, commands, options: di
         else:
             out["position"][idx] = sim.position.values[:, ::step]
         out["diverged"][idx] = sim.diverged.values
-        out["raw_peak"][idx] = np.nanmax(np.abs(sim.raw_command.values), axis=1)
-        out["command_peak"][idx] = np.nanmax(np.abs(sim.command.values), axis=1)
+        out["raw_peak"][idx] = _peak(sim.raw_command.values)
+        out["command_peak"][idx] = _peak(sim.command.values)
         out["torque_per_volt"][idx] = sim.torque_per_volt.values
     return out
+
+
+def _peak(traces: np.ndarray) -> np.ndarray:
+    """max |trace| of each row, NaN samples skipped (np.nanmax of np.abs, without the
+    temporary of |trace| or nanmax's copies)."""
+    return np.maximum(np.fmax.reduce(traces, axis=1), -np.fmin.reduce(traces, axis=1))
 
 
 def _linear_facts(pairs) -> dict[str, np.ndarray]:
