@@ -24,7 +24,7 @@ from .certify import certified_minimum, isolate_roots
 from .grid import frequency_grid
 from .roots import golden_section, illinois
 
-__all__ = ["circle_metrics", "closed_loop_metrics", "pole_radius"]
+__all__ = ["DISTINCT", "circle_metrics", "closed_loop_metrics", "pole_radius"]
 
 _N_EXTREMA = 3
 #: grid points closer than this (relative) are one frequency: an extremum is refined out to the
