@@ -132,6 +132,104 @@ def _hessenberg(a, n):
             a[i, j] = 0.0
 
 
+def _small_subdiagonal(a, nn, anorm):
+    """The largest l <= nn with a negligible a[l, l - 1] (set to 0), or 1: the active block
+    is rows l..nn."""
+    for ll in range(nn, 1, -1):
+        s = abs(a[ll - 1, ll - 1]) + abs(a[ll, ll])
+        if s == 0.0:
+            s = anorm
+        if abs(a[ll, ll - 1]) + s == s:
+            a[ll, ll - 1] = 0.0
+            return ll
+    return 1
+
+
+def _two_roots(a, nn, t, wr, wi):
+    """The eigenvalues of the trailing 2 x 2 block (rows nn - 1, nn), shifted back by t."""
+    x, y = a[nn, nn], a[nn - 1, nn - 1]
+    w = a[nn, nn - 1] * a[nn - 1, nn]
+    p = 0.5 * (y - x)
+    q = p * p + w
+    z = math.sqrt(abs(q))
+    x += t
+    if q >= 0.0:  # two real roots
+        z = p + (z if p >= 0.0 else -z)
+        wr[nn - 1] = wr[nn] = x + z
+        if z != 0.0:
+            wr[nn] = x - w / z
+        wi[nn - 1] = wi[nn] = 0.0
+    else:  # a complex pair
+        wr[nn - 1] = wr[nn] = x + p
+        wi[nn] = z
+        wi[nn - 1] = -z
+
+
+def _sweep_start(a, nn, l, x, y, w):  # noqa: E741 - EISPACK's name
+    """Where the double-shift sweep starts: the largest m >= l below which two consecutive
+    subdiagonals are small enough, and the first column of the shifted product (p, q, r)."""
+    m = nn - 2
+    while True:
+        z = a[m, m]
+        r, s = x - z, y - z
+        p = (r * s - w) / a[m + 1, m] + a[m, m + 1]
+        q = a[m + 1, m + 1] - z - r - s
+        r = a[m + 2, m + 1]
+        s = abs(p) + abs(q) + abs(r)
+        p, q, r = p / s, q / s, r / s
+        if m == l:
+            return m, p, q, r
+        u = abs(a[m, m - 1]) * (abs(q) + abs(r))
+        v = abs(p) * (abs(a[m - 1, m - 1]) + abs(z) + abs(a[m + 1, m + 1]))
+        if u + v == v:
+            return m, p, q, r
+        m -= 1
+
+
+def _sweep(a, nn, l, m, p, q, r):  # noqa: E741 - EISPACK's name
+    """One Francis double-shift QR sweep of rows and columns m..nn by 3 x 3 Householder
+    reflections, chasing the bulge down the Hessenberg form."""
+    for i in range(m + 2, nn + 1):
+        a[i, i - 2] = 0.0
+        if i != m + 2:
+            a[i, i - 3] = 0.0
+    x = 0.0
+    for k in range(m, nn):
+        if k != m:
+            p, q = a[k, k - 1], a[k + 1, k - 1]
+            r = a[k + 2, k - 1] if k != nn - 1 else 0.0
+            x = abs(p) + abs(q) + abs(r)
+            if x != 0.0:
+                p, q, r = p / x, q / x, r / x
+        s = math.sqrt(p * p + q * q + r * r)
+        if p < 0.0:
+            s = -s
+        if s == 0.0:
+            continue
+        if k == m:
+            if l != m:
+                a[k, k - 1] = -a[k, k - 1]
+        else:
+            a[k, k - 1] = -s * x
+        p += s
+        x, y, z = p / s, q / s, r / s
+        q, r = q / p, r / p
+        for j in range(k, nn + 1):  # the rows
+            p = a[k, j] + q * a[k + 1, j]
+            if k != nn - 1:
+                p += r * a[k + 2, j]
+                a[k + 2, j] -= p * z
+            a[k + 1, j] -= p * y
+            a[k, j] -= p * x
+        for i in range(l, min(nn, k + 3) + 1):  # the columns
+            p = x * a[i, k] + y * a[i, k + 1]
+            if k != nn - 1:
+                p += z * a[i, k + 2]
+                a[i, k + 2] -= p * r
+            a[i, k + 1] -= p * q
+            a[i, k] -= p
+
+
 def _hqr(a, n, wr, wi):
     """Eigenvalues of the upper Hessenberg a (1-based) by the Francis double-shift QR
     iteration (EISPACK's hqr, as in Numerical Recipes, 2nd ed., 11.6) into wr, wi; False if
@@ -141,45 +239,22 @@ def _hqr(a, n, wr, wi):
         for j in range(max(i - 1, 1), n + 1):
             anorm += abs(a[i, j])
     nn, t = n, 0.0
-    x = y = z = w = p = q = r = 0.0
     while nn >= 1:
         its = 0
         while True:
-            l = 1  # noqa: E741 - EISPACK's name
-            for ll in range(nn, 1, -1):
-                s = abs(a[ll - 1, ll - 1]) + abs(a[ll, ll])
-                if s == 0.0:
-                    s = anorm
-                if abs(a[ll, ll - 1]) + s == s:
-                    a[ll, ll - 1] = 0.0
-                    l = ll  # noqa: E741
-                    break
-            x = a[nn, nn]
+            l = _small_subdiagonal(a, nn, anorm)  # noqa: E741 - EISPACK's name
             if l == nn:  # one root found
-                wr[nn], wi[nn] = x + t, 0.0
+                wr[nn], wi[nn] = a[nn, nn] + t, 0.0
                 nn -= 1
                 break
-            y = a[nn - 1, nn - 1]
-            w = a[nn, nn - 1] * a[nn - 1, nn]
             if l == nn - 1:  # two roots found
-                p = 0.5 * (y - x)
-                q = p * p + w
-                z = math.sqrt(abs(q))
-                x += t
-                if q >= 0.0:
-                    z = p + (z if p >= 0.0 else -z)
-                    wr[nn - 1] = wr[nn] = x + z
-                    if z != 0.0:
-                        wr[nn] = x - w / z
-                    wi[nn - 1] = wi[nn] = 0.0
-                else:
-                    wr[nn - 1] = wr[nn] = x + p
-                    wi[nn] = z
-                    wi[nn - 1] = -z
+                _two_roots(a, nn, t, wr, wi)
                 nn -= 2
                 break
             if its == 30:
                 return False
+            x, y = a[nn, nn], a[nn - 1, nn - 1]
+            w = a[nn, nn - 1] * a[nn - 1, nn]
             if its == 10 or its == 20:  # an exceptional shift
                 t += x
                 for i in range(1, nn + 1):
@@ -188,70 +263,8 @@ def _hqr(a, n, wr, wi):
                 y = x = 0.75 * s
                 w = -0.4375 * s * s
             its += 1
-            m = nn - 2
-            while m >= l:
-                z = a[m, m]
-                r = x - z
-                s = y - z
-                p = (r * s - w) / a[m + 1, m] + a[m, m + 1]
-                q = a[m + 1, m + 1] - z - r - s
-                r = a[m + 2, m + 1]
-                s = abs(p) + abs(q) + abs(r)
-                p /= s
-                q /= s
-                r /= s
-                if m == l:
-                    break
-                u = abs(a[m, m - 1]) * (abs(q) + abs(r))
-                v = abs(p) * (abs(a[m - 1, m - 1]) + abs(z) + abs(a[m + 1, m + 1]))
-                if u + v == v:
-                    break
-                m -= 1
-            for i in range(m + 2, nn + 1):
-                a[i, i - 2] = 0.0
-                if i != m + 2:
-                    a[i, i - 3] = 0.0
-            for k in range(m, nn):
-                if k != m:
-                    p = a[k, k - 1]
-                    q = a[k + 1, k - 1]
-                    r = a[k + 2, k - 1] if k != nn - 1 else 0.0
-                    x = abs(p) + abs(q) + abs(r)
-                    if x != 0.0:
-                        p /= x
-                        q /= x
-                        r /= x
-                s = math.sqrt(p * p + q * q + r * r)
-                if p < 0.0:
-                    s = -s
-                if s != 0.0:
-                    if k == m:
-                        if l != m:
-                            a[k, k - 1] = -a[k, k - 1]
-                    else:
-                        a[k, k - 1] = -s * x
-                    p += s
-                    x = p / s
-                    y = q / s
-                    z = r / s
-                    q /= p
-                    r /= p
-                    for j in range(k, nn + 1):
-                        p = a[k, j] + q * a[k + 1, j]
-                        if k != nn - 1:
-                            p += r * a[k + 2, j]
-                            a[k + 2, j] -= p * z
-                        a[k + 1, j] -= p * y
-                        a[k, j] -= p * x
-                    for i in range(l, min(nn, k + 3) + 1):
-                        p = x * a[i, k] + y * a[i, k + 1]
-                        if k != nn - 1:
-                            p += z * a[i, k + 2]
-                            a[i, k + 2] -= p * r
-                        a[i, k + 1] -= p * q
-                        a[i, k] -= p
-            if l >= nn - 1:
-                break
+            m, p, q, r = _sweep_start(a, nn, l, x, y, w)
+            _sweep(a, nn, l, m, p, q, r)
     return True
 
 
@@ -728,7 +741,8 @@ def _drivers() -> dict[bool, object]:
         # function apart, and LLVM does not inline across them)
         for name in ("_abs2", "_cmul", "_cinv", "_trig", "_point"):
             space[name] = numba.njit(inline="always", **options)(space[name])
-        for name in ("_lapack_eigvals", "_balance", "_hessenberg", "_hqr", "_eigvals",
+        for name in ("_lapack_eigvals", "_balance", "_hessenberg", "_small_subdiagonal",
+                     "_two_roots", "_sweep_start", "_sweep", "_hqr", "_eigvals",
                      "_grid_responses", "_responses", "_value", "_response", "_sign", "_illinois",
                      "_brent", "_cluster", "_feature", "_sharpest", "_grid", "_margins",
                      "_minimum", "_bandwidth", "_params", "_design"):
