@@ -2,14 +2,16 @@
 designs over the cores (``prange``).
 
 Per design it runs the stages of :func:`feeddrive.analysis.metrics.closed_loop_metrics` with
-``search="grid"`` step for step: the closed-loop and G_o eigenvalues (LAPACK's ``dgeev``,
-the routine numpy calls), the frequency grid (:mod:`.grid`), the four loop responses on it
+``search="grid"`` step for step: the closed-loop and G_o eigenvalues (balancing, Hessenberg
+reduction and the double-shift QR, LAPACK's ``dgeev`` where they fail their checks), the
+frequency grid (:mod:`.grid`), the four loop responses on it
 (:func:`feeddrive.model.controller.loop_responses`), the crossings refined by the Illinois
 method, the modulus margin and peak command gain refined from the grid's smallest local
-minima, the bandwidth and the circle's linear predictions. The numpy stages stay the
-reference: ``tests/test_kernel.py`` holds the two to 1e-9 on random batches and on the hard
-designs. Designs whose plant has no well-conditioned modal form are left to numpy
-(:func:`closed_loop_compiled` returns where they are).
+minima (by Brent's method, where numpy takes golden section), the bandwidth and the circle's
+linear predictions. The numpy stages stay the reference: ``tests/test_kernel.py`` holds the
+two to 1e-9 on random batches and on the hard designs. Designs whose plant has no
+well-conditioned modal form are left to numpy (:func:`closed_loop_compiled` returns where
+they are).
 
 Importing this module compiles nothing; the first call compiles (cached on disk by numba's
 ``cache=True``). See docs/model.md, "Speed".
