@@ -36,7 +36,7 @@ CHUNK = 1024
 #: designs per call of the compiled kernel (its matrices and outputs bound the memory)
 COMPILED_CHUNK = 65536
 #: the smallest batch that engine="auto" gives the compiled kernel: loading it from numba's
-#: cache costs a process about 0.5 s, the time of some 2000 designs in numpy
+#: cache costs a process about 0.8 s, the time of some 2000 designs in numpy
 AUTO_COMPILED = 2048
 WORKERS = max(1, min(4, os.cpu_count() or 1))
 
@@ -91,38 +91,57 @@ def evaluate_batch(batch: Batch, search: str = "grid", engine: str = "auto"
     mech, plant = build_plant(p, batch.reference_diameter)
     out = mechanical_metrics(mech, p, shape)
     ctrl = controller_from_values(p)
-    if _compiled(search, engine, batch.size):
-        out.update(_closed_loop_compiled(plant, ctrl, p, shape, batch.size))
-    else:
-        out.update(_closed_loop(plant, ctrl, p, shape, batch.size, search))
+    out.update(_closed_loop(plant, ctrl, p, shape, batch.size, search,
+                            compiled=_compiled(search, engine, batch.size)))
     out["resonance_ratio"] = out["natural_frequency_rad_s"] / out["bandwidth_rad_s"]
     return out
 
 
 def _closed_loop(plant: DiscretePlant, ctrl: DiscreteController, p: dict[str, np.ndarray],
-                 shape: tuple[int, ...], size: int, search: str = "grid"
-                 ) -> dict[str, np.ndarray]:
-    """The closed-loop metrics of the whole batch, in chunks of ``CHUNK`` designs on threads."""
+                 shape: tuple[int, ...], size: int, search: str = "grid",
+                 compiled: bool = False) -> dict[str, np.ndarray]:
+    """The closed-loop metrics of the whole batch: by the numpy stages in chunks of ``CHUNK``
+    designs on threads, or ``compiled``, by the kernel in chunks of ``COMPILED_CHUNK`` (it runs
+    over every core itself; one thread in a sweep's worker processes)."""
     work = shape or (1,)  # a single design is a batch of one
     radius = np.broadcast_to(p["operation.circle_radius"], work)
     feed = np.broadcast_to(p["operation.feed"], work)
     plant_full = plant.broadcast_to(work)
     ctrl_full = ctrl.broadcast_to(work)
+    step = COMPILED_CHUNK if compiled else CHUNK
 
     def run(start: int):
-        flat = np.arange(start, min(start + CHUNK, size))
+        flat = np.arange(start, min(start + step, size))
         index = np.unravel_index(flat, work)
-        return flat, closed_loop_metrics(plant_full.take(index), ctrl_full.take(index),
-                                         radius[index], feed[index], search)
+        args = (plant_full.take(index), ctrl_full.take(index), radius[index], feed[index])
+        return flat, _compiled_chunk(*args) if compiled else closed_loop_metrics(*args, search)
 
     closed: dict[str, np.ndarray] = {}
-    starts = range(0, size, CHUNK)
-    # numpy releases the GIL inside its kernels: chunks on two threads use both cores
-    with ThreadPoolExecutor(max_workers=min(WORKERS, len(starts))) as pool:
-        for flat, chunk in pool.map(run, starts):
+
+    def store(chunks) -> None:
+        for flat, chunk in chunks:
             for k, v in chunk.items():
                 closed.setdefault(k, np.empty(size, dtype=v.dtype))[flat] = v
+
+    starts = range(0, size, step)
+    if compiled:
+        store(map(run, starts))
+    else:  # numpy releases the GIL inside its kernels: chunks on two threads use both cores
+        with ThreadPoolExecutor(max_workers=min(WORKERS, len(starts))) as pool:
+            store(pool.map(run, starts))
     return {k: v.reshape(shape) for k, v in closed.items()}
+
+
+def _compiled_chunk(plant: DiscretePlant, ctrl: DiscreteController, radius: np.ndarray,
+                    feed: np.ndarray) -> dict[str, np.ndarray]:
+    """The kernel's metrics of a 1-D batch; the designs it leaves (no modal form of the
+    plant) by the numpy stages."""
+    chunk, left = _kernel.closed_loop_compiled(plant, ctrl, radius, feed, parallel=WORKERS > 1)
+    if left.size:
+        rest = closed_loop_metrics(plant.take(left), ctrl.take(left), radius[left], feed[left])
+        for k, v in rest.items():
+            chunk[k][left] = v
+    return chunk
 
 
 def _compiled(search: str, engine: str, size: int) -> bool:
@@ -135,31 +154,6 @@ def _compiled(search: str, engine: str, size: int) -> bool:
     if engine == "auto":
         return _kernel.AVAILABLE and search == "grid" and size >= AUTO_COMPILED
     return engine == "numba" and search == "grid"
-
-
-def _closed_loop_compiled(plant: DiscretePlant, ctrl: DiscreteController,
-                          p: dict[str, np.ndarray], shape: tuple[int, ...], size: int
-                          ) -> dict[str, np.ndarray]:
-    """:func:`_closed_loop` by the compiled kernel over every core (one thread in a sweep's
-    worker processes), ``COMPILED_CHUNK`` designs a call; the designs it leaves (no modal
-    form of the plant) by the numpy stages."""
-    work = shape or (1,)
-    radius = np.broadcast_to(p["operation.circle_radius"], work)
-    feed = np.broadcast_to(p["operation.feed"], work)
-    plant_full = plant.broadcast_to(work)
-    ctrl_full = ctrl.broadcast_to(work)
-    closed: dict[str, np.ndarray] = {}
-    for start in range(0, size, COMPILED_CHUNK):
-        index = np.unravel_index(np.arange(start, min(start + COMPILED_CHUNK, size)), work)
-        pl, ct, r, f = plant_full.take(index), ctrl_full.take(index), radius[index], feed[index]
-        chunk, left = _kernel.closed_loop_compiled(pl, ct, r, f, parallel=WORKERS > 1)
-        if left.size:
-            rest = closed_loop_metrics(pl.take(left), ct.take(left), r[left], f[left])
-            for k, v in rest.items():
-                chunk[k][left] = v
-        for k, v in chunk.items():
-            closed.setdefault(k, np.empty(size, dtype=v.dtype))[start:start + v.size] = v
-    return {k: v.reshape(shape) for k, v in closed.items()}
 
 
 def to_dataset(batch: Batch, results: dict[str, np.ndarray], design: Design) -> xr.Dataset:
