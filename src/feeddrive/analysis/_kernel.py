@@ -312,22 +312,25 @@ def _cinv(ar, ai):
     return ar * q, -ai * q
 
 
-def _abs2(z):
+def _abs2(zr, zi):
     """|z|^2 without the square root of abs (numpy's np.abs(z) ** 2 to a few ulps)."""
-    return z.real * z.real + z.imag * z.imag
+    return zr * zr + zi * zi
 
 
 def _trig(th, delay):
-    """z - 1 = expm1(j th) and the delay z^-n at th: (Re, Im, Re, Im)."""
-    half = math.sin(0.5 * th)
-    if delay:
-        return -2.0 * half * half, math.sin(th), math.cos(delay * th), -math.sin(delay * th)
-    return -2.0 * half * half, math.sin(th), 1.0, 0.0
+    """z - 1 = expm1(j th) and the delay z^-n at th: (Re, Im, Re, Im), from the sine and cosine
+    of th / 2 (z - 1 = -2 sin^2(th/2) + 2j sin(th/2) cos(th/2), z^-n as a power of conj(z))."""
+    s, c = math.sin(0.5 * th), math.cos(0.5 * th)
+    xr, xi = -2.0 * s * s, 2.0 * s * c
+    dr, di = 1.0, 0.0
+    for _ in range(delay):
+        dr, di = _cmul(dr, di, 1.0 + xr, -xi)
+    return xr, xi, dr, di
 
 
-def _point(p, xr, xi, dr, di):
-    """L, G_c, G_sat, G_o (real and imaginary parts, in that order) at z - 1 = xr + j xi with
-    the delay z^-n = dr + j di: controller.loop_responses at one frequency, branch-free."""
+def _plant_point(p, xr, xi, dr, di):
+    """The plant's table and motor outputs P_t, P_m (Eq. 9 in modal form) at z - 1 = xr + j xi,
+    delayed by z^-n = dr + j di: (Re P_t, Im P_t, Re P_m, Im P_m)."""
     i0r, i0i = _cinv(xr + p[_P_GAP], xi + p[_P_GAP + 1])
     i1r, i1i = _cinv(xr + p[_P_GAP + 2], xi + p[_P_GAP + 3])
     i2r, i2i = _cinv(xr + p[_P_GAP + 4], xi + p[_P_GAP + 5])
@@ -342,27 +345,68 @@ def _point(p, xr, xi, dr, di):
     pmr, pmi = ptr + (ar + br + er), pti + (ai + bi + ei)
     ptr, pti = _cmul(ptr, pti, dr, di)
     pmr, pmi = _cmul(pmr, pmi, dr, di)
-    # G_vc = K_v (1 + g K_i z / (z - 1 + 1 - p)), D = (z - 1) / (T z)
+    return ptr, pti, pmr, pmi
+
+
+def _controller_point(p, xr, xi):
+    """G_vc = K_v (1 + g K_i z / (z - 1 + 1 - p)) and D = (z - 1) / (T z) (Eqs. 8, 10) at
+    z - 1 = xr + j xi: (Re G_vc, Im G_vc, Re D, Im D)."""
     wr, wi = _cinv(xr + p[_P_OMP], xi)
     ar, ai = _cmul(p[_P_GKI] * (xr + 1.0), p[_P_GKI] * xi, wr, wi)
     gr, gi = p[_P_KV] * (1.0 + ar), p[_P_KV] * ai
     wr, wi = _cinv(p[_P_T] * (xr + 1.0), p[_P_T] * xi)
     dvr, dvi = _cmul(xr, xi, wr, wi)
-    pos, vel = p[_P_POS], p[_P_VEL]  # 1.0: the motor encoder's P_m; 0.0: the scale's P_t
-    ppr, ppi = pos * pmr + (1.0 - pos) * ptr, pos * pmi + (1.0 - pos) * pti
-    pvr, pvi = vel * pmr + (1.0 - vel) * ptr, vel * pmi + (1.0 - vel) * pti
-    kp, kf = p[_P_KP], p[_P_KF]
+    return gr, gi, dvr, dvi
+
+
+def _sensors(p, ptr, pti, pmr, pmi):
+    """The position and velocity feedback P_p, P_v: the motor encoder's P_m (column 1.0) or
+    the scale's P_t (0.0)."""
+    pos, vel = p[_P_POS], p[_P_VEL]
+    return (pos * pmr + (1.0 - pos) * ptr, pos * pmi + (1.0 - pos) * pti,
+            vel * pmr + (1.0 - vel) * ptr, vel * pmi + (1.0 - vel) * pti)
+
+
+def _loop(p, gr, gi, dvr, dvi, ppr, ppi, pvr, pvi):
+    """The loop L = G_vc (K_p P_p + D P_v) (Eq. 11)."""
+    kp = p[_P_KP]
     ar, ai = _cmul(dvr, dvi, pvr, pvi)
-    lr, li = _cmul(gr, gi, kp * ppr + ar, kp * ppi + ai)
-    fr, fi = _cmul(gr, gi, kp + kf * dvr, kf * dvi)
+    return _cmul(gr, gi, kp * ppr + ar, kp * ppi + ai)
+
+
+def _forward(p, gr, gi, dvr, dvi):
+    """The command path G_vc (K_p + K_f D)."""
+    kf = p[_P_KF]
+    return _cmul(gr, gi, p[_P_KP] + kf * dvr, kf * dvi)
+
+
+def _saturation(fr, fi, lr, li):
+    """G_sat = G_vc (K_p + K_f D) / (1 + L): command to voltage (Eq. 28)."""
     wr, wi = _cinv(1.0 + lr, li)
-    sr, si = _cmul(fr, fi, wr, wi)
-    cr, ci = _cmul(sr, si, ptr, pti)
+    return _cmul(fr, fi, wr, wi)
+
+
+def _paper_open_loop(p, fr, fi, gr, gi, dvr, dvi, ppr, ppi, pvr, pvi):
+    """The paper's G_o = G_vc (K_p + K_f D) P_p / (1 + G_vc D (P_v - K_f P_p))."""
+    kf = p[_P_KF]
     ar, ai = _cmul(gr, gi, dvr, dvi)
     br, bi = _cmul(ar, ai, pvr - kf * ppr, pvi - kf * ppi)
     wr, wi = _cinv(1.0 + br, bi)
     er, ei = _cmul(fr, fi, ppr, ppi)
-    or_, oi = _cmul(er, ei, wr, wi)
+    return _cmul(er, ei, wr, wi)
+
+
+def _point(p, xr, xi, dr, di):
+    """L, G_c, G_sat, G_o (real and imaginary parts, in that order) at z - 1 = xr + j xi with
+    the delay z^-n = dr + j di: controller.loop_responses at one frequency, branch-free."""
+    ptr, pti, pmr, pmi = _plant_point(p, xr, xi, dr, di)
+    gr, gi, dvr, dvi = _controller_point(p, xr, xi)
+    ppr, ppi, pvr, pvi = _sensors(p, ptr, pti, pmr, pmi)
+    lr, li = _loop(p, gr, gi, dvr, dvi, ppr, ppi, pvr, pvi)
+    fr, fi = _forward(p, gr, gi, dvr, dvi)
+    sr, si = _saturation(fr, fi, lr, li)
+    cr, ci = _cmul(sr, si, ptr, pti)
+    or_, oi = _paper_open_loop(p, fr, fi, gr, gi, dvr, dvi, ppr, ppi, pvr, pvi)
     return lr, li, cr, ci, sr, si, or_, oi
 
 
@@ -373,9 +417,10 @@ def _responses(p, delay, th):
     return complex(lr, li), complex(cr, ci), complex(sr, si), complex(or_, oi)
 
 
-def _grid_responses(p, delay, th, src, fixed_trig, hl, hgc, hsat, hgo):
-    """The four responses on the grid th: the trigonometry first (from ``fixed_trig`` where
-    ``src`` names a point of the fixed grid), then one branch-free loop that vectorises."""
+def _grid_responses(p, delay, th, src, fixed_trig, y):
+    """The four responses on the grid th into the rows of y (8, F): Re, Im of L, G_c, G_sat,
+    G_o. The trigonometry first (from ``fixed_trig`` where ``src`` names a point of the fixed
+    grid), then one branch-free loop that vectorises."""
     f = th.size
     x = np.empty((4, f))
     for j in range(f):
@@ -383,39 +428,48 @@ def _grid_responses(p, delay, th, src, fixed_trig, hl, hgc, hsat, hgo):
             x[0, j], x[1, j], x[2, j], x[3, j] = fixed_trig[src[j]]
         else:
             x[0, j], x[1, j], x[2, j], x[3, j] = _trig(th[j], delay)
-    y = np.empty((8, f))
     for j in range(f):
         y[0, j], y[1, j], y[2, j], y[3, j], y[4, j], y[5, j], y[6, j], y[7, j] = _point(
             p, x[0, j], x[1, j], x[2, j], x[3, j])
-    for j in range(f):
-        hl[j] = complex(y[0, j], y[1, j])
-        hgc[j] = complex(y[2, j], y[3, j])
-        hsat[j] = complex(y[4, j], y[5, j])
-        hgo[j] = complex(y[6, j], y[7, j])
 
 
 def _value(kind, p, delay, th):
-    """The searched function ``kind`` at th."""
-    loop, gc, gsat, go = _responses(p, delay, th)
+    """The searched function ``kind`` at th, computing only the responses it needs."""
+    xr, xi, dr, di = _trig(th, delay)
+    ptr, pti, pmr, pmi = _plant_point(p, xr, xi, dr, di)
+    gr, gi, dvr, dvi = _controller_point(p, xr, xi)
+    ppr, ppi, pvr, pvi = _sensors(p, ptr, pti, pmr, pmi)
+    if kind == _GAIN_GO or kind == _IMAG_GO:
+        fr, fi = _forward(p, gr, gi, dvr, dvi)
+        or_, oi = _paper_open_loop(p, fr, fi, gr, gi, dvr, dvi, ppr, ppi, pvr, pvi)
+        return _abs2(or_, oi) - 1.0 if kind == _GAIN_GO else oi
+    lr, li = _loop(p, gr, gi, dvr, dvi, ppr, ppi, pvr, pvi)
     if kind == _GAIN_L:
-        return _abs2(loop) - 1.0
+        return _abs2(lr, li) - 1.0
     if kind == _IMAG_L:
-        return loop.imag
-    if kind == _GAIN_GO:
-        return _abs2(go) - 1.0
-    if kind == _IMAG_GO:
-        return go.imag
-    if kind == _BANDWIDTH:
-        return _abs2(gc) - 0.5
+        return li
     if kind == _MODULUS:
-        return _abs2(1.0 + loop)
-    return -_abs2(gsat)
+        return _abs2(1.0 + lr, li)
+    fr, fi = _forward(p, gr, gi, dvr, dvi)
+    sr, si = _saturation(fr, fi, lr, li)
+    if kind == _PEAK:
+        return -_abs2(sr, si)
+    cr, ci = _cmul(sr, si, ptr, pti)
+    return _abs2(cr, ci) - 0.5  # _BANDWIDTH: |G_c|^2 - 1/2
 
 
 def _response(kind, p, delay, th):
-    """L (kinds of L) or G_o (kinds of G_o) at th."""
-    loop, _, _, go = _responses(p, delay, th)
-    return loop if kind <= _IMAG_L else go
+    """L (kinds of L) or G_o (kinds of G_o) at th, as a complex number."""
+    xr, xi, dr, di = _trig(th, delay)
+    ptr, pti, pmr, pmi = _plant_point(p, xr, xi, dr, di)
+    gr, gi, dvr, dvi = _controller_point(p, xr, xi)
+    ppr, ppi, pvr, pvi = _sensors(p, ptr, pti, pmr, pmi)
+    if kind <= _IMAG_L:
+        lr, li = _loop(p, gr, gi, dvr, dvi, ppr, ppi, pvr, pvi)
+        return complex(lr, li)
+    fr, fi = _forward(p, gr, gi, dvr, dvi)
+    or_, oi = _paper_open_loop(p, fr, fi, gr, gi, dvr, dvi, ppr, ppi, pvr, pvi)
+    return complex(or_, oi)
 
 
 def _sign(x):
@@ -423,22 +477,25 @@ def _sign(x):
     return 1.0 if x > 0 else (-1.0 if x < 0 else (0.0 if x == 0 else x))
 
 
-def _illinois(kind, p, delay, lo, hi, flo, fhi):
-    """The root in [lo, hi] (roots.illinois, one bracket)."""
-    side = 0
+def _root(kind, p, delay, lo, hi, flo, fhi):
+    """The root of ``kind`` in the bracket [lo, hi], to the width roots.RTOL relative: regula
+    falsi with the Anderson-Bjorck scaling of the retained end (numpy's roots.illinois halves
+    it; this takes about a quarter fewer evaluations to the same width)."""
     for _ in range(80):
         x = (lo * fhi - hi * flo) / (fhi - flo)
         if not (x > lo and x < hi):
             x = 0.5 * (lo + hi)
         fx = _value(kind, p, delay, x)
-        if _sign(fx) == _sign(flo):
-            fhi = 0.5 * fhi if side == -1 else fhi
-            lo, flo, side = x, fx, -1
-        else:
-            flo = 0.5 * flo if side == 1 else flo
-            hi, fhi, side = x, fx, 1
         if fx == 0:
             return x
+        if _sign(fx) == _sign(flo):
+            m = 1.0 - fx / flo
+            fhi *= m if m > 0 else 0.5
+            lo, flo = x, fx
+        else:
+            m = 1.0 - fx / fhi
+            flo *= m if m > 0 else 0.5
+            hi, fhi = x, fx
         if hi - lo <= RTOL * hi:
             break
     return 0.5 * (lo + hi)
@@ -446,9 +503,9 @@ def _illinois(kind, p, delay, lo, hi, flo, fhi):
 
 def _brent(kind, p, delay, a, b):
     """The minimum on [a, b] by Brent's method (parabolic steps, golden-section steps where
-    they fail; the bounded form of scipy.optimize.fminbound), x to 1e-8 of the interval's
-    width: (x, value)."""
-    xtol = 1e-8 * (b - a) / 3.0
+    they fail; the bounded form of scipy.optimize.fminbound), x to 1e-6 of the interval's
+    width, which puts the value within some 1e-14 of the minimum's: (x, value)."""
+    xtol = 1e-6 * (b - a) / 3.0
     step = 0.5 * (3.0 - math.sqrt(5.0))
     x = far = near = a + step * (b - a)
     fx = f_far = f_near = _value(kind, p, delay, x)
@@ -498,12 +555,21 @@ def _brent(kind, p, delay, a, b):
 
 
 def _cluster(th, k0, center, half_width, u, theta_min):
-    """grid._cluster of one feature into th[k0:k0 + len(u)], clipped to [theta_min, pi]."""
+    """grid._cluster of one feature into th[k0:k0 + len(u)], clipped to [theta_min, pi], for
+    ``u`` an odd linspace(-1, 1): the sinh of its steps from the powers of one exponential
+    (sinh(k a) = (e^(k a) - e^(-k a)) / 2), each within some 1e-15 of sinh's."""
     hw = max(1.0 if math.isnan(half_width) else half_width, 1e-15)
     c = 1.0 if math.isnan(center) else center
-    span = math.asinh(min(max(c / hw, 1.0), 1e12))
-    for m in range(u.size):
-        th[k0 + m] = min(max(c + hw * math.sinh(span * u[m]), theta_min), math.pi)
+    half = u.size // 2
+    step = math.exp(math.asinh(min(max(c / hw, 1.0), 1e12)) / half)
+    up = down = 1.0
+    th[k0 + half] = min(max(c, theta_min), math.pi)
+    for k in range(1, half + 1):
+        up *= step
+        down /= step
+        offset = hw * 0.5 * (up - down)
+        th[k0 + half + k] = min(max(c + offset, theta_min), math.pi)
+        th[k0 + half - k] = min(max(c - offset, theta_min), math.pi)
 
 
 def _feature(lam):
@@ -568,15 +634,16 @@ def _grid(p, cl_poles, go_poles, fixed, u, n_cl, n_go, theta_min):
     return th, src
 
 
-def _margins(kind, h, th, p, delay, out, o):
-    """metrics._margins of L or G_o (``kind`` its gain search) into out[o:o + 6]."""
+def _margins(kind, re, im, th, p, delay, out, o):
+    """metrics._margins of L or G_o (``kind`` its gain search; ``re``, ``im`` its response on
+    the grid) into out[o:o + 6]."""
     t = p[_P_T]
     f = th.size
     pm, gxo, main = np.inf, np.nan, np.inf
     for j in range(f - 1):
-        ga, gb = _abs2(h[j]) - 1.0, _abs2(h[j + 1]) - 1.0
+        ga, gb = _abs2(re[j], im[j]) - 1.0, _abs2(re[j + 1], im[j + 1]) - 1.0
         if ga * gb < 0:
-            root = _illinois(kind, p, delay, th[j], th[j + 1], ga, gb)
+            root = _root(kind, p, delay, th[j], th[j + 1], ga, gb)
             hr = _response(kind, p, delay, root)
             margin = 180.0 - abs(math.atan2(hr.imag, hr.real)) * _DEGREES
             if margin < pm:
@@ -585,15 +652,15 @@ def _margins(kind, h, th, p, delay, out, o):
     gm, pxo, red = np.inf, np.nan, np.inf
     for j in range(f):
         if j < f - 1:
-            ia, ib = h[j].imag, (h[j + 1].imag if j + 1 < f - 1 else 0.0)
-            if not (h[j].real < 0 or h[j + 1].real < 0) or not ia * ib < 0:
+            ia, ib = im[j], (im[j + 1] if j + 1 < f - 1 else 0.0)
+            if not (re[j] < 0 or re[j + 1] < 0) or not ia * ib < 0:
                 continue
-            root = _illinois(kind + 1, p, delay, th[j], th[j + 1], ia, ib)
+            root = _root(kind + 1, p, delay, th[j], th[j + 1], ia, ib)
             if root >= math.pi * (1 - 1e-12):
                 continue
             hr = _response(kind, p, delay, root)
-        elif h[j].real < 0:  # the Nyquist end, where h is real
-            root, hr = th[j], h[j]
+        elif re[j] < 0:  # the Nyquist end, where the response is real
+            root, hr = th[j], complex(re[j], im[j])
         else:
             continue
         if not hr.real < 0:
@@ -636,17 +703,18 @@ def _minimum(kind, v, th, p, delay, distinct):
     return best
 
 
-def _bandwidth(gc, th, p, delay):
-    """metrics._bandwidth, the grid search: the root in the interval of the first dip."""
+def _bandwidth(re, im, th, p, delay):
+    """metrics._bandwidth, the grid search: the root in the interval of the first dip of |G_c|
+    (``re``, ``im`` on the grid)."""
     f = th.size
     for i in range(f):
-        fb = _abs2(gc[i]) - 0.5
+        fb = _abs2(re[i], im[i]) - 0.5
         if fb < 0:
             if i == 0:
                 return np.nan
-            fa = _abs2(gc[i - 1]) - 0.5
+            fa = _abs2(re[i - 1], im[i - 1]) - 0.5
             if fa * fb < 0:
-                return _illinois(_BANDWIDTH, p, delay, th[i - 1], th[i], fa, fb)
+                return _root(_BANDWIDTH, p, delay, th[i - 1], th[i], fa, fb)
             return np.nan
     return np.nan
 
@@ -676,22 +744,19 @@ def _design(cl, go_m, q, delay, fixed, fixed_trig, u, n_cl, n_go, theta_min, dis
         return
     th, src = _grid(p, poles, _eigvals(go_m), fixed, u, n_cl, n_go, theta_min)
     f = th.size
-    hl = np.empty(f, np.complex128)
-    hgo = np.empty(f, np.complex128)
-    hgc = np.empty(f, np.complex128)
-    hsat = np.empty(f, np.complex128)
-    _grid_responses(p, delay, th, src, fixed_trig, hl, hgc, hsat, hgo)
-    _margins(_GAIN_L, hl, th, p, delay, out, 0)
-    _margins(_GAIN_GO, hgo, th, p, delay, out, 6)
+    y = np.empty((8, f))
+    _grid_responses(p, delay, th, src, fixed_trig, y)
+    _margins(_GAIN_L, y[0], y[1], th, p, delay, out, 0)
+    _margins(_GAIN_GO, y[6], y[7], th, p, delay, out, 6)
     mod = np.empty(f)
     peak = np.empty(f)
     for j in range(f):
-        mod[j] = _abs2(1.0 + hl[j])
-        peak[j] = -_abs2(hsat[j])
+        mod[j] = _abs2(1.0 + y[0, j], y[1, j])
+        peak[j] = -_abs2(y[4, j], y[5, j])
     out[12] = math.sqrt(_minimum(_MODULUS, mod, th, p, delay, distinct))
     out[13] = math.sqrt(-_minimum(_PEAK, peak, th, p, delay, distinct))
     t = p[_P_T]
-    bw = _bandwidth(hgc, th, p, delay)
+    bw = _bandwidth(y[2], y[3], th, p, delay)
     out[14], out[15] = bw / t, 2.0 / t * math.tan(bw / 2.0)
     theta_i = p[_P_FEED] / p[_P_RADIUS] * t
     if theta_i <= math.pi:
@@ -738,14 +803,16 @@ def _drivers() -> dict[bool, object]:
         space["_dgeev"] = types.ExternalFunction("feeddrive_dgeev",
                                                  types.void(*([types.voidptr] * 14)))
         space["_prange"] = numba.prange
-        options = dict(cache=True, nogil=True)
+        options = dict(cache=True, nogil=True, error_model="numpy")
         # the arithmetic of one frequency, inlined into its loops (numba compiles each other
         # function apart, and LLVM does not inline across them)
-        for name in ("_abs2", "_cmul", "_cinv", "_trig", "_point"):
+        for name in ("_abs2", "_cmul", "_cinv", "_trig", "_plant_point", "_controller_point",
+                     "_sensors", "_loop", "_forward", "_saturation", "_paper_open_loop",
+                     "_point"):
             space[name] = numba.njit(inline="always", **options)(space[name])
         for name in ("_lapack_eigvals", "_balance", "_hessenberg", "_small_subdiagonal",
                      "_two_roots", "_sweep_start", "_sweep", "_hqr", "_eigvals",
-                     "_grid_responses", "_responses", "_value", "_response", "_sign", "_illinois",
+                     "_grid_responses", "_responses", "_value", "_response", "_sign", "_root",
                      "_brent", "_cluster", "_feature", "_sharpest", "_grid", "_margins",
                      "_minimum", "_bandwidth", "_params", "_design"):
             space[name] = numba.njit(**options)(space[name])
