@@ -95,3 +95,23 @@ def test_ill_conditioned_designs_fall_back_to_expm(lower_axis, monkeypatch):
     # and the same fallback evaluates a batch where only some designs need it
     pt, _ = direct_response(modal.ad, modal.bd, theta[0])
     assert np.abs(pt / p_modal[0][0] - 1).max() < 1e-7
+
+
+def test_discretisation_in_threaded_chunks_is_the_same_plant(lower_axis, monkeypatch):
+    """A large batch is discretised in chunks on threads; every field equals the one-pass
+    result, across chunk boundaries, for a 2-D batch shape, and with an ill-conditioned
+    design (the expm fallback) inside a chunk."""
+    monkeypatch.setattr(plant_mod, "CHUNK", 7)
+    rng = np.random.default_rng(3)
+    vary = {"screw.diameter": rng.uniform(0.016, 0.04, (5, 9)),
+            "table.mass": rng.uniform(20.0, 400.0, (5, 9))}
+    b = make_batch(lower_axis, vary=vary)
+    _, one = build_plant(b.values, b.reference_diameter)
+    _, threaded = build_plant(b.values, b.reference_diameter, threads=2)
+    assert threaded.shape == one.shape == (5, 9)
+    for k in one.__dataclass_fields__:
+        np.testing.assert_array_equal(getattr(threaded, k), getattr(one, k), err_msg=k)
+    monkeypatch.setattr(plant_mod, "_ILL_CONDITIONED", 0.0)
+    _, fallback = build_plant(b.values, b.reference_diameter, threads=2)
+    assert not fallback.modal.any()
+    assert np.abs(fallback.ad - one.ad).max() < 1e-9 * np.abs(one.ad).max()

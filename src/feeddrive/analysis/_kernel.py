@@ -59,6 +59,11 @@ _P_T, _P_KP, _P_KV, _P_GKI, _P_OMP, _P_KF, _P_POS, _P_VEL, _P_RADIUS, _P_FEED = 
 _P_RES, _P_ANTI = 30, 32  # the plant's resonance pole and the anti-resonance zero (z-plane)
 _N_P = 34
 
+#: the Taylor coefficients of sin x in powers of x^2 after the first: -1/3!, 1/5!, ... 1/25!
+_SIN = tuple((-1) ** k / math.factorial(2 * k + 1) for k in range(1, 13))
+#: pi / 2 as the sum of two doubles
+_HALF_PI = (1.5707963267948966, 6.123233995736766e-17)
+
 
 def _lapack_eigvals(m):
     """Eigenvalues of one real square matrix by LAPACK's dgeev (no eigenvectors)."""
@@ -317,9 +322,29 @@ def _abs2(zr, zi):
     return zr * zr + zi * zi
 
 
+def _sin_quadrant(x):
+    """sin x for 0 <= x <= pi/2: its Taylor polynomial to x^25 (truncated below 1e-22; within
+    2 ulp of mpmath's sine on 3000 sampled points), branch-free so that loops over arrays
+    vectorise where libm's sine is a call per point."""
+    x2 = x * x
+    acc = _SIN[-1]
+    for k in range(len(_SIN) - 2, -1, -1):
+        acc = acc * x2 + _SIN[k]
+    return x + x * x2 * acc
+
+
+def _zm1(th):
+    """z - 1 = expm1(j th) for 0 < th <= pi, from the sine and cosine of th / 2:
+    -2 sin^2(th/2) + 2j sin(th/2) cos(th/2), the cosine as the sine of pi/2 - th/2."""
+    s = _sin_quadrant(0.5 * th)
+    c = _sin_quadrant((_HALF_PI[0] - 0.5 * th) + _HALF_PI[1])
+    return -2.0 * s * s, 2.0 * s * c
+
+
 def _trig(th, delay):
-    """z - 1 = expm1(j th) and the delay z^-n at th: (Re, Im, Re, Im), from the sine and cosine
-    of th / 2 (z - 1 = -2 sin^2(th/2) + 2j sin(th/2) cos(th/2), z^-n as a power of conj(z))."""
+    """z - 1 and the delay z^-n at th: (Re, Im, Re, Im); z^-n as the n-th power of conj(z).
+    By libm's sine and cosine of th / 2, quicker than :func:`_zm1`'s polynomial where one
+    evaluation waits for the last (the refinements)."""
     s, c = math.sin(0.5 * th), math.cos(0.5 * th)
     xr, xi = -2.0 * s * s, 2.0 * s * c
     dr, di = 1.0, 0.0
@@ -417,17 +442,18 @@ def _responses(p, delay, th):
     return complex(lr, li), complex(cr, ci), complex(sr, si), complex(or_, oi)
 
 
-def _grid_responses(p, delay, th, src, fixed_trig, y):
+def _grid_responses(p, delay, th, y):
     """The four responses on the grid th into the rows of y (8, F): Re, Im of L, G_c, G_sat,
-    G_o. The trigonometry first (from ``fixed_trig`` where ``src`` names a point of the fixed
-    grid), then one branch-free loop that vectorises."""
+    G_o. In three branch-free loops that vectorise: z - 1, the delay's powers of conj(z),
+    the responses."""
     f = th.size
     x = np.empty((4, f))
     for j in range(f):
-        if src[j] >= 0:
-            x[0, j], x[1, j], x[2, j], x[3, j] = fixed_trig[src[j]]
-        else:
-            x[0, j], x[1, j], x[2, j], x[3, j] = _trig(th[j], delay)
+        x[0, j], x[1, j] = _zm1(th[j])
+        x[2, j], x[3, j] = 1.0, 0.0
+    for _ in range(delay):
+        for j in range(f):
+            x[2, j], x[3, j] = _cmul(x[2, j], x[3, j], 1.0 + x[0, j], -x[1, j])
     for j in range(f):
         y[0, j], y[1, j], y[2, j], y[3, j], y[4, j], y[5, j], y[6, j], y[7, j] = _point(
             p, x[0, j], x[1, j], x[2, j], x[3, j])
@@ -477,40 +503,21 @@ def _sign(x):
     return 1.0 if x > 0 else (-1.0 if x < 0 else (0.0 if x == 0 else x))
 
 
-def _root(kind, p, delay, lo, hi, flo, fhi):
-    """The root of ``kind`` in the bracket [lo, hi], to the width roots.RTOL relative: regula
-    falsi with the Anderson-Bjorck scaling of the retained end (numpy's roots.illinois halves
-    it; this takes about a quarter fewer evaluations to the same width)."""
-    for _ in range(80):
-        x = (lo * fhi - hi * flo) / (fhi - flo)
-        if not (x > lo and x < hi):
-            x = 0.5 * (lo + hi)
-        fx = _value(kind, p, delay, x)
-        if fx == 0:
-            return x
-        if _sign(fx) == _sign(flo):
-            m = 1.0 - fx / flo
-            fhi *= m if m > 0 else 0.5
-            lo, flo = x, fx
-        else:
-            m = 1.0 - fx / fhi
-            flo *= m if m > 0 else 0.5
-            hi, fhi = x, fx
-        if hi - lo <= RTOL * hi:
-            break
-    return 0.5 * (lo + hi)
-
-
 def _brent(kind, p, delay, a, b):
     """The minimum on [a, b] by Brent's method (parabolic steps, golden-section steps where
     they fail; the bounded form of scipy.optimize.fminbound), x to 1e-6 of the interval's
-    width, which puts the value within some 1e-14 of the minimum's: (x, value)."""
+    width, which puts the value within some 1e-14 of the minimum's: (x, value). It also
+    stops once its three best values agree to 4 ulp: where the function is flat to rounding
+    (the peak command gain at the Nyquist end) no step can improve the value, and golden
+    section would take some 30 more."""
     xtol = 1e-6 * (b - a) / 3.0
     step = 0.5 * (3.0 - math.sqrt(5.0))
     x = far = near = a + step * (b - a)
     fx = f_far = f_near = _value(kind, p, delay, x)
     e = rat = 0.0
-    for _ in range(100):
+    for it in range(100):
+        if it >= 3 and f_far - fx <= 4e-16 * abs(fx):
+            break
         xm = 0.5 * (a + b)
         tol1 = 4e-16 * abs(x) + xtol
         tol2 = 2.0 * tol1
@@ -600,9 +607,10 @@ def _sharpest(th, k0, poles, count, u, theta_min):
 
 
 def _grid(p, cl_poles, go_poles, fixed, u, n_cl, n_go, theta_min):
-    """grid.frequency_grid of one design: the sorted grid, and for each point its index in
-    ``fixed`` (the sorted design-independent part), or -1 for a cluster's point. The clusters
-    are each sorted already, so the runs are merged, not sorted."""
+    """grid.frequency_grid of one design, sorted. The clusters and ``fixed`` (the sorted
+    design-independent part) are each sorted already, so each cluster is merged into the
+    grid from its top end (insertion of a sorted run; timed faster here than a k-way or a
+    pairwise merge, and than sorting)."""
     nu = u.size
     runs = 2 + n_cl + n_go
     cl = np.empty(runs * nu)
@@ -612,55 +620,126 @@ def _grid(p, cl_poles, go_poles, fixed, u, n_cl, n_go, theta_min):
     _cluster(cl, nu, ang, hw, u, theta_min)
     _sharpest(cl, 2 * nu, cl_poles, n_cl, u, theta_min)
     _sharpest(cl, (2 + n_cl) * nu, go_poles, n_go, u, theta_min)
-    th = np.empty(fixed.size + cl.size)
-    src = np.empty(th.size, np.int64)
-    head = np.zeros(runs, np.int64)
-    i_fixed = 0
-    for m in range(th.size):
-        best, value = -1, np.inf
-        if i_fixed < fixed.size:
-            value = fixed[i_fixed]
-        for k in range(runs):
-            if head[k] < nu and (best < 0 and i_fixed >= fixed.size
-                                 or cl[k * nu + head[k]] < value):
-                best, value = k, cl[k * nu + head[k]]
-        th[m] = value
-        if best < 0:
-            src[m] = i_fixed
-            i_fixed += 1
-        else:
-            src[m] = -1
-            head[best] += 1
-    return th, src
+    n = fixed.size
+    th = np.empty(n + cl.size)
+    th[:n] = fixed
+    for r in range(runs):
+        i, k = n - 1, n + nu - 1
+        for j in range(r * nu + nu - 1, r * nu - 1, -1):
+            while i >= 0 and th[i] > cl[j]:
+                th[k] = th[i]
+                i -= 1
+                k -= 1
+            th[k] = cl[j]
+            k -= 1
+        n += nu
+    return th
 
 
-def _margins(kind, re, im, th, p, delay, out, o):
-    """metrics._margins of L or G_o (``kind`` its gain search; ``re``, ``im`` its response on
-    the grid) into out[o:o + 6]."""
-    t = p[_P_T]
-    f = th.size
-    pm, gxo, main = np.inf, np.nan, np.inf
-    for j in range(f - 1):
+def _gain_brackets(kind, re, im, th, kinds, br, nb):
+    """The grid intervals where |response|^2 - 1 changes sign (``kind`` the gain search of L
+    or G_o) appended to the brackets (kinds, br[:, lo hi f(lo) f(hi)]) from row nb; the new
+    count."""
+    for j in range(th.size - 1):
         ga, gb = _abs2(re[j], im[j]) - 1.0, _abs2(re[j + 1], im[j + 1]) - 1.0
         if ga * gb < 0:
-            root = _root(kind, p, delay, th[j], th[j + 1], ga, gb)
-            hr = _response(kind, p, delay, root)
-            margin = 180.0 - abs(math.atan2(hr.imag, hr.real)) * _DEGREES
-            if margin < pm:
-                pm, gxo = margin, root / t
-            main = min(main, root / t)
+            kinds[nb] = kind
+            br[nb, 0], br[nb, 1], br[nb, 2], br[nb, 3] = th[j], th[j + 1], ga, gb
+            nb += 1
+    return nb
+
+
+def _phase_brackets(kind, re, im, th, kinds, br, nb):
+    """The grid intervals where the imaginary part changes sign with a negative real part
+    (``kind`` the imaginary search), appended as in :func:`_gain_brackets`. The value at the
+    Nyquist end (where the response is real) counts as zero."""
+    f = th.size
+    for j in range(f - 1):
+        ia, ib = im[j], (im[j + 1] if j + 1 < f - 1 else 0.0)
+        if (re[j] < 0 or re[j + 1] < 0) and ia * ib < 0:
+            kinds[nb] = kind
+            br[nb, 0], br[nb, 1], br[nb, 2], br[nb, 3] = th[j], th[j + 1], ia, ib
+            nb += 1
+    return nb
+
+
+def _bandwidth_bracket(re, im, th, kinds, br, nb):
+    """metrics._bandwidth, the grid search: the interval of the first dip of |G_c| below
+    1/sqrt(2) (``re``, ``im`` on the grid), appended if it holds a sign change."""
+    if _abs2(re[0], im[0]) - 0.5 < 0:
+        return nb
+    for i in range(1, th.size):
+        fb = _abs2(re[i], im[i]) - 0.5
+        if fb < 0:
+            fa = _abs2(re[i - 1], im[i - 1]) - 0.5
+            if fa * fb < 0:
+                kinds[nb] = _BANDWIDTH
+                br[nb, 0], br[nb, 1], br[nb, 2], br[nb, 3] = th[i - 1], th[i], fa, fb
+                nb += 1
+            return nb
+    return nb
+
+
+def _roots(kinds, br, nb, p, delay, roots):
+    """The root in each bracket (rows of br: lo, hi, f(lo), f(hi)), to the width roots.RTOL
+    relative: regula falsi with the Anderson-Bjorck scaling of the retained end (numpy's
+    roots.illinois halves it; this takes about a quarter fewer evaluations to the same width).
+    The brackets take their steps in turn, so that the CPU overlaps their independent
+    evaluations (one evaluation waiting for the last is a chain of divisions)."""
+    active = np.ones(nb, np.bool_)
+    for _ in range(80):
+        left = 0
+        for k in range(nb):
+            if not active[k]:
+                continue
+            lo, hi, flo, fhi = br[k, 0], br[k, 1], br[k, 2], br[k, 3]
+            x = (lo * fhi - hi * flo) / (fhi - flo)
+            if not (x > lo and x < hi):
+                x = 0.5 * (lo + hi)
+            fx = _value(kinds[k], p, delay, x)
+            if fx == 0:
+                roots[k], active[k] = x, False
+                continue
+            if _sign(fx) == _sign(flo):
+                m = 1.0 - fx / flo
+                fhi *= m if m > 0 else 0.5
+                lo, flo = x, fx
+            else:
+                m = 1.0 - fx / fhi
+                flo *= m if m > 0 else 0.5
+                hi, fhi = x, fx
+            br[k, 0], br[k, 1], br[k, 2], br[k, 3] = lo, hi, flo, fhi
+            if hi - lo <= RTOL * hi:
+                roots[k], active[k] = 0.5 * (lo + hi), False
+            else:
+                left += 1
+        if left == 0:
+            return
+    for k in range(nb):
+        if active[k]:
+            roots[k] = 0.5 * (br[k, 0] + br[k, 1])
+
+
+def _margins(kind, kinds, roots, at_root, nb, re, im, th, p, out, o):
+    """metrics._margins of L or G_o (``kind`` its gain search; ``re``, ``im`` its response on
+    the grid) from the refined crossings (``roots``, the response ``at_root``) into
+    out[o:o + 6]."""
+    t = p[_P_T]
+    pm, gxo, main = np.inf, np.nan, np.inf
     gm, pxo, red = np.inf, np.nan, np.inf
-    for j in range(f):
-        if j < f - 1:
-            ia, ib = im[j], (im[j + 1] if j + 1 < f - 1 else 0.0)
-            if not (re[j] < 0 or re[j + 1] < 0) or not ia * ib < 0:
+    for k in range(nb + 1):
+        if k < nb and kinds[k] == kind:
+            margin = 180.0 - abs(math.atan2(at_root[k].imag, at_root[k].real)) * _DEGREES
+            if margin < pm:
+                pm, gxo = margin, roots[k] / t
+            main = min(main, roots[k] / t)
+            continue
+        if k < nb and kinds[k] == kind + 1:
+            if roots[k] >= math.pi * (1 - 1e-12):
                 continue
-            root = _root(kind + 1, p, delay, th[j], th[j + 1], ia, ib)
-            if root >= math.pi * (1 - 1e-12):
-                continue
-            hr = _response(kind, p, delay, root)
-        elif re[j] < 0:  # the Nyquist end, where the response is real
-            root, hr = th[j], complex(re[j], im[j])
+            root, hr = roots[k], at_root[k]
+        elif k == nb and re[-1] < 0:  # the Nyquist end, where the response is real
+            root, hr = th[-1], complex(re[-1], im[-1])
         else:
             continue
         if not hr.real < 0:
@@ -703,22 +782,6 @@ def _minimum(kind, v, th, p, delay, distinct):
     return best
 
 
-def _bandwidth(re, im, th, p, delay):
-    """metrics._bandwidth, the grid search: the root in the interval of the first dip of |G_c|
-    (``re``, ``im`` on the grid)."""
-    f = th.size
-    for i in range(f):
-        fb = _abs2(re[i], im[i]) - 0.5
-        if fb < 0:
-            if i == 0:
-                return np.nan
-            fa = _abs2(re[i - 1], im[i - 1]) - 0.5
-            if fa * fb < 0:
-                return _root(_BANDWIDTH, p, delay, th[i - 1], th[i], fa, fb)
-            return np.nan
-    return np.nan
-
-
 def _params(q):
     """A design's row of the table as a tuple (passed by value)."""
     return (q[0], q[1], q[2], q[3], q[4], q[5], q[6], q[7], q[8], q[9], q[10], q[11], q[12],
@@ -726,7 +789,7 @@ def _params(q):
             q[25], q[26], q[27], q[28], q[29], q[30], q[31], q[32], q[33])
 
 
-def _design(cl, go_m, q, delay, fixed, fixed_trig, u, n_cl, n_go, theta_min, distinct, out):
+def _design(cl, go_m, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, out):
     """Every closed-loop metric of one design (its table row ``q``) into ``out`` (OUTPUTS'
     order)."""
     p = _params(q)
@@ -742,12 +805,24 @@ def _design(cl, go_m, q, delay, fixed, fixed_trig, u, n_cl, n_go, theta_min, dis
     out[_N_OUT - 1] = 1.0 if rad < 1.0 else 0.0
     if not rad < 1.0:
         return
-    th, src = _grid(p, poles, _eigvals(go_m), fixed, u, n_cl, n_go, theta_min)
+    th = _grid(p, poles, _eigvals(go_m), fixed, u, n_cl, n_go, theta_min)
     f = th.size
     y = np.empty((8, f))
-    _grid_responses(p, delay, th, src, fixed_trig, y)
-    _margins(_GAIN_L, y[0], y[1], th, p, delay, out, 0)
-    _margins(_GAIN_GO, y[6], y[7], th, p, delay, out, 6)
+    _grid_responses(p, delay, th, y)
+    kinds = np.empty(4 * f + 1, np.int64)
+    br = np.empty((4 * f + 1, 4))
+    nb = _gain_brackets(_GAIN_L, y[0], y[1], th, kinds, br, 0)
+    nb = _phase_brackets(_IMAG_L, y[0], y[1], th, kinds, br, nb)
+    nb = _gain_brackets(_GAIN_GO, y[6], y[7], th, kinds, br, nb)
+    nb = _phase_brackets(_IMAG_GO, y[6], y[7], th, kinds, br, nb)
+    nb = _bandwidth_bracket(y[2], y[3], th, kinds, br, nb)
+    roots = np.empty(nb)
+    _roots(kinds, br, nb, p, delay, roots)
+    at_root = np.empty(nb, np.complex128)
+    for k in range(nb):
+        at_root[k] = _response(kinds[k], p, delay, roots[k])
+    _margins(_GAIN_L, kinds, roots, at_root, nb, y[0], y[1], th, p, out, 0)
+    _margins(_GAIN_GO, kinds, roots, at_root, nb, y[6], y[7], th, p, out, 6)
     mod = np.empty(f)
     peak = np.empty(f)
     for j in range(f):
@@ -756,7 +831,7 @@ def _design(cl, go_m, q, delay, fixed, fixed_trig, u, n_cl, n_go, theta_min, dis
     out[12] = math.sqrt(_minimum(_MODULUS, mod, th, p, delay, distinct))
     out[13] = math.sqrt(-_minimum(_PEAK, peak, th, p, delay, distinct))
     t = p[_P_T]
-    bw = _bandwidth(y[2], y[3], th, p, delay)
+    bw = roots[nb - 1] if nb and kinds[nb - 1] == _BANDWIDTH else np.nan
     out[14], out[15] = bw / t, 2.0 / t * math.tan(bw / 2.0)
     theta_i = p[_P_FEED] / p[_P_RADIUS] * t
     if theta_i <= math.pi:
@@ -766,18 +841,18 @@ def _design(cl, go_m, q, delay, fixed, fixed_trig, u, n_cl, n_go, theta_min, dis
         out[18] = abs(gsat) * p[_P_RADIUS]
 
 
-def _all(cl, go_m, q, delay, fixed, fixed_trig, u, n_cl, n_go, theta_min, distinct, out):
+def _all(cl, go_m, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, out):
     """Every design, over the cores."""
     for i in _prange(cl.shape[0]):
-        _design(cl[i], go_m[i], q[i], delay, fixed, fixed_trig, u, n_cl, n_go, theta_min, distinct,
+        _design(cl[i], go_m[i], q[i], delay, fixed, u, n_cl, n_go, theta_min, distinct,
                 out[i])
 
 
-def _each(cl, go_m, q, delay, fixed, fixed_trig, u, n_cl, n_go, theta_min, distinct, out):
+def _each(cl, go_m, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, out):
     """Every design, on this thread (a function of its own: numba's cache does not tell a
     parallel compilation of one function from a serial one)."""
     for i in range(cl.shape[0]):
-        _design(cl[i], go_m[i], q[i], delay, fixed, fixed_trig, u, n_cl, n_go, theta_min, distinct,
+        _design(cl[i], go_m[i], q[i], delay, fixed, u, n_cl, n_go, theta_min, distinct,
                 out[i])
 
 
@@ -806,15 +881,16 @@ def _drivers() -> dict[bool, object]:
         options = dict(cache=True, nogil=True, error_model="numpy")
         # the arithmetic of one frequency, inlined into its loops (numba compiles each other
         # function apart, and LLVM does not inline across them)
-        for name in ("_abs2", "_cmul", "_cinv", "_trig", "_plant_point", "_controller_point",
-                     "_sensors", "_loop", "_forward", "_saturation", "_paper_open_loop",
-                     "_point"):
+        for name in ("_abs2", "_cmul", "_cinv", "_sin_quadrant", "_zm1", "_trig", "_plant_point",
+                     "_controller_point", "_sensors", "_loop", "_forward", "_saturation",
+                     "_paper_open_loop", "_point"):
             space[name] = numba.njit(inline="always", **options)(space[name])
         for name in ("_lapack_eigvals", "_balance", "_hessenberg", "_small_subdiagonal",
                      "_two_roots", "_sweep_start", "_sweep", "_hqr", "_eigvals",
-                     "_grid_responses", "_responses", "_value", "_response", "_sign", "_root",
-                     "_brent", "_cluster", "_feature", "_sharpest", "_grid", "_margins",
-                     "_minimum", "_bandwidth", "_params", "_design"):
+                     "_grid_responses", "_responses", "_value", "_response", "_sign", "_roots",
+                     "_brent", "_cluster", "_feature", "_sharpest", "_grid",
+                     "_gain_brackets", "_phase_brackets", "_bandwidth_bracket", "_margins",
+                     "_minimum", "_params", "_design"):
             space[name] = numba.njit(**options)(space[name])
         _DRIVERS[True] = numba.njit(parallel=True, **options)(_all)
         _DRIVERS[False] = numba.njit(**options)(_each)
@@ -840,14 +916,9 @@ def _table(plant: DiscretePlant, ctrl: DiscreteController, radius, feed) -> np.n
     return np.ascontiguousarray(table)
 
 
-def _fixed_grid(delay: int) -> tuple[np.ndarray, np.ndarray]:
-    """The design-independent part of the grid, sorted and clipped, and its trigonometry
-    (the columns of :func:`_trig`), computed once per call."""
-    fixed = np.sort(np.clip(np.concatenate([grid._BASE, grid._NYQUIST]), grid.THETA_MIN, np.pi))
-    half = np.sin(0.5 * fixed)
-    trig = np.column_stack([-2.0 * half * half, np.sin(fixed), np.cos(delay * fixed),
-                            -np.sin(delay * fixed)])
-    return fixed, np.ascontiguousarray(trig)
+def _fixed_grid() -> np.ndarray:
+    """The design-independent part of the grid, sorted and clipped."""
+    return np.sort(np.clip(np.concatenate([grid._BASE, grid._NYQUIST]), grid.THETA_MIN, np.pi))
 
 
 def closed_loop_compiled(plant: DiscretePlant, ctrl: DiscreteController, radius: np.ndarray,
@@ -862,9 +933,9 @@ def closed_loop_compiled(plant: DiscretePlant, ctrl: DiscreteController, radius:
     cl = np.ascontiguousarray(closed_loop_matrix(plant, ctrl))
     go_m = np.ascontiguousarray(closed_loop_matrix(plant, ctrl, paper_open_loop=True))
     q = _table(plant, ctrl, radius, feed)
-    fixed, fixed_trig = _fixed_grid(int(ctrl.delay))
+    fixed = _fixed_grid()
     out = np.empty((cl.shape[0], _N_OUT))
-    _drivers()[parallel](cl, go_m, q, int(ctrl.delay), fixed, fixed_trig, grid._CLUSTER_U,
+    _drivers()[parallel](cl, go_m, q, int(ctrl.delay), fixed, grid._CLUSTER_U,
                          grid._N_CL_CLUSTERS, grid._N_GO_CLUSTERS, grid.THETA_MIN, DISTINCT, out)
     metrics = {k: np.full(out.shape[0], np.nan) for k in NAN_ON_UNSTABLE}  # as the numpy stages
     metrics.update({k: out[:, i] for i, k in enumerate(OUTPUTS) if not k.startswith("_")})

@@ -88,7 +88,7 @@ def evaluate_batch(batch: Batch, search: str = "grid", engine: str = "auto"
     for :func:`evaluate`)."""
     p = batch.values
     shape = batch.shape
-    mech, plant = build_plant(p, batch.reference_diameter)
+    mech, plant = build_plant(p, batch.reference_diameter, threads=WORKERS)
     out = mechanical_metrics(mech, p, shape)
     ctrl = controller_from_values(p)
     out.update(_closed_loop(plant, ctrl, p, shape, batch.size, search,

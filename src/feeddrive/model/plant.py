@@ -17,6 +17,7 @@ transfer-function polynomials (docs/model.md, "Numerics").
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,6 +27,7 @@ from .mechanics import Mechanics, derive
 from .twomass import TwoMass
 
 __all__ = [
+    "CHUNK",
     "C_MOTOR",
     "C_TABLE",
     "C_VELOCITY",
@@ -43,6 +45,8 @@ C_MOTOR = np.array([1.0, 1.0, 0.0, 0.0])
 C_VELOCITY = np.array([0.0, 0.0, 0.0, 1.0])
 
 _ILL_CONDITIONED = 1e7
+#: designs per thread in a large discretisation
+CHUNK = 8192
 _EMPTY = np.empty(0)
 
 
@@ -111,11 +115,12 @@ class DiscretePlant:
         return DiscretePlant(**out)
 
 
-def build_plant(values, reference_diameter) -> tuple[Mechanics, DiscretePlant]:
+def build_plant(values, reference_diameter, threads: int = 1) -> tuple[Mechanics, DiscretePlant]:
     """Mechanics and the ZOH plant of a batch (dotted key -> array), each on the broadcast shape
-    of its own inputs: a sweep over controller gains discretises the plant once."""
+    of its own inputs: a sweep over controller gains discretises the plant once (on
+    ``threads`` threads when large, :func:`discretize`)."""
     mech = derive(values, reference_diameter)
-    return mech, discretize(mech.two_mass, values["controller.sampling_period"])
+    return mech, discretize(mech.two_mass, values["controller.sampling_period"], threads)
 
 
 def _modes(a3: np.ndarray, shape: tuple[int, ...]):
@@ -135,15 +140,30 @@ def _modes(a3: np.ndarray, shape: tuple[int, ...]):
     return s, vec, inv, modal
 
 
-def discretize(two_mass: TwoMass, sampling_period) -> DiscretePlant:
+def discretize(two_mass: TwoMass, sampling_period, threads: int = 1) -> DiscretePlant:
     """ZOH-discretise the two-mass model (Eq. 9): the velocity block plus the position
-    integrator, at ``sampling_period`` T_s [s]."""
+    integrator, at ``sampling_period`` T_s [s]. A batch of 2 ``CHUNK`` designs or more runs in
+    chunks on ``threads`` threads (numpy's LAPACK calls release the GIL)."""
     a3, b3 = two_mass.velocity_block()
     t = np.asarray(sampling_period, dtype=float)
     shape = np.broadcast_shapes(a3.shape[:-2], t.shape)
-    a3 = np.broadcast_to(a3, shape + (3, 3))
-    b3 = np.broadcast_to(b3, shape + (3,))
-    t = np.broadcast_to(t, shape)
+    n = int(np.prod(shape))
+    flat = (np.broadcast_to(a3, shape + (3, 3)).reshape(n, 3, 3),
+            np.broadcast_to(b3, shape + (3,)).reshape(n, 3), np.broadcast_to(t, shape).reshape(n))
+    if threads > 1 and n >= 2 * CHUNK:
+        with ThreadPoolExecutor(max_workers=threads) as pool:
+            parts = list(pool.map(lambda i: _discretize_flat(*(v[i:i + CHUNK] for v in flat)),
+                                  range(0, n, CHUNK)))
+        fields = {k: np.concatenate([getattr(part, k) for part in parts])
+                  for k in DiscretePlant.__dataclass_fields__}
+    else:
+        fields = vars(_discretize_flat(*flat))
+    return DiscretePlant(**{k: v.reshape(shape + v.shape[1:]) for k, v in fields.items()})
+
+
+def _discretize_flat(a3: np.ndarray, b3: np.ndarray, t: np.ndarray) -> DiscretePlant:
+    """:func:`discretize` of a 1-D batch: velocity blocks (n, 3, 3), inputs (n, 3), T_s (n,)."""
+    shape = t.shape
     s, vec, inv, modal = _modes(a3, shape)
 
     st = s * t[..., None]
@@ -159,10 +179,8 @@ def discretize(two_mass: TwoMass, sampling_period) -> DiscretePlant:
     sigma = out_d * wb * p1
 
     ad, bd = _physical_zoh(vec, inv, lam, p1, wb, bx, shape)
-    if not modal.all():
-        for row in np.argwhere(~modal):  # only the ill-conditioned designs
-            index = tuple(row)
-            ad[index], bd[index] = zoh_expm(a3[index], b3[index], float(t[index]))
+    for (index,) in np.argwhere(~modal):  # only the ill-conditioned designs
+        ad[index], bd[index] = zoh_expm(a3[index], b3[index], float(t[index]))
     # motor-side anti-resonance: the zero of M s^2 + (B_t + c) s + K_eq in the upper half plane
     half = a3[..., 2, 2] / 2.0
     zero_s = half + 1j * np.sqrt((a3[..., 2, 0] - half**2).astype(complex))
