@@ -353,17 +353,30 @@ def _trig(th, delay):
     return xr, xi, dr, di
 
 
+def _reciprocals(a, b, c, d):
+    """1/a, 1/b, 1/c, 1/d of four positive reals by one division (the product trick): a
+    division costs the time of many multiplications."""
+    ab, cd = a * b, c * d
+    r = 1.0 / (ab * cd)
+    r_ab, r_cd = r * cd, r * ab
+    return r_ab * b, r_ab * a, r_cd * d, r_cd * c
+
+
 def _plant_point(p, xr, xi, dr, di):
     """The plant's table and motor outputs P_t, P_m (Eq. 9 in modal form) at z - 1 = xr + j xi,
     delayed by z^-n = dr + j di: (Re P_t, Im P_t, Re P_m, Im P_m)."""
-    i0r, i0i = _cinv(xr + p[_P_GAP], xi + p[_P_GAP + 1])
-    i1r, i1i = _cinv(xr + p[_P_GAP + 2], xi + p[_P_GAP + 3])
-    i2r, i2i = _cinv(xr + p[_P_GAP + 4], xi + p[_P_GAP + 5])
+    ur, ui = xr + p[_P_GAP], xi + p[_P_GAP + 1]
+    vr, vi = xr + p[_P_GAP + 2], xi + p[_P_GAP + 3]
+    wr, wi = xr + p[_P_GAP + 4], xi + p[_P_GAP + 5]
+    q0, q1, q2, q3 = _reciprocals(ur * ur + ui * ui, vr * vr + vi * vi, wr * wr + wi * wi,
+                                  xr * xr + xi * xi)
+    i0r, i0i = ur * q0, -ui * q0  # 1 / (z - lambda_k)
+    i1r, i1i = vr * q1, -vi * q1
+    i2r, i2i = wr * q2, -wi * q2
     ar, ai = _cmul(p[_P_RHO], p[_P_RHO + 1], i0r, i0i)
     br, bi = _cmul(p[_P_RHO + 2], p[_P_RHO + 3], i1r, i1i)
     er, ei = _cmul(p[_P_RHO + 4], p[_P_RHO + 5], i2r, i2i)
-    zr, zi = _cinv(xr, xi)
-    ptr, pti = _cmul(p[_P_BX] + (ar + br + er), p[_P_BX + 1] + (ai + bi + ei), zr, zi)
+    ptr, pti = _cmul(p[_P_BX] + (ar + br + er), p[_P_BX + 1] + (ai + bi + ei), xr * q3, -xi * q3)
     ar, ai = _cmul(p[_P_SIGMA], p[_P_SIGMA + 1], i0r, i0i)
     br, bi = _cmul(p[_P_SIGMA + 2], p[_P_SIGMA + 3], i1r, i1i)
     er, ei = _cmul(p[_P_SIGMA + 4], p[_P_SIGMA + 5], i2r, i2i)
@@ -375,13 +388,13 @@ def _plant_point(p, xr, xi, dr, di):
 
 def _controller_point(p, xr, xi):
     """G_vc = K_v (1 + g K_i z / (z - 1 + 1 - p)) and D = (z - 1) / (T z) (Eqs. 8, 10) at
-    z - 1 = xr + j xi: (Re G_vc, Im G_vc, Re D, Im D)."""
+    z - 1 = xr + j xi: (Re G_vc, Im G_vc, Re D, Im D). On the unit circle 1/z = conj(z)."""
     wr, wi = _cinv(xr + p[_P_OMP], xi)
     ar, ai = _cmul(p[_P_GKI] * (xr + 1.0), p[_P_GKI] * xi, wr, wi)
     gr, gi = p[_P_KV] * (1.0 + ar), p[_P_KV] * ai
-    wr, wi = _cinv(p[_P_T] * (xr + 1.0), p[_P_T] * xi)
-    dvr, dvi = _cmul(xr, xi, wr, wi)
-    return gr, gi, dvr, dvi
+    dvr, dvi = _cmul(xr, xi, 1.0 + xr, -xi)
+    inv_t = 1.0 / p[_P_T]
+    return gr, gi, dvr * inv_t, dvi * inv_t
 
 
 def _sensors(p, ptr, pti, pmr, pmi):
@@ -878,16 +891,17 @@ def _drivers() -> dict[bool, object]:
         space["_dgeev"] = types.ExternalFunction("feeddrive_dgeev",
                                                  types.void(*([types.voidptr] * 14)))
         space["_prange"] = numba.prange
-        options = dict(cache=True, nogil=True, error_model="numpy")
+        options = dict(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
         # the arithmetic of one frequency, inlined into its loops (numba compiles each other
         # function apart, and LLVM does not inline across them)
-        for name in ("_abs2", "_cmul", "_cinv", "_sin_quadrant", "_zm1", "_trig", "_plant_point",
+        for name in ("_abs2", "_cmul", "_cinv", "_reciprocals", "_sin_quadrant", "_zm1", "_trig",
+                     "_plant_point",
                      "_controller_point", "_sensors", "_loop", "_forward", "_saturation",
-                     "_paper_open_loop", "_point"):
+                     "_paper_open_loop", "_point", "_value", "_response"):
             space[name] = numba.njit(inline="always", **options)(space[name])
         for name in ("_lapack_eigvals", "_balance", "_hessenberg", "_small_subdiagonal",
                      "_two_roots", "_sweep_start", "_sweep", "_hqr", "_eigvals",
-                     "_grid_responses", "_responses", "_value", "_response", "_sign", "_roots",
+                     "_grid_responses", "_responses", "_sign", "_roots",
                      "_brent", "_cluster", "_feature", "_sharpest", "_grid",
                      "_gain_brackets", "_phase_brackets", "_bandwidth_bracket", "_margins",
                      "_minimum", "_params", "_design"):
