@@ -649,30 +649,36 @@ def _grid(p, cl_poles, go_poles, fixed, u, n_cl, n_go, theta_min):
     return th
 
 
-def _gain_brackets(kind, re, im, th, kinds, br, nb):
-    """The grid intervals where |response|^2 - 1 changes sign (``kind`` the gain search of L
-    or G_o) appended to the brackets (kinds, br[:, lo hi f(lo) f(hi)]) from row nb; the new
-    count."""
-    for j in range(th.size - 1):
-        ga, gb = _abs2(re[j], im[j]) - 1.0, _abs2(re[j + 1], im[j + 1]) - 1.0
-        if ga * gb < 0:
-            kinds[nb] = kind
-            br[nb, 0], br[nb, 1], br[nb, 2], br[nb, 3] = th[j], th[j + 1], ga, gb
-            nb += 1
-    return nb
+def _append(kind, lo, hi, flo, fhi, kinds, br, nb):
+    """Bracket row nb: the searched function ``kind`` changes sign on [lo, hi]."""
+    kinds[nb] = kind
+    br[nb, 0], br[nb, 1], br[nb, 2], br[nb, 3] = lo, hi, flo, fhi
+    return nb + 1
 
 
-def _phase_brackets(kind, re, im, th, kinds, br, nb):
-    """The grid intervals where the imaginary part changes sign with a negative real part
-    (``kind`` the imaginary search), appended as in :func:`_gain_brackets`. The value at the
-    Nyquist end (where the response is real) counts as zero."""
+def _crossing_brackets(y, th, kinds, br):
+    """The grid intervals of every crossing of L and G_o (metrics._margins' brackets), in
+    grid order: where |response|^2 - 1 changes sign (the gain searches), and where the
+    imaginary part changes sign with a negative real part (the imaginary searches; the value
+    at the Nyquist end, where the response is real, counts as zero). ``y`` holds the grid
+    responses (:func:`_grid_responses`); returns the number of brackets."""
     f = th.size
+    nb = 0
+    gl, go = _abs2(y[0, 0], y[1, 0]) - 1.0, _abs2(y[6, 0], y[7, 0]) - 1.0
     for j in range(f - 1):
-        ia, ib = im[j], (im[j + 1] if j + 1 < f - 1 else 0.0)
-        if (re[j] < 0 or re[j + 1] < 0) and ia * ib < 0:
-            kinds[nb] = kind
-            br[nb, 0], br[nb, 1], br[nb, 2], br[nb, 3] = th[j], th[j + 1], ia, ib
-            nb += 1
+        gl_next, go_next = _abs2(y[0, j + 1], y[1, j + 1]) - 1.0, _abs2(y[6, j + 1], y[7, j + 1]) - 1.0
+        end = j + 1 == f - 1
+        if gl * gl_next < 0:
+            nb = _append(_GAIN_L, th[j], th[j + 1], gl, gl_next, kinds, br, nb)
+        ia, ib = y[1, j], (0.0 if end else y[1, j + 1])
+        if (y[0, j] < 0 or y[0, j + 1] < 0) and ia * ib < 0:
+            nb = _append(_IMAG_L, th[j], th[j + 1], ia, ib, kinds, br, nb)
+        if go * go_next < 0:
+            nb = _append(_GAIN_GO, th[j], th[j + 1], go, go_next, kinds, br, nb)
+        ia, ib = y[7, j], (0.0 if end else y[7, j + 1])
+        if (y[6, j] < 0 or y[6, j + 1] < 0) and ia * ib < 0:
+            nb = _append(_IMAG_GO, th[j], th[j + 1], ia, ib, kinds, br, nb)
+        gl, go = gl_next, go_next
     return nb
 
 
@@ -686,9 +692,7 @@ def _bandwidth_bracket(re, im, th, kinds, br, nb):
         if fb < 0:
             fa = _abs2(re[i - 1], im[i - 1]) - 0.5
             if fa * fb < 0:
-                kinds[nb] = _BANDWIDTH
-                br[nb, 0], br[nb, 1], br[nb, 2], br[nb, 3] = th[i - 1], th[i], fa, fb
-                nb += 1
+                nb = _append(_BANDWIDTH, th[i - 1], th[i], fa, fb, kinds, br, nb)
             return nb
     return nb
 
@@ -768,22 +772,31 @@ def _margins(kind, kinds, roots, at_root, nb, re, im, th, p, out, o):
 
 
 def _minimum(kind, v, th, p, delay, distinct):
-    """metrics._refined_grid_minimum: the grid's few smallest local minima of v, refined."""
+    """metrics._refined_grid_minimum: the grid's few smallest local minima of v, refined.
+    One pass keeps the ``_N_EXTREMA`` smallest local minima in order (ties to the lower
+    index, as argmin); those within a quarter of the grid's best are refined by Brent."""
     f = v.size
-    masked = np.full(f, np.inf)
+    picks = np.empty(_N_EXTREMA, np.int64)
+    count = 0
     for j in range(f):
-        if (j == 0 or v[j] <= v[j - 1]) and (j == f - 1 or v[j] <= v[j + 1]):
-            masked[j] = v[j]
-    grid_best = masked.min()
+        if not ((j == 0 or v[j] <= v[j - 1]) and (j == f - 1 or v[j] <= v[j + 1])):
+            continue
+        k = min(count, _N_EXTREMA - 1)  # insert j after the kept ones it does not beat
+        if count == _N_EXTREMA and not v[j] < v[picks[k]]:
+            continue
+        while k > 0 and v[j] < v[picks[k - 1]]:
+            picks[k] = picks[k - 1]
+            k -= 1
+        picks[k] = j
+        count = min(count + 1, _N_EXTREMA)
+    if count == 0:  # no finite local minimum: nothing to report
+        return np.nan
+    grid_best = v[picks[0]]
     best = grid_best
-    for _ in range(min(_N_EXTREMA, f)):
-        j = 0
-        for k in range(f):
-            if masked[k] < masked[j]:
-                j = k
-        if not masked[j] <= grid_best + 0.25 * abs(grid_best):
+    for m in range(count):
+        j = picks[m]
+        if not v[j] <= grid_best + 0.25 * abs(grid_best):
             break
-        masked[j] = np.inf
         lo, hi = max(j - 1, 0), min(j + 1, f - 1)
         for _ in range(8):  # out to the distinct neighbours (metrics._distinct_neighbours)
             if lo > 0 and th[lo] >= th[j] * (1 - distinct):
@@ -824,10 +837,7 @@ def _design(cl, go_m, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, out):
     _grid_responses(p, delay, th, y)
     kinds = np.empty(4 * f + 1, np.int64)
     br = np.empty((4 * f + 1, 4))
-    nb = _gain_brackets(_GAIN_L, y[0], y[1], th, kinds, br, 0)
-    nb = _phase_brackets(_IMAG_L, y[0], y[1], th, kinds, br, nb)
-    nb = _gain_brackets(_GAIN_GO, y[6], y[7], th, kinds, br, nb)
-    nb = _phase_brackets(_IMAG_GO, y[6], y[7], th, kinds, br, nb)
+    nb = _crossing_brackets(y, th, kinds, br)
     nb = _bandwidth_bracket(y[2], y[3], th, kinds, br, nb)
     roots = np.empty(nb)
     _roots(kinds, br, nb, p, delay, roots)
@@ -903,7 +913,7 @@ def _drivers() -> dict[bool, object]:
                      "_two_roots", "_sweep_start", "_sweep", "_hqr", "_eigvals",
                      "_grid_responses", "_responses", "_sign", "_roots",
                      "_brent", "_cluster", "_feature", "_sharpest", "_grid",
-                     "_gain_brackets", "_phase_brackets", "_bandwidth_bracket", "_margins",
+                     "_append", "_crossing_brackets", "_bandwidth_bracket", "_margins",
                      "_minimum", "_params", "_design"):
             space[name] = numba.njit(**options)(space[name])
         _DRIVERS[True] = numba.njit(parallel=True, **options)(_all)
