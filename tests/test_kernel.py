@@ -178,3 +178,41 @@ def test_the_compiled_eigenvalues_against_lapack(lower_axis):
 def test_an_unknown_engine_is_refused(lower_axis):
     with pytest.raises(fd.DesignError, match="engine"):
         fd.evaluate(lower_axis, engine="fortran")
+
+
+def _python(function):
+    """The Python function behind a kernel function, compiled or not."""
+    return getattr(function, "py_func", function)
+
+
+def test_the_polynomial_sine_and_the_clusters_against_libm():
+    """The grid's branch-free sine (a Taylor polynomial on [0, pi/2]) and z - 1 from it
+    within a few ulp of libm's; the clusters from powers of one exponential within 1e-14 of
+    grid._cluster's sinh."""
+    import math
+
+    from feeddrive.analysis import grid
+
+    xs = np.concatenate([np.geomspace(1e-9, np.pi / 2, 4000),
+                         np.pi / 2 - np.geomspace(1e-12, 1.0, 1000)])
+    for x in xs:
+        s = _python(_kernel._sin_quadrant)(float(x))
+        assert abs(s - math.sin(x)) <= 4 * np.spacing(math.sin(x)), x
+    for th in np.geomspace(grid.THETA_MIN, np.pi, 500):
+        xr, xi = _python(_kernel._zm1)(float(th))
+        z = np.expm1(1j * th)
+        assert abs(xr - z.real) <= 1e-15 * abs(z) and abs(xi - z.imag) <= 1e-15 * abs(z), th
+    u = grid._CLUSTER_U
+    for center, half_width in [(0.3, 1e-3), (1e-4, 1e-4), (2.0, 1e-9), (1.0, 5.0), (3.1, 1e-16)]:
+        got = np.empty(u.size)
+        _python(_kernel._cluster)(got, 0, center, half_width, u, grid.THETA_MIN)
+        want = np.clip(grid._cluster(np.array([center]), np.array([half_width]))[0],
+                       grid.THETA_MIN, np.pi)
+        np.testing.assert_allclose(got, want, rtol=1e-14)
+
+
+def test_a_grid_without_local_minima_reports_nan():
+    """Where no grid value is a finite local minimum, the refined minimum is NaN (nothing
+    was computed), not the grid's +inf."""
+    v = np.full(20, np.nan)
+    assert np.isnan(_python(_kernel._minimum)(5, v, np.linspace(0.1, 1.0, 20), None, 0, 1e-13))
