@@ -1,0 +1,113 @@
+"""Where a design's time goes in the compiled grid search, stage by stage, on one core.
+
+The kernel's own stages (feeddrive.analysis._kernel) run on N random designs of
+bench_evaluate.py, stopping after each stage in turn; each stage's time is the difference
+between two consecutive runs. Unstable designs stop after the eigenvalues, as in the kernel.
+
+Run: python benchmarks/profile_kernel.py [--designs N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numba
+import numpy as np
+from bench_evaluate import EXAMPLE, random_variations
+
+import feeddrive as fd
+from feeddrive.analysis import _kernel as k
+from feeddrive.analysis import grid
+from feeddrive.analysis.metrics import DISTINCT
+from feeddrive.design.batch import make_batch
+from feeddrive.model.controller import closed_loop_matrix, controller_from_values
+from feeddrive.model.plant import build_plant
+
+STAGES = ("closed-loop eigenvalues", "G_o eigenvalues", "the grid", "four responses",
+          "crossing brackets", "roots", "responses at the roots", "modulus and peak arrays",
+          "modulus margin and peak gain")
+k._drivers()
+_eig, _grid, _responses, _params = k._eigvals, k._grid, k._grid_responses, k._params
+_brackets, _roots, _response, _minimum = (k._crossing_brackets, k._roots, k._response,
+                                          k._minimum)
+
+
+@numba.njit(error_model="numpy")
+def _run(stop, cl, go_m, q, delay, fixed, u):
+    acc = 0.0
+    for i in range(cl.shape[0]):
+        p = _params(q[i])
+        poles = _eig(cl[i])
+        if stop < 1:
+            acc += poles[0].real
+            continue
+        gop = _eig(go_m[i])
+        if stop < 2 or not np.abs(poles).max() < 1.0:
+            acc += gop[0].real
+            continue
+        th = _grid(p, poles, gop, fixed, u, grid._N_CL_CLUSTERS, grid._N_GO_CLUSTERS,
+                   grid.THETA_MIN)
+        f = th.size
+        if stop < 3:
+            acc += th[4]
+            continue
+        y = np.empty((8, f))
+        _responses(p, delay, th, y)
+        if stop < 4:
+            acc += y[0, 3]
+            continue
+        kinds = np.empty(4 * f + 1, np.int64)
+        br = np.empty((4 * f + 1, 4))
+        nb = _brackets(y, th, kinds, br)
+        if stop < 5:
+            acc += nb
+            continue
+        roots = np.empty(nb)
+        _roots(kinds, br, nb, p, delay, roots)
+        if stop < 6:
+            acc += roots[0] if nb else 0.0
+            continue
+        for m in range(nb):
+            acc += _response(kinds[m], p, delay, roots[m]).real
+        if stop < 7:
+            continue
+        mod, peak = np.empty(f), np.empty(f)
+        for j in range(f):
+            mod[j] = (1.0 + y[0, j]) ** 2 + y[1, j] ** 2
+            peak[j] = -(y[4, j] ** 2 + y[5, j] ** 2)
+        if stop < 8:
+            acc += mod[3] + peak[4]
+            continue
+        acc += _minimum(5, mod, th, p, delay, DISTINCT) + _minimum(6, peak, th, p, delay,
+                                                                    DISTINCT)
+    return acc
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--designs", type=int, default=20_000)
+    n = parser.parse_args().designs
+    batch = make_batch(fd.load_design(EXAMPLE), vary=random_variations(n))
+    _, plant = build_plant(batch.values, batch.reference_diameter)
+    plant, ctrl = plant.broadcast_to((n,)), controller_from_values(batch.values).broadcast_to((n,))
+    values = batch.values
+    q = k._table(plant, ctrl, np.broadcast_to(values["operation.circle_radius"], (n,)),
+                 np.broadcast_to(values["operation.feed"], (n,)))
+    args = (np.ascontiguousarray(closed_loop_matrix(plant, ctrl)),
+            np.ascontiguousarray(closed_loop_matrix(plant, ctrl, paper_open_loop=True)), q,
+            int(ctrl.delay), k._fixed_grid(), grid._CLUSTER_U)
+    warm = (args[0][:10], args[1][:10], q[:10], *args[3:])
+    before = 0.0
+    for stop, name in enumerate(STAGES):
+        _run(stop, *warm)
+        t0 = time.perf_counter()
+        _run(stop, *args)
+        total = (time.perf_counter() - t0) / n * 1e6
+        print(f"{name:30s} {total - before:5.1f} us per design (cumulative {total:5.1f})")
+        before = total
+    print(f"{n} designs, one core")
+
+
+if __name__ == "__main__":
+    main()
