@@ -216,3 +216,50 @@ def test_a_grid_without_local_minima_reports_nan():
     was computed), not the grid's +inf."""
     v = np.full(20, np.nan)
     assert np.isnan(_python(_kernel._minimum)(5, v, np.linspace(0.1, 1.0, 20), None, 0, 1e-13))
+
+
+def _term_sizes(plant, theta):
+    """The moduli of the partial-fraction terms summed into P_t and P_m (their rounding
+    scale: near the Nyquist frequency the sum is 1e-15 of its terms)."""
+    zm1 = np.expm1(1j * theta)
+    terms = 1.0 / np.abs(zm1[..., None] + plant.gap[..., None, :])
+    t_size = (np.abs(plant.bx)[..., None] + (terms * np.abs(plant.rho)[..., None, :]).sum(-1))
+    t_size = t_size / np.abs(zm1)
+    return t_size, t_size + (terms * np.abs(plant.sigma)[..., None, :]).sum(-1)
+
+
+def test_the_compiled_plant_against_numpy(lower_axis, monkeypatch):
+    """The compiled ZOH discretisation against the numpy one on 400 random designs (every
+    plant parameter varied, T_s too): the ZOH matrices to 1e-10 of their size, the poles, the
+    conditioning flag, the anti-resonance, and the frequency response from the modal form to
+    1e-10 of the terms it sums (near the Nyquist frequency |P| is 1e-15 of them, and the two
+    modal forms round differently). Ill-conditioned designs get expm's answer, as in numpy."""
+    from feeddrive.design.batch import designs_batch
+    from feeddrive.model.mechanics import derive
+
+    rng = np.random.default_rng(11)
+    batch = designs_batch([random_design(lower_axis, rng, **{"controller.computation_delay": 0})
+                           for _ in range(400)])
+    mech = derive(batch.values, batch.reference_diameter)
+    t = batch.values["controller.sampling_period"]
+    ref = plant_mod.discretize(mech.two_mass, t)
+    for parallel in (True, False):
+        got = _kernel.discretize_compiled(mech.two_mass, t, parallel=parallel)
+        for k in ("ad", "bd"):
+            a, e = getattr(got, k), getattr(ref, k)
+            assert np.abs(a - e).max() <= 1e-10 * np.abs(e).max(), k
+        np.testing.assert_array_equal(got.modal, ref.modal)
+        np.testing.assert_allclose(np.sort_complex(got.poles_s), np.sort_complex(ref.poles_s),
+                                   rtol=1e-12, atol=1e-12 * np.abs(ref.poles_s).max())
+        np.testing.assert_allclose(got.antiresonance, ref.antiresonance, rtol=1e-14)
+        theta = np.broadcast_to(np.geomspace(1e-5, np.pi, 300), got.shape + (300,))
+        for a, e, size in zip(plant_mod.plant_response(got, theta),
+                              plant_mod.plant_response(ref, theta), _term_sizes(ref, theta),
+                              strict=True):
+            assert (np.abs(a - e) <= 1e-10 * size).all()
+    monkeypatch.setattr(plant_mod, "_ILL_CONDITIONED", 0.0)
+    fallback = _kernel.discretize_compiled(mech.two_mass, t)
+    expected = plant_mod.discretize(mech.two_mass, t)
+    assert not fallback.modal.any()
+    np.testing.assert_array_equal(fallback.ad, expected.ad)
+    np.testing.assert_array_equal(fallback.bd, expected.bd)

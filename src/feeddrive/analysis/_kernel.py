@@ -25,14 +25,16 @@ import math
 
 import numpy as np
 
+from ..model import plant as plant_mod
 from ..model.controller import DiscreteController, closed_loop_matrix
 from ..model.plant import DiscretePlant
+from ..model.twomass import TwoMass
 from . import grid
 from .catalog import NAN_ON_UNSTABLE
 from .metrics import DISTINCT
 from .roots import RTOL
 
-__all__ = ["AVAILABLE", "OUTPUTS", "closed_loop_compiled"]
+__all__ = ["AVAILABLE", "OUTPUTS", "closed_loop_compiled", "discretize_compiled"]
 
 #: numba is a dependency, but the package works without it (the numpy stages run)
 AVAILABLE = importlib.util.find_spec("numba") is not None
@@ -305,6 +307,126 @@ def _eigvals(m):
                 out[i] = complex(wr[i + 1], wi[i + 1])
             return out
     return _lapack_eigvals(m)
+
+
+def _cexpm1(z):
+    """e^z - 1 of a complex z, keeping its digits near z = 0 (numpy's expm1 of a complex)."""
+    half = math.sin(0.5 * z.imag)
+    return complex(math.expm1(z.real) * math.cos(z.imag) - 2.0 * half * half,
+                   math.exp(z.real) * math.sin(z.imag))
+
+
+def _phi1(x):
+    """plant._phi1: (e^x - 1) / x."""
+    return 1.0 + x / 2.0 if abs(x) < 1e-8 else _cexpm1(x) / x
+
+
+def _phi2(x):
+    """plant._phi2: (e^x - 1 - x) / x^2."""
+    if abs(x) < 1e-2:
+        return 0.5 + x * (1 / 6 + x * (1 / 24 + x * (1 / 120 + x * (1 / 720 + x / 5040))))
+    return (_cexpm1(x) - x) / (x * x)
+
+
+def _eigenvector(a, lam, v, k):
+    """Column k of v: a unit eigenvector of the real 3 x 3 ``a`` for its simple eigenvalue
+    ``lam``, the largest cross product of two rows of a - lam I (each is orthogonal to both
+    rows, so it spans the null space of a matrix of rank 2)."""
+    best = -1.0
+    for r, q in ((0, 1), (0, 2), (1, 2)):
+        r0, r1, r2 = a[r, 0] - (lam if r == 0 else 0.0), a[r, 1] - (lam if r == 1 else 0.0), a[r, 2]
+        q0, q1, q2 = a[q, 0], a[q, 1] - (lam if q == 1 else 0.0), a[q, 2] - (lam if q == 2 else 0.0)
+        c0, c1, c2 = r1 * q2 - r2 * q1, r2 * q0 - r0 * q2, r0 * q1 - r1 * q0
+        size = abs(c0) ** 2 + abs(c1) ** 2 + abs(c2) ** 2
+        if size > best:
+            best = size
+            v[0, k], v[1, k], v[2, k] = c0, c1, c2
+    norm = math.sqrt(best)
+    for i in range(3):
+        v[i, k] /= norm
+
+
+def _inverse3(v, out):
+    """out = the inverse of the complex 3 x 3 v by its adjugate (NaN where v is singular)."""
+    for i in range(3):
+        for j in range(3):
+            i1, i2, j1, j2 = (j + 1) % 3, (j + 2) % 3, (i + 1) % 3, (i + 2) % 3
+            out[i, j] = v[i1, j1] * v[i2, j2] - v[i1, j2] * v[i2, j1]  # cofactor (j, i)
+    det = v[0, 0] * out[0, 0] + v[0, 1] * out[1, 0] + v[0, 2] * out[2, 0]
+    for i in range(3):
+        for j in range(3):
+            out[i, j] /= det
+
+
+def _plant_one(a3, b3, t, ill_conditioned, s, lam, gap, rho, sigma, bx, ad, bd, anti):
+    """plant._discretize_flat of one design into the output rows; False where its eigenvector
+    basis is ill-conditioned (then ad, bd are left for expm)."""
+    w_t = math.sqrt(max(a3[2, 0], 1e-300))
+    scale = (1.0 / w_t, 1.0, 1.0)  # balance the deflection state before the eigensolver
+    a_bal = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            a_bal[i, j] = a3[i, j] / scale[i] * scale[j]
+    poles = _eigvals(a_bal)
+    vec = np.empty((3, 3), np.complex128)
+    for k in range(3):
+        s[k] = poles[k]
+        _eigenvector(a_bal, poles[k], vec, k)
+    for i in range(3):
+        for k in range(3):
+            vec[i, k] *= scale[i]  # eigenvectors in physical coordinates
+    inv = np.empty((3, 3), np.complex128)
+    _inverse3(vec, inv)
+    big_inv = big_vec = 0.0
+    finite = True
+    for i in range(3):
+        for j in range(3):
+            finite = finite and math.isfinite(inv[i, j].real) and math.isfinite(inv[i, j].imag)
+            big_inv, big_vec = max(big_inv, abs(inv[i, j])), max(big_vec, abs(vec[i, j]))
+    modal = finite and big_inv * big_vec < ill_conditioned
+    p1 = np.empty(3, np.complex128)
+    wb = np.zeros(3, np.complex128)
+    bx[0] = 0.0
+    for k in range(3):
+        if not modal:
+            inv[k, 0] = inv[k, 1] = inv[k, 2] = 0.0
+        st = s[k] * t
+        p1[k] = _phi1(st) * t
+        for j in range(3):
+            wb[k] += inv[k, j] * b3[j]
+        lam[k], gap[k] = np.exp(st), -_cexpm1(st)
+        bx[0] += vec[2, k] * _phi2(st) * t * t * wb[k]
+        rho[k] = vec[2, k] * wb[k] * p1[k] ** 2
+        sigma[k] = vec[0, k] * wb[k] * p1[k]
+    for i in range(4):  # plant._physical_zoh
+        for j in range(4):
+            ad[i, j] = 0.0
+    ad[0, 0], bd[0] = 1.0, bx[0].real
+    for j in range(3):
+        h = b = 0j
+        for k in range(3):
+            h += vec[2, k] * p1[k] * inv[k, j]
+            b += vec[j, k] * p1[k] * wb[k]
+            for i in range(3):
+                ad[i + 1, j + 1] += (vec[i, k] * lam[k] * inv[k, j]).real
+        ad[0, j + 1], bd[j + 1] = h.real, b.real
+    half = a3[2, 2] / 2.0  # the motor-side anti-resonance (plant._discretize_flat)
+    anti[0] = np.exp((half + 1j * np.sqrt(complex(a3[2, 0] - half * half))) * t)
+    return modal
+
+
+def _plant_all(a3, b3, t, ill_conditioned, s, lam, gap, rho, sigma, bx, ad, bd, anti, modal):
+    """Every design's plant, over the cores."""
+    for i in _prange(t.size):
+        modal[i] = _plant_one(a3[i], b3[i], t[i], ill_conditioned, s[i], lam[i], gap[i], rho[i],
+                              sigma[i], bx[i:i + 1], ad[i], bd[i], anti[i:i + 1])
+
+
+def _plant_each(a3, b3, t, ill_conditioned, s, lam, gap, rho, sigma, bx, ad, bd, anti, modal):
+    """Every design's plant, on this thread."""
+    for i in range(t.size):
+        modal[i] = _plant_one(a3[i], b3[i], t[i], ill_conditioned, s[i], lam[i], gap[i], rho[i],
+                              sigma[i], bx[i:i + 1], ad[i], bd[i], anti[i:i + 1])
 
 
 def _cmul(ar, ai, br, bi):
@@ -883,6 +1005,7 @@ def _each(cl, go_m, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, out):
 _prange = range  # numba.prange once compiled
 _dgeev = None  # LAPACK's dgeev once compiled
 _DRIVERS: dict[bool, object] = {}
+_PLANT: dict[bool, object] = {}
 
 
 def _drivers() -> dict[bool, object]:
@@ -910,7 +1033,8 @@ def _drivers() -> dict[bool, object]:
                      "_controller_point", "_sensors", "_loop", "_forward", "_saturation",
                      "_paper_open_loop", "_point", "_value", "_response"):
             space[name] = numba.njit(inline="always", **options)(space[name])
-        for name in ("_lapack_eigvals", "_balance", "_hessenberg", "_small_subdiagonal",
+        for name in ("_cexpm1", "_phi1", "_phi2", "_eigenvector", "_inverse3", "_plant_one",
+                     "_lapack_eigvals", "_balance", "_hessenberg", "_small_subdiagonal",
                      "_two_roots", "_sweep_start", "_sweep", "_hqr", "_eigvals",
                      "_grid_responses", "_responses", "_sign", "_roots",
                      "_brent", "_cluster", "_feature", "_sharpest", "_grid",
@@ -919,7 +1043,36 @@ def _drivers() -> dict[bool, object]:
             space[name] = numba.njit(**options)(space[name])
         _DRIVERS[True] = numba.njit(parallel=True, **options)(_all)
         _DRIVERS[False] = numba.njit(**options)(_each)
+        _PLANT[True] = numba.njit(parallel=True, **options)(_plant_all)
+        _PLANT[False] = numba.njit(**options)(_plant_each)
     return _DRIVERS
+
+
+def discretize_compiled(two_mass: TwoMass, sampling_period, parallel: bool = True
+                        ) -> DiscretePlant:
+    """:func:`feeddrive.model.plant.discretize` (the ZOH plant, Eq. 9) compiled, over every
+    core when ``parallel``: the velocity blocks' eigenvalues by the kernel's QR iteration,
+    their eigenvectors as cross products of two rows of A - s I, the basis' inverse by its
+    adjugate. Designs whose basis is ill-conditioned get (A_d, B_d) from expm, as in numpy.
+    The numpy discretisation stays the reference (``tests/test_kernel.py``)."""
+    a3, b3 = two_mass.velocity_block()
+    t = np.asarray(sampling_period, dtype=float)
+    shape = np.broadcast_shapes(a3.shape[:-2], t.shape)
+    n = int(np.prod(shape))
+    a3 = np.ascontiguousarray(np.broadcast_to(a3, shape + (3, 3)).reshape(n, 3, 3))
+    b3 = np.ascontiguousarray(np.broadcast_to(b3, shape + (3,)).reshape(n, 3))
+    t = np.ascontiguousarray(np.broadcast_to(t, shape).reshape(n))
+    out = {k: np.empty((n, 3), complex) for k in ("poles_s", "lam", "gap", "rho", "sigma")}
+    out.update(bx=np.empty(n, complex), ad=np.empty((n, 4, 4)), bd=np.empty((n, 4)),
+               antiresonance=np.empty(n, complex), modal=np.empty(n, np.bool_))
+    _drivers()
+    _PLANT[parallel](a3, b3, t, plant_mod._ILL_CONDITIONED, out["poles_s"], out["lam"],
+                     out["gap"], out["rho"], out["sigma"], out["bx"], out["ad"], out["bd"],
+                     out["antiresonance"], out["modal"])
+    for (i,) in np.argwhere(~out["modal"]):  # only the ill-conditioned designs
+        out["ad"][i], out["bd"][i] = plant_mod.zoh_expm(a3[i], b3[i], float(t[i]))
+    fields = {"sampling_period": t, **out}
+    return DiscretePlant(**{k: v.reshape(shape + v.shape[1:]) for k, v in fields.items()})
 
 
 def _table(plant: DiscretePlant, ctrl: DiscreteController, radius, feed) -> np.ndarray:

@@ -21,7 +21,7 @@ from ..design.batch import Batch, designs_batch, make_batch
 from ..design.schema import Design, key_info
 from ..errors import DesignError
 from ..model.controller import DiscreteController, controller_from_values
-from ..model.mechanics import Mechanics
+from ..model.mechanics import Mechanics, derive
 from ..model.plant import DiscretePlant, build_plant
 from ..model.sizing import sizing_metrics
 from . import _kernel
@@ -88,11 +88,16 @@ def evaluate_batch(batch: Batch, search: str = "grid", engine: str = "auto"
     for :func:`evaluate`)."""
     p = batch.values
     shape = batch.shape
-    mech, plant = build_plant(p, batch.reference_diameter, threads=WORKERS)
+    compiled = _compiled(search, engine, batch.size)
+    if compiled:  # the plant compiled too (the numpy discretisation is its reference)
+        mech = derive(p, batch.reference_diameter)
+        plant = _kernel.discretize_compiled(mech.two_mass, p["controller.sampling_period"],
+                                            parallel=WORKERS > 1)
+    else:
+        mech, plant = build_plant(p, batch.reference_diameter, threads=WORKERS)
     out = mechanical_metrics(mech, p, shape)
     ctrl = controller_from_values(p)
-    out.update(_closed_loop(plant, ctrl, p, shape, batch.size, search,
-                            compiled=_compiled(search, engine, batch.size)))
+    out.update(_closed_loop(plant, ctrl, p, shape, batch.size, search, compiled=compiled))
     out["resonance_ratio"] = out["natural_frequency_rad_s"] / out["bandwidth_rad_s"]
     return out
 
