@@ -620,6 +620,12 @@ def _value(kind, p, delay, th):
     return _abs2(cr, ci) - 0.5  # _BANDWIDTH: |G_c|^2 - 1/2
 
 
+def _evaluated(kind, p, delay, th):
+    """:func:`_value` as a call, not inlined: Brent's method evaluates some 20 times per
+    design, and one compiled copy keeps the kernel's compilation shorter."""
+    return _value(kind, p, delay, th)
+
+
 def _response(kind, p, delay, th):
     """L (kinds of L) or G_o (kinds of G_o) at th, as a complex number."""
     xr, xi, dr, di = _trig(th, delay)
@@ -649,7 +655,7 @@ def _brent(kind, p, delay, a, b):
     xtol = 1e-6 * (b - a) / 3.0
     step = 0.5 * (3.0 - math.sqrt(5.0))
     x = far = near = a + step * (b - a)
-    fx = f_far = f_near = _value(kind, p, delay, x)
+    fx = f_far = f_near = _evaluated(kind, p, delay, x)
     e = rat = 0.0
     for it in range(100):
         if it >= 3 and f_far - fx <= 4e-16 * abs(fx):
@@ -678,7 +684,7 @@ def _brent(kind, p, delay, a, b):
             e = (a - x) if x >= xm else (b - x)
             rat = step * e
         u = x + (max(abs(rat), tol1) if rat >= 0 else -max(abs(rat), tol1))
-        fu = _value(kind, p, delay, u)
+        fu = _evaluated(kind, p, delay, u)
         if fu <= fx:
             if u >= x:
                 a = x
@@ -1036,7 +1042,7 @@ def _drivers() -> dict[bool, object]:
         for name in ("_cexpm1", "_phi1", "_phi2", "_eigenvector", "_inverse3", "_plant_one",
                      "_lapack_eigvals", "_balance", "_hessenberg", "_small_subdiagonal",
                      "_two_roots", "_sweep_start", "_sweep", "_hqr", "_eigvals",
-                     "_grid_responses", "_responses", "_sign", "_roots",
+                     "_grid_responses", "_responses", "_evaluated", "_sign", "_roots",
                      "_brent", "_cluster", "_feature", "_sharpest", "_grid",
                      "_append", "_crossing_brackets", "_bandwidth_bracket", "_margins",
                      "_minimum", "_params", "_design"):
