@@ -4,6 +4,8 @@ sweep's grid, the bundled examples; designs without a modal form; numba absent."
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 import pytest
 from scipy.optimize import linear_sum_assignment
@@ -244,7 +246,8 @@ def test_the_compiled_plant_against_numpy(lower_axis, monkeypatch):
     t = batch.values["controller.sampling_period"]
     ref = plant_mod.discretize(mech.two_mass, t)
     for parallel in (True, False):
-        got = _kernel.discretize_compiled(mech.two_mass, t, parallel=parallel)
+        got = plant_mod.discretize(mech.two_mass, t,
+                                   stage=partial(_kernel.discretize_flat, parallel=parallel))
         for k in ("ad", "bd"):
             a, e = getattr(got, k), getattr(ref, k)
             assert np.abs(a - e).max() <= 1e-10 * np.abs(e).max(), k
@@ -258,7 +261,7 @@ def test_the_compiled_plant_against_numpy(lower_axis, monkeypatch):
                               strict=True):
             assert (np.abs(a - e) <= 1e-10 * size).all()
     monkeypatch.setattr(plant_mod, "_ILL_CONDITIONED", 0.0)
-    fallback = _kernel.discretize_compiled(mech.two_mass, t)
+    fallback = plant_mod.discretize(mech.two_mass, t, stage=_kernel.discretize_flat)
     expected = plant_mod.discretize(mech.two_mass, t)
     assert not fallback.modal.any()
     np.testing.assert_array_equal(fallback.ad, expected.ad)

@@ -28,13 +28,12 @@ import numpy as np
 from ..model import plant as plant_mod
 from ..model.controller import DiscreteController, closed_loop_matrix
 from ..model.plant import DiscretePlant
-from ..model.twomass import TwoMass
 from . import grid
 from .catalog import NAN_ON_UNSTABLE
 from .metrics import DISTINCT
 from .roots import RTOL
 
-__all__ = ["AVAILABLE", "OUTPUTS", "closed_loop_compiled", "discretize_compiled"]
+__all__ = ["AVAILABLE", "OUTPUTS", "closed_loop_compiled", "discretize_flat"]
 
 #: numba is a dependency, but the package works without it (the numpy stages run)
 AVAILABLE = importlib.util.find_spec("numba") is not None
@@ -1054,20 +1053,16 @@ def _drivers() -> dict[bool, object]:
     return _DRIVERS
 
 
-def discretize_compiled(two_mass: TwoMass, sampling_period, parallel: bool = True
-                        ) -> DiscretePlant:
-    """:func:`feeddrive.model.plant.discretize` (the ZOH plant, Eq. 9) compiled, over every
-    core when ``parallel``: the velocity blocks' eigenvalues by the kernel's QR iteration,
-    their eigenvectors as cross products of two rows of A - s I, the basis' inverse by its
-    adjugate. Designs whose basis is ill-conditioned get (A_d, B_d) from expm, as in numpy.
-    The numpy discretisation stays the reference (``tests/test_kernel.py``)."""
-    a3, b3 = two_mass.velocity_block()
-    t = np.asarray(sampling_period, dtype=float)
-    shape = np.broadcast_shapes(a3.shape[:-2], t.shape)
-    n = int(np.prod(shape))
-    a3 = np.ascontiguousarray(np.broadcast_to(a3, shape + (3, 3)).reshape(n, 3, 3))
-    b3 = np.ascontiguousarray(np.broadcast_to(b3, shape + (3,)).reshape(n, 3))
-    t = np.ascontiguousarray(np.broadcast_to(t, shape).reshape(n))
+def discretize_flat(a3: np.ndarray, b3: np.ndarray, t: np.ndarray, parallel: bool = True
+                    ) -> DiscretePlant:
+    """The ZOH plant (Eq. 9) of a 1-D batch compiled, over every core when ``parallel``: the
+    stage :func:`feeddrive.model.plant.discretize` takes as ``stage``. The velocity blocks'
+    eigenvalues by the kernel's QR iteration, their eigenvectors as cross products of two rows
+    of A - s I, the basis' inverse by its adjugate; designs whose basis is ill-conditioned get
+    (A_d, B_d) from expm, as in numpy. The numpy stage stays the reference
+    (``tests/test_kernel.py``)."""
+    n = t.size
+    a3, b3, t = (np.ascontiguousarray(v, dtype=float) for v in (a3, b3, t))
     out = {k: np.empty((n, 3), complex) for k in ("poles_s", "lam", "gap", "rho", "sigma")}
     out.update(bx=np.empty(n, complex), ad=np.empty((n, 4, 4)), bd=np.empty((n, 4)),
                antiresonance=np.empty(n, complex), modal=np.empty(n, np.bool_))
@@ -1077,8 +1072,7 @@ def discretize_compiled(two_mass: TwoMass, sampling_period, parallel: bool = Tru
                      out["antiresonance"], out["modal"])
     for (i,) in np.argwhere(~out["modal"]):  # only the ill-conditioned designs
         out["ad"][i], out["bd"][i] = plant_mod.zoh_expm(a3[i], b3[i], float(t[i]))
-    fields = {"sampling_period": t, **out}
-    return DiscretePlant(**{k: v.reshape(shape + v.shape[1:]) for k, v in fields.items()})
+    return DiscretePlant(sampling_period=t, **out)
 
 
 def _table(plant: DiscretePlant, ctrl: DiscreteController, radius, feed) -> np.ndarray:

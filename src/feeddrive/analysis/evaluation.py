@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 from concurrent.futures import ThreadPoolExecutor
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -21,7 +22,7 @@ from ..design.batch import Batch, designs_batch, make_batch
 from ..design.schema import Design, key_info
 from ..errors import DesignError
 from ..model.controller import DiscreteController, controller_from_values
-from ..model.mechanics import Mechanics, derive
+from ..model.mechanics import Mechanics
 from ..model.plant import DiscretePlant, build_plant
 from ..model.sizing import sizing_metrics
 from . import _kernel
@@ -89,12 +90,9 @@ def evaluate_batch(batch: Batch, search: str = "grid", engine: str = "auto"
     p = batch.values
     shape = batch.shape
     compiled = _compiled(search, engine, batch.size)
-    if compiled:  # the plant compiled too (the numpy discretisation is its reference)
-        mech = derive(p, batch.reference_diameter)
-        plant = _kernel.discretize_compiled(mech.two_mass, p["controller.sampling_period"],
-                                            parallel=WORKERS > 1)
-    else:
-        mech, plant = build_plant(p, batch.reference_diameter, threads=WORKERS)
+    # with the kernel, the plant is compiled too (the numpy discretisation is its reference)
+    stage = partial(_kernel.discretize_flat, parallel=WORKERS > 1) if compiled else None
+    mech, plant = build_plant(p, batch.reference_diameter, threads=WORKERS, stage=stage)
     out = mechanical_metrics(mech, p, shape)
     ctrl = controller_from_values(p)
     out.update(_closed_loop(plant, ctrl, p, shape, batch.size, search, compiled=compiled))

@@ -115,12 +115,13 @@ class DiscretePlant:
         return DiscretePlant(**out)
 
 
-def build_plant(values, reference_diameter, threads: int = 1) -> tuple[Mechanics, DiscretePlant]:
+def build_plant(values, reference_diameter, threads: int = 1, stage=None
+                ) -> tuple[Mechanics, DiscretePlant]:
     """Mechanics and the ZOH plant of a batch (dotted key -> array), each on the broadcast shape
-    of its own inputs: a sweep over controller gains discretises the plant once (on
-    ``threads`` threads when large, :func:`discretize`)."""
+    of its own inputs: a sweep over controller gains discretises the plant once (``threads``
+    and ``stage`` as for :func:`discretize`)."""
     mech = derive(values, reference_diameter)
-    return mech, discretize(mech.two_mass, values["controller.sampling_period"], threads)
+    return mech, discretize(mech.two_mass, values["controller.sampling_period"], threads, stage)
 
 
 def _modes(a3: np.ndarray, shape: tuple[int, ...]):
@@ -140,24 +141,27 @@ def _modes(a3: np.ndarray, shape: tuple[int, ...]):
     return s, vec, inv, modal
 
 
-def discretize(two_mass: TwoMass, sampling_period, threads: int = 1) -> DiscretePlant:
+def discretize(two_mass: TwoMass, sampling_period, threads: int = 1, stage=None
+               ) -> DiscretePlant:
     """ZOH-discretise the two-mass model (Eq. 9): the velocity block plus the position
     integrator, at ``sampling_period`` T_s [s]. A batch of 2 ``CHUNK`` designs or more runs in
-    chunks on ``threads`` threads (numpy's LAPACK calls release the GIL)."""
+    chunks on ``threads`` threads (numpy's LAPACK calls release the GIL). ``stage`` replaces
+    the numpy stage of a 1-D batch, ``(a3, b3, t) -> DiscretePlant`` (the compiled one,
+    :func:`feeddrive.analysis._kernel.discretize_flat`, which runs over the cores itself)."""
     a3, b3 = two_mass.velocity_block()
     t = np.asarray(sampling_period, dtype=float)
     shape = np.broadcast_shapes(a3.shape[:-2], t.shape)
     n = int(np.prod(shape))
     flat = (np.broadcast_to(a3, shape + (3, 3)).reshape(n, 3, 3),
             np.broadcast_to(b3, shape + (3,)).reshape(n, 3), np.broadcast_to(t, shape).reshape(n))
-    if threads > 1 and n >= 2 * CHUNK:
+    if stage is None and threads > 1 and n >= 2 * CHUNK:
         with ThreadPoolExecutor(max_workers=threads) as pool:
             parts = list(pool.map(lambda i: _discretize_flat(*(v[i:i + CHUNK] for v in flat)),
                                   range(0, n, CHUNK)))
         fields = {k: np.concatenate([getattr(part, k) for part in parts])
                   for k in DiscretePlant.__dataclass_fields__}
     else:
-        fields = vars(_discretize_flat(*flat))
+        fields = vars((stage or _discretize_flat)(*flat))
     return DiscretePlant(**{k: v.reshape(shape + v.shape[1:]) for k, v in fields.items()})
 
 
