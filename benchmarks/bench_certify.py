@@ -3,12 +3,13 @@ reference where they differ.
 
 Random designs of the lower axis (screw diameter and lead, K_p, K_v, K_f, table mass and
 damping varied) are evaluated by ``fd.evaluate`` with ``search="grid"`` (by the compiled
-kernel, engine="numba") and with ``search="certified"`` (which runs in numpy), in the same
+kernel, engine="numba") and with ``search="certified"`` (compiled, and in numpy), in the same
 run. Every design whose margins, modulus margin, peak
 command gain or bandwidth differ by more than 1e-9 (relative) is then computed by the
 independent dense reference of the test suite (tests/reference.py: python-control's ZOH, a
 dense linear solve on 152 000 frequencies, brentq): the line says which search it agrees with.
-Printed: designs per second of each search, their ratio, and the counts.
+Printed: designs per second of each search, their ratios, the differences between the two
+certified engines, and the counts.
 
 Run: python benchmarks/bench_certify.py [--designs 20000] [--seed 11]
 """
@@ -69,17 +70,27 @@ def main() -> None:
     design = fd.load_design(EXAMPLE)
     vary = variations(args.designs, args.seed)
     few = {k: v[:50] for k, v in vary.items()}
-    fd.evaluate(design, vary=few, engine="numba"), fd.evaluate(design, vary=few, search="certified")
-    start = time.perf_counter()
-    grid = fd.evaluate(design, vary=vary, engine="numba")
-    t_grid = time.perf_counter() - start
-    start = time.perf_counter()
-    cert = fd.evaluate(design, vary=vary, search="certified")
-    t_cert = time.perf_counter() - start
+    for engine in ("numba", "numpy"):  # compile, or load numba's cache
+        fd.evaluate(design, vary=few, engine=engine, search="certified")
+    fd.evaluate(design, vary=few, engine="numba")
+    runs, seconds = {}, {}
+    for label, search, engine in (("grid", "grid", "numba"), ("certified", "certified", "numba"),
+                                  ("certified numpy", "certified", "numpy")):
+        start = time.perf_counter()
+        runs[label] = fd.evaluate(design, vary=vary, search=search, engine=engine)
+        seconds[label] = time.perf_counter() - start
     n = args.designs
-    print(f"{n} designs: grid search (compiled) {n / t_grid:,.0f} designs/s, certified {n / t_cert:,.0f} "
-          f"designs/s (certified / grid time {t_cert / t_grid:.1f}x); "
-          f"{float(grid.stable.mean()):.1%} stable")
+    rate = {k: n / v for k, v in seconds.items()}
+    print(f"{n} designs: grid search (compiled) {rate['grid']:,.0f} designs/s, certified "
+          f"(compiled) {rate['certified']:,.0f} designs/s (certified / grid time "
+          f"{seconds['certified'] / seconds['grid']:.1f}x), certified (numpy) "
+          f"{rate['certified numpy']:,.0f} designs/s (compiled / numpy "
+          f"{seconds['certified numpy'] / seconds['certified']:.1f}x); "
+          f"{float(runs['grid'].stable.mean()):.1%} stable")
+    apart = sum(int((_relative(runs["certified"][k].values, runs["certified numpy"][k].values)
+                     > 1e-9).sum()) for k in METRICS)
+    print(f"certified, compiled against numpy: {apart} differences beyond 1e-9")
+    grid, cert = runs["grid"], runs["certified"]
     tally = {"grid": 0, "certified": 0, "both": 0, "neither": 0}
     for name, of_reference in METRICS.items():
         differ = np.nonzero(_relative(grid[name].values, cert[name].values) > 1e-9)[0]

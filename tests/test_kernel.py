@@ -9,10 +9,10 @@ from functools import partial
 import numpy as np
 import pytest
 from scipy.optimize import linear_sum_assignment
-from test_certify import HARD, KEYS
+from test_certify import HARD, KEYS, _reference
 
 import feeddrive as fd
-from feeddrive.analysis import _kernel, evaluation
+from feeddrive.analysis import _kernel, certify, evaluation
 from feeddrive.analysis.catalog import METRICS
 from feeddrive.analysis.evaluation import evaluate_designs
 from feeddrive.model import plant as plant_mod
@@ -56,6 +56,40 @@ def test_the_hard_designs_agree(lower_axis):
                for values, _ in HARD]
     assert_agree(evaluate_designs(designs, engine="numba"),
                  evaluate_designs(designs, engine="numpy"))
+
+
+@pytest.mark.parametrize("delay", [0, 1, 2])
+def test_the_certified_search_agrees_with_numpy_s(lower_axis, delay):
+    """The compiled certified search bounds every interval from the loop's factors alone,
+    numpy's also from the closed loop's poles and residues: two different proofs, one
+    answer."""
+    rng = np.random.default_rng(70 + delay)
+    designs = [random_design(lower_axis, rng, **{"controller.computation_delay": delay})
+               for _ in range(150)]
+    compiled = evaluate_designs(designs, engine="numba", search="certified")
+    reference = evaluate_designs(designs, engine="numpy", search="certified")
+    assert 30 < int(reference.stable.sum()) < 150
+    assert_agree(compiled, reference)
+
+
+@pytest.mark.parametrize(("values", "name"), HARD, ids=[h[1] for h in HARD])
+def test_the_compiled_certified_search_finds_what_the_grid_misses(lower_axis, values, name):
+    design = fd.design.with_values(lower_axis, dict(zip(KEYS, values, strict=True)))
+    got = evaluate_designs([design], engine="numba", search="certified")[name].item()
+    grid = evaluate_designs([design], engine="numba")[name].item()
+    expected = _reference(design, name)
+    assert got == pytest.approx(expected, rel=1e-8)
+    if name not in ("loop_reduction_margin_db", "peak_command_gain_v_per_m"):  # found since
+        assert grid != pytest.approx(expected, rel=1e-3)
+
+
+def test_a_finer_certified_tolerance_changes_no_compiled_metric(lower_axis, monkeypatch):
+    rng = np.random.default_rng(6)
+    designs = [random_design(lower_axis, rng, **{"controller.computation_delay": 1})
+               for _ in range(100)]
+    coarse = evaluate_designs(designs, engine="numba", search="certified")
+    monkeypatch.setattr(certify, "RTOL", 1e-14)
+    assert_agree(evaluate_designs(designs, engine="numba", search="certified"), coarse)
 
 
 def test_a_minimum_beside_two_clusters_that_meet(lower_axis):
@@ -125,7 +159,7 @@ def test_auto_picks_the_kernel_for_large_batches(lower_axis, monkeypatch):
     fd.evaluate(lower_axis, {"controller.kp": np.linspace(30, 300, 50)})
     assert calls == [50]
     fd.evaluate(lower_axis, {"controller.kp": np.linspace(30, 300, 50)}, search="certified")
-    assert calls == [50]  # the certified search runs in numpy
+    assert calls == [50, 50]  # the certified search too
 
 
 def _counted(fn, calls):

@@ -28,7 +28,7 @@ import numpy as np
 from ..model import plant as plant_mod
 from ..model.controller import DiscreteController, closed_loop_matrix
 from ..model.plant import DiscretePlant
-from . import grid
+from . import certify, grid
 from .catalog import NAN_ON_UNSTABLE
 from .metrics import DISTINCT
 from .roots import RTOL
@@ -49,6 +49,9 @@ OUTPUTS = (
 )
 _N_OUT = len(OUTPUTS)
 _N_EXTREMA = 3
+#: the certified search's bisections per design and searched function, at most: past them an
+#: interval is taken as its ends show it (as certify.MAX_LIVE caps a numpy batch)
+BUDGET = 20_000
 _DEGREES = 180.0 / math.pi
 
 # the searched functions of the responses (L, Gc, Gsat, Go)
@@ -546,12 +549,18 @@ def _saturation(fr, fi, lr, li):
     return _cmul(fr, fi, wr, wi)
 
 
-def _paper_open_loop(p, fr, fi, gr, gi, dvr, dvi, ppr, ppi, pvr, pvi):
-    """The paper's G_o = G_vc (K_p + K_f D) P_p / (1 + G_vc D (P_v - K_f P_p))."""
+def _go_denominator(p, gr, gi, dvr, dvi, ppr, ppi, pvr, pvi):
+    """The denominator of the paper's G_o, 1 + G_vc D (P_v - K_f P_p)."""
     kf = p[_P_KF]
     ar, ai = _cmul(gr, gi, dvr, dvi)
     br, bi = _cmul(ar, ai, pvr - kf * ppr, pvi - kf * ppi)
-    wr, wi = _cinv(1.0 + br, bi)
+    return 1.0 + br, bi
+
+
+def _paper_open_loop(p, fr, fi, gr, gi, dvr, dvi, ppr, ppi, pvr, pvi):
+    """The paper's G_o = G_vc (K_p + K_f D) P_p / (1 + G_vc D (P_v - K_f P_p))."""
+    nr, ni = _go_denominator(p, gr, gi, dvr, dvi, ppr, ppi, pvr, pvi)
+    wr, wi = _cinv(nr, ni)
     er, ei = _cmul(fr, fi, ppr, ppi)
     return _cmul(er, ei, wr, wi)
 
@@ -947,17 +956,8 @@ def _design(cl, go_m, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, out):
     """Every closed-loop metric of one design (its table row ``q``) into ``out`` (OUTPUTS'
     order)."""
     p = _params(q)
-    for k in range(out.size):
-        out[k] = np.nan
-    poles = _eigvals(cl)
-    rad = 0.0
-    for k in range(poles.size):  # the largest modulus, NaN if one is NaN (as numpy's max)
-        v = abs(poles[k])
-        if math.isnan(v) or v > rad:
-            rad = v
-    out[_N_OUT - 2] = rad
-    out[_N_OUT - 1] = 1.0 if rad < 1.0 else 0.0
-    if not rad < 1.0:
+    poles = _stability(cl, out)
+    if not out[_N_OUT - 1] > 0.5:
         return
     th = _grid(p, poles, _eigvals(go_m), fixed, u, n_cl, n_go, theta_min)
     f = th.size
@@ -981,8 +981,29 @@ def _design(cl, go_m, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, out):
         peak[j] = -_abs2(y[4, j], y[5, j])
     out[12] = math.sqrt(_minimum(_MODULUS, mod, th, p, delay, distinct))
     out[13] = math.sqrt(-_minimum(_PEAK, peak, th, p, delay, distinct))
+    _bandwidth_and_circle(p, delay, roots[nb - 1] if nb and kinds[nb - 1] == _BANDWIDTH
+                          else np.nan, out)
+
+
+def _stability(cl, out):
+    """Eq. 12: the closed-loop poles; every output NaN but the pole radius and ``stable``."""
+    for k in range(out.size):
+        out[k] = np.nan
+    poles = _eigvals(cl)
+    rad = 0.0
+    for k in range(poles.size):  # the largest modulus, NaN if one is NaN (as numpy's max)
+        v = abs(poles[k])
+        if math.isnan(v) or v > rad:
+            rad = v
+    out[_N_OUT - 2] = rad
+    out[_N_OUT - 1] = 1.0 if rad < 1.0 else 0.0
+    return poles
+
+
+def _bandwidth_and_circle(p, delay, bw, out):
+    """The bandwidth from its crossing ``bw`` (rad/sample; Eqs. 15-16) and the circle's
+    linear predictions (Eqs. 17-18, 28a)."""
     t = p[_P_T]
-    bw = roots[nb - 1] if nb and kinds[nb - 1] == _BANDWIDTH else np.nan
     out[14], out[15] = bw / t, 2.0 / t * math.tan(bw / 2.0)
     theta_i = p[_P_FEED] / p[_P_RADIUS] * t
     if theta_i <= math.pi:
@@ -1007,10 +1028,448 @@ def _each(cl, go_m, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, out):
                 out[i])
 
 
+# ---- the certified search, compiled (analysis/certify.py and bounds.py, one design at a time)
+#
+# A grid point's record: z - 1 and every factor and response the bounds need there.
+_R_X, _R_PT, _R_PPOS, _R_PVEL, _R_L, _R_FWD, _R_SAT, _R_GC, _R_GO, _R_DEN = range(0, 20, 2)
+_N_R = 20
+# the bounds of an interval: (sup |F|, sup |F'|, sup |F''|) of L, G_sat, G_c, G_o
+_B_L, _B_SAT, _B_GC, _B_GO = 0, 3, 6, 9
+_N_B = 12
+# a stacked interval: a, b, f(a), f(b), depth, then the records of its two ends
+_S_A, _S_B, _S_FA, _S_FB, _S_DEPTH, _S_RA = range(6)
+_S_RB = _S_RA + _N_R
+_N_S = _S_RB + _N_R
+#: bisection depth: 2^-64 of a grid interval is far below the tolerance (certify.MAX_ROUNDS)
+_MAX_DEPTH = 64
+
+
+def _record(p, xr, xi, dr, di, r):
+    """The record of one frequency (z - 1 = xr + j xi, the delay dr + j di) into r."""
+    ptr, pti, pmr, pmi = _plant_point(p, xr, xi, dr, di)
+    gr, gi, dvr, dvi = _controller_point(p, xr, xi)
+    ppr, ppi, pvr, pvi = _sensors(p, ptr, pti, pmr, pmi)
+    lr, li = _loop(p, gr, gi, dvr, dvi, ppr, ppi, pvr, pvi)
+    fr, fi = _forward(p, gr, gi, dvr, dvi)
+    sr, si = _saturation(fr, fi, lr, li)
+    cr, ci = _cmul(sr, si, ptr, pti)
+    nr, ni = _go_denominator(p, gr, gi, dvr, dvi, ppr, ppi, pvr, pvi)
+    wr, wi = _cinv(nr, ni)
+    er, ei = _cmul(fr, fi, ppr, ppi)
+    or_, oi = _cmul(er, ei, wr, wi)
+    r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7] = xr, xi, ptr, pti, ppr, ppi, pvr, pvi
+    r[8], r[9], r[10], r[11], r[12], r[13] = lr, li, fr, fi, sr, si
+    r[14], r[15], r[16], r[17], r[18], r[19] = cr, ci, or_, oi, nr, ni
+
+
+def _record_at(p, delay, th, r):
+    """The record of th (libm's trigonometry, as the refinements)."""
+    xr, xi, dr, di = _trig(th, delay)
+    _record(p, xr, xi, dr, di, r)
+
+
+def _function(kind, r):
+    """The searched function ``kind`` from a record."""
+    if kind == _GAIN_L:
+        return _abs2(r[_R_L], r[_R_L + 1]) - 1.0
+    if kind == _IMAG_L:
+        return r[_R_L + 1]
+    if kind == _GAIN_GO:
+        return _abs2(r[_R_GO], r[_R_GO + 1]) - 1.0
+    if kind == _IMAG_GO:
+        return r[_R_GO + 1]
+    if kind == _BANDWIDTH:
+        return _abs2(r[_R_GC], r[_R_GC + 1]) - 0.5
+    if kind == _MODULUS:
+        return _abs2(1.0 + r[_R_L], r[_R_L + 1])
+    return -_abs2(r[_R_SAT], r[_R_SAT + 1])  # _PEAK
+
+
+def _of_bound(kind, bd):
+    """(M1, M2) of the function ``kind`` from its response's bounds (metrics._modulus_squared,
+    metrics._imaginary)."""
+    k = _B_L
+    if kind == _GAIN_GO or kind == _IMAG_GO:
+        k = _B_GO
+    elif kind == _BANDWIDTH:
+        k = _B_GC
+    elif kind == _PEAK:
+        k = _B_SAT
+    v0, v1, v2 = bd[k], bd[k + 1], bd[k + 2]
+    if kind == _IMAG_L or kind == _IMAG_GO:
+        return v1, v2
+    if kind == _MODULUS:
+        v0 += 1.0
+    return 2.0 * v0 * v1, 2.0 * (v1 * v1 + v0 * v2)
+
+
+def _fmin(a, b):
+    """np.fmin: the smaller, ignoring a NaN."""
+    return b if (b < a or a != a) else a
+
+
+def _fmax(a, b):
+    """np.fmax: the larger, ignoring a NaN."""
+    return b if (b > a or a != a) else a
+
+
+def _bmul(x0, x1, x2, y0, y1, y2):
+    """bounds.Bound.__mul__, the product rule."""
+    return x0 * y0, x1 * y0 + x0 * y1, x2 * y0 + 2.0 * x1 * y1 + x0 * y2
+
+
+def _tighten(x0, x1, x2, k, ra, rb, h):
+    """bounds.tighten: sup |X| no more than the end values (entry k of the records) allow."""
+    ma = _modulus(ra[k], ra[k + 1])
+    mb = _modulus(rb[k], rb[k + 1])
+    v0 = _fmin(x0, _fmin(max(ma, mb) + x2 * h * h / 8.0, 0.5 * (ma + mb + x1 * h)))
+    return v0, x1, x2
+
+
+def _lower_modulus(ar, ai, br, bi, x1, x2, h):
+    """bounds.lower_modulus: a lower bound of |X| on the interval from its end values."""
+    first = 0.5 * (_modulus(ar, ai) + _modulus(br, bi) - x1 * h)
+    sr, si = br - ar, bi - ai
+    length2 = sr * sr + si * si
+    t = 0.0
+    if length2 > 0:
+        t = min(max(-(ar * sr + ai * si) / length2, 0.0), 1.0)
+    second = _modulus(ar + t * sr, ai + t * si) - x2 * h * h / 8.0
+    return _fmax(_fmax(first, second), 0.0)
+
+
+def _reciprocal(x1, x2, low):
+    """bounds._reciprocal: bounds of 1/X where |X| >= low."""
+    inv = 1.0 / low if low > 0 else np.inf
+    return inv, x1 * inv * inv, x2 * inv * inv + 2.0 * x1 * x1 * inv * inv * inv
+
+
+def _modulus(x, y):
+    """|x + j y| as sqrt(x^2 + y^2): libm's hypot guards against an overflow these moduli
+    cannot reach, at several times the cost."""
+    return math.sqrt(x * x + y * y)
+
+
+def _arc(c, k, a, b, ra, rb):
+    """bounds.arc_distance of pole k of the design's constants ``c`` (its angle, radial
+    distance and 1 - pole in c[4 k: 4 k + 4]) to the arc [a, b] (``ra``, ``rb`` the records
+    of its ends, z - 1 first)."""
+    phi, radial, gr, gi = c[4 * k], c[4 * k + 1], c[4 * k + 2], c[4 * k + 3]
+    if phi >= a and phi <= b:
+        return radial
+    return min(_modulus(ra[0] + gr, ra[1] + gi), _modulus(rb[0] + gr, rb[1] + gi))
+
+
+def _constants(p):
+    """Per design, what the bounds take from its poles and residues: per pole (the plant's
+    three, the controller's lag) its angle, radial distance to the circle and 1 - pole; then
+    |rho_k|, |sigma_k|, |b_x|, |G_vc's constant| and |its residue|."""
+    c = np.empty(25)
+    for k in range(4):
+        if k < 3:
+            gr, gi = p[_P_GAP + 2 * k], p[_P_GAP + 2 * k + 1]
+        else:
+            gr, gi = p[_P_OMP], 0.0
+        c[4 * k] = math.atan2(-gi, 1.0 - gr)
+        c[4 * k + 1] = abs(math.hypot(1.0 - gr, gi) - 1.0)
+        c[4 * k + 2], c[4 * k + 3] = gr, gi
+    for k in range(3):
+        c[16 + k] = math.hypot(p[_P_RHO + 2 * k], p[_P_RHO + 2 * k + 1])
+        c[19 + k] = math.hypot(p[_P_SIGMA + 2 * k], p[_P_SIGMA + 2 * k + 1])
+    c[22] = math.hypot(p[_P_BX], p[_P_BX + 1])
+    c[23] = abs(p[_P_KV] * (1.0 + p[_P_GKI]))
+    c[24] = abs(p[_P_KV] * p[_P_GKI] * (1.0 - p[_P_OMP]))
+    return c
+
+
+def _modal(c0, c, first, i0, i1, i2):
+    """bounds.modal_bound of c0 + sum r_k / (z - l_k) over the plant's three poles (the
+    residues' moduli c[first:first + 3]), the reciprocals of their distances to the arc
+    given."""
+    v0, v1, v2 = c0, 0.0, 0.0
+    for m in range(3):
+        ar = c[first + m]
+        inv = i0 if m == 0 else (i1 if m == 1 else i2)
+        if ar > 0:
+            v0 += ar * inv
+            v1 += ar * inv * inv
+            v2 += ar * (inv * inv + 2.0 * inv * inv * inv)
+    return v0, v1, v2
+
+
+def _bounds(p, delay, c, a, b, ra, rb, out):
+    """bounds.loop_bounds of one interval [a, b] (``ra``, ``rb`` its ends' records), from the
+    factors alone, into out (_N_B)."""
+    h = b - a
+    d = _modulus(ra[0], ra[1])  # the integrator z = 1, nearest at a
+    n = float(delay)
+    i0, i1, i2 = (1.0 / _arc(c, 0, a, b, ra, rb), 1.0 / _arc(c, 1, a, b, ra, rb),
+                  1.0 / _arc(c, 2, a, b, ra, rb))
+    t0, t1, t2 = _modal(c[22], c, 16, i0, i1, i2)
+    t0, t1, t2 = _bmul(t0, t1, t2, 1.0 / d, 1.0 / (d * d), 1.0 / (d * d) + 2.0 / (d * d * d))
+    t0, t1, t2 = _bmul(t0, t1, t2, 1.0, n, n * n)
+    s0, s1, s2 = _modal(0.0, c, 19, i0, i1, i2)
+    s0, s1, s2 = _bmul(s0, s1, s2, 1.0, n, n * n)
+    m0, m1, m2 = t0 + s0, t1 + s1, t2 + s2
+    pos, vel = p[_P_POS] > 0.5, p[_P_VEL] > 0.5
+    q0, q1, q2 = _tighten(m0 if pos else t0, m1 if pos else t1, m2 if pos else t2, _R_PPOS,
+                          ra, rb, h)
+    w0, w1, w2 = _tighten(m0 if vel else t0, m1 if vel else t1, m2 if vel else t2, _R_PVEL,
+                          ra, rb, h)
+    t0, t1, t2 = _tighten(t0, t1, t2, _R_PT, ra, rb, h)
+    # G_vc's lag (pole 3 of the constants)
+    g0, g1, g2 = c[23], 0.0, 0.0
+    if c[24] > 0:
+        inv = 1.0 / _arc(c, 3, a, b, ra, rb)
+        g0, g1, g2 = g0 + c[24] * inv, c[24] * inv * inv, c[24] * (inv * inv + 2 * inv ** 3)
+    it = 1.0 / p[_P_T]
+    e0, e1, e2 = 2.0 * math.sin(0.5 * b) * it, it, it  # D = (z - 1) / (T z)
+    kp, kf = abs(p[_P_KP]), abs(p[_P_KF])
+    x0, x1, x2 = _bmul(e0, e1, e2, w0, w1, w2)
+    x0, x1, x2 = _bmul(g0, g1, g2, kp * q0 + x0, kp * q1 + x1, kp * q2 + x2)
+    l0, l1, l2 = _tighten(x0, x1, x2, _R_L, ra, rb, h)
+    x0, x1, x2 = _bmul(g0, g1, g2, kp + kf * e0, kf * e1, kf * e2)
+    f0, f1, f2 = _tighten(x0, x1, x2, _R_FWD, ra, rb, h)
+    low = _lower_modulus(1.0 + ra[_R_L], ra[_R_L + 1], 1.0 + rb[_R_L], rb[_R_L + 1], l1, l2, h)
+    x0, x1, x2 = _reciprocal(l1, l2, low)
+    x0, x1, x2 = _bmul(f0, f1, f2, x0, x1, x2)
+    s0, s1, s2 = _tighten(x0, x1, x2, _R_SAT, ra, rb, h)
+    x0, x1, x2 = _bmul(s0, s1, s2, t0, t1, t2)
+    c0, c1, c2 = _tighten(x0, x1, x2, _R_GC, ra, rb, h)
+    y0, y1, y2 = _bmul(e0, e1, e2, w0, w1, w2)
+    x0, x1, x2 = _bmul(kf * e0, kf * e1, kf * e2, q0, q1, q2)
+    y0, y1, y2 = _bmul(g0, g1, g2, y0 + x0, y1 + x1, y2 + x2)
+    low = _lower_modulus(ra[_R_DEN], ra[_R_DEN + 1], rb[_R_DEN], rb[_R_DEN + 1], y1, y2, h)
+    y0, y1, y2 = _reciprocal(y1, y2, low)
+    x0, x1, x2 = _bmul(f0, f1, f2, q0, q1, q2)
+    x0, x1, x2 = _bmul(x0, x1, x2, y0, y1, y2)
+    o0, o1, o2 = _tighten(x0, x1, x2, _R_GO, ra, rb, h)
+    out[0], out[1], out[2], out[3], out[4], out[5] = l0, l1, l2, s0, s1, s2
+    out[6], out[7], out[8], out[9], out[10], out[11] = c0, c1, c2, o0, o1, o2
+
+
+def _grid_records(p, delay, th, rec):
+    """The records of the grid th into the rows of rec (F, _N_R)."""
+    for j in range(th.size):
+        xr, xi = _zm1(th[j])
+        dr, di = 1.0, 0.0
+        for _ in range(delay):
+            dr, di = _cmul(dr, di, 1.0 + xr, -xi)
+        _record(p, xr, xi, dr, di, rec[j])
+
+
+def _push(stack, top, a, b, fa, fb, depth, ra, rb):
+    """Stack the interval [a, b] with its values and its ends' records."""
+    s = stack[top]
+    s[_S_A], s[_S_B], s[_S_FA], s[_S_FB], s[_S_DEPTH] = a, b, fa, fb, depth
+    s[_S_RA:_S_RB] = ra
+    s[_S_RB:] = rb
+    return top + 1
+
+
+def _split(kind, p, delay, stack, top):
+    """Bisect the interval just popped (stack[top]): its left half goes on top, its right half
+    stays in its place. Returns the new top and the midpoint's value."""
+    s, left = stack[top], stack[top + 1]
+    m = 0.5 * (s[_S_A] + s[_S_B])
+    left[:] = s
+    _record_at(p, delay, m, left[_S_RB:])
+    fm = _function(kind, left[_S_RB:])
+    left[_S_B], left[_S_FB] = m, fm
+    left[_S_DEPTH] = s[_S_DEPTH] + 1
+    s[_S_A], s[_S_FA], s[_S_DEPTH] = m, fm, s[_S_DEPTH] + 1
+    s[_S_RA:_S_RB] = left[_S_RB:]
+    return top + 2, fm
+
+
+def _interval_bound(kind, j, s, bnd, p, delay, c, scratch):
+    """(M1, M2) of ``kind`` on the stacked interval s: the grid interval j's bounds at depth
+    0, else bounded afresh from its ends' records."""
+    if s[_S_DEPTH] == 0:
+        return _of_bound(kind, bnd[j])
+    _bounds(p, delay, c, s[_S_A], s[_S_B], s[_S_RA:_S_RB], s[_S_RB:], scratch)
+    return _of_bound(kind, scratch)
+
+
+def _grid_value(kind, rec, j):
+    """The searched function at grid point j; an imaginary part is 0 at the Nyquist end (the
+    response is real there: metrics._margins counts that end apart)."""
+    if (kind == _IMAG_L or kind == _IMAG_GO) and j == rec.shape[0] - 1:
+        return 0.0
+    return _function(kind, rec[j])
+
+
+def _grown(kinds, br, nb):
+    """The bracket arrays, twice as long when full."""
+    if nb < kinds.size:
+        return kinds, br
+    k2 = np.empty(2 * kinds.size, np.int64)
+    b2 = np.empty((2 * kinds.size, 4))
+    k2[:nb] = kinds[:nb]
+    b2[:nb] = br[:nb]
+    return k2, b2
+
+
+def _isolate(kind, keep, th, rec, bnd, p, delay, c, stack, scratch, rtol, budget, kinds, br,
+             nb):
+    """certify.isolate_roots of ``kind`` on the grid intervals ``keep`` selects, depth first:
+    each interval is ruled out, certified to hold one root (a bracket), or bisected. Narrower
+    than ``rtol`` (relative), without a finite bound, past the depth limit or past ``budget``
+    evaluations, an interval is taken as its ends show it. Returns (nb, kinds, br)."""
+    used = 0
+    for j in range(th.size - 1):
+        if not keep[j]:
+            continue
+        top = _push(stack, 0, th[j], th[j + 1], _grid_value(kind, rec, j),
+                    _grid_value(kind, rec, j + 1), 0.0, rec[j], rec[j + 1])
+        while top > 0:
+            top -= 1
+            s = stack[top]
+            a, b, fa, fb = s[_S_A], s[_S_B], s[_S_FA], s[_S_FB]
+            m1, m2 = _interval_bound(kind, j, s, bnd, p, delay, c, scratch)
+            h = b - a
+            same = _sign(fa) * _sign(fb) > 0
+            if same and (abs(fa) + abs(fb) > m1 * h or min(abs(fa), abs(fb)) > m2 * h * h / 8):
+                continue
+            tiny = (h <= rtol * b or not math.isfinite(m2) or s[_S_DEPTH] >= _MAX_DEPTH
+                    or used >= budget)
+            if not same and (tiny or abs(fb - fa) > m2 * h * h):
+                kinds, br = _grown(kinds, br, nb)
+                nb = _append(kind, a, b, fa, fb, kinds, br, nb)
+            elif not same or not tiny:
+                top, _ = _split(kind, p, delay, stack, top)
+                used += 1
+    return nb, kinds, br
+
+
+def _certified_minimum(kind, th, rec, bnd, best, p, delay, c, stack, scratch, rtol, budget):
+    """certify.certified_minimum of ``kind`` from ``best`` (a value it takes), depth first:
+    an interval whose lower bound is within ``rtol`` of the best value sampled cannot hold a
+    smaller one; the others are bisected and their midpoints sampled."""
+    used = 0
+    for j in range(th.size - 1):
+        top = _push(stack, 0, th[j], th[j + 1], _function(kind, rec[j]),
+                    _function(kind, rec[j + 1]), 0.0, rec[j], rec[j + 1])
+        while top > 0:
+            top -= 1
+            s = stack[top]
+            a, b, va, vb = s[_S_A], s[_S_B], s[_S_FA], s[_S_FB]
+            m1, m2 = _interval_bound(kind, j, s, bnd, p, delay, c, scratch)
+            h = b - a
+            floor = best - (rtol * abs(best) + 1e-300)
+            if 0.5 * (va + vb - m1 * h) >= floor or min(va, vb) - m2 * h * h / 8 >= floor:
+                continue
+            if not (h > rtol * b and math.isfinite(m2) and s[_S_DEPTH] < _MAX_DEPTH
+                    and used < budget):
+                continue
+            top, vm = _split(kind, p, delay, stack, top)
+            used += 1
+            best = min(best, vm)
+    return best
+
+
+def _real_part_may_be_negative(rec, k, bnd, kb, th, keep):
+    """metrics._margins, certified: the intervals on which Re H > 0 is not proved (H at
+    record entry k, its bounds at kb) into keep; the others hold no phase crossing that
+    counts."""
+    for j in range(th.size - 1):
+        ra, rb, h = rec[j, k], rec[j + 1, k], th[j + 1] - th[j]
+        lower = max(0.5 * (ra + rb - bnd[j, kb + 1] * h),
+                    min(ra, rb) - bnd[j, kb + 2] * h * h / 8)
+        keep[j] = not lower > 0
+
+
+def _grid_minimum(kind, v, th, p, delay, distinct):
+    """The grid's refined minimum (:func:`_minimum`), or the grid's smallest value where it
+    has no local minimum: where the certified minimum starts."""
+    best = _minimum(kind, v, th, p, delay, distinct)
+    for j in range(v.size):
+        if v[j] < best or best != best:
+            best = v[j]
+    return best
+
+
+def _design_certified(cl, go_m, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, rtol,
+                      budget, out):
+    """:func:`_design` with every grid interval certified (metrics._frequency_metrics with
+    search="certified"), from the factors' bounds."""
+    p = _params(q)
+    poles = _stability(cl, out)
+    if not out[_N_OUT - 1] > 0.5:
+        return
+    th = _grid(p, poles, _eigvals(go_m), fixed, u, n_cl, n_go, theta_min)
+    f = th.size
+    rec = np.empty((f, _N_R))
+    _grid_records(p, delay, th, rec)
+    c = _constants(p)
+    bnd = np.empty((f - 1, _N_B))
+    for j in range(f - 1):
+        _bounds(p, delay, c, th[j], th[j + 1], rec[j], rec[j + 1], bnd[j])
+    stack = np.empty((_MAX_DEPTH + 4, _N_S))
+    scratch = np.empty(_N_B)
+    kinds = np.empty(4 * f + 1, np.int64)
+    br = np.empty((4 * f + 1, 4))
+    keep = np.ones(f - 1, np.bool_)
+    nb, dip = 0, f - 1
+    for kind in (_GAIN_L, _IMAG_L, _GAIN_GO, _IMAG_GO, _BANDWIDTH):
+        if kind == _IMAG_L:
+            _real_part_may_be_negative(rec, _R_L, bnd, _B_L, th, keep)
+        elif kind == _IMAG_GO:
+            _real_part_may_be_negative(rec, _R_GO, bnd, _B_GO, th, keep)
+        elif kind == _BANDWIDTH:  # every interval up to the grid's first dip
+            for j in range(f):
+                if _function(_BANDWIDTH, rec[j]) < 0:
+                    dip = j
+                    break
+            for j in range(f - 1):
+                keep[j] = j < dip
+        else:
+            keep[:] = True
+        nb, kinds, br = _isolate(kind, keep, th, rec, bnd, p, delay, c, stack, scratch, rtol,
+                                 budget, kinds, br, nb)
+    roots = np.empty(nb)
+    _roots(kinds, br, nb, p, delay, roots)
+    at_root = np.empty(nb, np.complex128)
+    bw = np.inf
+    for k in range(nb):
+        at_root[k] = _response(kinds[k], p, delay, roots[k])
+        if kinds[k] == _BANDWIDTH:
+            bw = min(bw, roots[k])
+    _margins(_GAIN_L, kinds, roots, at_root, nb, rec[:, _R_L], rec[:, _R_L + 1], th, p, out, 0)
+    _margins(_GAIN_GO, kinds, roots, at_root, nb, rec[:, _R_GO], rec[:, _R_GO + 1], th, p, out,
+             6)
+    v = np.empty(f)
+    for k, kind in enumerate((_MODULUS, _PEAK)):
+        for j in range(f):
+            v[j] = _function(kind, rec[j])
+        best = _certified_minimum(kind, th, rec, bnd, _grid_minimum(kind, v, th, p, delay,
+                                                                    distinct),
+                                  p, delay, c, stack, scratch, rtol, budget)
+        out[12 + k] = math.sqrt(best if kind == _MODULUS else -best)
+    _bandwidth_and_circle(p, delay, bw if bw < np.inf and dip > 0 else np.nan, out)
+
+
+def _all_certified(cl, go_m, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, rtol, budget,
+                   out):
+    """Every design, certified, over the cores."""
+    for i in _prange(cl.shape[0]):
+        _design_certified(cl[i], go_m[i], q[i], delay, fixed, u, n_cl, n_go, theta_min,
+                          distinct, rtol, budget, out[i])
+
+
+def _each_certified(cl, go_m, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, rtol,
+                    budget, out):
+    """Every design, certified, on this thread."""
+    for i in range(cl.shape[0]):
+        _design_certified(cl[i], go_m[i], q[i], delay, fixed, u, n_cl, n_go, theta_min,
+                          distinct, rtol, budget, out[i])
+
+
 _prange = range  # numba.prange once compiled
 _dgeev = None  # LAPACK's dgeev once compiled
 _DRIVERS: dict[bool, object] = {}
 _PLANT: dict[bool, object] = {}
+_CERTIFIED: dict[bool, object] = {}
 
 
 def _drivers() -> dict[bool, object]:
@@ -1036,7 +1495,7 @@ def _drivers() -> dict[bool, object]:
         for name in ("_abs2", "_cmul", "_cinv", "_reciprocals", "_sin_quadrant", "_zm1", "_trig",
                      "_plant_point",
                      "_controller_point", "_sensors", "_loop", "_forward", "_saturation",
-                     "_paper_open_loop", "_point", "_value", "_response"):
+                     "_go_denominator", "_paper_open_loop", "_point", "_value", "_response"):
             space[name] = numba.njit(inline="always", **options)(space[name])
         for name in ("_cexpm1", "_phi1", "_phi2", "_eigenvector", "_inverse3", "_plant_one",
                      "_lapack_eigvals", "_balance", "_hessenberg", "_small_subdiagonal",
@@ -1044,10 +1503,20 @@ def _drivers() -> dict[bool, object]:
                      "_grid_responses", "_responses", "_evaluated", "_sign", "_roots",
                      "_brent", "_cluster", "_feature", "_sharpest", "_grid",
                      "_append", "_crossing_brackets", "_bandwidth_bracket", "_margins",
-                     "_minimum", "_params", "_design"):
+                     "_minimum", "_params", "_stability", "_bandwidth_and_circle", "_design"):
+            space[name] = numba.njit(**options)(space[name])
+        for name in ("_record", "_function", "_of_bound", "_fmin", "_fmax", "_bmul",
+                     "_tighten", "_lower_modulus", "_reciprocal", "_modulus", "_arc", "_modal"):
+            space[name] = numba.njit(inline="always", **options)(space[name])
+        for name in ("_record_at", "_constants", "_bounds", "_grid_records", "_push", "_split",
+                     "_interval_bound", "_grid_value", "_grown", "_isolate",
+                     "_certified_minimum", "_real_part_may_be_negative", "_grid_minimum",
+                     "_design_certified"):
             space[name] = numba.njit(**options)(space[name])
         _DRIVERS[True] = numba.njit(parallel=True, **options)(_all)
         _DRIVERS[False] = numba.njit(**options)(_each)
+        _CERTIFIED[True] = numba.njit(parallel=True, **options)(_all_certified)
+        _CERTIFIED[False] = numba.njit(**options)(_each_certified)
         _PLANT[True] = numba.njit(parallel=True, **options)(_plant_all)
         _PLANT[False] = numba.njit(**options)(_plant_each)
     return _DRIVERS
@@ -1100,10 +1569,11 @@ def _fixed_grid() -> np.ndarray:
 
 
 def closed_loop_compiled(plant: DiscretePlant, ctrl: DiscreteController, radius: np.ndarray,
-                         feed: np.ndarray, parallel: bool = True
+                         feed: np.ndarray, parallel: bool = True, search: str = "grid"
                          ) -> tuple[dict[str, np.ndarray], np.ndarray]:
-    """The grid search's closed-loop metrics of a 1-D batch by the compiled kernel, over
-    every core when ``parallel`` (else on this thread: a sweep's forked workers).
+    """The closed-loop metrics of a 1-D batch by the compiled kernel, over every core when
+    ``parallel`` (else on this thread: a sweep's forked workers); ``search`` "grid" or
+    "certified" (then bounded from the loop's factors, :func:`_bounds`).
 
     Returns the metrics (the keys of the numpy stages' output) and the indices of the
     designs the kernel left to numpy (no modal form of the plant).
@@ -1113,8 +1583,13 @@ def closed_loop_compiled(plant: DiscretePlant, ctrl: DiscreteController, radius:
     q = _table(plant, ctrl, radius, feed)
     fixed = _fixed_grid()
     out = np.empty((cl.shape[0], _N_OUT))
-    _drivers()[parallel](cl, go_m, q, int(ctrl.delay), fixed, grid._CLUSTER_U,
-                         grid._N_CL_CLUSTERS, grid._N_GO_CLUSTERS, grid.THETA_MIN, DISTINCT, out)
+    args = (cl, go_m, q, int(ctrl.delay), fixed, grid._CLUSTER_U, grid._N_CL_CLUSTERS,
+            grid._N_GO_CLUSTERS, grid.THETA_MIN, DISTINCT)
+    if search == "certified":
+        _drivers()
+        _CERTIFIED[parallel](*args, certify.RTOL, BUDGET, out)
+    else:
+        _drivers()[parallel](*args, out)
     metrics = {k: np.full(out.shape[0], np.nan) for k in NAN_ON_UNSTABLE}  # as the numpy stages
     metrics.update({k: out[:, i] for i, k in enumerate(OUTPUTS) if not k.startswith("_")})
     metrics["stable"] = metrics["stable"] > 0.5

@@ -117,7 +117,8 @@ def _closed_loop(plant: DiscretePlant, ctrl: DiscreteController, p: dict[str, np
         flat = np.arange(start, min(start + step, size))
         index = np.unravel_index(flat, work)
         args = (plant_full.take(index), ctrl_full.take(index), radius[index], feed[index])
-        return flat, _compiled_chunk(*args) if compiled else closed_loop_metrics(*args, search)
+        return flat, (_compiled_chunk(*args, search) if compiled
+                      else closed_loop_metrics(*args, search))
 
     closed: dict[str, np.ndarray] = {}
 
@@ -136,27 +137,29 @@ def _closed_loop(plant: DiscretePlant, ctrl: DiscreteController, p: dict[str, np
 
 
 def _compiled_chunk(plant: DiscretePlant, ctrl: DiscreteController, radius: np.ndarray,
-                    feed: np.ndarray) -> dict[str, np.ndarray]:
+                    feed: np.ndarray, search: str = "grid") -> dict[str, np.ndarray]:
     """The kernel's metrics of a 1-D batch; the designs it leaves (no modal form of the
     plant) by the numpy stages."""
-    chunk, left = _kernel.closed_loop_compiled(plant, ctrl, radius, feed, parallel=WORKERS > 1)
+    chunk, left = _kernel.closed_loop_compiled(plant, ctrl, radius, feed, parallel=WORKERS > 1,
+                                               search=search)
     if left.size:
-        rest = closed_loop_metrics(plant.take(left), ctrl.take(left), radius[left], feed[left])
+        rest = closed_loop_metrics(plant.take(left), ctrl.take(left), radius[left], feed[left],
+                                   search)
         for k, v in rest.items():
             chunk[k][left] = v
     return chunk
 
 
 def _compiled(search: str, engine: str, size: int) -> bool:
-    """Whether the compiled kernel runs: the grid search asked of "numba", or of "auto" for
+    """Whether the compiled kernel runs (either search): asked of "numba", or of "auto" for
     ``AUTO_COMPILED`` designs or more where numba is installed."""
     if engine not in ENGINES:
         raise DesignError("engine", f"expected one of {', '.join(ENGINES)}, got {engine!r}")
     if engine == "numba" and not _kernel.AVAILABLE:
         raise DesignError("engine", "numba is not installed: use engine='numpy'")
     if engine == "auto":
-        return _kernel.AVAILABLE and search == "grid" and size >= AUTO_COMPILED
-    return engine == "numba" and search == "grid"
+        return _kernel.AVAILABLE and size >= AUTO_COMPILED
+    return engine == "numba"
 
 
 def to_dataset(batch: Batch, results: dict[str, np.ndarray], design: Design) -> xr.Dataset:
@@ -206,13 +209,12 @@ def evaluate(design: Design, vary: dict[str, Any] | None = None, *,
         "grid" (the default) refines every sign change and local extremum of each design's
         frequency grid; "certified" also proves, from the responses' poles and residues,
         that no grid interval hides a crossing or a smaller extremum (subdividing where it
-        cannot), so none is missed. It is about 11 times slower (docs/model.md, "The
-        guarantee").
+        cannot), so none is missed. It is slower (docs/model.md, "The guarantee").
     engine : {"auto", "numba", "numpy"}
-        What runs the grid search: the compiled kernel ("numba") or the numpy stages, its
-        tested reference; they agree to 1e-9. "auto" (the default) picks the kernel for
-        batches of ``AUTO_COMPILED`` (2048) designs or more where numba is installed. The
-        certified search always runs in numpy (docs/model.md, "Speed").
+        What runs the search: the compiled kernel ("numba") or the numpy stages, its tested
+        reference; they agree to 1e-9. "auto" (the default) picks the kernel for batches of
+        ``AUTO_COMPILED`` (2048) designs or more where numba is installed (docs/model.md,
+        "Speed").
 
     Returns
     -------
