@@ -49,9 +49,9 @@ OUTPUTS = (
 )
 _N_OUT = len(OUTPUTS)
 _N_EXTREMA = 3
-#: the certified search's bisections per design and searched function, at most: past them an
-#: interval is taken as its ends show it (as certify.MAX_LIVE caps a numpy batch)
-BUDGET = 20_000
+#: the certified search's bisections per grid interval and searched function, at most: past
+#: them an interval is taken as its ends show it (as certify.MAX_LIVE caps a numpy batch)
+BUDGET = 4096
 _DEGREES = 180.0 / math.pi
 
 # the searched functions of the responses (L, Gc, Gsat, Go)
@@ -586,10 +586,9 @@ def _responses(p, delay, th):
     return complex(lr, li), complex(cr, ci), complex(sr, si), complex(or_, oi)
 
 
-def _grid_responses(p, delay, th, y):
-    """The four responses on the grid th into the rows of y (8, F): Re, Im of L, G_c, G_sat,
-    G_o. In three branch-free loops that vectorise: z - 1, the delay's powers of conj(z),
-    the responses."""
+def _grid_trig(th, delay):
+    """z - 1 and the delay z^-n on the grid th, rows of (4, F) (Re, Im, Re, Im), in branch-free
+    loops that vectorise: the polynomial z - 1, the delay's powers of conj(z)."""
     f = th.size
     x = np.empty((4, f))
     for j in range(f):
@@ -598,7 +597,14 @@ def _grid_responses(p, delay, th, y):
     for _ in range(delay):
         for j in range(f):
             x[2, j], x[3, j] = _cmul(x[2, j], x[3, j], 1.0 + x[0, j], -x[1, j])
-    for j in range(f):
+    return x
+
+
+def _grid_responses(p, delay, th, y):
+    """The four responses on the grid th into the rows of y (8, F): Re, Im of L, G_c, G_sat,
+    G_o (:func:`_grid_trig`, then one loop that vectorises)."""
+    x = _grid_trig(th, delay)
+    for j in range(th.size):
         y[0, j], y[1, j], y[2, j], y[3, j], y[4, j], y[5, j], y[6, j], y[7, j] = _point(
             p, x[0, j], x[1, j], x[2, j], x[3, j])
 
@@ -1030,22 +1036,25 @@ def _each(cl, go_m, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, out):
 
 # ---- the certified search, compiled (analysis/certify.py and bounds.py, one design at a time)
 #
-# A grid point's record: z - 1 and every factor and response the bounds need there.
+# A record holds, at one frequency, z - 1 and every factor and response the bounds need: the
+# columns of an (_N_R, .) array (real and imaginary rows), their moduli the columns of an
+# (_N_M, .) array (one row per pair, in order, then |1 + L|). Columns, so that the loops over
+# the grid vectorise.
 _R_X, _R_PT, _R_PPOS, _R_PVEL, _R_L, _R_FWD, _R_SAT, _R_GC, _R_GO, _R_DEN = range(0, 20, 2)
 _N_R = 20
-# the bounds of an interval: (sup |F|, sup |F'|, sup |F''|) of L, G_sat, G_c, G_o
+_M_ONE_PLUS_L = 10
+_N_M = 11
+# the bounds of an interval (rows): sup |F|, sup |F'|, sup |F''| of L, G_sat, G_c and G_o
 _B_L, _B_SAT, _B_GC, _B_GO = 0, 3, 6, 9
 _N_B = 12
-# a stacked interval: a, b, f(a), f(b), depth, then the records of its two ends
-_S_A, _S_B, _S_FA, _S_FB, _S_DEPTH, _S_RA = range(6)
-_S_RB = _S_RA + _N_R
-_N_S = _S_RB + _N_R
 #: bisection depth: 2^-64 of a grid interval is far below the tolerance (certify.MAX_ROUNDS)
 _MAX_DEPTH = 64
+# what becomes of an interval
+_NONE, _BRACKET, _SPLIT = 0, 1, 2
 
 
-def _record(p, xr, xi, dr, di, r):
-    """The record of one frequency (z - 1 = xr + j xi, the delay dr + j di) into r."""
+def _record(p, xr, xi, dr, di, rr, mm, j):
+    """The record of one frequency (z - 1 = xr + j xi, the delay dr + j di) into column j."""
     ptr, pti, pmr, pmi = _plant_point(p, xr, xi, dr, di)
     gr, gi, dvr, dvi = _controller_point(p, xr, xi)
     ppr, ppi, pvr, pvi = _sensors(p, ptr, pti, pmr, pmi)
@@ -1057,37 +1066,50 @@ def _record(p, xr, xi, dr, di, r):
     wr, wi = _cinv(nr, ni)
     er, ei = _cmul(fr, fi, ppr, ppi)
     or_, oi = _cmul(er, ei, wr, wi)
-    r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7] = xr, xi, ptr, pti, ppr, ppi, pvr, pvi
-    r[8], r[9], r[10], r[11], r[12], r[13] = lr, li, fr, fi, sr, si
-    r[14], r[15], r[16], r[17], r[18], r[19] = cr, ci, or_, oi, nr, ni
+    rr[0, j], rr[1, j], rr[2, j], rr[3, j], rr[4, j], rr[5, j] = xr, xi, ptr, pti, ppr, ppi
+    rr[6, j], rr[7, j], rr[8, j], rr[9, j], rr[10, j], rr[11, j] = pvr, pvi, lr, li, fr, fi
+    rr[12, j], rr[13, j], rr[14, j], rr[15, j], rr[16, j], rr[17, j] = sr, si, cr, ci, or_, oi
+    rr[18, j], rr[19, j] = nr, ni
+    for k in range(_N_M - 1):
+        mm[k, j] = _modulus(rr[2 * k, j], rr[2 * k + 1, j])
+    mm[_M_ONE_PLUS_L, j] = _modulus(1.0 + lr, li)
 
 
-def _record_at(p, delay, th, r):
-    """The record of th (libm's trigonometry, as the refinements)."""
-    xr, xi, dr, di = _trig(th, delay)
-    _record(p, xr, xi, dr, di, r)
+def _grid_records(p, delay, th, rr, mm):
+    """The records of the grid th (:func:`_grid_trig`, then one vectorised loop)."""
+    x = _grid_trig(th, delay)
+    for j in range(th.size):
+        _record(p, x[0, j], x[1, j], x[2, j], x[3, j], rr, mm, j)
 
 
-def _function(kind, r):
-    """The searched function ``kind`` from a record."""
+def _function(kind, rr, j):
+    """The searched function ``kind`` from the record in column j."""
     if kind == _GAIN_L:
-        return _abs2(r[_R_L], r[_R_L + 1]) - 1.0
+        return _abs2(rr[_R_L, j], rr[_R_L + 1, j]) - 1.0
     if kind == _IMAG_L:
-        return r[_R_L + 1]
+        return rr[_R_L + 1, j]
     if kind == _GAIN_GO:
-        return _abs2(r[_R_GO], r[_R_GO + 1]) - 1.0
+        return _abs2(rr[_R_GO, j], rr[_R_GO + 1, j]) - 1.0
     if kind == _IMAG_GO:
-        return r[_R_GO + 1]
+        return rr[_R_GO + 1, j]
     if kind == _BANDWIDTH:
-        return _abs2(r[_R_GC], r[_R_GC + 1]) - 0.5
+        return _abs2(rr[_R_GC, j], rr[_R_GC + 1, j]) - 0.5
     if kind == _MODULUS:
-        return _abs2(1.0 + r[_R_L], r[_R_L + 1])
-    return -_abs2(r[_R_SAT], r[_R_SAT + 1])  # _PEAK
+        return _abs2(1.0 + rr[_R_L, j], rr[_R_L + 1, j])
+    return -_abs2(rr[_R_SAT, j], rr[_R_SAT + 1, j])  # _PEAK
 
 
-def _of_bound(kind, bd):
-    """(M1, M2) of the function ``kind`` from its response's bounds (metrics._modulus_squared,
-    metrics._imaginary)."""
+def _grid_value(kind, rr, j):
+    """The searched function at grid point j; an imaginary part is 0 at the Nyquist end (the
+    response is real there: metrics._margins counts that end apart)."""
+    if (kind == _IMAG_L or kind == _IMAG_GO) and j == rr.shape[1] - 1:
+        return 0.0
+    return _function(kind, rr, j)
+
+
+def _of_bound(kind, bd, j):
+    """(M1, M2) of the function ``kind`` from its response's bounds in column j
+    (metrics._modulus_squared, metrics._imaginary)."""
     k = _B_L
     if kind == _GAIN_GO or kind == _IMAG_GO:
         k = _B_GO
@@ -1095,12 +1117,18 @@ def _of_bound(kind, bd):
         k = _B_GC
     elif kind == _PEAK:
         k = _B_SAT
-    v0, v1, v2 = bd[k], bd[k + 1], bd[k + 2]
+    v0, v1, v2 = bd[k, j], bd[k + 1, j], bd[k + 2, j]
     if kind == _IMAG_L or kind == _IMAG_GO:
         return v1, v2
     if kind == _MODULUS:
         v0 += 1.0
     return 2.0 * v0 * v1, 2.0 * (v1 * v1 + v0 * v2)
+
+
+def _modulus(x, y):
+    """|x + j y| as sqrt(x^2 + y^2): libm's hypot guards against an overflow these moduli
+    cannot reach, at several times the cost."""
+    return math.sqrt(x * x + y * y)
 
 
 def _fmin(a, b):
@@ -1118,46 +1146,40 @@ def _bmul(x0, x1, x2, y0, y1, y2):
     return x0 * y0, x1 * y0 + x0 * y1, x2 * y0 + 2.0 * x1 * y1 + x0 * y2
 
 
-def _tighten(x0, x1, x2, k, ra, rb, h):
-    """bounds.tighten: sup |X| no more than the end values (entry k of the records) allow."""
-    ma = _modulus(ra[k], ra[k + 1])
-    mb = _modulus(rb[k], rb[k + 1])
-    v0 = _fmin(x0, _fmin(max(ma, mb) + x2 * h * h / 8.0, 0.5 * (ma + mb + x1 * h)))
-    return v0, x1, x2
+def _tighten(x0, x1, x2, rr, mm, r, ia, ib, h):
+    """bounds.tighten: sup |X| no more than X's values at the ends allow (X the records' pair
+    r, in columns ia and ib); and sup |X'| no more than |X(b) - X(a)| / h + sup |X''| h / 2,
+    as X(b) - X(a) is the integral of X', which moves by at most sup |X''| |t - x|."""
+    ma, mb = mm[r, ia], mm[r, ib]
+    x1 = _fmin(x1, _modulus(rr[2 * r, ib] - rr[2 * r, ia], rr[2 * r + 1, ib] - rr[2 * r + 1, ia])
+               / h + 0.5 * x2 * h)
+    return _fmin(x0, _fmin(max(ma, mb) + x2 * h * h / 8.0, 0.5 * (ma + mb + x1 * h))), x1, x2
 
 
-def _lower_modulus(ar, ai, br, bi, x1, x2, h):
-    """bounds.lower_modulus: a lower bound of |X| on the interval from its end values."""
-    first = 0.5 * (_modulus(ar, ai) + _modulus(br, bi) - x1 * h)
+def _lower_modulus(ar, ai, br, bi, ma, mb, x1, x2, h):
+    """bounds.lower_modulus: a lower bound of |X| on the interval from its end values (moduli
+    ma, mb), never negative."""
+    first = 0.5 * (ma + mb - x1 * h)
     sr, si = br - ar, bi - ai
-    length2 = sr * sr + si * si
-    t = 0.0
-    if length2 > 0:
-        t = min(max(-(ar * sr + ai * si) / length2, 0.0), 1.0)
+    t = -(ar * sr + ai * si) / (sr * sr + si * si)
+    t = 0.0 if not t > 0.0 else (1.0 if t > 1.0 else t)  # 0 where the ends coincide (NaN)
     second = _modulus(ar + t * sr, ai + t * si) - x2 * h * h / 8.0
     return _fmax(_fmax(first, second), 0.0)
 
 
-def _reciprocal(x1, x2, low):
-    """bounds._reciprocal: bounds of 1/X where |X| >= low."""
-    inv = 1.0 / low if low > 0 else np.inf
-    return inv, x1 * inv * inv, x2 * inv * inv + 2.0 * x1 * x1 * inv * inv * inv
+def _term(ar, inv):
+    """bounds.modal_bound's terms of one pole: residue modulus ``ar``, 1 / distance ``inv``."""
+    if not ar > 0.0:
+        return 0.0, 0.0, 0.0
+    return ar * inv, ar * inv * inv, ar * (inv * inv + 2.0 * inv * inv * inv)
 
 
-def _modulus(x, y):
-    """|x + j y| as sqrt(x^2 + y^2): libm's hypot guards against an overflow these moduli
-    cannot reach, at several times the cost."""
-    return math.sqrt(x * x + y * y)
-
-
-def _arc(c, k, a, b, ra, rb):
-    """bounds.arc_distance of pole k of the design's constants ``c`` (its angle, radial
-    distance and 1 - pole in c[4 k: 4 k + 4]) to the arc [a, b] (``ra``, ``rb`` the records
-    of its ends, z - 1 first)."""
+def _arc(c, k, a, b, xar, xai, xbr, xbi):
+    """1 / bounds.arc_distance of pole k of the design's constants ``c`` (its angle, radial
+    distance and 1 - pole in c[4 k: 4 k + 4]) to the arc [a, b], z - 1 at its ends given."""
     phi, radial, gr, gi = c[4 * k], c[4 * k + 1], c[4 * k + 2], c[4 * k + 3]
-    if phi >= a and phi <= b:
-        return radial
-    return min(_modulus(ra[0] + gr, ra[1] + gi), _modulus(rb[0] + gr, rb[1] + gi))
+    ends = min(_modulus(xar + gr, xai + gi), _modulus(xbr + gr, xbi + gi))
+    return 1.0 / (radial if (phi >= a) & (phi <= b) else ends)
 
 
 def _constants(p):
@@ -1166,10 +1188,7 @@ def _constants(p):
     |rho_k|, |sigma_k|, |b_x|, |G_vc's constant| and |its residue|."""
     c = np.empty(25)
     for k in range(4):
-        if k < 3:
-            gr, gi = p[_P_GAP + 2 * k], p[_P_GAP + 2 * k + 1]
-        else:
-            gr, gi = p[_P_OMP], 0.0
+        gr, gi = (p[_P_GAP + 2 * k], p[_P_GAP + 2 * k + 1]) if k < 3 else (p[_P_OMP], 0.0)
         c[4 * k] = math.atan2(-gi, 1.0 - gr)
         c[4 * k + 1] = abs(math.hypot(1.0 - gr, gi) - 1.0)
         c[4 * k + 2], c[4 * k + 3] = gr, gi
@@ -1182,121 +1201,143 @@ def _constants(p):
     return c
 
 
-def _modal(c0, c, first, i0, i1, i2):
-    """bounds.modal_bound of c0 + sum r_k / (z - l_k) over the plant's three poles (the
-    residues' moduli c[first:first + 3]), the reciprocals of their distances to the arc
-    given."""
-    v0, v1, v2 = c0, 0.0, 0.0
-    for m in range(3):
-        ar = c[first + m]
-        inv = i0 if m == 0 else (i1 if m == 1 else i2)
-        if ar > 0:
-            v0 += ar * inv
-            v1 += ar * inv * inv
-            v2 += ar * (inv * inv + 2.0 * inv * inv * inv)
-    return v0, v1, v2
-
-
-def _bounds(p, delay, c, a, b, ra, rb, out):
-    """bounds.loop_bounds of one interval [a, b] (``ra``, ``rb`` its ends' records), from the
-    factors alone, into out (_N_B)."""
+def _plant_bounds(p, n, c, a, b, rr, mm, ia, ib):
+    """Bounds of P_t, P_p and P_v on [a, b] (bounds.loop_bounds' first half): the modal
+    plant, its integrator z = 1 (nearest at a) and the delay z^-n, tightened by the ends."""
     h = b - a
-    d = _modulus(ra[0], ra[1])  # the integrator z = 1, nearest at a
-    n = float(delay)
-    i0, i1, i2 = (1.0 / _arc(c, 0, a, b, ra, rb), 1.0 / _arc(c, 1, a, b, ra, rb),
-                  1.0 / _arc(c, 2, a, b, ra, rb))
-    t0, t1, t2 = _modal(c[22], c, 16, i0, i1, i2)
-    t0, t1, t2 = _bmul(t0, t1, t2, 1.0 / d, 1.0 / (d * d), 1.0 / (d * d) + 2.0 / (d * d * d))
+    xar, xai, xbr, xbi = rr[0, ia], rr[1, ia], rr[0, ib], rr[1, ib]
+    i0, i1, i2 = (_arc(c, 0, a, b, xar, xai, xbr, xbi), _arc(c, 1, a, b, xar, xai, xbr, xbi),
+                  _arc(c, 2, a, b, xar, xai, xbr, xbi))
+    t0, t1, t2 = c[22], 0.0, 0.0
+    s0, s1, s2 = 0.0, 0.0, 0.0
+    for k in range(3):
+        inv = i0 if k == 0 else (i1 if k == 1 else i2)
+        u0, u1, u2 = _term(c[16 + k], inv)
+        t0, t1, t2 = t0 + u0, t1 + u1, t2 + u2
+        u0, u1, u2 = _term(c[19 + k], inv)
+        s0, s1, s2 = s0 + u0, s1 + u1, s2 + u2
+    d = 1.0 / mm[0, ia]
+    t0, t1, t2 = _bmul(t0, t1, t2, d, d * d, d * d + 2.0 * d * d * d)
     t0, t1, t2 = _bmul(t0, t1, t2, 1.0, n, n * n)
-    s0, s1, s2 = _modal(0.0, c, 19, i0, i1, i2)
     s0, s1, s2 = _bmul(s0, s1, s2, 1.0, n, n * n)
     m0, m1, m2 = t0 + s0, t1 + s1, t2 + s2
     pos, vel = p[_P_POS] > 0.5, p[_P_VEL] > 0.5
-    q0, q1, q2 = _tighten(m0 if pos else t0, m1 if pos else t1, m2 if pos else t2, _R_PPOS,
-                          ra, rb, h)
-    w0, w1, w2 = _tighten(m0 if vel else t0, m1 if vel else t1, m2 if vel else t2, _R_PVEL,
-                          ra, rb, h)
-    t0, t1, t2 = _tighten(t0, t1, t2, _R_PT, ra, rb, h)
-    # G_vc's lag (pole 3 of the constants)
-    g0, g1, g2 = c[23], 0.0, 0.0
-    if c[24] > 0:
-        inv = 1.0 / _arc(c, 3, a, b, ra, rb)
-        g0, g1, g2 = g0 + c[24] * inv, c[24] * inv * inv, c[24] * (inv * inv + 2 * inv ** 3)
+    q0, q1, q2 = _tighten(m0 if pos else t0, m1 if pos else t1, m2 if pos else t2,
+                          rr, mm, 2, ia, ib, h)
+    w0, w1, w2 = _tighten(m0 if vel else t0, m1 if vel else t1, m2 if vel else t2,
+                          rr, mm, 3, ia, ib, h)
+    t0, t1, t2 = _tighten(t0, t1, t2, rr, mm, 1, ia, ib, h)
+    return t0, t1, t2, q0, q1, q2, w0, w1, w2
+
+
+def _bounds(p, n, c, a, b, rr, mm, ia, ib, out, jo):
+    """bounds.loop_bounds of one interval [a, b] from the factors alone (its ends' records in
+    columns ia and ib) into column jo of out (_N_B, .): L, G_sat, G_c, G_o."""
+    h = b - a
+    t0, t1, t2, q0, q1, q2, w0, w1, w2 = _plant_bounds(p, n, c, a, b, rr, mm, ia, ib)
+    u0, u1, u2 = _term(c[24], _arc(c, 3, a, b, rr[0, ia], rr[1, ia], rr[0, ib], rr[1, ib]))
+    g0, g1, g2 = c[23] + u0, u1, u2  # G_vc's lag
     it = 1.0 / p[_P_T]
-    e0, e1, e2 = 2.0 * math.sin(0.5 * b) * it, it, it  # D = (z - 1) / (T z)
+    e0, e1, e2 = mm[0, ib] * it, it, it  # D = (z - 1) / (T z): |z - 1| = 2 sin(theta / 2)
     kp, kf = abs(p[_P_KP]), abs(p[_P_KF])
     x0, x1, x2 = _bmul(e0, e1, e2, w0, w1, w2)
     x0, x1, x2 = _bmul(g0, g1, g2, kp * q0 + x0, kp * q1 + x1, kp * q2 + x2)
-    l0, l1, l2 = _tighten(x0, x1, x2, _R_L, ra, rb, h)
+    l0, l1, l2 = _tighten(x0, x1, x2, rr, mm, 4, ia, ib, h)
     x0, x1, x2 = _bmul(g0, g1, g2, kp + kf * e0, kf * e1, kf * e2)
-    f0, f1, f2 = _tighten(x0, x1, x2, _R_FWD, ra, rb, h)
-    low = _lower_modulus(1.0 + ra[_R_L], ra[_R_L + 1], 1.0 + rb[_R_L], rb[_R_L + 1], l1, l2, h)
-    x0, x1, x2 = _reciprocal(l1, l2, low)
-    x0, x1, x2 = _bmul(f0, f1, f2, x0, x1, x2)
-    s0, s1, s2 = _tighten(x0, x1, x2, _R_SAT, ra, rb, h)
+    f0, f1, f2 = _tighten(x0, x1, x2, rr, mm, 5, ia, ib, h)
+    low = _lower_modulus(1.0 + rr[_R_L, ia], rr[_R_L + 1, ia], 1.0 + rr[_R_L, ib],
+                         rr[_R_L + 1, ib], mm[_M_ONE_PLUS_L, ia], mm[_M_ONE_PLUS_L, ib], l1, l2,
+                         h)
+    x0 = 1.0 / low  # bounds._reciprocal (inf where low is 0)
+    x0, x1, x2 = _bmul(f0, f1, f2, x0, l1 * x0 * x0, l2 * x0 * x0 + 2.0 * l1 * l1 * x0 ** 3)
+    s0, s1, s2 = _tighten(x0, x1, x2, rr, mm, 6, ia, ib, h)
     x0, x1, x2 = _bmul(s0, s1, s2, t0, t1, t2)
-    c0, c1, c2 = _tighten(x0, x1, x2, _R_GC, ra, rb, h)
+    out[6, jo], out[7, jo], out[8, jo] = _tighten(x0, x1, x2, rr, mm, 7, ia, ib, h)
     y0, y1, y2 = _bmul(e0, e1, e2, w0, w1, w2)
     x0, x1, x2 = _bmul(kf * e0, kf * e1, kf * e2, q0, q1, q2)
     y0, y1, y2 = _bmul(g0, g1, g2, y0 + x0, y1 + x1, y2 + x2)
-    low = _lower_modulus(ra[_R_DEN], ra[_R_DEN + 1], rb[_R_DEN], rb[_R_DEN + 1], y1, y2, h)
-    y0, y1, y2 = _reciprocal(y1, y2, low)
+    low = _lower_modulus(rr[_R_DEN, ia], rr[_R_DEN + 1, ia], rr[_R_DEN, ib], rr[_R_DEN + 1, ib],
+                         mm[9, ia], mm[9, ib], y1, y2, h)
+    y0 = 1.0 / low
+    y0, y1, y2 = y0, y1 * y0 * y0, y2 * y0 * y0 + 2.0 * y1 * y1 * y0 ** 3
     x0, x1, x2 = _bmul(f0, f1, f2, q0, q1, q2)
     x0, x1, x2 = _bmul(x0, x1, x2, y0, y1, y2)
-    o0, o1, o2 = _tighten(x0, x1, x2, _R_GO, ra, rb, h)
-    out[0], out[1], out[2], out[3], out[4], out[5] = l0, l1, l2, s0, s1, s2
-    out[6], out[7], out[8], out[9], out[10], out[11] = c0, c1, c2, o0, o1, o2
+    out[9, jo], out[10, jo], out[11, jo] = _tighten(x0, x1, x2, rr, mm, 8, ia, ib, h)
+    out[0, jo], out[1, jo], out[2, jo] = l0, l1, l2
+    out[3, jo], out[4, jo], out[5, jo] = s0, s1, s2
 
 
-def _grid_records(p, delay, th, rec):
-    """The records of the grid th into the rows of rec (F, _N_R)."""
-    for j in range(th.size):
-        xr, xi = _zm1(th[j])
-        dr, di = 1.0, 0.0
-        for _ in range(delay):
-            dr, di = _cmul(dr, di, 1.0 + xr, -xi)
-        _record(p, xr, xi, dr, di, rec[j])
+def _grid_bounds(p, delay, c, th, rr, mm, bnd):
+    """The bounds of every grid interval (one loop, vectorised)."""
+    n = float(delay)
+    for j in range(th.size - 1):
+        _bounds(p, n, c, th[j], th[j + 1], rr, mm, j, j + 1, bnd, j)
 
 
-def _push(stack, top, a, b, fa, fb, depth, ra, rb):
-    """Stack the interval [a, b] with its values and its ends' records."""
-    s = stack[top]
-    s[_S_A], s[_S_B], s[_S_FA], s[_S_FB], s[_S_DEPTH] = a, b, fa, fb, depth
-    s[_S_RA:_S_RB] = ra
-    s[_S_RB:] = rb
-    return top + 1
+def _stacked_bounds(p, delay, c, a, b, sr, sm, t, out):
+    """The bounds of the stacked interval t (its ends in columns 2 t, 2 t + 1) into out[:, 0]."""
+    _bounds(p, float(delay), c, a, b, sr, sm, 2 * t, 2 * t + 1, out, 0)
 
 
-def _split(kind, p, delay, stack, top):
-    """Bisect the interval just popped (stack[top]): its left half goes on top, its right half
-    stays in its place. Returns the new top and the midpoint's value."""
-    s, left = stack[top], stack[top + 1]
-    m = 0.5 * (s[_S_A] + s[_S_B])
-    left[:] = s
-    _record_at(p, delay, m, left[_S_RB:])
-    fm = _function(kind, left[_S_RB:])
-    left[_S_B], left[_S_FB] = m, fm
-    left[_S_DEPTH] = s[_S_DEPTH] + 1
-    s[_S_A], s[_S_FA], s[_S_DEPTH] = m, fm, s[_S_DEPTH] + 1
-    s[_S_RA:_S_RB] = left[_S_RB:]
+def _copy_column(src, i, dst, k):
+    for r in range(src.shape[0]):
+        dst[r, k] = src[r, i]
+
+
+def _children(kind, p, delay, st, sr, sm, top, a, b, fa, fb, depth, ra, ma, ia, rb, mb, ib):
+    """Stack the halves of [a, b] (its ends' records in column ia of ra, ma and ib of rb, mb):
+    the right half at ``top`` (the interval's own place if it was just popped), the left at
+    top + 1, each stacked interval t with its ends in columns 2 t, 2 t + 1 of sr, sm.
+    Returns the new top and the midpoint's value."""
+    m = 0.5 * (a + b)
+    left = top + 1
+    _copy_column(ra, ia, sr, 2 * left)  # first, as ra may be this place's own column
+    _copy_column(ma, ia, sm, 2 * left)
+    _record_at(p, delay, m, sr, sm, 2 * left + 1)
+    fm = _function(kind, sr, 2 * left + 1)
+    _copy_column(sr, 2 * left + 1, sr, 2 * top)
+    _copy_column(sm, 2 * left + 1, sm, 2 * top)
+    _copy_column(rb, ib, sr, 2 * top + 1)
+    _copy_column(mb, ib, sm, 2 * top + 1)
+    st[left, 0], st[left, 1], st[left, 2], st[left, 3], st[left, 4] = a, m, fa, fm, depth + 1
+    st[top, 0], st[top, 1], st[top, 2], st[top, 3], st[top, 4] = m, b, fm, fb, depth + 1
     return top + 2, fm
 
 
-def _interval_bound(kind, j, s, bnd, p, delay, c, scratch):
-    """(M1, M2) of ``kind`` on the stacked interval s: the grid interval j's bounds at depth
-    0, else bounded afresh from its ends' records."""
-    if s[_S_DEPTH] == 0:
-        return _of_bound(kind, bnd[j])
-    _bounds(p, delay, c, s[_S_A], s[_S_B], s[_S_RA:_S_RB], s[_S_RB:], scratch)
-    return _of_bound(kind, scratch)
+def _record_at(p, delay, th, rr, mm, j):
+    """The record of th into column j (libm's trigonometry, as the refinements)."""
+    xr, xi, dr, di = _trig(th, delay)
+    _record(p, xr, xi, dr, di, rr, mm, j)
 
 
-def _grid_value(kind, rec, j):
-    """The searched function at grid point j; an imaginary part is 0 at the Nyquist end (the
-    response is real there: metrics._margins counts that end apart)."""
-    if (kind == _IMAG_L or kind == _IMAG_GO) and j == rec.shape[0] - 1:
-        return 0.0
-    return _function(kind, rec[j])
+def _root_verdict(fa, fb, m1, m2, h, tiny):
+    """certify.isolate_roots on one interval: no root (equal signs, and a bound that rules one
+    out or f monotone), a bracket of one root (a sign change on which f is monotone, or an
+    interval too small to split), or split it."""
+    same = _sign(fa) * _sign(fb) > 0
+    monotone = abs(fb - fa) > m2 * h * h  # f' has no zero: f' moves by at most m2 h
+    if same and (monotone or abs(fa) + abs(fb) > m1 * h
+                 or min(abs(fa), abs(fb)) > m2 * h * h / 8):
+        return _NONE
+    if not same and (tiny or monotone):
+        return _BRACKET
+    return _NONE if tiny else _SPLIT
+
+
+def _minimum_verdict(va, vb, m1, m2, h, best, rtol, tiny):
+    """certify.certified_minimum on one interval: its lower bound is within ``rtol`` of
+    ``best`` (it cannot hold a smaller value), or split it (unless too small to)."""
+    floor = best - (rtol * abs(best) + 1e-300)
+    if 0.5 * (va + vb - m1 * h) >= floor or min(va, vb) - m2 * h * h / 8 >= floor:
+        return _NONE
+    return _NONE if tiny else _SPLIT
+
+
+def _too_small(a, b, m2, depth, used, rtol, budget):
+    """An interval not to split: narrower than rtol (relative), without a finite bound, past
+    the depth limit, or past the budget of bisections."""
+    return (not (b - a > rtol * b) or not math.isfinite(m2) or depth >= _MAX_DEPTH
+            or used >= budget)
 
 
 def _grown(kinds, br, nb):
@@ -1310,78 +1351,62 @@ def _grown(kinds, br, nb):
     return k2, b2
 
 
-def _isolate(kind, keep, th, rec, bnd, p, delay, c, stack, scratch, rtol, budget, kinds, br,
+def _descend(kind, j, th, rr, mm, bnd, p, delay, c, work, rtol, budget, used, best, kinds, br,
              nb):
-    """certify.isolate_roots of ``kind`` on the grid intervals ``keep`` selects, depth first:
-    each interval is ruled out, certified to hold one root (a bracket), or bisected. Narrower
-    than ``rtol`` (relative), without a finite bound, past the depth limit or past ``budget``
-    evaluations, an interval is taken as its ends show it. Returns (nb, kinds, br)."""
-    used = 0
-    for j in range(th.size - 1):
-        if not keep[j]:
-            continue
-        top = _push(stack, 0, th[j], th[j + 1], _grid_value(kind, rec, j),
-                    _grid_value(kind, rec, j + 1), 0.0, rec[j], rec[j + 1])
-        while top > 0:
-            top -= 1
-            s = stack[top]
-            a, b, fa, fb = s[_S_A], s[_S_B], s[_S_FA], s[_S_FB]
-            m1, m2 = _interval_bound(kind, j, s, bnd, p, delay, c, scratch)
-            h = b - a
-            same = _sign(fa) * _sign(fb) > 0
-            if same and (abs(fa) + abs(fb) > m1 * h or min(abs(fa), abs(fb)) > m2 * h * h / 8):
-                continue
-            tiny = (h <= rtol * b or not math.isfinite(m2) or s[_S_DEPTH] >= _MAX_DEPTH
-                    or used >= budget)
-            if not same and (tiny or abs(fb - fa) > m2 * h * h):
-                kinds, br = _grown(kinds, br, nb)
-                nb = _append(kind, a, b, fa, fb, kinds, br, nb)
-            elif not same or not tiny:
-                top, _ = _split(kind, p, delay, stack, top)
-                used += 1
-    return nb, kinds, br
-
-
-def _certified_minimum(kind, th, rec, bnd, best, p, delay, c, stack, scratch, rtol, budget):
-    """certify.certified_minimum of ``kind`` from ``best`` (a value it takes), depth first:
-    an interval whose lower bound is within ``rtol`` of the best value sampled cannot hold a
-    smaller one; the others are bisected and their midpoints sampled."""
-    used = 0
-    for j in range(th.size - 1):
-        top = _push(stack, 0, th[j], th[j + 1], _function(kind, rec[j]),
-                    _function(kind, rec[j + 1]), 0.0, rec[j], rec[j + 1])
-        while top > 0:
-            top -= 1
-            s = stack[top]
-            a, b, va, vb = s[_S_A], s[_S_B], s[_S_FA], s[_S_FB]
-            m1, m2 = _interval_bound(kind, j, s, bnd, p, delay, c, scratch)
-            h = b - a
-            floor = best - (rtol * abs(best) + 1e-300)
-            if 0.5 * (va + vb - m1 * h) >= floor or min(va, vb) - m2 * h * h / 8 >= floor:
-                continue
-            if not (h > rtol * b and math.isfinite(m2) and s[_S_DEPTH] < _MAX_DEPTH
-                    and used < budget):
-                continue
-            top, vm = _split(kind, p, delay, stack, top)
+    """Grid interval j searched depth first: for the roots of ``kind`` (certify.isolate_roots,
+    each certified root a bracket) or, for _MODULUS and _PEAK, its minimum below ``best``
+    (certify.certified_minimum). ``work`` holds the stack (intervals, their ends' records and
+    moduli, a bounds column). Returns (nb, kinds, br, best, used)."""
+    st, sr, sm, scratch = work
+    minimum = kind == _MODULUS or kind == _PEAK
+    a, b = th[j], th[j + 1]
+    fa, fb = _grid_value(kind, rr, j), _grid_value(kind, rr, j + 1)
+    m1, m2 = _of_bound(kind, bnd, j)
+    top, depth, on_grid = 0, 0.0, True
+    while True:
+        tiny = _too_small(a, b, m2, depth, used, rtol, budget)
+        if minimum:
+            verdict = _minimum_verdict(fa, fb, m1, m2, b - a, best, rtol, tiny)
+        else:
+            verdict = _root_verdict(fa, fb, m1, m2, b - a, tiny)
+        if verdict == _BRACKET:
+            kinds, br = _grown(kinds, br, nb)
+            nb = _append(kind, a, b, fa, fb, kinds, br, nb)
+        elif verdict == _SPLIT:
+            if on_grid:
+                top, fm = _children(kind, p, delay, st, sr, sm, top, a, b, fa, fb, depth, rr,
+                                    mm, j, rr, mm, j + 1)
+            else:
+                top, fm = _children(kind, p, delay, st, sr, sm, top, a, b, fa, fb, depth, sr,
+                                    sm, 2 * top, sr, sm, 2 * top + 1)
             used += 1
-            best = min(best, vm)
-    return best
+            best = min(best, fm)
+        if top == 0:
+            return nb, kinds, br, best, used
+        top -= 1
+        a, b, fa, fb, depth = st[top, 0], st[top, 1], st[top, 2], st[top, 3], st[top, 4]
+        _stacked_bounds(p, delay, c, a, b, sr, sm, top, scratch)
+        m1, m2 = _of_bound(kind, scratch, 0)
+        on_grid = False
 
 
-def _real_part_may_be_negative(rec, k, bnd, kb, th, keep):
+def _real_part_may_be_negative(rr, k, bnd, kb, th, keep):
     """metrics._margins, certified: the intervals on which Re H > 0 is not proved (H at
-    record entry k, its bounds at kb) into keep; the others hold no phase crossing that
+    record row k, its bounds at row kb) into keep; the others hold no phase crossing that
     counts."""
     for j in range(th.size - 1):
-        ra, rb, h = rec[j, k], rec[j + 1, k], th[j + 1] - th[j]
-        lower = max(0.5 * (ra + rb - bnd[j, kb + 1] * h),
-                    min(ra, rb) - bnd[j, kb + 2] * h * h / 8)
+        ra, rb, h = rr[k, j], rr[k, j + 1], th[j + 1] - th[j]
+        lower = max(0.5 * (ra + rb - bnd[kb + 1, j] * h),
+                    min(ra, rb) - bnd[kb + 2, j] * h * h / 8)
         keep[j] = not lower > 0
 
 
-def _grid_minimum(kind, v, th, p, delay, distinct):
-    """The grid's refined minimum (:func:`_minimum`), or the grid's smallest value where it
-    has no local minimum: where the certified minimum starts."""
+def _grid_minimum(kind, rr, th, p, delay, distinct):
+    """The grid's refined minimum of ``kind`` (:func:`_minimum`), or the grid's smallest value
+    where it has no local minimum: where the certified minimum starts."""
+    v = np.empty(th.size)
+    for j in range(th.size):
+        v[j] = _function(kind, rr, j)
     best = _minimum(kind, v, th, p, delay, distinct)
     for j in range(v.size):
         if v[j] < best or best != best:
@@ -1389,44 +1414,85 @@ def _grid_minimum(kind, v, th, p, delay, distinct):
     return best
 
 
-def _design_certified(cl, go_m, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, rtol,
-                      budget, out):
-    """:func:`_design` with every grid interval certified (metrics._frequency_metrics with
-    search="certified"), from the factors' bounds."""
-    p = _params(q)
-    poles = _stability(cl, out)
-    if not out[_N_OUT - 1] > 0.5:
-        return
-    th = _grid(p, poles, _eigvals(go_m), fixed, u, n_cl, n_go, theta_min)
-    f = th.size
-    rec = np.empty((f, _N_R))
-    _grid_records(p, delay, th, rec)
-    c = _constants(p)
-    bnd = np.empty((f - 1, _N_B))
+def _bandwidth_keep(rr, keep):
+    """metrics._bandwidth, certified: every interval up to the grid's first dip of |G_c|
+    below 1/sqrt(2); returns that dip's index (the last point's where there is none)."""
+    f = rr.shape[1]
+    dip = f - 1
+    for j in range(f):
+        if _function(_BANDWIDTH, rr, j) < 0:
+            dip = j
+            break
     for j in range(f - 1):
-        _bounds(p, delay, c, th[j], th[j + 1], rec[j], rec[j + 1], bnd[j])
-    stack = np.empty((_MAX_DEPTH + 4, _N_S))
-    scratch = np.empty(_N_B)
+        keep[j] = j < dip
+    return dip
+
+
+def _certified_crossings(th, rr, mm, bnd, p, delay, c, work, rtol, budget):
+    """Every crossing of L and G_o and the bandwidth's, each certified alone in a bracket:
+    (kinds, br, nb, the first dip's index)."""
+    f = th.size
     kinds = np.empty(4 * f + 1, np.int64)
     br = np.empty((4 * f + 1, 4))
     keep = np.ones(f - 1, np.bool_)
     nb, dip = 0, f - 1
     for kind in (_GAIN_L, _IMAG_L, _GAIN_GO, _IMAG_GO, _BANDWIDTH):
         if kind == _IMAG_L:
-            _real_part_may_be_negative(rec, _R_L, bnd, _B_L, th, keep)
+            _real_part_may_be_negative(rr, _R_L, bnd, _B_L, th, keep)
         elif kind == _IMAG_GO:
-            _real_part_may_be_negative(rec, _R_GO, bnd, _B_GO, th, keep)
-        elif kind == _BANDWIDTH:  # every interval up to the grid's first dip
-            for j in range(f):
-                if _function(_BANDWIDTH, rec[j]) < 0:
-                    dip = j
-                    break
-            for j in range(f - 1):
-                keep[j] = j < dip
+            _real_part_may_be_negative(rr, _R_GO, bnd, _B_GO, th, keep)
+        elif kind == _BANDWIDTH:
+            dip = _bandwidth_keep(rr, keep)
         else:
             keep[:] = True
-        nb, kinds, br = _isolate(kind, keep, th, rec, bnd, p, delay, c, stack, scratch, rtol,
-                                 budget, kinds, br, nb)
+        for j in range(f - 1):  # the grid's intervals here, only the split ones descended
+            if not keep[j]:
+                continue
+            fa, fb = _grid_value(kind, rr, j), _grid_value(kind, rr, j + 1)
+            m1, m2 = _of_bound(kind, bnd, j)
+            verdict = _root_verdict(fa, fb, m1, m2, th[j + 1] - th[j],
+                                    _too_small(th[j], th[j + 1], m2, 0.0, 0, rtol, budget))
+            if verdict == _BRACKET:
+                kinds, br = _grown(kinds, br, nb)
+                nb = _append(kind, th[j], th[j + 1], fa, fb, kinds, br, nb)
+            elif verdict == _SPLIT:
+                nb, kinds, br, _, _ = _descend(kind, j, th, rr, mm, bnd, p, delay, c, work,
+                                               rtol, budget, 0, np.nan, kinds, br, nb)
+    return kinds, br, nb, dip
+
+
+def _certified_minimum(kind, th, rr, mm, bnd, p, delay, c, work, rtol, budget, distinct):
+    """The minimum of ``kind`` over the frequencies, certified to ``rtol``: from the grid's
+    refined minimum, every grid interval whose bound allows a smaller value descended."""
+    best = _grid_minimum(kind, rr, th, p, delay, distinct)
+    kinds, br = np.empty(0, np.int64), np.empty((0, 4))  # no brackets: a minimum
+    for j in range(th.size - 1):
+        m1, m2 = _of_bound(kind, bnd, j)
+        if _minimum_verdict(_function(kind, rr, j), _function(kind, rr, j + 1), m1, m2,
+                            th[j + 1] - th[j], best, rtol,
+                            _too_small(th[j], th[j + 1], m2, 0.0, 0, rtol, budget)) == _SPLIT:
+            _, _, _, best, _ = _descend(kind, j, th, rr, mm, bnd, p, delay, c, work, rtol,
+                                        budget, 0, best, kinds, br, 0)
+    return best
+
+
+def _design_certified(cl, go_m, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, rtol,
+                      budget, out):
+    """:func:`_design` with every grid interval certified (metrics._frequency_metrics with
+    search="certified"), bounded from the loop's factors."""
+    p = _params(q)
+    poles = _stability(cl, out)
+    if not out[_N_OUT - 1] > 0.5:
+        return
+    th = _grid(p, poles, _eigvals(go_m), fixed, u, n_cl, n_go, theta_min)
+    f = th.size
+    rr, mm, bnd = np.empty((_N_R, f)), np.empty((_N_M, f)), np.empty((_N_B, f - 1))
+    _grid_records(p, delay, th, rr, mm)
+    c = _constants(p)
+    _grid_bounds(p, delay, c, th, rr, mm, bnd)
+    work = (np.empty((_MAX_DEPTH + 4, 5)), np.empty((_N_R, 2 * _MAX_DEPTH + 8)),
+            np.empty((_N_M, 2 * _MAX_DEPTH + 8)), np.empty((_N_B, 1)))
+    kinds, br, nb, dip = _certified_crossings(th, rr, mm, bnd, p, delay, c, work, rtol, budget)
     roots = np.empty(nb)
     _roots(kinds, br, nb, p, delay, roots)
     at_root = np.empty(nb, np.complex128)
@@ -1435,17 +1501,11 @@ def _design_certified(cl, go_m, q, delay, fixed, u, n_cl, n_go, theta_min, disti
         at_root[k] = _response(kinds[k], p, delay, roots[k])
         if kinds[k] == _BANDWIDTH:
             bw = min(bw, roots[k])
-    _margins(_GAIN_L, kinds, roots, at_root, nb, rec[:, _R_L], rec[:, _R_L + 1], th, p, out, 0)
-    _margins(_GAIN_GO, kinds, roots, at_root, nb, rec[:, _R_GO], rec[:, _R_GO + 1], th, p, out,
-             6)
-    v = np.empty(f)
-    for k, kind in enumerate((_MODULUS, _PEAK)):
-        for j in range(f):
-            v[j] = _function(kind, rec[j])
-        best = _certified_minimum(kind, th, rec, bnd, _grid_minimum(kind, v, th, p, delay,
-                                                                    distinct),
-                                  p, delay, c, stack, scratch, rtol, budget)
-        out[12 + k] = math.sqrt(best if kind == _MODULUS else -best)
+    _margins(_GAIN_L, kinds, roots, at_root, nb, rr[_R_L], rr[_R_L + 1], th, p, out, 0)
+    _margins(_GAIN_GO, kinds, roots, at_root, nb, rr[_R_GO], rr[_R_GO + 1], th, p, out, 6)
+    mod = _certified_minimum(_MODULUS, th, rr, mm, bnd, p, delay, c, work, rtol, budget, distinct)
+    peak = _certified_minimum(_PEAK, th, rr, mm, bnd, p, delay, c, work, rtol, budget, distinct)
+    out[12], out[13] = math.sqrt(mod), math.sqrt(-peak)
     _bandwidth_and_circle(p, delay, bw if bw < np.inf and dip > 0 else np.nan, out)
 
 
@@ -1505,12 +1565,14 @@ def _drivers() -> dict[bool, object]:
                      "_append", "_crossing_brackets", "_bandwidth_bracket", "_margins",
                      "_minimum", "_params", "_stability", "_bandwidth_and_circle", "_design"):
             space[name] = numba.njit(**options)(space[name])
-        for name in ("_record", "_function", "_of_bound", "_fmin", "_fmax", "_bmul",
-                     "_tighten", "_lower_modulus", "_reciprocal", "_modulus", "_arc", "_modal"):
+        for name in ("_function", "_grid_value", "_of_bound", "_modulus", "_fmin",
+                     "_fmax", "_bmul", "_tighten", "_lower_modulus", "_term", "_arc",
+                     "_plant_bounds", "_copy_column", "_root_verdict",
+                     "_minimum_verdict", "_too_small", "_record_at"):
             space[name] = numba.njit(inline="always", **options)(space[name])
-        for name in ("_record_at", "_constants", "_bounds", "_grid_records", "_push", "_split",
-                     "_interval_bound", "_grid_value", "_grown", "_isolate",
-                     "_certified_minimum", "_real_part_may_be_negative", "_grid_minimum",
+        for name in ("_record", "_bounds", "_grid_trig", "_grid_records", "_constants", "_grid_bounds",
+                     "_stacked_bounds", "_children", "_grown", "_descend", "_real_part_may_be_negative", "_grid_minimum",
+                     "_bandwidth_keep", "_certified_crossings", "_certified_minimum",
                      "_design_certified"):
             space[name] = numba.njit(**options)(space[name])
         _DRIVERS[True] = numba.njit(parallel=True, **options)(_all)
