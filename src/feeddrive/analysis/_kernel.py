@@ -33,7 +33,7 @@ from .catalog import NAN_ON_UNSTABLE
 from .metrics import DISTINCT
 from .roots import RTOL
 
-__all__ = ["AVAILABLE", "OUTPUTS", "closed_loop_compiled", "discretize_flat"]
+__all__ = ["AVAILABLE", "BUDGET", "OUTPUTS", "closed_loop_compiled", "discretize_flat"]
 
 #: numba is a dependency, but the package works without it (the numpy stages run)
 AVAILABLE = importlib.util.find_spec("numba") is not None
@@ -654,6 +654,13 @@ def _response(kind, p, delay, th):
     return complex(or_, oi)
 
 
+def _runtime(k):
+    """k as a value known only at run time (an int64, not a literal): numba compiles a
+    function once per literal argument (a module constant) it is called with, and an
+    identity would return the literal."""
+    return k + 0
+
+
 def _sign(x):
     """np.sign of a float (NaN for NaN)."""
     return 1.0 if x > 0 else (-1.0 if x < 0 else (0.0 if x == 0 else x))
@@ -806,21 +813,21 @@ def _crossing_brackets(y, th, kinds, br):
     at the Nyquist end, where the response is real, counts as zero). ``y`` holds the grid
     responses (:func:`_grid_responses`); returns the number of brackets."""
     f = th.size
-    nb = 0
+    nb = _runtime(0)
     gl, go = _abs2(y[0, 0], y[1, 0]) - 1.0, _abs2(y[6, 0], y[7, 0]) - 1.0
     for j in range(f - 1):
         gl_next, go_next = _abs2(y[0, j + 1], y[1, j + 1]) - 1.0, _abs2(y[6, j + 1], y[7, j + 1]) - 1.0
         end = j + 1 == f - 1
         if gl * gl_next < 0:
-            nb = _append(_GAIN_L, th[j], th[j + 1], gl, gl_next, kinds, br, nb)
+            nb = _append(_runtime(_GAIN_L), th[j], th[j + 1], gl, gl_next, kinds, br, nb)
         ia, ib = y[1, j], (0.0 if end else y[1, j + 1])
         if (y[0, j] < 0 or y[0, j + 1] < 0) and ia * ib < 0:
-            nb = _append(_IMAG_L, th[j], th[j + 1], ia, ib, kinds, br, nb)
+            nb = _append(_runtime(_IMAG_L), th[j], th[j + 1], ia, ib, kinds, br, nb)
         if go * go_next < 0:
-            nb = _append(_GAIN_GO, th[j], th[j + 1], go, go_next, kinds, br, nb)
+            nb = _append(_runtime(_GAIN_GO), th[j], th[j + 1], go, go_next, kinds, br, nb)
         ia, ib = y[7, j], (0.0 if end else y[7, j + 1])
         if (y[6, j] < 0 or y[6, j + 1] < 0) and ia * ib < 0:
-            nb = _append(_IMAG_GO, th[j], th[j + 1], ia, ib, kinds, br, nb)
+            nb = _append(_runtime(_IMAG_GO), th[j], th[j + 1], ia, ib, kinds, br, nb)
         gl, go = gl_next, go_next
     return nb
 
@@ -835,7 +842,7 @@ def _bandwidth_bracket(re, im, th, kinds, br, nb):
         if fb < 0:
             fa = _abs2(re[i - 1], im[i - 1]) - 0.5
             if fa * fb < 0:
-                nb = _append(_BANDWIDTH, th[i - 1], th[i], fa, fb, kinds, br, nb)
+                nb = _append(_runtime(_BANDWIDTH), th[i - 1], th[i], fa, fb, kinds, br, nb)
             return nb
     return nb
 
@@ -978,15 +985,17 @@ def _design(cl, go_m, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, out):
     at_root = np.empty(nb, np.complex128)
     for k in range(nb):
         at_root[k] = _response(kinds[k], p, delay, roots[k])
-    _margins(_GAIN_L, kinds, roots, at_root, nb, y[0], y[1], th, p, out, 0)
-    _margins(_GAIN_GO, kinds, roots, at_root, nb, y[6], y[7], th, p, out, 6)
+    _margins(_runtime(_GAIN_L), kinds, roots, at_root, nb, y[0], y[1], th, p, out,
+             _runtime(0))
+    _margins(_runtime(_GAIN_GO), kinds, roots, at_root, nb, y[6], y[7], th, p, out,
+             _runtime(6))
     mod = np.empty(f)
     peak = np.empty(f)
     for j in range(f):
         mod[j] = _abs2(1.0 + y[0, j], y[1, j])
         peak[j] = -_abs2(y[4, j], y[5, j])
-    out[12] = math.sqrt(_minimum(_MODULUS, mod, th, p, delay, distinct))
-    out[13] = math.sqrt(-_minimum(_PEAK, peak, th, p, delay, distinct))
+    out[12] = math.sqrt(_minimum(_runtime(_MODULUS), mod, th, p, delay, distinct))
+    out[13] = math.sqrt(-_minimum(_runtime(_PEAK), peak, th, p, delay, distinct))
     _bandwidth_and_circle(p, delay, roots[nb - 1] if nb and kinds[nb - 1] == _BANDWIDTH
                           else np.nan, out)
 
@@ -1037,16 +1046,20 @@ def _each(cl, go_m, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, out):
 # ---- the certified search, compiled (analysis/certify.py and bounds.py, one design at a time)
 #
 # A record holds, at one frequency, z - 1 and every factor and response the bounds need: the
-# columns of an (_N_R, .) array (real and imaginary rows), their moduli the columns of an
-# (_N_M, .) array (one row per pair, in order, then |1 + L|). Columns, so that the loops over
-# the grid vectorise.
-_R_X, _R_PT, _R_PPOS, _R_PVEL, _R_L, _R_FWD, _R_SAT, _R_GC, _R_GO, _R_DEN = range(0, 20, 2)
-_N_R = 20
-_M_ONE_PLUS_L = 10
-_N_M = 11
-# the bounds of an interval (rows): sup |F|, sup |F'|, sup |F''| of L, G_sat, G_c and G_o
-_B_L, _B_SAT, _B_GC, _B_GO = 0, 3, 6, 9
-_N_B = 12
+# columns of an (_N_R, .) array, a complex number in each pair of rows (real, imaginary): pair
+# k in rows 2 k, 2 k + 1, its modulus in row k of an (_N_M, .) array. Columns, so that the
+# loops over the grid vectorise. G_o = N_o / D_o and G_c = N_c / (1 + L) with N_o = G_vc (K_p
+# + F) P_p, D_o its denominator and N_c = G_vc (K_p + F) P_t: a crossing of |G_o| or |G_c| is
+# certified as one of |N_o|^2 - |D_o|^2 or |N_c|^2 - |1 + L|^2 / 2, whose bounds need no
+# quotient (a quotient's bound is loose where its denominator is small, near a resonance).
+(_X, _PT, _PPOS, _PVEL, _L, _FWD, _SAT, _GC, _GO, _DEN, _NGO, _NGC, _OPL) = range(13)
+_R_L, _R_SAT, _R_GC, _R_GO = 2 * _L, 2 * _SAT, 2 * _GC, 2 * _GO
+_N_M = 13
+_N_R = 2 * _N_M
+# the bounds of an interval (rows): sup |F|, sup |F'|, sup |F''| of L, G_sat, N_o, D_o, N_c and
+# 1 + L
+_B_L, _B_SAT, _B_NGO, _B_DEN, _B_NGC, _B_OPL = range(0, 18, 3)
+_N_B = 18
 #: bisection depth: 2^-64 of a grid interval is far below the tolerance (certify.MAX_ROUNDS)
 _MAX_DEPTH = 64
 # what becomes of an interval
@@ -1066,13 +1079,14 @@ def _record(p, xr, xi, dr, di, rr, mm, j):
     wr, wi = _cinv(nr, ni)
     er, ei = _cmul(fr, fi, ppr, ppi)
     or_, oi = _cmul(er, ei, wr, wi)
+    ncr, nci = _cmul(fr, fi, ptr, pti)
     rr[0, j], rr[1, j], rr[2, j], rr[3, j], rr[4, j], rr[5, j] = xr, xi, ptr, pti, ppr, ppi
     rr[6, j], rr[7, j], rr[8, j], rr[9, j], rr[10, j], rr[11, j] = pvr, pvi, lr, li, fr, fi
     rr[12, j], rr[13, j], rr[14, j], rr[15, j], rr[16, j], rr[17, j] = sr, si, cr, ci, or_, oi
-    rr[18, j], rr[19, j] = nr, ni
-    for k in range(_N_M - 1):
+    rr[18, j], rr[19, j], rr[20, j], rr[21, j], rr[22, j], rr[23, j] = nr, ni, er, ei, ncr, nci
+    rr[24, j], rr[25, j] = 1.0 + lr, li
+    for k in range(_N_M):
         mm[k, j] = _modulus(rr[2 * k, j], rr[2 * k + 1, j])
-    mm[_M_ONE_PLUS_L, j] = _modulus(1.0 + lr, li)
 
 
 def _grid_records(p, delay, th, rr, mm):
@@ -1099,30 +1113,66 @@ def _function(kind, rr, j):
     return -_abs2(rr[_R_SAT, j], rr[_R_SAT + 1, j])  # _PEAK
 
 
-def _grid_value(kind, rr, j):
-    """The searched function at grid point j; an imaginary part is 0 at the Nyquist end (the
-    response is real there: metrics._margins counts that end apart)."""
-    if (kind == _IMAG_L or kind == _IMAG_GO) and j == rr.shape[1] - 1:
+def _end_value(kind, rr, j, certified, nyquist):
+    """The certified function (:func:`_certified_value`) or the searched one at the record in
+    column j; an imaginary part is 0 at the Nyquist end (``nyquist``: the response is real
+    there, and metrics._margins counts that end apart)."""
+    if (kind == _IMAG_L or kind == _IMAG_GO) and nyquist:
         return 0.0
+    return _certified_value(kind, rr, j) if certified else _function(kind, rr, j)
+
+
+def _certified_value(kind, rr, j):
+    """The function the certificates of ``kind`` take at the record in column j: the searched
+    function (:func:`_function`), or for G_o and G_c one of the same sign without a quotient
+    (Im G_o as Im N_o conj(D_o))."""
+    if kind == _GAIN_GO:
+        return _abs2(rr[2 * _NGO, j], rr[2 * _NGO + 1, j]) - _abs2(rr[2 * _DEN, j],
+                                                                  rr[2 * _DEN + 1, j])
+    if kind == _IMAG_GO:
+        return rr[2 * _NGO + 1, j] * rr[2 * _DEN, j] - rr[2 * _NGO, j] * rr[2 * _DEN + 1, j]
+    if kind == _BANDWIDTH:
+        return _abs2(rr[2 * _NGC, j], rr[2 * _NGC + 1, j]) - 0.5 * _abs2(rr[2 * _OPL, j],
+                                                                        rr[2 * _OPL + 1, j])
     return _function(kind, rr, j)
 
 
-def _of_bound(kind, bd, j):
-    """(M1, M2) of the function ``kind`` from its response's bounds in column j
-    (metrics._modulus_squared, metrics._imaginary)."""
-    k = _B_L
-    if kind == _GAIN_GO or kind == _IMAG_GO:
-        k = _B_GO
-    elif kind == _BANDWIDTH:
-        k = _B_GC
-    elif kind == _PEAK:
-        k = _B_SAT
+def _real_value(kind, rr, j):
+    """The real part that goes with an imaginary search: Re L, or Re N_o conj(D_o)."""
+    if kind == _IMAG_L:
+        return rr[_R_L, j]
+    return rr[2 * _NGO, j] * rr[2 * _DEN, j] + rr[2 * _NGO + 1, j] * rr[2 * _DEN + 1, j]
+
+
+def _squared(bd, k, j):
+    """(M1, M2) of |X|^2 from X's bounds at row k (metrics._modulus_squared)."""
     v0, v1, v2 = bd[k, j], bd[k + 1, j], bd[k + 2, j]
-    if kind == _IMAG_L or kind == _IMAG_GO:
-        return v1, v2
-    if kind == _MODULUS:
-        v0 += 1.0
     return 2.0 * v0 * v1, 2.0 * (v1 * v1 + v0 * v2)
+
+
+def _of_bound(kind, bd, j):
+    """(M1, M2) of the certified function ``kind`` (:func:`_certified_value`) from the bounds
+    in column j: of |X|^2 - 1 by the product rule, of Im X by X's own; of a difference, the
+    sum."""
+    if kind == _GAIN_L:
+        return _squared(bd, _B_L, j)
+    if kind == _IMAG_L:
+        return bd[_B_L + 1, j], bd[_B_L + 2, j]
+    if kind == _GAIN_GO:
+        n1, n2 = _squared(bd, _B_NGO, j)
+        d1, d2 = _squared(bd, _B_DEN, j)
+        return n1 + d1, n2 + d2
+    if kind == _IMAG_GO:
+        _, v1, v2 = _bmul(bd[_B_NGO, j], bd[_B_NGO + 1, j], bd[_B_NGO + 2, j], bd[_B_DEN, j],
+                          bd[_B_DEN + 1, j], bd[_B_DEN + 2, j])
+        return v1, v2
+    if kind == _BANDWIDTH:
+        n1, n2 = _squared(bd, _B_NGC, j)
+        d1, d2 = _squared(bd, _B_OPL, j)
+        return n1 + 0.5 * d1, n2 + 0.5 * d2
+    if kind == _MODULUS:
+        return _squared(bd, _B_OPL, j)
+    return _squared(bd, _B_SAT, j)  # _PEAK
 
 
 def _modulus(x, y):
@@ -1156,10 +1206,11 @@ def _tighten(x0, x1, x2, rr, mm, r, ia, ib, h):
     return _fmin(x0, _fmin(max(ma, mb) + x2 * h * h / 8.0, 0.5 * (ma + mb + x1 * h))), x1, x2
 
 
-def _lower_modulus(ar, ai, br, bi, ma, mb, x1, x2, h):
-    """bounds.lower_modulus: a lower bound of |X| on the interval from its end values (moduli
-    ma, mb), never negative."""
-    first = 0.5 * (ma + mb - x1 * h)
+def _lower_modulus(rr, mm, r, ia, ib, x1, x2, h):
+    """bounds.lower_modulus: a lower bound of |X| on the interval from X's values at the ends
+    (the records' pair r, in columns ia and ib), never negative."""
+    ar, ai, br, bi = rr[2 * r, ia], rr[2 * r + 1, ia], rr[2 * r, ib], rr[2 * r + 1, ib]
+    first = 0.5 * (mm[r, ia] + mm[r, ib] - x1 * h)
     sr, si = br - ar, bi - ai
     t = -(ar * sr + ai * si) / (sr * sr + si * si)
     t = 0.0 if not t > 0.0 else (1.0 if t > 1.0 else t)  # 0 where the ends coincide (NaN)
@@ -1232,39 +1283,33 @@ def _plant_bounds(p, n, c, a, b, rr, mm, ia, ib):
 
 def _bounds(p, n, c, a, b, rr, mm, ia, ib, out, jo):
     """bounds.loop_bounds of one interval [a, b] from the factors alone (its ends' records in
-    columns ia and ib) into column jo of out (_N_B, .): L, G_sat, G_c, G_o."""
+    columns ia and ib) into column jo of out (_N_B, .): L, G_sat, N_o, D_o, N_c, 1 + L."""
     h = b - a
     t0, t1, t2, q0, q1, q2, w0, w1, w2 = _plant_bounds(p, n, c, a, b, rr, mm, ia, ib)
     u0, u1, u2 = _term(c[24], _arc(c, 3, a, b, rr[0, ia], rr[1, ia], rr[0, ib], rr[1, ib]))
     g0, g1, g2 = c[23] + u0, u1, u2  # G_vc's lag
     it = 1.0 / p[_P_T]
-    e0, e1, e2 = mm[0, ib] * it, it, it  # D = (z - 1) / (T z): |z - 1| = 2 sin(theta / 2)
+    e0, e1, e2 = mm[_X, ib] * it, it, it  # D = (z - 1) / (T z): |z - 1| = 2 sin(theta / 2)
     kp, kf = abs(p[_P_KP]), abs(p[_P_KF])
     x0, x1, x2 = _bmul(e0, e1, e2, w0, w1, w2)
     x0, x1, x2 = _bmul(g0, g1, g2, kp * q0 + x0, kp * q1 + x1, kp * q2 + x2)
-    l0, l1, l2 = _tighten(x0, x1, x2, rr, mm, 4, ia, ib, h)
+    l0, l1, l2 = _tighten(x0, x1, x2, rr, mm, _L, ia, ib, h)
+    out[0, jo], out[1, jo], out[2, jo] = l0, l1, l2
     x0, x1, x2 = _bmul(g0, g1, g2, kp + kf * e0, kf * e1, kf * e2)
-    f0, f1, f2 = _tighten(x0, x1, x2, rr, mm, 5, ia, ib, h)
-    low = _lower_modulus(1.0 + rr[_R_L, ia], rr[_R_L + 1, ia], 1.0 + rr[_R_L, ib],
-                         rr[_R_L + 1, ib], mm[_M_ONE_PLUS_L, ia], mm[_M_ONE_PLUS_L, ib], l1, l2,
-                         h)
-    x0 = 1.0 / low  # bounds._reciprocal (inf where low is 0)
-    x0, x1, x2 = _bmul(f0, f1, f2, x0, l1 * x0 * x0, l2 * x0 * x0 + 2.0 * l1 * l1 * x0 ** 3)
-    s0, s1, s2 = _tighten(x0, x1, x2, rr, mm, 6, ia, ib, h)
-    x0, x1, x2 = _bmul(s0, s1, s2, t0, t1, t2)
-    out[6, jo], out[7, jo], out[8, jo] = _tighten(x0, x1, x2, rr, mm, 7, ia, ib, h)
+    f0, f1, f2 = _tighten(x0, x1, x2, rr, mm, _FWD, ia, ib, h)
+    o0, o1, o2 = _tighten(1.0 + l0, l1, l2, rr, mm, _OPL, ia, ib, h)
+    x0 = 1.0 / _lower_modulus(rr, mm, _OPL, ia, ib, o1, o2, h)  # inf where it is 0
+    x0, x1, x2 = _bmul(f0, f1, f2, x0, o1 * x0 * x0, o2 * x0 * x0 + 2.0 * o1 * o1 * x0 ** 3)
+    out[3, jo], out[4, jo], out[5, jo] = _tighten(x0, x1, x2, rr, mm, _SAT, ia, ib, h)
+    x0, x1, x2 = _bmul(f0, f1, f2, q0, q1, q2)
+    out[6, jo], out[7, jo], out[8, jo] = _tighten(x0, x1, x2, rr, mm, _NGO, ia, ib, h)
     y0, y1, y2 = _bmul(e0, e1, e2, w0, w1, w2)
     x0, x1, x2 = _bmul(kf * e0, kf * e1, kf * e2, q0, q1, q2)
     y0, y1, y2 = _bmul(g0, g1, g2, y0 + x0, y1 + x1, y2 + x2)
-    low = _lower_modulus(rr[_R_DEN, ia], rr[_R_DEN + 1, ia], rr[_R_DEN, ib], rr[_R_DEN + 1, ib],
-                         mm[9, ia], mm[9, ib], y1, y2, h)
-    y0 = 1.0 / low
-    y0, y1, y2 = y0, y1 * y0 * y0, y2 * y0 * y0 + 2.0 * y1 * y1 * y0 ** 3
-    x0, x1, x2 = _bmul(f0, f1, f2, q0, q1, q2)
-    x0, x1, x2 = _bmul(x0, x1, x2, y0, y1, y2)
-    out[9, jo], out[10, jo], out[11, jo] = _tighten(x0, x1, x2, rr, mm, 8, ia, ib, h)
-    out[0, jo], out[1, jo], out[2, jo] = l0, l1, l2
-    out[3, jo], out[4, jo], out[5, jo] = s0, s1, s2
+    out[9, jo], out[10, jo], out[11, jo] = _tighten(1.0 + y0, y1, y2, rr, mm, _DEN, ia, ib, h)
+    x0, x1, x2 = _bmul(f0, f1, f2, t0, t1, t2)
+    out[12, jo], out[13, jo], out[14, jo] = _tighten(x0, x1, x2, rr, mm, _NGC, ia, ib, h)
+    out[15, jo], out[16, jo], out[17, jo] = o0, o1, o2
 
 
 def _grid_bounds(p, delay, c, th, rr, mm, bnd):
@@ -1274,34 +1319,9 @@ def _grid_bounds(p, delay, c, th, rr, mm, bnd):
         _bounds(p, n, c, th[j], th[j + 1], rr, mm, j, j + 1, bnd, j)
 
 
-def _stacked_bounds(p, delay, c, a, b, sr, sm, t, out):
-    """The bounds of the stacked interval t (its ends in columns 2 t, 2 t + 1) into out[:, 0]."""
-    _bounds(p, float(delay), c, a, b, sr, sm, 2 * t, 2 * t + 1, out, 0)
-
-
 def _copy_column(src, i, dst, k):
     for r in range(src.shape[0]):
         dst[r, k] = src[r, i]
-
-
-def _children(kind, p, delay, st, sr, sm, top, a, b, fa, fb, depth, ra, ma, ia, rb, mb, ib):
-    """Stack the halves of [a, b] (its ends' records in column ia of ra, ma and ib of rb, mb):
-    the right half at ``top`` (the interval's own place if it was just popped), the left at
-    top + 1, each stacked interval t with its ends in columns 2 t, 2 t + 1 of sr, sm.
-    Returns the new top and the midpoint's value."""
-    m = 0.5 * (a + b)
-    left = top + 1
-    _copy_column(ra, ia, sr, 2 * left)  # first, as ra may be this place's own column
-    _copy_column(ma, ia, sm, 2 * left)
-    _record_at(p, delay, m, sr, sm, 2 * left + 1)
-    fm = _function(kind, sr, 2 * left + 1)
-    _copy_column(sr, 2 * left + 1, sr, 2 * top)
-    _copy_column(sm, 2 * left + 1, sm, 2 * top)
-    _copy_column(rb, ib, sr, 2 * top + 1)
-    _copy_column(mb, ib, sm, 2 * top + 1)
-    st[left, 0], st[left, 1], st[left, 2], st[left, 3], st[left, 4] = a, m, fa, fm, depth + 1
-    st[top, 0], st[top, 1], st[top, 2], st[top, 3], st[top, 4] = m, b, fm, fb, depth + 1
-    return top + 2, fm
 
 
 def _record_at(p, delay, th, rr, mm, j):
@@ -1351,54 +1371,65 @@ def _grown(kinds, br, nb):
     return k2, b2
 
 
-def _descend(kind, j, th, rr, mm, bnd, p, delay, c, work, rtol, budget, used, best, kinds, br,
-             nb):
+def _descend(kind, j, th, rr, mm, bnd, p, delay, c, work, rtol, budget, best, kinds, br, nb):
     """Grid interval j searched depth first: for the roots of ``kind`` (certify.isolate_roots,
     each certified root a bracket) or, for _MODULUS and _PEAK, its minimum below ``best``
-    (certify.certified_minimum). ``work`` holds the stack (intervals, their ends' records and
-    moduli, a bounds column). Returns (nb, kinds, br, best, used)."""
+    (certify.certified_minimum). ``work`` holds the stack of intervals (a, b, the certified
+    function at both, depth, the columns of their ends' records), the records (a stack too:
+    an interval's records were made before its midpoint's, so those made after an interval's
+    newer end belong to finished intervals) and a bounds column. Returns (nb, kinds, br,
+    best)."""
     st, sr, sm, scratch = work
     minimum = kind == _MODULUS or kind == _PEAK
-    a, b = th[j], th[j + 1]
-    fa, fb = _grid_value(kind, rr, j), _grid_value(kind, rr, j + 1)
-    m1, m2 = _of_bound(kind, bnd, j)
-    top, depth, on_grid = 0, 0.0, True
-    while True:
+    n, end = float(delay), th[th.size - 1]
+    for k, col in ((0, j), (1, j + 1)):
+        _copy_column(rr, col, sr, k)
+        _copy_column(mm, col, sm, k)
+    st[0, 0], st[0, 1], st[0, 4], st[0, 5], st[0, 6] = th[j], th[j + 1], 0.0, 0.0, 1.0
+    st[0, 2] = _certified_value(kind, sr, 0)
+    st[0, 3] = _end_value(kind, sr, 1, True, th[j + 1] == end)
+    top, used = 1, 0
+    while top > 0:
+        top -= 1
+        a, b, fa, fb, depth = st[top, 0], st[top, 1], st[top, 2], st[top, 3], st[top, 4]
+        ia, ib = int(st[top, 5]), int(st[top, 6])
+        new = max(ia, ib) + 1  # the next free record
+        if depth == 0.0:
+            m1, m2 = _of_bound(kind, bnd, j)
+        else:
+            _bounds(p, n, c, a, b, sr, sm, ia, ib, scratch, _runtime(0))
+            m1, m2 = _of_bound(kind, scratch, 0)
         tiny = _too_small(a, b, m2, depth, used, rtol, budget)
         if minimum:
             verdict = _minimum_verdict(fa, fb, m1, m2, b - a, best, rtol, tiny)
         else:
             verdict = _root_verdict(fa, fb, m1, m2, b - a, tiny)
-        if verdict == _BRACKET:
+        if verdict == _BRACKET:  # the searched function's values at its ends, for _roots
             kinds, br = _grown(kinds, br, nb)
-            nb = _append(kind, a, b, fa, fb, kinds, br, nb)
+            nb = _append(kind, a, b, _function(kind, sr, ia),
+                         _end_value(kind, sr, ib, False, b == end), kinds, br, nb)
         elif verdict == _SPLIT:
-            if on_grid:
-                top, fm = _children(kind, p, delay, st, sr, sm, top, a, b, fa, fb, depth, rr,
-                                    mm, j, rr, mm, j + 1)
-            else:
-                top, fm = _children(kind, p, delay, st, sr, sm, top, a, b, fa, fb, depth, sr,
-                                    sm, 2 * top, sr, sm, 2 * top + 1)
+            m = 0.5 * (a + b)
+            _record_at(p, delay, m, sr, sm, new)
+            fm = _certified_value(kind, sr, new)
+            st[top, 0], st[top, 2], st[top, 4], st[top, 5] = m, fm, depth + 1.0, new  # right
+            top += 1
+            st[top, 0], st[top, 1], st[top, 2], st[top, 3] = a, m, fa, fm  # left, taken first
+            st[top, 4], st[top, 5], st[top, 6] = depth + 1.0, ia, new
+            top += 1
             used += 1
             best = min(best, fm)
-        if top == 0:
-            return nb, kinds, br, best, used
-        top -= 1
-        a, b, fa, fb, depth = st[top, 0], st[top, 1], st[top, 2], st[top, 3], st[top, 4]
-        _stacked_bounds(p, delay, c, a, b, sr, sm, top, scratch)
-        m1, m2 = _of_bound(kind, scratch, 0)
-        on_grid = False
+    return nb, kinds, br, best
 
 
-def _real_part_may_be_negative(rr, k, bnd, kb, th, keep):
-    """metrics._margins, certified: the intervals on which Re H > 0 is not proved (H at
-    record row k, its bounds at row kb) into keep; the others hold no phase crossing that
-    counts."""
+def _real_part_may_be_negative(kind, rr, bnd, th, keep):
+    """metrics._margins, certified: the intervals on which the real part that goes with the
+    imaginary search ``kind`` (:func:`_real_value`) is not proved positive into keep; the
+    others hold no phase crossing that counts."""
     for j in range(th.size - 1):
-        ra, rb, h = rr[k, j], rr[k, j + 1], th[j + 1] - th[j]
-        lower = max(0.5 * (ra + rb - bnd[kb + 1, j] * h),
-                    min(ra, rb) - bnd[kb + 2, j] * h * h / 8)
-        keep[j] = not lower > 0
+        ra, rb, h = _real_value(kind, rr, j), _real_value(kind, rr, j + 1), th[j + 1] - th[j]
+        m1, m2 = _of_bound(kind, bnd, j)  # those of the imaginary part: of the response's
+        keep[j] = not max(0.5 * (ra + rb - m1 * h), min(ra, rb) - m2 * h * h / 8) > 0
 
 
 def _grid_minimum(kind, rr, th, p, delay, distinct):
@@ -1435,12 +1466,10 @@ def _certified_crossings(th, rr, mm, bnd, p, delay, c, work, rtol, budget):
     kinds = np.empty(4 * f + 1, np.int64)
     br = np.empty((4 * f + 1, 4))
     keep = np.ones(f - 1, np.bool_)
-    nb, dip = 0, f - 1
+    nb, dip = _runtime(0), f - 1
     for kind in (_GAIN_L, _IMAG_L, _GAIN_GO, _IMAG_GO, _BANDWIDTH):
-        if kind == _IMAG_L:
-            _real_part_may_be_negative(rr, _R_L, bnd, _B_L, th, keep)
-        elif kind == _IMAG_GO:
-            _real_part_may_be_negative(rr, _R_GO, bnd, _B_GO, th, keep)
+        if kind == _IMAG_L or kind == _IMAG_GO:
+            _real_part_may_be_negative(kind, rr, bnd, th, keep)
         elif kind == _BANDWIDTH:
             dip = _bandwidth_keep(rr, keep)
         else:
@@ -1448,16 +1477,18 @@ def _certified_crossings(th, rr, mm, bnd, p, delay, c, work, rtol, budget):
         for j in range(f - 1):  # the grid's intervals here, only the split ones descended
             if not keep[j]:
                 continue
-            fa, fb = _grid_value(kind, rr, j), _grid_value(kind, rr, j + 1)
+            last = j + 1 == f - 1
+            fa, fb = _certified_value(kind, rr, j), _end_value(kind, rr, j + 1, True, last)
             m1, m2 = _of_bound(kind, bnd, j)
             verdict = _root_verdict(fa, fb, m1, m2, th[j + 1] - th[j],
                                     _too_small(th[j], th[j + 1], m2, 0.0, 0, rtol, budget))
             if verdict == _BRACKET:
                 kinds, br = _grown(kinds, br, nb)
-                nb = _append(kind, th[j], th[j + 1], fa, fb, kinds, br, nb)
+                nb = _append(kind, th[j], th[j + 1], _function(kind, rr, j),
+                             _end_value(kind, rr, j + 1, False, last), kinds, br, nb)
             elif verdict == _SPLIT:
-                nb, kinds, br, _, _ = _descend(kind, j, th, rr, mm, bnd, p, delay, c, work,
-                                               rtol, budget, 0, np.nan, kinds, br, nb)
+                nb, kinds, br, _ = _descend(kind, j, th, rr, mm, bnd, p, delay, c, work,
+                                            rtol, budget, np.nan, kinds, br, nb)
     return kinds, br, nb, dip
 
 
@@ -1471,8 +1502,8 @@ def _certified_minimum(kind, th, rr, mm, bnd, p, delay, c, work, rtol, budget, d
         if _minimum_verdict(_function(kind, rr, j), _function(kind, rr, j + 1), m1, m2,
                             th[j + 1] - th[j], best, rtol,
                             _too_small(th[j], th[j + 1], m2, 0.0, 0, rtol, budget)) == _SPLIT:
-            _, _, _, best, _ = _descend(kind, j, th, rr, mm, bnd, p, delay, c, work, rtol,
-                                        budget, 0, best, kinds, br, 0)
+            _, _, _, best = _descend(kind, j, th, rr, mm, bnd, p, delay, c, work, rtol,
+                                     budget, best, kinds, br, _runtime(0))
     return best
 
 
@@ -1490,8 +1521,8 @@ def _design_certified(cl, go_m, q, delay, fixed, u, n_cl, n_go, theta_min, disti
     _grid_records(p, delay, th, rr, mm)
     c = _constants(p)
     _grid_bounds(p, delay, c, th, rr, mm, bnd)
-    work = (np.empty((_MAX_DEPTH + 4, 5)), np.empty((_N_R, 2 * _MAX_DEPTH + 8)),
-            np.empty((_N_M, 2 * _MAX_DEPTH + 8)), np.empty((_N_B, 1)))
+    work = (np.empty((_MAX_DEPTH + 4, 7)), np.empty((_N_R, _MAX_DEPTH + 4)),
+            np.empty((_N_M, _MAX_DEPTH + 4)), np.empty((_N_B, 1)))
     kinds, br, nb, dip = _certified_crossings(th, rr, mm, bnd, p, delay, c, work, rtol, budget)
     roots = np.empty(nb)
     _roots(kinds, br, nb, p, delay, roots)
@@ -1501,10 +1532,14 @@ def _design_certified(cl, go_m, q, delay, fixed, u, n_cl, n_go, theta_min, disti
         at_root[k] = _response(kinds[k], p, delay, roots[k])
         if kinds[k] == _BANDWIDTH:
             bw = min(bw, roots[k])
-    _margins(_GAIN_L, kinds, roots, at_root, nb, rr[_R_L], rr[_R_L + 1], th, p, out, 0)
-    _margins(_GAIN_GO, kinds, roots, at_root, nb, rr[_R_GO], rr[_R_GO + 1], th, p, out, 6)
-    mod = _certified_minimum(_MODULUS, th, rr, mm, bnd, p, delay, c, work, rtol, budget, distinct)
-    peak = _certified_minimum(_PEAK, th, rr, mm, bnd, p, delay, c, work, rtol, budget, distinct)
+    _margins(_runtime(_GAIN_L), kinds, roots, at_root, nb, rr[_R_L], rr[_R_L + 1], th, p, out,
+             _runtime(0))
+    _margins(_runtime(_GAIN_GO), kinds, roots, at_root, nb, rr[_R_GO], rr[_R_GO + 1], th, p,
+             out, _runtime(6))
+    mod = _certified_minimum(_runtime(_MODULUS), th, rr, mm, bnd, p, delay, c, work, rtol,
+                             budget, distinct)
+    peak = _certified_minimum(_runtime(_PEAK), th, rr, mm, bnd, p, delay, c, work, rtol, budget,
+                              distinct)
     out[12], out[13] = math.sqrt(mod), math.sqrt(-peak)
     _bandwidth_and_circle(p, delay, bw if bw < np.inf and dip > 0 else np.nan, out)
 
@@ -1560,20 +1595,21 @@ def _drivers() -> dict[bool, object]:
         for name in ("_cexpm1", "_phi1", "_phi2", "_eigenvector", "_inverse3", "_plant_one",
                      "_lapack_eigvals", "_balance", "_hessenberg", "_small_subdiagonal",
                      "_two_roots", "_sweep_start", "_sweep", "_hqr", "_eigvals",
-                     "_grid_responses", "_responses", "_evaluated", "_sign", "_roots",
+                     "_grid_responses", "_responses", "_evaluated", "_runtime", "_sign", "_roots",
                      "_brent", "_cluster", "_feature", "_sharpest", "_grid",
                      "_append", "_crossing_brackets", "_bandwidth_bracket", "_margins",
                      "_minimum", "_params", "_stability", "_bandwidth_and_circle", "_design"):
             space[name] = numba.njit(**options)(space[name])
-        for name in ("_function", "_grid_value", "_of_bound", "_modulus", "_fmin",
+        for name in ("_function", "_end_value", "_certified_value", "_real_value", "_squared",
+                     "_of_bound", "_modulus", "_fmin",
                      "_fmax", "_bmul", "_tighten", "_lower_modulus", "_term", "_arc",
                      "_plant_bounds", "_copy_column", "_root_verdict",
                      "_minimum_verdict", "_too_small", "_record_at"):
             space[name] = numba.njit(inline="always", **options)(space[name])
-        for name in ("_record", "_bounds", "_grid_trig", "_grid_records", "_constants", "_grid_bounds",
-                     "_stacked_bounds", "_children", "_grown", "_descend", "_real_part_may_be_negative", "_grid_minimum",
-                     "_bandwidth_keep", "_certified_crossings", "_certified_minimum",
-                     "_design_certified"):
+        for name in ("_record", "_bounds", "_grid_trig", "_grid_records", "_constants",
+                     "_grid_bounds", "_grown", "_descend",
+                     "_real_part_may_be_negative", "_grid_minimum", "_bandwidth_keep",
+                     "_certified_crossings", "_certified_minimum", "_design_certified"):
             space[name] = numba.njit(**options)(space[name])
         _DRIVERS[True] = numba.njit(parallel=True, **options)(_all)
         _DRIVERS[False] = numba.njit(**options)(_each)
