@@ -72,6 +72,48 @@ def test_the_certified_search_agrees_with_numpy_s(lower_axis, delay):
     assert_agree(compiled, reference)
 
 
+@pytest.mark.parametrize("delay", [0, 2])
+def test_the_compiled_bounds_hold_against_dense_samples(lower_axis, delay):
+    """The compiled search's bounds of one interval (L, G_sat, N_o, D_o, N_c and 1 + L, from
+    the factors and the ends' records) against the numpy responses on 2001 points of random
+    intervals: sup |X|, and |X'| and |X''| by first and second differences (which cannot
+    exceed them), to rounding."""
+    from feeddrive.model.controller import loop_pieces, responses_of
+
+    rng = np.random.default_rng(90 + delay)
+    designs = [random_design(lower_axis, rng, **{"controller.computation_delay": delay})
+               for _ in range(60)]
+    batch = fd.design.batch.designs_batch(designs)
+    _, plant = plant_mod.build_plant(batch.values, batch.reference_diameter)
+    plant = plant.broadcast_to((len(designs),))
+    ctrl = fd.model.controller.controller_from_values(batch.values).broadcast_to((len(designs),))
+    radius = np.broadcast_to(batch.values["operation.circle_radius"], (len(designs),))
+    table = _kernel._table(plant, ctrl, radius, radius)
+    a = rng.uniform(1e-3, 3.0, len(designs))
+    b = np.minimum(a * rng.uniform(1.001, 1.3, len(designs)), np.pi)
+    theta = a[:, None] + (b - a)[:, None] * np.linspace(0.0, 1.0, 2001)
+    step = (b - a)[:, None] / 2000
+    pieces = loop_pieces(plant, ctrl, theta)
+    r = responses_of(pieces, ("L", "Gsat", "Go_den", "forward"))
+    sampled = {0: r["L"], 1: r["Gsat"], 2: r["forward"] * pieces.p_pos, 3: r["Go_den"],
+               4: r["forward"] * pieces.p_t, 5: 1.0 + r["L"]}
+    _kernel._drivers()
+    out = np.empty((_kernel._N_B, 1))
+    for i in range(len(designs)):
+        p = tuple(float(v) for v in table[i])
+        rec, mod = np.empty((_kernel._N_R, 2)), np.empty((_kernel._N_M, 2))
+        for j, x in enumerate((a[i], b[i])):
+            _kernel._record_at(p, delay, x, rec, mod, j)
+        _kernel._bounds(p, float(delay), _kernel._constants(p), a[i], b[i], rec, mod, 0, 1, out, 0)
+        for k, h in sampled.items():
+            size = np.abs(h[i]).max()
+            seen = (size, np.abs(np.diff(h[i])).max() / step[i, 0],
+                    np.abs(np.diff(h[i], 2)).max() / step[i, 0] ** 2)
+            for order in range(3):
+                slack = 1e-12 * size / step[i, 0] ** order  # rounding in the differences
+                assert seen[order] <= out[3 * k + order, 0] * (1 + 1e-9) + slack, (i, k, order)
+
+
 @pytest.mark.parametrize(("values", "name"), HARD, ids=[h[1] for h in HARD])
 def test_the_compiled_certified_search_finds_what_the_grid_misses(lower_axis, values, name):
     design = fd.design.with_values(lower_axis, dict(zip(KEYS, values, strict=True)))
