@@ -1,5 +1,5 @@
-"""The closed-loop metrics' grid search compiled with numba: one fused pass per design, the
-designs over the cores (``prange``).
+"""The closed-loop metrics' grid search, and the certified search, compiled with numba: one
+fused pass per design, the designs over the cores (``prange``).
 
 Per design it computes what :func:`feeddrive.analysis.metrics.closed_loop_metrics` computes
 with ``search="grid"``, on the same grid: the closed-loop and G_o eigenvalues (balancing,
@@ -13,6 +13,11 @@ linear predictions. The numpy stages stay the reference: ``tests/test_kernel.py`
 two to 1e-9 on random batches and on the hard designs. Designs whose plant has no
 well-conditioned modal form are left to numpy (:func:`closed_loop_compiled` returns where
 they are).
+
+The certified search (:func:`_design_certified`) searches the same grid and certifies every
+interval as analysis/certify.py does, from bounds of the loop's factors (analysis/bounds.py's
+factor bounds, :func:`_bounds`), depth first, one design at a time; docs/model.md, "The
+guarantee".
 
 Importing this module compiles nothing; the first call compiles (cached on disk by numba's
 ``cache=True``). See docs/model.md, "Speed".
