@@ -282,3 +282,23 @@ def test_ctrl_c_ends_a_sweep_cleanly_and_it_resumes(tmp_path):
     assert r.returncode == 0, r.stderr
     ds = xr.open_zarr(cut).load()
     assert ds.attrs["complete"] and bool((ds.stable >= 0).all())
+
+
+def test_a_certified_sweep_streams_the_certified_search_s_values(tmp_path, lower_axis):
+    """--search certified through the CLI's blocks and worker processes gives what the
+    certified search gives in memory; a store is resumed only with its own search."""
+    grid = {"controller.kp": np.linspace(20, 400, 6), "controller.kv": np.geomspace(5, 500, 5),
+            "controller.kf": [0.0, 1.0]}
+    store = tmp_path / "c.zarr"
+    r = cli("sweep", LOWER, "--vary", "controller.kp=20:400:6", "--vary",
+            "controller.kv=5:500:5:log", "--vary", "controller.kf=0,1", "--out", store,
+            "--chunk", "16", "--search", "certified")
+    assert r.returncode == 0, r.stderr
+    got = fd.open_sweep(store)
+    assert got.attrs["search"] == "certified"
+    expected = fd.sweep(lower_axis, grid, search="certified", engine="numpy")
+    for name in ("gain_margin_db", "phase_margin_deg", "modulus_margin", "bandwidth_rad_s"):
+        np.testing.assert_allclose(got[name].values, expected[name].values, rtol=1e-12,
+                                   err_msg=name)
+    with pytest.raises(fd.StoreError, match="search"):
+        run_sweep(lower_axis, grid, store, chunk=16, resume=True)  # the grid search's

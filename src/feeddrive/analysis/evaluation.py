@@ -256,7 +256,8 @@ def evaluate_designs(designs: list[Design], *, search: str = "grid",
     return to_dataset(batch, evaluate_batch(batch, _checked(search), engine), designs[0])
 
 
-def evaluate_grid(design: Design, grid: dict[str, Any], *, engine: str = "auto") -> xr.Dataset:
+def evaluate_grid(design: Design, grid: dict[str, Any], *, engine: str = "auto",
+                  search: str = "grid") -> xr.Dataset:
     """Evaluate the outer product of ``grid`` in memory (public as :func:`feeddrive.sweep`).
 
     Parameters
@@ -268,6 +269,8 @@ def evaluate_grid(design: Design, grid: dict[str, Any], *, engine: str = "auto")
         key, in the order given.
     engine : {"auto", "numba", "numpy"}
         As for :func:`evaluate`.
+    search : {"grid", "certified"}
+        As for :func:`evaluate`.
 
     Returns
     -------
@@ -276,4 +279,4 @@ def evaluate_grid(design: Design, grid: dict[str, Any], *, engine: str = "auto")
         to a store with :func:`feeddrive.run_sweep`.
     """
     batch = make_batch(design, grid=grid)
-    return to_dataset(batch, evaluate_batch(batch, engine=engine), design)
+    return to_dataset(batch, evaluate_batch(batch, _checked(search), engine), design)

@@ -23,7 +23,7 @@ from ._common import (
     save,
     warnings_to_stderr,
 )
-from .evaluate import SetOption
+from .evaluate import Search, SearchOption, SetOption
 
 __all__ = ["figures", "plot_surface", "sweep"]
 
@@ -39,6 +39,7 @@ def sweep(
                                                   "e.g. tcp://127.0.0.1:8786")] = None,
     resume: Annotated[bool, flag(help="finish an interrupted .zarr sweep")] = False,
     overwrite: Annotated[bool, flag(help="replace an existing store")] = False,
+    search: SearchOption = Search.grid,
 ) -> None:
     """Evaluate the outer product of the --vary axes, block by block, into a zarr or netCDF store."""
     from ..design.schema import split_key
@@ -63,7 +64,8 @@ def sweep(
         try:
             with progress(math.prod(len(v) for v in grid.values())) as advance:
                 run_sweep(design, grid, out, chunk=chunk, scheduler=scheduler, resume=resume,
-                          overwrite=overwrite, attrs=attrs, progress=advance)
+                          overwrite=overwrite, attrs=attrs, progress=advance,
+                          search=search.value)
         except KeyboardInterrupt:
             typer.echo(f"feeddrive: interrupted; every finished block is in {out}: run the same "
                        "command with --resume to finish it", err=True)

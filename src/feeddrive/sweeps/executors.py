@@ -20,12 +20,13 @@ from ..design.files import parse_design
 __all__ = ["evaluate_block", "run_distributed", "run_local"]
 
 
-def evaluate_block(design_json: str, grid: dict[str, np.ndarray],
-                   region: tuple[slice, ...]) -> dict[str, np.ndarray]:
-    """Every metric of one block (a sub-grid). Pure, so it can run on any dask worker."""
+def evaluate_block(design_json: str, grid: dict[str, np.ndarray], region: tuple[slice, ...],
+                   search: str = "grid") -> dict[str, np.ndarray]:
+    """Every metric of one block (a sub-grid), by ``search`` ("grid" or "certified"). Pure,
+    so it can run on any dask worker."""
     design = parse_design(json.loads(design_json))
     sub = {k: v[s] for (k, v), s in zip(grid.items(), region, strict=True)}
-    return evaluate_batch(make_batch(design, grid=sub))
+    return evaluate_batch(make_batch(design, grid=sub), search)
 
 
 def _worker_init(parent: int) -> None:
@@ -49,7 +50,8 @@ def _worker_init(parent: int) -> None:
     threading.Thread(target=watch, daemon=True).start()
 
 
-def run_local(design_json, grid, todo) -> Iterator[tuple[int, dict[str, np.ndarray]]]:
+def run_local(design_json, grid, todo, search: str = "grid"
+              ) -> Iterator[tuple[int, dict[str, np.ndarray]]]:
     """Blocks on this machine: one worker process per core (the root finders hold the GIL
     too often for threads to scale), at most two blocks per worker in flight."""
     import multiprocessing
@@ -59,7 +61,7 @@ def run_local(design_json, grid, todo) -> Iterator[tuple[int, dict[str, np.ndarr
     workers = min(os.cpu_count() or 1, len(todo))
     if workers <= 1 or multiprocessing.current_process().daemon:
         for index, region in todo:
-            yield index, evaluate_block(design_json, grid, region)
+            yield index, evaluate_block(design_json, grid, region, search)
         return
     ctx = multiprocessing.get_context("fork")
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init,
@@ -68,14 +70,15 @@ def run_local(design_json, grid, todo) -> Iterator[tuple[int, dict[str, np.ndarr
         queue = iter(todo)
         running = {}
         for index, region in itertools.islice(queue, 2 * workers):
-            running[pool.submit(evaluate_block, design_json, grid, region)] = index
+            running[pool.submit(evaluate_block, design_json, grid, region, search)] = index
         while running:
             done, _ = wait(running, return_when=FIRST_COMPLETED)
             for fut in done:
                 index = running.pop(fut)
                 nxt = next(queue, None)
                 if nxt is not None:
-                    running[pool.submit(evaluate_block, design_json, grid, nxt[1])] = nxt[0]
+                    running[pool.submit(evaluate_block, design_json, grid, nxt[1],
+                                        search)] = nxt[0]
                 yield index, fut.result()
     except BaseException:  # Ctrl-C, an error or an abandoned sweep: start no more blocks
         pool.shutdown(wait=True, cancel_futures=True)  # the few in flight end; none is left
@@ -83,7 +86,7 @@ def run_local(design_json, grid, todo) -> Iterator[tuple[int, dict[str, np.ndarr
     pool.shutdown(wait=True)
 
 
-def run_distributed(address: str, design_json, grid, todo):
+def run_distributed(address: str, design_json, grid, todo, search: str = "grid"):
     from distributed import Client, as_completed
 
     with Client(address, timeout="20s") as client:
@@ -95,7 +98,8 @@ def run_distributed(address: str, design_json, grid, todo):
 
         def submit(item):
             index, region = item
-            fut = client.submit(evaluate_block, design_json, grid_future, region, pure=False)
+            fut = client.submit(evaluate_block, design_json, grid_future, region, search,
+                                pure=False)
             keys[fut.key] = index
             running.add(fut)
 

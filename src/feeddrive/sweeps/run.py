@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from .._version import __version__
-from ..analysis.evaluation import evaluate_grid
+from ..analysis.evaluation import SEARCHES, evaluate_grid
 from ..design.batch import coerce_values
 from ..design.schema import Design
 from ..errors import DesignError
@@ -40,23 +40,30 @@ from .stores import open_store
 __all__ = ["run_sweep"]
 
 
-def _identity(design: Design, grid: dict[str, np.ndarray], bshape: tuple[int, ...]) -> str:
-    return json.dumps({"design": json.loads(design.model_dump_json()),
-                       "grid": {k: np.asarray(v).tolist() for k, v in grid.items()},
-                       "block": list(bshape)}, sort_keys=True)
+def _identity(design: Design, grid: dict[str, np.ndarray], bshape: tuple[int, ...],
+              search: str = "grid") -> str:
+    """What a store must have been started with to be resumed: a grid search's identity is
+    the one stores had before the certified search could sweep."""
+    identity = {"design": json.loads(design.model_dump_json()),
+                "grid": {k: np.asarray(v).tolist() for k, v in grid.items()},
+                "block": list(bshape)}
+    if search != "grid":
+        identity["search"] = search
+    return json.dumps(identity, sort_keys=True)
 
 
-def _attrs(design: Design, grid, bshape, extra: dict[str, Any]) -> dict[str, Any]:
+def _attrs(design: Design, grid, bshape, extra: dict[str, Any], search: str = "grid"
+           ) -> dict[str, Any]:
     return {"feeddrive_version": __version__, "design_name": design.name,
-            "design_json": design.model_dump_json(), "feeddrive_sweep": _identity(design, grid,
-                                                                                   bshape),
+            "design_json": design.model_dump_json(),
+            "feeddrive_sweep": _identity(design, grid, bshape, search), "search": search,
             **extra}
 
 
 def run_sweep(design: Design, grid: dict[str, Any], out: Path | None = None, *,
               chunk: int = 65536, scheduler: str | None = None, resume: bool = False,
               overwrite: bool = False, attrs: dict[str, Any] | None = None,
-              progress: Callable[[int], None] | None = None):
+              progress: Callable[[int], None] | None = None, search: str = "grid"):
     """Evaluate a grid block by block into a store, or in memory.
 
     Parameters
@@ -80,6 +87,9 @@ def run_sweep(design: Design, grid: dict[str, Any], out: Path | None = None, *,
         Extra attributes stored with the result (the CLI stores the design file's text).
     progress : callable, optional
         Called with the number of designs of each finished block.
+    search : {"grid", "certified"}
+        As for :func:`feeddrive.evaluate`; a store is resumed only with the search it was
+        started with.
 
     Returns
     -------
@@ -91,12 +101,14 @@ def run_sweep(design: Design, grid: dict[str, Any], out: Path | None = None, *,
         raise DesignError("grid", "give at least one key to vary")
     if chunk < 1:
         raise DesignError("chunk", "must be at least 1")
+    if search not in SEARCHES:
+        raise DesignError("search", f"expected one of {', '.join(SEARCHES)}, got {search!r}")
     if out is None:
-        return evaluate_grid(design, grid)
+        return evaluate_grid(design, grid, search=search)
     shape = tuple(len(v) for v in grid.values())
     bshape = block_shape(shape, chunk)
     regions = blocks(shape, bshape)
-    meta = _attrs(design, grid, bshape, attrs or {})
+    meta = _attrs(design, grid, bshape, attrs or {}, search)
     store = open_store(Path(out), grid, bshape, meta, resume=resume, overwrite=overwrite)
     complete = False
     try:
@@ -105,8 +117,8 @@ def run_sweep(design: Design, grid: dict[str, Any], out: Path | None = None, *,
         if progress and done_before:
             progress(done_before)
         design_json = design.model_dump_json()
-        runner = (run_distributed(scheduler, design_json, grid, todo) if scheduler
-                  else run_local(design_json, grid, todo))
+        runner = (run_distributed(scheduler, design_json, grid, todo, search) if scheduler
+                  else run_local(design_json, grid, todo, search))
         for index, values in runner:
             store.write(index, regions[index], values)
             if progress:

@@ -52,7 +52,7 @@ class _ZarrStore:
             stored = zarr.open_group(str(path), mode="r").attrs.get("feeddrive_sweep")
             if stored != attrs["feeddrive_sweep"]:
                 raise StoreError(str(path), "refused to resume: the stored sweep has a different "
-                                  "design, grid or chunk than this command")
+                                  "design, grid, chunk or search than this command")
             return
         if path.exists():
             if not overwrite:
