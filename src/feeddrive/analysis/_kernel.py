@@ -570,15 +570,24 @@ def _paper_open_loop(p, fr, fi, gr, gi, dvr, dvi, ppr, ppi, pvr, pvi):
     return _cmul(er, ei, wr, wi)
 
 
-def _point(p, xr, xi, dr, di):
-    """L, G_c, G_sat, G_o (real and imaginary parts, in that order) at z - 1 = xr + j xi with
-    the delay z^-n = dr + j di: controller.loop_responses at one frequency, branch-free."""
+def _loop_point(p, xr, xi, dr, di):
+    """The loop's factors at z - 1 = xr + j xi with the delay z^-n = dr + j di, and what the
+    responses are made of: P_t, G_vc, D, P_p, P_v, L, G_vc (K_p + F) and G_sat (real and
+    imaginary parts, in that order)."""
     ptr, pti, pmr, pmi = _plant_point(p, xr, xi, dr, di)
     gr, gi, dvr, dvi = _controller_point(p, xr, xi)
     ppr, ppi, pvr, pvi = _sensors(p, ptr, pti, pmr, pmi)
     lr, li = _loop(p, gr, gi, dvr, dvi, ppr, ppi, pvr, pvi)
     fr, fi = _forward(p, gr, gi, dvr, dvi)
     sr, si = _saturation(fr, fi, lr, li)
+    return ptr, pti, gr, gi, dvr, dvi, ppr, ppi, pvr, pvi, lr, li, fr, fi, sr, si
+
+
+def _point(p, xr, xi, dr, di):
+    """L, G_c, G_sat, G_o (real and imaginary parts, in that order) at z - 1 = xr + j xi with
+    the delay z^-n = dr + j di: controller.loop_responses at one frequency, branch-free."""
+    (ptr, pti, gr, gi, dvr, dvi, ppr, ppi, pvr, pvi, lr, li, fr, fi, sr,
+     si) = _loop_point(p, xr, xi, dr, di)
     cr, ci = _cmul(sr, si, ptr, pti)
     or_, oi = _paper_open_loop(p, fr, fi, gr, gi, dvr, dvi, ppr, ppi, pvr, pvi)
     return lr, li, cr, ci, sr, si, or_, oi
@@ -970,15 +979,23 @@ def _params(q):
             q[25], q[26], q[27], q[28], q[29], q[30], q[31], q[32], q[33])
 
 
-def _design(cl, go_m, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, out):
-    """Every closed-loop metric of one design (its table row ``q``) into ``out`` (OUTPUTS'
-    order)."""
+def _stable_grid(cl, go_m, q, fixed, u, n_cl, n_go, theta_min, out):
+    """A design's parameters (its table row ``q``), and its frequency grid where it is stable
+    (else none): Eq. 12 into ``out``."""
     p = _params(q)
     poles = _stability(cl, out)
     if not out[_N_OUT - 1] > 0.5:
-        return
-    th = _grid(p, poles, _eigvals(go_m), fixed, u, n_cl, n_go, theta_min)
+        return p, np.empty(0)
+    return p, _grid(p, poles, _eigvals(go_m), fixed, u, n_cl, n_go, theta_min)
+
+
+def _design(cl, go_m, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, out):
+    """Every closed-loop metric of one design (its table row ``q``) into ``out`` (OUTPUTS'
+    order)."""
+    p, th = _stable_grid(cl, go_m, q, fixed, u, n_cl, n_go, theta_min, out)
     f = th.size
+    if f == 0:  # unstable
+        return
     y = np.empty((8, f))
     _grid_responses(p, delay, th, y)
     kinds = np.empty(4 * f + 1, np.int64)
@@ -1073,12 +1090,8 @@ _NONE, _BRACKET, _SPLIT = 0, 1, 2
 
 def _record(p, xr, xi, dr, di, rr, mm, j):
     """The record of one frequency (z - 1 = xr + j xi, the delay dr + j di) into column j."""
-    ptr, pti, pmr, pmi = _plant_point(p, xr, xi, dr, di)
-    gr, gi, dvr, dvi = _controller_point(p, xr, xi)
-    ppr, ppi, pvr, pvi = _sensors(p, ptr, pti, pmr, pmi)
-    lr, li = _loop(p, gr, gi, dvr, dvi, ppr, ppi, pvr, pvi)
-    fr, fi = _forward(p, gr, gi, dvr, dvi)
-    sr, si = _saturation(fr, fi, lr, li)
+    (ptr, pti, gr, gi, dvr, dvi, ppr, ppi, pvr, pvi, lr, li, fr, fi, sr,
+     si) = _loop_point(p, xr, xi, dr, di)
     cr, ci = _cmul(sr, si, ptr, pti)
     nr, ni = _go_denominator(p, gr, gi, dvr, dvi, ppr, ppi, pvr, pvi)
     wr, wi = _cinv(nr, ni)
@@ -1427,22 +1440,35 @@ def _descend(kind, j, th, rr, mm, bnd, p, delay, c, work, rtol, budget, best, ki
     return nb, kinds, br, best
 
 
-def _real_part_may_be_negative(kind, rr, bnd, th, keep):
+def _grid_values(kind, rr, certified, v):
+    """The certified function of ``kind`` (:func:`_certified_value`) or the searched one at
+    every grid point into v; an imaginary part is 0 at the Nyquist end (:func:`_end_value`)."""
+    f = rr.shape[1]
+    for j in range(f):
+        v[j] = _certified_value(kind, rr, j) if certified else _function(kind, rr, j)
+    if kind == _IMAG_L or kind == _IMAG_GO:
+        v[f - 1] = 0.0
+
+
+def _grid_slopes(kind, bnd, m1, m2):
+    """(M1, M2) of the certified function of ``kind`` on every grid interval (:func:`_of_bound`)."""
+    for j in range(bnd.shape[1]):
+        m1[j], m2[j] = _of_bound(kind, bnd, j)
+
+
+def _real_part_may_be_negative(kind, rr, th, m1, m2, keep):
     """metrics._margins, certified: the intervals on which the real part that goes with the
-    imaginary search ``kind`` (:func:`_real_value`) is not proved positive into keep; the
-    others hold no phase crossing that counts."""
+    imaginary search ``kind`` (:func:`_real_value`; m1, m2 the bounds of the imaginary part,
+    which are the response's) is not proved positive into keep; the others hold no phase
+    crossing that counts."""
     for j in range(th.size - 1):
         ra, rb, h = _real_value(kind, rr, j), _real_value(kind, rr, j + 1), th[j + 1] - th[j]
-        m1, m2 = _of_bound(kind, bnd, j)  # those of the imaginary part: of the response's
-        keep[j] = not max(0.5 * (ra + rb - m1 * h), min(ra, rb) - m2 * h * h / 8) > 0
+        keep[j] = not max(0.5 * (ra + rb - m1[j] * h), min(ra, rb) - m2[j] * h * h / 8) > 0
 
 
-def _grid_minimum(kind, rr, th, p, delay, distinct):
-    """The grid's refined minimum of ``kind`` (:func:`_minimum`), or the grid's smallest value
-    where it has no local minimum: where the certified minimum starts."""
-    v = np.empty(th.size)
-    for j in range(th.size):
-        v[j] = _function(kind, rr, j)
+def _grid_minimum(kind, v, th, p, delay, distinct):
+    """The grid's refined minimum of ``kind`` (v on the grid; :func:`_minimum`), or the grid's
+    smallest value where it has no local minimum: where the certified minimum starts."""
     best = _minimum(kind, v, th, p, delay, distinct)
     for j in range(v.size):
         if v[j] < best or best != best:
@@ -1450,13 +1476,14 @@ def _grid_minimum(kind, rr, th, p, delay, distinct):
     return best
 
 
-def _bandwidth_keep(rr, keep):
+def _bandwidth_keep(v, keep):
     """metrics._bandwidth, certified: every interval up to the grid's first dip of |G_c|
-    below 1/sqrt(2); returns that dip's index (the last point's where there is none)."""
-    f = rr.shape[1]
+    below 1/sqrt(2) (v of the same sign as |G_c|^2 - 1/2 on the grid); returns that dip's index
+    (the last point's where there is none)."""
+    f = v.size
     dip = f - 1
     for j in range(f):
-        if _function(_BANDWIDTH, rr, j) < 0:
+        if v[j] < 0:
             dip = j
             break
     for j in range(f - 1):
@@ -1471,26 +1498,26 @@ def _certified_crossings(th, rr, mm, bnd, p, delay, c, work, rtol, budget):
     kinds = np.empty(4 * f + 1, np.int64)
     br = np.empty((4 * f + 1, 4))
     keep = np.ones(f - 1, np.bool_)
+    g, v, m1, m2 = np.empty(f), np.empty(f), np.empty(f - 1), np.empty(f - 1)
     nb, dip = _runtime(0), f - 1
     for kind in (_GAIN_L, _IMAG_L, _GAIN_GO, _IMAG_GO, _BANDWIDTH):
+        _grid_values(kind, rr, True, g)
+        _grid_values(kind, rr, False, v)
+        _grid_slopes(kind, bnd, m1, m2)
         if kind == _IMAG_L or kind == _IMAG_GO:
-            _real_part_may_be_negative(kind, rr, bnd, th, keep)
+            _real_part_may_be_negative(kind, rr, th, m1, m2, keep)
         elif kind == _BANDWIDTH:
-            dip = _bandwidth_keep(rr, keep)
+            dip = _bandwidth_keep(g, keep)
         else:
             keep[:] = True
         for j in range(f - 1):  # the grid's intervals here, only the split ones descended
             if not keep[j]:
                 continue
-            last = j + 1 == f - 1
-            fa, fb = _certified_value(kind, rr, j), _end_value(kind, rr, j + 1, True, last)
-            m1, m2 = _of_bound(kind, bnd, j)
-            verdict = _root_verdict(fa, fb, m1, m2, th[j + 1] - th[j],
-                                    _too_small(th[j], th[j + 1], m2, 0.0, 0, rtol, budget))
+            verdict = _root_verdict(g[j], g[j + 1], m1[j], m2[j], th[j + 1] - th[j],
+                                    _too_small(th[j], th[j + 1], m2[j], 0.0, 0, rtol, budget))
             if verdict == _BRACKET:
                 kinds, br = _grown(kinds, br, nb)
-                nb = _append(kind, th[j], th[j + 1], _function(kind, rr, j),
-                             _end_value(kind, rr, j + 1, False, last), kinds, br, nb)
+                nb = _append(kind, th[j], th[j + 1], v[j], v[j + 1], kinds, br, nb)
             elif verdict == _SPLIT:
                 nb, kinds, br, _ = _descend(kind, j, th, rr, mm, bnd, p, delay, c, work,
                                             rtol, budget, np.nan, kinds, br, nb)
@@ -1500,13 +1527,15 @@ def _certified_crossings(th, rr, mm, bnd, p, delay, c, work, rtol, budget):
 def _certified_minimum(kind, th, rr, mm, bnd, p, delay, c, work, rtol, budget, distinct):
     """The minimum of ``kind`` over the frequencies, certified to ``rtol``: from the grid's
     refined minimum, every grid interval whose bound allows a smaller value descended."""
-    best = _grid_minimum(kind, rr, th, p, delay, distinct)
+    f = th.size
+    v, m1, m2 = np.empty(f), np.empty(f - 1), np.empty(f - 1)
+    _grid_values(kind, rr, False, v)
+    _grid_slopes(kind, bnd, m1, m2)
+    best = _grid_minimum(kind, v, th, p, delay, distinct)
     kinds, br = np.empty(0, np.int64), np.empty((0, 4))  # no brackets: a minimum
-    for j in range(th.size - 1):
-        m1, m2 = _of_bound(kind, bnd, j)
-        if _minimum_verdict(_function(kind, rr, j), _function(kind, rr, j + 1), m1, m2,
-                            th[j + 1] - th[j], best, rtol,
-                            _too_small(th[j], th[j + 1], m2, 0.0, 0, rtol, budget)) == _SPLIT:
+    for j in range(f - 1):
+        if _minimum_verdict(v[j], v[j + 1], m1[j], m2[j], th[j + 1] - th[j], best, rtol,
+                            _too_small(th[j], th[j + 1], m2[j], 0.0, 0, rtol, budget)) == _SPLIT:
             _, _, _, best = _descend(kind, j, th, rr, mm, bnd, p, delay, c, work, rtol,
                                      budget, best, kinds, br, _runtime(0))
     return best
@@ -1516,12 +1545,10 @@ def _design_certified(cl, go_m, q, delay, fixed, u, n_cl, n_go, theta_min, disti
                       budget, out):
     """:func:`_design` with every grid interval certified (metrics._frequency_metrics with
     search="certified"), bounded from the loop's factors."""
-    p = _params(q)
-    poles = _stability(cl, out)
-    if not out[_N_OUT - 1] > 0.5:
-        return
-    th = _grid(p, poles, _eigvals(go_m), fixed, u, n_cl, n_go, theta_min)
+    p, th = _stable_grid(cl, go_m, q, fixed, u, n_cl, n_go, theta_min, out)
     f = th.size
+    if f == 0:  # unstable
+        return
     rr, mm, bnd = np.empty((_N_R, f)), np.empty((_N_M, f)), np.empty((_N_B, f - 1))
     _grid_records(p, delay, th, rr, mm)
     c = _constants(p)
@@ -1595,7 +1622,8 @@ def _drivers() -> dict[bool, object]:
         for name in ("_abs2", "_cmul", "_cinv", "_reciprocals", "_sin_quadrant", "_zm1", "_trig",
                      "_plant_point",
                      "_controller_point", "_sensors", "_loop", "_forward", "_saturation",
-                     "_go_denominator", "_paper_open_loop", "_point", "_value", "_response"):
+                     "_go_denominator", "_paper_open_loop", "_loop_point", "_point", "_value",
+                     "_response"):
             space[name] = numba.njit(inline="always", **options)(space[name])
         for name in ("_cexpm1", "_phi1", "_phi2", "_eigenvector", "_inverse3", "_plant_one",
                      "_lapack_eigvals", "_balance", "_hessenberg", "_small_subdiagonal",
@@ -1603,7 +1631,8 @@ def _drivers() -> dict[bool, object]:
                      "_grid_responses", "_responses", "_evaluated", "_runtime", "_sign", "_roots",
                      "_brent", "_cluster", "_feature", "_sharpest", "_grid",
                      "_append", "_crossing_brackets", "_bandwidth_bracket", "_margins",
-                     "_minimum", "_params", "_stability", "_bandwidth_and_circle", "_design"):
+                     "_minimum", "_params", "_stability", "_stable_grid",
+                     "_bandwidth_and_circle", "_design"):
             space[name] = numba.njit(**options)(space[name])
         for name in ("_function", "_end_value", "_certified_value", "_real_value", "_squared",
                      "_of_bound", "_modulus", "_fmin",
@@ -1613,7 +1642,8 @@ def _drivers() -> dict[bool, object]:
             space[name] = numba.njit(inline="always", **options)(space[name])
         for name in ("_record", "_bounds", "_grid_trig", "_grid_records", "_constants",
                      "_grid_bounds", "_grown", "_descend",
-                     "_real_part_may_be_negative", "_grid_minimum", "_bandwidth_keep",
+                     "_grid_values", "_grid_slopes", "_real_part_may_be_negative",
+                     "_grid_minimum", "_bandwidth_keep",
                      "_certified_crossings", "_certified_minimum", "_design_certified"):
             space[name] = numba.njit(**options)(space[name])
         _DRIVERS[True] = numba.njit(parallel=True, **options)(_all)
