@@ -1445,9 +1445,7 @@ def _grid_values(kind, rr, certified, v):
     every grid point into v; an imaginary part is 0 at the Nyquist end (:func:`_end_value`)."""
     f = rr.shape[1]
     for j in range(f):
-        v[j] = _certified_value(kind, rr, j) if certified else _function(kind, rr, j)
-    if kind == _IMAG_L or kind == _IMAG_GO:
-        v[f - 1] = 0.0
+        v[j] = _end_value(kind, rr, j, certified, j == f - 1)
 
 
 def _grid_slopes(kind, bnd, m1, m2):

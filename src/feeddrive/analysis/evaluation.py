@@ -29,9 +29,9 @@ from . import _kernel
 from .catalog import METRICS
 from .metrics import closed_loop_metrics
 
-__all__ = ["AUTO_COMPILED", "CHUNK", "COMPILED_CHUNK", "ENGINES", "SEARCHES", "WORKERS", "evaluate",
-           "evaluate_batch", "evaluate_designs", "evaluate_grid", "mechanical_metrics",
-           "to_dataset"]
+__all__ = ["AUTO_COMPILED", "CHUNK", "COMPILED_CHUNK", "ENGINES", "SEARCHES", "WORKERS",
+           "checked_search", "evaluate", "evaluate_batch", "evaluate_designs", "evaluate_grid",
+           "mechanical_metrics", "to_dataset"]
 
 CHUNK = 1024
 #: designs per call of the compiled kernel (its matrices and outputs bound the memory)
@@ -224,10 +224,11 @@ def evaluate(design: Design, vary: dict[str, Any] | None = None, *,
         design has ``stable = False`` and NaN frequency-domain metrics; it never raises.
     """
     batch = make_batch(design, vary=vary)
-    return to_dataset(batch, evaluate_batch(batch, _checked(search), engine), design)
+    return to_dataset(batch, evaluate_batch(batch, checked_search(search), engine), design)
 
 
-def _checked(search: str) -> str:
+def checked_search(search: str) -> str:
+    """``search`` if it is one of :data:`SEARCHES`, else a DesignError naming ``search``."""
     if search not in SEARCHES:
         raise DesignError("search", f"expected one of {', '.join(SEARCHES)}, got {search!r}")
     return search
@@ -253,7 +254,7 @@ def evaluate_designs(designs: list[Design], *, search: str = "grid",
         are coordinates.
     """
     batch = designs_batch(designs)
-    return to_dataset(batch, evaluate_batch(batch, _checked(search), engine), designs[0])
+    return to_dataset(batch, evaluate_batch(batch, checked_search(search), engine), designs[0])
 
 
 def evaluate_grid(design: Design, grid: dict[str, Any], *, engine: str = "auto",
@@ -279,4 +280,4 @@ def evaluate_grid(design: Design, grid: dict[str, Any], *, engine: str = "auto",
         to a store with :func:`feeddrive.run_sweep`.
     """
     batch = make_batch(design, grid=grid)
-    return to_dataset(batch, evaluate_batch(batch, _checked(search), engine), design)
+    return to_dataset(batch, evaluate_batch(batch, checked_search(search), engine), design)

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from .._version import __version__
-from ..analysis.evaluation import SEARCHES, evaluate_grid
+from ..analysis.evaluation import checked_search, evaluate_grid
 from ..design.batch import coerce_values
 from ..design.schema import Design
 from ..errors import DesignError
@@ -101,8 +101,7 @@ def run_sweep(design: Design, grid: dict[str, Any], out: Path | None = None, *,
         raise DesignError("grid", "give at least one key to vary")
     if chunk < 1:
         raise DesignError("chunk", "must be at least 1")
-    if search not in SEARCHES:
-        raise DesignError("search", f"expected one of {', '.join(SEARCHES)}, got {search!r}")
+    checked_search(search)
     if out is None:
         return evaluate_grid(design, grid, search=search)
     shape = tuple(len(v) for v in grid.values())
