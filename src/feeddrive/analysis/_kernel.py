@@ -680,20 +680,30 @@ def _sign(x):
     return 1.0 if x > 0 else (-1.0 if x < 0 else (0.0 if x == 0 else x))
 
 
-def _brent(kind, p, delay, a, b):
+def _brent(kind, p, delay, a, b, x, fx, fa, fb):
     """The minimum on [a, b] by Brent's method (parabolic steps, golden-section steps where
     they fail; the bounded form of scipy.optimize.fminbound), x to 1e-6 of the interval's
     width, which puts the value within some 1e-14 of the minimum's: (x, value). It also
     stops once its three best values agree to 4 ulp: where the function is flat to rounding
     (the peak command gain at the Nyquist end) no step can improve the value, and golden
-    section would take some 30 more."""
+    section would take some 30 more.
+
+    It starts from three points the caller knows: ``x`` inside (a, b) with the value ``fx``
+    no larger than the ends' ``fa``, ``fb`` (a grid minimum and its neighbours), so that its
+    first step is the parabola through them, not a golden section of [a, b]. Where x is not
+    strictly inside, it starts as fminbound does."""
     xtol = 1e-6 * (b - a) / 3.0
     step = 0.5 * (3.0 - math.sqrt(5.0))
-    x = far = near = a + step * (b - a)
-    fx = f_far = f_near = _evaluated(kind, p, delay, x)
-    e = rat = 0.0
+    if a < x < b and fx <= fa and fx <= fb:
+        near, f_near, far, f_far = (a, fa, b, fb) if fa <= fb else (b, fb, a, fa)
+        e = b - a  # a step "before last" as wide as the interval: the parabola may be taken
+    else:
+        x = far = near = a + step * (b - a)
+        fx = f_far = f_near = _evaluated(kind, p, delay, x)
+        e = 0.0
+    rat = 0.0
     for it in range(100):
-        if it >= 3 and f_far - fx <= 4e-16 * abs(fx):
+        if it >= 3 and f_far - fx <= 1e-14 * abs(fx):
             break
         xm = 0.5 * (a + b)
         tol1 = 4e-16 * abs(x) + xtol
@@ -967,7 +977,7 @@ def _minimum(kind, v, th, p, delay, distinct):
                 lo -= 1
             if hi < f - 1 and th[hi] <= th[j] * (1 + distinct):
                 hi += 1
-        _, val = _brent(kind, p, delay, th[lo], th[hi])
+        _, val = _brent(kind, p, delay, th[lo], th[hi], th[j], v[j], v[lo], v[hi])
         best = min(best, val)
     return best
 
