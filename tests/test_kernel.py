@@ -17,10 +17,16 @@ from feeddrive.analysis.catalog import METRICS
 from feeddrive.analysis.evaluation import evaluate_designs
 from feeddrive.model import plant as plant_mod
 
-from conftest import EXAMPLES, random_design
+from conftest import EXAMPLES, kernels_compiled, random_design
 from reference import Reference
 
 pytestmark = pytest.mark.skipif(not _kernel.AVAILABLE, reason="numba is not installed")
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _compiled():
+    """The kernels from numba's cache, once the session's background compilation is done."""
+    kernels_compiled()
 
 
 def assert_agree(got, ref, rtol=1e-9):
@@ -287,6 +293,36 @@ def test_the_polynomial_sine_and_the_clusters_against_libm():
         want = np.clip(grid._cluster(np.array([center]), np.array([half_width]))[0],
                        grid.THETA_MIN, np.pi)
         np.testing.assert_allclose(got, want, rtol=1e-14)
+
+
+def test_the_compiled_grid_is_numpy_s_frequency_grid(lower_axis):
+    """The kernel's per-design grid (clusters sorted among themselves, then merged with the
+    fixed part) against grid.frequency_grid, sorting every part at once, on the same poles:
+    every point within rounding of the clusters' sinh (:func:`_cluster`), and sorted."""
+    from feeddrive.analysis import grid
+    from feeddrive.design.batch import designs_batch
+    from feeddrive.model.controller import closed_loop_matrix, controller_from_values
+    from feeddrive.model.plant import build_plant
+
+    rng = np.random.default_rng(7)
+    batch = designs_batch([random_design(lower_axis, rng, **{"controller.computation_delay": 1})
+                           for _ in range(200)])
+    n = 200
+    _, plant = build_plant(batch.values, batch.reference_diameter)
+    plant = plant.broadcast_to((n,))
+    ctrl = controller_from_values(batch.values).broadcast_to((n,))
+    q = _kernel._table(plant, ctrl, np.ones(n), np.ones(n))
+    _kernel._drivers()
+    cl = np.array([_kernel._eigvals(m) for m in closed_loop_matrix(plant, ctrl)])
+    go = np.array([_kernel._eigvals(m) for m in closed_loop_matrix(plant, ctrl,
+                                                                   paper_open_loop=True)])
+    want = grid.frequency_grid(plant, cl, go)
+    fixed = _kernel._fixed_grid()
+    for i in range(n):
+        got = _kernel._grid(_kernel._params(q[i]), cl[i], go[i], fixed, grid._CLUSTER_U,
+                            grid._N_CL_CLUSTERS, grid._N_GO_CLUSTERS, grid.THETA_MIN)
+        assert np.all(np.diff(got) >= 0), i
+        np.testing.assert_allclose(got, want[i], rtol=0, atol=1e-12, err_msg=str(i))
 
 
 def test_a_grid_without_local_minima_reports_nan():

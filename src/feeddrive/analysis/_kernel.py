@@ -756,18 +756,23 @@ def _cluster(th, k0, center, half_width, u, theta_min):
     c = 1.0 if math.isnan(center) else center
     half = u.size // 2
     step = math.exp(math.asinh(min(max(c / hw, 1.0), 1e12)) / half)
+    inverse = 1.0 / step
     up = down = 1.0
     th[k0 + half] = min(max(c, theta_min), math.pi)
-    for k in range(1, half + 1):
+    for k in range(1, half + 1):  # products, not a chain of divisions
         up *= step
-        down /= step
+        down *= inverse
         offset = hw * 0.5 * (up - down)
         th[k0 + half + k] = min(max(c + offset, theta_min), math.pi)
         th[k0 + half - k] = min(max(c - offset, theta_min), math.pi)
 
 
 def _feature(lam):
-    """grid._pole_feature of one pole: (angle, half-width)."""
+    """grid._pole_feature of one pole: (angle, half-width); a real pole's angle (0 or pi)
+    without atan2."""
+    if lam.imag == 0:
+        ang = math.pi if math.copysign(1.0, lam.real) < 0 else 0.0
+        return ang, -math.log(max(abs(lam.real), 1e-300))
     return abs(math.atan2(lam.imag, lam.real)), -math.log(max(abs(lam), 1e-300))
 
 
@@ -793,11 +798,51 @@ def _sharpest(th, k0, poles, count, u, theta_min):
         _cluster(th, k0 + j * u.size, key[best, 1], key[best, 2], u, theta_min)
 
 
+def _merge(a, na, b, nb, out):
+    """out[:na + nb]: the sorted a[:na] and b[:nb] merged, each step a select rather than a
+    branch (a merge's branches are mispredicted about every other element)."""
+    i = j = 0
+    for k in range(na + nb):
+        x = a[min(i, na - 1)]
+        y = b[min(j, nb - 1)]
+        take = j >= nb or (i < na and x <= y)
+        out[k] = x if take else y
+        i += 1 if take else 0
+        j += 0 if take else 1
+
+
+def _sorted_runs(cl, runs, nu):
+    """The ``runs`` sorted runs of ``nu`` points in ``cl``, sorted: the runs in the order of
+    their first points, each inserted from the top of those before it (only a run's overlap
+    with the ones before it moves)."""
+    order = np.empty(runs, np.int64)
+    for r in range(runs):  # insertion sort of the runs by their first point
+        k = r
+        while k > 0 and cl[order[k - 1] * nu] > cl[r * nu]:
+            order[k] = order[k - 1]
+            k -= 1
+        order[k] = r
+    out = np.empty(runs * nu)
+    n = 0
+    for r in range(runs):
+        start = order[r] * nu
+        i, k = n - 1, n + nu - 1
+        for j in range(start + nu - 1, start - 1, -1):
+            while i >= 0 and out[i] > cl[j]:
+                out[k] = out[i]
+                i -= 1
+                k -= 1
+            out[k] = cl[j]
+            k -= 1
+        n += nu
+    return out
+
+
 def _grid(p, cl_poles, go_poles, fixed, u, n_cl, n_go, theta_min):
     """grid.frequency_grid of one design, sorted. The clusters and ``fixed`` (the sorted
-    design-independent part) are each sorted already, so each cluster is merged into the
-    grid from its top end (insertion of a sorted run; timed faster here than a k-way or a
-    pairwise merge, and than sorting)."""
+    design-independent part) are each sorted already: the clusters are sorted among
+    themselves (:func:`_sorted_runs`), then merged with ``fixed`` (:func:`_merge`), which
+    timed quicker here than inserting each cluster into ``fixed``."""
     nu = u.size
     runs = 2 + n_cl + n_go
     cl = np.empty(runs * nu)
@@ -807,19 +852,8 @@ def _grid(p, cl_poles, go_poles, fixed, u, n_cl, n_go, theta_min):
     _cluster(cl, nu, ang, hw, u, theta_min)
     _sharpest(cl, 2 * nu, cl_poles, n_cl, u, theta_min)
     _sharpest(cl, (2 + n_cl) * nu, go_poles, n_go, u, theta_min)
-    n = fixed.size
-    th = np.empty(n + cl.size)
-    th[:n] = fixed
-    for r in range(runs):
-        i, k = n - 1, n + nu - 1
-        for j in range(r * nu + nu - 1, r * nu - 1, -1):
-            while i >= 0 and th[i] > cl[j]:
-                th[k] = th[i]
-                i -= 1
-                k -= 1
-            th[k] = cl[j]
-            k -= 1
-        n += nu
+    th = np.empty(fixed.size + cl.size)
+    _merge(fixed, fixed.size, _sorted_runs(cl, runs, nu), cl.size, th)
     return th
 
 
@@ -1637,7 +1671,8 @@ def _drivers() -> dict[bool, object]:
                      "_lapack_eigvals", "_balance", "_hessenberg", "_small_subdiagonal",
                      "_two_roots", "_sweep_start", "_sweep", "_hqr", "_eigvals",
                      "_grid_responses", "_responses", "_evaluated", "_runtime", "_sign", "_roots",
-                     "_brent", "_cluster", "_feature", "_sharpest", "_grid",
+                     "_brent", "_cluster", "_feature", "_sharpest", "_merge", "_sorted_runs",
+                     "_grid",
                      "_append", "_crossing_brackets", "_bandwidth_bracket", "_margins",
                      "_minimum", "_params", "_stability", "_stable_grid",
                      "_bandwidth_and_circle", "_design"):
