@@ -325,6 +325,51 @@ def test_the_compiled_grid_is_numpy_s_frequency_grid(lower_axis):
         np.testing.assert_allclose(got, want[i], rtol=0, atol=1e-12, err_msg=str(i))
 
 
+def test_roots_do_not_depend_on_the_size_of_the_bracket_ends_values(lower_axis):
+    """The certified search hands the root finder brackets whose end values are of another
+    function with the same signs (|N_o|^2 - |D_o|^2 for |G_o|^2 - 1): scaled by random positive
+    factors up to e^±4, the ends lead to the same roots, each inside its grid bracket: to
+    1e-12 relative, as where a function is flat to rounding around its root (near the
+    Nyquist frequency) any point of that flat stretch is a root to the last digit."""
+    from feeddrive.analysis import grid
+    from feeddrive.design.batch import designs_batch
+    from feeddrive.model.controller import closed_loop_matrix, controller_from_values
+    from feeddrive.model.plant import build_plant
+
+    rng = np.random.default_rng(11)
+    n = 40
+    batch = designs_batch([random_design(lower_axis, rng, **{"controller.computation_delay": 1})
+                           for _ in range(n)])
+    _, plant = build_plant(batch.values, batch.reference_diameter)
+    plant = plant.broadcast_to((n,))
+    ctrl = controller_from_values(batch.values).broadcast_to((n,))
+    q = _kernel._table(plant, ctrl, np.ones(n), np.ones(n))
+    _kernel._drivers()
+    cl, go = closed_loop_matrix(plant, ctrl), closed_loop_matrix(plant, ctrl, paper_open_loop=True)
+    checked = 0
+    for i in range(n):
+        poles = _kernel._eigvals(cl[i])
+        if not np.abs(poles).max() < 1.0:
+            continue
+        p = _kernel._params(q[i])
+        th = _kernel._grid(p, poles, _kernel._eigvals(go[i]), _kernel._fixed_grid(),
+                           grid._CLUSTER_U, grid._N_CL_CLUSTERS, grid._N_GO_CLUSTERS,
+                           grid.THETA_MIN)
+        y = np.empty((8, th.size))
+        _kernel._grid_responses(p, 1, th, y)
+        kinds, br = np.empty(4 * th.size + 1, np.int64), np.empty((4 * th.size + 1, 4))
+        nb = _kernel._crossing_brackets(y, th, kinds, br)
+        roots, scaled = np.empty(nb), np.empty(nb)
+        stale = br[:nb].copy()
+        stale[:, 2:] *= np.exp(rng.uniform(-4, 4, (nb, 2)))
+        _kernel._roots(kinds, br[:nb].copy(), nb, p, 1, roots)
+        _kernel._roots(kinds, stale, nb, p, 1, scaled)
+        np.testing.assert_allclose(scaled, roots, rtol=1e-12, atol=0)
+        assert np.all((roots >= br[:nb, 0]) & (roots <= br[:nb, 1]))
+        checked += nb
+    assert checked > 100
+
+
 def test_a_grid_without_local_minima_reports_nan():
     """Where no grid value is a finite local minimum, the refined minimum is NaN (nothing
     was computed), not the grid's +inf."""
