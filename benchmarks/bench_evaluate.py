@@ -7,9 +7,10 @@ cores) and by the numpy stages it replaces (engine="numpy"); the largest differe
 the two is printed. A sample of the same designs goes through python-control one by one: ZOH
 (sample_system), loop algebra, stability_margins, closed-loop poles and the contour error.
 The rates and their ratios are printed, and the compiled rate against the target of 10^5
-designs/s.
+designs/s: the compiled call's median of ``--repeat`` runs, all printed (on these shared
+machines one run of 2 s can be 30 % off the next).
 
-Run: python benchmarks/bench_evaluate.py [--designs N] [--sample M]
+Run: python benchmarks/bench_evaluate.py [--designs N] [--sample M] [--repeat R]
 """
 
 from __future__ import annotations
@@ -68,6 +69,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--designs", type=int, default=100_000)
     parser.add_argument("--sample", type=int, default=100)
+    parser.add_argument("--repeat", type=int, default=3)
     args = parser.parse_args()
 
     design = fd.load_design(EXAMPLE)
@@ -76,9 +78,12 @@ def main() -> None:
     fd.evaluate(design, vary={k: v[:100] for k, v in vary.items()}, engine="numba")
     first = time.perf_counter() - t0
     fd.evaluate(design, vary={k: v[:100] for k, v in vary.items()}, engine="numpy")
-    t0 = time.perf_counter()
-    ds = fd.evaluate(design, vary=vary, engine="numba")
-    ours = time.perf_counter() - t0
+    runs = []
+    for _ in range(args.repeat):  # these machines are noisy: the median of a few runs
+        t0 = time.perf_counter()
+        ds = fd.evaluate(design, vary=vary, engine="numba")
+        runs.append(time.perf_counter() - t0)
+    ours = float(np.median(runs))
     rate = args.designs / ours
     t0 = time.perf_counter()
     ref = fd.evaluate(design, vary=vary, engine="numpy")
@@ -96,7 +101,8 @@ def main() -> None:
     print(f"first compiled call (compile, or load numba's cache): {first:.2f} s")
     print(f"feeddrive.evaluate, compiled: {args.designs} designs in {ours:.2f} s = {rate:,.0f} "
           f"designs/s ({float(ds.stable.mean()):.1%} stable); target 100,000 designs/s, "
-          f"ratio {rate / 1e5:.2f}")
+          f"ratio {rate / 1e5:.2f} (median of {len(runs)} runs: "
+          f"{', '.join(f'{t:.2f}' for t in runs)} s)")
     print(f"feeddrive.evaluate, numpy   : {numpy_rate:,.0f} designs/s; compiled / numpy "
           f"{rate / numpy_rate:.1f}x; largest relative difference {worst:.1e} ({worst_name}), "
           f"|G_c| at the circle's frequency within {tiny:.1e}")
