@@ -1,7 +1,9 @@
-"""Shared fixtures: the bundled examples and a generator of random designs."""
+"""Shared fixtures: the bundled examples and a generator of random designs; the compiled
+kernels built in a background process while the first tests run."""
 
 from __future__ import annotations
 
+import subprocess
 import sys
 from pathlib import Path
 
@@ -14,6 +16,35 @@ from feeddrive.design import with_values
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "src" / "feeddrive" / "examples"
 sys.path.insert(0, str(Path(__file__).parent))
+
+_COMPILING: list[subprocess.Popen] = []
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _compile_kernels_in_the_background():
+    """Start compiling the closed-loop kernels into numba's cache (``_compile_kernels.py``) on
+    the core the first tests leave idle; a test that needs them waits (:func:`kernels_compiled`).
+    From a clean checkout this takes about 100 s; with the cache warm, a second."""
+    from feeddrive.analysis import _kernel
+
+    if _kernel.AVAILABLE:
+        _COMPILING.append(subprocess.Popen(
+            [sys.executable, str(Path(__file__).with_name("_compile_kernels.py"))],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+    yield
+    for proc in _COMPILING:
+        proc.kill()
+        proc.wait()
+
+
+def kernels_compiled(timeout: float = 900.0) -> None:
+    """Wait until the background compilation has finished (whatever its outcome: a test that
+    then finds no cached kernel compiles it itself)."""
+    for proc in _COMPILING:
+        try:
+            proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
 
 
 @pytest.fixture(scope="session")

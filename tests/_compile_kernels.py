@@ -1,0 +1,32 @@
+"""Compile the closed-loop kernels into numba's on-disk cache, then exit.
+
+``conftest.py`` runs this in a background process at the start of the session: from a clean
+checkout the kernels take about 100 s of one core to compile, and the tests that run first
+leave the second core mostly idle. The kernel tests wait for it (``kernels_compiled``) and
+then load the kernels from the cache. Nothing here is asserted: the tests check the kernels.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+import feeddrive as fd
+from feeddrive.analysis import evaluation
+
+LOWER = Path(__file__).resolve().parents[1] / "src" / "feeddrive" / "examples" / \
+    "xy_table_lower_axis.toml"
+
+
+def main() -> None:
+    design = fd.load_design(LOWER)
+    vary = {"controller.kp": np.linspace(40.0, 60.0, 3)}
+    for workers in (2, 1):  # the drivers over the cores, then the serial ones (sweep workers)
+        evaluation.WORKERS = workers
+        for search in ("grid", "certified"):
+            fd.evaluate(design, vary=vary, engine="numba", search=search)
+
+
+if __name__ == "__main__":
+    main()
