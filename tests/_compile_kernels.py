@@ -1,9 +1,12 @@
-"""Compile the closed-loop kernels into numba's on-disk cache, then exit.
+"""Compile the simulator's time loop and the closed-loop kernels into numba's on-disk cache,
+then exit.
 
 ``conftest.py`` runs this in a background process at the start of the session: from a clean
-checkout the kernels take about 100 s of one core to compile, and the tests that run first
-leave the second core mostly idle. The kernel tests wait for it (``kernels_compiled``) and
-then load the kernels from the cache. Nothing here is asserted: the tests check the kernels.
+checkout they take about 3 minutes of one core to compile (the time loop, and the grid and
+certified kernels over the cores and on one thread, as a sweep's workers run them), and the
+tests that run first leave the second core mostly idle. The kernel tests wait for it
+(``kernels_compiled``) and then load the kernels from the cache. Nothing here is asserted:
+the tests check the kernels.
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ import numpy as np
 
 import feeddrive as fd
 from feeddrive.analysis import evaluation
+from feeddrive.timedomain.circle import circular_tests
 
 LOWER = Path(__file__).resolve().parents[1] / "src" / "feeddrive" / "examples" / \
     "xy_table_lower_axis.toml"
@@ -21,6 +25,7 @@ LOWER = Path(__file__).resolve().parents[1] / "src" / "feeddrive" / "examples" /
 
 def main() -> None:
     design = fd.load_design(LOWER)
+    circular_tests([(design, design)], direction="both")  # first: the explorer's tests need it
     vary = {"controller.kp": np.linspace(40.0, 60.0, 3)}
     for workers in (2, 1):  # the drivers over the cores, then the serial ones (sweep workers)
         evaluation.WORKERS = workers

@@ -22,9 +22,10 @@ _COMPILING: list[subprocess.Popen] = []
 
 @pytest.fixture(scope="session", autouse=True)
 def _compile_kernels_in_the_background():
-    """Start compiling the closed-loop kernels into numba's cache (``_compile_kernels.py``) on
-    the core the first tests leave idle; a test that needs them waits (:func:`kernels_compiled`).
-    From a clean checkout this takes about 100 s; with the cache warm, a second."""
+    """Start compiling the simulator's loop and the closed-loop kernels into numba's cache
+    (``_compile_kernels.py``) on the core the first tests leave idle; the kernel tests wait
+    (:func:`kernels_compiled`). From a clean checkout this takes about 3 minutes; with the
+    cache warm, a few seconds."""
     from feeddrive.analysis import _kernel
 
     if _kernel.AVAILABLE:

@@ -295,32 +295,44 @@ def test_the_polynomial_sine_and_the_clusters_against_libm():
         np.testing.assert_allclose(got, want, rtol=1e-14)
 
 
+def _kernel_inputs(base, seed: int, n: int):
+    """n random designs (delay 1) as the kernel reads them: their table rows and their
+    compiled closed-loop and G_o poles, with the plant (for numpy's grid)."""
+    from feeddrive.design.batch import designs_batch
+    from feeddrive.model.controller import closed_loop_matrix, controller_from_values
+    from feeddrive.model.plant import build_plant
+
+    rng = np.random.default_rng(seed)
+    batch = designs_batch([random_design(base, rng, **{"controller.computation_delay": 1})
+                           for _ in range(n)])
+    _, plant = build_plant(batch.values, batch.reference_diameter)
+    plant = plant.broadcast_to((n,))
+    ctrl = controller_from_values(batch.values).broadcast_to((n,))
+    _kernel._drivers()
+    cl = np.array([_kernel._eigvals(m) for m in closed_loop_matrix(plant, ctrl)])
+    go = np.array([_kernel._eigvals(m) for m in closed_loop_matrix(plant, ctrl,
+                                                                   paper_open_loop=True)])
+    return _kernel._table(plant, ctrl, np.ones(n), np.ones(n)), cl, go, plant
+
+
+def _compiled_grid(q, cl, go):
+    """The kernel's frequency grid of one design (its table row q and poles)."""
+    from feeddrive.analysis import grid
+
+    return _kernel._grid(_kernel._params(q), cl, go, _kernel._fixed_grid(), grid._CLUSTER_U,
+                         grid._N_CL_CLUSTERS, grid._N_GO_CLUSTERS, grid.THETA_MIN)
+
+
 def test_the_compiled_grid_is_numpy_s_frequency_grid(lower_axis):
     """The kernel's per-design grid (clusters sorted among themselves, then merged with the
     fixed part) against grid.frequency_grid, sorting every part at once, on the same poles:
     every point within rounding of the clusters' sinh (:func:`_cluster`), and sorted."""
     from feeddrive.analysis import grid
-    from feeddrive.design.batch import designs_batch
-    from feeddrive.model.controller import closed_loop_matrix, controller_from_values
-    from feeddrive.model.plant import build_plant
 
-    rng = np.random.default_rng(7)
-    batch = designs_batch([random_design(lower_axis, rng, **{"controller.computation_delay": 1})
-                           for _ in range(200)])
-    n = 200
-    _, plant = build_plant(batch.values, batch.reference_diameter)
-    plant = plant.broadcast_to((n,))
-    ctrl = controller_from_values(batch.values).broadcast_to((n,))
-    q = _kernel._table(plant, ctrl, np.ones(n), np.ones(n))
-    _kernel._drivers()
-    cl = np.array([_kernel._eigvals(m) for m in closed_loop_matrix(plant, ctrl)])
-    go = np.array([_kernel._eigvals(m) for m in closed_loop_matrix(plant, ctrl,
-                                                                   paper_open_loop=True)])
+    q, cl, go, plant = _kernel_inputs(lower_axis, 7, 200)
     want = grid.frequency_grid(plant, cl, go)
-    fixed = _kernel._fixed_grid()
-    for i in range(n):
-        got = _kernel._grid(_kernel._params(q[i]), cl[i], go[i], fixed, grid._CLUSTER_U,
-                            grid._N_CL_CLUSTERS, grid._N_GO_CLUSTERS, grid.THETA_MIN)
+    for i in range(q.shape[0]):
+        got = _compiled_grid(q[i], cl[i], go[i])
         assert np.all(np.diff(got) >= 0), i
         np.testing.assert_allclose(got, want[i], rtol=0, atol=1e-12, err_msg=str(i))
 
@@ -331,30 +343,14 @@ def test_roots_do_not_depend_on_the_size_of_the_bracket_ends_values(lower_axis):
     factors up to e^±4, the ends lead to the same roots, each inside its grid bracket: to
     1e-12 relative, as where a function is flat to rounding around its root (near the
     Nyquist frequency) any point of that flat stretch is a root to the last digit."""
-    from feeddrive.analysis import grid
-    from feeddrive.design.batch import designs_batch
-    from feeddrive.model.controller import closed_loop_matrix, controller_from_values
-    from feeddrive.model.plant import build_plant
-
-    rng = np.random.default_rng(11)
-    n = 40
-    batch = designs_batch([random_design(lower_axis, rng, **{"controller.computation_delay": 1})
-                           for _ in range(n)])
-    _, plant = build_plant(batch.values, batch.reference_diameter)
-    plant = plant.broadcast_to((n,))
-    ctrl = controller_from_values(batch.values).broadcast_to((n,))
-    q = _kernel._table(plant, ctrl, np.ones(n), np.ones(n))
-    _kernel._drivers()
-    cl, go = closed_loop_matrix(plant, ctrl), closed_loop_matrix(plant, ctrl, paper_open_loop=True)
+    q, cl, go, _ = _kernel_inputs(lower_axis, 11, 40)
+    rng = np.random.default_rng(12)
     checked = 0
-    for i in range(n):
-        poles = _kernel._eigvals(cl[i])
-        if not np.abs(poles).max() < 1.0:
+    for i in range(q.shape[0]):
+        if not np.abs(cl[i]).max() < 1.0:
             continue
         p = _kernel._params(q[i])
-        th = _kernel._grid(p, poles, _kernel._eigvals(go[i]), _kernel._fixed_grid(),
-                           grid._CLUSTER_U, grid._N_CL_CLUSTERS, grid._N_GO_CLUSTERS,
-                           grid.THETA_MIN)
+        th = _compiled_grid(q[i], cl[i], go[i])
         y = np.empty((8, th.size))
         _kernel._grid_responses(p, 1, th, y)
         kinds, br = np.empty(4 * th.size + 1, np.int64), np.empty((4 * th.size + 1, 4))

@@ -6,8 +6,8 @@ with ``search="grid"``, on the same grid: the closed-loop and G_o eigenvalues (b
 Hessenberg reduction and the double-shift QR, LAPACK's ``dgeev`` where they fail their
 checks), the frequency grid (:mod:`.grid`), the four loop responses on it
 (:func:`feeddrive.model.controller.loop_responses`) in loops that vectorise, every crossing
-bracketed and then refined (regula falsi with the Anderson-Bjorck scaling, where numpy takes
-Illinois), the modulus margin and peak command gain refined from the grid's smallest local
+bracketed and then refined (by Chandrupatla's method, where numpy takes Illinois), the
+modulus margin and peak command gain refined from the grid's smallest local
 minima (by Brent's method, where numpy takes golden section), the bandwidth and the circle's
 linear predictions. The numpy stages stay the reference: ``tests/test_kernel.py`` holds the
 two to 1e-9 on random batches and on the hard designs. Designs whose plant has no
