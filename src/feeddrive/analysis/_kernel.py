@@ -684,9 +684,9 @@ def _brent(kind, p, delay, a, b, x, fx, fa, fb):
     """The minimum on [a, b] by Brent's method (parabolic steps, golden-section steps where
     they fail; the bounded form of scipy.optimize.fminbound), x to 1e-6 of the interval's
     width, which puts the value within some 1e-14 of the minimum's: (x, value). It also
-    stops once its three best values agree to 4 ulp: where the function is flat to rounding
-    (the peak command gain at the Nyquist end) no step can improve the value, and golden
-    section would take some 30 more.
+    stops once its three best values agree to 1e-14 relative: where the function is flat to
+    rounding (the peak command gain at the Nyquist end) no step can improve the value, and
+    golden section would take some 30 more.
 
     It starts from three points the caller knows: ``x`` inside (a, b) with the value ``fx``
     no larger than the ends' ``fa``, ``fb`` (a grid minimum and its neighbours), so that its
@@ -799,8 +799,8 @@ def _sharpest(th, k0, poles, count, u, theta_min):
 
 
 def _merge(a, na, b, nb, out):
-    """out[:na + nb]: the sorted a[:na] and b[:nb] merged, each step a select rather than a
-    branch (a merge's branches are mispredicted about every other element)."""
+    """out[:na + nb]: the sorted a[:na] and b[:nb] merged in one pass, the smaller head
+    taken at each step."""
     i = j = 0
     for k in range(na + nb):
         x = a[min(i, na - 1)]
