@@ -6,10 +6,9 @@ from __future__ import annotations
 
 import json
 import re
-import subprocess
-import sys
 
 import pytest
+from _cli import run_cli
 
 import feeddrive as fd
 from feeddrive.design import with_values
@@ -84,8 +83,7 @@ def test_another_catalogue_replaces_the_shipped_one(tmp_path):
         fd.load_design(plain)  # not in the shipped catalogue
     assert fd.load_design(plain, catalog=own).motor.rated_torque == 4.0
     # and the CLI's --catalog
-    r = subprocess.run([sys.executable, "-m", "feeddrive", "evaluate", plain, "--catalog", own,
-                        "--json"], capture_output=True, text=True, timeout=120)
+    r = run_cli("evaluate", plain, "--catalog", own, "--json")
     assert r.returncode == 0, r.stderr
     assert json.loads(r.stdout)["motor_side_inertia_kg_m2"] > 3e-4
 
@@ -105,12 +103,9 @@ def test_bad_catalogues_are_named(tmp_path, text, words):
 
 
 def test_catalog_list_cli():
-    r = subprocess.run([sys.executable, "-m", "feeddrive", "catalog", "list", "--kind", "motor",
-                        "--json"], capture_output=True, text=True, timeout=120)
+    r = run_cli("catalog", "list", "--kind", "motor", "--json")
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
     assert "screw" not in out and out["motor"]["SGM7J-04A"]["rated_torque"] == pytest.approx(1.27)
-    r = subprocess.run([sys.executable, "-m", "feeddrive", "catalog", "list"],
-                       capture_output=True, text=True, timeout=120, env={"COLUMNS": "200",
-                                                                         **__import__("os").environ})
+    r = run_cli("catalog", "list")
     assert r.returncode == 0 and "SGMSH-10A" in r.stdout and "32x10" in r.stdout

@@ -6,11 +6,10 @@ dense reference of tests/reference.py; a finer tolerance changes no metric."""
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+from _cli import run_cli
 
 import feeddrive as fd
 from feeddrive.analysis import certify
@@ -198,8 +197,7 @@ def test_an_unknown_search_is_refused(lower_axis):
 
 def test_check_with_the_certified_search_from_the_command_line():
     def run(*extra):
-        r = subprocess.run([sys.executable, "-m", "feeddrive.cli", "check", str(LOWER), "--json",
-                            *extra], capture_output=True, text=True, timeout=120)
+        r = run_cli("check", LOWER, "--json", *extra)
         assert r.returncode in (0, 1), r.stderr
         return {row["metric"]: row["value"] for row in json.loads(r.stdout)["requirements"]}
 

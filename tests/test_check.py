@@ -5,10 +5,9 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
 
 import pytest
+from _cli import run_cli
 
 import feeddrive as fd
 from feeddrive.design import parse_design, with_values
@@ -79,8 +78,7 @@ def test_bad_requirements_name_the_key(lower_axis, requirements, words):
 
 
 def cli(*args):
-    return subprocess.run([sys.executable, "-m", "feeddrive", *map(str, args)],
-                          capture_output=True, text=True, timeout=120)
+    return run_cli(*args)
 
 
 @pytest.fixture

@@ -3,11 +3,9 @@
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 
 import pytest
+from _cli import run_cli
 
 import feeddrive as fd
 from feeddrive.design import with_values
@@ -29,9 +27,7 @@ buckling_safety static_safety life_h resonance_ratio loop_main_crossover_rad_s""
 
 
 def run(*args, cwd=None):
-    env = {**os.environ, "COLUMNS": "200"}
-    return subprocess.run([sys.executable, "-m", "feeddrive.cli", *map(str, args)],
-                          capture_output=True, text=True, cwd=cwd, env=env, timeout=120)
+    return run_cli(*args, cwd=cwd)
 
 
 def test_json_has_every_key_in_si(lower_axis):

@@ -7,8 +7,6 @@ from __future__ import annotations
 import os
 import shutil
 import socket
-import subprocess
-import sys
 import threading
 import time
 from pathlib import Path
@@ -17,6 +15,7 @@ from urllib.parse import parse_qsl
 import numpy as np
 import pytest
 import xarray as xr
+from _cli import run_cli
 
 import feeddrive as fd
 from feeddrive.explore.state import (
@@ -273,9 +272,7 @@ def test_a_file_that_is_not_a_front_is_refused(tmp_path, front_file):
     xr.Dataset({"a": ("x", [1.0])}).to_netcdf(bare)
     with pytest.raises(fd.DesignError, match="not an optimisation front"):
         load_front(bare)
-    r = subprocess.run([sys.executable, "-m", "feeddrive.cli", "explore", str(LOWER),
-                        "--front", str(bare), "--no-browser"], capture_output=True,
-                       text=True, timeout=120)
+    r = run_cli("explore", LOWER, "--front", bare, "--no-browser")
     assert r.returncode == 2 and "bare.nc" in r.stderr and "Traceback" not in r.stderr
 
 

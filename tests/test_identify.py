@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 import warnings
 
 import numpy as np
 import pytest
+from _cli import run_cli
 
 import feeddrive as fd
 from feeddrive.design import with_values
@@ -157,8 +156,7 @@ def test_stroke_too_short_is_said():
 
 
 def run(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "feeddrive", *map(str, args)], cwd=cwd,
-                          capture_output=True, text=True, timeout=300)
+    return run_cli(*args, cwd=cwd)
 
 
 @pytest.fixture(scope="module")

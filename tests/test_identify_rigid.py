@@ -6,11 +6,10 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+from _cli import run_cli
 
 import feeddrive as fd
 from feeddrive.design import with_values
@@ -177,8 +176,7 @@ def test_bad_logs_are_named():
 
 
 def cli(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "feeddrive.cli", *map(str, args)],
-                          capture_output=True, text=True, cwd=cwd)
+    return run_cli(*args, cwd=cwd)
 
 
 def test_cli_rigid_from_a_logger_file_to_a_design(tmp_path, machine):

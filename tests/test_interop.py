@@ -6,14 +6,12 @@ files rebuilt by scipy.io / numpy / json."""
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 
 import control as ct
 import numpy as np
 import pytest
 import scipy.io
+from _cli import run_cli
 
 import feeddrive as fd
 from feeddrive.design import with_values
@@ -194,16 +192,11 @@ def test_export_round_trip_rebuilds_the_systems(lower_axis, tmp_path, fmt):
 
 
 def test_cli_export(tmp_path):
-    env = {**os.environ, "COLUMNS": "200"}
     example = EXAMPLES / "xy_table_lower_axis.toml"
-    done = subprocess.run([sys.executable, "-m", "feeddrive.cli", "export", str(example),
-                           "--out", str(tmp_path / "sys.mat")], capture_output=True, text=True,
-                          env=env, timeout=120)
+    done = run_cli("export", example, "--out", tmp_path / "sys.mat")
     assert done.returncode == 0, done.stderr
     assert set(fd.interop.SYSTEMS) <= set(scipy.io.loadmat(tmp_path / "sys.mat"))
-    bad = subprocess.run([sys.executable, "-m", "feeddrive.cli", "export", str(example),
-                          "--out", str(tmp_path / "sys.txt")], capture_output=True, text=True,
-                         env=env, timeout=120)
+    bad = run_cli("export", example, "--out", tmp_path / "sys.txt")
     assert bad.returncode == 2 and "expected one of mat, json, npz" in bad.stderr
 
 

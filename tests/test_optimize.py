@@ -285,13 +285,9 @@ def test_objective_forms():
 # --- the command ------------------------------------------------------------------------------
 
 def _cli(*args):
-    import os
-    import subprocess
-    import sys
+    from _cli import run_cli
 
-    return subprocess.run([sys.executable, "-m", "feeddrive.cli", *map(str, args)],
-                          capture_output=True, text=True, env={**os.environ, "COLUMNS": "200"},
-                          timeout=300)
+    return run_cli(*args)
 
 
 CLI_PROBLEM = ("--vary", "screw.model=16x5,20x5,25x10", "--vary", "controller.kp=30:400:log",

@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import control as ct
 import numpy as np
 import pytest
+from _cli import run_cli
 
 import feeddrive as fd
 from feeddrive.design import make_batch, with_values
@@ -142,9 +141,6 @@ def test_noise_is_deterministic(lower_axis):
     assert np.array_equal(a, b) and not np.array_equal(a, c)
 
 
-def run_cli(*args):
-    return subprocess.run([sys.executable, "-m", "feeddrive", *map(str, args)],
-                          capture_output=True, text=True, timeout=300)
 
 
 def test_cli_circle_outputs(tmp_path):
@@ -277,10 +273,8 @@ def test_an_unstable_run_says_so_in_its_figures(lower_axis):
 
 
 def test_cli_step_of_an_unstable_loop_warns(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "feeddrive", "simulate", "step",
-                        str(EXAMPLES / "xy_table_lower_axis.toml"), "--set", "controller.kv=3000",
-                        "--duration", "0.05s", "--out", str(tmp_path)], capture_output=True,
-                       text=True, timeout=300)
+    r = run_cli("simulate", "step", EXAMPLES / "xy_table_lower_axis.toml", "--set",
+                "controller.kv=3000", "--duration", "0.05s", "--out", tmp_path)
     assert r.returncode == 0, r.stderr
     assert "the loop is unstable" in r.stderr
     assert json.loads((tmp_path / "summary.json").read_text()) == {"stable": False}

@@ -12,6 +12,7 @@ import time
 import numpy as np
 import pytest
 import xarray as xr
+from _cli import run_cli
 
 import feeddrive as fd
 from feeddrive.design import with_values
@@ -23,6 +24,7 @@ LOWER = EXAMPLES / "xy_table_lower_axis.toml"
 
 
 def cli(*args, **kw):
+    """A sweep in a process of its own (it forks its workers, and a test kills it)."""
     return subprocess.run([sys.executable, "-m", "feeddrive", *map(str, args)],
                           capture_output=True, text=True, timeout=300, **kw)
 
@@ -128,12 +130,12 @@ def test_distributed_cluster_equals_local(tmp_path, lower_axis):
     ],
 )
 def test_bad_specs_exit_2(tmp_path, vary, words):
-    r = cli("sweep", LOWER, "--vary", vary, "--out", tmp_path / "x.zarr")
+    r = run_cli("sweep", LOWER, "--vary", vary, "--out", tmp_path / "x.zarr")
     assert r.returncode == 2 and words in r.stderr and "Traceback" not in r.stderr
 
 
 def test_bad_output_path(tmp_path):
-    r = cli("sweep", LOWER, "--vary", "controller.kp=1,2", "--out", tmp_path / "x.csv")
+    r = run_cli("sweep", LOWER, "--vary", "controller.kp=1,2", "--out", tmp_path / "x.csv")
     assert r.returncode == 2 and ".zarr or .nc" in r.stderr
 
 
@@ -146,14 +148,14 @@ def test_plot_surface_and_heatmap(tmp_path, lower_axis):
                            ("heatmap", "gain_margin_db", ["--bound", "20 dB", "--linear"]),
                            ("surface", "stable", [])):  # the stability map, drawn in 2-D
         out = tmp_path / f"{kind}_{z}.png"
-        r = cli("plot", "surface", store, "--x", "screw.diameter", "--y", "controller.kp",
+        r = run_cli("plot", "surface", store, "--x", "screw.diameter", "--y", "controller.kp",
                 "--z", z, "--at", "screw.lead=9mm", "--kind", kind, "--out", out, *extra)
         assert r.returncode == 0, r.stderr
         assert out.stat().st_size > 5000
-    r = cli("plot", "surface", store, "--x", "screw.diameter", "--y", "controller.kp",
+    r = run_cli("plot", "surface", store, "--x", "screw.diameter", "--y", "controller.kp",
             "--z", "gain_margin_db")
     assert r.returncode == 2 and "screw.lead" in r.stderr and "--at" in r.stderr
-    r = cli("plot", "surface", store, "--x", "screw.diameter", "--y", "controller.kp",
+    r = run_cli("plot", "surface", store, "--x", "screw.diameter", "--y", "controller.kp",
             "--z", "nonsense", "--at", "screw.lead=5mm")
     assert r.returncode == 2 and "nonsense" in r.stderr
 
@@ -171,7 +173,7 @@ def test_unstable_designs_are_masked(lower_axis):
 
 
 def test_paper_figures(tmp_path, lower_axis):
-    r = cli("figures", "--out", tmp_path)
+    r = run_cli("figures", "--out", tmp_path)
     assert r.returncode == 0, r.stderr
     names = sorted(p.stem for p in tmp_path.glob("*.png"))
     assert names == ["fig07", "fig08", "fig09", "fig10", "fig11a", "fig11b", "fig12", "fig13a",
@@ -190,7 +192,7 @@ def test_plot_a_choice_axis(tmp_path, lower_axis):
     run_sweep(lower_axis, {"controller.integrator": ["lag", "pi"], "controller.kp": [50.0, 100.0]},
               store)
     for kind in ("heatmap", "surface"):
-        r = cli("plot", "surface", store, "--x", "controller.kp", "--y", "controller.integrator",
+        r = run_cli("plot", "surface", store, "--x", "controller.kp", "--y", "controller.integrator",
                 "--z", "pole_radius", "--kind", kind, "--out", tmp_path / f"{kind}.png")
         assert r.returncode == 0, r.stderr
 
@@ -242,7 +244,7 @@ def test_an_unfinished_store_reads_as_missing(tmp_path, lower_axis, suffix):
                        rtol=1e-12)
     raw = xr.open_zarr(path) if suffix == ".zarr" else xr.open_dataset(path)
     assert raw.attrs["complete"] == 0  # the store's own attribute
-    r = cli("plot", "surface", path, "--x", "controller.kp", "--y", "controller.kv",
+    r = run_cli("plot", "surface", path, "--x", "controller.kp", "--y", "controller.kv",
             "--z", "pole_radius", "--kind", "heatmap", "--out", tmp_path / "u.png")
     assert r.returncode == 0 and "not finished" in r.stderr, r.stderr
 

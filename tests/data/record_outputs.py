@@ -9,8 +9,6 @@ compute.
 from __future__ import annotations
 
 import json
-import os
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
@@ -53,9 +51,11 @@ SETUP = {
 
 
 def cli(args: list[str], out: Path) -> str:
-    env = {**os.environ, "COLUMNS": "200"}
-    r = subprocess.run([sys.executable, "-m", "feeddrive", *(a.format(out=out) for a in args)],
-                       capture_output=True, text=True, env=env, timeout=600, check=False)
+    """``feeddrive ARGS`` (in this process: tests/_cli.py)."""
+    sys.path.insert(0, str(HERE.parent))
+    from _cli import run_cli
+
+    r = run_cli(*(a.format(out=out) for a in args))
     if r.returncode != 0:
         raise RuntimeError(f"feeddrive {' '.join(args)} failed: {r.stderr}")
     return r.stdout
