@@ -21,28 +21,29 @@ from feeddrive.analysis import _kernel as k
 from feeddrive.analysis import grid
 from feeddrive.analysis.metrics import DISTINCT
 from feeddrive.design.batch import make_batch
-from feeddrive.model.controller import closed_loop_matrix, controller_from_values
+from feeddrive.model.controller import controller_from_values
 from feeddrive.model.plant import build_plant
 
-STAGES = ("closed-loop eigenvalues", "G_o eigenvalues", "the grid", "four responses",
+STAGES = ("closed-loop matrix and eigenvalues", "G_o matrix and eigenvalues", "the grid", "four responses",
           "crossing brackets", "roots", "responses at the roots", "modulus and peak arrays",
           "modulus margin and peak gain")
 k._drivers()
 _eig, _grid, _responses, _params = k._eigvals, k._grid, k._grid_responses, k._params
+_matrix = k._loop_matrix
 _brackets, _roots, _response, _minimum = (k._crossing_brackets, k._roots, k._response,
                                           k._minimum)
 
 
 @numba.njit(error_model="numpy")
-def _run(stop, cl, go_m, q, delay, fixed, u):
+def _run(stop, zoh, q, delay, fixed, u):
     acc = 0.0
-    for i in range(cl.shape[0]):
+    for i in range(q.shape[0]):
         p = _params(q[i])
-        poles = _eig(cl[i])
+        poles = _eig(_matrix(zoh[i], p, delay, False))
         if stop < 1:
             acc += poles[0].real
             continue
-        gop = _eig(go_m[i])
+        gop = _eig(_matrix(zoh[i], p, delay, True))
         if stop < 2 or not np.abs(poles).max() < 1.0:
             acc += gop[0].real
             continue
@@ -94,17 +95,15 @@ def main() -> None:
     values = batch.values
     q = k._table(plant, ctrl, np.broadcast_to(values["operation.circle_radius"], (n,)),
                  np.broadcast_to(values["operation.feed"], (n,)))
-    args = (np.ascontiguousarray(closed_loop_matrix(plant, ctrl)),
-            np.ascontiguousarray(closed_loop_matrix(plant, ctrl, paper_open_loop=True)), q,
-            int(ctrl.delay), k._fixed_grid(), grid._CLUSTER_U)
-    warm = (args[0][:10], args[1][:10], q[:10], *args[3:])
+    args = (k._zoh_rows(plant, ctrl), q, int(ctrl.delay), k._fixed_grid(), grid._CLUSTER_U)
+    warm = (args[0][:10], q[:10], *args[2:])
     before = 0.0
     for stop, name in enumerate(STAGES):
         _run(stop, *warm)
         t0 = time.perf_counter()
         _run(stop, *args)
         total = (time.perf_counter() - t0) / n * 1e6
-        print(f"{name:30s} {total - before:5.1f} us per design (cumulative {total:5.1f})")
+        print(f"{name:34s} {total - before:5.1f} us per design (cumulative {total:5.1f})")
         before = total
     print(f"{n} designs, one core")
 

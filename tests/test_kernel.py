@@ -259,6 +259,34 @@ def test_the_compiled_eigenvalues_against_lapack(lower_axis):
         np.testing.assert_array_equal(_kernel._lapack_eigvals(m), expected)
 
 
+@pytest.mark.parametrize("delay", [0, 1, 2])
+def test_the_kernel_s_loop_matrices_are_numpy_s(lower_axis, delay):
+    """The loop matrices the kernel builds per design (closed loop and the paper's G_o) against
+    controller.closed_loop_matrix, on random designs of every feedback configuration and
+    integrator form: entry by entry to rounding (the kernel forms K_v g K_i p in another
+    order)."""
+    from feeddrive.design.batch import designs_batch
+    from feeddrive.model.controller import closed_loop_matrix, controller_from_values
+    from feeddrive.model.plant import build_plant
+
+    _kernel._drivers()
+    rng = np.random.default_rng(20 + delay)
+    n = 60
+    batch = designs_batch([random_design(lower_axis, rng,
+                                         **{"controller.computation_delay": delay})
+                           for _ in range(n)])
+    _, plant = build_plant(batch.values, batch.reference_diameter)
+    plant = plant.broadcast_to((n,))
+    ctrl = controller_from_values(batch.values).broadcast_to((n,))
+    zoh, q = _kernel._zoh_rows(plant, ctrl), _kernel._table(plant, ctrl, np.ones(n), np.ones(n))
+    for paper in (False, True):
+        want = closed_loop_matrix(plant, ctrl, paper_open_loop=paper)
+        got = np.array([_kernel._loop_matrix(zoh[i], _kernel._params(q[i]), delay, paper)
+                        for i in range(n)])
+        assert got.shape == want.shape == (n, 6 + delay, 6 + delay)
+        np.testing.assert_allclose(got, want, rtol=1e-14, atol=0)
+
+
 def test_an_unknown_engine_is_refused(lower_axis):
     with pytest.raises(fd.DesignError, match="engine"):
         fd.evaluate(lower_axis, engine="fortran")

@@ -31,7 +31,7 @@ import math
 import numpy as np
 
 from ..model import plant as plant_mod
-from ..model.controller import DiscreteController, closed_loop_matrix
+from ..model.controller import DiscreteController
 from ..model.plant import DiscretePlant
 from . import certify, grid
 from .catalog import NAN_ON_UNSTABLE
@@ -68,6 +68,10 @@ _P_GAP, _P_RHO, _P_SIGMA, _P_BX = 0, 6, 12, 18   # 1 - lambda_k, rho_k, sigma_k 
 _P_T, _P_KP, _P_KV, _P_GKI, _P_OMP, _P_KF, _P_POS, _P_VEL, _P_RADIUS, _P_FEED = range(20, 30)
 _P_RES, _P_ANTI = 30, 32  # the plant's resonance pole and the anti-resonance zero (z-plane)
 _N_P = 34
+# columns of the per-design ZOH rows the loop matrices are built from: A_d (4 x 4, row by row),
+# B_d, and the integrator's pole p (Eq. 8a)
+_Z_AD, _Z_BD, _Z_POLE = 0, 16, 20
+_N_Z = 21
 
 #: the Taylor coefficients of sin x in powers of x^2 after the first: -1/3!, 1/5!, ... 1/25!
 _SIN = tuple((-1) ** k / math.factorial(2 * k + 1) for k in range(1, 13))
@@ -323,16 +327,16 @@ def _cexpm1(z):
                    math.exp(z.real) * math.sin(z.imag))
 
 
-def _phi1(x):
-    """plant._phi1: (e^x - 1) / x."""
-    return 1.0 + x / 2.0 if abs(x) < 1e-8 else _cexpm1(x) / x
+def _phi1(x, em1):
+    """plant._phi1: (e^x - 1) / x, given em1 = e^x - 1 (:func:`_cexpm1`)."""
+    return 1.0 + x / 2.0 if abs(x) < 1e-8 else em1 / x
 
 
-def _phi2(x):
-    """plant._phi2: (e^x - 1 - x) / x^2."""
+def _phi2(x, em1):
+    """plant._phi2: (e^x - 1 - x) / x^2, given em1 = e^x - 1."""
     if abs(x) < 1e-2:
         return 0.5 + x * (1 / 6 + x * (1 / 24 + x * (1 / 120 + x * (1 / 720 + x / 5040))))
-    return (_cexpm1(x) - x) / (x * x)
+    return (em1 - x) / (x * x)
 
 
 def _eigenvector(a, lam, v, k):
@@ -398,11 +402,12 @@ def _plant_one(a3, b3, t, ill_conditioned, s, lam, gap, rho, sigma, bx, ad, bd, 
         if not modal:
             inv[k, 0] = inv[k, 1] = inv[k, 2] = 0.0
         st = s[k] * t
-        p1[k] = _phi1(st) * t
+        em1 = _cexpm1(st)  # once for phi_1, phi_2 and the gap
+        p1[k] = _phi1(st, em1) * t
         for j in range(3):
             wb[k] += inv[k, j] * b3[j]
-        lam[k], gap[k] = np.exp(st), -_cexpm1(st)
-        bx[0] += vec[2, k] * _phi2(st) * t * t * wb[k]
+        lam[k], gap[k] = np.exp(st), -em1
+        bx[0] += vec[2, k] * _phi2(st, em1) * t * t * wb[k]
         rho[k] = vec[2, k] * wb[k] * p1[k] ** 2
         sigma[k] = vec[0, k] * wb[k] * p1[k]
     for i in range(4):  # plant._physical_zoh
@@ -1034,20 +1039,62 @@ def _params(q):
             q[25], q[26], q[27], q[28], q[29], q[30], q[31], q[32], q[33])
 
 
-def _stable_grid(cl, go_m, q, fixed, u, n_cl, n_go, theta_min, out):
+def _loop_matrix(zoh, p, delay, paper_open_loop):
+    """controller.closed_loop_matrix of one design: the state matrix of 1 + L = 0 (Eq. 12), or
+    with ``paper_open_loop`` of the loop whose poles are the paper's G_o (K_p = 0, the
+    velocity sensor's row c_vel - K_f c_pos), (6 + delay) square. ``zoh`` is the design's row
+    of the ZOH plant (_Z_ columns), ``p`` its parameters."""
+    t, kv, gki, pos, vel = p[_P_T], p[_P_KV], p[_P_GKI], p[_P_POS], p[_P_VEL]
+    kp = 0.0 if paper_open_loop else p[_P_KP]
+    c_pos = (1.0, pos, 0.0, 0.0)  # C_MOTOR where the position is read at the motor, C_TABLE
+    c_vel = (1.0, vel, 0.0, 0.0)
+    if paper_open_loop:
+        kf = p[_P_KF]
+        c_vel = (c_vel[0] - kf * c_pos[0], c_vel[1] - kf * c_pos[1], 0.0, 0.0)
+    gain_e = kv * (1.0 + gki)
+    size = 6 + delay
+    iq, iw = 4 + delay, 5 + delay
+    u_row = np.zeros(size)  # the controller's output u = u_row . state
+    for j in range(4):
+        u_row[j] = gain_e * (-kp * c_pos[j] - c_vel[j] / t)  # e = e_x . x + q / T
+    u_row[iq], u_row[iw] = gain_e / t, kv * gki * zoh[_Z_POLE]
+    m = np.zeros((size, size))
+    for i in range(4):
+        for j in range(4):
+            m[i, j] = zoh[_Z_AD + 4 * i + j]
+    if delay == 0:
+        for i in range(4):
+            for j in range(size):
+                m[i, j] += zoh[_Z_BD + i] * u_row[j]
+    else:
+        for i in range(4):
+            m[i, 3 + delay] += zoh[_Z_BD + i]
+        for j in range(size):
+            m[4, j] = u_row[j]
+        for i in range(1, delay):
+            m[4 + i, 3 + i] = 1.0
+    for j in range(4):
+        m[iq, j], m[iw, j] = c_vel[j], -kp * c_pos[j] - c_vel[j] / t
+    m[iw, iq] = 1.0 / t
+    m[iw, iw] += zoh[_Z_POLE]
+    return m
+
+
+def _stable_grid(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, out):
     """A design's parameters (its table row ``q``), and its frequency grid where it is stable
     (else none): Eq. 12 into ``out``."""
     p = _params(q)
-    poles = _stability(cl, out)
+    poles = _stability(_loop_matrix(zoh, p, delay, False), out)
     if not out[_N_OUT - 1] > 0.5:
         return p, np.empty(0)
-    return p, _grid(p, poles, _eigvals(go_m), fixed, u, n_cl, n_go, theta_min)
+    return p, _grid(p, poles, _eigvals(_loop_matrix(zoh, p, delay, True)), fixed, u, n_cl,
+                    n_go, theta_min)
 
 
-def _design(cl, go_m, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, out):
+def _design(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, out):
     """Every closed-loop metric of one design (its table row ``q``) into ``out`` (OUTPUTS'
     order)."""
-    p, th = _stable_grid(cl, go_m, q, fixed, u, n_cl, n_go, theta_min, out)
+    p, th = _stable_grid(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, out)
     f = th.size
     if f == 0:  # unstable
         return
@@ -1105,18 +1152,18 @@ def _bandwidth_and_circle(p, delay, bw, out):
         out[18] = abs(gsat) * p[_P_RADIUS]
 
 
-def _all(cl, go_m, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, out):
+def _all(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, out):
     """Every design, over the cores."""
-    for i in _prange(cl.shape[0]):
-        _design(cl[i], go_m[i], q[i], delay, fixed, u, n_cl, n_go, theta_min, distinct,
+    for i in _prange(q.shape[0]):
+        _design(zoh[i], q[i], delay, fixed, u, n_cl, n_go, theta_min, distinct,
                 out[i])
 
 
-def _each(cl, go_m, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, out):
+def _each(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, out):
     """Every design, on this thread (a function of its own: numba's cache does not tell a
     parallel compilation of one function from a serial one)."""
-    for i in range(cl.shape[0]):
-        _design(cl[i], go_m[i], q[i], delay, fixed, u, n_cl, n_go, theta_min, distinct,
+    for i in range(q.shape[0]):
+        _design(zoh[i], q[i], delay, fixed, u, n_cl, n_go, theta_min, distinct,
                 out[i])
 
 
@@ -1594,11 +1641,11 @@ def _certified_minimum(kind, th, rr, mm, bnd, p, delay, c, work, rtol, budget, d
     return best
 
 
-def _design_certified(cl, go_m, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, rtol,
+def _design_certified(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, rtol,
                       budget, out):
     """:func:`_design` with every grid interval certified (metrics._frequency_metrics with
     search="certified"), bounded from the loop's factors."""
-    p, th = _stable_grid(cl, go_m, q, fixed, u, n_cl, n_go, theta_min, out)
+    p, th = _stable_grid(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, out)
     f = th.size
     if f == 0:  # unstable
         return
@@ -1629,19 +1676,19 @@ def _design_certified(cl, go_m, q, delay, fixed, u, n_cl, n_go, theta_min, disti
     _bandwidth_and_circle(p, delay, bw if bw < np.inf and dip > 0 else np.nan, out)
 
 
-def _all_certified(cl, go_m, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, rtol, budget,
+def _all_certified(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, rtol, budget,
                    out):
     """Every design, certified, over the cores."""
-    for i in _prange(cl.shape[0]):
-        _design_certified(cl[i], go_m[i], q[i], delay, fixed, u, n_cl, n_go, theta_min,
+    for i in _prange(q.shape[0]):
+        _design_certified(zoh[i], q[i], delay, fixed, u, n_cl, n_go, theta_min,
                           distinct, rtol, budget, out[i])
 
 
-def _each_certified(cl, go_m, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, rtol,
+def _each_certified(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, rtol,
                     budget, out):
     """Every design, certified, on this thread."""
-    for i in range(cl.shape[0]):
-        _design_certified(cl[i], go_m[i], q[i], delay, fixed, u, n_cl, n_go, theta_min,
+    for i in range(q.shape[0]):
+        _design_certified(zoh[i], q[i], delay, fixed, u, n_cl, n_go, theta_min,
                           distinct, rtol, budget, out[i])
 
 
@@ -1685,7 +1732,7 @@ def _drivers() -> dict[bool, object]:
                      "_brent", "_cluster", "_feature", "_sharpest", "_merge", "_sorted_runs",
                      "_grid",
                      "_append", "_crossing_brackets", "_bandwidth_bracket", "_margins",
-                     "_minimum", "_params", "_stability", "_stable_grid",
+                     "_minimum", "_params", "_stability", "_loop_matrix", "_stable_grid",
                      "_bandwidth_and_circle", "_design"):
             space[name] = numba.njit(**options)(space[name])
         for name in ("_function", "_end_value", "_certified_value", "_real_value", "_squared",
@@ -1750,6 +1797,17 @@ def _table(plant: DiscretePlant, ctrl: DiscreteController, radius, feed) -> np.n
     return np.ascontiguousarray(table)
 
 
+def _zoh_rows(plant: DiscretePlant, ctrl: DiscreteController) -> np.ndarray:
+    """The rows the kernel builds each design's loop matrices from (the _Z_ columns): A_d,
+    B_d and the integrator's pole, (n, _N_Z)."""
+    n = plant.shape[0]
+    rows = np.empty((n, _N_Z))
+    rows[:, _Z_AD:_Z_BD] = np.broadcast_to(plant.ad, (n, 4, 4)).reshape(n, 16)
+    rows[:, _Z_BD:_Z_POLE] = np.broadcast_to(plant.bd, (n, 4))
+    rows[:, _Z_POLE] = np.broadcast_to(ctrl.pole, n)
+    return rows
+
+
 def _fixed_grid() -> np.ndarray:
     """The design-independent part of the grid, sorted and clipped."""
     return np.sort(np.clip(np.concatenate([grid._BASE, grid._NYQUIST]), grid.THETA_MIN, np.pi))
@@ -1765,13 +1823,11 @@ def closed_loop_compiled(plant: DiscretePlant, ctrl: DiscreteController, radius:
     Returns the metrics (the keys of the numpy stages' output) and the indices of the
     designs the kernel left to numpy (no modal form of the plant).
     """
-    cl = np.ascontiguousarray(closed_loop_matrix(plant, ctrl))
-    go_m = np.ascontiguousarray(closed_loop_matrix(plant, ctrl, paper_open_loop=True))
     q = _table(plant, ctrl, radius, feed)
     fixed = _fixed_grid()
-    out = np.empty((cl.shape[0], _N_OUT))
-    args = (cl, go_m, q, int(ctrl.delay), fixed, grid._CLUSTER_U, grid._N_CL_CLUSTERS,
-            grid._N_GO_CLUSTERS, grid.THETA_MIN, DISTINCT)
+    out = np.empty((q.shape[0], _N_OUT))
+    args = (_zoh_rows(plant, ctrl), q, int(ctrl.delay), fixed, grid._CLUSTER_U,
+            grid._N_CL_CLUSTERS, grid._N_GO_CLUSTERS, grid.THETA_MIN, DISTINCT)
     if search == "certified":
         _drivers()
         _CERTIFIED[parallel](*args, certify.RTOL, BUDGET, out)

@@ -115,7 +115,9 @@ def _closed_loop(plant: DiscretePlant, ctrl: DiscreteController, p: dict[str, np
 
     def run(start: int):
         flat = np.arange(start, min(start + step, size))
-        index = np.unravel_index(flat, work)
+        # a 1-D batch's chunk is a slice (views, no copies); an N-D one's, index arrays
+        index = (slice(start, start + flat.size),) if len(work) == 1 else np.unravel_index(
+            flat, work)
         args = (plant_full.take(index), ctrl_full.take(index), radius[index], feed[index])
         return flat, (_compiled_chunk(*args, search) if compiled
                       else closed_loop_metrics(*args, search))
