@@ -24,14 +24,13 @@ from feeddrive.design.batch import make_batch
 from feeddrive.model.controller import controller_from_values
 from feeddrive.model.plant import build_plant
 
-STAGES = ("closed-loop matrix and eigenvalues", "G_o matrix and eigenvalues", "the grid", "four responses",
-          "crossing brackets", "roots", "responses at the roots", "modulus and peak arrays",
-          "modulus margin and peak gain")
+STAGES = ("closed-loop matrix and eigenvalues", "G_o matrix and eigenvalues", "the grid",
+          "responses and searched functions", "crossing brackets",
+          "roots and the responses there", "modulus margin and peak gain")
 k._drivers()
 _eig, _grid, _responses, _params = k._eigvals, k._grid, k._grid_responses, k._params
 _matrix = k._loop_matrix
-_brackets, _roots, _response, _minimum = (k._crossing_brackets, k._roots, k._response,
-                                          k._minimum)
+_brackets, _roots, _minimum = k._crossing_brackets, k._roots, k._minimum
 
 
 @numba.njit(error_model="numpy")
@@ -53,7 +52,7 @@ def _run(stop, zoh, q, delay, fixed, u):
         if stop < 3:
             acc += th[4]
             continue
-        y = np.empty((8, f))
+        y = np.empty((k._N_Y, f))
         _responses(p, delay, th, y)
         if stop < 4:
             acc += y[0, 3]
@@ -64,24 +63,13 @@ def _run(stop, zoh, q, delay, fixed, u):
         if stop < 5:
             acc += nb
             continue
-        roots = np.empty(nb)
-        _roots(kinds, br, nb, p, delay, roots)
+        roots, at_root = np.empty(nb), np.empty(nb, np.complex128)
+        _roots(kinds, br, nb, p, delay, roots, at_root)
         if stop < 6:
-            acc += roots[0] if nb else 0.0
+            acc += (roots[0] + at_root[0].real) if nb else 0.0
             continue
-        for m in range(nb):
-            acc += _response(kinds[m], p, delay, roots[m]).real
-        if stop < 7:
-            continue
-        mod, peak = np.empty(f), np.empty(f)
-        for j in range(f):
-            mod[j] = (1.0 + y[0, j]) ** 2 + y[1, j] ** 2
-            peak[j] = -(y[4, j] ** 2 + y[5, j] ** 2)
-        if stop < 8:
-            acc += mod[3] + peak[4]
-            continue
-        acc += _minimum(5, mod, th, p, delay, DISTINCT) + _minimum(6, peak, th, p, delay,
-                                                                    DISTINCT)
+        acc += _minimum(5, y[k._Y_MODULUS], th, p, delay, DISTINCT) + _minimum(
+            6, y[k._Y_PEAK], th, p, delay, DISTINCT)
     return acc
 
 

@@ -325,7 +325,8 @@ def test_the_polynomial_sine_and_the_clusters_against_libm():
 
 def _kernel_inputs(base, seed: int, n: int):
     """n random designs (delay 1) as the kernel reads them: their table rows and their
-    compiled closed-loop and G_o poles, with the plant (for numpy's grid)."""
+    compiled closed-loop and G_o poles, with the plant and controller (for numpy's grid and
+    responses)."""
     from feeddrive.design.batch import designs_batch
     from feeddrive.model.controller import closed_loop_matrix, controller_from_values
     from feeddrive.model.plant import build_plant
@@ -340,7 +341,7 @@ def _kernel_inputs(base, seed: int, n: int):
     cl = np.array([_kernel._eigvals(m) for m in closed_loop_matrix(plant, ctrl)])
     go = np.array([_kernel._eigvals(m) for m in closed_loop_matrix(plant, ctrl,
                                                                    paper_open_loop=True)])
-    return _kernel._table(plant, ctrl, np.ones(n), np.ones(n)), cl, go, plant
+    return _kernel._table(plant, ctrl, np.ones(n), np.ones(n)), cl, go, plant, ctrl
 
 
 def _compiled_grid(q, cl, go):
@@ -357,7 +358,7 @@ def test_the_compiled_grid_is_numpy_s_frequency_grid(lower_axis):
     every point within rounding of the clusters' sinh (:func:`_cluster`), and sorted."""
     from feeddrive.analysis import grid
 
-    q, cl, go, plant = _kernel_inputs(lower_axis, 7, 200)
+    q, cl, go, plant, _ = _kernel_inputs(lower_axis, 7, 200)
     want = grid.frequency_grid(plant, cl, go)
     for i in range(q.shape[0]):
         got = _compiled_grid(q[i], cl[i], go[i])
@@ -370,8 +371,12 @@ def test_roots_do_not_depend_on_the_size_of_the_bracket_ends_values(lower_axis):
     function with the same signs (|N_o|^2 - |D_o|^2 for |G_o|^2 - 1): scaled by random positive
     factors up to e^±4, the ends lead to the same roots, each inside its grid bracket: to
     1e-12 relative, as where a function is flat to rounding around its root (near the
-    Nyquist frequency) any point of that flat stretch is a root to the last digit."""
-    q, cl, go, _ = _kernel_inputs(lower_axis, 11, 40)
+    Nyquist frequency) any point of that flat stretch is a root to the last digit. The
+    response the root finder hands back (from its last point) is numpy's L or G_o at the
+    root, to 1e-12."""
+    from feeddrive.model.controller import loop_responses
+
+    q, cl, go, plant, ctrl = _kernel_inputs(lower_axis, 11, 40)
     rng = np.random.default_rng(12)
     checked = 0
     for i in range(q.shape[0]):
@@ -379,17 +384,23 @@ def test_roots_do_not_depend_on_the_size_of_the_bracket_ends_values(lower_axis):
             continue
         p = _kernel._params(q[i])
         th = _compiled_grid(q[i], cl[i], go[i])
-        y = np.empty((8, th.size))
+        y = np.empty((_kernel._N_Y, th.size))
         _kernel._grid_responses(p, 1, th, y)
         kinds, br = np.empty(4 * th.size + 1, np.int64), np.empty((4 * th.size + 1, 4))
         nb = _kernel._crossing_brackets(y, th, kinds, br)
         roots, scaled = np.empty(nb), np.empty(nb)
         stale = br[:nb].copy()
         stale[:, 2:] *= np.exp(rng.uniform(-4, 4, (nb, 2)))
-        _kernel._roots(kinds, br[:nb].copy(), nb, p, 1, roots)
-        _kernel._roots(kinds, stale, nb, p, 1, scaled)
+        at_root, at_scaled = np.empty(nb, complex), np.empty(nb, complex)
+        _kernel._roots(kinds, br[:nb].copy(), nb, p, 1, roots, at_root)
+        _kernel._roots(kinds, stale, nb, p, 1, scaled, at_scaled)
         np.testing.assert_allclose(scaled, roots, rtol=1e-12, atol=0)
         assert np.all((roots >= br[:nb, 0]) & (roots <= br[:nb, 1]))
+        want = loop_responses(plant.take(np.array([i])), ctrl.take(np.array([i])),
+                              roots[None], which=("L", "Go"))
+        of_l = kinds[:nb] <= _kernel._IMAG_L
+        want = np.where(of_l, want["L"][0], want["Go"][0])
+        np.testing.assert_allclose(at_root, want, rtol=1e-12, atol=0)
         checked += nb
     assert checked > 100
 

@@ -68,6 +68,10 @@ _P_GAP, _P_RHO, _P_SIGMA, _P_BX = 0, 6, 12, 18   # 1 - lambda_k, rho_k, sigma_k 
 _P_T, _P_KP, _P_KV, _P_GKI, _P_OMP, _P_KF, _P_POS, _P_VEL, _P_RADIUS, _P_FEED = range(20, 30)
 _P_RES, _P_ANTI = 30, 32  # the plant's resonance pole and the anti-resonance zero (z-plane)
 _N_P = 34
+# rows of the grid's responses past Re, Im of L, G_c, G_sat, G_o (rows 0-7): the searched
+# functions |L|^2 - 1, |G_o|^2 - 1, |1 + L|^2 and -|G_sat|^2
+_Y_GAIN_L, _Y_GAIN_GO, _Y_MODULUS, _Y_PEAK = 8, 9, 10, 11
+_N_Y = 12
 # columns of the per-design ZOH rows the loop matrices are built from: A_d (4 x 4, row by row),
 # B_d, and the integrator's pole p (Eq. 8a)
 _Z_AD, _Z_BD, _Z_POLE = 0, 16, 20
@@ -620,16 +624,23 @@ def _grid_trig(th, delay):
 
 
 def _grid_responses(p, delay, th, y):
-    """The four responses on the grid th into the rows of y (8, F): Re, Im of L, G_c, G_sat,
-    G_o (:func:`_grid_trig`, then one loop that vectorises)."""
+    """The four responses on the grid th into the rows of y (_N_Y, F): Re, Im of L, G_c,
+    G_sat, G_o, then the searched functions of the grid (rows _Y_GAIN_L ...: |L|^2 - 1,
+    |G_o|^2 - 1, |1 + L|^2, -|G_sat|^2), in one loop that vectorises (after
+    :func:`_grid_trig`)."""
     x = _grid_trig(th, delay)
     for j in range(th.size):
-        y[0, j], y[1, j], y[2, j], y[3, j], y[4, j], y[5, j], y[6, j], y[7, j] = _point(
-            p, x[0, j], x[1, j], x[2, j], x[3, j])
+        lr, li, cr, ci, sr, si, or_, oi = _point(p, x[0, j], x[1, j], x[2, j], x[3, j])
+        y[0, j], y[1, j], y[2, j], y[3, j], y[4, j], y[5, j], y[6, j], y[7, j] = (
+            lr, li, cr, ci, sr, si, or_, oi)
+        y[_Y_GAIN_L, j], y[_Y_GAIN_GO, j] = _abs2(lr, li) - 1.0, _abs2(or_, oi) - 1.0
+        y[_Y_MODULUS, j], y[_Y_PEAK, j] = _abs2(1.0 + lr, li), -_abs2(sr, si)
 
 
-def _value(kind, p, delay, th):
-    """The searched function ``kind`` at th, computing only the responses it needs."""
+def _searched(kind, p, delay, th):
+    """The searched function ``kind`` at th, computing only the responses it needs, and the
+    response it is a function of (L for the searches of L and the modulus, G_o for those of
+    G_o, G_sat for the peak, G_c for the bandwidth): (value, Re, Im)."""
     xr, xi, dr, di = _trig(th, delay)
     ptr, pti, pmr, pmi = _plant_point(p, xr, xi, dr, di)
     gr, gi, dvr, dvi = _controller_point(p, xr, xi)
@@ -637,40 +648,31 @@ def _value(kind, p, delay, th):
     if kind == _GAIN_GO or kind == _IMAG_GO:
         fr, fi = _forward(p, gr, gi, dvr, dvi)
         or_, oi = _paper_open_loop(p, fr, fi, gr, gi, dvr, dvi, ppr, ppi, pvr, pvi)
-        return _abs2(or_, oi) - 1.0 if kind == _GAIN_GO else oi
+        return (_abs2(or_, oi) - 1.0 if kind == _GAIN_GO else oi), or_, oi
     lr, li = _loop(p, gr, gi, dvr, dvi, ppr, ppi, pvr, pvi)
     if kind == _GAIN_L:
-        return _abs2(lr, li) - 1.0
+        return _abs2(lr, li) - 1.0, lr, li
     if kind == _IMAG_L:
-        return li
+        return li, lr, li
     if kind == _MODULUS:
-        return _abs2(1.0 + lr, li)
+        return _abs2(1.0 + lr, li), lr, li
     fr, fi = _forward(p, gr, gi, dvr, dvi)
     sr, si = _saturation(fr, fi, lr, li)
     if kind == _PEAK:
-        return -_abs2(sr, si)
+        return -_abs2(sr, si), sr, si
     cr, ci = _cmul(sr, si, ptr, pti)
-    return _abs2(cr, ci) - 0.5  # _BANDWIDTH: |G_c|^2 - 1/2
+    return _abs2(cr, ci) - 0.5, cr, ci  # _BANDWIDTH: |G_c|^2 - 1/2
+
+
+def _value(kind, p, delay, th):
+    """The searched function ``kind`` at th (:func:`_searched`'s value)."""
+    return _searched(kind, p, delay, th)[0]
 
 
 def _evaluated(kind, p, delay, th):
     """:func:`_value` as a call, not inlined: Brent's method evaluates some 20 times per
     design, and one compiled copy keeps the kernel's compilation shorter."""
     return _value(kind, p, delay, th)
-
-
-def _response(kind, p, delay, th):
-    """L (kinds of L) or G_o (kinds of G_o) at th, as a complex number."""
-    xr, xi, dr, di = _trig(th, delay)
-    ptr, pti, pmr, pmi = _plant_point(p, xr, xi, dr, di)
-    gr, gi, dvr, dvi = _controller_point(p, xr, xi)
-    ppr, ppi, pvr, pvi = _sensors(p, ptr, pti, pmr, pmi)
-    if kind <= _IMAG_L:
-        lr, li = _loop(p, gr, gi, dvr, dvi, ppr, ppi, pvr, pvi)
-        return complex(lr, li)
-    fr, fi = _forward(p, gr, gi, dvr, dvi)
-    or_, oi = _paper_open_loop(p, fr, fi, gr, gi, dvr, dvi, ppr, ppi, pvr, pvi)
-    return complex(or_, oi)
 
 
 def _runtime(k):
@@ -874,13 +876,25 @@ def _crossing_brackets(y, th, kinds, br):
     grid order: where |response|^2 - 1 changes sign (the gain searches), and where the
     imaginary part changes sign with a negative real part (the imaginary searches; the value
     at the Nyquist end, where the response is real, counts as zero). ``y`` holds the grid
-    responses (:func:`_grid_responses`); returns the number of brackets."""
+    responses (:func:`_grid_responses`); returns the number of brackets. A branch-free pass
+    that vectorises marks the intervals that hold any crossing (some 9 of 325); only those
+    are looked at again."""
     f = th.size
-    nb = _runtime(0)
-    gl, go = _abs2(y[0, 0], y[1, 0]) - 1.0, _abs2(y[6, 0], y[7, 0]) - 1.0
+    hit = np.empty(f - 1, np.bool_)
     for j in range(f - 1):
-        gl_next, go_next = _abs2(y[0, j + 1], y[1, j + 1]) - 1.0, _abs2(y[6, j + 1], y[7, j + 1]) - 1.0
         end = j + 1 == f - 1
+        il, io = (0.0 if end else y[1, j + 1]), (0.0 if end else y[7, j + 1])
+        hit[j] = ((y[_Y_GAIN_L, j] * y[_Y_GAIN_L, j + 1] < 0)
+                  | (((y[0, j] < 0) | (y[0, j + 1] < 0)) & (y[1, j] * il < 0))
+                  | (y[_Y_GAIN_GO, j] * y[_Y_GAIN_GO, j + 1] < 0)
+                  | (((y[6, j] < 0) | (y[6, j + 1] < 0)) & (y[7, j] * io < 0)))
+    nb = _runtime(0)
+    for j in range(f - 1):
+        if not hit[j]:
+            continue
+        end = j + 1 == f - 1
+        gl, gl_next = y[_Y_GAIN_L, j], y[_Y_GAIN_L, j + 1]
+        go, go_next = y[_Y_GAIN_GO, j], y[_Y_GAIN_GO, j + 1]
         if gl * gl_next < 0:
             nb = _append(_runtime(_GAIN_L), th[j], th[j + 1], gl, gl_next, kinds, br, nb)
         ia, ib = y[1, j], (0.0 if end else y[1, j + 1])
@@ -891,7 +905,6 @@ def _crossing_brackets(y, th, kinds, br):
         ia, ib = y[7, j], (0.0 if end else y[7, j + 1])
         if (y[6, j] < 0 or y[6, j + 1] < 0) and ia * ib < 0:
             nb = _append(_runtime(_IMAG_GO), th[j], th[j + 1], ia, ib, kinds, br, nb)
-        gl, go = gl_next, go_next
     return nb
 
 
@@ -910,7 +923,7 @@ def _bandwidth_bracket(re, im, th, kinds, br, nb):
     return nb
 
 
-def _roots(kinds, br, nb, p, delay, roots):
+def _roots(kinds, br, nb, p, delay, roots, at_root):
     """The root in each bracket (rows of br: lo, hi, f(lo), f(hi)), to the width roots.RTOL
     relative, by Chandrupatla's method: inverse quadratic interpolation through the newest
     point, the bracket's other end and the point last dropped where they show f close enough
@@ -920,7 +933,11 @@ def _roots(kinds, br, nb, p, delay, roots):
     designs, the roots within 5e-15), and 7.9 where the ends' values are of another function
     with the same signs (the certified search's brackets; regula falsi took 18). The brackets
     take their steps in turn, so that the CPU overlaps their independent evaluations (one
-    evaluation waiting for the last is a chain of divisions)."""
+    evaluation waiting for the last is a chain of divisions).
+
+    Into ``at_root`` goes the response at the root (:func:`_searched`'s, L or G_o), from the
+    last point evaluated: an end of the last bracket, within the width 1e-15 relative of the
+    root (the middle of that bracket), so no evaluation more."""
     s = np.empty((nb, 5))  # a (the newest point), b (the bracket's other end), f(a), f(b), t
     active = np.ones(nb, np.bool_)
     for k in range(nb):
@@ -935,7 +952,8 @@ def _roots(kinds, br, nb, p, delay, roots):
             a, b, fa, fb, t = s[k, 0], s[k, 1], s[k, 2], s[k, 3], s[k, 4]
             limit = 0.5 * RTOL * max(abs(a), abs(b)) / abs(b - a)
             x = a + min(1.0 - limit, max(limit, t)) * (b - a)
-            fx = _value(kinds[k], p, delay, x)
+            fx, re, im = _searched(kinds[k], p, delay, x)
+            at_root[k] = complex(re, im)
             if _sign(fx) == _sign(fa):  # c: the point dropped
                 c, fc = a, fa
             else:
@@ -1098,28 +1116,21 @@ def _design(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, out):
     f = th.size
     if f == 0:  # unstable
         return
-    y = np.empty((8, f))
+    y = np.empty((_N_Y, f))
     _grid_responses(p, delay, th, y)
     kinds = np.empty(4 * f + 1, np.int64)
     br = np.empty((4 * f + 1, 4))
     nb = _crossing_brackets(y, th, kinds, br)
     nb = _bandwidth_bracket(y[2], y[3], th, kinds, br, nb)
     roots = np.empty(nb)
-    _roots(kinds, br, nb, p, delay, roots)
     at_root = np.empty(nb, np.complex128)
-    for k in range(nb):
-        at_root[k] = _response(kinds[k], p, delay, roots[k])
+    _roots(kinds, br, nb, p, delay, roots, at_root)
     _margins(_runtime(_GAIN_L), kinds, roots, at_root, nb, y[0], y[1], th, p, out,
              _runtime(0))
     _margins(_runtime(_GAIN_GO), kinds, roots, at_root, nb, y[6], y[7], th, p, out,
              _runtime(6))
-    mod = np.empty(f)
-    peak = np.empty(f)
-    for j in range(f):
-        mod[j] = _abs2(1.0 + y[0, j], y[1, j])
-        peak[j] = -_abs2(y[4, j], y[5, j])
-    out[12] = math.sqrt(_minimum(_runtime(_MODULUS), mod, th, p, delay, distinct))
-    out[13] = math.sqrt(-_minimum(_runtime(_PEAK), peak, th, p, delay, distinct))
+    out[12] = math.sqrt(_minimum(_runtime(_MODULUS), y[_Y_MODULUS], th, p, delay, distinct))
+    out[13] = math.sqrt(-_minimum(_runtime(_PEAK), y[_Y_PEAK], th, p, delay, distinct))
     _bandwidth_and_circle(p, delay, roots[nb - 1] if nb and kinds[nb - 1] == _BANDWIDTH
                           else np.nan, out)
 
@@ -1657,11 +1668,10 @@ def _design_certified(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, 
             np.empty((_N_M, _MAX_DEPTH + 4)), np.empty((_N_B, 1)))
     kinds, br, nb, dip = _certified_crossings(th, rr, mm, bnd, p, delay, c, work, rtol, budget)
     roots = np.empty(nb)
-    _roots(kinds, br, nb, p, delay, roots)
     at_root = np.empty(nb, np.complex128)
+    _roots(kinds, br, nb, p, delay, roots, at_root)
     bw = np.inf
     for k in range(nb):
-        at_root[k] = _response(kinds[k], p, delay, roots[k])
         if kinds[k] == _BANDWIDTH:
             bw = min(bw, roots[k])
     _margins(_runtime(_GAIN_L), kinds, roots, at_root, nb, rr[_R_L], rr[_R_L + 1], th, p, out,
@@ -1722,8 +1732,8 @@ def _drivers() -> dict[bool, object]:
         for name in ("_abs2", "_cmul", "_cinv", "_reciprocals", "_sin_quadrant", "_zm1", "_trig",
                      "_plant_point",
                      "_controller_point", "_sensors", "_loop", "_forward", "_saturation",
-                     "_go_denominator", "_paper_open_loop", "_loop_point", "_point", "_value",
-                     "_response"):
+                     "_go_denominator", "_paper_open_loop", "_loop_point", "_point", "_searched",
+                     "_value"):
             space[name] = numba.njit(inline="always", **options)(space[name])
         for name in ("_cexpm1", "_phi1", "_phi2", "_eigenvector", "_inverse3", "_plant_one",
                      "_lapack_eigvals", "_balance", "_hessenberg", "_small_subdiagonal",
