@@ -2,8 +2,9 @@
 a new interpreter per call (its imports alone take 1.5-3 s here).
 
 ``run_cli`` calls :func:`feeddrive.cli.main`, the console script's own entry (its exit codes
-and one-line errors included), with ``sys.argv``, the working folder and the environment set
-as for a subprocess, stdout and stderr captured. It returns what :func:`subprocess.run`
+and one-line errors included), with ``sys.argv`` and the working folder set as for a
+subprocess (and the terminal width the tests' subprocesses were given), stdout and stderr
+captured; the environment is restored after. It returns what :func:`subprocess.run`
 returns, so a test reads ``returncode``, ``stdout`` and ``stderr`` either way. An exception
 that escapes ``main`` is what a subprocess shows as a traceback on stderr and exit code 1, and
 that is what the result holds. Tests of what only a process has (signals, a killed sweep,
@@ -24,10 +25,9 @@ from feeddrive.cli import main
 __all__ = ["run_cli"]
 
 
-def run_cli(*args, cwd=None, env: dict[str, str] | None = None, **_ignored
-            ) -> subprocess.CompletedProcess:
-    """``feeddrive ARGS`` in this process (``cwd`` and ``env`` as for :func:`subprocess.run`;
-    other subprocess options, such as ``timeout``, are accepted and ignored)."""
+def run_cli(*args, cwd=None) -> subprocess.CompletedProcess:
+    """``feeddrive ARGS`` in this process, in the folder ``cwd`` (as :func:`subprocess.run`'s),
+    with COLUMNS=200 unless the environment sets it."""
     argv = ["feeddrive", *map(str, args)]
     out, err = io.StringIO(), io.StringIO()
     saved_argv, saved_cwd, saved_env = sys.argv, os.getcwd(), dict(os.environ)
@@ -35,19 +35,17 @@ def run_cli(*args, cwd=None, env: dict[str, str] | None = None, **_ignored
     try:
         sys.argv = argv
         os.environ.setdefault("COLUMNS", "200")
-        if env is not None:
-            os.environ.clear()
-            os.environ.update(env)
         if cwd is not None:
             os.chdir(cwd)
         with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
             try:
                 main()
-            except SystemExit as done:
-                code = done.code if isinstance(done.code, int) else (0 if done.code is None
-                                                                        else 1)
-                if not isinstance(done.code, (int, type(None))):
+            except SystemExit as done:  # sys.exit(n), or sys.exit("message"): exit code 1
+                if done.code is None or isinstance(done.code, int):
+                    code = done.code or 0
+                else:
                     print(done.code, file=sys.stderr)
+                    code = 1
             except Exception:  # a subprocess would print it and exit 1
                 traceback.print_exc()
                 code = 1

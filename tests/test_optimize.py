@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _cli import run_cli
 from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
 
 import feeddrive as fd
@@ -285,8 +286,6 @@ def test_objective_forms():
 # --- the command ------------------------------------------------------------------------------
 
 def _cli(*args):
-    from _cli import run_cli
-
     return run_cli(*args)
 
 

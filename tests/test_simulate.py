@@ -141,8 +141,6 @@ def test_noise_is_deterministic(lower_axis):
     assert np.array_equal(a, b) and not np.array_equal(a, c)
 
 
-
-
 def test_cli_circle_outputs(tmp_path):
     r = run_cli("simulate", "circle", LOWER, "--out", tmp_path, "--direction", "both",
                 "--set", "friction.table_coulomb=20")

@@ -18,6 +18,8 @@ EXAMPLES = HERE.parents[1] / "src" / "feeddrive" / "examples"
 LOWER = EXAMPLES / "xy_table_lower_axis.toml"
 UPPER = EXAMPLES / "xy_table_upper_axis.toml"
 RECORD = HERE / "recorded_outputs.json"
+sys.path.insert(0, str(HERE.parent))
+from _cli import run_cli  # noqa: E402 - tests/, put on the path above
 
 #: name -> (arguments, files to read from OUT, or None for stdout JSON)
 RUNS: dict[str, tuple[list[str], list[str] | None]] = {
@@ -52,9 +54,6 @@ SETUP = {
 
 def cli(args: list[str], out: Path) -> str:
     """``feeddrive ARGS`` (in this process: tests/_cli.py)."""
-    sys.path.insert(0, str(HERE.parent))
-    from _cli import run_cli
-
     r = run_cli(*(a.format(out=out) for a in args))
     if r.returncode != 0:
         raise RuntimeError(f"feeddrive {' '.join(args)} failed: {r.stderr}")
