@@ -1069,12 +1069,13 @@ def _loop_matrix(zoh, p, delay, paper_open_loop):
     if paper_open_loop:
         kf = p[_P_KF]
         c_vel = (c_vel[0] - kf * c_pos[0], c_vel[1] - kf * c_pos[1], 0.0, 0.0)
-    gain_e = kv * (1.0 + gki)
+    e_x = (-kp * c_pos[0] - c_vel[0] / t, -kp * c_pos[1] - c_vel[1] / t, 0.0, 0.0)
+    gain_e = kv * (1.0 + gki)  # the velocity error e = e_x . x + q / T
     size = 6 + delay
     iq, iw = 4 + delay, 5 + delay
     u_row = np.zeros(size)  # the controller's output u = u_row . state
     for j in range(4):
-        u_row[j] = gain_e * (-kp * c_pos[j] - c_vel[j] / t)  # e = e_x . x + q / T
+        u_row[j] = gain_e * e_x[j]
     u_row[iq], u_row[iw] = gain_e / t, kv * gki * zoh[_Z_POLE]
     m = np.zeros((size, size))
     for i in range(4):
@@ -1092,7 +1093,7 @@ def _loop_matrix(zoh, p, delay, paper_open_loop):
         for i in range(1, delay):
             m[4 + i, 3 + i] = 1.0
     for j in range(4):
-        m[iq, j], m[iw, j] = c_vel[j], -kp * c_pos[j] - c_vel[j] / t
+        m[iq, j], m[iw, j] = c_vel[j], e_x[j]
     m[iw, iq] = 1.0 / t
     m[iw, iw] += zoh[_Z_POLE]
     return m
