@@ -24,6 +24,7 @@ from feeddrive.design.batch import make_batch
 from feeddrive.model.controller import controller_from_values
 from feeddrive.model.plant import build_plant
 
+CHUNK, ROUNDS = 1000, 100
 STAGES = ("closed-loop matrix and eigenvalues", "G_o matrix and eigenvalues", "the grid",
           "responses and searched functions", "crossing brackets",
           "roots and the responses there", "modulus margin and peak gain")
@@ -85,12 +86,22 @@ def main() -> None:
                  np.broadcast_to(values["operation.feed"], (n,)))
     args = (k._zoh_rows(plant, ctrl), q, int(ctrl.delay), k._fixed_grid(), grid._CLUSTER_U)
     warm = (args[0][:10], q[:10], *args[2:])
-    before = 0.0
-    for stop, name in enumerate(STAGES):
+    for stop in range(len(STAGES)):
         _run(stop, *warm)
-        t0 = time.perf_counter()
-        _run(stop, *args)
-        total = (time.perf_counter() - t0) / n * 1e6
+    # the stages' runs interleaved on chunks of the designs, round after round, so that the
+    # machine's drift (some 30 % over minutes here) falls on every stage alike
+    spent = np.zeros(len(STAGES))
+    chunk = min(CHUNK, n)
+    for r in range(ROUNDS):
+        j = (r * chunk) % (n - chunk + 1)
+        part = (args[0][j:j + chunk], args[1][j:j + chunk], *args[2:])
+        for stop in range(len(STAGES)):
+            t0 = time.perf_counter()
+            _run(stop, *part)
+            spent[stop] += time.perf_counter() - t0
+    cumulative = spent / (ROUNDS * chunk) * 1e6
+    before = 0.0
+    for name, total in zip(STAGES, cumulative, strict=True):
         print(f"{name:34s} {total - before:5.1f} us per design (cumulative {total:5.1f})")
         before = total
     print(f"{n} designs, one core")

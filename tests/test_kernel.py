@@ -287,6 +287,37 @@ def test_the_kernel_s_loop_matrices_are_numpy_s(lower_axis, delay):
         np.testing.assert_allclose(got, want, rtol=1e-14, atol=0)
 
 
+@pytest.mark.parametrize(("delay", "integrator"), [(0, "lag"), (1, "pi"), (2, "lag")])
+def test_the_g_o_loop_s_eigenvalues_deflated_at_one(lower_axis, delay, integrator):
+    """The G_o loop's matrix has z = 1 as an eigenvalue, with the eigenvector x_t = 1, q = 1 -
+    K_f (a physical identity: the table standing still, the position loop open); the kernel
+    takes it out by a rotation and solves the rest. Its eigenvalues against LAPACK's of the
+    whole matrix, on random designs of every feedback configuration, to 1e-12."""
+    from feeddrive.design.batch import designs_batch
+    from feeddrive.model.controller import closed_loop_matrix, controller_from_values
+    from feeddrive.model.plant import build_plant
+
+    _kernel._drivers()
+    rng = np.random.default_rng(40 + delay)
+    n = 100
+    batch = designs_batch([random_design(lower_axis, rng,
+                                         **{"controller.computation_delay": delay,
+                                            "controller.integrator": integrator})
+                           for _ in range(n)])
+    _, plant = build_plant(batch.values, batch.reference_diameter)
+    ctrl = controller_from_values(batch.values).broadcast_to((n,))
+    go = closed_loop_matrix(plant.broadcast_to((n,)), ctrl, paper_open_loop=True)
+    iq = 4 + delay
+    vector = np.zeros((n, 6 + delay))
+    vector[:, 0], vector[:, iq] = 1.0, 1.0 - ctrl.kf
+    np.testing.assert_allclose(np.einsum("nij,nj->ni", go, vector), vector, rtol=0,
+                               atol=1e-13 * np.abs(go).max())
+    for i in range(n):
+        got = _kernel._go_eigvals(go[i].copy(), iq, 1.0 - ctrl.kf[i])
+        assert got[0] == 1.0
+        assert _matched_error(got, np.linalg.eigvals(go[i])) < 1e-12
+
+
 def test_an_unknown_engine_is_refused(lower_axis):
     with pytest.raises(fd.DesignError, match="engine"):
         fd.evaluate(lower_axis, engine="fortran")

@@ -923,6 +923,34 @@ def _bandwidth_bracket(re, im, th, kinds, br, nb):
     return nb
 
 
+def _trig_into(th, n, delay, x):
+    """:func:`_trig` of th[:n] into the rows of x (4, >= n), a buffer kept by the caller: by
+    libm's sine and cosine, as the refinements' points have always been (near the Nyquist
+    frequency, where |L| is a cancellation of terms near 1e7 times its size, the grid's
+    polynomial moves it by some 1e-12 relative)."""
+    for j in range(n):
+        x[0, j], x[1, j], x[2, j], x[3, j] = _trig(th[j], delay)
+
+
+def _root_values(kinds, th, n, p, delay, x, v):
+    """The crossing searches' functions kinds[m] at th[m] (m < n), every bracket's at once,
+    into the rows of v (3, >= n): the value and the response it is a function of (Re, Im: L
+    for the searches of L, G_o for those of G_o, G_c for the bandwidth), as
+    :func:`_searched`, in one loop that vectorises (``x`` a (4, >= n) buffer for
+    :func:`_trig_into`)."""
+    _trig_into(th, n, delay, x)
+    for m in range(n):
+        lr, li, cr, ci, _, _, or_, oi = _point(p, x[0, m], x[1, m], x[2, m], x[3, m])
+        k = kinds[m]
+        of_go = (k == _GAIN_GO) | (k == _IMAG_GO)
+        bandwidth = k == _BANDWIDTH
+        rr = or_ if of_go else (cr if bandwidth else lr)
+        ri = oi if of_go else (ci if bandwidth else li)
+        gain = _abs2(rr, ri) - (0.5 if bandwidth else 1.0)
+        v[0, m] = ri if (k == _IMAG_L) | (k == _IMAG_GO) else gain
+        v[1, m], v[2, m] = rr, ri
+
+
 def _roots(kinds, br, nb, p, delay, roots, at_root):
     """The root in each bracket (rows of br: lo, hi, f(lo), f(hi)), to the width roots.RTOL
     relative, by Chandrupatla's method: inverse quadratic interpolation through the newest
@@ -931,38 +959,40 @@ def _roots(kinds, br, nb, p, delay, roots, at_root):
     (so the last step closes it). The first step is the secant's. Some 5.5 evaluations a root
     where regula falsi with the Anderson-Bjorck scaling took 7.1 (1832 brackets of random
     designs, the roots within 5e-15), and 7.9 where the ends' values are of another function
-    with the same signs (the certified search's brackets; regula falsi took 18). The brackets
-    take their steps in turn, so that the CPU overlaps their independent evaluations (one
-    evaluation waiting for the last is a chain of divisions).
+    with the same signs (the certified search's brackets; regula falsi took 18).
 
-    Into ``at_root`` goes the response at the root (:func:`_searched`'s, L or G_o), from the
-    last point evaluated: an end of the last bracket, within the width 1e-15 relative of the
-    root (the middle of that bracket), so no evaluation more."""
-    s = np.empty((nb, 5))  # a (the newest point), b (the bracket's other end), f(a), f(b), t
-    active = np.ones(nb, np.bool_)
+    The brackets step together: each round evaluates every open bracket's next point in one
+    loop that vectorises (:func:`_root_values`), then updates each bracket and packs the open
+    ones to the front (slot m holds bracket ``index[m]``).
+
+    Into ``at_root`` goes the response at the root (L, G_o or G_c), from the last point
+    evaluated: an end of the last bracket, within the width 1e-15 relative of the root (the
+    middle of that bracket), so no evaluation more."""
+    s = np.empty((5, nb))  # per slot: a (the newest point), b (the other end), f(a), f(b), x
+    kind, index = np.empty(nb, np.int64), np.empty(nb, np.int64)
+    x, v = np.empty((4, nb)), np.empty((3, nb))
     for k in range(nb):
         lo, hi, flo, fhi = br[k, 0], br[k, 1], br[k, 2], br[k, 3]
-        s[k, 0], s[k, 1], s[k, 2], s[k, 3] = hi, lo, fhi, flo
-        s[k, 4] = fhi / (fhi - flo)  # the secant's step from hi toward lo
+        kind[k], index[k] = kinds[k], k
+        s[0, k], s[1, k], s[2, k], s[3, k] = hi, lo, fhi, flo
+        s[4, k] = _next_point(hi, lo, fhi / (fhi - flo))  # the secant's step from hi to lo
+    n = nb
     for _ in range(80):
+        _root_values(kind, s[4], n, p, delay, x, v)
         left = 0
-        for k in range(nb):
-            if not active[k]:
-                continue
-            a, b, fa, fb, t = s[k, 0], s[k, 1], s[k, 2], s[k, 3], s[k, 4]
-            limit = 0.5 * RTOL * max(abs(a), abs(b)) / abs(b - a)
-            x = a + min(1.0 - limit, max(limit, t)) * (b - a)
-            fx, re, im = _searched(kinds[k], p, delay, x)
-            at_root[k] = complex(re, im)
+        for m in range(n):
+            a, b, fa, fb, xm = s[0, m], s[1, m], s[2, m], s[3, m], s[4, m]
+            fx, k = v[0, m], index[m]
+            at_root[k] = complex(v[1, m], v[2, m])
             if _sign(fx) == _sign(fa):  # c: the point dropped
                 c, fc = a, fa
             else:
                 c, fc = b, fb
                 b, fb = a, fa
-            a, fa = x, fx
+            a, fa = xm, fx
             lo, hi = min(a, b), max(a, b)
             if fx == 0 or hi - lo <= RTOL * hi:
-                roots[k], active[k] = (x if fx == 0 else 0.5 * (lo + hi)), False
+                roots[k] = xm if fx == 0 else 0.5 * (lo + hi)
                 continue
             xi, phi = (a - b) / (c - b), (fa - fb) / (fc - fb)
             if phi * phi < xi and (1.0 - phi) * (1.0 - phi) < 1.0 - xi:
@@ -970,13 +1000,21 @@ def _roots(kinds, br, nb, p, delay, roots, at_root):
                      + (c - a) / (b - a) * fa / (fc - fa) * fb / (fc - fb))
             else:
                 t = 0.5
-            s[k, 0], s[k, 1], s[k, 2], s[k, 3], s[k, 4] = a, b, fa, fb, t
+            s[0, left], s[1, left], s[2, left], s[3, left] = a, b, fa, fb
+            s[4, left] = _next_point(a, b, t)
+            kind[left], index[left] = kind[m], k
             left += 1
-        if left == 0:
+        n = left
+        if n == 0:
             return
-    for k in range(nb):
-        if active[k]:
-            roots[k] = 0.5 * (s[k, 0] + s[k, 1])
+    for m in range(n):
+        roots[index[m]] = 0.5 * (s[0, m] + s[1, m])
+
+
+def _next_point(a, b, t):
+    """Chandrupatla's next point a + t (b - a), kept half the tolerance inside the bracket."""
+    limit = 0.5 * RTOL * max(abs(a), abs(b)) / abs(b - a)
+    return a + min(1.0 - limit, max(limit, t)) * (b - a)
 
 
 def _margins(kind, kinds, roots, at_root, nb, re, im, th, p, out, o):
@@ -1106,8 +1144,34 @@ def _stable_grid(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, out):
     poles = _stability(_loop_matrix(zoh, p, delay, False), out)
     if not out[_N_OUT - 1] > 0.5:
         return p, np.empty(0)
-    return p, _grid(p, poles, _eigvals(_loop_matrix(zoh, p, delay, True)), fixed, u, n_cl,
+    go = _loop_matrix(zoh, p, delay, True)
+    return p, _grid(p, poles, _go_eigvals(go, 4 + delay, 1.0 - p[_P_KF]), fixed, u, n_cl,
                     n_go, theta_min)
+
+
+def _go_eigvals(m, iq, q):
+    """The eigenvalues of the G_o loop's matrix ``m`` (:func:`_loop_matrix`): z = 1, exactly,
+    and those of the rest. The loop with K_p = 0 does not close on position, so the table
+    standing still anywhere is a mode: x = (1, 0, 0, 0) with the sensor's last reading q =
+    c_vel . x = 1 - K_f in its state ``iq`` and nothing else (the velocity error and so the
+    controller's output are 0). A rotation in the plane of states 0 and iq turns that
+    eigenvector into the first axis; the rest's eigenvalues are those of the rotated matrix
+    without its first row and column, one size smaller (the QR iteration's time goes as its
+    cube)."""
+    n = m.shape[0]
+    r = math.hypot(1.0, q)
+    c, s = 1.0 / r, q / r
+    for i in range(n):  # m Q: Q's first column the eigenvector (c, .., s, ..)
+        m0, mq = m[i, 0], m[i, iq]
+        m[i, 0], m[i, iq] = c * m0 + s * mq, c * mq - s * m0
+    rest = np.empty((n - 1, n - 1))  # rows and columns 1.. of Q^T m Q
+    for j in range(1, n):
+        for i in range(1, n):
+            rest[i - 1, j - 1] = (c * m[iq, j] - s * m[0, j]) if i == iq else m[i, j]
+    poles = np.empty(n, np.complex128)
+    poles[0] = 1.0
+    poles[1:] = _eigvals(rest)
+    return poles
 
 
 def _design(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, out):
@@ -1734,16 +1798,17 @@ def _drivers() -> dict[bool, object]:
                      "_plant_point",
                      "_controller_point", "_sensors", "_loop", "_forward", "_saturation",
                      "_go_denominator", "_paper_open_loop", "_loop_point", "_point", "_searched",
-                     "_value"):
+                     "_value", "_next_point"):
             space[name] = numba.njit(inline="always", **options)(space[name])
         for name in ("_cexpm1", "_phi1", "_phi2", "_eigenvector", "_inverse3", "_plant_one",
                      "_lapack_eigvals", "_balance", "_hessenberg", "_small_subdiagonal",
                      "_two_roots", "_sweep_start", "_sweep", "_hqr", "_eigvals",
                      "_grid_responses", "_responses", "_evaluated", "_runtime", "_sign", "_roots",
+                     "_trig_into", "_root_values",
                      "_brent", "_cluster", "_feature", "_sharpest", "_merge", "_sorted_runs",
                      "_grid",
                      "_append", "_crossing_brackets", "_bandwidth_bracket", "_margins",
-                     "_minimum", "_params", "_stability", "_loop_matrix", "_stable_grid",
+                     "_minimum", "_params", "_stability", "_loop_matrix", "_stable_grid", "_go_eigvals",
                      "_bandwidth_and_circle", "_design"):
             space[name] = numba.njit(**options)(space[name])
         for name in ("_function", "_end_value", "_certified_value", "_real_value", "_squared",
