@@ -30,7 +30,7 @@ STAGES = ("closed-loop matrix and eigenvalues", "G_o matrix and eigenvalues", "t
           "roots and the responses there", "modulus margin and peak gain")
 k._drivers()
 _eig, _grid, _responses, _params = k._eigvals, k._grid, k._grid_responses, k._params
-_matrix = k._loop_matrix
+_matrix, _go_eigvals, _KF = k._loop_matrix, k._go_eigvals, k._P_KF
 _brackets, _roots, _minimum = k._crossing_brackets, k._roots, k._minimum
 
 
@@ -43,7 +43,7 @@ def _run(stop, zoh, q, delay, fixed, u):
         if stop < 1:
             acc += poles[0].real
             continue
-        gop = _eig(_matrix(zoh[i], p, delay, True))
+        gop = _go_eigvals(_matrix(zoh[i], p, delay, True), 4 + delay, 1.0 - p[_KF])
         if stop < 2 or not np.abs(poles).max() < 1.0:
             acc += gop[0].real
             continue
