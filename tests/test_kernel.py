@@ -166,6 +166,38 @@ def test_a_sweep_grid_agrees(lower_axis):
     assert_agree(compiled, reference)
 
 
+@pytest.mark.parametrize("workers", [2, 1])
+def test_a_grid_over_kp_computes_the_g_o_poles_once(lower_axis, monkeypatch, workers):
+    """The G_o loop holds no K_p, so a grid over K_p computes its poles on the shape of the
+    other keys (here 3 x 4 of 3 x 5 x 4 designs) and hands them to the kernel: the metrics
+    are the ones the kernel computes design by design, bit for bit, and the poles are
+    LAPACK's of controller.closed_loop_matrix's G_o loop."""
+    from feeddrive.design.batch import make_batch
+    from feeddrive.model.controller import closed_loop_matrix, controller_from_values
+
+    monkeypatch.setattr(evaluation, "WORKERS", workers)
+    grid = {"screw.lead": [0.005, 0.01, 0.02], "controller.kp": np.linspace(20, 400, 5),
+            "controller.kv": np.geomspace(5, 500, 4)}
+    batch = make_batch(lower_axis, grid=grid)
+    calls = []
+    monkeypatch.setattr(_kernel, "go_poles", _counted(_kernel.go_poles, calls))
+    shared = evaluation.evaluate_batch(batch, engine="numba")
+    assert calls == [12]  # 3 leads x 4 K_v, for 60 designs
+    monkeypatch.setattr(evaluation, "_shared_go_poles", lambda *args: None)
+    each = evaluation.evaluate_batch(batch, engine="numba")
+    for key in shared:
+        np.testing.assert_array_equal(shared[key], each[key], err_msg=key)
+
+    _, plant = plant_mod.build_plant(batch.values, batch.reference_diameter)
+    ctrl = controller_from_values(batch.values).broadcast_to(batch.shape)
+    index = np.unravel_index(np.arange(batch.size), batch.shape)
+    plant, ctrl = plant.broadcast_to(batch.shape).take(index), ctrl.take(index)
+    got = _kernel.go_poles(plant, ctrl, parallel=workers > 1)
+    for m, poles in zip(closed_loop_matrix(plant, ctrl, paper_open_loop=True), got,
+                        strict=True):
+        assert _matched_error(poles, np.linalg.eigvals(m)) < 1e-12
+
+
 def test_a_streamed_sweep_runs_the_kernel_in_its_worker_processes(lower_axis, tmp_path):
     """Blocks of 2048 designs go to the kernel in forked worker processes, one core each,
     after this process has run the kernel over both (GNU OpenMP is not fork-safe: the

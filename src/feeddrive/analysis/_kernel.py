@@ -38,7 +38,8 @@ from .catalog import NAN_ON_UNSTABLE
 from .metrics import DISTINCT
 from .roots import RTOL
 
-__all__ = ["AVAILABLE", "BUDGET", "OUTPUTS", "closed_loop_compiled", "discretize_flat"]
+__all__ = ["AVAILABLE", "BUDGET", "OUTPUTS", "closed_loop_compiled", "discretize_flat",
+           "go_poles"]
 
 #: numba is a dependency, but the package works without it (the numpy stages run)
 AVAILABLE = importlib.util.find_spec("numba") is not None
@@ -1137,16 +1138,33 @@ def _loop_matrix(zoh, p, delay, paper_open_loop):
     return m
 
 
-def _stable_grid(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, out):
+def _stable_grid(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, go, out):
     """A design's parameters (its table row ``q``), and its frequency grid where it is stable
-    (else none): Eq. 12 into ``out``."""
+    (else none): Eq. 12 into ``out``. ``go`` holds the poles of its G_o loop where they were
+    computed for many designs at once (:func:`go_poles`), else it is empty."""
     p = _params(q)
     poles = _stability(_loop_matrix(zoh, p, delay, False), out)
     if not out[_N_OUT - 1] > 0.5:
         return p, np.empty(0)
-    go = _loop_matrix(zoh, p, delay, True)
-    return p, _grid(p, poles, _go_eigvals(go, 4 + delay, 1.0 - p[_P_KF]), fixed, u, n_cl,
+    return p, _grid(p, poles, go if go.size else _go_poles(zoh, p, delay), fixed, u, n_cl,
                     n_go, theta_min)
+
+
+def _go_poles(zoh, p, delay):
+    """The poles of one design's G_o loop (the paper's G_o), its z = 1 deflated."""
+    return _go_eigvals(_loop_matrix(zoh, p, delay, True), 4 + delay, 1.0 - p[_P_KF])
+
+
+def _go_poles_all(zoh, q, delay, out):
+    """Every design's G_o poles into the rows of out, over the cores."""
+    for i in _prange(q.shape[0]):
+        out[i] = _go_poles(zoh[i], _params(q[i]), delay)
+
+
+def _go_poles_each(zoh, q, delay, out):
+    """Every design's G_o poles into the rows of out, on this thread."""
+    for i in range(q.shape[0]):
+        out[i] = _go_poles(zoh[i], _params(q[i]), delay)
 
 
 def _go_eigvals(m, iq, q):
@@ -1174,10 +1192,10 @@ def _go_eigvals(m, iq, q):
     return poles
 
 
-def _design(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, out):
+def _design(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, go, out):
     """Every closed-loop metric of one design (its table row ``q``) into ``out`` (OUTPUTS'
-    order)."""
-    p, th = _stable_grid(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, out)
+    order); ``go`` its G_o poles, or empty (:func:`_stable_grid`)."""
+    p, th = _stable_grid(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, go, out)
     f = th.size
     if f == 0:  # unstable
         return
@@ -1228,18 +1246,23 @@ def _bandwidth_and_circle(p, delay, bw, out):
         out[18] = abs(gsat) * p[_P_RADIUS]
 
 
-def _all(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, out):
-    """Every design, over the cores."""
+def _go_row(go, i):
+    """Design i's precomputed G_o poles, or an empty row where there are none."""
+    return go[i] if go.shape[0] else np.empty(0, np.complex128)
+
+
+def _all(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, go, out):
+    """Every design, over the cores (``go``: their G_o poles, or no rows)."""
     for i in _prange(q.shape[0]):
-        _design(zoh[i], q[i], delay, fixed, u, n_cl, n_go, theta_min, distinct,
+        _design(zoh[i], q[i], delay, fixed, u, n_cl, n_go, theta_min, distinct, _go_row(go, i),
                 out[i])
 
 
-def _each(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, out):
+def _each(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, go, out):
     """Every design, on this thread (a function of its own: numba's cache does not tell a
     parallel compilation of one function from a serial one)."""
     for i in range(q.shape[0]):
-        _design(zoh[i], q[i], delay, fixed, u, n_cl, n_go, theta_min, distinct,
+        _design(zoh[i], q[i], delay, fixed, u, n_cl, n_go, theta_min, distinct, _go_row(go, i),
                 out[i])
 
 
@@ -1717,11 +1740,11 @@ def _certified_minimum(kind, th, rr, mm, bnd, p, delay, c, work, rtol, budget, d
     return best
 
 
-def _design_certified(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, rtol,
+def _design_certified(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, go, rtol,
                       budget, out):
     """:func:`_design` with every grid interval certified (metrics._frequency_metrics with
     search="certified"), bounded from the loop's factors."""
-    p, th = _stable_grid(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, out)
+    p, th = _stable_grid(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, go, out)
     f = th.size
     if f == 0:  # unstable
         return
@@ -1751,20 +1774,20 @@ def _design_certified(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, 
     _bandwidth_and_circle(p, delay, bw if bw < np.inf and dip > 0 else np.nan, out)
 
 
-def _all_certified(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, rtol, budget,
-                   out):
+def _all_certified(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, go, rtol,
+                   budget, out):
     """Every design, certified, over the cores."""
     for i in _prange(q.shape[0]):
         _design_certified(zoh[i], q[i], delay, fixed, u, n_cl, n_go, theta_min,
-                          distinct, rtol, budget, out[i])
+                          distinct, _go_row(go, i), rtol, budget, out[i])
 
 
-def _each_certified(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, rtol,
+def _each_certified(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, go, rtol,
                     budget, out):
     """Every design, certified, on this thread."""
     for i in range(q.shape[0]):
         _design_certified(zoh[i], q[i], delay, fixed, u, n_cl, n_go, theta_min,
-                          distinct, rtol, budget, out[i])
+                          distinct, _go_row(go, i), rtol, budget, out[i])
 
 
 _prange = range  # numba.prange once compiled
@@ -1772,6 +1795,7 @@ _dgeev = None  # LAPACK's dgeev once compiled
 _DRIVERS: dict[bool, object] = {}
 _PLANT: dict[bool, object] = {}
 _CERTIFIED: dict[bool, object] = {}
+_GO: dict[bool, object] = {}
 
 
 def _drivers() -> dict[bool, object]:
@@ -1809,6 +1833,7 @@ def _drivers() -> dict[bool, object]:
                      "_grid",
                      "_append", "_crossing_brackets", "_bandwidth_bracket", "_margins",
                      "_minimum", "_params", "_stability", "_loop_matrix", "_stable_grid", "_go_eigvals",
+                     "_go_poles", "_go_row",
                      "_bandwidth_and_circle", "_design"):
             space[name] = numba.njit(**options)(space[name])
         for name in ("_function", "_end_value", "_certified_value", "_real_value", "_squared",
@@ -1829,6 +1854,8 @@ def _drivers() -> dict[bool, object]:
         _CERTIFIED[False] = numba.njit(**options)(_each_certified)
         _PLANT[True] = numba.njit(parallel=True, **options)(_plant_all)
         _PLANT[False] = numba.njit(**options)(_plant_each)
+        _GO[True] = numba.njit(parallel=True, **options)(_go_poles_all)
+        _GO[False] = numba.njit(**options)(_go_poles_each)
     return _DRIVERS
 
 
@@ -1889,12 +1916,28 @@ def _fixed_grid() -> np.ndarray:
     return np.sort(np.clip(np.concatenate([grid._BASE, grid._NYQUIST]), grid.THETA_MIN, np.pi))
 
 
+def go_poles(plant: DiscretePlant, ctrl: DiscreteController, parallel: bool = True
+             ) -> np.ndarray:
+    """The poles of the paper's G_o loop (K_p = 0, the velocity sensor's row c_vel - K_f
+    c_pos; Eq. 12's structure) of a 1-D batch, (n, 6 + delay), z = 1 first; compiled. They do
+    not depend on K_p: a grid that varies K_p computes them once for every K_p (evaluation's
+    ``_closed_loop``) and hands them to :func:`closed_loop_compiled`."""
+    _drivers()
+    n = plant.shape[0]
+    out = np.empty((n, 6 + int(ctrl.delay)), np.complex128)
+    _GO[parallel](_zoh_rows(plant, ctrl), _table(plant, ctrl, np.ones(n), np.ones(n)),
+                  int(ctrl.delay), out)
+    return out
+
+
 def closed_loop_compiled(plant: DiscretePlant, ctrl: DiscreteController, radius: np.ndarray,
-                         feed: np.ndarray, parallel: bool = True, search: str = "grid"
+                         feed: np.ndarray, parallel: bool = True, search: str = "grid",
+                         go: np.ndarray | None = None
                          ) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """The closed-loop metrics of a 1-D batch by the compiled kernel, over every core when
     ``parallel`` (else on this thread: a sweep's forked workers); ``search`` "grid" or
-    "certified" (then bounded from the loop's factors, :func:`_bounds`).
+    "certified" (then bounded from the loop's factors, :func:`_bounds`); ``go`` the designs'
+    G_o poles where they are known (:func:`go_poles`), else the kernel computes them.
 
     Returns the metrics (the keys of the numpy stages' output) and the indices of the
     designs the kernel left to numpy (no modal form of the plant).
@@ -1902,8 +1945,10 @@ def closed_loop_compiled(plant: DiscretePlant, ctrl: DiscreteController, radius:
     q = _table(plant, ctrl, radius, feed)
     fixed = _fixed_grid()
     out = np.empty((q.shape[0], _N_OUT))
+    go = (np.empty((0, 6 + int(ctrl.delay)), np.complex128) if go is None
+          else np.ascontiguousarray(go, dtype=np.complex128))
     args = (_zoh_rows(plant, ctrl), q, int(ctrl.delay), fixed, grid._CLUSTER_U,
-            grid._N_CL_CLUSTERS, grid._N_GO_CLUSTERS, grid.THETA_MIN, DISTINCT)
+            grid._N_CL_CLUSTERS, grid._N_GO_CLUSTERS, grid.THETA_MIN, DISTINCT, go)
     if search == "certified":
         _drivers()
         _CERTIFIED[parallel](*args, certify.RTOL, BUDGET, out)

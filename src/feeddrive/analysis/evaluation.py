@@ -9,6 +9,7 @@ discretises the plant once. The closed-loop stage runs over the full batch in ch
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from concurrent.futures import ThreadPoolExecutor
 from functools import partial
@@ -112,6 +113,7 @@ def _closed_loop(plant: DiscretePlant, ctrl: DiscreteController, p: dict[str, np
     plant_full = plant.broadcast_to(work)
     ctrl_full = ctrl.broadcast_to(work)
     step = COMPILED_CHUNK if compiled else CHUNK
+    go = _shared_go_poles(plant, ctrl, work) if compiled else None
 
     def run(start: int):
         flat = np.arange(start, min(start + step, size))
@@ -119,8 +121,9 @@ def _closed_loop(plant: DiscretePlant, ctrl: DiscreteController, p: dict[str, np
         index = (slice(start, start + flat.size),) if len(work) == 1 else np.unravel_index(
             flat, work)
         args = (plant_full.take(index), ctrl_full.take(index), radius[index], feed[index])
-        return flat, (_compiled_chunk(*args, search) if compiled
-                      else closed_loop_metrics(*args, search))
+        if compiled:
+            return flat, _compiled_chunk(*args, search, None if go is None else go[index])
+        return flat, closed_loop_metrics(*args, search)
 
     closed: dict[str, np.ndarray] = {}
 
@@ -138,12 +141,34 @@ def _closed_loop(plant: DiscretePlant, ctrl: DiscreteController, p: dict[str, np
     return {k: v.reshape(shape) for k, v in closed.items()}
 
 
+def _shared_go_poles(plant: DiscretePlant, ctrl: DiscreteController,
+                     work: tuple[int, ...]) -> np.ndarray | None:
+    """The G_o loop's poles of an N-D batch, broadcast to (work..., 6 + delay) from the shape
+    they vary over: every key of the plant and controller but K_p, which the G_o loop does
+    not hold (K_p = 0). A grid over K_p computes them once for all its K_p. None where that
+    shape is more than half the batch's (nothing worth saving)."""
+    if len(work) < 2:
+        return None
+    shapes = [np.shape(getattr(ctrl, k)) for k in DiscreteController._ARRAYS if k != "kp"]
+    shape = np.broadcast_shapes(plant.shape, *shapes)
+    shape = (1,) * (len(work) - len(shape)) + shape
+    n = int(np.prod(shape))
+    if 2 * n > int(np.prod(work)):
+        return None
+    index = np.unravel_index(np.arange(n), shape)
+    no_kp = dataclasses.replace(ctrl, kp=np.zeros(()))  # the G_o loop has K_p = 0
+    poles = _kernel.go_poles(plant.broadcast_to(shape).take(index),
+                             no_kp.broadcast_to(shape).take(index), parallel=WORKERS > 1)
+    return np.broadcast_to(poles.reshape(shape + poles.shape[1:]), work + poles.shape[1:])
+
+
 def _compiled_chunk(plant: DiscretePlant, ctrl: DiscreteController, radius: np.ndarray,
-                    feed: np.ndarray, search: str = "grid") -> dict[str, np.ndarray]:
-    """The kernel's metrics of a 1-D batch; the designs it leaves (no modal form of the
-    plant) by the numpy stages."""
+                    feed: np.ndarray, search: str = "grid", go: np.ndarray | None = None
+                    ) -> dict[str, np.ndarray]:
+    """The kernel's metrics of a 1-D batch (``go``: its G_o poles, where known); the designs
+    it leaves (no modal form of the plant) by the numpy stages."""
     chunk, left = _kernel.closed_loop_compiled(plant, ctrl, radius, feed, parallel=WORKERS > 1,
-                                               search=search)
+                                               search=search, go=go)
     if left.size:
         rest = closed_loop_metrics(plant.take(left), ctrl.take(left), radius[left], feed[left],
                                    search)
