@@ -1882,22 +1882,24 @@ def discretize_flat(a3: np.ndarray, b3: np.ndarray, t: np.ndarray, parallel: boo
 
 
 def _table(plant: DiscretePlant, ctrl: DiscreteController, radius, feed) -> np.ndarray:
-    """The per-design table the kernel reads (the _P_ columns), (n, _N_P)."""
+    """The per-design table the kernel reads (the _P_ columns), (n, _N_P): each column written
+    in place (complex values as real, imaginary pairs)."""
     n = plant.shape[0]
+    table = np.empty((n, _N_P))
+    for col, v in ((_P_GAP, plant.gap), (_P_RHO, plant.rho), (_P_SIGMA, plant.sigma)):
+        v = np.broadcast_to(v, (n, 3))
+        table[:, col:col + 6:2], table[:, col + 1:col + 6:2] = v.real, v.imag
     k = np.argmax(np.abs(plant.poles_s.imag), axis=-1)
     res = np.take_along_axis(plant.lam, k[:, None], axis=-1)[:, 0]
     t = np.broadcast_to(ctrl.sampling_period, n)
-    columns = []
-    for v in (plant.gap, plant.rho, plant.sigma, plant.bx[:, None]):
-        v = np.asarray(v, dtype=complex)
-        columns.append(np.stack([v.real, v.imag], axis=-1).reshape(n, -1))
-    columns.append(np.column_stack([t, ctrl.kp, ctrl.kv, (t / ctrl.tau_vi) * ctrl.ki,
-                                    ctrl.one_minus_pole, ctrl.kf, ctrl.position_from_motor,
-                                    ctrl.velocity_from_motor, radius, feed, res.real, res.imag,
-                                    plant.antiresonance.real, plant.antiresonance.imag]))
-    table = np.concatenate(columns, axis=1).astype(float)
-    assert table.shape == (n, _N_P)
-    return np.ascontiguousarray(table)
+    for col, v in ((_P_BX, plant.bx), (_P_RES, res), (_P_ANTI, plant.antiresonance)):
+        table[:, col], table[:, col + 1] = np.real(v), np.imag(v)
+    for col, v in ((_P_T, t), (_P_KP, ctrl.kp), (_P_KV, ctrl.kv),
+                   (_P_GKI, (t / ctrl.tau_vi) * ctrl.ki), (_P_OMP, ctrl.one_minus_pole),
+                   (_P_KF, ctrl.kf), (_P_POS, ctrl.position_from_motor),
+                   (_P_VEL, ctrl.velocity_from_motor), (_P_RADIUS, radius), (_P_FEED, feed)):
+        table[:, col] = v
+    return table
 
 
 def _zoh_rows(plant: DiscretePlant, ctrl: DiscreteController) -> np.ndarray:
