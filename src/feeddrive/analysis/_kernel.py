@@ -1175,7 +1175,7 @@ def _go_eigvals(m, iq, q):
     controller's output are 0). A rotation in the plane of states 0 and iq turns that
     eigenvector into the first axis; the rest's eigenvalues are those of the rotated matrix
     without its first row and column, one size smaller (the QR iteration's time goes as its
-    cube)."""
+    cube). ``m`` is overwritten."""
     n = m.shape[0]
     r = math.hypot(1.0, q)
     c, s = 1.0 / r, q / r
