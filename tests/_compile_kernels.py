@@ -3,8 +3,8 @@ then exit.
 
 ``conftest.py`` runs this in a background process at the start of the session: from a clean
 checkout they take about 3 minutes of one core to compile (the time loop, and the grid and
-certified kernels over the cores and on one thread, as a sweep's workers run them, and the
-G_o poles of a grid), and the
+certified kernels over the cores and on one thread, as a sweep's workers run them, the
+G_o poles of a grid and the circle's predictions), and the
 tests that run first leave the second core mostly idle. The kernel tests wait for it
 (``kernels_compiled``) and then load the kernels from the cache. Nothing here is asserted:
 the tests check the kernels.
@@ -32,8 +32,11 @@ def main() -> None:
         evaluation.WORKERS = workers
         for search in ("grid", "certified"):
             fd.evaluate(design, vary=vary, engine="numba", search=search)
-        # a grid over K_p: the G_o poles computed once for every K_p
+        # a grid over K_p: the G_o poles computed once for every K_p; over the feed: the loop
+        # once for every circle
         fd.sweep(design, {"controller.kp": [40.0, 60.0], "controller.kv": [100.0, 140.0]},
+                 engine="numba")
+        fd.sweep(design, {"controller.kp": [40.0, 60.0], "operation.feed": [0.1, 0.2]},
                  engine="numba")
 
 

@@ -198,6 +198,41 @@ def test_a_grid_over_kp_computes_the_g_o_poles_once(lower_axis, monkeypatch, wor
         assert _matched_error(poles, np.linalg.eigvals(m)) < 1e-12
 
 
+@pytest.mark.parametrize("workers", [2, 1])
+def test_a_grid_over_the_circle_runs_the_loop_once(lower_axis, monkeypatch, workers):
+    """Only the circle's predictions depend on the feed and the radius: a grid over them (and
+    K_p, K_v) runs the kernel once per loop (12 of 96 designs) and the circle design by
+    design. Every metric is the design-by-design kernel's bit for bit, and numpy's to 1e-9;
+    without a modal form of the plant the circle is numpy's."""
+    from feeddrive.design.batch import make_batch
+
+    monkeypatch.setattr(evaluation, "WORKERS", workers)
+    grid = {"controller.kp": np.linspace(20, 400, 4), "controller.kv": np.geomspace(5, 500, 3),
+            "operation.feed": np.linspace(0.01, 8.0, 4), "operation.circle_radius": [1e-3, 0.1]}
+    batch = make_batch(lower_axis, grid=grid)
+    calls = []
+    monkeypatch.setattr(_kernel, "closed_loop_compiled",
+                        _counted(_kernel.closed_loop_compiled, calls))
+    shared = evaluation.evaluate_batch(batch, engine="numba")
+    assert calls == [12]
+    theta = (batch.values["operation.feed"] / batch.values["operation.circle_radius"]
+             * lower_axis.controller.sampling_period)
+    past = np.broadcast_to(theta > np.pi, batch.shape) & shared["stable"]
+    assert past.any() and (~past & shared["stable"]).any()
+    assert np.isnan(shared["contour_error_ratio"][past]).all()  # past the Nyquist frequency
+    assert np.isfinite(shared["contour_error_ratio"][~past & shared["stable"]]).all()
+    with monkeypatch.context() as m:
+        m.setattr(evaluation, "_shared_over_the_circle", lambda *args: None)
+        each = evaluation.evaluate_batch(batch, engine="numba")
+    assert calls == [12, 96]
+    for key in shared:
+        np.testing.assert_array_equal(shared[key], each[key], err_msg=key)
+    numpy = fd.sweep(lower_axis, grid, engine="numpy")
+    assert_agree(fd.sweep(lower_axis, grid, engine="numba"), numpy)
+    monkeypatch.setattr(plant_mod, "_ILL_CONDITIONED", 0.0)  # no design has a modal form
+    assert_agree(fd.sweep(lower_axis, grid, engine="numba"), numpy, rtol=1e-7)
+
+
 def test_a_streamed_sweep_runs_the_kernel_in_its_worker_processes(lower_axis, tmp_path):
     """Blocks of 2048 designs go to the kernel in forked worker processes, one core each,
     after this process has run the kernel over both (GNU OpenMP is not fork-safe: the

@@ -38,8 +38,8 @@ from .catalog import NAN_ON_UNSTABLE
 from .metrics import DISTINCT
 from .roots import RTOL
 
-__all__ = ["AVAILABLE", "BUDGET", "OUTPUTS", "closed_loop_compiled", "discretize_flat",
-           "go_poles"]
+__all__ = ["AVAILABLE", "BUDGET", "CIRCLE_OUTPUTS", "OUTPUTS", "circle_compiled",
+           "closed_loop_compiled", "discretize_flat", "go_poles"]
 
 #: numba is a dependency, but the package works without it (the numpy stages run)
 AVAILABLE = importlib.util.find_spec("numba") is not None
@@ -1238,12 +1238,36 @@ def _bandwidth_and_circle(p, delay, bw, out):
     linear predictions (Eqs. 17-18, 28a)."""
     t = p[_P_T]
     out[14], out[15] = bw / t, 2.0 / t * math.tan(bw / 2.0)
-    theta_i = p[_P_FEED] / p[_P_RADIUS] * t
+    _circle(p, delay, out, 16)
+
+
+def _circle(p, delay, out, o):
+    """The circle's linear predictions (Eqs. 17-18, 28a) into out[o:o + 3]: the contour error
+    ratio, the radius error and the command amplitude, from G_c and G_sat at the circle's
+    frequency (left as they are past the Nyquist frequency)."""
+    theta_i = p[_P_FEED] / p[_P_RADIUS] * p[_P_T]
     if theta_i <= math.pi:
         _, gc, gsat, _ = _responses(p, delay, theta_i)
         gain = abs(gc)
-        out[16], out[17] = 1.0 - gain, (gain - 1.0) * p[_P_RADIUS]
-        out[18] = abs(gsat) * p[_P_RADIUS]
+        out[o], out[o + 1] = 1.0 - gain, (gain - 1.0) * p[_P_RADIUS]
+        out[o + 2] = abs(gsat) * p[_P_RADIUS]
+
+
+def _circles_all(q, delay, stable, out):
+    """The circle's predictions of every stable design into the rows of out (NaN where
+    unstable), over the cores."""
+    for i in _prange(q.shape[0]):
+        out[i, 0] = out[i, 1] = out[i, 2] = np.nan
+        if stable[i]:
+            _circle(_params(q[i]), delay, out[i], 0)
+
+
+def _circles_each(q, delay, stable, out):
+    """:func:`_circles_all` on this thread."""
+    for i in range(q.shape[0]):
+        out[i, 0] = out[i, 1] = out[i, 2] = np.nan
+        if stable[i]:
+            _circle(_params(q[i]), delay, out[i], 0)
 
 
 def _go_row(go, i):
@@ -1796,6 +1820,7 @@ _DRIVERS: dict[bool, object] = {}
 _PLANT: dict[bool, object] = {}
 _CERTIFIED: dict[bool, object] = {}
 _GO: dict[bool, object] = {}
+_CIRCLES: dict[bool, object] = {}
 
 
 def _drivers() -> dict[bool, object]:
@@ -1834,7 +1859,7 @@ def _drivers() -> dict[bool, object]:
                      "_append", "_crossing_brackets", "_bandwidth_bracket", "_margins",
                      "_minimum", "_params", "_stability", "_loop_matrix", "_stable_grid", "_go_eigvals",
                      "_go_poles", "_go_row",
-                     "_bandwidth_and_circle", "_design"):
+                     "_bandwidth_and_circle", "_circle", "_design"):
             space[name] = numba.njit(**options)(space[name])
         for name in ("_function", "_end_value", "_certified_value", "_real_value", "_squared",
                      "_of_bound", "_modulus", "_fmin",
@@ -1856,6 +1881,8 @@ def _drivers() -> dict[bool, object]:
         _PLANT[False] = numba.njit(**options)(_plant_each)
         _GO[True] = numba.njit(parallel=True, **options)(_go_poles_all)
         _GO[False] = numba.njit(**options)(_go_poles_each)
+        _CIRCLES[True] = numba.njit(parallel=True, **options)(_circles_all)
+        _CIRCLES[False] = numba.njit(**options)(_circles_each)
     return _DRIVERS
 
 
@@ -1930,6 +1957,25 @@ def go_poles(plant: DiscretePlant, ctrl: DiscreteController, parallel: bool = Tr
     _GO[parallel](_zoh_rows(plant, ctrl), _table(plant, ctrl, np.ones(n), np.ones(n)),
                   int(ctrl.delay), out)
     return out
+
+
+#: the circle's outputs, in OUTPUTS' order (:func:`_circle`)
+CIRCLE_OUTPUTS = ("contour_error_ratio", "radius_error_m", "max_command_v")
+
+
+def circle_compiled(plant: DiscretePlant, ctrl: DiscreteController, radius: np.ndarray,
+                    feed: np.ndarray, stable: np.ndarray, parallel: bool = True
+                    ) -> dict[str, np.ndarray]:
+    """The circle's linear predictions (Eqs. 17-18, 28a) of a 1-D batch, compiled: the
+    kernel's own (:func:`_circle`), NaN where ``stable`` is False or past the Nyquist
+    frequency. For a grid over the circle (feed, radius) whose loop does not vary with it:
+    the rest of the kernel runs once per loop (evaluation's ``_closed_loop``). Designs
+    without a modal form of the plant are the caller's (their table is not valid)."""
+    _drivers()
+    out = np.empty((plant.shape[0], len(CIRCLE_OUTPUTS)))
+    _CIRCLES[parallel](_table(plant, ctrl, radius, feed), int(ctrl.delay),
+                       np.ascontiguousarray(stable, dtype=np.bool_), out)
+    return {k: out[:, i] for i, k in enumerate(CIRCLE_OUTPUTS)}
 
 
 def closed_loop_compiled(plant: DiscretePlant, ctrl: DiscreteController, radius: np.ndarray,

@@ -30,7 +30,7 @@ from ..model.plant import DiscretePlant, build_plant
 from ..model.sizing import sizing_metrics
 from . import _kernel
 from .catalog import METRICS
-from .metrics import closed_loop_metrics
+from .metrics import circle_metrics, closed_loop_metrics
 
 __all__ = ["AUTO_COMPILED", "CHUNK", "COMPILED_CHUNK", "ENGINES", "SEARCHES", "WORKERS",
            "checked_search", "evaluate", "evaluate_batch", "evaluate_designs", "evaluate_grid",
@@ -110,6 +110,9 @@ def _closed_loop(plant: DiscretePlant, ctrl: DiscreteController, p: dict[str, np
     designs on threads, or ``compiled``, by the kernel in chunks of ``COMPILED_CHUNK`` (it runs
     over every core itself; one thread in a sweep's worker processes)."""
     work = shape or (1,)  # a single design is a batch of one
+    shared = _shared_over_the_circle(plant, ctrl, p, work, search) if compiled else None
+    if shared is not None:
+        return shared
     radius = np.broadcast_to(p["operation.circle_radius"], work)
     feed = np.broadcast_to(p["operation.feed"], work)
     plant_full = plant.broadcast_to(work)
@@ -143,20 +146,68 @@ def _closed_loop(plant: DiscretePlant, ctrl: DiscreteController, p: dict[str, np
     return {k: v.reshape(shape) for k, v in closed.items()}
 
 
+def _loop_shape(plant: DiscretePlant, ctrl: DiscreteController, work: tuple[int, ...],
+                without: str = "") -> tuple[int, ...] | None:
+    """The shape (of len(work) dimensions) over which the plant and the controller vary, but
+    for the controller's key ``without``: None unless the batch is N-D and that shape holds
+    at most half its designs (nothing worth sharing)."""
+    if len(work) < 2:
+        return None
+    shapes = [np.shape(getattr(ctrl, k)) for k in DiscreteController._ARRAYS if k != without]
+    shape = np.broadcast_shapes(plant.shape, *shapes)
+    shape = (1,) * (len(work) - len(shape)) + shape
+    return shape if 2 * int(np.prod(shape)) <= int(np.prod(work)) else None
+
+
+def _shared_over_the_circle(plant: DiscretePlant, ctrl: DiscreteController,
+                            p: dict[str, np.ndarray], work: tuple[int, ...], search: str
+                            ) -> dict[str, np.ndarray] | None:
+    """The closed-loop metrics of an N-D batch that varies the circle (feed, radius) over
+    axes its loop does not vary: every metric but the circle's computed once per loop (the
+    plant and controller's shape) and broadcast, the circle's design by design
+    (:func:`_kernel.circle_compiled`; numpy's for designs without a modal form). None where
+    the loop's shape is more than half the batch's."""
+    shape = _loop_shape(plant, ctrl, work)
+    if shape is None:
+        return None
+    # a stand-in circle at a quarter of the sampling frequency, whose predictions are replaced
+    t = np.asarray(p["controller.sampling_period"], dtype=float)
+    no_circle = {**p, "operation.feed": 0.5 * np.pi / t, "operation.circle_radius": 1.0}
+    loop = _closed_loop(plant, ctrl, no_circle, shape, int(np.prod(shape)), search,
+                        compiled=True)
+    out = {k: np.broadcast_to(v, work).copy() for k, v in loop.items()}
+    size = int(np.prod(work))
+    radius = np.broadcast_to(p["operation.circle_radius"], work)
+    feed = np.broadcast_to(p["operation.feed"], work)
+    plant_full, ctrl_full = plant.broadcast_to(work), ctrl.broadcast_to(work)
+    stable = out["stable"].reshape(-1)
+    for start in range(0, size, COMPILED_CHUNK):
+        flat = np.arange(start, min(start + COMPILED_CHUNK, size))
+        index = np.unravel_index(flat, work)
+        chunk_plant, chunk_ctrl = plant_full.take(index), ctrl_full.take(index)
+        circle = _kernel.circle_compiled(chunk_plant, chunk_ctrl, radius[index], feed[index],
+                                         stable[flat], parallel=WORKERS > 1)
+        left = np.nonzero(~np.asarray(chunk_plant.modal, dtype=bool) & stable[flat])[0]
+        if left.size:
+            rest = circle_metrics(chunk_plant.take(left), chunk_ctrl.take(left),
+                                  radius[index][left], feed[index][left])
+            for k, v in rest.items():
+                circle[k][left] = v
+        for k, v in circle.items():
+            out[k].reshape(-1)[flat] = v
+    return out
+
+
 def _shared_go_poles(plant: DiscretePlant, ctrl: DiscreteController,
                      work: tuple[int, ...]) -> np.ndarray | None:
     """The G_o loop's poles of an N-D batch, broadcast to (work..., 6 + delay) from the shape
     they vary over: every key of the plant and controller but K_p, which the G_o loop does
     not hold (K_p = 0). A grid over K_p computes them once for all its K_p. None where that
     shape is more than half the batch's (nothing worth saving)."""
-    if len(work) < 2:
+    shape = _loop_shape(plant, ctrl, work, without="kp")
+    if shape is None:
         return None
-    shapes = [np.shape(getattr(ctrl, k)) for k in DiscreteController._ARRAYS if k != "kp"]
-    shape = np.broadcast_shapes(plant.shape, *shapes)
-    shape = (1,) * (len(work) - len(shape)) + shape
     n = int(np.prod(shape))
-    if 2 * n > int(np.prod(work)):
-        return None
     index = np.unravel_index(np.arange(n), shape)
     no_kp = dataclasses.replace(ctrl, kp=np.zeros(()))  # the G_o loop has K_p = 0
     poles = _kernel.go_poles(plant.broadcast_to(shape).take(index),
