@@ -4,9 +4,10 @@ Flow (docs/model.md): batch -> mechanics (Eqs. 3-6, 19-27, 29) -> plant (Eq. 7, 
 loop (Eqs. 8, 10, 11, 28) -> metrics (Eqs. 12-18, 28). The mechanical stage and the plant are
 computed on the broadcast shape of the keys they depend on, so a sweep over controller gains
 discretises the plant once; with the compiled kernel, so are the poles of the paper's G_o loop,
-which holds no K_p (a grid over K_p computes them once for all its K_p). The closed-loop stage
-runs over the full batch in chunks of ``CHUNK`` designs (bounded memory, cache-friendly
-arrays); no Python loop runs over designs.
+which holds no K_p (a grid over K_p computes them once for all its K_p), and a grid over the
+circle (feed, radius) runs the loop once per loop and only the circle's predictions per design.
+The closed-loop stage runs over the full batch in chunks of ``CHUNK`` designs (bounded memory,
+cache-friendly arrays); no Python loop runs over designs.
 """
 
 from __future__ import annotations
