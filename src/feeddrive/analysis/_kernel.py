@@ -1253,21 +1253,24 @@ def _circle(p, delay, out, o):
         out[o + 2] = abs(gsat) * p[_P_RADIUS]
 
 
+def _circle_of(q, delay, stable, out):
+    """One design's circle predictions (its table row ``q``) into out[:3], NaN where it is not
+    ``stable``."""
+    out[0] = out[1] = out[2] = np.nan
+    if stable:
+        _circle(_params(q), delay, out, 0)
+
+
 def _circles_all(q, delay, stable, out):
-    """The circle's predictions of every stable design into the rows of out (NaN where
-    unstable), over the cores."""
+    """The circle's predictions of every design into the rows of out, over the cores."""
     for i in _prange(q.shape[0]):
-        out[i, 0] = out[i, 1] = out[i, 2] = np.nan
-        if stable[i]:
-            _circle(_params(q[i]), delay, out[i], 0)
+        _circle_of(q[i], delay, stable[i], out[i])
 
 
 def _circles_each(q, delay, stable, out):
     """:func:`_circles_all` on this thread."""
     for i in range(q.shape[0]):
-        out[i, 0] = out[i, 1] = out[i, 2] = np.nan
-        if stable[i]:
-            _circle(_params(q[i]), delay, out[i], 0)
+        _circle_of(q[i], delay, stable[i], out[i])
 
 
 def _go_row(go, i):
@@ -1859,7 +1862,7 @@ def _drivers() -> dict[bool, object]:
                      "_append", "_crossing_brackets", "_bandwidth_bracket", "_margins",
                      "_minimum", "_params", "_stability", "_loop_matrix", "_stable_grid", "_go_eigvals",
                      "_go_poles", "_go_row",
-                     "_bandwidth_and_circle", "_circle", "_design"):
+                     "_bandwidth_and_circle", "_circle", "_circle_of", "_design"):
             space[name] = numba.njit(**options)(space[name])
         for name in ("_function", "_end_value", "_certified_value", "_real_value", "_squared",
                      "_of_bound", "_modulus", "_fmin",
