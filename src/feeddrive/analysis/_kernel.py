@@ -54,6 +54,7 @@ OUTPUTS = (
     "contour_error_ratio", "radius_error_m", "max_command_v", "pole_radius", "stable",
 )
 _N_OUT = len(OUTPUTS)
+_O_CIRCLE = OUTPUTS.index("contour_error_ratio")  # the circle's three outputs start here
 _N_EXTREMA = 3
 #: the certified search's bisections per grid interval and searched function, at most: past
 #: them an interval is taken as its ends show it (as certify.MAX_LIVE caps a numpy batch)
@@ -1238,7 +1239,7 @@ def _bandwidth_and_circle(p, delay, bw, out):
     linear predictions (Eqs. 17-18, 28a)."""
     t = p[_P_T]
     out[14], out[15] = bw / t, 2.0 / t * math.tan(bw / 2.0)
-    _circle(p, delay, out, 16)
+    _circle(p, delay, out, _O_CIRCLE)
 
 
 def _circle(p, delay, out, o):
@@ -1962,8 +1963,8 @@ def go_poles(plant: DiscretePlant, ctrl: DiscreteController, parallel: bool = Tr
     return out
 
 
-#: the circle's outputs, in OUTPUTS' order (:func:`_circle`)
-CIRCLE_OUTPUTS = ("contour_error_ratio", "radius_error_m", "max_command_v")
+#: the circle's outputs (:func:`_circle`), a run of OUTPUTS
+CIRCLE_OUTPUTS = OUTPUTS[_O_CIRCLE:_O_CIRCLE + 3]
 
 
 def circle_compiled(plant: DiscretePlant, ctrl: DiscreteController, radius: np.ndarray,
