@@ -299,9 +299,15 @@ def test_axes_with_different_sampling_periods_run_together(lower_axis, upper_axi
 
 def _engines_agree(designs, commands, **options):
     """The compiled and the numpy time loops on one batch: every trace to 1e-9 (relative to
-    each trace's scale), the same stops."""
+    each trace's scale), the same stops; the peaks of |command| and |raw_command| as the
+    numpy traces' own (np.nanmax of np.abs), also where the compiled loop keeps the position
+    alone (and so stores no command trace to take them from)."""
     a = simulate_axes(designs, commands, engine="numba", **options)
     b = simulate_axes(designs, commands, engine="numpy", **options)
+    alone = simulate_axes(designs, commands, engine="numba", traces=("position",), **options)
+    assert list(alone.data_vars) == ["position", "peak_command", "peak_raw_command", "diverged",
+                                     "stopped_at", "torque_per_volt"]
+    assert np.array_equal(alone.position.values, a.position.values, equal_nan=True)
     assert np.array_equal(a.stopped_at.values, b.stopped_at.values)
     for name in ("position", "motor_position", "command", "raw_command", "velocity",
                  "motor_velocity"):
@@ -309,6 +315,11 @@ def _engines_agree(designs, commands, **options):
         assert np.array_equal(np.isnan(x), np.isnan(y)), name
         scale = max(float(np.nanmax(np.abs(y), initial=0.0)), 1e-12)
         assert float(np.nanmax(np.abs(x - y), initial=0.0)) <= 1e-9 * scale, name
+        if "command" in name:
+            peak = np.nanmax(np.abs(y), axis=1)
+            for ds in (a, b, alone):
+                np.testing.assert_allclose(ds[f"peak_{name}"].values, peak, rtol=1e-9,
+                                           atol=1e-12 * scale)
     return a
 
 
@@ -352,6 +363,30 @@ def test_compiled_loop_equals_numpy_open_loop_and_with_a_stop(lower_axis, upper_
     ds = _engines_agree([unstable, with_values(unstable, {"controller.kv": 200.0})],
                         np.array([step, step]), bound=2e-3)
     assert ds.diverged.values.all()
+
+
+def test_a_run_keeps_the_traces_asked_for(lower_axis):
+    """``traces`` keeps those traces alone, in either loop, the same values as a run that
+    keeps them all; a name not among the traces is refused, naming ``traces``."""
+    commands = np.linspace(0, 1e-3, 300)[None]
+    for engine in ("numba", "numpy"):
+        every = simulate_axes([lower_axis], commands, engine=engine)
+        some = simulate_axes([lower_axis], commands, engine=engine,
+                             traces=["velocity", "command"])
+        assert [k for k in some.data_vars if some[k].dims == ("axis", "time")] == [
+            "command", "velocity"]
+        for name in ("command", "velocity", "peak_command", "peak_raw_command"):
+            assert np.array_equal(some[name].values, every[name].values), (engine, name)
+    with pytest.raises(fd.DesignError, match="traces.*'speed'"):
+        simulate_axes([lower_axis], commands, traces=["position", "speed"])
+
+
+def test_the_compiled_loop_s_traces_are_the_simulator_s():
+    """The compiled loop's trace order is simulate.TRACES'."""
+    from feeddrive.timedomain import _kernel
+    from feeddrive.timedomain.simulate import TRACES
+
+    assert tuple(TRACES) == _kernel.TRACE_NAMES
 
 
 def test_without_numba_the_numpy_loop_runs(lower_axis, monkeypatch):

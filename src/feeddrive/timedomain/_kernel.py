@@ -21,9 +21,12 @@ try:  # numba is a dependency, but the package works without it (the numpy loop)
 except ImportError:  # pragma: no cover - exercised only where numba is absent
     numba = None
 
-__all__ = ["AVAILABLE", "circle_statistics", "run_compiled"]
+__all__ = ["AVAILABLE", "TRACE_NAMES", "circle_statistics", "run_compiled"]
 
 AVAILABLE = numba is not None
+#: the loop's traces, in the order of simulate.TRACES
+TRACE_NAMES = ("position", "motor_position", "command", "raw_command", "velocity",
+               "motor_velocity")
 
 
 def _level(v, f_c, f_s, v_s):
@@ -118,20 +121,37 @@ def _has_event(x, x1, guard_t, guard_m, rub_t, rub_m, backlash, half_gap):
     return table or motor or (backlash and _gap_side(x[1], half_gap) != _gap_side(x1[1], half_gap))
 
 
+def _kept(traces, slot, a, k, value):
+    """traces[slot, a, k] = value where the trace is kept (``slot`` >= 0)."""
+    if slot >= 0:
+        traces[slot, a, k] = value
+
+
+def _fmax(peak, v):
+    """np.fmax(peak, v): the larger, a NaN ignored."""
+    return v if (peak != peak or v > peak) else peak
+
+
 def _axis(a, commands, noise, noisy, open_loop, nonlinear, stribeck, backlash, bound,
-          ab_t, a_h, b_h, m, h, p, traces, stopped):
+          ab_t, a_h, b_h, m, h, p, traces, slots, peaks, prefix, stopped):
     """Simulate axis ``a`` over every sample (it keeps running after its stop, with u = 0,
-    as the numpy loop does until every axis has stopped)."""
+    as the numpy loop does until every axis has stopped). Trace i goes to row ``slots[i]``
+    of ``traces`` (TRACES' order; -1: not kept); the peaks of |command| and |raw command|
+    to ``peaks[:, a]``, and their running values at every 8th sample (where an axis may stop)
+    to ``prefix[:, a]``."""
     (kp, kf_t, inv_t, gain_e, gain_w, pole, mass, f_c, f_s, v_s, torque_lim, lev_m, guard_t,
      guard_m, rub_t, rub_m, k_eq, half_gap, ratio, scale_res, motor_step, noise_std, pos_motor,
      vel_motor, saturate, max_cmd, delay) = p
     x, x1, state, line = np.zeros(4), np.zeros(4), np.zeros(7), np.zeros(max(delay, 1))
     x[0] = 0.0 if open_loop else commands[a, 0]
     w, q, xc_prev, alive = 0.0, (x[0] + x[1] if vel_motor else x[0]), x[0], True
+    peak_cmd = peak_raw = np.nan
     for k in range(commands.shape[1]):
         x_t = x[0]
-        traces[0, a, k], traces[1, a, k], traces[4, a, k], traces[5, a, k] = (
-            x_t, x_t + x[1], x[3], x[2])
+        _kept(traces, slots[0], a, k, x_t)
+        _kept(traces, slots[1], a, k, x_t + x[1])
+        _kept(traces, slots[4], a, k, x[3])
+        _kept(traces, slots[5], a, k, x[2])
         cmd = commands[a, k]
         if open_loop:
             u = cmd
@@ -142,9 +162,12 @@ def _axis(a, commands, noise, noisy, open_loop, nonlinear, stribeck, backlash, b
             e = kp * (cmd - y_pos) + kf_t * (cmd - xc_prev) - (y_vel - q) * inv_t
             u = gain_e * e + gain_w * w
             w, q, xc_prev = pole * w + e, y_vel, cmd
-        traces[3, a, k] = u
+        _kept(traces, slots[3], a, k, u)
         u_plant = min(max(u, -max_cmd), max_cmd) if saturate else u
-        traces[2, a, k] = u_plant
+        _kept(traces, slots[2], a, k, u_plant)
+        peak_cmd, peak_raw = _fmax(peak_cmd, abs(u_plant)), _fmax(peak_raw, abs(u))
+        if k % 8 == 0:
+            prefix[0, a, k // 8], prefix[1, a, k // 8] = peak_cmd, peak_raw
         if not open_loop:
             u_plant = _delayed(line, delay, u_plant)
             if k % 8 == 0 and alive and not abs(cmd - x_t) < bound:
@@ -164,10 +187,11 @@ def _axis(a, commands, noise, noisy, open_loop, nonlinear, stribeck, backlash, b
                              k_eq, half_gap, ratio)
         else:
             x[:] = x1
+    peaks[0, a], peaks[1, a] = peak_cmd, peak_raw
 
 
 def _run_all(commands, noise, noisy, open_loop, nonlinear, stribeck, backlash, bound, ab_t,
-             a_h, b_h, m, h, table, ints, traces, stopped):
+             a_h, b_h, m, h, table, ints, traces, slots, peaks, prefix, stopped):
     n_axes = commands.shape[0]
     for a in numba.prange(n_axes):
         f = table[a]
@@ -175,7 +199,7 @@ def _run_all(commands, noise, noisy, open_loop, nonlinear, stribeck, backlash, b
              f[13], ints[a, 0] != 0, ints[a, 1] != 0, f[14], f[15], f[16], f[17], f[18], f[19],
              ints[a, 2] != 0, ints[a, 3] != 0, ints[a, 4] != 0, f[20], ints[a, 5])
         _axis(a, commands, noise, noisy, open_loop, nonlinear, stribeck, backlash, bound,
-              ab_t[a], a_h[a], b_h[a], m, h, p, traces, stopped)
+              ab_t[a], a_h[a], b_h[a], m, h, p, traces, slots, peaks, prefix, stopped)
 
 
 def _circle_rows(x, y, radial, mask, out):
@@ -246,6 +270,8 @@ if numba is not None:
     _substeps = numba.njit(**_options)(_substeps)
     _feedback = numba.njit(**_inline)(_feedback)
     _delayed = numba.njit(**_inline)(_delayed)
+    _kept = numba.njit(**_inline)(_kept)
+    _fmax = numba.njit(**_inline)(_fmax)
     _matvec = numba.njit(**_inline)(_matvec)
     _held_inputs = numba.njit(**_inline)(_held_inputs)
     _has_event = numba.njit(**_inline)(_has_event)
@@ -255,9 +281,11 @@ if numba is not None:
 
 
 def run_compiled(params, models, commands: np.ndarray, seed: int, bound: float,
-                 open_loop: bool):
-    """:func:`feeddrive.timedomain.simulate._run` by the compiled loop: the same traces
-    (dict of (axes, samples) arrays, NaN past a stop) and stop indices."""
+                 open_loop: bool, keep: tuple[str, ...] = TRACE_NAMES):
+    """:func:`feeddrive.timedomain.simulate._run` by the compiled loop: the traces named in
+    ``keep`` (dict of (axes, samples) arrays, NaN past a stop; the others are not stored), the
+    stop indices, and the peaks of |command| and |raw_command| over the traces (dict of (axes,)
+    arrays, as np.fmax over the whole trace; NaN for a trace of NaN)."""
     n_axes, n = commands.shape
     two, g = params.two_mass, params.gains
     table = np.column_stack([
@@ -273,22 +301,30 @@ def run_compiled(params, models, commands: np.ndarray, seed: int, bound: float,
     noisy = bool((params.noise_std > 0).any()) and not open_loop
     noise = (np.random.default_rng(seed).standard_normal((n, 2, n_axes)) if noisy
              else np.zeros((1, 2, 1)))
-    traces = np.empty((6, n_axes, n))
+    kept = [name for name in TRACE_NAMES if name in keep]
+    slots = np.array([kept.index(name) if name in kept else -1 for name in TRACE_NAMES])
+    traces = np.empty((len(kept), n_axes, n))
+    peaks, prefix = np.empty((2, n_axes)), np.empty((2, n_axes, (n - 1) // 8 + 1))
     stopped = np.full(n_axes, n, dtype=np.int64)
     nonlinear = bool(params.nonlinear)
-    _run_all(np.ascontiguousarray(commands, dtype=float), noise, noisy, open_loop, nonlinear,
+    # writable as well: numba compiles a loop apart for a read-only array (a broadcast view)
+    commands = np.require(commands, dtype=float, requirements=["C", "W"])
+    _run_all(commands, noise, noisy, open_loop, nonlinear,
              params.stribeck, params.backlash, float(bound),
              np.ascontiguousarray(models.ab_t), np.ascontiguousarray(models.a_h),
              np.ascontiguousarray(models.b_h), int(models.substeps), float(models.h), table,
-             ints, traces, stopped)
-    names = ("position", "motor_position", "command", "raw_command", "velocity",
-             "motor_velocity")
-    out = dict(zip(names, traces, strict=True))
+             ints, traces, slots, peaks, prefix, stopped)
+    out = dict(zip(kept, traces, strict=True))
     if (stopped < n).all():  # the numpy loop ends when the last axis stops
         last = int(stopped.max())
-        out["command"][:, last + 1:] = 0.0
-        out["raw_command"][:, last + 1:] = 0.0
+        for name in ("command", "raw_command"):
+            if name in out:
+                out[name][:, last + 1:] = 0.0
+        peaks = prefix[:, :, last // 8]  # the stops fall on every 8th sample
+        if last + 1 < n:
+            peaks = np.fmax(peaks, 0.0)  # the zeros past the last stop
     for a in np.nonzero(stopped < n)[0]:
         for name in ("position", "motor_position", "velocity", "motor_velocity"):
-            out[name][a, stopped[a]:] = np.nan
-    return out, stopped
+            if name in out:
+                out[name][a, stopped[a]:] = np.nan
+    return out, stopped, {"command": peaks[0], "raw_command": peaks[1]}

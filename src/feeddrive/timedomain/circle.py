@@ -217,22 +217,19 @@ def _simulate_groups(designs: list[Design], t: np.ndarray, commands, options: di
         idx = [i for i, k in enumerate(keys) if k == key]
         step = int(round((t[1] - t[0]) / key[0])) if n > 1 else 1
         t_group = np.arange((n - 1) * step + 1) * key[0]
-        sim = simulate_axes([designs[i] for i in idx], commands(t_group)[idx], **options)
-        if len(idx) == len(designs):  # one group: no copy of the traces
+        whole = len(idx) == len(designs)  # one group: no copy of the commands or traces
+        rows = commands(t_group)
+        sim = simulate_axes([designs[i] for i in idx], rows if whole else rows[idx],
+                            traces=("position",), **options)
+        if whole:
             out["position"] = sim.position.values
         else:
             out["position"][idx] = sim.position.values[:, ::step]
         out["diverged"][idx] = sim.diverged.values
-        out["raw_peak"][idx] = _peak(sim.raw_command.values)
-        out["command_peak"][idx] = _peak(sim.command.values)
+        out["raw_peak"][idx] = sim.peak_raw_command.values
+        out["command_peak"][idx] = sim.peak_command.values
         out["torque_per_volt"][idx] = sim.torque_per_volt.values
     return out
-
-
-def _peak(traces: np.ndarray) -> np.ndarray:
-    """max |trace| of each row, NaN samples skipped (np.nanmax of np.abs, without the
-    temporary of |trace| or nanmax's copies)."""
-    return np.maximum(np.fmax.reduce(traces, axis=1), -np.fmin.reduce(traces, axis=1))
 
 
 def _linear_facts(pairs) -> dict[str, np.ndarray]:

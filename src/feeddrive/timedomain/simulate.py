@@ -27,6 +27,7 @@ See docs/simulation.md.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -333,7 +334,8 @@ ENGINES = ("auto", "numba", "numpy")
 
 def simulate_axes(designs: list[Design], commands: np.ndarray, *, substeps: int | None = None,
                   seed: int = 0, friction: bool = True, bound: float = 1.0,
-                  open_loop: bool = False, engine: str = "auto") -> xr.Dataset:
+                  open_loop: bool = False, engine: str = "auto",
+                  traces: Sequence[str] | None = None) -> xr.Dataset:
     """Simulate axis i of ``designs`` following ``commands[i]``, all axes in one batch.
 
     Parameters
@@ -357,14 +359,19 @@ def simulate_axes(designs: list[Design], commands: np.ndarray, *, substeps: int 
     engine : {"auto", "numba", "numpy"}
         The time loop: compiled by numba (``"auto"`` where numba is installed) or the numpy
         loop it is tested against (equal to 1e-9).
+    traces : sequence of str, optional
+        The traces to return, of :data:`TRACES` (default all). The compiled loop stores no
+        other: a batch of 1000 circular tests needs its positions alone, a sixth of the memory.
 
     Returns
     -------
     xarray.Dataset
         Traces over (axis, time): ``position``, ``motor_position``, ``command``,
-        ``raw_command``, ``velocity``, ``motor_velocity`` (NaN past a diverged axis's stop);
-        per axis ``diverged``, ``stopped_at`` (sample index) and ``torque_per_volt``. The axes
-        start at rest at their first command.
+        ``raw_command``, ``velocity``, ``motor_velocity`` (NaN past a diverged axis's stop), or
+        those asked for; per axis ``diverged``, ``stopped_at`` (sample index),
+        ``torque_per_volt``, and ``peak_command`` and ``peak_raw_command``, the largest
+        |command| and |raw_command| over the whole trace (kept or not). The axes start at rest
+        at their first command.
     """
     commands = np.atleast_2d(np.asarray(commands, dtype=float))
     if len(designs) != commands.shape[0]:
@@ -372,15 +379,38 @@ def simulate_axes(designs: list[Design], commands: np.ndarray, *, substeps: int 
                           f"{len(designs)} designs")
     if engine not in ENGINES:
         raise DesignError("engine", f"expected one of {', '.join(ENGINES)}, got {engine!r}")
+    keep = _checked_traces(traces)
     params = axis_parameters(designs, friction)
     models = discrete_models(params, substeps)
     if engine == "numba" or (engine == "auto" and compiled.AVAILABLE):
         if not compiled.AVAILABLE:
             raise DesignError("engine", "numba is not installed: use engine='numpy'")
-        traces, stopped = compiled.run_compiled(params, models, commands, seed, bound, open_loop)
+        kept, stopped, peaks = compiled.run_compiled(params, models, commands, seed, bound,
+                                                     open_loop, keep)
     else:
-        traces, stopped = _run(params, models, commands, seed, bound, open_loop)
-    return _dataset(params, traces, stopped)
+        every, stopped = _run(params, models, commands, seed, bound, open_loop)
+        peaks = {k: _peak(every[k]) for k in ("command", "raw_command")}
+        kept = {k: v for k, v in every.items() if k in keep}
+    return _dataset(params, kept, stopped, commands.shape[1], peaks)
+
+
+def _checked_traces(traces: Sequence[str] | None) -> tuple[str, ...]:
+    """The names of ``traces`` (all of :data:`TRACES` for None), else a DesignError naming
+    ``traces``."""
+    if traces is None:
+        return tuple(TRACES)
+    names = (traces,) if isinstance(traces, str) else tuple(traces)
+    unknown = [k for k in names if k not in TRACES]
+    if unknown:
+        raise DesignError("traces", f"unknown {', '.join(map(repr, unknown))}; expected some "
+                          f"of {', '.join(TRACES)}")
+    return names
+
+
+def _peak(trace: np.ndarray) -> np.ndarray:
+    """max |trace| of each row, NaN samples skipped (np.nanmax of np.abs, without the
+    temporary of |trace| or nanmax's copies)."""
+    return np.maximum(np.fmax.reduce(trace, axis=1), -np.fmin.reduce(trace, axis=1))
 
 
 def _run(params: AxisParameters, models: DiscreteModels, commands: np.ndarray, seed: int,
@@ -440,11 +470,13 @@ def _delayed(line: np.ndarray, u: np.ndarray) -> np.ndarray:
     return out
 
 
-def _dataset(params: AxisParameters, traces: dict[str, np.ndarray],
-             stopped: np.ndarray) -> xr.Dataset:
-    n_samples = next(iter(traces.values())).shape[1]
+def _dataset(params: AxisParameters, traces: dict[str, np.ndarray], stopped: np.ndarray,
+             n_samples: int, peaks: dict[str, np.ndarray]) -> xr.Dataset:
     data = {k: (("axis", "time"), v, {"units": TRACES[k][0], "long_name": TRACES[k][1]})
             for k, v in traces.items()}
+    for k, v in peaks.items():
+        data[f"peak_{k}"] = ("axis", v, {"units": TRACES[k][0],
+                                         "long_name": f"largest |{k}| over the run"})
     data["diverged"] = ("axis", stopped < n_samples,
                         {"units": "1", "long_name": "following error exceeded the bound"})
     data["stopped_at"] = ("axis", stopped, {"units": "1", "long_name": "sample index where "
