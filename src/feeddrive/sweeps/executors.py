@@ -1,7 +1,8 @@
 """Where the blocks of a sweep run: worker processes on this machine, or a dask cluster.
 
-The driver writes every block, so workers need no shared disk, and the result does not depend
-on where a block ran.
+A worker on this machine writes its own blocks into a zarr store (their data do not travel
+back to the sweep process); on a cluster, and for netCDF, the sweep process writes every
+block, so workers need no shared disk. The result does not depend on where a block ran.
 """
 
 from __future__ import annotations
@@ -16,17 +17,24 @@ import numpy as np
 from ..analysis.evaluation import evaluate_batch
 from ..design.batch import make_batch
 from ..design.files import parse_design
+from .stores import ZarrBlocks
 
 __all__ = ["evaluate_block", "run_distributed", "run_local"]
 
 
 def evaluate_block(design_json: str, grid: dict[str, np.ndarray], region: tuple[slice, ...],
-                   search: str = "grid") -> dict[str, np.ndarray]:
-    """Every metric of one block (a sub-grid), by ``search`` ("grid" or "certified"). Pure,
-    so it can run on any dask worker."""
+                   search: str = "grid", blocks: ZarrBlocks | None = None
+                   ) -> dict[str, np.ndarray] | None:
+    """Every metric of one block (a sub-grid), by ``search`` ("grid" or "certified"): returned,
+    or written by ``blocks`` into its store (then None). Pure without ``blocks``, so it can
+    run on any dask worker."""
     design = parse_design(json.loads(design_json))
     sub = {k: v[s] for (k, v), s in zip(grid.items(), region, strict=True)}
-    return evaluate_batch(make_batch(design, grid=sub), search)
+    values = evaluate_batch(make_batch(design, grid=sub), search)
+    if blocks is None:
+        return values
+    blocks.write(region, values)
+    return None
 
 
 def _worker_init(parent: int) -> None:
@@ -50,10 +58,11 @@ def _worker_init(parent: int) -> None:
     threading.Thread(target=watch, daemon=True).start()
 
 
-def run_local(design_json, grid, todo, search: str = "grid"
-              ) -> Iterator[tuple[int, dict[str, np.ndarray]]]:
+def run_local(design_json, grid, todo, search: str = "grid", blocks: ZarrBlocks | None = None
+              ) -> Iterator[tuple[int, dict[str, np.ndarray] | None]]:
     """Blocks on this machine: one worker process per core (the root finders hold the GIL
-    too often for threads to scale), at most two blocks per worker in flight."""
+    too often for threads to scale), at most two blocks per worker in flight. With
+    ``blocks`` each block is written where it was computed (and None yielded for it)."""
     import multiprocessing
     import os
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -61,7 +70,7 @@ def run_local(design_json, grid, todo, search: str = "grid"
     workers = min(os.cpu_count() or 1, len(todo))
     if workers <= 1 or multiprocessing.current_process().daemon:
         for index, region in todo:
-            yield index, evaluate_block(design_json, grid, region, search)
+            yield index, evaluate_block(design_json, grid, region, search, blocks)
         return
     ctx = multiprocessing.get_context("fork")
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init,
@@ -70,7 +79,8 @@ def run_local(design_json, grid, todo, search: str = "grid"
         queue = iter(todo)
         running = {}
         for index, region in itertools.islice(queue, 2 * workers):
-            running[pool.submit(evaluate_block, design_json, grid, region, search)] = index
+            running[pool.submit(evaluate_block, design_json, grid, region, search,
+                                blocks)] = index
         while running:
             done, _ = wait(running, return_when=FIRST_COMPLETED)
             for fut in done:
@@ -78,7 +88,7 @@ def run_local(design_json, grid, todo, search: str = "grid"
                 nxt = next(queue, None)
                 if nxt is not None:
                     running[pool.submit(evaluate_block, design_json, grid, nxt[1],
-                                        search)] = nxt[0]
+                                        search, blocks)] = nxt[0]
                 yield index, fut.result()
     except BaseException:  # Ctrl-C, an error or an abandoned sweep: start no more blocks
         pool.shutdown(wait=True, cancel_futures=True)  # the few in flight end; none is left

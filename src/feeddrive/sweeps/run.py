@@ -13,9 +13,9 @@ Stores:
   loses at most the blocks in flight, and ``resume`` computes only the blocks not marked.
 * ``.nc``: netCDF4, written block by block; not resumable.
 
-Blocks run on the local machine (one worker process per core), or as tasks on a running
-dask.distributed cluster; the driver writes every block, so workers need no shared disk. The
-result does not depend on where a block ran.
+Blocks run on the local machine (one worker process per core, each writing its own blocks
+into a zarr store), or as tasks on a running dask.distributed cluster, whose blocks the driver
+writes, so that workers need no shared disk. The result does not depend on where a block ran.
 """
 
 from __future__ import annotations
@@ -117,7 +117,7 @@ def run_sweep(design: Design, grid: dict[str, Any], out: Path | None = None, *,
             progress(done_before)
         design_json = design.model_dump_json()
         runner = (run_distributed(scheduler, design_json, grid, todo, search) if scheduler
-                  else run_local(design_json, grid, todo, search))
+                  else run_local(design_json, grid, todo, search, store.blocks))
         for index, values in runner:
             store.write(index, regions[index], values)
             if progress:

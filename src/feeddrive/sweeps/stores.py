@@ -7,7 +7,9 @@ data are written, so a killed sweep loses at most the blocks in flight.
 from __future__ import annotations
 
 import shutil
+import uuid
 import warnings
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -18,7 +20,7 @@ from ..analysis.catalog import METRICS
 from ..design.schema import key_info
 from ..errors import StoreError
 
-__all__ = ["DONE_DIR", "NOT_COMPUTED", "open_store", "open_sweep"]
+__all__ = ["DONE_DIR", "NOT_COMPUTED", "ZarrBlocks", "open_store", "open_sweep"]
 
 DONE_DIR = ".feeddrive-done"
 #: the stored ``stable`` of a design not computed yet (1: stable, 0: unstable)
@@ -37,6 +39,34 @@ def _coord_attrs(key: str) -> dict[str, str]:
     return {"units": unit or "1", "long_name": field.description or key}
 
 
+#: the metric arrays of the zarr stores this process has written to, by (path, token)
+_OPENED: dict[tuple[str, str], dict[str, Any]] = {}
+
+
+@dataclass(frozen=True)
+class ZarrBlocks:
+    """Writes blocks into the metric arrays of the zarr store at ``path``, from whichever
+    process of this machine computed them (a sweep's worker writes its own blocks: their
+    data need not travel to the sweep process). The arrays are opened once a process;
+    ``token`` tells one opening of a store from a later one at the same path."""
+
+    path: str
+    token: str
+
+    def write(self, region: tuple[slice, ...], values: dict[str, np.ndarray]) -> None:
+        """One block's metrics into its chunk of every array: straight into the zarr arrays,
+        as xarray's region writes would store them (NaN and the int8 ``stable`` are their own
+        encodings) at a third less of the time."""
+        arrays = _OPENED.get((self.path, self.token))
+        if arrays is None:
+            import zarr
+
+            group = zarr.open_group(self.path, mode="r+")
+            arrays = _OPENED[(self.path, self.token)] = {k: group[k] for k in METRICS}
+        for k in METRICS:
+            arrays[k][region] = _stored(k, values[k])
+
+
 class _ZarrStore:
     """A zarr store whose blocks are its chunks; finished blocks are marked by empty files in
     ``PATH/.feeddrive-done/``, written only after the block's data."""
@@ -47,7 +77,7 @@ class _ZarrStore:
         self.path = path
         self.marks = path / DONE_DIR
         self.region_dims = list(grid)
-        self.arrays: dict[str, Any] | None = None  # the metrics' zarr arrays, once opened
+        self.blocks = ZarrBlocks(str(path), uuid.uuid4().hex)  # where a worker writes a block
         if resume and path.exists():
             stored = zarr.open_group(str(path), mode="r").attrs.get("feeddrive_sweep")
             if stored != attrs["feeddrive_sweep"]:
@@ -63,16 +93,20 @@ class _ZarrStore:
 
         shape = tuple(len(v) for v in grid.values())
         dims = list(grid)
+        # the metrics' arrays made, not written (compute=False): each a single dask chunk, so
+        # that the graph xarray builds and discards has one task per array, not one per block
+        # (0.9 -> 0.4 s for 25 blocks); the zarr chunks are the blocks (encoding)
         data, encoding = {}, {}
         for key, (units, long_name) in METRICS.items():
             meta = {"units": units, "long_name": long_name}
             if key == "stable":  # 1 stable, 0 unstable, -1 (missing) not computed yet
-                data[key] = (dims, da.full(shape, NOT_COMPUTED, dtype="i1", chunks=bshape),
+                data[key] = (dims, da.full(shape, NOT_COMPUTED, dtype="i1", chunks=-1),
                              {**meta, **_STABLE_FLAGS})
                 encoding[key] = {"_FillValue": NOT_COMPUTED, "fill_value": NOT_COMPUTED}
             else:  # NaN until computed
-                data[key] = (dims, da.full(shape, np.nan, chunks=bshape), meta)
+                data[key] = (dims, da.full(shape, np.nan, chunks=-1), meta)
                 encoding[key] = {"_FillValue": np.nan, "fill_value": np.nan}
+            encoding[key]["chunks"] = bshape
         coords = {k: (k, np.asarray(v), _coord_attrs(k)) for k, v in grid.items()}
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # zarr v3: consolidated metadata, string coords
@@ -84,20 +118,16 @@ class _ZarrStore:
         done = {int(p.name) for p in self.marks.iterdir()} if self.marks.exists() else set()
         return [i for i in range(n_blocks) if i not in done]
 
-    def write(self, index: int, region: tuple[slice, ...], values: dict[str, np.ndarray]) -> None:
-        """One block's metrics into its chunk of every array: straight into the zarr arrays
-        (opened once), as xarray's region writes would store them (NaN and the int8 ``stable``
-        are their own encodings) at a third less of the sweep process's time."""
-        if self.arrays is None:
-            import zarr
-
-            group = zarr.open_group(str(self.path), mode="r+")
-            self.arrays = {k: group[k] for k in METRICS}
-        for k in METRICS:
-            self.arrays[k][region] = _stored(k, values[k])
+    def write(self, index: int, region: tuple[slice, ...],
+              values: dict[str, np.ndarray] | None) -> None:
+        """Block ``index`` done: its metrics into the store (:class:`ZarrBlocks`; ``values``
+        None where its worker wrote them), then its mark."""
+        if values is not None:
+            self.blocks.write(region, values)
         (self.marks / str(index)).touch()  # only after the data are in the store
 
     def close(self, complete: bool) -> None:
+        _OPENED.pop((self.blocks.path, self.blocks.token), None)
         if complete:  # say so in the store's own attributes
             import zarr
 
@@ -108,6 +138,8 @@ class _ZarrStore:
 
 
 class _NetCDFStore:
+    blocks = None  # one process writes a netCDF file: the sweep process
+
     def __init__(self, path: Path, grid, bshape, attrs, *, resume: bool, overwrite: bool):
         import netCDF4
 
