@@ -3,6 +3,9 @@
 The kernel's own stages (feeddrive.analysis._kernel) run on N random designs of
 bench_evaluate.py, stopping after each stage in turn; each stage's time is the difference
 between two consecutive runs. Unstable designs stop after the eigenvalues, as in the kernel.
+The last stage runs the kernel's whole pass of a design (``_design``): what it adds is the
+margins from the roots, the bandwidth's bracket and root and the circle's predictions, and
+so the cumulative column ends at the kernel's own time a design.
 
 Run: python benchmarks/profile_kernel.py [--designs N]
 """
@@ -27,17 +30,25 @@ from feeddrive.model.plant import build_plant
 CHUNK, ROUNDS = 1000, 100
 STAGES = ("closed-loop matrix and eigenvalues", "G_o matrix and eigenvalues", "the grid",
           "responses and searched functions", "crossing brackets",
-          "roots and the responses there", "modulus margin and peak gain")
+          "roots and the responses there", "modulus margin and peak gain",
+          "margins, bandwidth, circle (all)")
 k._drivers()
 _eig, _grid, _responses, _params = k._eigvals, k._grid, k._grid_responses, k._params
 _matrix, _go_eigvals, _KF = k._loop_matrix, k._go_eigvals, k._P_KF
-_brackets, _roots, _minimum = k._crossing_brackets, k._roots, k._minimum
+_brackets, _roots, _minimum, _design = k._crossing_brackets, k._roots, k._minimum, k._design
 
 
 @numba.njit(error_model="numpy")
 def _run(stop, zoh, q, delay, fixed, u):
     acc = 0.0
+    out = np.empty(k._N_OUT)
+    no_go = np.empty(0, np.complex128)
     for i in range(q.shape[0]):
+        if stop == 7:  # the kernel's whole pass of a design, as closed_loop_compiled runs it
+            _design(zoh[i], q[i], delay, fixed, u, grid._N_CL_CLUSTERS, grid._N_GO_CLUSTERS,
+                    grid.THETA_MIN, DISTINCT, no_go, out)
+            acc += out[0]
+            continue
         p = _params(q[i])
         poles = _eig(_matrix(zoh[i], p, delay, False))
         if stop < 1:
