@@ -220,8 +220,8 @@ def _interrupted(lower_axis, path, grid):
         if len(calls) == 2:
             raise _Stop
 
-    with pytest.raises(_Stop):
-        run_sweep(lower_axis, grid, path, chunk=6, progress=progress)
+    with pytest.raises(_Stop):  # 12 blocks: the at most 4 in flight do not finish it
+        run_sweep(lower_axis, grid, path, chunk=3, progress=progress)
 
 
 @pytest.mark.parametrize("suffix", [".zarr", ".nc"])
@@ -253,7 +253,7 @@ def test_a_resumed_store_is_complete(tmp_path, lower_axis):
     grid = {"controller.kp": np.linspace(20, 300, 12), "controller.kv": [40.0, 80.0, 120.0]}
     path = tmp_path / "r.zarr"
     _interrupted(lower_axis, path, grid)
-    run_sweep(lower_axis, grid, path, chunk=6, resume=True)
+    run_sweep(lower_axis, grid, path, chunk=3, resume=True)
     import warnings
 
     with warnings.catch_warnings():
@@ -304,3 +304,39 @@ def test_a_certified_sweep_streams_the_certified_search_s_values(tmp_path, lower
                                    err_msg=name)
     with pytest.raises(fd.StoreError, match="search"):
         run_sweep(lower_axis, grid, store, chunk=16, resume=True)  # the grid search's
+
+
+class _Stopped(dict):
+    """A block's metrics that stop the write at one of them, as a kill would."""
+
+    def __getitem__(self, key):
+        if key == "resonance_ratio":
+            raise _Stop
+        return super().__getitem__(key)
+
+
+@pytest.mark.parametrize("suffix", [".zarr", ".nc"])
+def test_a_block_stopped_while_written_reads_as_not_computed(tmp_path, lower_axis, suffix):
+    """A block's ``stable`` is written last: one whose write stops part way reads as not
+    computed (NaN), not as a computed design with some metrics missing."""
+    from feeddrive.sweeps.grid import block_shape, blocks
+    from feeddrive.sweeps.run import _attrs
+    from feeddrive.sweeps.stores import open_store
+
+    grid = {"controller.kp": np.linspace(20, 300, 4), "controller.kv": [40.0, 80.0]}
+    bshape = block_shape((4, 2), 4)
+    regions = blocks((4, 2), bshape)
+    store = open_store(tmp_path / f"s{suffix}", grid, bshape, _attrs(lower_axis, grid, bshape, {}),
+                       resume=False, overwrite=False)
+    full = fd.sweep(lower_axis, grid)
+    values = [{k: full[k].values[r] for k in fd.METRICS} for r in regions]
+    store.write(0, regions[0], values[0])
+    with pytest.raises(_Stop):
+        store.write(1, regions[1], _Stopped(values[1]))
+    store.close(False)
+    with pytest.warns(UserWarning, match="not finished"):
+        ds = fd.open_sweep(tmp_path / f"s{suffix}")
+    assert ds.attrs["designs_computed"] == 4
+    assert np.array_equal(ds.stable.values[regions[0]], full.stable.values[regions[0]])
+    assert np.isnan(ds.stable.values[regions[1]]).all()
+    assert np.isfinite(ds.natural_frequency_rad_s.values[regions[0]]).all()

@@ -39,6 +39,8 @@ def _coord_attrs(key: str) -> dict[str, str]:
     return {"units": unit or "1", "long_name": field.description or key}
 
 
+#: the order a block's metrics are written in: ``stable``, which says a design is computed, last
+_WRITE_ORDER = [k for k in METRICS if k != "stable"] + ["stable"]
 #: the metric arrays of the zarr stores this process has written to, by (path, token)
 _OPENED: dict[tuple[str, str], dict[str, Any]] = {}
 
@@ -56,14 +58,15 @@ class ZarrBlocks:
     def write(self, region: tuple[slice, ...], values: dict[str, np.ndarray]) -> None:
         """One block's metrics into its chunk of every array: straight into the zarr arrays,
         as xarray's region writes would store them (NaN and the int8 ``stable`` are their own
-        encodings) at a third less of the time."""
+        encodings) at a third less of the time. ``stable`` goes last: a block stopped while
+        it is written reads as not computed (open_sweep counts the designs by ``stable``)."""
         arrays = _OPENED.get((self.path, self.token))
         if arrays is None:
             import zarr
 
             group = zarr.open_group(self.path, mode="r+")
-            arrays = _OPENED[(self.path, self.token)] = {k: group[k] for k in METRICS}
-        for k in METRICS:
+            arrays = _OPENED[(self.path, self.token)] = {k: group[k] for k in _WRITE_ORDER}
+        for k in _WRITE_ORDER:
             arrays[k][region] = _stored(k, values[k])
 
 
@@ -173,7 +176,7 @@ class _NetCDFStore:
         return list(range(n_blocks))
 
     def write(self, index: int, region, values) -> None:
-        for key in METRICS:
+        for key in _WRITE_ORDER:  # stable last, as for zarr
             self.nc.variables[key][region] = _stored(key, values[key])
 
     def close(self, complete: bool) -> None:
