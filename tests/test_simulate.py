@@ -7,6 +7,7 @@ import json
 import control as ct
 import numpy as np
 import pytest
+import xarray as xr
 from _cli import run_cli
 
 import feeddrive as fd
@@ -242,11 +243,13 @@ def test_the_compiled_iso_statistics_are_the_numpy_ones(lower_axis):
     run = circular_tests(pairs, revolutions=0.6)
     stable = run.stable.values
     fast = circle_module._iso230(run, stable, compiled=True)
+    wide = _over_the_cores(lambda: circle_module._iso230(run, stable, compiled=True))
     slow = circle_module._iso230(run, stable, compiled=False)
     assert not stable[-1] and stable[:-1].all()
     for k, v in slow.items():
         np.testing.assert_allclose(fast[k], v, rtol=0, atol=1e-15, err_msg=k)
         assert np.isnan(fast[k][-1]) and np.isfinite(fast[k][:-1]).all()
+        assert np.array_equal(wide[k], fast[k], equal_nan=True), k
 
 
 def test_an_unstable_run_says_so_in_its_figures(lower_axis):
@@ -297,12 +300,28 @@ def test_axes_with_different_sampling_periods_run_together(lower_axis, upper_axi
         circular_tests([(lower_axis, odd)], revolutions=0.3)
 
 
+def _over_the_cores(run):
+    """run() with the compiled loops over the cores whatever their size (a small batch runs
+    them on the calling thread)."""
+    from feeddrive.timedomain import _kernel
+
+    small = _kernel.PARALLEL_WORK
+    _kernel.PARALLEL_WORK = 0
+    try:
+        return run()
+    finally:
+        _kernel.PARALLEL_WORK = small
+
+
 def _engines_agree(designs, commands, **options):
     """The compiled and the numpy time loops on one batch: every trace to 1e-9 (relative to
     each trace's scale), the same stops; the peaks of |command| and |raw_command| as the
     numpy traces' own (np.nanmax of np.abs), also where the compiled loop keeps the position
-    alone (and so stores no command trace to take them from)."""
+    alone (and so stores no command trace to take them from). The compiled loop over the
+    cores gives what it gives on one thread, to the bit."""
     a = simulate_axes(designs, commands, engine="numba", **options)
+    wide = _over_the_cores(lambda: simulate_axes(designs, commands, engine="numba", **options))
+    xr.testing.assert_identical(wide, a)
     b = simulate_axes(designs, commands, engine="numpy", **options)
     alone = simulate_axes(designs, commands, engine="numba", traces=("position",), **options)
     assert list(alone.data_vars) == ["position", "peak_command", "peak_raw_command", "diverged",
