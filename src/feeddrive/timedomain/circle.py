@@ -10,8 +10,9 @@ evaluated on the constant-feed part, after the linear closed loop's transient ha
 * G, circular deviation: the radial band about the least-squares centre;
 * H, hysteresis: the largest radial difference between a ccw and a cw pass at the same angle.
 
-The steps: :func:`circle_command` -> :func:`simulate_axes` -> ISO 230-4 statistics -> a
-Dataset over (pair, direction, time) with each pair's summary. See docs/simulation.md.
+The steps: :func:`circle_command` -> the simulator (:func:`~.simulate.simulated`, the arrays
+of :func:`simulate_axes`) -> ISO 230-4 statistics -> one Dataset over (pair, direction, time)
+with each pair's summary. See docs/simulation.md.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ from ..errors import DesignError
 from ..model.controller import controller_from_values
 from ..model.plant import build_plant
 from . import _kernel
-from .simulate import simulate_axes
+from .simulate import simulated
 
 __all__ = ["LARGE_SAMPLES", "MAX_SAMPLES", "SUMMARY", "Direction", "circle_command",
            "circular_tests"]
@@ -174,11 +175,11 @@ def circular_tests(pairs: list[tuple[Design, Design]], *, radius: float | None =
     sim = _simulate_groups(designs, t, commands, dict(
         substeps=substeps, seed=seed, friction=friction,
         bound=bound if bound is not None else 0.5 * r))
-    ds = _traces(sim, rows, t, angle, steady, r, len(pairs), dirs)
-    ds = ds.assign(_summaries(ds, sim, linear, pairs, len(dirs)))
-    ds.attrs.update(radius_m=r, feed_m_s=v, revolutions=revolutions, direction=direction,
-                    friction=int(friction))
-    return ds
+    traces = _traces(sim, rows, angle, steady, r, len(pairs), len(dirs))
+    summaries = _summaries(traces, sim, linear, pairs, len(dirs))
+    return _dataset(traces, summaries, t, angle, dirs, attrs=dict(
+        radius_m=r, feed_m_s=v, revolutions=revolutions, direction=direction,
+        friction=int(friction)))
 
 
 def _rows(angle: np.ndarray, r: float, n_pairs: int) -> np.ndarray:
@@ -219,16 +220,16 @@ def _simulate_groups(designs: list[Design], t: np.ndarray, commands, options: di
         t_group = np.arange((n - 1) * step + 1) * key[0]
         whole = len(idx) == len(designs)  # one group: no copy of the commands or traces
         rows = commands(t_group)
-        sim = simulate_axes([designs[i] for i in idx], rows if whole else rows[idx],
-                            traces=("position",), **options)
+        run = simulated([designs[i] for i in idx], rows if whole else rows[idx],
+                        traces=("position",), **options)
         if whole:
-            out["position"] = sim.position.values
+            out["position"] = run.traces["position"]
         else:
-            out["position"][idx] = sim.position.values[:, ::step]
-        out["diverged"][idx] = sim.diverged.values
-        out["raw_peak"][idx] = sim.peak_raw_command.values
-        out["command_peak"][idx] = sim.peak_command.values
-        out["torque_per_volt"][idx] = sim.torque_per_volt.values
+            out["position"][idx] = run.traces["position"][:, ::step]
+        out["diverged"][idx] = run.diverged
+        out["raw_peak"][idx] = run.peaks["raw_command"]
+        out["command_peak"][idx] = run.peaks["command"]
+        out["torque_per_volt"][idx] = run.params.two_mass.torque_per_volt
     return out
 
 
@@ -267,33 +268,44 @@ def _steady_windows(steady: np.ndarray, pole_radius: np.ndarray) -> np.ndarray:
     return steady[None, :] & (k[None, :] >= int(np.argmax(steady)) + skip[:, None])
 
 
-def _traces(sim: dict, rows: np.ndarray, t, angle, steady, r: float, n_pairs: int,
-            dirs: list[str]) -> xr.Dataset:
-    """The simulated axes as (pair, direction, time) traces; axes are ordered pair,
-    direction, (x, y)."""
-    shape = (n_pairs, len(dirs), 2, -1)
+def _traces(sim: dict, rows: np.ndarray, angle, steady, r: float, n_pairs: int,
+            n_dirs: int) -> dict[str, np.ndarray]:
+    """The simulated axes as (pair, direction, time) arrays, and ``steady`` (pair, time),
+    named as in :data:`_TRACES`; axes are ordered pair, direction, (x, y)."""
+    shape = (n_pairs, n_dirs, 2, -1)
     pos = sim["position"].reshape(shape)
     ref = rows.reshape(shape)
     x_m, y_m = pos[:, :, 0], pos[:, :, 1]
-    dims = ("pair", "direction", "time")
-
-    def var(values, units, long_name, d=dims):
-        return (d, values, {"units": units, "long_name": long_name})
-
-    return xr.Dataset(
-        {"x_ref_m": var(ref[:, :, 0], "m", "commanded x"),
-         "y_ref_m": var(ref[:, :, 1], "m", "commanded y"),
-         "x_m": var(x_m, "m", "measured x (table position)"),
-         "y_m": var(y_m, "m", "measured y (table position)"),
-         "radial_error_m": var(np.hypot(x_m, y_m) - r, "m", "radial error about the centre"),
-         "angle_rad": var(angle, "rad", "programmed angle", ("direction", "time")),
-         "steady": var(steady, "1", "samples of the evaluated steady pass", ("pair", "time"))},
-        coords={"time": ("time", t, {"units": "s", "long_name": "time"}),
-                "direction": ("direction", dirs)})
+    return {"x_ref_m": ref[:, :, 0], "y_ref_m": ref[:, :, 1], "x_m": x_m, "y_m": y_m,
+            "radial_error_m": np.hypot(x_m, y_m) - r, "steady": steady}
 
 
-def _summaries(ds: xr.Dataset, sim: dict, linear, pairs, n_dirs: int) -> dict:
-    """The per-pair summary variables of :data:`SUMMARY`."""
+#: the circular test's traces: name -> (dimensions, units, long_name)
+_TRACES = {
+    "x_ref_m": (("pair", "direction", "time"), "m", "commanded x"),
+    "y_ref_m": (("pair", "direction", "time"), "m", "commanded y"),
+    "x_m": (("pair", "direction", "time"), "m", "measured x (table position)"),
+    "y_m": (("pair", "direction", "time"), "m", "measured y (table position)"),
+    "radial_error_m": (("pair", "direction", "time"), "m", "radial error about the centre"),
+    "angle_rad": (("direction", "time"), "rad", "programmed angle"),
+    "steady": (("pair", "time"), "1", "samples of the evaluated steady pass"),
+}
+
+
+def _dataset(traces: dict, summaries: dict, t: np.ndarray, angle: np.ndarray,
+             dirs: list[str], attrs: dict) -> xr.Dataset:
+    """The circular tests' Dataset, built once: the traces, the angle, the summaries."""
+    values = {**traces, "angle_rad": angle}
+    data = {k: (dims, values[k], {"units": units, "long_name": name})
+            for k, (dims, units, name) in _TRACES.items()}
+    data.update(summaries)
+    return xr.Dataset(data, attrs=attrs,
+                      coords={"time": ("time", t, {"units": "s", "long_name": "time"}),
+                              "direction": ("direction", dirs)})
+
+
+def _summaries(traces: dict, sim: dict, linear, pairs, n_dirs: int) -> dict:
+    """The per-pair summary variables of :data:`SUMMARY` (``traces``: :func:`_traces`')."""
     n_pairs = len(pairs)
     shape = (n_pairs, n_dirs, 2)
     diverged = sim["diverged"].reshape(shape).any(axis=(1, 2))
@@ -301,7 +313,7 @@ def _summaries(ds: xr.Dataset, sim: dict, linear, pairs, n_dirs: int) -> dict:
     torque = (sim["command_peak"] * sim["torque_per_volt"]).reshape(shape).max(axis=1)
     stable_lin = linear["stable"].all(axis=1)
     stable = stable_lin & ~diverged
-    stats = _iso230(ds, stable)
+    stats = _iso230(traces, stable)
     limit = np.array([min(dx.amplifier.max_command, dy.amplifier.max_command) for dx, dy in pairs])
     values = {**stats,
               "predicted_radius_error_m": np.where(stable_lin,
@@ -316,12 +328,13 @@ def _summaries(ds: xr.Dataset, sim: dict, linear, pairs, n_dirs: int) -> dict:
             for k, v in values.items()}
 
 
-def _iso230(ds: xr.Dataset, stable: np.ndarray, compiled: bool = True) -> dict[str, np.ndarray]:
+def _iso230(traces, stable: np.ndarray, compiled: bool = True) -> dict[str, np.ndarray]:
     """ISO 230-4 F and G on the first direction's steady pass (and H with both directions),
-    for every pair at once; NaN for a pair with no steady pass. ``compiled`` takes the numba
-    pass where numba is installed; the numpy one is the reference."""
-    x_m, y_m = ds.x_m.values, ds.y_m.values
-    radial, steady = ds.radial_error_m.values, ds.steady.values
+    for every pair at once; NaN for a pair with no steady pass. ``traces``: the circular
+    tests' Dataset, or :func:`_traces`' arrays. ``compiled`` takes the numba pass where numba
+    is installed; the numpy one is the reference."""
+    x_m, y_m = np.asarray(traces["x_m"]), np.asarray(traces["y_m"])
+    radial, steady = np.asarray(traces["radial_error_m"]), np.asarray(traces["steady"])
     mask = steady & np.isfinite(radial[:, 0]) & stable[:, None]
     if compiled and _kernel.AVAILABLE:  # one pass per trace
         s = _kernel.circle_statistics(x_m[:, 0], y_m[:, 0], radial[:, 0], mask)
@@ -330,7 +343,7 @@ def _iso230(ds: xr.Dataset, stable: np.ndarray, compiled: bool = True) -> dict[s
                          strict=True))
     else:
         stats = _iso230_numpy(x_m[:, 0], y_m[:, 0], radial[:, 0], mask)
-    if ds.sizes["direction"] == 2:
+    if x_m.shape[1] == 2:
         stats["hysteresis_m"] = _hysteresis(x_m, y_m, radial, steady, stable)
     evaluated = stable & mask.any(axis=1)
     return {k: np.where(evaluated, v, np.nan) for k, v in stats.items()}

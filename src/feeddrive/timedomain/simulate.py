@@ -42,8 +42,8 @@ from ..model.mechanics import derive
 from ..model.twomass import TwoMass
 from . import _kernel as compiled
 
-__all__ = ["ENGINES", "TRACES", "AxisParameters", "DiscreteModels", "axis_parameters", "discrete_models",
-           "simulate_axes"]
+__all__ = ["ENGINES", "TRACES", "AxisParameters", "DiscreteModels", "Run", "axis_parameters",
+           "discrete_models", "simulate_axes", "simulated"]
 
 _TABLE_MOTOR = [3, 2]  # state columns of v_t and v_m
 #: the traces of a simulation: name -> (units, long_name)
@@ -373,6 +373,35 @@ def simulate_axes(designs: list[Design], commands: np.ndarray, *, substeps: int 
         |command| and |raw_command| over the whole trace (kept or not). The axes start at rest
         at their first command.
     """
+    run = simulated(designs, commands, substeps=substeps, seed=seed, friction=friction,
+                    bound=bound, open_loop=open_loop, engine=engine, traces=traces)
+    return _dataset(run)
+
+
+@dataclass(frozen=True)
+class Run:
+    """What :func:`simulated` returns: the batch's axes (``params``), the traces kept (name ->
+    (axes, samples) array), the stop indices (the sample count where an axis never stopped)
+    and the peaks of |command| and |raw_command| (name -> (axes,) array)."""
+
+    params: AxisParameters
+    traces: dict[str, np.ndarray]
+    stopped: np.ndarray
+    n_samples: int
+    peaks: dict[str, np.ndarray]
+
+    @property
+    def diverged(self) -> np.ndarray:
+        """Per axis: the following error exceeded the bound."""
+        return self.stopped < self.n_samples
+
+
+def simulated(designs: list[Design], commands: np.ndarray, *, substeps: int | None = None,
+              seed: int = 0, friction: bool = True, bound: float = 1.0,
+              open_loop: bool = False, engine: str = "auto",
+              traces: Sequence[str] | None = None) -> Run:
+    """:func:`simulate_axes`' run as arrays (a :class:`Run`), for callers that read them
+    and need no Dataset of them (the circular tests); the same arguments."""
     commands = np.atleast_2d(np.asarray(commands, dtype=float))
     if len(designs) != commands.shape[0]:
         raise DesignError("commands", f"one row per design: {commands.shape[0]} rows for "
@@ -391,7 +420,7 @@ def simulate_axes(designs: list[Design], commands: np.ndarray, *, substeps: int 
         every, stopped = _run(params, models, commands, seed, bound, open_loop)
         peaks = {k: _peak(every[k]) for k in ("command", "raw_command")}
         kept = {k: v for k, v in every.items() if k in keep}
-    return _dataset(params, kept, stopped, commands.shape[1], peaks)
+    return Run(params, kept, stopped, commands.shape[1], peaks)
 
 
 def _checked_traces(traces: Sequence[str] | None) -> tuple[str, ...]:
@@ -470,18 +499,18 @@ def _delayed(line: np.ndarray, u: np.ndarray) -> np.ndarray:
     return out
 
 
-def _dataset(params: AxisParameters, traces: dict[str, np.ndarray], stopped: np.ndarray,
-             n_samples: int, peaks: dict[str, np.ndarray]) -> xr.Dataset:
+def _dataset(run: Run) -> xr.Dataset:
+    """:func:`simulate_axes`' Dataset of a run."""
     data = {k: (("axis", "time"), v, {"units": TRACES[k][0], "long_name": TRACES[k][1]})
-            for k, v in traces.items()}
-    for k, v in peaks.items():
+            for k, v in run.traces.items()}
+    for k, v in run.peaks.items():
         data[f"peak_{k}"] = ("axis", v, {"units": TRACES[k][0],
                                          "long_name": f"largest |{k}| over the run"})
-    data["diverged"] = ("axis", stopped < n_samples,
+    data["diverged"] = ("axis", run.diverged,
                         {"units": "1", "long_name": "following error exceeded the bound"})
-    data["stopped_at"] = ("axis", stopped, {"units": "1", "long_name": "sample index where "
-                                            "the axis was frozen (the sample count if never)"})
-    data["torque_per_volt"] = ("axis", params.two_mass.torque_per_volt,
+    data["stopped_at"] = ("axis", run.stopped, {"units": "1", "long_name": "sample index where "
+                                                "the axis was frozen (the sample count if never)"})
+    data["torque_per_volt"] = ("axis", run.params.two_mass.torque_per_volt,
                                {"units": "N*m/V", "long_name": "torque per volt K_t"})
-    time = np.arange(n_samples) * params.sampling_period
+    time = np.arange(run.n_samples) * run.params.sampling_period
     return xr.Dataset(data, coords={"time": ("time", time, {"units": "s", "long_name": "time"})})
