@@ -29,7 +29,7 @@ from feeddrive.design import with_values
 from feeddrive.model import two_mass_of
 from feeddrive.timedomain import circle as circle_module
 from feeddrive.timedomain import circle_command, circular_tests
-from feeddrive.timedomain.simulate import simulate_axes
+from feeddrive.timedomain.simulate import simulated
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "src/feeddrive/examples/xy_table_lower_axis.toml"
 FRICTION = {"friction.table_coulomb": 30.0, "friction.motor_coulomb": 0.02}
@@ -73,7 +73,7 @@ def naive_axis(design: fd.Design, command: np.ndarray) -> np.ndarray:
 
 def with_engine(engine: str) -> None:
     """circular_tests with the simulator's time loop chosen."""
-    circle_module.simulate_axes = lambda *a, **k: simulate_axes(*a, engine=engine, **k)
+    circle_module.simulated = lambda *a, **k: simulated(*a, engine=engine, **k)
 
 
 def best_of(repeat: int, fun) -> float:
