@@ -2,9 +2,9 @@
 then exit.
 
 ``conftest.py`` runs this in a background process at the start of the session: from a clean
-checkout they take about 3 minutes of one core to compile (the time loop on one thread and
-over the cores, the grid and certified kernels over the cores and on one thread, as a
-sweep's workers run them, the G_o poles of a grid and the circle's predictions), and the
+checkout they take about 3 minutes of one core to compile (the time loop, and the grid and
+certified kernels over the cores and on one thread, as a sweep's workers run them, the
+G_o poles of a grid and the circle's predictions), and the
 tests that run first leave the second core mostly idle. The kernel tests wait for it
 (``kernels_compiled``) and then load the kernels from the cache. Nothing here is asserted:
 the tests check the kernels.
@@ -18,7 +18,6 @@ import numpy as np
 
 import feeddrive as fd
 from feeddrive.analysis import evaluation
-from feeddrive.timedomain import _kernel as time_kernel
 from feeddrive.timedomain.circle import circular_tests
 
 LOWER = Path(__file__).resolve().parents[1] / "src" / "feeddrive" / "examples" / \
@@ -28,10 +27,6 @@ LOWER = Path(__file__).resolve().parents[1] / "src" / "feeddrive" / "examples" /
 def main() -> None:
     design = fd.load_design(LOWER)
     circular_tests([(design, design)], direction="both")  # first: the explorer's tests need it
-    small = time_kernel.PARALLEL_WORK
-    time_kernel.PARALLEL_WORK = 0  # the time loop over the cores too (a large batch's)
-    circular_tests([(design, design)], revolutions=0.1)
-    time_kernel.PARALLEL_WORK = small
     vary = {"controller.kp": np.linspace(40.0, 60.0, 3)}
     for workers in (2, 1):  # the drivers over the cores, then the serial ones (sweep workers)
         evaluation.WORKERS = workers

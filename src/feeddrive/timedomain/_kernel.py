@@ -14,6 +14,8 @@ Importing this module compiles nothing; the first call compiles (cached on disk 
 
 from __future__ import annotations
 
+from contextlib import contextmanager
+
 import numpy as np
 
 try:  # numba is a dependency, but the package works without it (the numpy loop)
@@ -29,15 +31,25 @@ TRACE_NAMES = ("position", "motor_position", "command", "raw_command", "velocity
                "motor_velocity")
 
 
-#: work (axis-samples) below which a loop runs on the calling thread:
-#: on these virtual machines an idle core's thread can take milliseconds to wake, more than
-#: a short loop gains from it (docs/simulation.md, "Speed")
+#: work (axis-samples) below which a compiled loop runs on the calling thread alone: on
+#: these virtual machines a core whose thread has been idle can take milliseconds to start,
+#: more than a short loop gains from it (docs/simulation.md, "Speed")
 PARALLEL_WORK = 2**20
 
 
-def _parallel(work: int) -> bool:
-    """Whether a loop of ``work`` axis-samples runs over the cores."""
-    return work >= PARALLEL_WORK
+@contextmanager
+def _threads_for(work: int):
+    """The loops inside run over every core for ``work`` axis-samples or more, else on the
+    calling thread (numba's thread count is the calling thread's own setting)."""
+    if work >= PARALLEL_WORK:
+        yield
+        return
+    before = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        yield
+    finally:
+        numba.set_num_threads(before)
 
 
 def _level(v, f_c, f_s, v_s):
@@ -201,89 +213,62 @@ def _axis(a, commands, noise, noisy, open_loop, nonlinear, stribeck, backlash, b
     peaks[0, a], peaks[1, a] = peak_cmd, peak_raw
 
 
-def _run_axis(a, commands, noise, noisy, open_loop, nonlinear, stribeck, backlash, bound,
-              ab_t, a_h, b_h, m, h, table, ints, traces, slots, peaks, prefix, stopped):
-    """Axis a of :func:`_run_all`: its row of the table as the loop's parameters, then
-    :func:`_axis`."""
-    f = table[a]
-    p = (f[0], f[1], f[2], f[3], f[4], f[5], f[6], f[7], f[8], f[9], f[10], f[11], f[12],
-         f[13], ints[a, 0] != 0, ints[a, 1] != 0, f[14], f[15], f[16], f[17], f[18], f[19],
-         ints[a, 2] != 0, ints[a, 3] != 0, ints[a, 4] != 0, f[20], ints[a, 5])
-    _axis(a, commands, noise, noisy, open_loop, nonlinear, stribeck, backlash, bound,
-          ab_t[a], a_h[a], b_h[a], m, h, p, traces, slots, peaks, prefix, stopped)
-
-
 def _run_all(commands, noise, noisy, open_loop, nonlinear, stribeck, backlash, bound, ab_t,
              a_h, b_h, m, h, table, ints, traces, slots, peaks, prefix, stopped):
-    """Every axis, over the cores."""
-    for a in numba.prange(commands.shape[0]):
-        _run_axis(a, commands, noise, noisy, open_loop, nonlinear, stribeck, backlash, bound,
-                  ab_t, a_h, b_h, m, h, table, ints, traces, slots, peaks, prefix, stopped)
-
-
-def _run_each(commands, noise, noisy, open_loop, nonlinear, stribeck, backlash, bound, ab_t,
-              a_h, b_h, m, h, table, ints, traces, slots, peaks, prefix, stopped):
-    """Every axis, on this thread (a function of its own: numba's cache does not tell a
-    parallel compilation of one function from a serial one)."""
-    for a in range(commands.shape[0]):
-        _run_axis(a, commands, noise, noisy, open_loop, nonlinear, stribeck, backlash, bound,
-                  ab_t, a_h, b_h, m, h, table, ints, traces, slots, peaks, prefix, stopped)
-
-
-def _circle_row(i, x, y, radial, mask, out):
-    """ISO 230-4 statistics of trace (row) i over its masked samples, in one pass: the
-    algebraic least-squares centre (the normal equations of x^2 + y^2 = 2 a x + 2 b y + c),
-    then G (max - min distance about that centre) and the max, min and mean of ``radial``.
-    out[i]: cx, cy, G, max, min, mean; NaN for a row with fewer than 3 samples."""
-    m = np.zeros((3, 3))
-    b = np.zeros(3)
-    count = 0
-    for k in range(x.shape[1]):
-        if mask[i, k]:
-            xv, yv = x[i, k], y[i, k]
-            r2 = xv * xv + yv * yv
-            m[0, 0] += 4 * xv * xv
-            m[0, 1] += 4 * xv * yv
-            m[1, 1] += 4 * yv * yv
-            m[0, 2] += 2 * xv
-            m[1, 2] += 2 * yv
-            b[0] += 2 * r2 * xv
-            b[1] += 2 * r2 * yv
-            b[2] += r2
-            count += 1
-    if count < 3:
-        out[i, :] = np.nan
-        return
-    m[1, 0], m[2, 0], m[2, 1], m[2, 2] = m[0, 1], m[0, 2], m[1, 2], count
-    c = np.linalg.solve(m, b)
-    lo, hi, r_lo, r_hi, r_sum = np.inf, -np.inf, np.inf, -np.inf, 0.0
-    for k in range(x.shape[1]):
-        if mask[i, k]:
-            d = np.hypot(x[i, k] - c[0], y[i, k] - c[1])
-            rad = radial[i, k]
-            lo, hi = min(lo, d), max(hi, d)
-            r_lo, r_hi, r_sum = min(r_lo, rad), max(r_hi, rad), r_sum + rad
-    out[i, 0], out[i, 1], out[i, 2] = c[0], c[1], hi - lo
-    out[i, 3], out[i, 4], out[i, 5] = r_hi, r_lo, r_sum / count
+    n_axes = commands.shape[0]
+    for a in numba.prange(n_axes):
+        f = table[a]
+        p = (f[0], f[1], f[2], f[3], f[4], f[5], f[6], f[7], f[8], f[9], f[10], f[11], f[12],
+             f[13], ints[a, 0] != 0, ints[a, 1] != 0, f[14], f[15], f[16], f[17], f[18], f[19],
+             ints[a, 2] != 0, ints[a, 3] != 0, ints[a, 4] != 0, f[20], ints[a, 5])
+        _axis(a, commands, noise, noisy, open_loop, nonlinear, stribeck, backlash, bound,
+              ab_t[a], a_h[a], b_h[a], m, h, p, traces, slots, peaks, prefix, stopped)
 
 
 def _circle_rows(x, y, radial, mask, out):
-    """:func:`_circle_row` of every row, over the cores."""
+    """ISO 230-4 statistics of each trace (row) over its masked samples, in one pass per
+    row: the algebraic least-squares centre (the normal equations of x^2 + y^2 = 2 a x +
+    2 b y + c), then G (max - min distance about that centre) and the max, min and mean of
+    ``radial``. ``out`` (rows, 6): cx, cy, G, max, min, mean; NaN for a
+    row with fewer than 3 samples."""
     for i in numba.prange(x.shape[0]):
-        _circle_row(i, x, y, radial, mask, out)
-
-
-def _circle_rows_each(x, y, radial, mask, out):
-    """:func:`_circle_row` of every row, on this thread."""
-    for i in range(x.shape[0]):
-        _circle_row(i, x, y, radial, mask, out)
+        m = np.zeros((3, 3))
+        b = np.zeros(3)
+        count = 0
+        for k in range(x.shape[1]):
+            if mask[i, k]:
+                xv, yv = x[i, k], y[i, k]
+                r2 = xv * xv + yv * yv
+                m[0, 0] += 4 * xv * xv
+                m[0, 1] += 4 * xv * yv
+                m[1, 1] += 4 * yv * yv
+                m[0, 2] += 2 * xv
+                m[1, 2] += 2 * yv
+                b[0] += 2 * r2 * xv
+                b[1] += 2 * r2 * yv
+                b[2] += r2
+                count += 1
+        if count < 3:
+            out[i, :] = np.nan
+            continue
+        m[1, 0], m[2, 0], m[2, 1], m[2, 2] = m[0, 1], m[0, 2], m[1, 2], count
+        c = np.linalg.solve(m, b)
+        lo, hi, r_lo, r_hi, r_sum = np.inf, -np.inf, np.inf, -np.inf, 0.0
+        for k in range(x.shape[1]):
+            if mask[i, k]:
+                d = np.hypot(x[i, k] - c[0], y[i, k] - c[1])
+                rad = radial[i, k]
+                lo, hi = min(lo, d), max(hi, d)
+                r_lo, r_hi, r_sum = min(r_lo, rad), max(r_hi, rad), r_sum + rad
+        out[i, 0], out[i, 1], out[i, 2] = c[0], c[1], hi - lo
+        out[i, 3], out[i, 4], out[i, 5] = r_hi, r_lo, r_sum / count
 
 
 def circle_statistics(x: np.ndarray, y: np.ndarray, radial: np.ndarray, mask: np.ndarray):
     """:func:`_circle_rows` on (rows, samples) arrays: a (rows, 6) array."""
     out = np.empty((x.shape[0], 6))
-    rows = _circle_rows if _parallel(x.size) else _circle_rows_each
-    rows(*(_rows_contiguous(v) for v in (x, y, radial, mask)), out)
+    with _threads_for(x.size):
+        _circle_rows(*(_rows_contiguous(v) for v in (x, y, radial, mask)), out)
     return out
 
 
@@ -315,12 +300,8 @@ if numba is not None:
     _held_inputs = numba.njit(**_inline)(_held_inputs)
     _has_event = numba.njit(**_inline)(_has_event)
     _axis = numba.njit(**_options)(_axis)
-    _run_axis = numba.njit(**_options)(_run_axis)
     _run_all = numba.njit(parallel=True, **_options)(_run_all)
-    _run_each = numba.njit(**_options)(_run_each)
-    _circle_row = numba.njit(**_options)(_circle_row)
     _circle_rows = numba.njit(parallel=True, **_options)(_circle_rows)
-    _circle_rows_each = numba.njit(**_options)(_circle_rows_each)
 
 
 def run_compiled(params, models, commands: np.ndarray, seed: int, bound: float,
@@ -352,12 +333,12 @@ def run_compiled(params, models, commands: np.ndarray, seed: int, bound: float,
     nonlinear = bool(params.nonlinear)
     # writable as well: numba compiles a loop apart for a read-only array (a broadcast view)
     commands = np.require(commands, dtype=float, requirements=["C", "W"])
-    run = _run_all if _parallel(n_axes * n) else _run_each
-    run(commands, noise, noisy, open_loop, nonlinear,
-             params.stribeck, params.backlash, float(bound),
-             np.ascontiguousarray(models.ab_t), np.ascontiguousarray(models.a_h),
-             np.ascontiguousarray(models.b_h), int(models.substeps), float(models.h), table,
-             ints, traces, slots, peaks, prefix, stopped)
+    with _threads_for(n_axes * n):
+        _run_all(commands, noise, noisy, open_loop, nonlinear,
+                 params.stribeck, params.backlash, float(bound),
+                 np.ascontiguousarray(models.ab_t), np.ascontiguousarray(models.a_h),
+                 np.ascontiguousarray(models.b_h), int(models.substeps), float(models.h), table,
+                 ints, traces, slots, peaks, prefix, stopped)
     out = dict(zip(kept, traces, strict=True))
     if (stopped < n).all():  # the numpy loop ends when the last axis stops
         last = int(stopped.max())
