@@ -23,7 +23,7 @@ try:  # numba is a dependency, but the package works without it (the numpy loop)
 except ImportError:  # pragma: no cover - exercised only where numba is absent
     numba = None
 
-__all__ = ["AVAILABLE", "TRACE_NAMES", "circle_statistics", "run_compiled"]
+__all__ = ["AVAILABLE", "PARALLEL_WORK", "TRACE_NAMES", "circle_statistics", "run_compiled"]
 
 AVAILABLE = numba is not None
 #: the loop's traces, in the order of simulate.TRACES
