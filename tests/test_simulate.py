@@ -231,16 +231,19 @@ def test_the_predictions_are_evaluate_s_for_unlike_and_unstable_axes(lower_axis,
     assert not bool(run.isel(pair=1).stable)
 
 
-def test_the_compiled_iso_statistics_are_the_numpy_ones(lower_axis):
+@pytest.mark.parametrize("direction", ["ccw", "both"])
+def test_the_compiled_iso_statistics_are_the_numpy_ones(lower_axis, direction):
     """G, the radial deviations and the mean radius error of a batch of circles (one of them
-    unstable) by the one-pass compiled kernel and by the numpy reference, to 1e-15 m."""
+    unstable) by the one-pass compiled kernel and by the numpy reference, to 1e-15 m; one
+    direction, or both (the first direction's traces then not contiguous across pairs)."""
     from feeddrive.timedomain import circle as circle_module
 
     rng = np.random.default_rng(4)
     d = fd.design.with_values(lower_axis, {"friction.table_coulomb": 30.0})
     pairs = [(fd.design.with_values(d, {"controller.kp": float(rng.uniform(60, 400))}),) * 2
              for _ in range(12)] + [(fd.design.with_values(d, {"controller.kp": 5000.0}), d)]
-    run = circular_tests(pairs, revolutions=0.6)
+    run = circular_tests(pairs, revolutions=0.6, direction=direction)
+    assert run.x_m.shape[1] == (2 if direction == "both" else 1)
     stable = run.stable.values
     fast = circle_module._iso230(run, stable, compiled=True)
     wide = _over_the_cores(lambda: circle_module._iso230(run, stable, compiled=True))

@@ -225,19 +225,19 @@ def _run_all(commands, noise, noisy, open_loop, nonlinear, stribeck, backlash, b
               ab_t[a], a_h[a], b_h[a], m, h, p, traces, slots, peaks, prefix, stopped)
 
 
-def _circle_rows(x, y, radial, mask, out):
-    """ISO 230-4 statistics of each trace (row) over its masked samples, in one pass per
-    row: the algebraic least-squares centre (the normal equations of x^2 + y^2 = 2 a x +
-    2 b y + c), then G (max - min distance about that centre) and the max, min and mean of
-    ``radial``. ``out`` (rows, 6): cx, cy, G, max, min, mean; NaN for a
+def _circle_rows(x, y, radial, d, mask, out):
+    """ISO 230-4 statistics of each trace (row i, direction d) over its masked samples, in
+    one pass per row: the algebraic least-squares centre (the normal equations of x^2 + y^2
+    = 2 a x + 2 b y + c), then G (max - min distance about that centre) and the max, min and
+    mean of ``radial``. ``out`` (rows, 6): cx, cy, G, max, min, mean; NaN for a
     row with fewer than 3 samples."""
     for i in numba.prange(x.shape[0]):
         m = np.zeros((3, 3))
         b = np.zeros(3)
         count = 0
-        for k in range(x.shape[1]):
+        for k in range(x.shape[2]):
             if mask[i, k]:
-                xv, yv = x[i, k], y[i, k]
+                xv, yv = x[i, d, k], y[i, d, k]
                 r2 = xv * xv + yv * yv
                 m[0, 0] += 4 * xv * xv
                 m[0, 1] += 4 * xv * yv
@@ -254,31 +254,27 @@ def _circle_rows(x, y, radial, mask, out):
         m[1, 0], m[2, 0], m[2, 1], m[2, 2] = m[0, 1], m[0, 2], m[1, 2], count
         c = np.linalg.solve(m, b)
         lo, hi, r_lo, r_hi, r_sum = np.inf, -np.inf, np.inf, -np.inf, 0.0
-        for k in range(x.shape[1]):
+        for k in range(x.shape[2]):
             if mask[i, k]:
-                d = np.hypot(x[i, k] - c[0], y[i, k] - c[1])
-                rad = radial[i, k]
-                lo, hi = min(lo, d), max(hi, d)
+                dist = np.hypot(x[i, d, k] - c[0], y[i, d, k] - c[1])
+                rad = radial[i, d, k]
+                lo, hi = min(lo, dist), max(hi, dist)
                 r_lo, r_hi, r_sum = min(r_lo, rad), max(r_hi, rad), r_sum + rad
         out[i, 0], out[i, 1], out[i, 2] = c[0], c[1], hi - lo
         out[i, 3], out[i, 4], out[i, 5] = r_hi, r_lo, r_sum / count
 
 
-def circle_statistics(x: np.ndarray, y: np.ndarray, radial: np.ndarray, mask: np.ndarray):
-    """:func:`_circle_rows` on (rows, samples) arrays: a (rows, 6) array."""
+def circle_statistics(x: np.ndarray, y: np.ndarray, radial: np.ndarray, mask: np.ndarray,
+                      direction: int = 0) -> np.ndarray:
+    """:func:`_circle_rows` of one direction of (rows, directions, samples) traces, ``mask``
+    (rows, samples): a (rows, 6) array. The pass reads C-ordered arrays alone (a copy of any
+    other), so one compilation serves every batch: a slice x[:, 0] of two directions would
+    be typed apart from one of a single pair."""
     out = np.empty((x.shape[0], 6))
-    with _threads_for(x.size):
-        _circle_rows(*(_rows_contiguous(v) for v in (x, y, radial, mask)), out)
+    x, y, radial = (np.ascontiguousarray(v, dtype=np.float64) for v in (x, y, radial))
+    with _threads_for(x.shape[0] * x.shape[2]):
+        _circle_rows(x, y, radial, direction, np.ascontiguousarray(mask, dtype=np.bool_), out)
     return out
-
-
-def _rows_contiguous(v: np.ndarray) -> np.ndarray:
-    """``v`` itself when each row is contiguous (a (pair, time) slice of a trace), else a
-    contiguous copy: the pass reads row by row."""
-    v = np.asarray(v)
-    if v.ndim == 2 and v.strides[1] == v.itemsize and v.dtype in (np.float64, np.bool_):
-        return v
-    return np.ascontiguousarray(v, dtype=np.float64 if v.dtype != np.bool_ else np.bool_)
 
 
 if numba is not None:

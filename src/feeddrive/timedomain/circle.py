@@ -337,7 +337,7 @@ def _iso230(traces, stable: np.ndarray, compiled: bool = True) -> dict[str, np.n
     radial, steady = np.asarray(traces["radial_error_m"]), np.asarray(traces["steady"])
     mask = steady & np.isfinite(radial[:, 0]) & stable[:, None]
     if compiled and _kernel.AVAILABLE:  # one pass per trace
-        s = _kernel.circle_statistics(x_m[:, 0], y_m[:, 0], radial[:, 0], mask)
+        s = _kernel.circle_statistics(x_m, y_m, radial, mask)
         stats = dict(zip(("circular_deviation_m", "radial_deviation_max_m",
                           "radial_deviation_min_m", "mean_radius_error_m"), s[:, 2:].T,
                          strict=True))
