@@ -267,14 +267,28 @@ def _circle_rows(x, y, radial, d, mask, out):
 def circle_statistics(x: np.ndarray, y: np.ndarray, radial: np.ndarray, mask: np.ndarray,
                       direction: int = 0) -> np.ndarray:
     """:func:`_circle_rows` of one direction of (rows, directions, samples) traces, ``mask``
-    (rows, samples): a (rows, 6) array. The pass reads C-ordered arrays alone (a copy of any
-    other), so one compilation serves every batch: a slice x[:, 0] of two directions would
-    be typed apart from one of a single pair."""
+    (rows, samples): a (rows, 6) array. The traces are read in place, whatever their strides
+    (:func:`_iso_pass`)."""
     out = np.empty((x.shape[0], 6))
-    x, y, radial = (np.ascontiguousarray(v, dtype=np.float64) for v in (x, y, radial))
+    x, y, radial = (np.asarray(v, dtype=np.float64) for v in (x, y, radial))
     with _threads_for(x.shape[0] * x.shape[2]):
-        _circle_rows(x, y, radial, direction, np.ascontiguousarray(mask, dtype=np.bool_), out)
+        _iso_pass()(x, y, radial, direction, np.asarray(mask, dtype=np.bool_), out)
     return out
+
+
+def _iso_pass():
+    """:func:`_circle_rows` compiled (or loaded from numba's cache) once, for arrays of any
+    strides, and no other way: numba would otherwise compile it again for each layout it
+    meets (a single pair's traces are contiguous, a batch's are strided views of the
+    positions), and a user's first large batch would pay a second compilation."""
+    if not _circle_rows.signatures:
+        f64 = numba.types.float64
+        strided = numba.types.Array(f64, 3, "A")
+        _circle_rows.compile((strided, strided, strided, numba.types.int64,
+                              numba.types.Array(numba.types.boolean, 2, "A"),
+                              numba.types.Array(f64, 2, "C")))
+        _circle_rows.disable_compile()
+    return _circle_rows
 
 
 if numba is not None:
