@@ -235,7 +235,8 @@ def test_the_predictions_are_evaluate_s_for_unlike_and_unstable_axes(lower_axis,
 def test_the_compiled_iso_statistics_are_the_numpy_ones(lower_axis, direction):
     """G, the radial deviations and the mean radius error of a batch of circles (one of them
     unstable) by the one-pass compiled kernel and by the numpy reference, to 1e-15 m; one
-    direction, or both (the first direction's traces then not contiguous across pairs)."""
+    direction, or both. The pass has one compilation, for strided traces, whatever the
+    batch (numba would compile it again for a single pair's contiguous ones)."""
     from feeddrive.timedomain import circle as circle_module
 
     rng = np.random.default_rng(4)
@@ -253,6 +254,11 @@ def test_the_compiled_iso_statistics_are_the_numpy_ones(lower_axis, direction):
         np.testing.assert_allclose(fast[k], v, rtol=0, atol=1e-15, err_msg=k)
         assert np.isnan(fast[k][-1]) and np.isfinite(fast[k][:-1]).all()
         assert np.array_equal(wide[k], fast[k], equal_nan=True), k
+    one = circular_tests(pairs[:1], revolutions=0.6, direction=direction)
+    np.testing.assert_allclose(one.circular_deviation_m, run.circular_deviation_m[:1],
+                               rtol=1e-12)
+    from feeddrive.timedomain import _kernel
+    assert len(_kernel._circle_rows.signatures) == 1
 
 
 def test_an_unstable_run_says_so_in_its_figures(lower_axis):
