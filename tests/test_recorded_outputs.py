@@ -24,8 +24,10 @@ RTOL = {"identify_fit": 1e-5}
 #: standard deviations come from numerical Jacobians of those fits: their last digits move more
 STD_RTOL = 1e-4
 #: absolute tolerance [SI] of values that are roundoff themselves: the step's final error is
-#: near 1e-13 m, so the time loop's order of operations moves it at 1e-19 m
-ABS = {"final_error_m": 1e-15}
+#: near 1e-13 m, so the time loop's order of operations moves it at 1e-19 m. E_r = 1 - |G_c| and
+#: the radius error (|G_c| - 1) R (Eq. 17) cancel a gain near 1: one ulp of |G_c| (2.2e-16) is
+#: their absolute roundoff, which a compiler's fused multiply-adds on another CPU move (seen: 2 ulp)
+ABS = {"final_error_m": 1e-15, "contour_error_ratio": 1e-14, "radius_error_m": 1e-15}
 
 
 def _compare(got, want, rtol: float, where: str) -> None:
@@ -41,7 +43,7 @@ def _compare(got, want, rtol: float, where: str) -> None:
         if math.isnan(want):
             assert isinstance(got, float) and math.isnan(got), where
         else:
-            key = where.rsplit(".", 1)[-1]
+            key = where.rsplit(".", 1)[-1].split("[")[0]  # a list's items share its key
             tol = max(rtol, STD_RTOL) if key.endswith("_std") else rtol
             assert got == pytest.approx(want, rel=tol, abs=ABS.get(key, 1e-300)), where
     else:
