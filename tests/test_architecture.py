@@ -18,7 +18,7 @@ import feeddrive as fd
 PACKAGE = Path(fd.__file__).parent
 MODULES = sorted(PACKAGE.rglob("*.py"))
 
-#: layer -> the layers it may import (top-level modules errors and _version are open to all)
+#: layer -> the layers it may import (top-level modules errors, _version and _compiling are open to all)
 ALLOWED = {
     "design": set(),
     "model": {"design"},
@@ -36,7 +36,7 @@ ALLOWED = {
     "explore": {"design", "model", "analysis", "sweeps", "timedomain", "identify",
                 "optimization", "interop", "io", "plot", "paper"},
 }
-FOUNDATION = {"errors", "_version"}
+FOUNDATION = {"errors", "_version", "_compiling"}
 CORE = ("design", "model", "analysis")
 PRESENTATION = ("typer", "rich", "matplotlib", "click")
 

@@ -30,6 +30,7 @@ import math
 
 import numpy as np
 
+from .._compiling import announce
 from ..model import plant as plant_mod
 from ..model.controller import DiscreteController
 from ..model.plant import DiscretePlant
@@ -51,15 +52,19 @@ OUTPUTS = (
     "phase_margin_deg", "gain_crossover_rad_s", "gain_margin_db", "phase_crossover_rad_s",
     "_go_reduction", "_go_main_crossover",
     "modulus_margin", "peak_command_gain_v_per_m", "bandwidth_rad_s", "bandwidth_w_rad_s",
-    "contour_error_ratio", "radius_error_m", "max_command_v", "pole_radius", "stable",
+    "contour_error_ratio", "radius_error_m", "max_command_v", "certified", "pole_radius",
+    "stable",
 )
 _N_OUT = len(OUTPUTS)
 _O_CIRCLE = OUTPUTS.index("contour_error_ratio")  # the circle's three outputs start here
+_O_CERTIFIED = OUTPUTS.index("certified")
 _N_EXTREMA = 3
 #: the certified search's bisections per grid interval and searched function, at most: past
 #: them an interval is taken as its ends show it (as certify.MAX_LIVE caps a numpy batch)
 BUDGET = 4096
 _DEGREES = 180.0 / math.pi
+#: about how long a first compilation of these kernels takes on 2 cores (docs/model.md)
+COMPILE_SECONDS = 80
 
 # the searched functions of the responses (L, Gc, Gsat, Go)
 _GAIN_L, _IMAG_L, _GAIN_GO, _IMAG_GO, _BANDWIDTH, _MODULUS, _PEAK = range(7)
@@ -1231,6 +1236,9 @@ def _stability(cl, out):
             rad = v
     out[_N_OUT - 2] = rad
     out[_N_OUT - 1] = 1.0 if rad < 1.0 else 0.0
+    # an unstable design's verdict is exact (no search); a stable one's margins are certified
+    # only by the certified search (:func:`_design_certified`)
+    out[_O_CERTIFIED] = 1.0 - out[_N_OUT - 1]
     return poles
 
 
@@ -1313,8 +1321,10 @@ _B_L, _B_SAT, _B_NGO, _B_DEN, _B_NGC, _B_OPL = range(0, 18, 3)
 _N_B = 18
 #: bisection depth: 2^-64 of a grid interval is far below the tolerance (certify.MAX_ROUNDS)
 _MAX_DEPTH = 64
-# what becomes of an interval
-_NONE, _BRACKET, _SPLIT = 0, 1, 2
+# what becomes of an interval: _UNRESOLVED is one that could not be certified (too small to
+# split, without a finite bound, or past the budget), taken as its ends show it
+_NONE, _BRACKET, _SPLIT, _UNRESOLVED = 0, 1, 2, 3
+_SLACK = certify.SLACK
 
 
 def _record(p, xr, xi, dr, di, rr, mm, j):
@@ -1588,23 +1598,28 @@ def _root_verdict(fa, fb, m1, m2, h, tiny):
         return _NONE
     if not same and (tiny or monotone):
         return _BRACKET
-    return _NONE if tiny else _SPLIT
+    return _UNRESOLVED if tiny else _SPLIT
 
 
 def _minimum_verdict(va, vb, m1, m2, h, best, rtol, tiny):
     """certify.certified_minimum on one interval: its lower bound is within ``rtol`` of
-    ``best`` (it cannot hold a smaller value), or split it (unless too small to)."""
+    ``best`` (it cannot hold a smaller value), or split it; one too small to split is
+    unresolved unless its lower bound is within certify.SLACK of ``best``."""
     floor = best - (rtol * abs(best) + 1e-300)
-    if 0.5 * (va + vb - m1 * h) >= floor or min(va, vb) - m2 * h * h / 8 >= floor:
+    lower = max(0.5 * (va + vb - m1 * h), min(va, vb) - m2 * h * h / 8)
+    if lower >= floor:
         return _NONE
-    return _NONE if tiny else _SPLIT
+    if not tiny:
+        return _SPLIT
+    return _NONE if lower >= best - (_SLACK * abs(best) + 1e-300) else _UNRESOLVED
 
 
 def _too_small(a, b, m2, depth, used, rtol, budget):
-    """An interval not to split: narrower than rtol (relative), without a finite bound, past
-    the depth limit, or past the budget of bisections."""
-    return (not (b - a > rtol * b) or not math.isfinite(m2) or depth >= _MAX_DEPTH
-            or used >= budget)
+    """An interval not to split: narrower than rtol (relative), past the depth limit, or past
+    the budget of bisections. One without a finite bound is split: the kernel's designs all
+    have a modal form, and a bound is infinite only where an interval is too wide for the
+    lower bound of |1 + L| to stay above 0 (G_sat's quotient), which a narrower one cures."""
+    return not (b - a > rtol * b) or depth >= _MAX_DEPTH or used >= budget
 
 
 def _grown(kinds, br, nb):
@@ -1624,9 +1639,9 @@ def _descend(kind, j, th, rr, mm, bnd, p, delay, c, work, rtol, budget, best, ki
     (certify.certified_minimum). ``work`` holds the stack of intervals (a, b, the certified
     function at both, depth, the columns of their ends' records), the records (a stack too:
     an interval's records were made before its midpoint's, so those made after an interval's
-    newer end belong to finished intervals) and a bounds column. Returns (nb, kinds, br,
-    best)."""
-    st, sr, sm, scratch = work
+    newer end belong to finished intervals), a bounds column and the count of intervals left
+    unresolved (:data:`_UNRESOLVED`). Returns (nb, kinds, br, best)."""
+    st, sr, sm, scratch, misses = work
     minimum = kind == _MODULUS or kind == _PEAK
     n, end = float(delay), th[th.size - 1]
     for k, col in ((0, j), (1, j + 1)):
@@ -1655,6 +1670,8 @@ def _descend(kind, j, th, rr, mm, bnd, p, delay, c, work, rtol, budget, best, ki
             kinds, br = _grown(kinds, br, nb)
             nb = _append(kind, a, b, _function(kind, sr, ia),
                          _end_value(kind, sr, ib, False, b == end), kinds, br, nb)
+        elif verdict == _UNRESOLVED:
+            misses[0] += 1.0
         elif verdict == _SPLIT:
             m = 0.5 * (a + b)
             _record_at(p, delay, m, sr, sm, new)
@@ -1745,6 +1762,8 @@ def _certified_crossings(th, rr, mm, bnd, p, delay, c, work, rtol, budget):
             if verdict == _BRACKET:
                 kinds, br = _grown(kinds, br, nb)
                 nb = _append(kind, th[j], th[j + 1], v[j], v[j + 1], kinds, br, nb)
+            elif verdict == _UNRESOLVED:
+                work[4][0] += 1.0
             elif verdict == _SPLIT:
                 nb, kinds, br, _ = _descend(kind, j, th, rr, mm, bnd, p, delay, c, work,
                                             rtol, budget, np.nan, kinds, br, nb)
@@ -1761,8 +1780,11 @@ def _certified_minimum(kind, th, rr, mm, bnd, p, delay, c, work, rtol, budget, d
     best = _grid_minimum(kind, v, th, p, delay, distinct)
     kinds, br = np.empty(0, np.int64), np.empty((0, 4))  # no brackets: a minimum
     for j in range(f - 1):
-        if _minimum_verdict(v[j], v[j + 1], m1[j], m2[j], th[j + 1] - th[j], best, rtol,
-                            _too_small(th[j], th[j + 1], m2[j], 0.0, 0, rtol, budget)) == _SPLIT:
+        verdict = _minimum_verdict(v[j], v[j + 1], m1[j], m2[j], th[j + 1] - th[j], best, rtol,
+                                   _too_small(th[j], th[j + 1], m2[j], 0.0, 0, rtol, budget))
+        if verdict == _UNRESOLVED:
+            work[4][0] += 1.0
+        elif verdict == _SPLIT:
             _, _, _, best = _descend(kind, j, th, rr, mm, bnd, p, delay, c, work, rtol,
                                      budget, best, kinds, br, _runtime(0))
     return best
@@ -1781,7 +1803,7 @@ def _design_certified(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, 
     c = _constants(p)
     _grid_bounds(p, delay, c, th, rr, mm, bnd)
     work = (np.empty((_MAX_DEPTH + 4, 7)), np.empty((_N_R, _MAX_DEPTH + 4)),
-            np.empty((_N_M, _MAX_DEPTH + 4)), np.empty((_N_B, 1)))
+            np.empty((_N_M, _MAX_DEPTH + 4)), np.empty((_N_B, 1)), np.zeros(1))
     kinds, br, nb, dip = _certified_crossings(th, rr, mm, bnd, p, delay, c, work, rtol, budget)
     roots = np.empty(nb)
     at_root = np.empty(nb, np.complex128)
@@ -1800,6 +1822,7 @@ def _design_certified(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, 
                               distinct)
     out[12], out[13] = math.sqrt(mod), math.sqrt(-peak)
     _bandwidth_and_circle(p, delay, bw if bw < np.inf and dip > 0 else np.nan, out)
+    out[_O_CERTIFIED] = 1.0 if work[4][0] == 0.0 else 0.0
 
 
 def _all_certified(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, go, rtol,
@@ -1904,9 +1927,10 @@ def discretize_flat(a3: np.ndarray, b3: np.ndarray, t: np.ndarray, parallel: boo
     out.update(bx=np.empty(n, complex), ad=np.empty((n, 4, 4)), bd=np.empty((n, 4)),
                antiresonance=np.empty(n, complex), modal=np.empty(n, np.bool_))
     _drivers()
-    _PLANT[parallel](a3, b3, t, plant_mod._ILL_CONDITIONED, out["poles_s"], out["lam"],
-                     out["gap"], out["rho"], out["sigma"], out["bx"], out["ad"], out["bd"],
-                     out["antiresonance"], out["modal"])
+    with announce("the plant's discretisation", COMPILE_SECONDS):
+        _PLANT[parallel](a3, b3, t, plant_mod._ILL_CONDITIONED, out["poles_s"], out["lam"],
+                         out["gap"], out["rho"], out["sigma"], out["bx"], out["ad"], out["bd"],
+                         out["antiresonance"], out["modal"])
     for (i,) in np.argwhere(~out["modal"]):  # only the ill-conditioned designs
         out["ad"][i], out["bd"][i] = plant_mod.zoh_expm(a3[i], b3[i], float(t[i]))
     return DiscretePlant(sampling_period=t, **out)
@@ -1958,8 +1982,9 @@ def go_poles(plant: DiscretePlant, ctrl: DiscreteController, parallel: bool = Tr
     _drivers()
     n = plant.shape[0]
     out = np.empty((n, 6 + int(ctrl.delay)), np.complex128)
-    _GO[parallel](_zoh_rows(plant, ctrl), _table(plant, ctrl, np.ones(n), np.ones(n)),
-                  int(ctrl.delay), out)
+    with announce("the G_o poles", COMPILE_SECONDS):
+        _GO[parallel](_zoh_rows(plant, ctrl), _table(plant, ctrl, np.ones(n), np.ones(n)),
+                      int(ctrl.delay), out)
     return out
 
 
@@ -1977,13 +2002,14 @@ def circle_compiled(plant: DiscretePlant, ctrl: DiscreteController, radius: np.n
     without a modal form of the plant are the caller's (their table is not valid)."""
     _drivers()
     out = np.empty((plant.shape[0], len(CIRCLE_OUTPUTS)))
-    _CIRCLES[parallel](_table(plant, ctrl, radius, feed), int(ctrl.delay),
-                       np.ascontiguousarray(stable, dtype=np.bool_), out)
+    with announce("the circle's predictions", COMPILE_SECONDS):
+        _CIRCLES[parallel](_table(plant, ctrl, radius, feed), int(ctrl.delay),
+                           np.ascontiguousarray(stable, dtype=np.bool_), out)
     return {k: out[:, i] for i, k in enumerate(CIRCLE_OUTPUTS)}
 
 
 def closed_loop_compiled(plant: DiscretePlant, ctrl: DiscreteController, radius: np.ndarray,
-                         feed: np.ndarray, parallel: bool = True, search: str = "grid",
+                         feed: np.ndarray, parallel: bool = True, search: str = "certified",
                          go: np.ndarray | None = None
                          ) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """The closed-loop metrics of a 1-D batch by the compiled kernel, over every core when
@@ -2001,12 +2027,14 @@ def closed_loop_compiled(plant: DiscretePlant, ctrl: DiscreteController, radius:
           else np.ascontiguousarray(go, dtype=np.complex128))
     args = (_zoh_rows(plant, ctrl), q, int(ctrl.delay), fixed, grid._CLUSTER_U,
             grid._N_CL_CLUSTERS, grid._N_GO_CLUSTERS, grid.THETA_MIN, DISTINCT, go)
-    if search == "certified":
-        _drivers()
-        _CERTIFIED[parallel](*args, certify.RTOL, BUDGET, out)
-    else:
-        _drivers()[parallel](*args, out)
+    _drivers()
+    with announce(f"the {search} frequency search", COMPILE_SECONDS):
+        if search == "certified":
+            _CERTIFIED[parallel](*args, certify.RTOL, BUDGET, out)
+        else:
+            _DRIVERS[parallel](*args, out)
     metrics = {k: np.full(out.shape[0], np.nan) for k in NAN_ON_UNSTABLE}  # as the numpy stages
     metrics.update({k: out[:, i] for i, k in enumerate(OUTPUTS) if not k.startswith("_")})
     metrics["stable"] = metrics["stable"] > 0.5
+    metrics["certified"] = metrics["certified"] > 0.5
     return metrics, np.nonzero(~np.asarray(plant.modal, dtype=bool))[0]

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-__all__ = ["CATALOG", "INPUTS", "METRICS", "NAN_ON_UNSTABLE", "Metric"]
+__all__ = ["CATALOG", "INPUTS", "METRICS", "NAN_ON_UNSTABLE", "SEARCHED", "Metric"]
 
 
 class Metric(NamedTuple):
@@ -44,6 +44,8 @@ INPUTS: dict[str, tuple[str, ...]] = {
 CATALOG: tuple[Metric, ...] = (
     Metric("stable", "1", "closed loop stable (Eq. 12)", False),
     Metric("pole_radius", "1", "largest closed-loop pole modulus (Eq. 12)", False),
+    Metric("certified", "1", "every crossing and extremum of the frequency-domain metrics proved "
+           "found (search='certified'; an unstable design's verdict is exact)", False),
     Metric("loop_gain_margin_db", "dB", "gain margin of L at the plant input", True),
     Metric("loop_phase_margin_deg", "deg", "phase margin of L at the plant input", True),
     Metric("loop_gain_crossover_rad_s", "rad/s", "gain crossover of L (worst phase margin)", True),
@@ -96,3 +98,13 @@ METRICS: dict[str, tuple[str, str]] = {m.name: (m.units, m.long_name) for m in C
 
 #: the metrics that are NaN for an unstable closed loop (frequency-domain ones)
 NAN_ON_UNSTABLE: tuple[str, ...] = tuple(m.name for m in CATALOG if m.needs_stable)
+
+#: the metrics the frequency search finds (crossings and extrema over frequency, Eqs. 13-16,
+#: 28b): proved right only where ``certified`` is True. The circle's predictions (Eqs. 17-18,
+#: 28a) are evaluated at one frequency and need no search.
+SEARCHED: tuple[str, ...] = (
+    "loop_gain_margin_db", "loop_phase_margin_deg", "loop_gain_crossover_rad_s",
+    "loop_phase_crossover_rad_s", "loop_main_crossover_rad_s", "loop_reduction_margin_db",
+    "modulus_margin", "gain_margin_db", "phase_margin_deg", "gain_crossover_rad_s",
+    "phase_crossover_rad_s", "bandwidth_rad_s", "bandwidth_w_rad_s",
+    "peak_command_gain_v_per_m", "resonance_ratio")

@@ -15,7 +15,8 @@ batch at once, until every one is certified:
 * **the minimum** of a real v: an interval whose lower bound max((v(a) + v(b) - M1 h) / 2,
   min v(a), v(b) - M2 h^2 / 8) is within the tolerance of the best value sampled so far cannot
   hold a smaller one; the others are bisected and their midpoints sampled. The best sample is
-  then the minimum to that tolerance.
+  then the minimum to that tolerance. An interval too narrow to split whose lower bound is
+  still below it is unresolved only if it is below by more than :data:`SLACK` (relative).
 
 ``f(index, x)`` evaluates the function of the intervals ``index`` at ``x``; ``bounds(index, a,
 b)`` returns (M1, M2) of that function on each interval. ``rtol`` defaults to the module's
@@ -29,9 +30,14 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["MAX_LIVE", "MAX_ROUNDS", "RTOL", "Brackets", "certified_minimum", "isolate_roots"]
+__all__ = ["MAX_LIVE", "MAX_ROUNDS", "RTOL", "SLACK", "Brackets", "Minimum", "certified_minimum",
+           "isolate_roots"]
 
 RTOL = 1e-12
+#: an interval of a minimum's search too narrow to split (``rtol``) still counts as certified
+#: where its lower bound is within this (relative) of the minimum: the guarantee every metric
+#: is held to, far above the roundoff of the bounds that stops the bisection there
+SLACK = 1e-9
 MAX_ROUNDS = 64
 #: at most this many intervals in one round of a batch: past it, no more are split
 MAX_LIVE = 1_000_000
@@ -42,7 +48,9 @@ _BoundsFn = Callable[[np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, np.
 
 class Brackets(NamedTuple):
     """Brackets of one root each: the design of each, its ends and f there; ``unresolved``
-    counts intervals narrower than the tolerance that could not be certified."""
+    counts the intervals that could not be certified (too small to split, without a finite
+    bound, or past the limits), ``unresolved_designs`` names their designs (one entry per
+    interval)."""
 
     design: np.ndarray
     lo: np.ndarray
@@ -50,6 +58,17 @@ class Brackets(NamedTuple):
     flo: np.ndarray
     fhi: np.ndarray
     unresolved: int
+    unresolved_designs: np.ndarray
+
+
+class Minimum(NamedTuple):
+    """A certified minimum per design: its value, where it is, and the designs (one entry per
+    interval) whose minimum could not be certified (an interval too small to split, without a
+    finite bound, or past the limits)."""
+
+    best: np.ndarray
+    at: np.ndarray
+    unresolved_designs: np.ndarray
 
 
 def _split(d, a, b, fa, fb, f: _Fn):
@@ -68,7 +87,7 @@ def isolate_roots(f: _Fn, bounds: _BoundsFn, d: np.ndarray, a: np.ndarray, b: np
     functions)."""
     rtol = RTOL if rtol is None else rtol
     found: list[tuple] = []
-    unresolved = 0
+    missed: list[np.ndarray] = []
     for round_ in range(MAX_ROUNDS):
         if d.size == 0:
             break
@@ -84,21 +103,23 @@ def isolate_roots(f: _Fn, bounds: _BoundsFn, d: np.ndarray, a: np.ndarray, b: np
         tiny = (h <= rtol * b) | ~np.isfinite(m2) | (2 * d.size > MAX_LIVE)
         drop = empty.copy()
         done = ~drop & ~same & (single | tiny)
-        unresolved += int((~drop & same & tiny).sum())
+        missed.append(d[~drop & same & tiny])
         drop |= same & tiny
         found.append((d[done], a[done], b[done], fa[done], fb[done]))
         rest = ~(drop | done)
         d, a, b, fa, fb = _split(d[rest], a[rest], b[rest], fa[rest], fb[rest], f)
     else:
-        unresolved += d.size
+        missed.append(d)
     parts = [np.concatenate(x) for x in zip(*found, strict=True)] if found else [
         np.empty(0, dtype=int)] + [np.empty(0)] * 4
-    return Brackets(*parts, unresolved)
+    misses = np.concatenate(missed) if missed else np.empty(0, dtype=int)
+    return Brackets(*parts, misses.size, misses)
 
 
 def certified_minimum(v: _Fn, bounds: _BoundsFn, theta: np.ndarray, values: np.ndarray, *,
-                      first: tuple | None = None, rtol: float | None = None):
-    """The minimum over theta of each design's v, to ``rtol`` of its value, and where it is.
+                      first: tuple | None = None, rtol: float | None = None) -> Minimum:
+    """The minimum over theta of each design's v, to ``rtol`` of its value, and where it is
+    (:class:`Minimum`, with the designs it could not certify).
 
     ``theta`` and ``values`` (n, F) are the grid and v on it; ``first`` as for
     :func:`isolate_roots`, for the grid's intervals in row-major order."""
@@ -110,6 +131,7 @@ def certified_minimum(v: _Fn, bounds: _BoundsFn, theta: np.ndarray, values: np.n
     d = np.repeat(np.arange(n), f - 1)
     a, b = theta[:, :-1].ravel(), theta[:, 1:].ravel()
     va, vb = values[:, :-1].ravel(), values[:, 1:].ravel()
+    missed: list[np.ndarray] = []
     for round_ in range(MAX_ROUNDS):
         if d.size == 0:
             break
@@ -118,8 +140,12 @@ def certified_minimum(v: _Fn, bounds: _BoundsFn, theta: np.ndarray, values: np.n
         with np.errstate(invalid="ignore"):
             lower = np.maximum(0.5 * (va + vb - m1 * h), np.minimum(va, vb) - m2 * h**2 / 8)
         tol = rtol * np.abs(best[d]) + 1e-300
-        rest = ~(lower >= best[d] - tol) & (h > rtol * b) & np.isfinite(m2)
+        open_ = ~(lower >= best[d] - tol)
+        rest = open_ & (h > rtol * b) & np.isfinite(m2)
+        close = lower >= best[d] - (SLACK * np.abs(best[d]) + 1e-300)
+        missed.append(d[open_ & ~rest & ~close])
         if 2 * rest.sum() > MAX_LIVE:
+            missed.append(d[rest])
             break
         d, a, b, va, vb = _split(d[rest], a[rest], b[rest], va[rest], vb[rest], v)
         k = d.size // 2
@@ -130,4 +156,6 @@ def certified_minimum(v: _Fn, bounds: _BoundsFn, theta: np.ndarray, values: np.n
         win = vm[order][head] < best[dd[head]]
         best[dd[head][win]] = vm[order][head][win]
         at[dd[head][win]] = mids[order][head][win]
-    return best, at
+    else:
+        missed.append(d)
+    return Minimum(best, at, np.concatenate(missed) if missed else np.empty(0, dtype=int))

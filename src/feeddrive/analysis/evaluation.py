@@ -87,7 +87,7 @@ def mechanical_metrics(mech: Mechanics, p: dict[str, np.ndarray],
     return {k: np.broadcast_to(v, shape).copy() for k, v in out.items()}
 
 
-def evaluate_batch(batch: Batch, search: str = "grid", engine: str = "auto"
+def evaluate_batch(batch: Batch, search: str = "certified", engine: str = "auto"
                    ) -> dict[str, np.ndarray]:
     """Every metric of ``batch`` as arrays of the batch shape (``search`` and ``engine`` as
     for :func:`evaluate`)."""
@@ -105,7 +105,7 @@ def evaluate_batch(batch: Batch, search: str = "grid", engine: str = "auto"
 
 
 def _closed_loop(plant: DiscretePlant, ctrl: DiscreteController, p: dict[str, np.ndarray],
-                 shape: tuple[int, ...], size: int, search: str = "grid",
+                 shape: tuple[int, ...], size: int, search: str = "certified",
                  compiled: bool = False) -> dict[str, np.ndarray]:
     """The closed-loop metrics of the whole batch: by the numpy stages in chunks of ``CHUNK``
     designs on threads, or ``compiled``, by the kernel in chunks of ``COMPILED_CHUNK`` (it runs
@@ -217,7 +217,7 @@ def _shared_go_poles(plant: DiscretePlant, ctrl: DiscreteController,
 
 
 def _compiled_chunk(plant: DiscretePlant, ctrl: DiscreteController, radius: np.ndarray,
-                    feed: np.ndarray, search: str = "grid", go: np.ndarray | None = None
+                    feed: np.ndarray, search: str = "certified", go: np.ndarray | None = None
                     ) -> dict[str, np.ndarray]:
     """The kernel's metrics of a 1-D batch (``go``: its G_o poles, where known); the designs
     it leaves (no modal form of the plant) by the numpy stages."""
@@ -267,16 +267,17 @@ def to_dataset(batch: Batch, results: dict[str, np.ndarray], design: Design) -> 
     return ds
 
 
-#: how crossings and extrema are found: "grid" searches the per-design grid (every sign change
-#: refined), "certified" proves that no grid interval hides one (docs/model.md)
-SEARCHES = ("grid", "certified")
+#: how crossings and extrema are found: "certified" (the default) proves that no grid interval
+#: hides one; "grid" refines only what the per-design grid shows, and can miss a crossing pair
+#: between two grid points (docs/model.md, "The guarantee")
+SEARCHES = ("certified", "grid")
 #: what runs the grid search: "numba" the compiled kernel, "numpy" the numpy stages (its
 #: reference), "auto" the kernel where numba is installed
 ENGINES = ("auto", "numba", "numpy")
 
 
 def evaluate(design: Design, vary: dict[str, Any] | None = None, *,
-             search: str = "grid", engine: str = "auto") -> xr.Dataset:
+             search: str = "certified", engine: str = "auto") -> xr.Dataset:
     """Evaluate one design, or paired variations of it, in one vectorised pass.
 
     Parameters
@@ -286,11 +287,15 @@ def evaluate(design: Design, vary: dict[str, Any] | None = None, *,
     vary : dict, optional
         Dotted keys mapped to arrays of one shape (SI numbers or unit strings); element i of
         every array together makes design i.
-    search : {"grid", "certified"}
-        "grid" (the default) refines every sign change and local extremum of each design's
-        frequency grid; "certified" also proves, from the responses' poles and residues,
-        that no grid interval hides a crossing or a smaller extremum (subdividing where it
-        cannot), so none is missed. It is slower (docs/model.md, "The guarantee").
+    search : {"certified", "grid"}
+        "certified" (the default) refines every sign change and local extremum of each
+        design's frequency grid and proves, from the responses' poles and residues, that no
+        grid interval hides a crossing or a smaller extremum (subdividing where it cannot
+        rule one out), so none is missed; a design whose proof could not be completed has
+        ``certified = False``. "grid" only refines what the grid shows: it is faster, but it
+        can miss a pair of crossings between two grid points (on the flank of a resonance,
+        say), so a margin, a crossover or the bandwidth can be wrong, and it certifies
+        nothing (docs/model.md, "The guarantee").
     engine : {"auto", "numba", "numpy"}
         What runs the search: the compiled kernel ("numba") or the numpy stages, its tested
         reference; they agree to 1e-9. "auto" (the default) picks the kernel for batches of
@@ -303,6 +308,7 @@ def evaluate(design: Design, vary: dict[str, Any] | None = None, *,
         Every metric of the catalogue (:data:`feeddrive.METRICS`, Eqs. 3-29), each with
         ``units`` and ``long_name``; varied keys are coordinates along ``design``. An unstable
         design has ``stable = False`` and NaN frequency-domain metrics; it never raises.
+        ``certified`` says, per design, whether its frequency-domain metrics are proved.
     """
     batch = make_batch(design, vary=vary)
     return to_dataset(batch, evaluate_batch(batch, checked_search(search), engine), design)
@@ -315,7 +321,7 @@ def checked_search(search: str) -> str:
     return search
 
 
-def evaluate_designs(designs: list[Design], *, search: str = "grid",
+def evaluate_designs(designs: list[Design], *, search: str = "certified",
                      engine: str = "auto") -> xr.Dataset:
     """Evaluate a list of designs in one batch, e.g. an optimiser's population.
 
@@ -323,7 +329,7 @@ def evaluate_designs(designs: list[Design], *, search: str = "grid",
     ----------
     designs : list of Design
         Designs that share the computation delay (the loop's order).
-    search : {"grid", "certified"}
+    search : {"certified", "grid"}
         As for :func:`evaluate`.
     engine : {"auto", "numba", "numpy"}
         As for :func:`evaluate`.
@@ -339,7 +345,7 @@ def evaluate_designs(designs: list[Design], *, search: str = "grid",
 
 
 def evaluate_grid(design: Design, grid: dict[str, Any], *, engine: str = "auto",
-                  search: str = "grid") -> xr.Dataset:
+                  search: str = "certified") -> xr.Dataset:
     """Evaluate the outer product of ``grid`` in memory (public as :func:`feeddrive.sweep`).
 
     Parameters
@@ -351,7 +357,7 @@ def evaluate_grid(design: Design, grid: dict[str, Any], *, engine: str = "auto",
         key, in the order given.
     engine : {"auto", "numba", "numpy"}
         As for :func:`evaluate`.
-    search : {"grid", "certified"}
+    search : {"certified", "grid"}
         As for :func:`evaluate`.
 
     Returns

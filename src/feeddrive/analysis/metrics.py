@@ -96,12 +96,13 @@ def _grid_intervals(theta: np.ndarray):
     return np.repeat(np.arange(n), f - 1), theta[:, :-1].ravel(), theta[:, 1:].ravel()
 
 
-def _search(ev, name: str, transform, of_bound, d, a, b, fa, fb, first=None, keep=None):
+def _search(ev, name: str, transform, of_bound, d, a, b, fa, fb, first=None, keep=None,
+            misses: list | None = None):
     """The roots of transform(H) on the intervals (design ``d``, ends ``a``, ``b``, values
     ``fa``, ``fb``), refined: (design, root). With ``first`` (H's bounds on these intervals)
     every root is certified alone in its bracket (:mod:`.certify`); without, the brackets are
     the intervals whose ends differ in sign (the grid search). ``keep`` masks the intervals
-    that may count."""
+    that may count; ``misses`` collects the designs of intervals left uncertified."""
     if keep is not None:
         d, a, b, fa, fb = d[keep], a[keep], b[keep], fa[keep], fb[keep]
         first = None if first is None else Bound(*(v[keep] for v in first))
@@ -113,13 +114,16 @@ def _search(ev, name: str, transform, of_bound, d, a, b, fa, fb, first=None, kee
                            lambda i, x0, x1: of_bound(ev.bounds(i, x0, x1, name)), d, a, b,
                            fa, fb, first=of_bound(first))
         lo, hi, flo, fhi, sel = br.lo, br.hi, br.flo, br.fhi, br.design
+        if misses is not None:
+            misses.append(br.unresolved_designs)
     if sel.size == 0:
         return sel, np.empty(0)
     root = illinois(lambda i, x: transform(ev.at(sel[i], x, name)), lo, hi, flo, fhi)
     return sel, root
 
 
-def _margins(h: np.ndarray, theta: np.ndarray, t: np.ndarray, ev, name: str, first=None):
+def _margins(h: np.ndarray, theta: np.ndarray, t: np.ndarray, ev, name: str, first=None,
+             misses: list | None = None):
     """Eq. 13 over every crossing of ``h`` (n, F): the worst phase, gain and reduction margins.
 
     With ``first`` (the response's bounds on the grid's intervals) every crossing is found,
@@ -128,7 +132,7 @@ def _margins(h: np.ndarray, theta: np.ndarray, t: np.ndarray, ev, name: str, fir
     d, a, b = _grid_intervals(theta)
     g = np.abs(h) ** 2 - 1.0
     d_g, root = _search(ev, name, lambda x: np.abs(x) ** 2 - 1.0, _modulus_squared, d, a, b,
-                        g[:, :-1].ravel(), g[:, 1:].ravel(), first)
+                        g[:, :-1].ravel(), g[:, 1:].ravel(), first, misses=misses)
     hr = ev.at(d_g, root, name)
     pm = 180.0 - np.degrees(np.abs(np.angle(hr)))
     phase_margin, gain_xover = _worst(d_g, pm, root / t[d_g], n)
@@ -145,7 +149,7 @@ def _margins(h: np.ndarray, theta: np.ndarray, t: np.ndarray, ev, name: str, fir
                            np.minimum(re_a, re_b) - first.v2 * (b - a) ** 2 / 8)
         keep = ~(lower > 0)
     d_p, root = _search(ev, name, lambda x: x.imag, _imaginary, d, a, b,
-                        im[:, :-1].ravel(), im[:, 1:].ravel(), first, keep)
+                        im[:, :-1].ravel(), im[:, 1:].ravel(), first, keep, misses)
     at_nyquist = root >= np.pi * (1 - 1e-12)  # the end point, counted below
     d_p, root = d_p[~at_nyquist], root[~at_nyquist]
     hr = ev.at(d_p, root, name)
@@ -163,7 +167,7 @@ def _margins(h: np.ndarray, theta: np.ndarray, t: np.ndarray, ev, name: str, fir
 
 
 def _extremum(values: np.ndarray, theta: np.ndarray, ev, name: str, transform, of_bound,
-              first=None):
+              first=None, misses: list | None = None):
     """The minimum over theta of transform(response), and the theta where it is.
 
     The few smallest local minima of the grid are each refined by golden section, and the
@@ -173,9 +177,12 @@ def _extremum(values: np.ndarray, theta: np.ndarray, ev, name: str, transform, o
     function takes, and where no bound is finite only the refined grid has looked."""
     best, at = _refined_grid_minimum(values, theta, ev, name, transform)
     if first is not None:
-        c_best, c_at = certified_minimum(lambda i, x: transform(ev.at(i, x, name)),
-                                         lambda i, lo, hi: of_bound(ev.bounds(i, lo, hi, name)),
-                                         theta, values, first=of_bound(first))
+        c_best, c_at, missed = certified_minimum(
+            lambda i, x: transform(ev.at(i, x, name)),
+            lambda i, lo, hi: of_bound(ev.bounds(i, lo, hi, name)), theta, values,
+            first=of_bound(first))
+        if misses is not None:
+            misses.append(missed)
         win = c_best < best
         best, at = np.where(win, c_best, best), np.where(win, c_at, at)
     return best, at
@@ -221,7 +228,8 @@ def _distinct_neighbours(theta: np.ndarray, rows: np.ndarray, i: np.ndarray):
     return theta[rows, lo], theta[rows, hi]
 
 
-def _bandwidth(r: dict, theta: np.ndarray, ev, first=None) -> np.ndarray:
+def _bandwidth(r: dict, theta: np.ndarray, ev, first=None, misses: list | None = None
+               ) -> np.ndarray:
     """Eqs. 15-16: the first theta where |G_c| falls to |G_c(1)|/sqrt(2); with ``first`` (G_c's
     bounds on the grid's intervals) certified, no earlier crossing hiding between grid points.
     |G_c(1)| = 1, since the plant integrates and F(1) = 0, for every feedback configuration
@@ -236,7 +244,7 @@ def _bandwidth(r: dict, theta: np.ndarray, ev, first=None) -> np.ndarray:
     upto = (j < i[d]) if first is not None else (j == i[d] - 1) & below.any(axis=1)[d]
     bw = np.full(n, np.nan)
     d_b, root = _search(ev, "Gc", lambda x: np.abs(x) ** 2 - 0.5, _modulus_squared, d, a, b,
-                        f[:, :-1].ravel(), f[:, 1:].ravel(), first, upto)
+                        f[:, :-1].ravel(), f[:, 1:].ravel(), first, upto, misses)
     if d_b.size:
         first_root, _ = _worst(d_b, root, root, n)
         ok = np.isfinite(first_root) & (i > 0)
@@ -246,7 +254,7 @@ def _bandwidth(r: dict, theta: np.ndarray, ev, first=None) -> np.ndarray:
 
 def _frequency_metrics(plant: DiscretePlant, ctrl: DiscreteController, cl_poles: np.ndarray,
                        radius: np.ndarray, feed: np.ndarray,
-                       search: str = "grid") -> dict[str, np.ndarray]:
+                       search: str = "certified") -> dict[str, np.ndarray]:
     t = ctrl.sampling_period
     go_poles = np.linalg.eigvals(closed_loop_matrix(plant, ctrl, paper_open_loop=True))
     theta = frequency_grid(plant, cl_poles, go_poles)
@@ -256,24 +264,32 @@ def _frequency_metrics(plant: DiscretePlant, ctrl: DiscreteController, cl_poles:
     if search == "certified":  # the grid's intervals, bounded once for every search
         first = ev.all_bounds(*_grid_intervals(theta))
     out: dict[str, np.ndarray] = {}
+    misses: list[np.ndarray] = []  # the designs of intervals the certified search left open
     (out["loop_phase_margin_deg"], out["loop_gain_crossover_rad_s"], out["loop_gain_margin_db"],
      out["loop_phase_crossover_rad_s"], out["loop_reduction_margin_db"],
-     out["loop_main_crossover_rad_s"]) = _margins(r["L"], theta, t, ev, "L", first["L"])
+     out["loop_main_crossover_rad_s"]) = _margins(r["L"], theta, t, ev, "L", first["L"], misses)
     (out["phase_margin_deg"], out["gain_crossover_rad_s"], out["gain_margin_db"],
-     out["phase_crossover_rad_s"], _, _) = _margins(r["Go"], theta, t, ev, "Go", first["Go"])
+     out["phase_crossover_rad_s"], _, _) = _margins(r["Go"], theta, t, ev, "Go", first["Go"],
+                                                           misses)
 
     mm2, _ = _extremum(np.abs(1.0 + r["L"]) ** 2, theta, ev, "L",
                        lambda h: np.abs(1.0 + h) ** 2, lambda x: _modulus_squared(x, 1.0),
-                       first["L"])
+                       first["L"], misses)
     out["modulus_margin"] = np.sqrt(mm2)
     peak2, _ = _extremum(-np.abs(r["Gsat"]) ** 2, theta, ev, "Gsat", lambda h: -np.abs(h) ** 2,
-                         _modulus_squared, first["Gsat"])
+                         _modulus_squared, first["Gsat"], misses)
     out["peak_command_gain_v_per_m"] = np.sqrt(-peak2)
 
-    bw = _bandwidth(r, theta, ev, first["Gc"])
+    bw = _bandwidth(r, theta, ev, first["Gc"], misses)
     out["bandwidth_rad_s"] = bw / t
     out["bandwidth_w_rad_s"] = 2.0 / t * np.tan(bw / 2.0)
 
+    n = theta.shape[0]
+    if search == "certified":
+        out["certified"] = np.ones(n, dtype=bool)
+        out["certified"][np.concatenate(misses).astype(int)] = False
+    else:  # the grid search proves nothing
+        out["certified"] = np.zeros(n, dtype=bool)
     out.update(circle_metrics(plant, ctrl, radius, feed))
     return out
 
@@ -292,7 +308,7 @@ def circle_metrics(plant: DiscretePlant, ctrl: DiscreteController, radius: np.nd
 
 
 def closed_loop_metrics(plant: DiscretePlant, ctrl: DiscreteController, radius: np.ndarray,
-                        feed: np.ndarray, search: str = "grid") -> dict[str, np.ndarray]:
+                        feed: np.ndarray, search: str = "certified") -> dict[str, np.ndarray]:
     """Eqs. 12-18 and 28 for a 1-D batch, by the numpy stages (the reference of the compiled
     kernel, :mod:`._kernel`). Unstable designs get NaN frequency-domain metrics. ``search``
     is "grid" or "certified" (:func:`feeddrive.evaluate`)."""
@@ -301,6 +317,7 @@ def closed_loop_metrics(plant: DiscretePlant, ctrl: DiscreteController, radius: 
     out = {k: np.full(n, np.nan) for k in NAN_ON_UNSTABLE}
     out["pole_radius"] = rad
     out["stable"] = rad < 1.0
+    out["certified"] = ~out["stable"]  # an unstable verdict is exact: nothing is searched
     s = np.nonzero(out["stable"])[0]
     if s.size:
         sub = _frequency_metrics(plant.take(s), ctrl.take(s), poles[s], radius[s], feed[s],

@@ -5,8 +5,10 @@ string, a unit allowed: ``loop_phase_margin_deg = ">= 40"``, ``max_command_v = "
 list of two, ``radius_error_m = ["> -5 um", "< 5 um"]``. Stability is always required: the
 check's first row is ``stable``, with the slack 1 - pole radius. The slack of a bound is how
 far inside it the value is, in the metric's unit (negative outside). A metric that is NaN
-(unstable, or an input not given) fails, and the check names the missing keys
-(docs/cli.md, ``feeddrive check``).
+(unstable, or an input not given) fails, and the check names the missing keys. A metric of the
+frequency search (:data:`~feeddrive.analysis.catalog.SEARCHED`: margins, crossovers,
+bandwidth, peak command gain) whose design is not ``certified`` fails too, whatever its value:
+its row's ``certified`` is False (docs/cli.md, ``feeddrive check``).
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ import xarray as xr
 from ..design.schema import Design
 from ..design.units import number_or_text, to_si
 from ..errors import DesignError
-from .catalog import INPUTS, METRICS
+from .catalog import INPUTS, METRICS, SEARCHED
 from .evaluation import evaluate
 
 __all__ = ["Bound", "check", "hold", "missing_inputs", "parse_requirements"]
@@ -110,9 +112,10 @@ def check(design: Design, vary: dict[str, Any] | None = None) -> xr.Dataset:
     -------
     xarray.Dataset
         Along ``requirement`` (the metric names, ``stable`` first): ``bound`` (text),
-        ``value`` and ``slack`` (in the metric's unit, see ``units``) and ``passed``, with the
-        batch's dimensions after it; ``missing`` names the absent inputs of a NaN metric. The
-        scalar (or per-design) ``all_passed`` is the verdict.
+        ``value`` and ``slack`` (in the metric's unit, see ``units``), ``certified`` and
+        ``passed``, with the batch's dimensions after it; ``missing`` names the absent inputs
+        of a NaN metric. The scalar (or per-design) ``all_passed`` is the verdict. A metric
+        of the frequency search passes only where its design is ``certified``.
     """
     return hold(design, evaluate(design, vary=vary))
 
@@ -138,6 +141,8 @@ _VARIABLES = {
     "passed": ("1", "the requirement holds"),
     "units": ("1", "the metric's SI unit"),
     "missing": ("1", "design keys the metric needs that the file does not give"),
+    "certified": ("1", "the metric's value is proved (a metric of the frequency search on a "
+                  "design whose search could not be certified fails)"),
     "all_passed": ("1", "every requirement holds, stability included"),
 }
 
@@ -146,7 +151,8 @@ def _stable_row(ds: xr.Dataset) -> xr.Dataset:
     value = ds.stable
     return xr.Dataset({"bound": ((), "true"), "value": value.astype(float),
                        "slack": 1.0 - ds.pole_radius, "passed": value.astype(bool),
-                       "units": ((), "1"), "missing": ((), "")},
+                       "units": ((), "1"), "missing": ((), ""),
+                       "certified": xr.ones_like(value, dtype=bool)},
                       coords={"requirement": "stable"})
 
 
@@ -159,7 +165,12 @@ def _row(ds: xr.Dataset, bounds: list[Bound], design: Design) -> xr.Dataset:
         slack = np.minimum(slack, b.slack(value))
         passed = passed & b.holds(value)
     passed = passed & value.notnull()
+    # a margin the search could not prove is no margin: it fails, whatever it reads
+    certified = ds["certified"].astype(bool) if metric in SEARCHED else xr.ones_like(
+        value, dtype=bool)
+    passed = passed & certified
     return xr.Dataset({"bound": ((), ", ".join(b.text for b in bounds)), "value": value,
                        "slack": slack, "passed": passed, "units": ((), METRICS[metric][0]),
-                       "missing": ((), ", ".join(missing_inputs(design, metric)))},
+                       "missing": ((), ", ".join(missing_inputs(design, metric))),
+                       "certified": certified},
                       coords={"requirement": metric})

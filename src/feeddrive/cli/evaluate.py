@@ -27,8 +27,11 @@ class Search(StrEnum):
 
 
 SearchOption = Annotated[Search, typer.Option(
-    help="grid: refine every sign change of the frequency grid; certified: also prove that "
-    "no crossing or extremum hides between grid points (docs/model.md)")]
+    help="certified (the default): prove from the responses' poles and residues that no "
+    "crossing or extremum hides between frequency-grid points, and flag each design whose "
+    "proof could not be completed ('certified'); grid: refine only the sign changes and local "
+    "minima the grid shows, faster but it can miss a crossing pair between two grid points "
+    "near a resonance, so a margin or the bandwidth can be wrong (docs/model.md)")]
 
 
 def evaluate(
@@ -36,7 +39,7 @@ def evaluate(
     set_: SetOption = None,
     catalog: CatalogOption = None,
     as_json: Annotated[bool, flag("--json", help="print one JSON object (SI units)")] = False,
-    search: SearchOption = Search.grid,
+    search: SearchOption = Search.certified,
 ) -> None:
     """Evaluate one design: every requirement of Eqs. 3-29 and the sizing checks."""
     design = load(file, set_, catalog)
@@ -80,7 +83,7 @@ def check(
     set_: SetOption = None,
     catalog: CatalogOption = None,
     as_json: Annotated[bool, flag("--json", help="print one JSON object (SI units)")] = False,
-    search: SearchOption = Search.grid,
+    search: SearchOption = Search.certified,
 ) -> None:
     """Hold the design against its [requirements] (and stability): exit 0 if all pass, 1 if not."""
     from ..analysis.evaluation import evaluate as run
@@ -112,6 +115,8 @@ def _check_table(out: dict, title: str) -> None:
     for row in out["requirements"]:
         verdict = "[green]pass[/green]" if row["pass"] else "[red]fail[/red]"
         note = f" (missing {', '.join(row['missing'])})" if "missing" in row else ""
+        if row.get("certified") is False:
+            note += " (not certified)"
         table.add_row(row["metric"], row["bound"], format_value(row["value"]),
                       format_value(row["slack"]), row["units"], verdict + note)
     Console().print(table)

@@ -39,7 +39,7 @@ def sweep(
                                                   "e.g. tcp://127.0.0.1:8786")] = None,
     resume: Annotated[bool, flag(help="finish an interrupted .zarr sweep")] = False,
     overwrite: Annotated[bool, flag(help="replace an existing store")] = False,
-    search: SearchOption = Search.grid,
+    search: SearchOption = Search.certified,
 ) -> None:
     """Evaluate the outer product of the --vary axes, block by block, into a zarr or netCDF store."""
     from ..design.schema import split_key

@@ -68,6 +68,10 @@ def check_json(result: xr.Dataset, metrics: xr.Dataset) -> dict:
                 "units": str(row.units.item())}
         if row.missing.item():
             item["missing"] = str(row.missing.item()).split(", ")
+        if "certified" in row and not bool(row.certified.item()):
+            item["certified"] = False
+            item["note"] = ("the frequency search could not prove this value (no crossing or "
+                            "extremum hidden): it fails")
         rows.append(item)
     return {"pass": bool(result.all_passed.item()), "requirements": rows,
             "metrics": metrics_json(metrics)}

@@ -4,7 +4,10 @@ An objective is a metric name, ``abs(METRIC)``, optionally suffixed ``:max`` (de
 The constraints are the design file's ``[requirements]`` plus stability. Each bound becomes one
 nondimensional column g <= 0, its violation over the bound's scale, so requirements of different
 units weigh alike; a NaN metric (an unstable loop) violates by 1 plus the pole radius' excess,
-which still leads an infeasible population toward stability (docs/optimize.md).
+which still leads an infeasible population toward stability. A metric of the frequency search
+(:data:`~feeddrive.analysis.catalog.SEARCHED`) on a design whose search could not be certified
+violates by 1 too, whatever it reads: an optimiser must not win on a margin nobody proved
+(docs/optimize.md).
 """
 
 from __future__ import annotations
@@ -15,7 +18,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..analysis.catalog import METRICS
+from ..analysis.catalog import METRICS, SEARCHED
 from ..analysis.requirements import Bound
 from ..errors import DesignError
 
@@ -81,20 +84,25 @@ def constraint_values(results: dict[str, np.ndarray], requirements: list[list[Bo
 
     Column 0 is stability, ``pole_radius - 1`` (nudged above 0 when unstable by rounding);
     column j is bound j's ``-slack / scale`` with ``scale`` the bound's magnitude (or
-    ``scales[j]`` when it is 0). A NaN value violates by ``1 + excess pole radius``.
+    ``scales[j]`` when it is 0). A NaN value violates by ``1 + excess pole radius``; so does a
+    metric of the frequency search (:data:`SEARCHED`) where ``results["certified"]`` is False
+    (when ``results`` has no ``certified``, every value counts as proved).
     """
     radius = np.asarray(results["pole_radius"], dtype=float).ravel()
     stable = np.asarray(results["stable"], dtype=bool).ravel()
     excess = np.where(np.isfinite(radius), np.maximum(radius - 1.0, 0.0), 1.0)
     cols = [np.where(stable, np.minimum(radius - 1.0, 0.0), np.maximum(excess, 1e-9))]
     bounds = [b for group in requirements for b in group]
+    certified = np.asarray(results.get("certified", np.ones(radius.shape, dtype=bool)),
+                           dtype=bool).ravel()
     for j, b in enumerate(bounds):
         v = np.asarray(results[b.metric], dtype=float).ravel()
         scale = abs(b.value) if b.value != 0 else (scales[j] if scales is not None else 1.0)
         g = -b.slack(v) / scale
         if b.op in (">", "<"):
             g = np.where(g == 0, 1e-12, g)  # a strict bound is not met on the bound
-        cols.append(np.where(np.isnan(v), 1.0 + excess, g))
+        unproved = ~certified if b.metric in SEARCHED else np.zeros(v.shape, dtype=bool)
+        cols.append(np.where(np.isnan(v) | unproved, 1.0 + excess, g))
     return np.stack(cols, axis=1)
 
 

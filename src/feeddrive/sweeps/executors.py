@@ -23,7 +23,7 @@ __all__ = ["evaluate_block", "run_distributed", "run_local"]
 
 
 def evaluate_block(design_json: str, grid: dict[str, np.ndarray], region: tuple[slice, ...],
-                   search: str = "grid", blocks: ZarrBlocks | None = None
+                   search: str = "certified", blocks: ZarrBlocks | None = None
                    ) -> dict[str, np.ndarray] | None:
     """Every metric of one block (a sub-grid), by ``search`` ("grid" or "certified"): returned,
     or written by ``blocks`` into its store (then None). Pure without ``blocks``, so it can
@@ -58,7 +58,7 @@ def _worker_init(parent: int) -> None:
     threading.Thread(target=watch, daemon=True).start()
 
 
-def run_local(design_json, grid, todo, search: str = "grid", blocks: ZarrBlocks | None = None
+def run_local(design_json, grid, todo, search: str = "certified", blocks: ZarrBlocks | None = None
               ) -> Iterator[tuple[int, dict[str, np.ndarray] | None]]:
     """Blocks on this machine: one worker process per core (the root finders hold the GIL
     too often for threads to scale), at most two blocks per worker in flight. With
@@ -96,7 +96,7 @@ def run_local(design_json, grid, todo, search: str = "grid", blocks: ZarrBlocks 
     pool.shutdown(wait=True)
 
 
-def run_distributed(address: str, design_json, grid, todo, search: str = "grid"):
+def run_distributed(address: str, design_json, grid, todo, search: str = "certified"):
     from distributed import Client, as_completed
 
     with Client(address, timeout="20s") as client:

@@ -41,7 +41,7 @@ __all__ = ["run_sweep"]
 
 
 def _identity(design: Design, grid: dict[str, np.ndarray], bshape: tuple[int, ...],
-              search: str = "grid") -> str:
+              search: str = "certified") -> str:
     """What a store must have been started with to be resumed: a grid search's identity is
     the one stores had before the certified search could sweep."""
     identity = {"design": json.loads(design.model_dump_json()),
@@ -52,7 +52,7 @@ def _identity(design: Design, grid: dict[str, np.ndarray], bshape: tuple[int, ..
     return json.dumps(identity, sort_keys=True)
 
 
-def _attrs(design: Design, grid, bshape, extra: dict[str, Any], search: str = "grid"
+def _attrs(design: Design, grid, bshape, extra: dict[str, Any], search: str = "certified"
            ) -> dict[str, Any]:
     return {"feeddrive_version": __version__, "design_name": design.name,
             "design_json": design.model_dump_json(),
@@ -63,7 +63,7 @@ def _attrs(design: Design, grid, bshape, extra: dict[str, Any], search: str = "g
 def run_sweep(design: Design, grid: dict[str, Any], out: Path | None = None, *,
               chunk: int = 65536, scheduler: str | None = None, resume: bool = False,
               overwrite: bool = False, attrs: dict[str, Any] | None = None,
-              progress: Callable[[int], None] | None = None, search: str = "grid"):
+              progress: Callable[[int], None] | None = None, search: str = "certified"):
     """Evaluate a grid block by block into a store, or in memory.
 
     Parameters
@@ -87,7 +87,7 @@ def run_sweep(design: Design, grid: dict[str, Any], out: Path | None = None, *,
         Extra attributes stored with the result (the CLI stores the design file's text).
     progress : callable, optional
         Called with the number of designs of each finished block.
-    search : {"grid", "certified"}
+    search : {"certified", "grid"}
         As for :func:`feeddrive.evaluate`; a store is resumed only with the search it was
         started with.
 

@@ -207,9 +207,9 @@ def open_sweep(path: str | Path) -> xr.Dataset:
     xarray.Dataset
         The metrics over the grid's dimensions, lazily loaded. Its attributes say whether it
         is ``complete`` and how many designs are computed (``designs_computed`` of
-        ``designs_total``). A complete store's ``stable`` is boolean; in an unfinished one it is
-        1.0 / 0.0 with NaN, like every metric, where a design is not computed yet, and a
-        ``UserWarning`` says so.
+        ``designs_total``). A complete store's ``stable`` and ``certified`` are boolean; in an
+        unfinished one they are 1.0 / 0.0 with NaN, like every metric, where a design is not
+        computed yet, and a ``UserWarning`` says so.
 
     Raises
     ------
@@ -241,6 +241,8 @@ def _mark_completeness(ds: xr.Dataset, path: Path) -> xr.Dataset:
                     designs_total=total)
     if missing == 0:
         ds["stable"] = stable.astype(bool)
+        if "certified" in ds:  # stored as 1.0 / 0.0, NaN until computed (a store before it
+            ds["certified"] = ds["certified"].astype(bool)  # was a metric has none)
         return ds
     warnings.warn(f"{path}: the sweep is not finished: {total - missing} of {total} designs are "
                   "computed; the rest read as missing (NaN). Finish it with resume.",

@@ -18,6 +18,8 @@ from contextlib import contextmanager
 
 import numpy as np
 
+from .._compiling import announce
+
 try:  # numba is a dependency, but the package works without it (the numpy loop)
     import numba
 except ImportError:  # pragma: no cover - exercised only where numba is absent
@@ -35,6 +37,8 @@ TRACE_NAMES = ("position", "motor_position", "command", "raw_command", "velocity
 #: these virtual machines a core whose thread has been idle can take milliseconds to start,
 #: more than a short loop gains from it (docs/simulation.md, "Speed")
 PARALLEL_WORK = 2**20
+#: about how long a first compilation of the loop and the ISO pass takes (docs/simulation.md)
+COMPILE_SECONDS = 35
 
 
 @contextmanager
@@ -271,7 +275,7 @@ def circle_statistics(x: np.ndarray, y: np.ndarray, radial: np.ndarray, mask: np
     (:func:`_iso_pass`)."""
     out = np.empty((x.shape[0], 6))
     x, y, radial = (np.asarray(v, dtype=np.float64) for v in (x, y, radial))
-    with _threads_for(x.shape[0] * x.shape[2]):
+    with _threads_for(x.shape[0] * x.shape[2]), announce("the ISO circle pass", COMPILE_SECONDS):
         _iso_pass()(x, y, radial, direction, np.asarray(mask, dtype=np.bool_), out)
     return out
 
@@ -343,7 +347,7 @@ def run_compiled(params, models, commands: np.ndarray, seed: int, bound: float,
     nonlinear = bool(params.nonlinear)
     # writable as well: numba compiles a loop apart for a read-only array (a broadcast view)
     commands = np.require(commands, dtype=float, requirements=["C", "W"])
-    with _threads_for(n_axes * n):
+    with _threads_for(n_axes * n), announce("the simulator's time loop", COMPILE_SECONDS):
         _run_all(commands, noise, noisy, open_loop, nonlinear,
                  params.stribeck, params.backlash, float(bound),
                  np.ascontiguousarray(models.ab_t), np.ascontiguousarray(models.a_h),
