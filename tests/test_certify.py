@@ -118,7 +118,8 @@ def test_a_narrow_minimum_of_a_closed_form_is_found():
     v = lambda d, x: 1 - 0.5 * np.exp(-((x - x0) / w) ** 2)  # noqa: E731
     # |v'| <= 0.5 sqrt(2/e)/w and |v''| <= 1/w^2 everywhere
     bounds = lambda d, a, b: (np.full(a.shape, 0.43 / w), np.full(a.shape, 1.0 / w**2))  # noqa: E731
-    best, at = certified_minimum(v, bounds, grid, v(0, grid))
+    best, at, unresolved = certified_minimum(v, bounds, grid, v(0, grid))
+    assert unresolved.size == 0
     assert v(0, grid).min() > 0.99  # the grid alone does not see it
     assert best[0] == pytest.approx(0.5, rel=1e-11) and at[0] == pytest.approx(x0, abs=1e-5)
 

@@ -14,7 +14,7 @@ from conftest import EXAMPLES
 
 LOWER = EXAMPLES / "xy_table_lower_axis.toml"
 
-DESIGN_JSON_KEYS = """stable pole_radius loop_gain_margin_db loop_phase_margin_deg
+DESIGN_JSON_KEYS = """stable pole_radius certified loop_gain_margin_db loop_phase_margin_deg
 loop_gain_crossover_rad_s loop_phase_crossover_rad_s loop_reduction_margin_db modulus_margin
 gain_margin_db phase_margin_deg gain_crossover_rad_s phase_crossover_rad_s bandwidth_rad_s
 bandwidth_w_rad_s contour_error_ratio radius_error_m max_command_v peak_command_gain_v_per_m

@@ -29,11 +29,11 @@ def _compiled():
     kernels_compiled()
 
 
-def assert_agree(got, ref, rtol=1e-9):
-    """Every metric within ``rtol`` relative, or within 1e-12 of the metric's largest
-    magnitude in the batch (the contour error ratio 1 - |G_c| is a difference of numbers near
-    1); NaN and inf where the reference has them."""
-    for name in METRICS:
+def assert_agree(got, ref, rtol=1e-9, skip=()):
+    """Every metric (but those in ``skip``) within ``rtol`` relative, or within 1e-12 of the
+    metric's largest magnitude in the batch (the contour error ratio 1 - |G_c| is a difference
+    of numbers near 1); NaN and inf where the reference has them."""
+    for name in (m for m in METRICS if m not in skip):
         a = np.asarray(got[name].values, dtype=float)
         e = np.asarray(ref[name].values, dtype=float)
         np.testing.assert_array_equal(np.isnan(a), np.isnan(e), err_msg=name)
@@ -124,7 +124,7 @@ def test_the_compiled_bounds_hold_against_dense_samples(lower_axis, delay):
 def test_the_compiled_certified_search_finds_what_the_grid_misses(lower_axis, values, name):
     design = fd.design.with_values(lower_axis, dict(zip(KEYS, values, strict=True)))
     got = evaluate_designs([design], engine="numba", search="certified")[name].item()
-    grid = evaluate_designs([design], engine="numba")[name].item()
+    grid = evaluate_designs([design], engine="numba", search="grid")[name].item()
     expected = _reference(design, name)
     assert got == pytest.approx(expected, rel=1e-8)
     if name not in ("loop_reduction_margin_db", "peak_command_gain_v_per_m"):  # found since
@@ -230,7 +230,10 @@ def test_a_grid_over_the_circle_runs_the_loop_once(lower_axis, monkeypatch, work
     numpy = fd.sweep(lower_axis, grid, engine="numpy")
     assert_agree(fd.sweep(lower_axis, grid, engine="numba"), numpy)
     monkeypatch.setattr(plant_mod, "_ILL_CONDITIONED", 0.0)  # no design has a modal form
-    assert_agree(fd.sweep(lower_axis, grid, engine="numba"), numpy, rtol=1e-7)
+    fallback = fd.sweep(lower_axis, grid, engine="numba")
+    assert_agree(fallback, numpy, rtol=1e-7, skip=("certified",))
+    # without a modal form nothing bounds the plant: no stable design is certified
+    assert fallback.stable.any() and not (fallback.certified & fallback.stable).any()
 
 
 def test_a_streamed_sweep_runs_the_kernel_in_its_worker_processes(lower_axis, tmp_path):
@@ -256,11 +259,15 @@ def test_designs_without_a_modal_form_are_left_to_numpy(lower_axis, monkeypatch)
     rng = np.random.default_rng(8)
     designs = [random_design(lower_axis, rng, **{"controller.computation_delay": 1})
                for _ in range(20)]
-    modal = evaluate_designs(designs, engine="numba")
+    modal = evaluate_designs(designs, engine="numba", search="grid")
     monkeypatch.setattr(plant_mod, "_ILL_CONDITIONED", 0.0)  # no design has a modal form
-    fallback = evaluate_designs(designs, engine="numba")
-    assert_agree(fallback, evaluate_designs(designs, engine="numpy"), rtol=0.0)
+    fallback = evaluate_designs(designs, engine="numba", search="grid")
+    assert_agree(fallback, evaluate_designs(designs, engine="numpy", search="grid"), rtol=0.0)
     assert_agree(fallback, modal, rtol=1e-7)  # the plant's response from (A_d, B_d) instead
+    # the certified search cannot bound a plant without a modal form: it says so
+    certified = evaluate_designs(designs, engine="numba")
+    assert certified.stable.any() and not (certified.certified & certified.stable).any()
+    assert_agree(certified, evaluate_designs(designs, engine="numpy"), rtol=0.0)
 
 
 def test_auto_picks_the_kernel_for_large_batches(lower_axis, monkeypatch):

@@ -288,7 +288,8 @@ def test_ctrl_c_ends_a_sweep_cleanly_and_it_resumes(tmp_path):
 
 def test_a_certified_sweep_streams_the_certified_search_s_values(tmp_path, lower_axis):
     """--search certified through the CLI's blocks and worker processes gives what the
-    certified search gives in memory; a store is resumed only with its own search."""
+    certified search gives in memory, its flags too; a store is resumed only with its own
+    search."""
     grid = {"controller.kp": np.linspace(20, 400, 6), "controller.kv": np.geomspace(5, 500, 5),
             "controller.kf": [0.0, 1.0]}
     store = tmp_path / "c.zarr"
@@ -302,8 +303,10 @@ def test_a_certified_sweep_streams_the_certified_search_s_values(tmp_path, lower
     for name in ("gain_margin_db", "phase_margin_deg", "modulus_margin", "bandwidth_rad_s"):
         np.testing.assert_allclose(got[name].values, expected[name].values, rtol=1e-12,
                                    err_msg=name)
+    assert got.certified.dtype == bool
+    np.testing.assert_array_equal(got.certified.values, expected.certified.values)
     with pytest.raises(fd.StoreError, match="search"):
-        run_sweep(lower_axis, grid, store, chunk=16, resume=True)  # the grid search's
+        run_sweep(lower_axis, grid, store, chunk=16, resume=True, search="grid")
 
 
 class _Stopped(dict):

@@ -9,15 +9,19 @@ it then compiles. The module imports nothing of feeddrive.
 
 from __future__ import annotations
 
+import os
 import sys
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 
-__all__ = ["PATIENCE", "announce", "message"]
+__all__ = ["PATIENCE", "PATIENCE_CACHED", "announce", "in_cache", "message"]
 
 #: seconds a first call may take before it is announced (loading numba's cache takes < 1 s)
 PATIENCE = 1.5
+#: the same where numba's cache holds the kernel already (a load, unless the cache is stale:
+#: loading several kernels on a busy machine can outlast PATIENCE)
+PATIENCE_CACHED = 10.0
 _SEEN: set[str] = set()
 _TOLD: list[bool] = []  # not empty once the notice is printed
 _LOCK = threading.Lock()
@@ -29,11 +33,21 @@ def message(kernel: str, seconds: int) -> str:
             "later runs load them from numba's cache)")
 
 
+def in_cache(dispatcher) -> bool:
+    """Whether numba's on-disk cache has an index for ``dispatcher`` (a numba function
+    compiled with ``cache=True``): its first call then loads rather than compiles. False
+    where that cannot be told."""
+    try:
+        return os.path.exists(dispatcher._cache._cache_file._index_path)
+    except AttributeError:  # not a caching dispatcher, or numba's internals moved
+        return False
+
+
 @contextmanager
-def announce(kernel: str, seconds: int) -> Iterator[None]:
+def announce(kernel: str, seconds: int, cached: bool = False) -> Iterator[None]:
     """Around a call of ``kernel``: its first in this process prints :func:`message` on
-    stderr if it outlasts :data:`PATIENCE` (and no notice was printed yet); later calls pass
-    straight through."""
+    stderr if it outlasts :data:`PATIENCE` (:data:`PATIENCE_CACHED` where it is ``cached``)
+    and no notice was printed yet; later calls pass straight through."""
     with _LOCK:
         first = kernel not in _SEEN
         _SEEN.add(kernel)
@@ -48,7 +62,7 @@ def announce(kernel: str, seconds: int) -> Iterator[None]:
             _TOLD.append(True)
         print(message(kernel, seconds), file=sys.stderr, flush=True)
 
-    timer = threading.Timer(PATIENCE, tell)
+    timer = threading.Timer(PATIENCE_CACHED if cached else PATIENCE, tell)
     timer.daemon = True
     timer.start()
     try:

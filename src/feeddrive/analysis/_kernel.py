@@ -30,7 +30,7 @@ import math
 
 import numpy as np
 
-from .._compiling import announce
+from .._compiling import announce, in_cache
 from ..model import plant as plant_mod
 from ..model.controller import DiscreteController
 from ..model.plant import DiscretePlant
@@ -39,7 +39,7 @@ from .catalog import NAN_ON_UNSTABLE
 from .metrics import DISTINCT
 from .roots import RTOL
 
-__all__ = ["AVAILABLE", "BUDGET", "CIRCLE_OUTPUTS", "OUTPUTS", "circle_compiled",
+__all__ = ["AVAILABLE", "BUDGET", "CIRCLE_OUTPUTS", "COMPILE_SECONDS", "OUTPUTS", "circle_compiled",
            "closed_loop_compiled", "discretize_flat", "go_poles"]
 
 #: numba is a dependency, but the package works without it (the numpy stages run)
@@ -1927,7 +1927,7 @@ def discretize_flat(a3: np.ndarray, b3: np.ndarray, t: np.ndarray, parallel: boo
     out.update(bx=np.empty(n, complex), ad=np.empty((n, 4, 4)), bd=np.empty((n, 4)),
                antiresonance=np.empty(n, complex), modal=np.empty(n, np.bool_))
     _drivers()
-    with announce("the plant's discretisation", COMPILE_SECONDS):
+    with announce("the plant's discretisation", COMPILE_SECONDS, in_cache(_PLANT[parallel])):
         _PLANT[parallel](a3, b3, t, plant_mod._ILL_CONDITIONED, out["poles_s"], out["lam"],
                          out["gap"], out["rho"], out["sigma"], out["bx"], out["ad"], out["bd"],
                          out["antiresonance"], out["modal"])
@@ -1982,7 +1982,7 @@ def go_poles(plant: DiscretePlant, ctrl: DiscreteController, parallel: bool = Tr
     _drivers()
     n = plant.shape[0]
     out = np.empty((n, 6 + int(ctrl.delay)), np.complex128)
-    with announce("the G_o poles", COMPILE_SECONDS):
+    with announce("the G_o poles", COMPILE_SECONDS, in_cache(_GO[parallel])):
         _GO[parallel](_zoh_rows(plant, ctrl), _table(plant, ctrl, np.ones(n), np.ones(n)),
                       int(ctrl.delay), out)
     return out
@@ -2002,7 +2002,7 @@ def circle_compiled(plant: DiscretePlant, ctrl: DiscreteController, radius: np.n
     without a modal form of the plant are the caller's (their table is not valid)."""
     _drivers()
     out = np.empty((plant.shape[0], len(CIRCLE_OUTPUTS)))
-    with announce("the circle's predictions", COMPILE_SECONDS):
+    with announce("the circle's predictions", COMPILE_SECONDS, in_cache(_CIRCLES[parallel])):
         _CIRCLES[parallel](_table(plant, ctrl, radius, feed), int(ctrl.delay),
                            np.ascontiguousarray(stable, dtype=np.bool_), out)
     return {k: out[:, i] for i, k in enumerate(CIRCLE_OUTPUTS)}
@@ -2028,11 +2028,12 @@ def closed_loop_compiled(plant: DiscretePlant, ctrl: DiscreteController, radius:
     args = (_zoh_rows(plant, ctrl), q, int(ctrl.delay), fixed, grid._CLUSTER_U,
             grid._N_CL_CLUSTERS, grid._N_GO_CLUSTERS, grid.THETA_MIN, DISTINCT, go)
     _drivers()
-    with announce(f"the {search} frequency search", COMPILE_SECONDS):
+    driver = (_CERTIFIED if search == "certified" else _DRIVERS)[parallel]
+    with announce(f"the {search} frequency search", COMPILE_SECONDS, in_cache(driver)):
         if search == "certified":
-            _CERTIFIED[parallel](*args, certify.RTOL, BUDGET, out)
+            driver(*args, certify.RTOL, BUDGET, out)
         else:
-            _DRIVERS[parallel](*args, out)
+            driver(*args, out)
     metrics = {k: np.full(out.shape[0], np.nan) for k in NAN_ON_UNSTABLE}  # as the numpy stages
     metrics.update({k: out[:, i] for i, k in enumerate(OUTPUTS) if not k.startswith("_")})
     metrics["stable"] = metrics["stable"] > 0.5

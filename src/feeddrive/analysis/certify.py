@@ -80,11 +80,14 @@ def _split(d, a, b, fa, fb, f: _Fn):
 
 def isolate_roots(f: _Fn, bounds: _BoundsFn, d: np.ndarray, a: np.ndarray, b: np.ndarray,
                   fa: np.ndarray, fb: np.ndarray, *, first: tuple | None = None,
-                  rtol: float | None = None) -> Brackets:
+                  rtol: float | None = None, boundable: np.ndarray | None = None) -> Brackets:
     """Every root of f on the intervals, each in a bracket of its own.
 
     ``first`` may give (M1, M2) of the starting intervals (computed once for several
-    functions)."""
+    functions). ``boundable`` (per design) marks the designs whose bounds are finite on a
+    narrow enough interval (an infinite one comes of a quotient whose denominator's lower
+    bound reached 0 on a wide interval): their unbounded intervals are split, the others'
+    taken as the grid shows them."""
     rtol = RTOL if rtol is None else rtol
     found: list[tuple] = []
     missed: list[np.ndarray] = []
@@ -100,7 +103,8 @@ def isolate_roots(f: _Fn, bounds: _BoundsFn, d: np.ndarray, a: np.ndarray, b: np
             single = ~same & (np.abs(fb - fa) > m2 * h**2)
         # an interval without a finite bound (no modal form) is taken as the grid shows it, as
         # is every interval once a round would hold too many
-        tiny = (h <= rtol * b) | ~np.isfinite(m2) | (2 * d.size > MAX_LIVE)
+        unbounded = ~np.isfinite(m2) & (True if boundable is None else ~boundable[d])
+        tiny = (h <= rtol * b) | unbounded | (2 * d.size > MAX_LIVE)
         drop = empty.copy()
         done = ~drop & ~same & (single | tiny)
         missed.append(d[~drop & same & tiny])
@@ -117,12 +121,13 @@ def isolate_roots(f: _Fn, bounds: _BoundsFn, d: np.ndarray, a: np.ndarray, b: np
 
 
 def certified_minimum(v: _Fn, bounds: _BoundsFn, theta: np.ndarray, values: np.ndarray, *,
-                      first: tuple | None = None, rtol: float | None = None) -> Minimum:
+                      first: tuple | None = None, rtol: float | None = None,
+                      boundable: np.ndarray | None = None) -> Minimum:
     """The minimum over theta of each design's v, to ``rtol`` of its value, and where it is
     (:class:`Minimum`, with the designs it could not certify).
 
-    ``theta`` and ``values`` (n, F) are the grid and v on it; ``first`` as for
-    :func:`isolate_roots`, for the grid's intervals in row-major order."""
+    ``theta`` and ``values`` (n, F) are the grid and v on it; ``first`` and ``boundable`` as
+    for :func:`isolate_roots`, ``first`` for the grid's intervals in row-major order."""
     rtol = RTOL if rtol is None else rtol
     n, f = values.shape
     arg = np.argmin(values, axis=1)
@@ -141,7 +146,8 @@ def certified_minimum(v: _Fn, bounds: _BoundsFn, theta: np.ndarray, values: np.n
             lower = np.maximum(0.5 * (va + vb - m1 * h), np.minimum(va, vb) - m2 * h**2 / 8)
         tol = rtol * np.abs(best[d]) + 1e-300
         open_ = ~(lower >= best[d] - tol)
-        rest = open_ & (h > rtol * b) & np.isfinite(m2)
+        bounded = np.isfinite(m2) | (False if boundable is None else boundable[d])
+        rest = open_ & (h > rtol * b) & bounded
         close = lower >= best[d] - (SLACK * np.abs(best[d]) + 1e-300)
         missed.append(d[open_ & ~rest & ~close])
         if 2 * rest.sum() > MAX_LIVE:

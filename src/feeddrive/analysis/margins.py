@@ -38,10 +38,16 @@ class LoopMargins(NamedTuple):
     gain_crossover_rad_s: float
     modulus_margin_rad_s: float
     stable: bool
+    #: every crossing and the modulus margin proved found (False where the loop has no
+    #: well-conditioned modal form to bound it from, or the proof stopped short)
+    certified: bool = True
 
 
 class _Response:
     """L(e^{j theta}) of one system, with the evaluator interface the crossing search takes."""
+
+    #: an unbounded interval is not split (the bounds are infinite only without a modal form)
+    boundable = None
 
     def __init__(self, a, b, c, d):
         self.d = d
@@ -143,9 +149,12 @@ def system_margins(a, b, c, d, dt) -> LoopMargins:
     t = np.array([dt])
     d = np.zeros(theta.shape[1] - 1, dtype=int)
     first = response.bounds(d, theta[0, :-1], theta[0, 1:], "L")
-    pm, wg, gm, wp, red, _ = _margins(h, theta, t, response, "L", first)
+    misses: list[np.ndarray] = []
+    pm, wg, gm, wp, red, _ = _margins(h, theta, t, response, "L", first, misses)
     mm2, at = _extremum(np.abs(1.0 + h) ** 2, theta, response, "L",
-                        lambda x: np.abs(1.0 + x) ** 2, lambda x: _modulus_squared(x, 1.0), first)
+                        lambda x: np.abs(1.0 + x) ** 2, lambda x: _modulus_squared(x, 1.0), first,
+                        misses)
     mm = np.sqrt(mm2)
+    certified = not any(m.size for m in misses)
     return LoopMargins(float(gm[0]), float(pm[0]), float(red[0]), float(mm[0]), float(wp[0]),
-                       float(wg[0]), float(at[0] / dt), stable)
+                       float(wg[0]), float(at[0] / dt), stable, certified)

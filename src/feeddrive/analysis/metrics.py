@@ -60,6 +60,8 @@ class _Evaluator:
     def __init__(self, plant: DiscretePlant, ctrl: DiscreteController, certified: bool = False):
         self.plant, self.ctrl = plant, ctrl
         self.forms = modal_forms(plant, ctrl) if certified else None
+        #: designs whose factor bounds are finite on narrow intervals (a modal plant)
+        self.boundable = np.broadcast_to(np.asarray(plant.modal, dtype=bool), plant.shape)
 
     def at(self, designs: np.ndarray, theta: np.ndarray, name: str) -> np.ndarray:
         r = loop_responses(self.plant.take(designs, response_only=True),
@@ -112,7 +114,7 @@ def _search(ev, name: str, transform, of_bound, d, a, b, fa, fb, first=None, kee
     else:
         br = isolate_roots(lambda i, x: transform(ev.at(i, x, name)),
                            lambda i, x0, x1: of_bound(ev.bounds(i, x0, x1, name)), d, a, b,
-                           fa, fb, first=of_bound(first))
+                           fa, fb, first=of_bound(first), boundable=ev.boundable)
         lo, hi, flo, fhi, sel = br.lo, br.hi, br.flo, br.fhi, br.design
         if misses is not None:
             misses.append(br.unresolved_designs)
@@ -145,8 +147,9 @@ def _margins(h: np.ndarray, theta: np.ndarray, t: np.ndarray, ev, name: str, fir
     if first is None:  # the grid search: a crossing counts where Re H < 0 at an end
         keep = (re_a < 0) | (re_b < 0)
     else:  # intervals on which Re H > 0 for certain hold no crossing that counts
-        lower = np.maximum(0.5 * (re_a + re_b - first.v1 * (b - a)),
-                           np.minimum(re_a, re_b) - first.v2 * (b - a) ** 2 / 8)
+        with np.errstate(invalid="ignore"):  # an infinite bound on an interval of no width
+            lower = np.maximum(0.5 * (re_a + re_b - first.v1 * (b - a)),
+                               np.minimum(re_a, re_b) - first.v2 * (b - a) ** 2 / 8)
         keep = ~(lower > 0)
     d_p, root = _search(ev, name, lambda x: x.imag, _imaginary, d, a, b,
                         im[:, :-1].ravel(), im[:, 1:].ravel(), first, keep, misses)
@@ -180,7 +183,7 @@ def _extremum(values: np.ndarray, theta: np.ndarray, ev, name: str, transform, o
         c_best, c_at, missed = certified_minimum(
             lambda i, x: transform(ev.at(i, x, name)),
             lambda i, lo, hi: of_bound(ev.bounds(i, lo, hi, name)), theta, values,
-            first=of_bound(first))
+            first=of_bound(first), boundable=ev.boundable)
         if misses is not None:
             misses.append(missed)
         win = c_best < best

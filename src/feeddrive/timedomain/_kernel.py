@@ -18,14 +18,15 @@ from contextlib import contextmanager
 
 import numpy as np
 
-from .._compiling import announce
+from .._compiling import announce, in_cache
 
 try:  # numba is a dependency, but the package works without it (the numpy loop)
     import numba
 except ImportError:  # pragma: no cover - exercised only where numba is absent
     numba = None
 
-__all__ = ["AVAILABLE", "PARALLEL_WORK", "TRACE_NAMES", "circle_statistics", "run_compiled"]
+__all__ = ["AVAILABLE", "COMPILE_SECONDS", "PARALLEL_WORK", "TRACE_NAMES", "circle_statistics",
+           "run_compiled"]
 
 AVAILABLE = numba is not None
 #: the loop's traces, in the order of simulate.TRACES
@@ -275,7 +276,8 @@ def circle_statistics(x: np.ndarray, y: np.ndarray, radial: np.ndarray, mask: np
     (:func:`_iso_pass`)."""
     out = np.empty((x.shape[0], 6))
     x, y, radial = (np.asarray(v, dtype=np.float64) for v in (x, y, radial))
-    with _threads_for(x.shape[0] * x.shape[2]), announce("the ISO circle pass", COMPILE_SECONDS):
+    with _threads_for(x.shape[0] * x.shape[2]), announce(
+            "the ISO circle pass", COMPILE_SECONDS, in_cache(_circle_rows)):
         _iso_pass()(x, y, radial, direction, np.asarray(mask, dtype=np.bool_), out)
     return out
 
@@ -347,7 +349,8 @@ def run_compiled(params, models, commands: np.ndarray, seed: int, bound: float,
     nonlinear = bool(params.nonlinear)
     # writable as well: numba compiles a loop apart for a read-only array (a broadcast view)
     commands = np.require(commands, dtype=float, requirements=["C", "W"])
-    with _threads_for(n_axes * n), announce("the simulator's time loop", COMPILE_SECONDS):
+    with _threads_for(n_axes * n), announce(
+            "the simulator's time loop", COMPILE_SECONDS, in_cache(_run_all)):
         _run_all(commands, noise, noisy, open_loop, nonlinear,
                  params.stribeck, params.backlash, float(bound),
                  np.ascontiguousarray(models.ab_t), np.ascontiguousarray(models.a_h),
