@@ -171,8 +171,8 @@ def test_random_designs_agree_with_the_grid_or_with_the_reference(lower_axis):
     rng = np.random.default_rng(23)
     designs = [random_design(lower_axis, rng, **{"controller.computation_delay": 1})
                for _ in range(300)]
-    grid = evaluate_designs(designs)
-    cert = evaluate_designs(designs, search="certified")
+    grid = evaluate_designs(designs, search="grid")
+    cert = evaluate_designs(designs)  # the default search is the certified one
     assert int(cert.stable.sum()) > 120
     for name in CHECKED:
         differ = np.nonzero(_relative(grid[name].values, cert[name].values) > 1e-9)[0]
@@ -202,7 +202,7 @@ def test_check_with_the_certified_search_from_the_command_line():
         assert r.returncode in (0, 1), r.stderr
         return {row["metric"]: row["value"] for row in json.loads(r.stdout)["requirements"]}
 
-    grid, cert = run(), run("--search", "certified")
+    grid, cert = run("--search", "grid"), run()  # the default search is the certified one
     assert grid.keys() == cert.keys()
     for k, v in grid.items():
         if isinstance(v, float):

@@ -41,8 +41,11 @@ class Bound(NamedTuple):
         return Bound(self.v0 + other.v0, self.v1 + other.v1, self.v2 + other.v2)
 
     def __mul__(self, other: Bound) -> Bound:  # the product rule
-        return Bound(self.v0 * other.v0, self.v1 * other.v0 + self.v0 * other.v1,
-                     self.v2 * other.v0 + 2 * self.v1 * other.v1 + self.v0 * other.v2)
+        # inf * 0 (an unbounded factor on an interval of a bounded one) is NaN: no bound, which
+        # the certificates read as such
+        with np.errstate(invalid="ignore"):
+            return Bound(self.v0 * other.v0, self.v1 * other.v0 + self.v0 * other.v1,
+                         self.v2 * other.v0 + 2 * self.v1 * other.v1 + self.v0 * other.v2)
 
     def scaled(self, c: np.ndarray) -> Bound:
         c = np.abs(c)
