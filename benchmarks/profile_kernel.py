@@ -22,6 +22,7 @@ from bench_evaluate import EXAMPLE, random_variations
 import feeddrive as fd
 from feeddrive.analysis import _kernel as k
 from feeddrive.analysis import grid
+from feeddrive.analysis._kernel import _layout, eigen, grid_search, responses
 from feeddrive.analysis.metrics import DISTINCT
 from feeddrive.design.batch import make_batch
 from feeddrive.model.controller import controller_from_values
@@ -33,15 +34,16 @@ STAGES = ("closed-loop matrix and eigenvalues", "G_o matrix and eigenvalues", "t
           "roots and the responses there", "modulus margin and peak gain",
           "margins, bandwidth, circle (all)")
 k._drivers()
-_eig, _grid, _responses, _params = k._eigvals, k._grid, k._grid_responses, k._params
-_matrix, _go_eigvals, _KF = k._loop_matrix, k._go_eigvals, k._P_KF
-_brackets, _roots, _minimum, _design = k._crossing_brackets, k._roots, k._minimum, k._design
+_eig, _grid, _responses = eigen._eigvals, grid_search._grid, responses._grid_responses
+_params, _matrix, _go_eigvals = grid_search._params, grid_search._loop_matrix, grid_search._go_eigvals
+_brackets, _roots = grid_search._crossing_brackets, grid_search._roots
+_minimum, _design, _KF = grid_search._minimum, grid_search._design, _layout._P_KF
 
 
 @numba.njit(error_model="numpy")
 def _run(stop, zoh, q, delay, fixed, u):
     acc = 0.0
-    out = np.empty(k._N_OUT)
+    out = np.empty(_layout._N_OUT)
     no_go = np.empty(0, np.complex128)
     for i in range(q.shape[0]):
         if stop == 7:  # the kernel's whole pass of a design, as closed_loop_compiled runs it
@@ -64,7 +66,7 @@ def _run(stop, zoh, q, delay, fixed, u):
         if stop < 3:
             acc += th[4]
             continue
-        y = np.empty((k._N_Y, f))
+        y = np.empty((_layout._N_Y, f))
         _responses(p, delay, th, y)
         if stop < 4:
             acc += y[0, 3]
@@ -80,8 +82,8 @@ def _run(stop, zoh, q, delay, fixed, u):
         if stop < 6:
             acc += (roots[0] + at_root[0].real) if nb else 0.0
             continue
-        acc += _minimum(5, y[k._Y_MODULUS], th, p, delay, DISTINCT) + _minimum(
-            6, y[k._Y_PEAK], th, p, delay, DISTINCT)
+        acc += _minimum(5, y[_layout._Y_MODULUS], th, p, delay, DISTINCT) + _minimum(
+            6, y[_layout._Y_PEAK], th, p, delay, DISTINCT)
     return acc
 
 

@@ -104,13 +104,14 @@ def test_the_compiled_bounds_hold_against_dense_samples(lower_axis, delay):
     sampled = {0: r["L"], 1: r["Gsat"], 2: r["forward"] * pieces.p_pos, 3: r["Go_den"],
                4: r["forward"] * pieces.p_t, 5: 1.0 + r["L"]}
     _kernel._drivers()
-    out = np.empty((_kernel._N_B, 1))
+    out = np.empty((_kernel._layout._N_B, 1))
     for i in range(len(designs)):
         p = tuple(float(v) for v in table[i])
-        rec, mod = np.empty((_kernel._N_R, 2)), np.empty((_kernel._N_M, 2))
+        rec, mod = np.empty((_kernel._layout._N_R, 2)), np.empty((_kernel._layout._N_M, 2))
         for j, x in enumerate((a[i], b[i])):
-            _kernel._record_at(p, delay, x, rec, mod, j)
-        _kernel._bounds(p, float(delay), _kernel._constants(p), a[i], b[i], rec, mod, 0, 1, out, 0)
+            _kernel.bounds._record_at(p, delay, x, rec, mod, j)
+        _kernel.bounds._bounds(p, float(delay), _kernel.bounds._constants(p), a[i], b[i], rec, mod,
+                               0, 1, out, 0)
         for k, h in sampled.items():
             size = np.abs(h[i]).max()
             seen = (size, np.abs(np.diff(h[i])).max() / step[i, 0],
@@ -329,8 +330,8 @@ def test_the_compiled_eigenvalues_against_lapack(lower_axis):
                 *closed_loop_matrix(plant, ctrl, paper_open_loop=True)]
     for m in matrices:
         expected = np.linalg.eigvals(m)
-        assert _matched_error(_kernel._eigvals(m), expected) < 1e-12
-        np.testing.assert_array_equal(_kernel._lapack_eigvals(m), expected)
+        assert _matched_error(_kernel.eigen._eigvals(m), expected) < 1e-12
+        np.testing.assert_array_equal(_kernel.eigen._lapack_eigvals(m), expected)
 
 
 @pytest.mark.parametrize("delay", [0, 1, 2])
@@ -355,7 +356,8 @@ def test_the_kernel_s_loop_matrices_are_numpy_s(lower_axis, delay):
     zoh, q = _kernel._zoh_rows(plant, ctrl), _kernel._table(plant, ctrl, np.ones(n), np.ones(n))
     for paper in (False, True):
         want = closed_loop_matrix(plant, ctrl, paper_open_loop=paper)
-        got = np.array([_kernel._loop_matrix(zoh[i], _kernel._params(q[i]), delay, paper)
+        search = _kernel.grid_search
+        got = np.array([search._loop_matrix(zoh[i], search._params(q[i]), delay, paper)
                         for i in range(n)])
         assert got.shape == want.shape == (n, 6 + delay, 6 + delay)
         np.testing.assert_allclose(got, want, rtol=1e-14, atol=0)
@@ -387,7 +389,7 @@ def test_the_g_o_loop_s_eigenvalues_deflated_at_one(lower_axis, delay, integrato
     np.testing.assert_allclose(np.einsum("nij,nj->ni", go, vector), vector, rtol=0,
                                atol=1e-13 * np.abs(go).max())
     for i in range(n):
-        got = _kernel._go_eigvals(go[i].copy(), iq, 1.0 - ctrl.kf[i])
+        got = _kernel.grid_search._go_eigvals(go[i].copy(), iq, 1.0 - ctrl.kf[i])
         assert got[0] == 1.0
         assert _matched_error(got, np.linalg.eigvals(go[i])) < 1e-12
 
@@ -413,16 +415,16 @@ def test_the_polynomial_sine_and_the_clusters_against_libm():
     xs = np.concatenate([np.geomspace(1e-9, np.pi / 2, 4000),
                          np.pi / 2 - np.geomspace(1e-12, 1.0, 1000)])
     for x in xs:
-        s = _python(_kernel._sin_quadrant)(float(x))
+        s = _python(_kernel.responses._sin_quadrant)(float(x))
         assert abs(s - math.sin(x)) <= 4 * np.spacing(math.sin(x)), x
     for th in np.geomspace(grid.THETA_MIN, np.pi, 500):
-        xr, xi = _python(_kernel._zm1)(float(th))
+        xr, xi = _python(_kernel.responses._zm1)(float(th))
         z = np.expm1(1j * th)
         assert abs(xr - z.real) <= 1e-15 * abs(z) and abs(xi - z.imag) <= 1e-15 * abs(z), th
     u = grid._CLUSTER_U
     for center, half_width in [(0.3, 1e-3), (1e-4, 1e-4), (2.0, 1e-9), (1.0, 5.0), (3.1, 1e-16)]:
         got = np.empty(u.size)
-        _python(_kernel._cluster)(got, 0, center, half_width, u, grid.THETA_MIN)
+        _python(_kernel.grid_search._cluster)(got, 0, center, half_width, u, grid.THETA_MIN)
         want = np.clip(grid._cluster(np.array([center]), np.array([half_width]))[0],
                        grid.THETA_MIN, np.pi)
         np.testing.assert_allclose(got, want, rtol=1e-14)
@@ -443,8 +445,8 @@ def _kernel_inputs(base, seed: int, n: int):
     plant = plant.broadcast_to((n,))
     ctrl = controller_from_values(batch.values).broadcast_to((n,))
     _kernel._drivers()
-    cl = np.array([_kernel._eigvals(m) for m in closed_loop_matrix(plant, ctrl)])
-    go = np.array([_kernel._eigvals(m) for m in closed_loop_matrix(plant, ctrl,
+    cl = np.array([_kernel.eigen._eigvals(m) for m in closed_loop_matrix(plant, ctrl)])
+    go = np.array([_kernel.eigen._eigvals(m) for m in closed_loop_matrix(plant, ctrl,
                                                                    paper_open_loop=True)])
     return _kernel._table(plant, ctrl, np.ones(n), np.ones(n)), cl, go, plant, ctrl
 
@@ -453,8 +455,9 @@ def _compiled_grid(q, cl, go):
     """The kernel's frequency grid of one design (its table row q and poles)."""
     from feeddrive.analysis import grid
 
-    return _kernel._grid(_kernel._params(q), cl, go, _kernel._fixed_grid(), grid._CLUSTER_U,
-                         grid._N_CL_CLUSTERS, grid._N_GO_CLUSTERS, grid.THETA_MIN)
+    search = _kernel.grid_search
+    return search._grid(search._params(q), cl, go, _kernel._fixed_grid(), grid._CLUSTER_U,
+                        grid._N_CL_CLUSTERS, grid._N_GO_CLUSTERS, grid.THETA_MIN)
 
 
 def test_the_compiled_grid_is_numpy_s_frequency_grid(lower_axis):
@@ -487,23 +490,23 @@ def test_roots_do_not_depend_on_the_size_of_the_bracket_ends_values(lower_axis):
     for i in range(q.shape[0]):
         if not np.abs(cl[i]).max() < 1.0:
             continue
-        p = _kernel._params(q[i])
+        p = _kernel.grid_search._params(q[i])
         th = _compiled_grid(q[i], cl[i], go[i])
-        y = np.empty((_kernel._N_Y, th.size))
-        _kernel._grid_responses(p, 1, th, y)
+        y = np.empty((_kernel._layout._N_Y, th.size))
+        _kernel.responses._grid_responses(p, 1, th, y)
         kinds, br = np.empty(4 * th.size + 1, np.int64), np.empty((4 * th.size + 1, 4))
-        nb = _kernel._crossing_brackets(y, th, kinds, br)
+        nb = _kernel.grid_search._crossing_brackets(y, th, kinds, br)
         roots, scaled = np.empty(nb), np.empty(nb)
         stale = br[:nb].copy()
         stale[:, 2:] *= np.exp(rng.uniform(-4, 4, (nb, 2)))
         at_root, at_scaled = np.empty(nb, complex), np.empty(nb, complex)
-        _kernel._roots(kinds, br[:nb].copy(), nb, p, 1, roots, at_root)
-        _kernel._roots(kinds, stale, nb, p, 1, scaled, at_scaled)
+        _kernel.grid_search._roots(kinds, br[:nb].copy(), nb, p, 1, roots, at_root)
+        _kernel.grid_search._roots(kinds, stale, nb, p, 1, scaled, at_scaled)
         np.testing.assert_allclose(scaled, roots, rtol=1e-12, atol=0)
         assert np.all((roots >= br[:nb, 0]) & (roots <= br[:nb, 1]))
         want = loop_responses(plant.take(np.array([i])), ctrl.take(np.array([i])),
                               roots[None], which=("L", "Go"))
-        of_l = kinds[:nb] <= _kernel._IMAG_L
+        of_l = kinds[:nb] <= _kernel._layout._IMAG_L
         want = np.where(of_l, want["L"][0], want["Go"][0])
         np.testing.assert_allclose(at_root, want, rtol=1e-12, atol=0)
         checked += nb
@@ -514,7 +517,7 @@ def test_a_grid_without_local_minima_reports_nan():
     """Where no grid value is a finite local minimum, the refined minimum is NaN (nothing
     was computed), not the grid's +inf."""
     v = np.full(20, np.nan)
-    assert np.isnan(_python(_kernel._minimum)(5, v, np.linspace(0.1, 1.0, 20), None, 0, 1e-13))
+    assert np.isnan(_python(_kernel.grid_search._minimum)(5, v, np.linspace(0.1, 1.0, 20), None, 0, 1e-13))
 
 
 def _term_sizes(plant, theta):
@@ -563,3 +566,61 @@ def test_the_compiled_plant_against_numpy(lower_axis, monkeypatch):
     assert not fallback.modal.any()
     np.testing.assert_array_equal(fallback.ad, expected.ad)
     np.testing.assert_array_equal(fallback.bd, expected.bd)
+
+
+def test_the_kernel_package_s_leaves_import_nothing_of_it():
+    """The layouts and the registering decorator are leaves; every other module is a stage."""
+    import ast
+    from pathlib import Path
+
+    folder = Path(_kernel.__file__).parent
+    for leaf in ("_layout.py", "_compiled.py"):
+        tree = ast.parse((folder / leaf).read_text())
+        relative = [node.module for node in ast.walk(tree)
+                    if isinstance(node, ast.ImportFrom) and node.level == 1]
+        assert relative == [], (leaf, relative)
+
+
+def test_build_rebinds_every_registered_function_in_every_module():
+    """After the first compiled call, a kernel function named in any of the kernel's modules
+    is numba's (so compiled code calls compiled code), and none is left plain."""
+    import types
+
+    from feeddrive.analysis._kernel import _compiled
+
+    _kernel._drivers()
+    plain = set(_compiled.REGISTRY)
+    assert len(plain) > 100
+    for module in (*_kernel._MODULES, _kernel):
+        for name, value in vars(module).items():
+            assert not (isinstance(value, types.FunctionType) and value in plain), (
+                module.__name__, name)
+    assert _kernel.grid_search._prange is not range and _kernel.eigen._dgeev is not None
+    assert _python(_kernel.grid_search._roots) in plain
+
+
+def test_a_changed_kernel_source_clears_its_cache(tmp_path, monkeypatch):
+    """numba keys a cached function by its own file alone: a digest of every file the kernel
+    is made of decides whether the cached compilations still hold."""
+    from feeddrive.analysis._kernel import _compiled
+
+    folder = tmp_path / "cache"
+    folder.mkdir()
+    mine = folder / "grid_search._all-10.py311.nbi"
+    other = folder / "somebody_else._f-3.py311.nbi"
+    for f in (mine, other):
+        f.write_text("x")
+
+    class _Dispatcher:
+        class _cache:
+            _cache_path = str(folder)
+
+    _compiled._fresh_cache([_Dispatcher()])
+    assert not mine.exists() and other.exists()
+    assert (folder / "feeddrive-kernel.sha256").read_text() == _compiled._digest()
+    mine.write_text("x")
+    _compiled._fresh_cache([_Dispatcher()])  # the same sources: kept
+    assert mine.exists()
+    monkeypatch.setattr(_compiled, "_digest", lambda: "another")
+    _compiled._fresh_cache([_Dispatcher()])
+    assert not mine.exists()

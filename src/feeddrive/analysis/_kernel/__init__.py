@@ -1,0 +1,237 @@
+"""The closed-loop metrics' searches compiled with numba: one fused pass per design, the designs
+over the cores (``prange``). docs/model.md, "Speed" and "The guarantee".
+
+Per design the kernel computes what :func:`feeddrive.analysis.metrics.closed_loop_metrics`
+computes, on the same grid: the closed-loop and G_o eigenvalues, the frequency grid, the loop
+responses, every crossing bracketed and refined, the extrema, the bandwidth and the circle's
+linear predictions; with ``search="certified"`` (the default) every grid interval is also
+certified from bounds of the loop's factors, and the design says whether the proof was
+completed (``certified``). The numpy stages stay the reference: ``tests/test_kernel.py`` holds
+the two to 1e-9. Designs whose plant has no well-conditioned modal form are left to numpy
+(:func:`closed_loop_compiled` returns where they are).
+
+The package, one module per stage; the layouts and the decorator are leaves that import
+nothing else of it:
+
+=====================  ===================================================================
+``_layout``            the output columns, the table's and ZOH rows' columns, the records'
+                       and bounds' rows (constants only)
+``_compiled``          ``@compiled``, which registers a function, and ``build``, which
+                       compiles the registered ones and rebinds their names
+``eigen``              balancing, Hessenberg, the double-shift QR, LAPACK's ``dgeev``
+``zoh``                the ZOH plant (Eq. 9) in modal form
+``responses``          the loop's responses at one frequency and on a grid
+``grid_search``        the grid search, the margins, the extrema, the circle; its drivers
+``bounds``             the certified search's records and interval bounds
+``certified_search``   the certified search (descents, verdicts); its drivers
+this module            the Python face: the drivers compiled on first use, the tables
+=====================  ===================================================================
+
+Importing it compiles nothing; the first call compiles (cached on disk by numba's
+``cache=True``) and says so on stderr (:mod:`feeddrive._compiling`).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+
+import numpy as np
+
+from ..._compiling import announce, in_cache
+from ...model import plant as plant_mod
+from ...model.controller import DiscreteController
+from ...model.plant import DiscretePlant
+from .. import certify, grid
+from ..catalog import NAN_ON_UNSTABLE
+from ..metrics import DISTINCT
+from . import bounds, certified_search, eigen, grid_search, responses, zoh
+from ._compiled import build
+from ._layout import (
+    _N_OUT,
+    _N_P,
+    _N_Z,
+    _O_CIRCLE,
+    _P_ANTI,
+    _P_BX,
+    _P_FEED,
+    _P_GAP,
+    _P_GKI,
+    _P_KF,
+    _P_KP,
+    _P_KV,
+    _P_OMP,
+    _P_POS,
+    _P_RADIUS,
+    _P_RES,
+    _P_RHO,
+    _P_SIGMA,
+    _P_T,
+    _P_VEL,
+    _Z_AD,
+    _Z_BD,
+    _Z_POLE,
+    BUDGET,
+    OUTPUTS,
+)
+
+__all__ = ["AVAILABLE", "BUDGET", "CIRCLE_OUTPUTS", "COMPILE_SECONDS", "OUTPUTS", "circle_compiled",
+           "closed_loop_compiled", "discretize_flat", "go_poles"]
+
+#: numba is a dependency, but the package works without it (the numpy stages run)
+AVAILABLE = importlib.util.find_spec("numba") is not None
+#: about how long a first compilation of these kernels takes on 2 cores (docs/model.md)
+COMPILE_SECONDS = 80
+#: the modules whose names :func:`_compiled.build` rebinds
+_MODULES = (eigen, zoh, responses, grid_search, bounds, certified_search)
+#: parallel -> the compiled drivers: the grid search, the certified search, the plant, the G_o
+#: poles and the circle's predictions
+_DRIVERS: dict[bool, object] = {}
+_CERTIFIED: dict[bool, object] = {}
+_PLANT: dict[bool, object] = {}
+_GO: dict[bool, object] = {}
+_CIRCLES: dict[bool, object] = {}
+_PAIRS = ((_DRIVERS, grid_search._all, grid_search._each),
+          (_CERTIFIED, certified_search._all_certified, certified_search._each_certified),
+          (_PLANT, zoh._plant_all, zoh._plant_each),
+          (_GO, grid_search._go_poles_all, grid_search._go_poles_each),
+          (_CIRCLES, grid_search._circles_all, grid_search._circles_each))
+
+
+def _drivers() -> dict[bool, object]:
+    """parallel -> the compiled grid-search driver; every driver compiled (or loaded from
+    numba's cache) on first use: importing this module imports no numba. Without prange: for
+    a sweep's forked workers, as GNU OpenMP is not fork-safe."""
+    if not _DRIVERS:
+        jitted = build((*_MODULES, sys.modules[__name__]))
+        for table, parallel, serial in _PAIRS:
+            table[True], table[False] = jitted[parallel], jitted[serial]
+    return _DRIVERS
+
+
+def discretize_flat(a3: np.ndarray, b3: np.ndarray, t: np.ndarray, parallel: bool = True
+                    ) -> DiscretePlant:
+    """The ZOH plant (Eq. 9) of a 1-D batch compiled, over every core when ``parallel``: the
+    stage :func:`feeddrive.model.plant.discretize` takes as ``stage``. The velocity blocks'
+    eigenvalues by the kernel's QR iteration, their eigenvectors as cross products of two rows
+    of A - s I, the basis' inverse by its adjugate; designs whose basis is ill-conditioned get
+    (A_d, B_d) from expm, as in numpy. The numpy stage stays the reference
+    (``tests/test_kernel.py``)."""
+    n = t.size
+    a3, b3, t = (np.ascontiguousarray(v, dtype=float) for v in (a3, b3, t))
+    out = {k: np.empty((n, 3), complex) for k in ("poles_s", "lam", "gap", "rho", "sigma")}
+    out.update(bx=np.empty(n, complex), ad=np.empty((n, 4, 4)), bd=np.empty((n, 4)),
+               antiresonance=np.empty(n, complex), modal=np.empty(n, np.bool_))
+    _drivers()
+    with announce("the plant's discretisation", COMPILE_SECONDS, in_cache(_PLANT[parallel])):
+        _PLANT[parallel](a3, b3, t, plant_mod._ILL_CONDITIONED, out["poles_s"], out["lam"],
+                         out["gap"], out["rho"], out["sigma"], out["bx"], out["ad"], out["bd"],
+                         out["antiresonance"], out["modal"])
+    for (i,) in np.argwhere(~out["modal"]):  # only the ill-conditioned designs
+        out["ad"][i], out["bd"][i] = plant_mod.zoh_expm(a3[i], b3[i], float(t[i]))
+    return DiscretePlant(sampling_period=t, **out)
+
+
+def _table(plant: DiscretePlant, ctrl: DiscreteController, radius, feed) -> np.ndarray:
+    """The per-design table the kernel reads (the _P_ columns), (n, _N_P): each column written
+    in place (complex values as real, imaginary pairs)."""
+    n = plant.shape[0]
+    table = np.empty((n, _N_P))
+    for col, v in ((_P_GAP, plant.gap), (_P_RHO, plant.rho), (_P_SIGMA, plant.sigma)):
+        v = np.broadcast_to(v, (n, 3))
+        table[:, col:col + 6:2], table[:, col + 1:col + 6:2] = v.real, v.imag
+    k = np.argmax(np.abs(plant.poles_s.imag), axis=-1)
+    res = np.take_along_axis(plant.lam, k[:, None], axis=-1)[:, 0]
+    t = np.broadcast_to(ctrl.sampling_period, n)
+    for col, v in ((_P_BX, plant.bx), (_P_RES, res), (_P_ANTI, plant.antiresonance)):
+        table[:, col], table[:, col + 1] = np.real(v), np.imag(v)
+    for col, v in ((_P_T, t), (_P_KP, ctrl.kp), (_P_KV, ctrl.kv),
+                   (_P_GKI, (t / ctrl.tau_vi) * ctrl.ki), (_P_OMP, ctrl.one_minus_pole),
+                   (_P_KF, ctrl.kf), (_P_POS, ctrl.position_from_motor),
+                   (_P_VEL, ctrl.velocity_from_motor), (_P_RADIUS, radius), (_P_FEED, feed)):
+        table[:, col] = v
+    return table
+
+
+def _zoh_rows(plant: DiscretePlant, ctrl: DiscreteController) -> np.ndarray:
+    """The rows the kernel builds each design's loop matrices from (the _Z_ columns): A_d,
+    B_d and the integrator's pole, (n, _N_Z)."""
+    n = plant.shape[0]
+    rows = np.empty((n, _N_Z))
+    rows[:, _Z_AD:_Z_BD] = np.broadcast_to(plant.ad, (n, 4, 4)).reshape(n, 16)
+    rows[:, _Z_BD:_Z_POLE] = np.broadcast_to(plant.bd, (n, 4))
+    rows[:, _Z_POLE] = np.broadcast_to(ctrl.pole, n)
+    return rows
+
+
+def _fixed_grid() -> np.ndarray:
+    """The design-independent part of the grid, sorted and clipped."""
+    return np.sort(np.clip(np.concatenate([grid._BASE, grid._NYQUIST]), grid.THETA_MIN, np.pi))
+
+
+def go_poles(plant: DiscretePlant, ctrl: DiscreteController, parallel: bool = True
+             ) -> np.ndarray:
+    """The poles of the paper's G_o loop (K_p = 0, the velocity sensor's row c_vel - K_f
+    c_pos; Eq. 12's structure) of a 1-D batch, (n, 6 + delay), z = 1 first; compiled. They do
+    not depend on K_p: a grid that varies K_p computes them once for every K_p (evaluation's
+    ``_closed_loop``) and hands them to :func:`closed_loop_compiled`."""
+    _drivers()
+    n = plant.shape[0]
+    out = np.empty((n, 6 + int(ctrl.delay)), np.complex128)
+    with announce("the G_o poles", COMPILE_SECONDS, in_cache(_GO[parallel])):
+        _GO[parallel](_zoh_rows(plant, ctrl), _table(plant, ctrl, np.ones(n), np.ones(n)),
+                      int(ctrl.delay), out)
+    return out
+
+
+#: the circle's outputs (:func:`_circle`), a run of OUTPUTS
+CIRCLE_OUTPUTS = OUTPUTS[_O_CIRCLE:_O_CIRCLE + 3]
+
+
+def circle_compiled(plant: DiscretePlant, ctrl: DiscreteController, radius: np.ndarray,
+                    feed: np.ndarray, stable: np.ndarray, parallel: bool = True
+                    ) -> dict[str, np.ndarray]:
+    """The circle's linear predictions (Eqs. 17-18, 28a) of a 1-D batch, compiled: the
+    kernel's own (:func:`_circle`), NaN where ``stable`` is False or past the Nyquist
+    frequency. For a grid over the circle (feed, radius) whose loop does not vary with it:
+    the rest of the kernel runs once per loop (evaluation's ``_closed_loop``). Designs
+    without a modal form of the plant are the caller's (their table is not valid)."""
+    _drivers()
+    out = np.empty((plant.shape[0], len(CIRCLE_OUTPUTS)))
+    with announce("the circle's predictions", COMPILE_SECONDS, in_cache(_CIRCLES[parallel])):
+        _CIRCLES[parallel](_table(plant, ctrl, radius, feed), int(ctrl.delay),
+                           np.ascontiguousarray(stable, dtype=np.bool_), out)
+    return {k: out[:, i] for i, k in enumerate(CIRCLE_OUTPUTS)}
+
+
+def closed_loop_compiled(plant: DiscretePlant, ctrl: DiscreteController, radius: np.ndarray,
+                         feed: np.ndarray, parallel: bool = True, search: str = "certified",
+                         go: np.ndarray | None = None
+                         ) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """The closed-loop metrics of a 1-D batch by the compiled kernel, over every core when
+    ``parallel`` (else on this thread: a sweep's forked workers); ``search`` "grid" or
+    "certified" (then bounded from the loop's factors, :func:`_bounds`); ``go`` the designs'
+    G_o poles where they are known (:func:`go_poles`), else the kernel computes them.
+
+    Returns the metrics (the keys of the numpy stages' output) and the indices of the
+    designs the kernel left to numpy (no modal form of the plant).
+    """
+    q = _table(plant, ctrl, radius, feed)
+    fixed = _fixed_grid()
+    out = np.empty((q.shape[0], _N_OUT))
+    go = (np.empty((0, 6 + int(ctrl.delay)), np.complex128) if go is None
+          else np.ascontiguousarray(go, dtype=np.complex128))
+    args = (_zoh_rows(plant, ctrl), q, int(ctrl.delay), fixed, grid._CLUSTER_U,
+            grid._N_CL_CLUSTERS, grid._N_GO_CLUSTERS, grid.THETA_MIN, DISTINCT, go)
+    _drivers()
+    driver = (_CERTIFIED if search == "certified" else _DRIVERS)[parallel]
+    with announce(f"the {search} frequency search", COMPILE_SECONDS, in_cache(driver)):
+        if search == "certified":
+            driver(*args, certify.RTOL, BUDGET, out)
+        else:
+            driver(*args, out)
+    metrics = {k: np.full(out.shape[0], np.nan) for k in NAN_ON_UNSTABLE}  # as the numpy stages
+    metrics.update({k: out[:, i] for i, k in enumerate(OUTPUTS) if not k.startswith("_")})
+    metrics["stable"] = metrics["stable"] > 0.5
+    metrics["certified"] = metrics["certified"] > 0.5
+    return metrics, np.nonzero(~np.asarray(plant.modal, dtype=bool))[0]

@@ -1,0 +1,112 @@
+"""The kernel's registering decorator, and the one step that compiles what it registered.
+
+Every function of the kernel that runs compiled is marked where it is defined:
+``@compiled`` (numba compiles it apart), ``@compiled(inline=True)`` (numba inlines it into its
+callers: the arithmetic of one frequency, which LLVM would not inline across numba's
+functions) or ``@compiled(parallel=True)`` (a driver over the designs, with ``prange``).
+Importing the kernel compiles nothing and imports no numba: the functions stay plain Python
+until :func:`build` makes each a numba function (``cache=True``: compiled once, then loaded
+from numba's cache) and rebinds every module's name for it, so that a compiled function
+calls compiled ones. :func:`build` also binds the two late names: ``_prange`` (numba's
+``prange``) and ``_dgeev`` (LAPACK's, by a named symbol so that the kernel can be cached).
+
+numba's cache is keyed by each function's own file, not by the constants it reads from
+another (the layouts of :mod:`._layout`): :func:`build` therefore clears the kernel's cache
+whenever a digest of every file the kernel is made of changes (:data:`SOURCES`).
+
+This module imports nothing else of the kernel.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import types
+from collections.abc import Callable, Iterable
+from pathlib import Path
+from typing import Any
+
+__all__ = ["OPTIONS", "REGISTRY", "SOURCES", "build", "compiled"]
+
+#: numba's options for every kernel function
+OPTIONS: dict[str, Any] = dict(cache=True, nogil=True, error_model="numpy",
+                               fastmath={"contract"})
+#: plain function -> its extra numba options, in the order they were registered
+REGISTRY: dict[Callable, dict[str, Any]] = {}
+_HERE = Path(__file__).resolve().parent
+#: the files whose text the compiled kernel depends on: its own modules and the constants it
+#: reads from elsewhere (certify.SLACK, roots.RTOL)
+SOURCES = (*sorted(_HERE.glob("*.py")), _HERE.parent / "certify.py", _HERE.parent / "roots.py")
+
+
+def compiled(fn: Callable | None = None, *, inline: bool = False, parallel: bool = False):
+    """Mark ``fn`` to be compiled by :func:`build` (``inline``: into its callers;
+    ``parallel``: a driver with ``prange``). Returns ``fn`` itself."""
+    extra: dict[str, Any] = {"inline": "always"} if inline else {}
+    if parallel:
+        extra["parallel"] = True
+
+    def register(f: Callable) -> Callable:
+        REGISTRY[f] = extra
+        return f
+
+    return register(fn) if fn is not None else register
+
+
+def _late_names() -> dict[str, Any]:
+    """``_prange`` and ``_dgeev`` as compiled code sees them."""
+    import llvmlite.binding as llvm
+    import numba
+    from numba import types as nb_types
+    from numba.extending import get_cython_function_address
+
+    llvm.add_symbol("feeddrive_dgeev",
+                    get_cython_function_address("scipy.linalg.cython_lapack", "dgeev"))
+    return {"_prange": numba.prange,
+            "_dgeev": nb_types.ExternalFunction("feeddrive_dgeev",
+                                                nb_types.void(*([nb_types.voidptr] * 14)))}
+
+
+def _digest() -> str:
+    h = hashlib.sha256()
+    for path in SOURCES:
+        h.update(path.read_bytes())
+    return h.hexdigest()
+
+
+def _fresh_cache(dispatchers: Iterable[Any]) -> None:
+    """Remove the kernel's cached compilations where they were made from other sources than
+    these (a digest file beside them says which)."""
+    digest = _digest()
+    for folder in {Path(d._cache._cache_path) for d in dispatchers
+                   if getattr(getattr(d, "_cache", None), "_cache_path", None)}:
+        stamp = folder / "feeddrive-kernel.sha256"
+        try:
+            if stamp.exists() and stamp.read_text() == digest:
+                continue
+            prefixes = tuple(f"{p.stem}." for p in SOURCES if p.parent == _HERE)
+            for f in folder.iterdir():
+                if f.name.startswith(prefixes) and f.suffix in (".nbi", ".nbc"):
+                    f.unlink()
+            folder.mkdir(parents=True, exist_ok=True)
+            stamp.write_text(digest)
+        except OSError:  # a cache that cannot be written: numba then compiles each process
+            pass
+
+
+def build(modules: Iterable[types.ModuleType]) -> dict[Callable, Any]:
+    """Compile (lazily: at each function's first call) every registered function, and
+    rebind, in each of ``modules``, every name bound to one of them, and the late names.
+    Returns plain function -> numba function."""
+    import numba
+
+    jitted = {f: numba.njit(**OPTIONS, **extra)(f) for f, extra in REGISTRY.items()}
+    late = _late_names()
+    for module in modules:
+        space = vars(module)
+        for name, value in list(space.items()):
+            if name in late:
+                space[name] = late[name]
+            elif isinstance(value, types.FunctionType) and value in jitted:
+                space[name] = jitted[value]
+    _fresh_cache(jitted.values())
+    return jitted

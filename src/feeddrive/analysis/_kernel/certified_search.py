@@ -1,0 +1,334 @@
+"""The certified search of one design (:mod:`feeddrive.analysis.certify`): every grid
+interval decided in place, the ones to split searched depth first; the intervals left
+unresolved counted (the design's ``certified``); the drivers over the designs.
+
+Part of the compiled kernel (:mod:`feeddrive.analysis._kernel`; docs/model.md, "Speed").
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ._compiled import compiled
+from ._layout import (
+    _BANDWIDTH,
+    _BRACKET,
+    _GAIN_GO,
+    _GAIN_L,
+    _IMAG_GO,
+    _IMAG_L,
+    _MAX_DEPTH,
+    _MODULUS,
+    _N_B,
+    _N_M,
+    _N_R,
+    _NONE,
+    _O_CERTIFIED,
+    _PEAK,
+    _R_GO,
+    _R_L,
+    _SLACK,
+    _SPLIT,
+    _UNRESOLVED,
+)
+from .bounds import (
+    _bounds,
+    _certified_value,
+    _constants,
+    _copy_column,
+    _end_value,
+    _function,
+    _grid_bounds,
+    _grid_records,
+    _of_bound,
+    _real_value,
+    _record_at,
+)
+from .grid_search import (
+    _append,
+    _bandwidth_and_circle,
+    _go_row,
+    _margins,
+    _minimum,
+    _roots,
+    _runtime,
+    _sign,
+    _stable_grid,
+)
+
+#: the kernel's other modules import this module, not its names
+__all__ = []
+
+
+_prange = range  # numba.prange once compiled (_compiled.build)
+
+
+@compiled(inline=True)
+def _root_verdict(fa, fb, m1, m2, h, tiny):
+    """certify.isolate_roots on one interval: no root (equal signs, and a bound that rules one
+    out or f monotone), a bracket of one root (a sign change on which f is monotone, or an
+    interval too small to split), or split it."""
+    same = _sign(fa) * _sign(fb) > 0
+    monotone = abs(fb - fa) > m2 * h * h  # f' has no zero: f' moves by at most m2 h
+    if same and (monotone or abs(fa) + abs(fb) > m1 * h
+                 or min(abs(fa), abs(fb)) > m2 * h * h / 8):
+        return _NONE
+    if not same and (tiny or monotone):
+        return _BRACKET
+    return _UNRESOLVED if tiny else _SPLIT
+
+
+@compiled(inline=True)
+def _minimum_verdict(va, vb, m1, m2, h, best, rtol, tiny):
+    """certify.certified_minimum on one interval: its lower bound is within ``rtol`` of
+    ``best`` (it cannot hold a smaller value), or split it; one too small to split is
+    unresolved unless its lower bound is within certify.SLACK of ``best``."""
+    floor = best - (rtol * abs(best) + 1e-300)
+    lower = max(0.5 * (va + vb - m1 * h), min(va, vb) - m2 * h * h / 8)
+    if lower >= floor:
+        return _NONE
+    if not tiny:
+        return _SPLIT
+    return _NONE if lower >= best - (_SLACK * abs(best) + 1e-300) else _UNRESOLVED
+
+
+@compiled(inline=True)
+def _too_small(a, b, m2, depth, used, rtol, budget):
+    """An interval not to split: narrower than rtol (relative), past the depth limit, or past
+    the budget of bisections. One without a finite bound is split: the kernel's designs all
+    have a modal form, and a bound is infinite only where an interval is too wide for the
+    lower bound of |1 + L| to stay above 0 (G_sat's quotient), which a narrower one cures."""
+    return not (b - a > rtol * b) or depth >= _MAX_DEPTH or used >= budget
+
+
+@compiled
+def _grown(kinds, br, nb):
+    """The bracket arrays, twice as long when full."""
+    if nb < kinds.size:
+        return kinds, br
+    k2 = np.empty(2 * kinds.size, np.int64)
+    b2 = np.empty((2 * kinds.size, 4))
+    k2[:nb] = kinds[:nb]
+    b2[:nb] = br[:nb]
+    return k2, b2
+
+
+@compiled
+def _descend(kind, j, th, rr, mm, bnd, p, delay, c, work, rtol, budget, best, kinds, br, nb):
+    """Grid interval j searched depth first: for the roots of ``kind`` (certify.isolate_roots,
+    each certified root a bracket) or, for _MODULUS and _PEAK, its minimum below ``best``
+    (certify.certified_minimum). ``work`` holds the stack of intervals (a, b, the certified
+    function at both, depth, the columns of their ends' records), the records (a stack too:
+    an interval's records were made before its midpoint's, so those made after an interval's
+    newer end belong to finished intervals), a bounds column and the count of intervals left
+    unresolved (:data:`_UNRESOLVED`). Returns (nb, kinds, br, best)."""
+    st, sr, sm, scratch, misses = work
+    minimum = kind == _MODULUS or kind == _PEAK
+    n, end = float(delay), th[th.size - 1]
+    for k, col in ((0, j), (1, j + 1)):
+        _copy_column(rr, col, sr, k)
+        _copy_column(mm, col, sm, k)
+    st[0, 0], st[0, 1], st[0, 4], st[0, 5], st[0, 6] = th[j], th[j + 1], 0.0, 0.0, 1.0
+    st[0, 2] = _certified_value(kind, sr, 0)
+    st[0, 3] = _end_value(kind, sr, 1, True, th[j + 1] == end)
+    top, used = 1, 0
+    while top > 0:
+        top -= 1
+        a, b, fa, fb, depth = st[top, 0], st[top, 1], st[top, 2], st[top, 3], st[top, 4]
+        ia, ib = int(st[top, 5]), int(st[top, 6])
+        new = max(ia, ib) + 1  # the next free record
+        if depth == 0.0:
+            m1, m2 = _of_bound(kind, bnd, j)
+        else:
+            _bounds(p, n, c, a, b, sr, sm, ia, ib, scratch, _runtime(0))
+            m1, m2 = _of_bound(kind, scratch, 0)
+        tiny = _too_small(a, b, m2, depth, used, rtol, budget)
+        if minimum:
+            verdict = _minimum_verdict(fa, fb, m1, m2, b - a, best, rtol, tiny)
+        else:
+            verdict = _root_verdict(fa, fb, m1, m2, b - a, tiny)
+        if verdict == _BRACKET:  # the searched function's values at its ends, for _roots
+            kinds, br = _grown(kinds, br, nb)
+            nb = _append(kind, a, b, _function(kind, sr, ia),
+                         _end_value(kind, sr, ib, False, b == end), kinds, br, nb)
+        elif verdict == _UNRESOLVED:
+            misses[0] += 1.0
+        elif verdict == _SPLIT:
+            m = 0.5 * (a + b)
+            _record_at(p, delay, m, sr, sm, new)
+            fm = _certified_value(kind, sr, new)
+            st[top, 0], st[top, 2], st[top, 4], st[top, 5] = m, fm, depth + 1.0, new  # right
+            top += 1
+            st[top, 0], st[top, 1], st[top, 2], st[top, 3] = a, m, fa, fm  # left, taken first
+            st[top, 4], st[top, 5], st[top, 6] = depth + 1.0, ia, new
+            top += 1
+            used += 1
+            best = min(best, fm)
+    return nb, kinds, br, best
+
+
+@compiled
+def _grid_values(kind, rr, certified, v):
+    """The certified function of ``kind`` (:func:`_certified_value`) or the searched one at
+    every grid point into v; an imaginary part is 0 at the Nyquist end (:func:`_end_value`)."""
+    f = rr.shape[1]
+    for j in range(f):
+        v[j] = _end_value(kind, rr, j, certified, j == f - 1)
+
+
+@compiled
+def _grid_slopes(kind, bnd, m1, m2):
+    """(M1, M2) of the certified function of ``kind`` on every grid interval (:func:`_of_bound`)."""
+    for j in range(bnd.shape[1]):
+        m1[j], m2[j] = _of_bound(kind, bnd, j)
+
+
+@compiled
+def _real_part_may_be_negative(kind, rr, th, m1, m2, keep):
+    """metrics._margins, certified: the intervals on which the real part that goes with the
+    imaginary search ``kind`` (:func:`_real_value`; m1, m2 the bounds of the imaginary part,
+    which are the response's) is not proved positive into keep; the others hold no phase
+    crossing that counts."""
+    for j in range(th.size - 1):
+        ra, rb, h = _real_value(kind, rr, j), _real_value(kind, rr, j + 1), th[j + 1] - th[j]
+        keep[j] = not max(0.5 * (ra + rb - m1[j] * h), min(ra, rb) - m2[j] * h * h / 8) > 0
+
+
+@compiled
+def _grid_minimum(kind, v, th, p, delay, distinct):
+    """The grid's refined minimum of ``kind`` (v on the grid; :func:`_minimum`), or the grid's
+    smallest value where it has no local minimum: where the certified minimum starts."""
+    best = _minimum(kind, v, th, p, delay, distinct)
+    for j in range(v.size):
+        if v[j] < best or best != best:
+            best = v[j]
+    return best
+
+
+@compiled
+def _bandwidth_keep(v, keep):
+    """metrics._bandwidth, certified: every interval up to the grid's first dip of |G_c|
+    below 1/sqrt(2) (v of the same sign as |G_c|^2 - 1/2 on the grid); returns that dip's index
+    (the last point's where there is none)."""
+    f = v.size
+    dip = f - 1
+    for j in range(f):
+        if v[j] < 0:
+            dip = j
+            break
+    for j in range(f - 1):
+        keep[j] = j < dip
+    return dip
+
+
+@compiled
+def _certified_crossings(th, rr, mm, bnd, p, delay, c, work, rtol, budget):
+    """Every crossing of L and G_o and the bandwidth's, each certified alone in a bracket:
+    (kinds, br, nb, the first dip's index)."""
+    f = th.size
+    kinds = np.empty(4 * f + 1, np.int64)
+    br = np.empty((4 * f + 1, 4))
+    keep = np.ones(f - 1, np.bool_)
+    g, v, m1, m2 = np.empty(f), np.empty(f), np.empty(f - 1), np.empty(f - 1)
+    nb, dip = _runtime(0), f - 1
+    for kind in (_GAIN_L, _IMAG_L, _GAIN_GO, _IMAG_GO, _BANDWIDTH):
+        _grid_values(kind, rr, True, g)
+        _grid_values(kind, rr, False, v)
+        _grid_slopes(kind, bnd, m1, m2)
+        if kind == _IMAG_L or kind == _IMAG_GO:
+            _real_part_may_be_negative(kind, rr, th, m1, m2, keep)
+        elif kind == _BANDWIDTH:
+            dip = _bandwidth_keep(g, keep)
+        else:
+            keep[:] = True
+        for j in range(f - 1):  # the grid's intervals here, only the split ones descended
+            if not keep[j]:
+                continue
+            verdict = _root_verdict(g[j], g[j + 1], m1[j], m2[j], th[j + 1] - th[j],
+                                    _too_small(th[j], th[j + 1], m2[j], 0.0, 0, rtol, budget))
+            if verdict == _BRACKET:
+                kinds, br = _grown(kinds, br, nb)
+                nb = _append(kind, th[j], th[j + 1], v[j], v[j + 1], kinds, br, nb)
+            elif verdict == _UNRESOLVED:
+                work[4][0] += 1.0
+            elif verdict == _SPLIT:
+                nb, kinds, br, _ = _descend(kind, j, th, rr, mm, bnd, p, delay, c, work,
+                                            rtol, budget, np.nan, kinds, br, nb)
+    return kinds, br, nb, dip
+
+
+@compiled
+def _certified_minimum(kind, th, rr, mm, bnd, p, delay, c, work, rtol, budget, distinct):
+    """The minimum of ``kind`` over the frequencies, certified to ``rtol``: from the grid's
+    refined minimum, every grid interval whose bound allows a smaller value descended."""
+    f = th.size
+    v, m1, m2 = np.empty(f), np.empty(f - 1), np.empty(f - 1)
+    _grid_values(kind, rr, False, v)
+    _grid_slopes(kind, bnd, m1, m2)
+    best = _grid_minimum(kind, v, th, p, delay, distinct)
+    kinds, br = np.empty(0, np.int64), np.empty((0, 4))  # no brackets: a minimum
+    for j in range(f - 1):
+        verdict = _minimum_verdict(v[j], v[j + 1], m1[j], m2[j], th[j + 1] - th[j], best, rtol,
+                                   _too_small(th[j], th[j + 1], m2[j], 0.0, 0, rtol, budget))
+        if verdict == _UNRESOLVED:
+            work[4][0] += 1.0
+        elif verdict == _SPLIT:
+            _, _, _, best = _descend(kind, j, th, rr, mm, bnd, p, delay, c, work, rtol,
+                                     budget, best, kinds, br, _runtime(0))
+    return best
+
+
+@compiled
+def _design_certified(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, go, rtol,
+                      budget, out):
+    """:func:`_design` with every grid interval certified (metrics._frequency_metrics with
+    search="certified"), bounded from the loop's factors."""
+    p, th = _stable_grid(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, go, out)
+    f = th.size
+    if f == 0:  # unstable
+        return
+    rr, mm, bnd = np.empty((_N_R, f)), np.empty((_N_M, f)), np.empty((_N_B, f - 1))
+    _grid_records(p, delay, th, rr, mm)
+    c = _constants(p)
+    _grid_bounds(p, delay, c, th, rr, mm, bnd)
+    work = (np.empty((_MAX_DEPTH + 4, 7)), np.empty((_N_R, _MAX_DEPTH + 4)),
+            np.empty((_N_M, _MAX_DEPTH + 4)), np.empty((_N_B, 1)), np.zeros(1))
+    kinds, br, nb, dip = _certified_crossings(th, rr, mm, bnd, p, delay, c, work, rtol, budget)
+    roots = np.empty(nb)
+    at_root = np.empty(nb, np.complex128)
+    _roots(kinds, br, nb, p, delay, roots, at_root)
+    bw = np.inf
+    for k in range(nb):
+        if kinds[k] == _BANDWIDTH:
+            bw = min(bw, roots[k])
+    _margins(_runtime(_GAIN_L), kinds, roots, at_root, nb, rr[_R_L], rr[_R_L + 1], th, p, out,
+             _runtime(0))
+    _margins(_runtime(_GAIN_GO), kinds, roots, at_root, nb, rr[_R_GO], rr[_R_GO + 1], th, p,
+             out, _runtime(6))
+    mod = _certified_minimum(_runtime(_MODULUS), th, rr, mm, bnd, p, delay, c, work, rtol,
+                             budget, distinct)
+    peak = _certified_minimum(_runtime(_PEAK), th, rr, mm, bnd, p, delay, c, work, rtol, budget,
+                              distinct)
+    out[12], out[13] = math.sqrt(mod), math.sqrt(-peak)
+    _bandwidth_and_circle(p, delay, bw if bw < np.inf and dip > 0 else np.nan, out)
+    out[_O_CERTIFIED] = 1.0 if work[4][0] == 0.0 else 0.0
+
+
+@compiled(parallel=True)
+def _all_certified(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, go, rtol,
+                   budget, out):
+    """Every design, certified, over the cores."""
+    for i in _prange(q.shape[0]):
+        _design_certified(zoh[i], q[i], delay, fixed, u, n_cl, n_go, theta_min,
+                          distinct, _go_row(go, i), rtol, budget, out[i])
+
+
+@compiled
+def _each_certified(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, go, rtol,
+                    budget, out):
+    """Every design, certified, on this thread."""
+    for i in range(q.shape[0]):
+        _design_certified(zoh[i], q[i], delay, fixed, u, n_cl, n_go, theta_min,
+                          distinct, _go_row(go, i), rtol, budget, out[i])
