@@ -2,15 +2,16 @@
 designs.
 
 10^5 random designs of the bundled lower-axis example (screw diameter, lead, K_p, K_v and K_f
-varied) go through fd.evaluate in one call, by the compiled kernel (engine="numba", over both
-cores) and by the numpy stages it replaces (engine="numpy"); the largest difference between
-the two is printed. A sample of the same designs goes through python-control one by one: ZOH
-(sample_system), loop algebra, stability_margins, closed-loop poles and the contour error.
-The rates and their ratios are printed, and the compiled rate against the target of 10^5
-designs/s: the compiled call's median of ``--repeat`` runs, all printed (on these shared
-machines one run of 2 s can be 30 % off the next).
+varied) go through fd.evaluate in one call with its default, the certified search, by the
+compiled kernel (engine="numba", over both cores), and with the opt-in grid search; a sample
+of ``--numpy`` of them by the numpy stages the kernel replaces (engine="numpy", certified too);
+the largest difference between the kernel and numpy is printed. A sample of the same designs
+goes through python-control one by one: ZOH (sample_system), loop algebra, stability_margins,
+closed-loop poles and the contour error. The rates and their ratios are printed, and the
+default's rate against the target of 10^5 designs/s: the median of ``--repeat`` runs, all
+printed (on these shared machines one run of 2 s can be 30 % off the next).
 
-Run: python benchmarks/bench_evaluate.py [--designs N] [--sample M] [--repeat R]
+Run: python benchmarks/bench_evaluate.py [--designs N] [--numpy K] [--sample M] [--repeat R]
 """
 
 from __future__ import annotations
@@ -68,46 +69,59 @@ def python_control_design(design: fd.Design) -> tuple[float, float, float, float
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--designs", type=int, default=100_000)
+    parser.add_argument("--numpy", type=int, default=10_000)
     parser.add_argument("--sample", type=int, default=100)
     parser.add_argument("--repeat", type=int, default=3)
     args = parser.parse_args()
 
     design = fd.load_design(EXAMPLE)
     vary = random_variations(args.designs)
+    few = {k: v[:100] for k, v in vary.items()}
     t0 = time.perf_counter()
-    fd.evaluate(design, vary={k: v[:100] for k, v in vary.items()}, engine="numba")
+    fd.evaluate(design, vary=few, engine="numba")
     first = time.perf_counter() - t0
-    fd.evaluate(design, vary={k: v[:100] for k, v in vary.items()}, engine="numpy")
-    runs = []
-    for _ in range(args.repeat):  # these machines are noisy: the median of a few runs
-        t0 = time.perf_counter()
-        ds = fd.evaluate(design, vary=vary, engine="numba")
-        runs.append(time.perf_counter() - t0)
-    ours = float(np.median(runs))
-    rate = args.designs / ours
+    fd.evaluate(design, vary=few, engine="numba", search="grid")
+    fd.evaluate(design, vary=few, engine="numpy")
+    runs: dict[str, list[float]] = {"certified": [], "grid": []}
+    ds = None
+    for _ in range(args.repeat):  # these machines are noisy: the median of a few runs, the
+        for search in runs:       # two searches interleaved
+            t0 = time.perf_counter()
+            out = fd.evaluate(design, vary=vary, engine="numba", search=search)
+            runs[search].append(time.perf_counter() - t0)
+            ds = out if search == "certified" else ds
+    rate = {k: args.designs / float(np.median(v)) for k, v in runs.items()}
+    sample = {k: v[:args.numpy] for k, v in vary.items()}
     t0 = time.perf_counter()
-    ref = fd.evaluate(design, vary=vary, engine="numpy")
-    numpy_rate = args.designs / (time.perf_counter() - t0)
-    worst, worst_name, tiny = _largest_difference(ds, ref, design.operation.circle_radius)
+    ref = fd.evaluate(design, vary=sample, engine="numpy")
+    numpy_rate = args.numpy / (time.perf_counter() - t0)
+    worst, worst_name, tiny = _largest_difference(ds.isel(design=slice(0, args.numpy)), ref,
+                                                  design.operation.circle_radius)
 
-    sample = [with_values(design, {k: float(v[i]) for k, v in vary.items()})
-              for i in range(args.sample)]
+    designs = [with_values(design, {k: float(v[i]) for k, v in vary.items()})
+               for i in range(args.sample)]
     t0 = time.perf_counter()
-    for d in sample:
+    for d in designs:
         python_control_design(d)
     theirs = time.perf_counter() - t0
     ref_rate = args.sample / theirs
 
     print(f"first compiled call (compile, or load numba's cache): {first:.2f} s")
-    print(f"feeddrive.evaluate, compiled: {args.designs} designs in {ours:.2f} s = {rate:,.0f} "
-          f"designs/s ({float(ds.stable.mean()):.1%} stable); target 100,000 designs/s, "
-          f"ratio {rate / 1e5:.2f} (median of {len(runs)} runs: "
-          f"{', '.join(f'{t:.2f}' for t in runs)} s)")
-    print(f"feeddrive.evaluate, numpy   : {numpy_rate:,.0f} designs/s; compiled / numpy "
-          f"{rate / numpy_rate:.1f}x; largest relative difference {worst:.1e} ({worst_name}), "
-          f"|G_c| at the circle's frequency within {tiny:.1e}")
-    print(f"python-control loop         : {args.sample} designs in {theirs:.2f} s = "
-          f"{ref_rate:,.1f} designs/s; compiled / python-control {rate / ref_rate:,.0f}x")
+    print(f"feeddrive.evaluate, default (certified, compiled): {args.designs} designs = "
+          f"{rate['certified']:,.0f} designs/s ({float(ds.stable.mean()):.1%} stable, "
+          f"{int((ds.stable & ~ds.certified).sum())} stable designs not certified); target "
+          f"100,000 designs/s, ratio {rate['certified'] / 1e5:.2f} (median of "
+          f"{len(runs['certified'])} runs: {', '.join(f'{t:.2f}' for t in runs['certified'])} s)")
+    print(f"feeddrive.evaluate, grid (opt-in, compiled)      : {rate['grid']:,.0f} designs/s "
+          f"(runs: {', '.join(f'{t:.2f}' for t in runs['grid'])} s); certified / grid time "
+          f"{rate['grid'] / rate['certified']:.1f}x")
+    print(f"feeddrive.evaluate, certified in numpy           : {numpy_rate:,.0f} designs/s "
+          f"({args.numpy} designs); compiled / numpy {rate['certified'] / numpy_rate:.1f}x; "
+          f"largest relative difference {worst:.1e} ({worst_name}), |G_c| at the circle's "
+          f"frequency within {tiny:.1e}")
+    print(f"python-control loop                              : {args.sample} designs in "
+          f"{theirs:.2f} s = {ref_rate:,.1f} designs/s; default / python-control "
+          f"{rate['certified'] / ref_rate:,.0f}x")
 
 
 #: metrics that are 1 - |G_c| (times R): compared as |G_c|, absolutely

@@ -6,6 +6,7 @@ dense reference of tests/reference.py; a finer tolerance changes no metric."""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -207,3 +208,39 @@ def test_check_with_the_certified_search_from_the_command_line():
     for k, v in grid.items():
         if isinstance(v, float):
             assert cert[k] == pytest.approx(v, rel=1e-9), k
+
+
+#: the grid search's misses over every loop configuration (benchmarks/bench_configurations.py,
+#: seed 29, 10^5 designs), with the dense reference's values (tests/data/record_grid_misses.py)
+GRID_MISSES = json.loads((Path(__file__).parent / "data" / "grid_misses.json").read_text())
+
+
+def _miss_design(lower_axis, miss):
+    return fd.design.with_values(lower_axis, {**miss["configuration"], **miss["values"]})
+
+
+@pytest.mark.parametrize("miss", GRID_MISSES, ids=[f"{m['metric']}-{i}" for i, m in
+                                                   enumerate(GRID_MISSES)])
+def test_the_grid_search_s_misses_are_right_by_default(lower_axis, miss):
+    """Each design on which the grid search missed a crossing or an extremum (a loop gain
+    margin of 45.8 dB read for 16.6, a reduction margin of inf for 10.9 dB, a bandwidth of 409
+    rad/s for 163): the default search gives the dense reference's value, and certifies it."""
+    design = _miss_design(lower_axis, miss)
+    ds = fd.evaluate(design)
+    assert bool(ds.certified)
+    assert _relative(ds[miss["metric"]].item(), miss["reference"]) < 1e-9
+    grid = fd.evaluate(design, search="grid")[miss["metric"]].item()
+    assert grid == pytest.approx(miss["grid"], rel=1e-9)  # the miss is still there to catch
+    assert _relative(grid, miss["reference"]) > 1e-6
+
+
+def test_the_grid_search_s_misses_compiled(lower_axis):
+    """The same designs through the compiled kernel, a batch per computation delay."""
+    by_delay: dict[int, list] = {}
+    for miss in GRID_MISSES:
+        by_delay.setdefault(miss["configuration"]["controller.computation_delay"], []).append(miss)
+    for misses in by_delay.values():
+        ds = evaluate_designs([_miss_design(lower_axis, m) for m in misses], engine="numba")
+        assert ds.certified.values.all()
+        for i, miss in enumerate(misses):
+            assert _relative(ds[miss["metric"]].values[i], miss["reference"]) < 1e-9, miss

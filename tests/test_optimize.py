@@ -390,3 +390,18 @@ def test_cli_interrupted_by_ctrl_c_resumes_to_the_uninterrupted_front(tmp_path):
     resumed = _cli("optimize", example, *problem, "--out", out, "--resume")
     assert resumed.returncode == 0, resumed.stderr
     assert json.loads(resumed.stdout) == json.loads(whole.stdout)
+
+
+def test_uncertified_designs_are_counted_and_never_feasible(lower_axis, monkeypatch):
+    """Without a modal form of the plant no design's margins can be proved: every stable
+    evaluation is counted as uncertified, none is feasible (the example requires margins),
+    and the summary says so."""
+    from feeddrive.io.optimization import optimization_json
+    from feeddrive.model import plant as plant_mod
+
+    monkeypatch.setattr(plant_mod, "_ILL_CONDITIONED", 0.0)
+    run = run_optimization(lower_axis, GAINS, ROBUST, pop=10, evaluations=40, seed=1)
+    assert run.best is None and run.front.sizes["design"] == 0
+    uncertified = int(run.front.attrs["uncertified_evaluations"])
+    assert 0 < uncertified <= int(run.front.attrs["evaluations"])
+    assert optimization_json(run)["uncertified_evaluations"] == uncertified

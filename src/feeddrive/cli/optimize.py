@@ -140,6 +140,10 @@ def _print(result, summary: dict, paths: dict) -> None:
     from ..io.optimization import comparison_rows
 
     console = Console()
+    if summary.get("uncertified_evaluations"):
+        console.print(f"{summary['uncertified_evaluations']} of {summary['evaluations']} "
+                      "evaluated designs could not be certified: their requirements on margins, "
+                      "crossovers, bandwidth and peak gain counted as failed")
     if result.best is None:
         console.print(f"[red]no feasible design[/red] in {summary['evaluations']} evaluations; "
                       f"the hardest requirement: {summary['hardest_requirement']}")

@@ -110,6 +110,7 @@ def optimization_json(result: Optimization) -> dict:
            "feasible": result.best is not None}
     if result.hardest is not None:
         out["hardest_requirement"] = result.hardest
+    out["uncertified_evaluations"] = int(front.attrs.get("uncertified_evaluations", 0))
     return out
 
 

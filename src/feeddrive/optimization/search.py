@@ -61,6 +61,9 @@ class _Archive:
     front: np.ndarray = field(default_factory=lambda: np.empty(0, int))
     normaliser: tuple[np.ndarray, np.ndarray] | None = None
     elapsed: float = 0.0
+    #: stable designs evaluated whose frequency search could not be certified (their
+    #: requirements on searched metrics counted as failed, goals.constraint_values)
+    uncertified: int = 0
 
     def arrays(self):
         if not self.x:
@@ -250,7 +253,8 @@ def run_optimization(design: Design, vary: dict[str, Any], objectives: list[str 
         t0 = time.perf_counter()
         infills = algorithm.ask()
         x = infills.get("X")
-        _, f, g = _evaluate(setup, x)
+        results, f, g = _evaluate(setup, x)
+        archive.uncertified += int((results["stable"] & ~results["certified"]).sum())
         Evaluator().eval(StaticProblem(algorithm.problem, F=np.where(np.isnan(f), _WORST, f),
                                        G=g), infills)
         algorithm.tell(infills=infills)
@@ -279,6 +283,7 @@ def _result(setup: _Setup, archive: _Archive, seed: int) -> Optimization:
                  vary=json.dumps([v.spec() for v in space.variables]),
                  objectives=json.dumps([o.label for o in setup.objectives]),
                  constraints=json.dumps(setup.names), seed=seed, evaluations=archive.size,
+                 uncertified_evaluations=archive.uncertified,
                  generations=len(archive.rows),
                  hypervolume=archive.rows[-1]["hypervolume"] if archive.rows else 0.0,
                  compromise_rule=COMPROMISE_RULE)
