@@ -1,9 +1,11 @@
 """End-to-end sweep throughput: the CLI writing a 10^6-design 4-D grid to zarr.
 
-Prints designs/s, the sweep process's peak memory (RSS), and the ratio to python-control's
-per-design rate, measured in the same run on a sample of the same grid (see bench_evaluate.py).
+The sweep runs with the default search (certified) and with ``--search grid``, one after the
+other. Prints designs/s of each against the target of 10^6 designs in 12 s, the sweep
+process's peak memory (RSS), and the ratio to python-control's per-design rate, measured in
+the same run on a sample of the same grid (see bench_evaluate.py).
 
-Run: python benchmarks/bench_sweep.py [--size small|full] [--sample M]
+Run: python benchmarks/bench_sweep.py [--size small|full] [--sample M] [--search certified grid]
 """
 
 from __future__ import annotations
@@ -63,6 +65,7 @@ def main() -> None:
     parser.add_argument("--size", choices=["small", "full"], default="full")
     parser.add_argument("--sample", type=int, default=60)
     parser.add_argument("--chunk", type=int, default=65536)
+    parser.add_argument("--search", nargs="+", default=["certified", "grid"])
     args = parser.parse_args()
     axes = dict(AXES)
     if args.size == "small":  # 10^4 designs, for a quick look
@@ -70,22 +73,7 @@ def main() -> None:
     total = int(np.prod([n for _, _, n in axes.values()]))
     vary = [f"--vary={k}={a}:{b}:{n}" for k, (a, b, n) in axes.items()]
 
-    tmp = Path(tempfile.mkdtemp())
-    try:
-        t0 = time.perf_counter()
-        proc = subprocess.Popen([sys.executable, "-m", "feeddrive", "sweep", str(EXAMPLE), *vary,
-                                 "--out", str(tmp / "bench.zarr"), "--chunk", str(args.chunk)],
-                                stdout=subprocess.DEVNULL)
-        peak_tree = 0
-        while proc.poll() is None:  # the sweep and its block workers, summed
-            peak_tree = max(peak_tree, tree_rss(proc.pid))
-            time.sleep(0.2)
-        wall = time.perf_counter() - t0
-        if proc.returncode:
-            raise SystemExit(f"the sweep failed ({proc.returncode})")
-        peak_one = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
+    timed = {search: _sweep(vary, args.chunk, search) for search in args.search}
 
     design = fd.load_design(EXAMPLE)
     rng = np.random.default_rng(0)
@@ -100,12 +88,36 @@ def main() -> None:
     for d in sample:
         python_control_design(d)
     ref_rate = args.sample / (time.perf_counter() - t0)
-    rate = total / wall
-    print(f"sweep (CLI -> zarr): {total:,} designs in {wall:.1f} s = {rate:,.0f} designs/s")
-    print(f"peak memory (RSS) : {peak_tree / 2**20:,.0f} MB for the sweep and its workers together "
-          f"(largest single process {peak_one:,.0f} MB)")
     print(f"python-control     : {ref_rate:,.1f} designs/s on {args.sample} sampled designs")
-    print(f"ratio              : {rate / ref_rate:,.0f}x python-control")
+    for search, (wall, peak_tree, peak_one) in timed.items():
+        rate = total / wall
+        print(f"sweep (CLI -> zarr), --search {search}: {total:,} designs in {wall:.1f} s = "
+              f"{rate:,.0f} designs/s; target {total:,} in 12 s, ratio {12.0 / wall * total / 1e6:.2f}"
+              f"; {rate / ref_rate:,.0f}x python-control")
+        print(f"  peak memory (RSS): {peak_tree / 2**20:,.0f} MB for the sweep and its workers "
+              f"together (largest single process {peak_one:,.0f} MB)")
+
+
+def _sweep(vary: list[str], chunk: int, search: str) -> tuple[float, int, float]:
+    """One CLI sweep to a fresh zarr store: (wall seconds, peak RSS of the process tree,
+    largest single process's peak RSS in MB)."""
+    tmp = Path(tempfile.mkdtemp())
+    try:
+        t0 = time.perf_counter()
+        proc = subprocess.Popen([sys.executable, "-m", "feeddrive", "sweep", str(EXAMPLE), *vary,
+                                 "--out", str(tmp / "bench.zarr"), "--chunk", str(chunk),
+                                 "--search", search], stdout=subprocess.DEVNULL)
+        peak_tree = 0
+        while proc.poll() is None:  # the sweep and its block workers, summed
+            peak_tree = max(peak_tree, tree_rss(proc.pid))
+            time.sleep(0.2)
+        wall = time.perf_counter() - t0
+        if proc.returncode:
+            raise SystemExit(f"the sweep failed ({proc.returncode})")
+        peak_one = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return wall, peak_tree, peak_one
 
 
 if __name__ == "__main__":

@@ -144,13 +144,25 @@ def test_a_kernel_compiling_says_so_once(monkeypatch, capsys):
     assert capsys.readouterr().err == ""
 
 
-def test_a_quick_first_call_is_not_announced(monkeypatch, capsys):
+def test_a_long_run_of_a_loaded_kernel_is_not_announced(monkeypatch, capsys):
+    """A first call that outlasts the patience because its batch is large, the kernel having
+    been loaded from the cache at once (its numba function holds a new compilation), is no
+    compilation: nothing is printed."""
+    monkeypatch.setattr(_compiling, "PATIENCE", 0.05)
     monkeypatch.setattr(_compiling, "_SEEN", set())
     monkeypatch.setattr(_compiling, "_TOLD", [])
-    with _compiling.announce("a cached kernel", 12, cached=True):
-        pass
-    time.sleep(0.1)
+
+    class _Dispatcher:
+        overloads: dict = {}
+
+    kernel = _Dispatcher()
+    with _compiling.announce("a loaded kernel", 12, kernel):
+        kernel.overloads = {"float64[:]": object()}  # loaded from the cache, then a long run
+        time.sleep(0.3)
     assert capsys.readouterr().err == ""
+    with _compiling.announce("a compiling kernel", 12, _Dispatcher()):
+        time.sleep(0.3)  # no compilation appears: it is still compiling
+    assert "compiling feeddrive's kernels" in capsys.readouterr().err
 
 
 def test_a_fresh_process_reports_its_compilation(tmp_path):

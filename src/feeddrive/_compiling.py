@@ -2,26 +2,23 @@
 
 numba compiles a kernel on its first call in an environment and caches it on disk; later
 processes load it in under a second. :func:`announce` wraps such a first call: if it is still
-running after :data:`PATIENCE` seconds (a compilation, not a cache load), one line says what is
-happening and about how long it takes. A process prints the notice once, however many kernels
+being compiled after :data:`PATIENCE` seconds (the numba function holds no new compilation
+yet: neither compiled nor loaded from the cache), one line says what is happening and about
+how long it takes. A process prints the notice once, however many kernels
 it then compiles. The module imports nothing of feeddrive.
 """
 
 from __future__ import annotations
 
-import os
 import sys
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 
-__all__ = ["PATIENCE", "PATIENCE_CACHED", "announce", "in_cache", "message"]
+__all__ = ["PATIENCE", "announce", "message"]
 
 #: seconds a first call may take before it is announced (loading numba's cache takes < 1 s)
 PATIENCE = 1.5
-#: the same where numba's cache holds the kernel already (a load, unless the cache is stale:
-#: loading several kernels on a busy machine can outlast PATIENCE)
-PATIENCE_CACHED = 10.0
 _SEEN: set[str] = set()
 _TOLD: list[bool] = []  # not empty once the notice is printed
 _LOCK = threading.Lock()
@@ -33,36 +30,41 @@ def message(kernel: str, seconds: int) -> str:
             "later runs load them from numba's cache)")
 
 
-def in_cache(dispatcher) -> bool:
-    """Whether numba's on-disk cache has an index for ``dispatcher`` (a numba function
-    compiled with ``cache=True``): its first call then loads rather than compiles. False
-    where that cannot be told."""
+def _compiled_count(dispatcher) -> int | None:
+    """How many compilations ``dispatcher`` (a numba function) holds; None where that cannot
+    be told."""
     try:
-        return os.path.exists(dispatcher._cache._cache_file._index_path)
-    except AttributeError:  # not a caching dispatcher, or numba's internals moved
-        return False
+        return len(dispatcher.overloads)
+    except (AttributeError, TypeError):
+        return None
 
 
 @contextmanager
-def announce(kernel: str, seconds: int, cached: bool = False) -> Iterator[None]:
-    """Around a call of ``kernel``: its first in this process prints :func:`message` on
-    stderr if it outlasts :data:`PATIENCE` (:data:`PATIENCE_CACHED` where it is ``cached``)
-    and no notice was printed yet; later calls pass straight through."""
+def announce(kernel: str, seconds: int, dispatcher=None) -> Iterator[None]:
+    """Around a call of ``kernel`` (the numba function ``dispatcher``): its first in this
+    process prints :func:`message` on stderr if, after :data:`PATIENCE` seconds, it is still
+    being compiled (``dispatcher`` holds no new compilation yet: a long run of code loaded
+    from the cache is not announced) and no notice was printed yet; later calls pass straight
+    through."""
     with _LOCK:
         first = kernel not in _SEEN
         _SEEN.add(kernel)
     if not first:
         yield
         return
+    before = _compiled_count(dispatcher)
 
     def tell() -> None:
+        now = _compiled_count(dispatcher)
+        if before is not None and now is not None and now > before:
+            return  # compiled or loaded already: what runs now is the kernel itself
         with _LOCK:
             if _TOLD:
                 return
             _TOLD.append(True)
         print(message(kernel, seconds), file=sys.stderr, flush=True)
 
-    timer = threading.Timer(PATIENCE_CACHED if cached else PATIENCE, tell)
+    timer = threading.Timer(PATIENCE, tell)
     timer.daemon = True
     timer.start()
     try:

@@ -18,7 +18,7 @@ from contextlib import contextmanager
 
 import numpy as np
 
-from .._compiling import announce, in_cache
+from .._compiling import announce
 
 try:  # numba is a dependency, but the package works without it (the numpy loop)
     import numba
@@ -277,7 +277,7 @@ def circle_statistics(x: np.ndarray, y: np.ndarray, radial: np.ndarray, mask: np
     out = np.empty((x.shape[0], 6))
     x, y, radial = (np.asarray(v, dtype=np.float64) for v in (x, y, radial))
     with _threads_for(x.shape[0] * x.shape[2]), announce(
-            "the ISO circle pass", COMPILE_SECONDS, in_cache(_circle_rows)):
+            "the ISO circle pass", COMPILE_SECONDS, _circle_rows):
         _iso_pass()(x, y, radial, direction, np.asarray(mask, dtype=np.bool_), out)
     return out
 
@@ -350,7 +350,7 @@ def run_compiled(params, models, commands: np.ndarray, seed: int, bound: float,
     # writable as well: numba compiles a loop apart for a read-only array (a broadcast view)
     commands = np.require(commands, dtype=float, requirements=["C", "W"])
     with _threads_for(n_axes * n), announce(
-            "the simulator's time loop", COMPILE_SECONDS, in_cache(_run_all)):
+            "the simulator's time loop", COMPILE_SECONDS, _run_all):
         _run_all(commands, noise, noisy, open_loop, nonlinear,
                  params.stribeck, params.backlash, float(bound),
                  np.ascontiguousarray(models.ab_t), np.ascontiguousarray(models.a_h),

@@ -38,7 +38,7 @@ import sys
 
 import numpy as np
 
-from ..._compiling import announce, in_cache
+from ..._compiling import announce
 from ...model import plant as plant_mod
 from ...model.controller import DiscreteController
 from ...model.plant import DiscretePlant
@@ -123,7 +123,7 @@ def discretize_flat(a3: np.ndarray, b3: np.ndarray, t: np.ndarray, parallel: boo
     out.update(bx=np.empty(n, complex), ad=np.empty((n, 4, 4)), bd=np.empty((n, 4)),
                antiresonance=np.empty(n, complex), modal=np.empty(n, np.bool_))
     _drivers()
-    with announce("the plant's discretisation", COMPILE_SECONDS, in_cache(_PLANT[parallel])):
+    with announce("the plant's discretisation", COMPILE_SECONDS, _PLANT[parallel]):
         _PLANT[parallel](a3, b3, t, plant_mod._ILL_CONDITIONED, out["poles_s"], out["lam"],
                          out["gap"], out["rho"], out["sigma"], out["bx"], out["ad"], out["bd"],
                          out["antiresonance"], out["modal"])
@@ -178,7 +178,7 @@ def go_poles(plant: DiscretePlant, ctrl: DiscreteController, parallel: bool = Tr
     _drivers()
     n = plant.shape[0]
     out = np.empty((n, 6 + int(ctrl.delay)), np.complex128)
-    with announce("the G_o poles", COMPILE_SECONDS, in_cache(_GO[parallel])):
+    with announce("the G_o poles", COMPILE_SECONDS, _GO[parallel]):
         _GO[parallel](_zoh_rows(plant, ctrl), _table(plant, ctrl, np.ones(n), np.ones(n)),
                       int(ctrl.delay), out)
     return out
@@ -198,7 +198,7 @@ def circle_compiled(plant: DiscretePlant, ctrl: DiscreteController, radius: np.n
     without a modal form of the plant are the caller's (their table is not valid)."""
     _drivers()
     out = np.empty((plant.shape[0], len(CIRCLE_OUTPUTS)))
-    with announce("the circle's predictions", COMPILE_SECONDS, in_cache(_CIRCLES[parallel])):
+    with announce("the circle's predictions", COMPILE_SECONDS, _CIRCLES[parallel]):
         _CIRCLES[parallel](_table(plant, ctrl, radius, feed), int(ctrl.delay),
                            np.ascontiguousarray(stable, dtype=np.bool_), out)
     return {k: out[:, i] for i, k in enumerate(CIRCLE_OUTPUTS)}
@@ -225,7 +225,7 @@ def closed_loop_compiled(plant: DiscretePlant, ctrl: DiscreteController, radius:
             grid._N_CL_CLUSTERS, grid._N_GO_CLUSTERS, grid.THETA_MIN, DISTINCT, go)
     _drivers()
     driver = (_CERTIFIED if search == "certified" else _DRIVERS)[parallel]
-    with announce(f"the {search} frequency search", COMPILE_SECONDS, in_cache(driver)):
+    with announce(f"the {search} frequency search", COMPILE_SECONDS, driver):
         if search == "certified":
             driver(*args, certify.RTOL, BUDGET, out)
         else:
