@@ -276,13 +276,16 @@ def test_auto_picks_the_kernel_for_large_batches(lower_axis, monkeypatch):
     monkeypatch.setattr(_kernel, "closed_loop_compiled",
                         _counted(_kernel.closed_loop_compiled, calls))
     monkeypatch.setattr(evaluation, "AUTO_COMPILED", 50)
+    monkeypatch.setattr(evaluation, "AUTO_COMPILED_CERTIFIED", 20)
     vary = {"controller.kp": np.linspace(30, 300, 49)}
-    fd.evaluate(lower_axis, vary)
+    fd.evaluate(lower_axis, vary, search="grid")
     assert calls == []
-    fd.evaluate(lower_axis, {"controller.kp": np.linspace(30, 300, 50)})
+    fd.evaluate(lower_axis, {"controller.kp": np.linspace(30, 300, 50)}, search="grid")
     assert calls == [50]
-    fd.evaluate(lower_axis, {"controller.kp": np.linspace(30, 300, 50)}, search="certified")
-    assert calls == [50, 50]  # the certified search too
+    fd.evaluate(lower_axis, {"controller.kp": np.linspace(30, 300, 19)})  # certified
+    assert calls == [50]
+    fd.evaluate(lower_axis, {"controller.kp": np.linspace(30, 300, 20)})
+    assert calls == [50, 20]  # the certified search's smaller threshold
 
 
 def _counted(fn, calls):
@@ -295,6 +298,7 @@ def _counted(fn, calls):
 def test_without_numba_the_numpy_stages_run(lower_axis, monkeypatch):
     monkeypatch.setattr(_kernel, "AVAILABLE", False)
     monkeypatch.setattr(evaluation, "AUTO_COMPILED", 1)
+    monkeypatch.setattr(evaluation, "AUTO_COMPILED_CERTIFIED", 1)
     assert_agree(fd.evaluate(lower_axis), fd.evaluate(lower_axis, engine="numpy"), rtol=0.0)
     with pytest.raises(fd.DesignError, match="engine"):
         fd.evaluate(lower_axis, engine="numba")

@@ -33,16 +33,20 @@ from . import _kernel
 from .catalog import METRICS
 from .metrics import circle_metrics, closed_loop_metrics
 
-__all__ = ["AUTO_COMPILED", "CHUNK", "COMPILED_CHUNK", "ENGINES", "SEARCHES", "WORKERS",
-           "checked_search", "evaluate", "evaluate_batch", "evaluate_designs", "evaluate_grid",
-           "mechanical_metrics", "to_dataset"]
+__all__ = ["AUTO_COMPILED", "AUTO_COMPILED_CERTIFIED", "CHUNK", "COMPILED_CHUNK", "ENGINES",
+           "SEARCHES", "WORKERS", "checked_search", "evaluate", "evaluate_batch",
+           "evaluate_designs", "evaluate_grid", "mechanical_metrics", "to_dataset"]
 
 CHUNK = 1024
 #: designs per call of the compiled kernel (its matrices and outputs bound the memory)
 COMPILED_CHUNK = 65536
-#: the smallest batch that engine="auto" gives the compiled kernel: loading it from numba's
-#: cache costs a process about 0.8 s, the time of some 2000 designs in numpy
+#: the smallest batch that engine="auto" gives the compiled grid search: loading it from
+#: numba's cache costs a process about 0.8 s, the time of some 2000 designs in numpy
 AUTO_COMPILED = 2048
+#: the same for the certified search, whose numpy stages run some 300-400 designs a second on
+#: small batches (64 designs: 0.16 s, compiled 0.02 s once loaded): an optimiser's population
+#: or the explorer's design map runs compiled, a single design in numpy
+AUTO_COMPILED_CERTIFIED = 64
 WORKERS = max(1, min(4, os.cpu_count() or 1))
 
 #: metric key -> attribute of :class:`~feeddrive.model.mechanics.Mechanics` (or of its two_mass)
@@ -233,13 +237,15 @@ def _compiled_chunk(plant: DiscretePlant, ctrl: DiscreteController, radius: np.n
 
 def _compiled(search: str, engine: str, size: int) -> bool:
     """Whether the compiled kernel runs (either search): asked of "numba", or of "auto" for
-    ``AUTO_COMPILED`` designs or more where numba is installed."""
+    ``AUTO_COMPILED`` designs or more (``AUTO_COMPILED_CERTIFIED`` for the certified search)
+    where numba is installed."""
     if engine not in ENGINES:
         raise DesignError("engine", f"expected one of {', '.join(ENGINES)}, got {engine!r}")
     if engine == "numba" and not _kernel.AVAILABLE:
         raise DesignError("engine", "numba is not installed: use engine='numpy'")
     if engine == "auto":
-        return _kernel.AVAILABLE and size >= AUTO_COMPILED
+        least = AUTO_COMPILED_CERTIFIED if search == "certified" else AUTO_COMPILED
+        return _kernel.AVAILABLE and size >= least
     return engine == "numba"
 
 
@@ -298,8 +304,9 @@ def evaluate(design: Design, vary: dict[str, Any] | None = None, *,
         nothing (docs/model.md, "The guarantee").
     engine : {"auto", "numba", "numpy"}
         What runs the search: the compiled kernel ("numba") or the numpy stages, its tested
-        reference; they agree to 1e-9. "auto" (the default) picks the kernel for batches of
-        ``AUTO_COMPILED`` (2048) designs or more where numba is installed (docs/model.md,
+        reference; they agree to 1e-9. "auto" (the default) picks the kernel, where numba is
+        installed, for batches of ``AUTO_COMPILED_CERTIFIED`` (64) designs or more with the
+        certified search, ``AUTO_COMPILED`` (2048) with the grid search (docs/model.md,
         "Speed").
 
     Returns

@@ -33,9 +33,11 @@ OPTIONS: dict[str, Any] = dict(cache=True, nogil=True, error_model="numpy",
 #: plain function -> its extra numba options, in the order they were registered
 REGISTRY: dict[Callable, dict[str, Any]] = {}
 _HERE = Path(__file__).resolve().parent
-#: the files whose text the compiled kernel depends on: its own modules and the constants it
-#: reads from elsewhere (certify.SLACK, roots.RTOL)
-SOURCES = (*sorted(_HERE.glob("*.py")), _HERE.parent / "certify.py", _HERE.parent / "roots.py")
+#: the files whose text the compiled kernel depends on: its own modules (but the package's
+#: ``__init__``, which compiles nothing) and the constants it reads from elsewhere
+#: (certify.SLACK, roots.RTOL)
+SOURCES = (*sorted(p for p in _HERE.glob("*.py") if p.name != "__init__.py"),
+           _HERE.parent / "certify.py", _HERE.parent / "roots.py")
 
 
 def compiled(fn: Callable | None = None, *, inline: bool = False, parallel: bool = False):
