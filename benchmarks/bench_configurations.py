@@ -39,19 +39,10 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 from reference import Reference  # noqa: E402  (the test suite's independent oracle)
 
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from bench_certify import METRICS  # noqa: E402  (searched metric -> the dense reference's)
+
 EXAMPLE = ROOT / "src/feeddrive/examples/xy_table_lower_axis.toml"
-#: searched metric -> how the dense reference gives it
-METRICS = {
-    "loop_gain_margin_db": lambda r: r.margins("L")["gm"],
-    "loop_phase_margin_deg": lambda r: r.margins("L")["pm"],
-    "loop_reduction_margin_db": lambda r: r.margins("L")["red"],
-    "gain_margin_db": lambda r: r.margins("Go")["gm"],
-    "phase_margin_deg": lambda r: r.margins("Go")["pm"],
-    "modulus_margin": lambda r: r.extremum(lambda th: np.abs(1 + r.responses(th)["L"])),
-    "peak_command_gain_v_per_m": lambda r: -r.extremum(lambda th: -np.abs(
-        r.responses(th)["Gsat"])),
-    "bandwidth_rad_s": lambda r: r.bandwidth(),
-}
 CONFIGURATIONS = [dict(zip(("controller.integrator", "controller.position_feedback",
                             "controller.velocity_feedback", "controller.computation_delay",
                             "amplifier.mode"), c, strict=True))
