@@ -116,60 +116,6 @@ def _grown(kinds, br, nb):
 
 
 @compiled
-def _descend(kind, j, th, rr, mm, bnd, p, delay, c, work, rtol, budget, best, kinds, br, nb):
-    """Grid interval j searched depth first: for the roots of ``kind`` (certify.isolate_roots,
-    each certified root a bracket) or, for _MODULUS and _PEAK, its minimum below ``best``
-    (certify.certified_minimum). ``work`` holds the stack of intervals (a, b, the certified
-    function at both, depth, the columns of their ends' records), the records (a stack too:
-    an interval's records were made before its midpoint's, so those made after an interval's
-    newer end belong to finished intervals), a bounds column and the count of intervals left
-    unresolved (:data:`_UNRESOLVED`). Returns (nb, kinds, br, best)."""
-    st, sr, sm, scratch, misses = work
-    minimum = kind == _MODULUS or kind == _PEAK
-    n, end = float(delay), th[th.size - 1]
-    for k, col in ((0, j), (1, j + 1)):
-        _copy_column(rr, col, sr, k)
-        _copy_column(mm, col, sm, k)
-    st[0, 0], st[0, 1], st[0, 4], st[0, 5], st[0, 6] = th[j], th[j + 1], 0.0, 0.0, 1.0
-    st[0, 2] = _certified_value(kind, sr, 0)
-    st[0, 3] = _end_value(kind, sr, 1, True, th[j + 1] == end)
-    top, used = 1, 0
-    while top > 0:
-        top -= 1
-        a, b, fa, fb, depth = st[top, 0], st[top, 1], st[top, 2], st[top, 3], st[top, 4]
-        ia, ib = int(st[top, 5]), int(st[top, 6])
-        new = max(ia, ib) + 1  # the next free record
-        if depth == 0.0:
-            m1, m2 = _of_bound(kind, bnd, j)
-        else:
-            _bounds(p, n, c, a, b, sr, sm, ia, ib, scratch, _runtime(0))
-            m1, m2 = _of_bound(kind, scratch, 0)
-        tiny = _too_small(a, b, m2, depth, used, rtol, budget)
-        if minimum:
-            verdict = _minimum_verdict(fa, fb, m1, m2, b - a, best, rtol, tiny)
-        else:
-            verdict = _root_verdict(fa, fb, m1, m2, b - a, tiny)
-        if verdict == _BRACKET:  # the searched function's values at its ends, for _roots
-            kinds, br = _grown(kinds, br, nb)
-            nb = _append(kind, a, b, _function(kind, sr, ia),
-                         _end_value(kind, sr, ib, False, b == end), kinds, br, nb)
-        elif verdict == _UNRESOLVED:
-            misses[0] += 1.0
-        elif verdict == _SPLIT:
-            m = 0.5 * (a + b)
-            _record_at(p, delay, m, sr, sm, new)
-            fm = _certified_value(kind, sr, new)
-            st[top, 0], st[top, 2], st[top, 4], st[top, 5] = m, fm, depth + 1.0, new  # right
-            top += 1
-            st[top, 0], st[top, 1], st[top, 2], st[top, 3] = a, m, fa, fm  # left, taken first
-            st[top, 4], st[top, 5], st[top, 6] = depth + 1.0, ia, new
-            top += 1
-            used += 1
-            best = min(best, fm)
-    return nb, kinds, br, best
-
-
-@compiled
 def _grid_values(kind, rr, certified, v):
     """The certified function of ``kind`` (:func:`_certified_value`) or the searched one at
     every grid point into v; an imaginary part is 0 at the Nyquist end (:func:`_end_value`)."""
@@ -223,61 +169,126 @@ def _bandwidth_keep(v, keep):
     return dip
 
 
+@compiled(inline=True)
+def _node_verdict(kind, sr, ia, ib, a, b, end, m1, m2, best, rtol, tiny):
+    """The verdict on one interval of one searched function (:func:`_root_verdict`, or
+    :func:`_minimum_verdict` for _MODULUS and _PEAK against ``best``), its ends' records in
+    columns ia and ib of ``sr``."""
+    h = b - a
+    if kind == _MODULUS or kind == _PEAK:
+        return _minimum_verdict(_certified_value(kind, sr, ia), _certified_value(kind, sr, ib),
+                                m1, m2, h, best[kind - _MODULUS], rtol, tiny)
+    return _root_verdict(_end_value(kind, sr, ia, True, a == end),
+                         _end_value(kind, sr, ib, True, b == end), m1, m2, h, tiny)
+
+
 @compiled
-def _certified_crossings(th, rr, mm, bnd, p, delay, c, work, rtol, budget):
-    """Every crossing of L and G_o and the bandwidth's, each certified alone in a bracket:
-    (kinds, br, nb, the first dip's index)."""
+def _descend_shared(j, mask, th, rr, mm, bnd, p, delay, c, work, rtol, budget, best, kinds, br,
+                    nb):
+    """Grid interval j searched depth first for every searched function whose bit is set in
+    ``mask`` at once (certify.isolate_roots for the crossings, each certified root a bracket;
+    certify.certified_minimum for _MODULUS and _PEAK below ``best``, which every new sample
+    lowers): one record and one set of bounds per interval serve them all, and an interval
+    is split while one of them needs it. ``work`` holds the stack of intervals (a, b, depth,
+    the columns of their ends' records, the mask of functions still open), the records (a
+    stack too: those made after an interval's newer end belong to finished intervals), a
+    bounds column and the count of intervals left unresolved. Returns (nb, kinds, br)."""
+    st, sr, sm, scratch, misses = work
+    n, end = float(delay), th[th.size - 1]
+    for k, col in ((0, j), (1, j + 1)):
+        _copy_column(rr, col, sr, k)
+        _copy_column(mm, col, sm, k)
+    st[0, 0], st[0, 1], st[0, 2], st[0, 3], st[0, 4], st[0, 5] = th[j], th[j + 1], 0.0, 0.0, 1.0, mask
+    top, used = 1, 0
+    while top > 0:
+        top -= 1
+        a, b, depth, ia, ib = st[top, 0], st[top, 1], st[top, 2], int(st[top, 3]), int(st[top, 4])
+        open_ = int(st[top, 5])
+        new = max(ia, ib) + 1  # the next free record
+        if depth == 0.0:
+            src, at = bnd, j
+        else:
+            _bounds(p, n, c, a, b, sr, sm, ia, ib, scratch, _runtime(0))
+            src, at = scratch, 0
+        tiny = _too_small(a, b, 0.0, depth, used, rtol, budget)
+        split = 0
+        for kind in range(7):
+            if not (open_ >> kind) & 1:
+                continue
+            m1, m2 = _of_bound(kind, src, at)
+            verdict = _node_verdict(kind, sr, ia, ib, a, b, end, m1, m2, best, rtol, tiny)
+            if verdict == _BRACKET:  # the searched function's values at its ends, for _roots
+                kinds, br = _grown(kinds, br, nb)
+                nb = _append(kind, a, b, _function(kind, sr, ia),
+                             _end_value(kind, sr, ib, False, b == end), kinds, br, nb)
+            elif verdict == _UNRESOLVED:
+                misses[0] += 1.0
+            elif verdict == _SPLIT:
+                split |= 1 << kind
+        if split:
+            m = 0.5 * (a + b)
+            _record_at(p, delay, m, sr, sm, new)
+            best[0] = min(best[0], _function(_MODULUS, sr, new))  # a value each one takes
+            best[1] = min(best[1], _function(_PEAK, sr, new))
+            st[top, 0], st[top, 2], st[top, 3], st[top, 5] = m, depth + 1.0, new, split  # right
+            top += 1
+            st[top, 0], st[top, 1], st[top, 2] = a, m, depth + 1.0  # left, taken first
+            st[top, 3], st[top, 4], st[top, 5] = ia, new, split
+            top += 1
+            used += 1
+    return nb, kinds, br
+
+
+@compiled
+def _certified_search(th, rr, mm, bnd, p, delay, c, work, rtol, budget, distinct):
+    """Every crossing of L and G_o and the bandwidth's, each certified alone in a bracket, and
+    the certified minima of |1 + L|^2 and -|G_sat|^2: every grid interval decided for each
+    searched function from the grid's bounds, the ones to split descended once for all that
+    need it (:func:`_descend_shared`). Returns (kinds, br, nb, the bandwidth's first dip's
+    index, the two minima)."""
     f = th.size
     kinds = np.empty(4 * f + 1, np.int64)
     br = np.empty((4 * f + 1, 4))
-    keep = np.ones(f - 1, np.bool_)
-    g, v, m1, m2 = np.empty(f), np.empty(f), np.empty(f - 1), np.empty(f - 1)
-    nb, dip = _runtime(0), f - 1
-    for kind in (_GAIN_L, _IMAG_L, _GAIN_GO, _IMAG_GO, _BANDWIDTH):
-        _grid_values(kind, rr, True, g)
-        _grid_values(kind, rr, False, v)
-        _grid_slopes(kind, bnd, m1, m2)
+    g, v = np.empty((7, f)), np.empty((7, f))
+    m1, m2 = np.empty((7, f - 1)), np.empty((7, f - 1))
+    keep = np.ones((7, f - 1), np.bool_)
+    dip = f - 1
+    best = np.empty(2)
+    for kind in range(7):
+        _grid_values(kind, rr, True, g[kind])
+        _grid_values(kind, rr, False, v[kind])
+        _grid_slopes(kind, bnd, m1[kind], m2[kind])
         if kind == _IMAG_L or kind == _IMAG_GO:
-            _real_part_may_be_negative(kind, rr, th, m1, m2, keep)
+            _real_part_may_be_negative(kind, rr, th, m1[kind], m2[kind], keep[kind])
         elif kind == _BANDWIDTH:
-            dip = _bandwidth_keep(g, keep)
-        else:
-            keep[:] = True
-        for j in range(f - 1):  # the grid's intervals here, only the split ones descended
-            if not keep[j]:
+            dip = _bandwidth_keep(g[kind], keep[kind])
+        elif kind == _MODULUS or kind == _PEAK:
+            best[kind - _MODULUS] = _grid_minimum(kind, v[kind], th, p, delay, distinct)
+    nb = _runtime(0)
+    for j in range(f - 1):
+        a, b = th[j], th[j + 1]
+        tiny = _too_small(a, b, 0.0, 0.0, 0, rtol, budget)
+        mask = 0
+        for kind in range(7):
+            if not keep[kind, j]:
                 continue
-            verdict = _root_verdict(g[j], g[j + 1], m1[j], m2[j], th[j + 1] - th[j],
-                                    _too_small(th[j], th[j + 1], m2[j], 0.0, 0, rtol, budget))
+            if kind == _MODULUS or kind == _PEAK:
+                verdict = _minimum_verdict(g[kind, j], g[kind, j + 1], m1[kind, j],
+                                           m2[kind, j], b - a, best[kind - _MODULUS], rtol, tiny)
+            else:
+                verdict = _root_verdict(g[kind, j], g[kind, j + 1], m1[kind, j], m2[kind, j],
+                                        b - a, tiny)
             if verdict == _BRACKET:
                 kinds, br = _grown(kinds, br, nb)
-                nb = _append(kind, th[j], th[j + 1], v[j], v[j + 1], kinds, br, nb)
+                nb = _append(kind, a, b, v[kind, j], v[kind, j + 1], kinds, br, nb)
             elif verdict == _UNRESOLVED:
                 work[4][0] += 1.0
             elif verdict == _SPLIT:
-                nb, kinds, br, _ = _descend(kind, j, th, rr, mm, bnd, p, delay, c, work,
-                                            rtol, budget, np.nan, kinds, br, nb)
-    return kinds, br, nb, dip
-
-
-@compiled
-def _certified_minimum(kind, th, rr, mm, bnd, p, delay, c, work, rtol, budget, distinct):
-    """The minimum of ``kind`` over the frequencies, certified to ``rtol``: from the grid's
-    refined minimum, every grid interval whose bound allows a smaller value descended."""
-    f = th.size
-    v, m1, m2 = np.empty(f), np.empty(f - 1), np.empty(f - 1)
-    _grid_values(kind, rr, False, v)
-    _grid_slopes(kind, bnd, m1, m2)
-    best = _grid_minimum(kind, v, th, p, delay, distinct)
-    kinds, br = np.empty(0, np.int64), np.empty((0, 4))  # no brackets: a minimum
-    for j in range(f - 1):
-        verdict = _minimum_verdict(v[j], v[j + 1], m1[j], m2[j], th[j + 1] - th[j], best, rtol,
-                                   _too_small(th[j], th[j + 1], m2[j], 0.0, 0, rtol, budget))
-        if verdict == _UNRESOLVED:
-            work[4][0] += 1.0
-        elif verdict == _SPLIT:
-            _, _, _, best = _descend(kind, j, th, rr, mm, bnd, p, delay, c, work, rtol,
-                                     budget, best, kinds, br, _runtime(0))
-    return best
+                mask |= 1 << kind
+        if mask:
+            nb, kinds, br = _descend_shared(j, mask, th, rr, mm, bnd, p, delay, c, work, rtol,
+                                            budget, best, kinds, br, nb)
+    return kinds, br, nb, dip, best[0], best[1]
 
 
 @compiled
@@ -295,7 +306,8 @@ def _design_certified(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, 
     _grid_bounds(p, delay, c, th, rr, mm, bnd)
     work = (np.empty((_MAX_DEPTH + 4, 7)), np.empty((_N_R, _MAX_DEPTH + 4)),
             np.empty((_N_M, _MAX_DEPTH + 4)), np.empty((_N_B, 1)), np.zeros(1))
-    kinds, br, nb, dip = _certified_crossings(th, rr, mm, bnd, p, delay, c, work, rtol, budget)
+    kinds, br, nb, dip, mod, peak = _certified_search(th, rr, mm, bnd, p, delay, c, work, rtol,
+                                                      budget, distinct)
     roots = np.empty(nb)
     at_root = np.empty(nb, np.complex128)
     _roots(kinds, br, nb, p, delay, roots, at_root)
@@ -307,10 +319,6 @@ def _design_certified(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, 
              _runtime(0))
     _margins(_runtime(_GAIN_GO), kinds, roots, at_root, nb, rr[_R_GO], rr[_R_GO + 1], th, p,
              out, _runtime(6))
-    mod = _certified_minimum(_runtime(_MODULUS), th, rr, mm, bnd, p, delay, c, work, rtol,
-                             budget, distinct)
-    peak = _certified_minimum(_runtime(_PEAK), th, rr, mm, bnd, p, delay, c, work, rtol, budget,
-                              distinct)
     out[12], out[13] = math.sqrt(mod), math.sqrt(-peak)
     _bandwidth_and_circle(p, delay, bw if bw < np.inf and dip > 0 else np.nan, out)
     out[_O_CERTIFIED] = 1.0 if work[4][0] == 0.0 else 0.0
