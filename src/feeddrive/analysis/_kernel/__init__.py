@@ -81,7 +81,7 @@ __all__ = ["AVAILABLE", "BUDGET", "CIRCLE_OUTPUTS", "COMPILE_SECONDS", "OUTPUTS"
 #: numba is a dependency, but the package works without it (the numpy stages run)
 AVAILABLE = importlib.util.find_spec("numba") is not None
 #: about how long a first compilation of these kernels takes on 2 cores (docs/model.md)
-COMPILE_SECONDS = 80
+COMPILE_SECONDS = 90
 #: the modules whose names :func:`_compiled.build` rebinds
 _MODULES = (eigen, zoh, responses, grid_search, bounds, certified_search)
 #: parallel -> the compiled drivers: the grid search, the certified search, the plant, the G_o
