@@ -86,6 +86,10 @@ def test_without_a_modal_form_a_design_is_not_certified_and_check_fails_its_marg
     assert rows["loop_phase_margin_deg"]["certified"] is False
     assert "could not prove" in rows["loop_phase_margin_deg"]["note"]
     assert "certified" not in rows["inertia_ratio"]
+    from feeddrive.io.report import _check_lines
+
+    table = "\n".join(_check_lines(check_json(result, ds)))
+    assert "`loop_phase_margin_deg`" in table and "(not certified)" in table
 
 
 def test_the_optimiser_counts_an_unproved_margin_as_violated(lower_axis):

@@ -165,9 +165,10 @@ def _row(ds: xr.Dataset, bounds: list[Bound], design: Design) -> xr.Dataset:
         slack = np.minimum(slack, b.slack(value))
         passed = passed & b.holds(value)
     passed = passed & value.notnull()
-    # a margin the search could not prove is no margin: it fails, whatever it reads
-    certified = ds["certified"].astype(bool) if metric in SEARCHED else xr.ones_like(
-        value, dtype=bool)
+    # a margin the search could not prove is no margin: it fails, whatever it reads (a store
+    # written before designs carried the flag has none: its values are taken as they are)
+    flagged = metric in SEARCHED and "certified" in ds
+    certified = ds["certified"].astype(bool) if flagged else xr.ones_like(value, dtype=bool)
     passed = passed & certified
     return xr.Dataset({"bound": ((), ", ".join(b.text for b in bounds)), "value": value,
                        "slack": slack, "passed": passed, "units": ((), METRICS[metric][0]),

@@ -66,6 +66,8 @@ def _check_lines(out: dict) -> list[str]:
         verdict = "pass" if row["pass"] else "**fail**"
         if "missing" in row:
             verdict += f" (missing {', '.join(row['missing'])})"
+        if row.get("certified") is False:
+            verdict += " (not certified)"
         lines.append(f"| `{row['metric']}` | {row['bound']} | {format_value(row['value'])} | "
                      f"{format_value(row['slack'])} | {row['units']} | {verdict} |")
     return lines + [""]
