@@ -197,3 +197,20 @@ def test_a_fresh_process_reports_its_compilation(tmp_path):
     b = make_batch(fd.load_design(LOWER), vary={"screw.lead": np.linspace(5e-3, 2e-2, 8)})
     expected = build_plant(b.values, b.reference_diameter)[1].lam[3, 0].real
     assert float(r.stdout) == pytest.approx(expected, rel=1e-12)
+
+
+def test_the_explorer_and_check_give_one_certified_answer(lower_axis):
+    """The explorer's check table for a design is ``feeddrive check``'s, flags and all, and
+    the design map's cells are the compiled kernel's certified values (a batch of 81)."""
+    from feeddrive.explore.state import design_map, snapshot
+    from feeddrive.io.jsonout import check_json
+
+    design = fd.design.with_values(lower_axis, {"controller.kp": 170.0})
+    shown = snapshot(design, n=50).check
+    metrics = fd.evaluate(design)
+    assert shown == check_json(fd.check(design), metrics)
+    assert shown["metrics"]["certified"] is True
+    m = design_map(design, "screw.diameter", "controller.kp", "loop_gain_margin_db", n=9)
+    one = fd.evaluate(fd.design.with_values(design, {"screw.diameter": float(
+        m["screw.diameter"].values[4]), "controller.kp": float(m["controller.kp"].values[2])}))
+    assert m.value.values[2, 4] == pytest.approx(one.loop_gain_margin_db.item(), rel=1e-9)
