@@ -72,7 +72,7 @@ def main() -> None:
     few = {k: v[:50] for k, v in vary.items()}
     for engine in ("numba", "numpy"):  # compile, or load numba's cache
         fd.evaluate(design, vary=few, engine=engine, search="certified")
-    fd.evaluate(design, vary=few, engine="numba")
+    fd.evaluate(design, vary=few, engine="numba", search="grid")
     runs, seconds = {}, {}
     for label, search, engine in (("grid", "grid", "numba"), ("certified", "certified", "numba"),
                                   ("certified numpy", "certified", "numpy")):

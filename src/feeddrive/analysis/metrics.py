@@ -290,7 +290,7 @@ def _frequency_metrics(plant: DiscretePlant, ctrl: DiscreteController, cl_poles:
     n = theta.shape[0]
     if search == "certified":
         out["certified"] = np.ones(n, dtype=bool)
-        out["certified"][np.concatenate(misses).astype(int)] = False
+        out["certified"][np.concatenate([np.empty(0, int), *misses]).astype(int)] = False
     else:  # the grid search proves nothing
         out["certified"] = np.zeros(n, dtype=bool)
     out.update(circle_metrics(plant, ctrl, radius, feed))

@@ -35,8 +35,9 @@ _N_OUT = len(OUTPUTS)
 _O_CIRCLE = OUTPUTS.index("contour_error_ratio")  # the circle's three outputs start here
 _O_CERTIFIED = OUTPUTS.index("certified")
 _N_EXTREMA = 3
-#: the certified search's bisections per grid interval and searched function, at most: past
-#: them an interval is taken as its ends show it (as certify.MAX_LIVE caps a numpy batch)
+#: the certified search's bisections per grid interval (shared by the functions searched in
+#: it), at most: past them an interval is taken as its ends show it, and the design is not
+#: certified (as certify.MAX_LIVE caps a numpy batch)
 BUDGET = 4096
 _DEGREES = 180.0 / math.pi
 

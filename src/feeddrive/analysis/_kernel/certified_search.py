@@ -95,7 +95,7 @@ def _minimum_verdict(va, vb, m1, m2, h, best, rtol, tiny):
 
 
 @compiled(inline=True)
-def _too_small(a, b, m2, depth, used, rtol, budget):
+def _too_small(a, b, depth, used, rtol, budget):
     """An interval not to split: narrower than rtol (relative), past the depth limit, or past
     the budget of bisections. One without a finite bound is split: the kernel's designs all
     have a modal form, and a bound is infinite only where an interval is too wide for the
@@ -210,7 +210,7 @@ def _descend_shared(j, mask, th, rr, mm, bnd, p, delay, c, work, rtol, budget, b
         else:
             _bounds(p, n, c, a, b, sr, sm, ia, ib, scratch, _runtime(0))
             src, at = scratch, 0
-        tiny = _too_small(a, b, 0.0, depth, used, rtol, budget)
+        tiny = _too_small(a, b, depth, used, rtol, budget)
         split = 0
         for kind in range(7):
             if not (open_ >> kind) & 1:
@@ -267,7 +267,7 @@ def _certified_search(th, rr, mm, bnd, p, delay, c, work, rtol, budget, distinct
     nb = _runtime(0)
     for j in range(f - 1):
         a, b = th[j], th[j + 1]
-        tiny = _too_small(a, b, 0.0, 0.0, 0, rtol, budget)
+        tiny = _too_small(a, b, 0.0, 0, rtol, budget)
         mask = 0
         for kind in range(7):
             if not keep[kind, j]:
