@@ -23,7 +23,10 @@ torsional_stiffness_nm_per_rad axial_stiffness_n_per_m equivalent_stiffness_n_pe
 motor_side_inertia_kg_m2 plant_a1 plant_a2 plant_a3 plant_b1 natural_frequency_rad_s
 peak_torque_nm rms_torque_nm
 peak_torque_ratio rms_torque_ratio inertia_ratio motor_speed_ratio screw_speed_ratio
-buckling_safety static_safety life_h resonance_ratio loop_main_crossover_rad_s""".split()
+buckling_safety static_safety life_h resonance_ratio loop_main_crossover_rad_s
+load_inertia_kgm2 max_axial_load_n mean_axial_load_n life_rev friction_torque_nm
+holding_torque_nm brake_safety regen_energy_j regen_power_w peak_regen_power_w
+regen_energy_ratio braking_power_ratio cycle_time_s""".split()
 
 
 def run(*args, cwd=None):

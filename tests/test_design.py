@@ -118,6 +118,12 @@ def _bad_values(key: str) -> list:
         out.append("no-such-choice")
     elif key.endswith(".model"):  # a catalogue model
         out.append("NO-SUCH-MODEL")
+    elif key == "motor.peak_torque_curve":  # falling speeds, a single point, a bad unit
+        out += [[["2000 rpm", "3 N*m"], ["1000 rpm", "3 N*m"]], [["0 rpm", "3 N*m"]],
+                [["0 rpm", "3 kg"], ["10 rpm", "3 N*m"]]]
+    elif key == "operation.moves":  # a move of no length, a negative dwell, an unknown key
+        out += [[{"move_length": 0.0}], [{"move_length": 0.1, "dwell": -1.0}],
+                [{"move_length": 0.1, "speed": 1.0}]]
     return out
 
 

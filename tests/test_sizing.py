@@ -28,19 +28,20 @@ def one(design, key):
 
 
 def hand_cycle(d, j1):
-    """The cycle of MODEL.md's sizing section, one phase at a time, in plain Python."""
+    """The cycle of MODEL.md's sizing section, one phase at a time, in plain Python: a
+    horizontal axis, out and back; the motor drives in every phase but the deceleration, where
+    the load drives the screw back (T = F R eta')."""
     o, m = d.operation, d.table.mass
     r, eta = d.screw.lead / (2 * math.pi), d.screw.efficiency
     v, a, s = o.rapid_speed, o.max_acceleration, o.move_length
     if s < v * v / a:
         v = math.sqrt(a * s)
     t_a, t_c = v / a, (s - v * v / a) / v
-    t_fric = o.guide_friction * m * G * r / eta
-    j = j1 + m * r * r / eta
-    torques = [j * a / r + t_fric + o.axial_load * r / eta, t_fric + o.axial_load * r / eta,
-               -j * a / r + t_fric, 0.0]
-    forces = [m * a + o.guide_friction * m * G + o.axial_load,
-              o.guide_friction * m * G + o.axial_load, -m * a + o.guide_friction * m * G, 0.0]
+    f_f = o.guide_friction * m * G
+    forces = [m * a + f_f, f_f + o.axial_load, -m * a + f_f, 0.0]
+    rot = [j1 * a / r, 0.0, -j1 * a / r, 0.0]
+    torques = [rot[0] + forces[0] * r / eta, forces[1] * r / eta,
+               rot[2] + forces[2] * r * eta, 0.0]
     times = [t_a, t_c, t_a, o.dwell]
     speeds = [v / 2, v, v / 2, 0.0]
     return torques, forces, times, speeds
@@ -52,23 +53,45 @@ def test_cycle_metrics_equal_the_hand_computation(lower_axis, length):
     ds = fd.evaluate(d)
     j1 = ds.motor_side_inertia_kg_m2.item()
     torques, forces, times, speeds = hand_cycle(d, j1)
+    if length < 0.1:
+        assert times[1] == 0.0  # triangular: no constant-speed phase
     rms = math.sqrt(sum(t * t * dt for t, dt in zip(torques, times, strict=True)) / sum(times))
     peak = max(abs(t) for t in torques)
     assert ds.peak_torque_nm.item() == pytest.approx(peak, rel=1e-12)
     assert ds.rms_torque_nm.item() == pytest.approx(rms, rel=1e-12)
+    assert ds.cycle_time_s.item() == pytest.approx(2 * sum(times), rel=1e-12)
     assert ds.peak_torque_ratio.item() == pytest.approx(peak / 9.54, rel=1e-12)
     assert ds.rms_torque_ratio.item() == pytest.approx(rms / 3.18, rel=1e-12)
     f_max = max(abs(f) for f in forces)
+    assert ds.max_axial_load_n.item() == pytest.approx(f_max, rel=1e-12)
     p_b = math.pi**3 * 206e9 * 0.025**4 / (16 * 0.7**2)  # Eq. 22, fixed-fixed
     assert ds.buckling_safety.item() == pytest.approx(p_b / f_max, rel=1e-9)
     assert ds.static_safety.item() == pytest.approx(33500.0 / f_max, rel=1e-12)
-    # L10: revolutions-weighted cubic mean load, hours at the mean speed (dwell included)
+    # L10 per direction (a nut without preload): on the way out the forward flanks carry the
+    # acceleration and constant-speed loads, the backward ones the deceleration's; the way
+    # back mirrors it (its forces are the way out's, negated), so each direction's flanks
+    # carry, over the cycle's whole distance, what both carry on the way out
     lead = d.screw.lead
     turns = [n / lead * dt for n, dt in zip(speeds, times, strict=True)]
-    f_m = (sum(abs(f) ** 3 * n for f, n in zip(forces, turns, strict=True)) / sum(turns)) ** (1 / 3)
+    ahead = sum(max(f, 0) ** 3 * n for f, n in zip(forces, turns, strict=True))
+    behind = sum(max(-f, 0) ** 3 * n for f, n in zip(forces, turns, strict=True))
+    f_m = ((ahead + behind) / (2 * sum(turns))) ** (1 / 3)
+    both = ((ahead + behind) / sum(turns)) ** (1 / 3)  # one flank for every load: 2^(1/3) more
+    preloaded = fd.evaluate(with_values(d, {"screw.preload": 1000.0}))
+    assert preloaded.mean_axial_load_n.item() == pytest.approx(both, rel=1e-12)
+    assert ds.mean_axial_load_n.item() == pytest.approx(f_m, rel=1e-12)
     n_m = 60 * sum(turns) / sum(times)
     life = (17100.0 / (1.2 * f_m)) ** 3 * 1e6 / (60 * n_m)
     assert ds.life_h.item() == pytest.approx(life, rel=1e-10)
+    assert ds.life_rev.item() == pytest.approx((17100.0 / (1.2 * f_m)) ** 3 * 1e6, rel=1e-10)
+    # regeneration: the deceleration's torque is negative at a positive speed
+    r = lead / (2 * math.pi)
+    decel_turns = turns[2] * 2 * math.pi  # rad of the screw in one deceleration
+    regen = 2 * max(-torques[2], 0.0) * decel_turns
+    assert ds.regen_energy_j.item() == pytest.approx(regen, rel=1e-12)
+    assert ds.regen_power_w.item() == pytest.approx(regen / (2 * sum(times)), rel=1e-12)
+    v_peak = speeds[1] if times[1] else 2 * speeds[0]
+    assert ds.peak_regen_power_w.item() == pytest.approx(-torques[2] * v_peak / r, rel=1e-12)
 
 
 def test_speed_and_inertia_ratios(lower_axis):
@@ -76,9 +99,10 @@ def test_speed_and_inertia_ratios(lower_axis):
     ds = fd.evaluate(d)
     rpm = 0.5 / 0.01 * 60  # 3000 rpm at 0.5 m/s on a 10 mm lead
     assert ds.motor_speed_ratio.item() == pytest.approx(rpm / 5000, rel=1e-12)
-    # permissible speed: the smaller of 0.8 x critical (Eq. 21) and DN / D_ball
+    # permissible speed: the smaller of 0.8 x critical (Eq. 21) and DN over the pitch-circle
+    # diameter, the nominal one when none is given (not nominal + ball)
     v_c = ds.critical_speed_m_s.item()
-    dn = rpm * (25 + 3.175) / 70000
+    dn = rpm * 25 / 70000
     assert ds.screw_speed_ratio.item() == pytest.approx(max(0.5 / (0.8 * v_c), dn), rel=1e-9)
     r = 0.01 / (2 * math.pi)
     j_screw = math.pi * 7850 * 0.7 * 0.025**4 / 32
@@ -101,14 +125,18 @@ def test_a_metric_without_its_inputs_is_nan(lower_axis):
     for key in ("rms_torque_nm", "rms_torque_ratio", "motor_speed_ratio", "life_h",
                 "static_safety", "screw_speed_ratio"):
         assert math.isnan(ds[key].item()), key
-    # the acceleration phase needs only the acceleration: its torque and force are known
-    for key in ("inertia_ratio", "peak_torque_nm", "peak_torque_ratio", "buckling_safety"):
-        assert ds[key].item() > 0, key
+    # without a rapid speed there is no cycle: every metric of it is NaN, not guessed; the
+    # inertias need none
+    for key in ("peak_torque_nm", "peak_torque_ratio", "buckling_safety", "max_axial_load_n",
+                "regen_energy_j", "cycle_time_s"):
+        assert math.isnan(ds[key].item()), key
+    assert ds.inertia_ratio.item() > 0 and ds.load_inertia_kgm2.item() > 0
     d = with_values(bare, {"operation.rapid_speed": 0.5})
     ds = fd.evaluate(d)
     assert ds.peak_torque_nm.item() > 0 and ds.buckling_safety.item() > 0
     assert math.isnan(ds.rms_torque_ratio.item()) and math.isnan(ds.static_safety.item())
     assert math.isnan(ds.screw_speed_ratio.item())  # no DN limit given: not guessed
+    assert math.isnan(ds.brake_safety.item()) and math.isnan(ds.regen_energy_ratio.item())
     for key in ("peak_torque_nm", "life_h", "inertia_ratio", "resonance_ratio"):
         assert fd.METRICS[key][0] in ("N*m", "h", "1")
 

@@ -70,9 +70,15 @@ _TWO_MASS = {
 #: sizing metric key -> attribute of :class:`~feeddrive.model.sizing.SizingMetrics`
 _SIZING = {"peak_torque_nm": "peak_torque", "rms_torque_nm": "rms_torque",
            "peak_torque_ratio": "peak_torque_ratio", "rms_torque_ratio": "rms_torque_ratio",
-           "inertia_ratio": "inertia_ratio", "motor_speed_ratio": "motor_speed_ratio",
-           "screw_speed_ratio": "screw_speed_ratio", "buckling_safety": "buckling_safety",
-           "static_safety": "static_safety", "life_h": "life_h"}
+           "inertia_ratio": "inertia_ratio", "load_inertia_kgm2": "load_inertia",
+           "motor_speed_ratio": "motor_speed_ratio", "screw_speed_ratio": "screw_speed_ratio",
+           "buckling_safety": "buckling_safety", "static_safety": "static_safety",
+           "max_axial_load_n": "max_axial_load", "mean_axial_load_n": "mean_axial_load",
+           "life_rev": "life_rev", "life_h": "life_h", "friction_torque_nm": "friction_torque",
+           "holding_torque_nm": "holding_torque", "brake_safety": "brake_safety",
+           "regen_energy_j": "regen_energy", "regen_power_w": "regen_power",
+           "peak_regen_power_w": "peak_regen_power", "regen_energy_ratio": "regen_energy_ratio",
+           "braking_power_ratio": "braking_power_ratio", "cycle_time_s": "cycle_time"}
 
 
 def mechanical_metrics(mech: Mechanics, p: dict[str, np.ndarray],
@@ -85,8 +91,7 @@ def mechanical_metrics(mech: Mechanics, p: dict[str, np.ndarray],
     a1, a2, a3, b1 = two.eq7_coefficients(damper=False)
     out.update(plant_a1=a1, plant_a2=a2, plant_a3=a3, plant_b1=b1)
     with np.errstate(divide="ignore", invalid="ignore"):
-        sizing = sizing_metrics(p, two, mech.critical_speed, mech.buckling_load,
-                                mech.acceleration)
+        sizing = sizing_metrics(p, mech.critical_speed, mech.buckling_load, mech.acceleration)
     out.update({k: getattr(sizing, v) for k, v in _SIZING.items()})
     return {k: np.broadcast_to(v, shape).copy() for k, v in out.items()}
 

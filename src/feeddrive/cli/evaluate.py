@@ -127,6 +127,13 @@ class _Kind(StrEnum):
     screw = "screw"
 
 
+def _cell(value) -> str:
+    """A catalogue value as the table shows it: numbers to 6 digits, a choice or flag as is."""
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return f"{value:.6g}"
+    return str(value).lower() if isinstance(value, bool) else str(value)
+
+
 def catalog_list(
     kind: Annotated[_Kind | None, typer.Option(help="motor or screw (default: both)")] = None,
     catalog: CatalogOption = None,
@@ -152,5 +159,5 @@ def catalog_list(
         for key in keys:
             table.add_column(f"{key} [{key_info(f'{k}.{key}')[0] or '1'}]", justify="right")
         for model, entry in cat.entries[k].items():
-            table.add_row(model, *(f"{entry[c]:.6g}" if c in entry else "" for c in keys))
+            table.add_row(model, *(_cell(entry[c]) if c in entry else "" for c in keys))
         Console().print(table)

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import DesignError
-from .schema import Design, bounds, key_info
+from .schema import STRUCTURED, Design, bounds, key_info
 from .units import to_si
 
 __all__ = ["Batch", "coerce_values", "designs_batch", "make_batch"]
@@ -77,11 +77,21 @@ def coerce_values(key: str, values: Any) -> np.ndarray:
     raise DesignError(key, "this key cannot be varied (it changes the model's order)")
 
 
+def _held(value: Any) -> np.ndarray:
+    """A structured value (a curve, a list of moves) as a 0-d object array: it broadcasts
+    over the batch as one value."""
+    out = np.empty((), dtype=object)
+    out[()] = value
+    return out
+
+
 def _base_values(design: Design) -> dict[str, np.ndarray]:
     out = {}
     for key, value in design.flat().items():
         unit, _ = key_info(key)
-        if unit is not None:
+        if key in STRUCTURED:
+            out[key] = _held(value)
+        elif unit is not None:
             out[key] = np.asarray(np.nan if value is None else float(value))
         else:
             out[key] = np.asarray(value)
@@ -127,10 +137,14 @@ def designs_batch(designs: list[Design]) -> Batch:
         column = [f[key] for f in flats]
         if all(v == first for v in column):
             continue
-        if key == "controller.computation_delay":
-            raise DesignError(key, "designs of one batch must share the computation delay")
+        if key in ("controller.computation_delay", "operation.moves"):
+            raise DesignError(key, "designs of one batch must share it")
         unit, _ = key_info(key)
-        if unit is not None:
+        if key in STRUCTURED:
+            values[key] = np.empty(len(column), dtype=object)
+            for i, v in enumerate(column):
+                values[key][i] = v
+        elif unit is not None:
             values[key] = np.array([np.nan if v is None else float(v) for v in column])
         else:
             values[key] = np.array(column)

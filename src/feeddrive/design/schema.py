@@ -9,10 +9,11 @@ this edge, so everything past :func:`load_design` is plain SI floats.
 from __future__ import annotations
 
 import difflib
+import math
 from functools import cached_property
 from typing import Any, ClassVar, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from ..errors import DesignError
 from .units import to_si
@@ -20,6 +21,7 @@ from .units import to_si
 __all__ = [
     "BOUND_OPS",
     "SECTION_MODELS",
+    "STRUCTURED",
     "Amplifier",
     "Controller",
     "Coupling",
@@ -29,6 +31,7 @@ __all__ = [
     "Measured",
     "Motor",
     "Mounting",
+    "Move",
     "Operation",
     "Screw",
     "Sensors",
@@ -107,8 +110,30 @@ class Screw(_Section):
                                                   doc="C_a, basic dynamic load rating")
     static_load_rating: float | None = _quantity("N", None, gt=0,
                                                  doc="C_0a, basic static load rating")
-    ball_diameter: float | None = _quantity("m", None, gt=0, doc="ball diameter, for the DN limit")
+    ball_diameter: float | None = _quantity("m", None, gt=0, doc="ball diameter")
     dn_limit: float | None = _quantity("m/s", None, gt=0, doc="DN limit, e.g. '70000 mm*rpm'")
+    root_diameter: float | None = _quantity(
+        "m", None, gt=0, doc="d_1, the thread's root (core) diameter: critical speed and "
+        "buckling use it (default: the nominal diameter)")
+    pitch_circle_diameter: float | None = _quantity(
+        "m", None, gt=0, doc="ball pitch-circle diameter, for the DN limit (default: nominal)")
+    reverse_efficiency: float | None = _quantity(
+        "", None, gt=0, le=1, doc="eta', where the load drives the screw (default: efficiency)")
+    nut_stiffness_rule: Literal["given", "hiwin-preloaded", "hiwin-single"] = Field(
+        "given", description="how K_nt is read: 'given' as it is; the maker's rule for a "
+        "table value at a preload of 10 % C_a ('hiwin-preloaded': 0.8 K (F_pr / 0.1 C_a)^(1/3)) "
+        "or at a load of 30 % C_a without preload ('hiwin-single': 0.8 K (F_m / 0.28 C_a)^(1/3),"
+        " F_m the cycle's mean axial load)")
+    preload: float | None = _quantity(
+        "N", None, ge=0, doc="nut preload; a preloaded nut's F_m takes both load directions "
+        "together (absent or 0: a nut without preload, F_m per direction)")
+
+    @model_validator(mode="after")
+    def _root_inside(self) -> Screw:
+        if self.root_diameter is not None and self.root_diameter > self.diameter:
+            raise DesignError("screw.root_diameter", f"must not exceed screw.diameter "
+                              f"({self.root_diameter} m > {self.diameter} m)")
+        return self
 
     @property
     def reference_diameter(self) -> float:
@@ -140,6 +165,30 @@ class Motor(_Section):
     max_speed: float | None = _quantity("rad/s", None, gt=0, doc="maximum speed")
     rated_torque: float | None = _quantity("N*m", None, gt=0, doc="rated (continuous) torque")
     back_emf_constant: float = _quantity("V*s/rad", 0.0, ge=0, doc="K_emf")
+    brake_torque: float | None = _quantity("N*m", None, gt=0, doc="holding brake's torque")
+    resistance: float | None = _quantity(
+        "ohm", None, gt=0, doc="winding resistance: I^2 R with I = T / K_t is the copper loss "
+        "taken off the regenerated energy")
+    peak_torque_curve: tuple[tuple[float, float], ...] | None = Field(
+        None, description="peak torque against speed, [[speed, torque], ...] by rising speed; "
+        "0 beyond its last speed")
+
+    @field_validator("peak_torque_curve", mode="before")
+    @classmethod
+    def _curve(cls, value: Any) -> Any:
+        key = "motor.peak_torque_curve"
+        if value is None:
+            return None
+        if not isinstance(value, (list, tuple)) or len(value) < 2 or not all(
+                isinstance(row, (list, tuple)) and len(row) == 2 for row in value):
+            raise DesignError(key, "expected a list of at least two [speed, torque] pairs")
+        rows = tuple((to_si(w, "rad/s", key), to_si(t, "N*m", key)) for w, t in value)
+        speeds = [w for w, _ in rows]
+        if any(b <= a for a, b in zip(speeds, speeds[1:], strict=False)) or speeds[0] < 0:
+            raise DesignError(key, "speeds must be >= 0 and rise from pair to pair")
+        if any(not (t >= 0) or not math.isfinite(t) for _, t in rows):
+            raise DesignError(key, "torques must be finite and >= 0")
+        return rows
 
 
 class Amplifier(_Section):
@@ -148,6 +197,10 @@ class Amplifier(_Section):
     gain: float = _quantity("A/V", 1.0, gt=0, doc="current mode: torque = K_t * gain * V_s")
     resistance: float = _quantity("ohm", 1.0, gt=0, doc="voltage mode: torque = K_t / R_a * V_s")
     max_command: float = _quantity("V", 10.0, gt=0, doc="saturation limit of V_s")
+    regen_energy: float | None = _quantity(
+        "J", None, gt=0, doc="regenerated energy the drive absorbs per stop (its capacitors)")
+    braking_power: float | None = _quantity("W", None, gt=0,
+                                            doc="braking resistor's continuous power")
     saturate: bool = Field(False, description="clip V_s at max_command in time simulations")
 
 
@@ -193,6 +246,15 @@ class Friction(_Section):
 class Transmission(_Section):
     section: ClassVar[str] = "transmission"
     backlash: float = _quantity("m", 0.0, ge=0, doc="total backlash between nut and table (a dead zone)")
+    ratio: float = _quantity("", 1.0, gt=0, doc="i, motor turns per screw turn (gear or belt)")
+    efficiency: float = _quantity("", 1.0, gt=0, le=1, doc="eta_t of the gear or belt stage")
+    motor_side_inertia: float = _quantity("kg*m^2", 0.0, ge=0,
+                                          doc="pulley or gear on the motor shaft")
+    screw_side_inertia: float = _quantity("kg*m^2", 0.0, ge=0,
+                                          doc="pulley or gear on the screw")
+    torsional_stiffness: float | None = _quantity(
+        "N*m/rad", None, gt=0, doc="the stage's stiffness seen at the screw, in series with "
+        "the coupling (absent: rigid)")
 
 
 class Sensors(_Section):
@@ -236,6 +298,30 @@ class Measured(_Section):
         return self
 
 
+class Move(_Section):
+    """One move of a duty cycle (``[[operation.moves]]``); a value left out is the
+    ``[operation]`` one."""
+
+    section: ClassVar[str] = "operation.moves"
+    move_length: float = _quantity("m", doc="signed length: its sign is the direction")
+    rapid_speed: float | None = _quantity("m/s", None, gt=0, doc="v of this move")
+    acceleration_time: float | None = _quantity("s", None, gt=0, doc="ramp time v / a")
+    max_acceleration: float | None = _quantity("m/s^2", None, gt=0, doc="a of this move")
+    dwell: float | None = _quantity("s", None, ge=0, doc="dwell after this move")
+    axial_load: float | None = _quantity("N", None, ge=0,
+                                         doc="F_a against the motion at constant speed")
+    payload: float | None = _quantity("kg", None, ge=0, doc="mass moved with the table")
+
+    @model_validator(mode="after")
+    def _one_ramp(self) -> Move:
+        if self.move_length == 0:
+            raise DesignError("operation.moves.move_length", "a move must not be 0 long")
+        if self.acceleration_time is not None and self.max_acceleration is not None:
+            raise DesignError("operation.moves.acceleration_time",
+                              "give it or max_acceleration, not both")
+        return self
+
+
 class Operation(_Section):
     section: ClassVar[str] = "operation"
     circle_radius: float = _quantity("m", 0.025, gt=0, doc="R_i")
@@ -254,6 +340,28 @@ class Operation(_Section):
     load_factor: float = _quantity("", 1.2, ge=1, doc="f_w of the rated life (1.2: normal)")
     guide_friction: float = _quantity("", 0.005, ge=0, lt=1,
                                       doc="mu of the guides (0.005: rolling guides with seals)")
+    acceleration_time: float | None = _quantity(
+        "s", None, gt=0, doc="ramp time of a move, v / a (instead of max_acceleration)")
+    jerk: float | None = _quantity("m/s^3", None, gt=0, doc="jerk limit: S-curve ramps")
+    payload: float = _quantity("kg", 0.0, ge=0,
+                               doc="mass moved with the table (sizing and dynamics)")
+    inclination: float = _quantity(
+        "rad", 0.0, ge=-math.pi / 2 - 1e-12, le=math.pi / 2 + 1e-12,
+        doc="axis inclination, -90 to 90 deg; 90 deg: vertical, the forward move goes up")
+    guide_resistance: float = _quantity("N", 0.0, ge=0,
+                                        doc="f, the guides' constant drag (seals, preload)")
+    counterweight: float = _quantity("kg", 0.0, ge=0, doc="m_cw, a counterweight's mass")
+    holding_brake: bool = Field(False, description="a brake, not the motor, holds the axis "
+                                "during dwells")
+    moves: tuple[Move, ...] = Field((), description="a cycle of moves ([[operation.moves]]) "
+                                    "instead of one move out and back")
+
+    @model_validator(mode="after")
+    def _one_ramp(self) -> Operation:
+        if self.acceleration_time is not None and self.max_acceleration is not None:
+            raise DesignError("operation.acceleration_time",
+                              "give it or operation.max_acceleration, not both")
+        return self
 
 
 class Design(BaseModel):
@@ -305,6 +413,9 @@ SECTION_MODELS: dict[str, type[_Section]] = {
               Sensors, Controller, Operation, Measured)
 }
 _SECTIONS = tuple(SECTION_MODELS)
+#: keys whose value is a structure (a curve, a list of moves), not a number: they travel in a
+#: batch as one object, and cannot be varied
+STRUCTURED = ("motor.peak_torque_curve", "operation.moves")
 
 
 def design_keys() -> list[str]:

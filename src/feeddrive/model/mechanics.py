@@ -29,6 +29,7 @@ __all__ = [
     "critical_speed",
     "derive",
     "equivalent_stiffness",
+    "nut_stiffness",
     "screw_inertia",
     "table_deformation",
     "torsional_stiffness",
@@ -136,33 +137,61 @@ def derive(p: Mapping[str, np.ndarray], reference_diameter) -> Mechanics:
                                        p["coupling.shear_modulus"]),
                     p["coupling.torsional_stiffness"])
     k_theta = torsional_stiffness(d, length, p["screw.shear_modulus"], k_cp)
-    k_axial = axial_stiffness(d, length, p["screw.elastic_modulus"],
-                              p["screw.nut_stiffness"] * scale, p["screw.support_stiffness"] * scale)
-    two_mass = _two_mass(p, k_theta, k_axial)
-    mass, ratio, j1 = two_mass.table_mass, two_mass.lead_ratio, two_mass.motor_side_inertia
-    mounting = p["screw.mounting"]
-    offset = abbe_offset(p["table.height"], d)
+    k_theta = np.where(np.isnan(p["transmission.torsional_stiffness"]), k_theta,
+                       1.0 / (1.0 / k_theta + 1.0 / p["transmission.torsional_stiffness"]))
     accel = np.where(np.isnan(p["operation.max_acceleration"]),
                      p["operation.feed"] ** 2 / p["operation.circle_radius"],
                      p["operation.max_acceleration"])
+    k_axial = axial_stiffness(d, length, p["screw.elastic_modulus"],
+                              nut_stiffness(p, accel) * scale,
+                              p["screw.support_stiffness"] * scale)
+    two_mass = _two_mass(p, k_theta, k_axial)
+    mass, ratio, j1 = two_mass.table_mass, two_mass.lead_ratio, two_mass.motor_side_inertia
+    mounting = p["screw.mounting"]
+    # makers compute the critical speed and buckling on the thread's root diameter
+    core = np.where(np.isnan(p["screw.root_diameter"]), d, p["screw.root_diameter"])
+    offset = abbe_offset(p["table.height"], d)
     load = p["operation.vertical_load"] + mass * GRAVITY
     return Mechanics(
         two_mass=two_mass,
         torsional_stiffness=k_theta,
         axial_stiffness=k_axial,
-        critical_speed=critical_speed(d, lead, length, p["screw.elastic_modulus"],
+        critical_speed=critical_speed(core, lead, length, p["screw.elastic_modulus"],
                                       p["screw.density"], _lookup(mounting, MODE_FACTOR)),
-        buckling_load=buckling_load(d, length, p["screw.elastic_modulus"],
+        buckling_load=buckling_load(core, length, p["screw.elastic_modulus"],
                                     _lookup(mounting, BUCKLING_FACTOR)),
         abbe_offset=offset,
         abbe_error=offset * p["operation.angular_error"],
         deformation=table_deformation(p["table.width"], p["table.length"], p["table.height"],
                                       p["table.elastic_modulus"], p["guides.elastic_modulus"],
                                       p["guides.area_moment"], p["guides.stroke"], load),
-        # Eq. 29: tau = J_eq a / R with J_eq = J_1 + M_t R^2
+        # Eq. 29: tau = J_eq a / R with J_eq = J_1 + M_t R^2 (R and J_1 at the motor)
         required_torque=(j1 + mass * ratio**2) * accel / ratio,
         acceleration=accel,
     )
+
+
+def nut_stiffness(p: Mapping[str, np.ndarray], acceleration) -> np.ndarray:
+    """K_nt [N/m] as ``screw.nut_stiffness_rule`` reads ``screw.nut_stiffness``: as given, or by
+    HIWIN's rule for its table values (catalogue section 3.7.7): a preloaded nut
+    0.8 K (F_pr / (0.1 C_a))^(1/3), a single nut 0.8 K (F / (0.28 C_a))^(1/3) under the axial
+    load F, here the cycle's mean axial load F_m (the table value where the cycle is not
+    given). F_pr defaults to the table's 0.1 C_a; without C_a the value is taken as given."""
+    k = p["screw.nut_stiffness"]
+    rule = np.asarray(p["screw.nut_stiffness_rule"])
+    if not np.any(rule != "given"):
+        return k
+    from .sizing import axis_of, cycle_loads, mean_load, moves_of  # sizing reads mechanics
+
+    rating = p["screw.dynamic_load_rating"]
+    preload = np.where(np.isnan(p["screw.preload"]), 0.1 * rating, p["screw.preload"])
+    preloaded = 0.8 * k * np.cbrt(preload / (0.1 * rating))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        f_m = mean_load(cycle_loads(moves_of(p, acceleration), axis_of(p)), False)
+    single = np.where(np.isnan(f_m), k, 0.8 * k * np.cbrt(f_m / (0.28 * rating)))
+    ruled = np.where(rule == "hiwin-preloaded", preloaded,
+                     np.where(rule == "hiwin-single", single, k))
+    return np.where(np.isnan(rating), k, ruled)  # no rating: the rule cannot be applied
 
 
 def two_mass_of(design: Design) -> TwoMass:
@@ -173,21 +202,31 @@ def two_mass_of(design: Design) -> TwoMass:
 
 
 def _two_mass(p: Mapping[str, np.ndarray], k_theta, k_axial) -> TwoMass:
-    """The two-mass parameters: K_eq (Eq. 6), J_1, M_t and the amplifier's torque per volt."""
+    """The two-mass parameters: K_eq (Eq. 6), J_1, M_t and the amplifier's torque per volt.
+
+    The moving mass is the table's plus the payload and a counterweight's. A gear or belt
+    stage of ratio i reflects the screw side to the motor (docs/model.md, "Transmission"):
+    R becomes R/i and the screw side's inertia J/i^2; K_theta (screw torsion, coupling and
+    the stage's own stiffness, all taken at the screw) reflects as K_theta/i^2, so that its
+    share of Eq. 6, R^2/K_theta, is the same at either shaft; eta becomes eta eta_t.
+    """
     d, length = p["screw.diameter"], p["screw.length"]
-    eta = p["screw.efficiency"]
-    ratio = p["screw.lead"] / (2.0 * np.pi)
+    i = p["transmission.ratio"]
+    eta = p["screw.efficiency"] * p["transmission.efficiency"]
+    ratio = p["screw.lead"] / (2.0 * np.pi) / i
     mass = np.where(np.isnan(p["table.mass"]),
                     p["table.density"] * p["table.width"] * p["table.length"] * p["table.height"],
-                    p["table.mass"])
+                    p["table.mass"]) + p["operation.payload"] + p["operation.counterweight"]
     voltage = p["amplifier.mode"] == "voltage"
     k_t = p["motor.torque_constant"]
+    screw_side = screw_inertia(d, length, p["screw.density"]) + p["transmission.screw_side_inertia"]
     j1 = _measured(p["measured.motor_side_inertia"], p["motor.inertia"] + p["coupling.inertia"]
-                   + screw_inertia(d, length, p["screw.density"]))
+                   + p["transmission.motor_side_inertia"] + screw_side / i**2)
     # a measured mode omega_n sets K_eq = omega_n^2 / (1/M_t + R^2/(eta J_1))
     from_mode = p["measured.natural_frequency"] ** 2 / (1.0 / mass + ratio**2 / (eta * j1))
     k_eq = _measured(p["measured.equivalent_stiffness"],
-                     _measured(from_mode, equivalent_stiffness(ratio, eta, k_theta, k_axial)))
+                     _measured(from_mode, equivalent_stiffness(ratio, eta, k_theta / i**2,
+                                                               k_axial)))
     return TwoMass(
         motor_side_inertia=j1,
         table_mass=mass,

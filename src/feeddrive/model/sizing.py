@@ -1,121 +1,286 @@
-"""Axis sizing beyond Part I: the move cycle, its torques and loads, and the makers' checks.
+"""Axis sizing beyond Part I: the duty cycle's forces, torques, powers and the makers' checks.
 
 The formulas are those of ball-screw makers' selection guides and servo makers' sizing
-procedures (docs/model.md, "Sizing checks"). Every function broadcasts over a batch; an input
-that is NaN (a key the design file does not give) makes the metrics that need it NaN.
+procedures (docs/model.md, "Sizing checks"). Every
+function broadcasts over a batch; an input that is NaN (a key the design file does not give)
+makes the metrics that need it NaN.
 
-The move cycle (``operation``): a trapezoidal move of length s at the rapid speed v with
-acceleration a, a dwell t_d, then the same move back. If s < v^2/a the move is triangular with
-peak speed sqrt(a s). Per phase, the axial force on the nut (table side) is
+Per segment of the cycle (:mod:`.cycle`), positive pushing the table forward (up on an axis
+inclined by theta), the axial force on the nut is
 
-* acceleration: F = M_t a + F_f + F_a;
-* constant speed: F = F_f + F_a;
-* deceleration: F = -M_t a + F_f;
-* dwell: F = 0 (a horizontal axis),
+    F = (M + m_cw) a + s_v (mu M g cos theta + f) + (M - m_cw) g sin theta + s_v F_a,
 
-with F_f = mu M_t g the guide friction and F_a the axial load, and the motor torque is
-T = J_1 alpha + F R / eta, so that T_acc = (J_1 + M_t R^2/eta) a/R + T_fric + F_a R/eta.
-The way back mirrors the way out, so one half of the cycle gives every peak, RMS and mean.
+F_a in constant-speed segments only. At the screw the torque is F R / eta where the motor drives
+(F v > 0) and F R eta' where the load drives it back, plus the screw side's inertia; at the motor
+it is that over i eta_t (i eta_t^-1 ... eta_t / i where the load drives), plus the motor side's
+inertia. In a dwell the axis is held: (M - m_cw) g sin theta R eta' (0 with a holding brake).
+
+Within a constant-jerk segment the force is linear in time, so each branch (motor or load
+driving, at the screw and at the transmission) holds over pieces of a segment that split at
+the roots of F, of the screw's torque and of the motor's: 8 pieces a segment. On a piece every
+torque is linear in time and the speed quadratic, so a 3-point Gauss rule integrates T^2, the
+power T omega and |F|^3 v exactly.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from .mechanics import GRAVITY
-from .twomass import TwoMass
+from .cycle import SEGMENTS_PER_MOVE, Moves, Segments, move_segments
+from .mechanics import GRAVITY, screw_inertia
 
-__all__ = ["MoveCycle", "SizingMetrics", "move_cycle", "rated_life_hours", "sizing_metrics"]
+__all__ = ["Axis", "CycleLoads", "SizingMetrics", "axis_of", "cycle_loads", "mean_load",
+           "moves_of", "rated_life_hours", "sizing_metrics"]
+
+_NODES, _WEIGHTS = np.polynomial.legendre.leggauss(3)
 
 
 @dataclass(frozen=True)
-class MoveCycle:
-    """Half a move cycle as four phases (acceleration, constant speed, deceleration, dwell),
-    arrays with a trailing phase axis of 4: durations [s], mean table speeds [m/s], axial
-    forces on the nut [N] and motor torques [N m]."""
+class Axis:
+    """What the sizing needs of an axis, SI, arrays broadcast over the batch.
 
-    duration: np.ndarray
+    table_mass [kg] (without payload), counterweight [kg], lead_ratio R = l/2pi [m/rad],
+    efficiency eta, reverse_efficiency eta', ratio i (motor turns per screw turn),
+    transmission_efficiency eta_t, motor_side_inertia (rotor, coupling, motor-side pulley)
+    and screw_side_inertia (screw, screw-side pulley) [kg m^2], guide_friction mu,
+    guide_resistance f [N], inclination theta [rad], holding_brake (bool).
+    """
+
+    table_mass: Any
+    counterweight: Any
+    lead_ratio: Any
+    efficiency: Any
+    reverse_efficiency: Any
+    ratio: Any
+    transmission_efficiency: Any
+    motor_side_inertia: Any
+    screw_side_inertia: Any
+    guide_friction: Any
+    guide_resistance: Any
+    inclination: Any
+    holding_brake: Any
+
+    def gravity_force(self, payload=0.0):
+        """(M + payload - m_cw) g sin theta [N]: what the axis must be held against."""
+        return ((self.table_mass + payload - self.counterweight) * GRAVITY
+                * np.sin(self.inclination))
+
+
+def axis_of(p) -> Axis:
+    """The :class:`Axis` of a batch ``p`` (dotted key -> array)."""
+    mass = np.where(np.isnan(p["table.mass"]),
+                    p["table.density"] * p["table.width"] * p["table.length"] * p["table.height"],
+                    p["table.mass"])
+    eta = p["screw.efficiency"]
+    j_screw = screw_inertia(p["screw.diameter"], p["screw.length"], p["screw.density"])
+    return Axis(
+        table_mass=mass, counterweight=p["operation.counterweight"],
+        lead_ratio=p["screw.lead"] / (2.0 * np.pi), efficiency=eta,
+        reverse_efficiency=np.where(np.isnan(p["screw.reverse_efficiency"]), eta,
+                                    p["screw.reverse_efficiency"]),
+        ratio=p["transmission.ratio"], transmission_efficiency=p["transmission.efficiency"],
+        motor_side_inertia=p["motor.inertia"] + p["coupling.inertia"]
+        + p["transmission.motor_side_inertia"],
+        screw_side_inertia=j_screw + p["transmission.screw_side_inertia"],
+        guide_friction=p["operation.guide_friction"],
+        guide_resistance=p["operation.guide_resistance"],
+        inclination=p["operation.inclination"], holding_brake=p["operation.holding_brake"])
+
+
+def moves_of(p, acceleration) -> Moves:
+    """The cycle's moves: the file's ``[[operation.moves]]`` (a 0-d object array in ``p``),
+    each value it leaves out taken from ``[operation]``; else one move out and one back.
+    ``acceleration`` [m/s^2] is the axis's when neither ``max_acceleration`` nor
+    ``acceleration_time`` is given (the circle's v^2/R_i, as in Eq. 29)."""
+    listed = p.get("operation.moves", np.asarray(())).item() if np.ndim(
+        p.get("operation.moves", ())) == 0 else ()
+    default_length = np.where(np.isnan(p["operation.move_length"]), p["guides.stroke"],
+                              p["operation.move_length"])
+    base = {"length": default_length, "speed": p["operation.rapid_speed"],
+            "dwell": p["operation.dwell"], "axial_load": p["operation.axial_load"],
+            "payload": p["operation.payload"],
+            "max_acceleration": p["operation.max_acceleration"],
+            "acceleration_time": p["operation.acceleration_time"]}
+    if listed:
+        rows = [{**base, **{k: v for k, v in {
+            "length": m.move_length, "speed": m.rapid_speed, "dwell": m.dwell,
+            "axial_load": m.axial_load, "payload": m.payload,
+            "max_acceleration": m.max_acceleration,
+            "acceleration_time": m.acceleration_time}.items() if v is not None}}
+            for m in listed]
+        if any(m.max_acceleration is not None or m.acceleration_time is not None
+               for m in listed):  # a move's own ramp replaces the operation's
+            for row, m in zip(rows, listed, strict=True):
+                if m.max_acceleration is not None:
+                    row["acceleration_time"] = np.nan
+                elif m.acceleration_time is not None:
+                    row["max_acceleration"] = np.nan
+    else:
+        rows = [base, {**base, "length": -np.asarray(default_length)}]
+
+    def accel(row):
+        a = np.where(np.isnan(row["max_acceleration"]),
+                     row["speed"] / row["acceleration_time"], row["max_acceleration"])
+        return np.where(np.isnan(a), acceleration, a)
+
+    def column(name, rows=rows):
+        return np.stack(np.broadcast_arrays(*(np.asarray(r[name], dtype=float)
+                                              for r in rows)), axis=-1)
+
+    jerk = np.where(np.isnan(p["operation.jerk"]), np.inf, p["operation.jerk"])
+    return Moves(length=column("length"), speed=column("speed"),
+                 acceleration=np.stack(np.broadcast_arrays(*(accel(r) for r in rows)), -1),
+                 jerk=np.asarray(jerk)[..., None], dwell=column("dwell"),
+                 axial_load=column("axial_load"), payload=column("payload"))
+
+
+@dataclass(frozen=True)
+class CycleLoads:
+    """The cycle evaluated on its pieces: arrays (..., segments, pieces, points), the points
+    of a piece being its start, the 3 Gauss nodes and its end.
+
+    time [s] from the segment's start, weight [s] (the Gauss weights times the piece's
+    length; 0 at the ends), speed [m/s] and acceleration [m/s^2] of the table (signed),
+    force [N] on the nut, screw_torque and motor_torque [N m], motor_speed [rad/s].
+    ``segments`` is the cycle's :class:`~feeddrive.model.cycle.Segments`.
+    """
+
+    segments: Segments
+    time: np.ndarray
+    weight: np.ndarray
     speed: np.ndarray
+    acceleration: np.ndarray
     force: np.ndarray
-    torque: np.ndarray
+    screw_torque: np.ndarray
+    motor_torque: np.ndarray
+    motor_speed: np.ndarray
 
 
-def move_cycle(two: TwoMass, rapid_speed, acceleration, move_length, dwell, axial_load,
-               guide_friction) -> MoveCycle:
-    """The phases of half a move cycle (see the module docstring); SI inputs, broadcast."""
-    v, a, s = (np.asarray(x, dtype=float) for x in (rapid_speed, acceleration, move_length))
-    peak = np.minimum(v, np.sqrt(a * s))  # triangular when s < v^2/a
-    t_a = peak / a
-    t_c = np.maximum(s - peak**2 / a, 0.0) / np.where(peak > 0, peak, 1.0)
-    mass, ratio, eta = two.table_mass, two.lead_ratio, two.efficiency
-    f_f = guide_friction * mass * GRAVITY
-    zero = np.zeros(np.broadcast_shapes(np.shape(peak), np.shape(mass), np.shape(f_f),
-                                        np.shape(axial_load), np.shape(dwell)))
-    duration = np.stack(np.broadcast_arrays(t_a + zero, t_c + zero, t_a + zero, dwell + zero),
-                        axis=-1)
-    speed = np.stack(np.broadcast_arrays(peak / 2 + zero, peak + zero, peak / 2 + zero, zero),
-                     axis=-1)
-    accel = np.stack(np.broadcast_arrays(a + zero, zero, -a + zero, zero), axis=-1)
-    force = np.stack(np.broadcast_arrays(mass * a + f_f + axial_load + zero,
-                                         f_f + axial_load + zero, -mass * a + f_f + zero, zero),
-                     axis=-1)
-    j1 = np.asarray(two.motor_side_inertia)[..., None]
-    torque = j1 * accel / np.asarray(ratio)[..., None] + force * (np.asarray(ratio)
-                                                                  / np.asarray(eta))[..., None]
-    return MoveCycle(duration=duration, speed=speed, force=force, torque=torque)
+def _expand(x):
+    """A per-segment array (..., K) against (..., K, pieces, points)."""
+    return np.asarray(x, dtype=float)[..., None, None]
+
+
+def _batch(x):
+    """A per-design array (...) against (..., K, pieces, points)."""
+    return np.asarray(x, dtype=float)[..., None, None, None]
+
+
+def _chain(seg: Segments, ax: Axis, tau, mid):
+    """Force, screw torque and motor torque at local times ``tau`` (..., K, P, n), each
+    branch chosen at ``mid`` (..., K, P, 1), the pieces' midpoints."""
+    e = {k: _expand(getattr(seg, k)) for k in ("direction", "v0", "a0", "jerk", "axial_load",
+                                               "payload")}
+    d = e["direction"]
+    mass = _batch(ax.table_mass) + e["payload"]
+    cw, theta = _batch(ax.counterweight), _batch(ax.inclination)
+    moving = d != 0
+
+    def force(t):
+        acc = e["a0"] + e["jerk"] * t
+        drag = _batch(ax.guide_friction) * mass * GRAVITY * np.cos(theta) \
+            + _batch(ax.guide_resistance)
+        return ((mass + cw) * acc * d + d * (drag + e["axial_load"])
+                + (mass - cw) * GRAVITY * np.sin(theta))
+
+    r, i = _batch(ax.lead_ratio), _batch(ax.ratio)
+    eta, back = _batch(ax.efficiency), _batch(ax.reverse_efficiency)
+    eta_t = _batch(ax.transmission_efficiency)
+    brake = np.asarray(ax.holding_brake, dtype=bool)[..., None, None, None]
+
+    def screw(t, f):
+        f_mid = force(mid)
+        drives = moving & (f_mid * d > 0)
+        alpha = d * (e["a0"] + e["jerk"] * t) / r  # the screw's angular acceleration
+        load = np.where(drives, f * r / eta, f * r * back)
+        held = np.where(brake, 0.0, f * r * back)
+        return np.where(moving, load + _batch(ax.screw_side_inertia) * alpha, held), alpha
+
+    def motor(t, f):
+        ts, alpha = screw(t, f)
+        ts_mid, _ = screw(mid, force(mid))
+        drives = moving & (ts_mid * d > 0)
+        through = np.where(drives, ts / (i * eta_t), ts * eta_t / i)
+        return through + _batch(ax.motor_side_inertia) * i * alpha
+
+    f = force(tau)
+    ts, _ = screw(tau, f)
+    return f, ts, motor(tau, f)
+
+
+def _split(bounds, quantity):
+    """``bounds`` (..., K, P + 1) with each piece also split where ``quantity(a, b, mid)``,
+    linear over a piece, changes sign: (..., K, 2P + 1)."""
+    a, b = bounds[..., :-1], bounds[..., 1:]
+    mid = 0.5 * (a + b)
+    qa, qb = quantity(a, mid), quantity(b, mid)
+    a, b, qa, qb = np.broadcast_arrays(a, b, qa, qb)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        root = np.where(qa * qb < 0, a + qa / (qa - qb) * (b - a), b)
+    root = np.clip(np.nan_to_num(root, nan=0.0), a, b)
+    out = np.stack([a, root], axis=-1).reshape(a.shape[:-1] + (-1,))
+    return np.concatenate([out, b[..., -1:]], axis=-1)
+
+
+def cycle_loads(moves: Moves, ax: Axis) -> CycleLoads:
+    """The cycle of ``moves`` on axis ``ax`` evaluated piece by piece (see the module
+    docstring)."""
+    seg = move_segments(moves)
+    dt = np.asarray(seg.duration, dtype=float)
+    bounds = np.stack([np.zeros_like(dt), dt], axis=-1)
+
+    def level(k):
+        def q(t, mid):
+            return _chain(seg, ax, t[..., None], mid[..., None])[k][..., 0]
+        return q
+
+    for k in range(3):  # the roots of the force, of the screw's torque, of the motor's
+        bounds = _split(bounds, level(k))
+    a, b = bounds[..., :-1, None], bounds[..., 1:, None]
+    half = 0.5 * (b - a)
+    unit = np.concatenate([[-1.0], _NODES, [1.0]])
+    tau = 0.5 * (a + b) + half * unit
+    weight = half * np.concatenate([[0.0], _WEIGHTS, [0.0]])
+    f, ts, tm = _chain(seg, ax, tau, 0.5 * (a + b))
+    d = _expand(seg.direction)
+    speed = d * (_expand(seg.v0) + _expand(seg.a0) * tau + 0.5 * _expand(seg.jerk) * tau**2)
+    acc = d * (_expand(seg.a0) + _expand(seg.jerk) * tau)
+    omega = speed / _batch(ax.lead_ratio) * _batch(ax.ratio)
+    return CycleLoads(segments=seg, time=tau, weight=weight, speed=speed, acceleration=acc,
+                      force=f, screw_torque=ts, motor_torque=tm, motor_speed=omega)
 
 
 @dataclass(frozen=True)
 class SizingMetrics:
-    """The sizing metrics of a batch, SI units (NaN where an input is not given)."""
+    """The sizing metrics of a batch, SI units (NaN where an input is not given); the keys of
+    ``analysis.catalog`` that end in a unit are these values in it."""
 
-    peak_torque: np.ndarray        # max |T| over the cycle [N m]
-    rms_torque: np.ndarray         # sqrt(sum T^2 t / sum t) over the whole cycle [N m]
-    peak_torque_ratio: np.ndarray  # over motor.peak_torque
-    rms_torque_ratio: np.ndarray   # over motor.rated_torque
-    inertia_ratio: np.ndarray      # (J_screw + J_coupling + M_t R^2) / J_rotor
-    motor_speed_ratio: np.ndarray  # motor speed at the rapid speed over motor.max_speed
-    screw_speed_ratio: np.ndarray  # screw speed over min(0.8 critical, DN limit)
-    buckling_safety: np.ndarray    # P_b over the largest axial force
-    static_safety: np.ndarray      # C_0a over the largest axial force
-    life_h: np.ndarray             # L10 rated life in hours
-
-
-def sizing_metrics(p, two: TwoMass, critical_speed, buckling_load,
-                   acceleration) -> SizingMetrics:
-    """Every sizing check of a batch ``p`` (dotted key -> array).
-
-    ``critical_speed`` [m/s] and ``buckling_load`` [N] are Eqs. 21-22 of the mechanics;
-    ``acceleration`` [m/s^2] is the axis's (``operation.max_acceleration``).
-    """
-    length = np.where(np.isnan(p["operation.move_length"]), p["guides.stroke"],
-                      p["operation.move_length"])
-    v = p["operation.rapid_speed"]
-    cycle = move_cycle(two, v, acceleration, length, p["operation.dwell"],
-                       p["operation.axial_load"], p["operation.guide_friction"])
-    peak = np.max(np.abs(cycle.torque), axis=-1)
-    total = np.sum(cycle.duration, axis=-1)
-    rms = np.sqrt(np.sum(cycle.torque**2 * cycle.duration, axis=-1) / total)
-    f_max = np.max(np.abs(cycle.force), axis=-1)
-    ratio = two.lead_ratio
-    omega = v / ratio  # screw (and motor) speed at the rapid speed [rad/s]
-    ball = np.where(np.isnan(p["screw.ball_diameter"]), p["screw.diameter"],
-                    p["screw.diameter"] + p["screw.ball_diameter"])
-    j_rotor = p["motor.inertia"]
-    return SizingMetrics(
-        peak_torque=peak, rms_torque=rms,
-        peak_torque_ratio=peak / p["motor.peak_torque"],
-        rms_torque_ratio=rms / p["motor.rated_torque"],
-        inertia_ratio=(two.motor_side_inertia - j_rotor + two.table_mass * ratio**2) / j_rotor,
-        motor_speed_ratio=omega / p["motor.max_speed"],
-        screw_speed_ratio=np.maximum(v / (0.8 * critical_speed), omega * ball / p["screw.dn_limit"]),
-        buckling_safety=buckling_load / f_max,
-        static_safety=p["screw.static_load_rating"] / f_max,
-        life_h=_life_hours(cycle, p["screw.dynamic_load_rating"], p["operation.load_factor"],
-                           ratio),
-    )
+    peak_torque: np.ndarray
+    rms_torque: np.ndarray
+    peak_torque_ratio: np.ndarray
+    rms_torque_ratio: np.ndarray
+    inertia_ratio: np.ndarray
+    load_inertia: np.ndarray
+    motor_speed_ratio: np.ndarray
+    screw_speed_ratio: np.ndarray
+    buckling_safety: np.ndarray
+    static_safety: np.ndarray
+    max_axial_load: np.ndarray
+    mean_axial_load: np.ndarray
+    life_rev: np.ndarray
+    life_h: np.ndarray
+    friction_torque: np.ndarray
+    holding_torque: np.ndarray
+    brake_safety: np.ndarray
+    regen_energy: np.ndarray
+    regen_power: np.ndarray
+    peak_regen_power: np.ndarray
+    regen_energy_ratio: np.ndarray
+    braking_power_ratio: np.ndarray
+    cycle_time: np.ndarray
 
 
 def rated_life_hours(rating, load_factor, mean_load, mean_rpm):
@@ -124,10 +289,117 @@ def rated_life_hours(rating, load_factor, mean_load, mean_rpm):
     return (rating / (load_factor * mean_load)) ** 3 * 1e6 / (60 * mean_rpm)
 
 
-def _life_hours(cycle: MoveCycle, rating, load_factor, ratio) -> np.ndarray:
-    """L10 life of a cycle: F_m the cubic mean of |F| weighted by revolutions (n_i t_i), at the
-    cycle's mean speed (dwell included)."""
-    turns = cycle.speed * cycle.duration / (2 * np.pi * np.asarray(ratio)[..., None])  # rev
-    mean_load = np.cbrt(np.sum(np.abs(cycle.force) ** 3 * turns, axis=-1) / np.sum(turns, -1))
-    mean_rpm = 60 * np.sum(turns, axis=-1) / np.sum(cycle.duration, axis=-1)
-    return rated_life_hours(rating, load_factor, mean_load, mean_rpm)
+def mean_load(loads: CycleLoads, preloaded) -> np.ndarray:
+    """F_m, the cubic mean of |F| over the distance travelled [N]. For a nut without preload
+    each direction loads its own flanks: F_m per direction (the other direction's distance
+    counting at zero load), the larger of the two."""
+    dist = loads.weight * np.abs(loads.speed)
+    total = np.sum(dist, axis=(-3, -2, -1))
+    both = np.cbrt(np.sum(np.abs(loads.force) ** 3 * dist, axis=(-3, -2, -1)) / total)
+    ahead = np.cbrt(np.sum(np.maximum(loads.force, 0) ** 3 * dist, axis=(-3, -2, -1)) / total)
+    back = np.cbrt(np.sum(np.maximum(-loads.force, 0) ** 3 * dist, axis=(-3, -2, -1)) / total)
+    return np.where(preloaded, both, np.maximum(ahead, back))
+
+
+def _available_torque(p, omega) -> np.ndarray:
+    """The motor's peak torque at speed ``omega`` [rad/s]: its curve where given (0 beyond
+    the curve's last speed), else ``motor.peak_torque``."""
+    curves = p.get("motor.peak_torque_curve")
+    flat = np.zeros(np.shape(omega)) + _batch(p["motor.peak_torque"])
+    if curves is None:
+        return flat
+    curves = np.asarray(curves, dtype=object)
+    out = flat
+    if curves.ndim == 0:
+        curve = curves.item()
+        if curve is None:
+            return flat
+        speeds, torques = np.asarray(curve, dtype=float).T
+        return np.interp(np.abs(omega), speeds, torques, right=0.0)
+    for curve in set(curves.ravel()) - {None}:  # one pass per distinct motor
+        rows = np.array([c == curve for c in curves.ravel()]).reshape(curves.shape)
+        speeds, torques = np.asarray(curve, dtype=float).T
+        at = np.broadcast_to(rows[(...,) + (None,) * 3], np.shape(out))
+        out = np.where(at, np.interp(np.abs(omega), speeds, torques, right=0.0), out)
+    return out
+
+
+def sizing_metrics(p, mech_critical_speed, buckling_load, acceleration) -> SizingMetrics:
+    """Every sizing check of a batch ``p`` (dotted key -> array).
+
+    ``mech_critical_speed`` [m/s] and ``buckling_load`` [N] are Eqs. 21-22 of the mechanics
+    (on the root diameter where given); ``acceleration`` [m/s^2] is the axis's when the
+    operation gives no ramp of its own.
+    """
+    ax = axis_of(p)
+    loads = cycle_loads(moves_of(p, acceleration), ax)
+    axes = (-3, -2, -1)
+    seg = loads.segments
+    cycle_time = np.sum(seg.duration, axis=-1)
+    tm = loads.motor_torque
+    peak = np.max(np.abs(tm), axis=axes)
+    rms = np.sqrt(np.sum(tm**2 * loads.weight, axis=axes) / cycle_time)
+    available = _available_torque(p, loads.motor_speed)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratio_points = np.where(tm == 0, 0.0, np.abs(tm) / available)
+    f_max = np.max(np.abs(loads.force), axis=axes)
+    preloaded = ~np.isnan(p["screw.preload"]) & (np.nan_to_num(p["screw.preload"]) > 0)
+    f_m = mean_load(loads, preloaded)
+    rating = p["screw.dynamic_load_rating"]
+    life_rev = (rating / (p["operation.load_factor"] * f_m)) ** 3 * 1e6
+    lead = p["screw.lead"]
+    screw_rev = np.sum(loads.weight * np.abs(loads.speed), axis=axes) / lead
+    mean_rpm = 60.0 * screw_rev / cycle_time
+    v_max = np.max(np.abs(moves_of(p, acceleration).speed), axis=-1)
+    screw_rps = v_max / lead
+    pcd = np.where(np.isnan(p["screw.pitch_circle_diameter"]), p["screw.diameter"],
+                   p["screw.pitch_circle_diameter"])
+    j_load = ((ax.screw_side_inertia + (ax.table_mass + p["operation.payload"]
+                                        + ax.counterweight) * ax.lead_ratio**2) / ax.ratio**2
+              + ax.motor_side_inertia - p["motor.inertia"])
+    power = tm * loads.motor_speed
+    loss = _winding_loss(p, tm)
+    regen_rate = np.maximum(-power - loss, 0.0)
+    regen = np.sum(regen_rate * loads.weight, axis=axes)
+    per_move = np.sum(regen_rate * loads.weight, axis=(-2, -1))
+    per_move = per_move.reshape(per_move.shape[:-1] + (-1, SEGMENTS_PER_MOVE)).sum(-1)
+    holding = np.abs(ax.gravity_force(p["operation.payload"])) * ax.lead_ratio * ax.reverse_efficiency \
+        * ax.transmission_efficiency / ax.ratio
+    return SizingMetrics(
+        peak_torque=peak, rms_torque=rms,
+        peak_torque_ratio=np.max(ratio_points, axis=axes),
+        rms_torque_ratio=rms / p["motor.rated_torque"],
+        inertia_ratio=j_load / p["motor.inertia"], load_inertia=j_load,
+        motor_speed_ratio=screw_rps * 2 * np.pi * ax.ratio / p["motor.max_speed"],
+        screw_speed_ratio=np.maximum(v_max / (0.8 * mech_critical_speed),
+                                     2 * np.pi * screw_rps * pcd / p["screw.dn_limit"]),
+        buckling_safety=buckling_load / f_max,
+        static_safety=p["screw.static_load_rating"] / f_max,
+        max_axial_load=f_max, mean_axial_load=f_m, life_rev=life_rev,
+        life_h=life_rev / (60.0 * mean_rpm),
+        friction_torque=_friction_torque(p, ax), holding_torque=holding,
+        brake_safety=p["motor.brake_torque"] / holding,
+        regen_energy=regen, regen_power=regen / cycle_time,
+        peak_regen_power=np.max(regen_rate, axis=axes),
+        regen_energy_ratio=np.max(per_move, axis=-1) / p["amplifier.regen_energy"],
+        braking_power_ratio=regen / cycle_time / p["amplifier.braking_power"],
+        cycle_time=cycle_time,
+    )
+
+
+def _winding_loss(p, torque):
+    """I^2 R of the winding at torque ``torque`` (I = T / K_t); 0 without motor.resistance."""
+    resistance = np.nan_to_num(np.asarray(p["motor.resistance"], dtype=float), nan=0.0)
+    return (torque / _batch(p["motor.torque_constant"])) ** 2 * _batch(resistance)
+
+
+def _friction_torque(p, ax: Axis):
+    """The motor torque at constant speed forward with no axial load [N m]."""
+    mass = ax.table_mass + p["operation.payload"]
+    f = (ax.guide_friction * mass * GRAVITY * np.cos(ax.inclination) + ax.guide_resistance
+         + (mass - ax.counterweight) * GRAVITY * np.sin(ax.inclination))
+    at_screw = np.where(f > 0, f * ax.lead_ratio / ax.efficiency,
+                        f * ax.lead_ratio * ax.reverse_efficiency)
+    return np.where(at_screw > 0, at_screw / (ax.ratio * ax.transmission_efficiency),
+                    at_screw * ax.transmission_efficiency / ax.ratio)
+
