@@ -109,3 +109,88 @@ def test_catalog_list_cli():
     assert "screw" not in out and out["motor"]["SGM7J-04A"]["rated_torque"] == pytest.approx(1.27)
     r = run_cli("catalog", "list")
     assert r.returncode == 0 and "SGMSH-10A" in r.stdout and "32x10" in r.stdout
+
+
+HIWIN = {  # model: (d, lead, ball, root [mm], C_a, C_0a [N], rigidity [N/um]) as printed
+    "R20-05K4-FSC": (20, 5, 3.175, 17.32, 14900, 36400, 420),
+    "R25-10K4-FSC": (25, 10, 3.969, None, 22100, 56600, 560),
+    "R40-10K5-FSC": (40, 10, None, None, 63400, 184000, 1060),
+    "R16-5T3-FSI": (16, 5, None, None, 7310, 13310, 110),
+    "R25-10T3-FDI": (25, 10, None, None, 16430, 32650, 490),
+}
+
+
+def test_hiwin_screws_carry_the_makers_ratings():
+    """At least 30 HIWIN nuts over 16-40 mm, each with C_a, C_0a, nut rigidity, ball and
+    root diameter, citing its table; spot values against the catalogue's printed rows (the
+    cross-checked rows of the maker-data file)."""
+    cat = load_catalog()
+    hiwin = {m: e for m, e in cat.entries["screw"].items() if m.startswith("R")}
+    assert len(hiwin) >= 30
+    assert {16, 20, 25, 32, 40} <= {round(e["diameter"] * 1e3) for e in hiwin.values()}
+    for model, e in hiwin.items():
+        for key in ("dynamic_load_rating", "nut_stiffness", "ball_diameter", "lead"):
+            assert e[key] > 0, (model, key)
+        assert e["nut_stiffness_rule"] in ("hiwin-single", "hiwin-preloaded"), model
+        if "root_diameter" in e:
+            assert e["root_diameter"] < e["diameter"], model
+    assert sum("static_load_rating" in e for e in hiwin.values()) >= len(hiwin) - 1
+    assert "static_load_rating" not in hiwin["R20-05K4-FDC"]  # its printed C0 is a misprint
+    for model, (d, lead, ball, root, c, c0, k) in HIWIN.items():
+        e = hiwin[model]
+        assert e["diameter"] == pytest.approx(d * 1e-3) and e["lead"] == pytest.approx(lead * 1e-3)
+        for key, value, scale in (("ball_diameter", ball, 1e-3), ("root_diameter", root, 1e-3),
+                                  ("dynamic_load_rating", c, 1.0),
+                                  ("static_load_rating", c0, 1.0), ("nut_stiffness", k, 1e6)):
+            if value is not None:
+                assert e[key] == pytest.approx(value * scale, rel=1e-12), (model, key)
+    text = SHIPPED.read_text()
+    for head in (h for h in text.splitlines() if h.startswith("[[screw]]  # HIWIN")):
+        assert re.search(r"[Tt]able.*p\. \d+", head) and "row: " in head, head
+    # double nuts are stated at a 10 % preload, and carry it
+    for model in ("R25-10K4-FDC", "R25-10T3-FDI"):
+        e = hiwin[model]
+        assert e["preload"] == pytest.approx(0.1 * e["dynamic_load_rating"])
+        assert e["nut_stiffness_rule"] == "hiwin-preloaded"
+
+
+def test_a_hiwin_screw_gives_life_and_static_safety(lower_axis):
+    """Issue 9's NaNs are gone for a rated screw: life, static safety and DN on its data,
+    K_nt by the maker's rule (Eq. 5 with the rule's K_nt)."""
+    import math
+
+    d = with_values(lower_axis, {"screw.model": "R25-10K4-FSC",
+                                 "screw.dn_limit": "70000 mm*rpm"})
+    ds = fd.evaluate(d)
+    assert math.isfinite(ds.life_h.item()) and ds.life_h.item() > 0
+    assert ds.static_safety.item() == pytest.approx(56600 / ds.max_axial_load_n.item(), rel=1e-12)
+    f_m = ds.mean_axial_load_n.item()
+    k_nut = 0.8 * 560e6 * (f_m / (0.28 * 22100)) ** (1 / 3)
+    k_screw = math.pi * 206e9 * 0.025**2 / (4 * 0.7)
+    k_l = 1 / (1 / k_screw + 1 / k_nut + 1 / (2 * d.screw.support_stiffness))
+    assert ds.axial_stiffness_n_per_m.item() == pytest.approx(k_l, rel=1e-12)
+    double = with_values(lower_axis, {"screw.model": "R25-10K4-FDC"})
+    k_pre = 0.8 * double.screw.nut_stiffness  # at the table's own 10 % preload
+    k_l = 1 / (1 / k_screw + 1 / k_pre + 1 / (2 * double.screw.support_stiffness))
+    assert fd.evaluate(double).axial_stiffness_n_per_m.item() == pytest.approx(k_l, rel=1e-12)
+    twice = with_values(double, {"screw.preload": 2 * double.screw.preload})
+    assert fd.evaluate(twice).axial_stiffness_n_per_m.item() > k_l  # more preload, stiffer
+
+
+def test_optimize_chooses_among_rated_screws(lower_axis):
+    """The optimiser picks HIWIN nuts as it picks motors: every front design's life is what
+    the design file with that model gives."""
+    from feeddrive.optimization import run_optimization
+
+    models = ["R20-05K4-FSC", "R25-10K4-FSC", "R32-10K5-FSC ball 3.969", "R40-10K5-FSC"]
+    vary = {"screw.model": models, "controller.kp": (40, 300, "log")}
+    run = run_optimization(lower_axis, vary, ["life_h:max", "bandwidth_rad_s:max"], pop=12,
+                           evaluations=240, seed=4)
+    front = run.front
+    assert front.sizes["design"] >= 1
+    for i in range(front.sizes["design"]):
+        model = str(front["screw.model"].values[i])
+        assert model in models
+        d = fd.load_design(LOWER, {"screw.model": model,
+                                   "controller.kp": float(front["controller.kp"].values[i])})
+        assert front.life_h.values[i] == pytest.approx(fd.evaluate(d).life_h.item(), rel=1e-9)

@@ -458,3 +458,40 @@ def test_least_squares_centres_equal_a_per_trace_lstsq():
         assert cx[i] == pytest.approx(sol[0], abs=1e-11)
         assert cy[i] == pytest.approx(sol[1], abs=1e-11)
     assert np.isnan(cx[3]) and np.isnan(cy[3])
+
+
+@pytest.mark.parametrize("friction", [False, True], ids=["linear", "with friction"])
+def test_gravity_sags_a_lag_controller_and_not_a_pi(lower_axis, friction):
+    """A vertical axis held at one position: gravity is a constant force on the table. At rest
+    the spring carries it (K_eq delta = (M + m) g) and the motor holds it, V_s = R (M + m) g /
+    (eta K_t); the lag then needs the position error V_s / (K_p K_v (1 + g K_i / (1 - p))),
+    the control law's own DC gain, where a PI integrates it away. Both time loops agree."""
+    values = {"operation.inclination": "90 deg", "operation.payload": 20.0,
+              "controller.position_feedback": "motor", "controller.velocity_feedback": "motor",
+              "friction.table_coulomb": 30.0 if friction else 0.0}
+    lag = with_values(lower_axis, {**values, "controller.integrator": "lag"})
+    pi = with_values(lower_axis, {**values, "controller.integrator": "pi"})
+    n = 8000  # 4 s at 0.5 ms
+    runs = {e: simulate_axes([lag, pi], np.zeros((2, n)), engine=e) for e in ("numpy", "numba")}
+    motor = runs["numba"].motor_position.values
+    np.testing.assert_allclose(motor, runs["numpy"].motor_position.values, rtol=0, atol=1e-12)
+    ds = fd.evaluate(lag)
+    r = 0.01 / (2 * np.pi)
+    u_hold = r * 100.0 * 9.80665 / (0.9 * lag.motor.torque_constant)
+    command = runs["numba"].command.values
+    if friction:  # friction holds part of the load at rest: the hold lies within its band
+        band = r * 30.0 / (0.9 * lag.motor.torque_constant)
+        assert np.all(np.abs(command[:, -1] - u_hold) <= band * (1 + 1e-9))
+        assert -motor[0, -1] > 0  # still the lag sags
+        return
+    assert command[0, -1] == pytest.approx(u_hold, rel=1e-6)
+    assert command[1, -1] == pytest.approx(u_hold, rel=1e-6)
+    c = lag.controller
+    g, p = c.sampling_period / c.tau_vi, np.exp(-c.sampling_period / c.tau_vi)
+    sag = u_hold / (c.kp * c.kv * (1 + g * c.ki / (1 - p)))
+    assert -motor[0, -1] == pytest.approx(sag, rel=1e-6)
+    assert abs(motor[1, -1]) < 1e-3 * sag  # the PI's integrator holds it at the command
+    # the table hangs below the motor by the spring's deflection
+    table = runs["numba"].position.values[0, -1]
+    k_eq = ds.equivalent_stiffness_n_per_m.item()
+    assert motor[0, -1] - table == pytest.approx(100.0 * 9.80665 / k_eq, rel=1e-6)

@@ -15,6 +15,7 @@ behind it are
 
 from ._version import __version__
 from .analysis.catalog import METRICS
+from .analysis.duty_cycle import duty_cycle
 from .analysis.evaluation import evaluate, evaluate_designs
 from .analysis.evaluation import evaluate_grid as sweep
 from .analysis.requirements import check
@@ -36,6 +37,7 @@ __all__ = [
     "__version__",
     "check",
     "design_keys",
+    "duty_cycle",
     "evaluate",
     "evaluate_designs",
     "explore",

@@ -9,6 +9,7 @@ from typing import Annotated
 
 import typer
 
+from ..errors import DesignError
 from ._common import BUNDLED, FrequencyOption, FrequencyUnit, bad_input, flag, load
 
 __all__ = ["CatalogOption", "Search", "SearchOption", "SetOption", "catalog_list", "check", "demo",
@@ -84,6 +85,10 @@ def check(
     catalog: CatalogOption = None,
     as_json: Annotated[bool, flag("--json", help="print one JSON object (SI units)")] = False,
     search: SearchOption = Search.certified,
+    report: Annotated[Path | None, typer.Option(
+        "--report", help="also write a self-contained HTML report to this file: the "
+        "requirements, the duty cycle's motion profile and torque-speed diagram, the Bode "
+        "plot")] = None,
 ) -> None:
     """Hold the design against its [requirements] (and stability): exit 0 if all pass, 1 if not."""
     from ..analysis.evaluation import evaluate as run
@@ -94,6 +99,17 @@ def check(
     with bad_input():
         metrics = run(design, search=search.value)
         out = check_json(hold(design, metrics), metrics)
+    if report is not None:
+        from ..io.html_report import write_html_report
+
+        with bad_input():
+            if report.suffix.lower() not in (".html", ".htm"):
+                raise DesignError("--report", f"expected an .html file, got {report.name!r}")
+            try:
+                write_html_report(design, metrics, out, report, source=str(file))
+            except OSError as exc:
+                raise DesignError("--report", f"cannot write {report} ({exc.strerror})") \
+                    from None
     if as_json:
         typer.echo(json.dumps(out))
     else:

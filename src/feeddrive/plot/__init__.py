@@ -8,8 +8,10 @@ from .bode import FREQUENCY_UNITS, bode, nyquist
 from .front import front
 from .identification import identification, rigid_force
 from .polar import circle_panels, polar_error
+from .sizing import motion_profile, torque_speed
 from .surface import select, surface
 from .timedomain import step
 
-__all__ = ["FREQUENCY_UNITS", "bode", "circle_panels", "front", "identification", "nyquist",
-           "polar_error", "rigid_force", "select", "step", "surface"]
+__all__ = ["FREQUENCY_UNITS", "bode", "circle_panels", "front", "identification",
+           "motion_profile", "nyquist", "polar_error", "rigid_force", "select", "step", "surface",
+           "torque_speed"]

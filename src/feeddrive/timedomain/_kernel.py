@@ -74,18 +74,20 @@ def _measure(x, step, noise_std, noise):
     return q + noise_std * noise
 
 
-def _substeps(x, u, a_h, b_h, m, h, mass, f_c, f_s, v_s, torque_lim, k_eq, half_gap, ratio):
-    """Advance one axis over one sample in ``m`` sub-steps of h (simulate._substeps)."""
+def _substeps(x, u, a_h, b_h, m, h, mass, f_c, f_s, v_s, torque_lim, k_eq, half_gap, ratio,
+              f_g):
+    """Advance one axis over one sample in ``m`` sub-steps of h (simulate._substeps); f_g
+    the constant force on the table."""
     out = x.copy()
     w = np.zeros(3)
-    w[0] = u
+    w[0], w[1] = u, f_g
     nxt = np.zeros(4)
     for _ in range(m):
         if half_gap > 0:
             d = out[1]
             dead = _sign(d) * max(abs(d) - half_gap, 0.0)
             corr = -k_eq * (d - dead)
-            w[1], w[2] = corr, -ratio * corr
+            w[1], w[2] = corr + f_g, -ratio * corr
         for i in range(4):
             acc = 0.0
             for j in range(4):
@@ -130,11 +132,12 @@ def _matvec(m, v, out):
         out[i] = acc
 
 
-def _held_inputs(x, u, state, lev_t, lev_m, backlash, k_eq, half_gap, ratio):
-    """[x, V_s, F_table, T_motor] with the friction and contact forces of the sample's start."""
+def _held_inputs(x, u, state, lev_t, lev_m, backlash, k_eq, half_gap, ratio, f_g):
+    """[x, V_s, F_table, T_motor] with the friction and contact forces of the sample's start
+    and the constant force f_g on the table."""
     state[:4] = x
     state[4] = u
-    state[5], state[6] = -_sign(x[3]) * lev_t, -_sign(x[2]) * lev_m
+    state[5], state[6] = -_sign(x[3]) * lev_t + f_g, -_sign(x[2]) * lev_m
     if backlash:
         d = x[1]
         corr = -k_eq * (d - _sign(d) * max(abs(d) - half_gap, 0.0))
@@ -169,7 +172,7 @@ def _axis(a, commands, noise, noisy, open_loop, nonlinear, stribeck, backlash, b
     to ``prefix[:, a]``."""
     (kp, kf_t, inv_t, gain_e, gain_w, pole, mass, f_c, f_s, v_s, torque_lim, lev_m, guard_t,
      guard_m, rub_t, rub_m, k_eq, half_gap, ratio, scale_res, motor_step, noise_std, pos_motor,
-     vel_motor, saturate, max_cmd, delay) = p
+     vel_motor, saturate, max_cmd, delay, f_g) = p
     x, x1, state, line = np.zeros(4), np.zeros(4), np.zeros(7), np.zeros(max(delay, 1))
     x[0] = 0.0 if open_loop else commands[a, 0]
     w, q, xc_prev, alive = 0.0, (x[0] + x[1] if vel_motor else x[0]), x[0], True
@@ -203,16 +206,16 @@ def _axis(a, commands, noise, noisy, open_loop, nonlinear, stribeck, backlash, b
         if not alive:
             u_plant = 0.0
         if not nonlinear:
-            state[:4], state[4] = x, u_plant
-            _matvec(ab_t[:, :5], state[:5], x1)
+            state[:4], state[4], state[5] = x, u_plant, f_g
+            _matvec(ab_t[:, :6], state[:6], x1)
             x[:] = x1
             continue
         lev_t = _level(x[3], f_c, f_s, v_s) if stribeck else f_c
-        _held_inputs(x, u_plant, state, lev_t, lev_m, backlash, k_eq, half_gap, ratio)
+        _held_inputs(x, u_plant, state, lev_t, lev_m, backlash, k_eq, half_gap, ratio, f_g)
         _matvec(ab_t, state, x1)
         if _has_event(x, x1, guard_t, guard_m, rub_t, rub_m, backlash, half_gap):
             x[:] = _substeps(x, u_plant, a_h, b_h, m, h, mass, f_c, f_s, v_s, torque_lim,
-                             k_eq, half_gap, ratio)
+                             k_eq, half_gap, ratio, f_g)
         else:
             x[:] = x1
     peaks[0, a], peaks[1, a] = peak_cmd, peak_raw
@@ -225,7 +228,7 @@ def _run_all(commands, noise, noisy, open_loop, nonlinear, stribeck, backlash, b
         f = table[a]
         p = (f[0], f[1], f[2], f[3], f[4], f[5], f[6], f[7], f[8], f[9], f[10], f[11], f[12],
              f[13], ints[a, 0] != 0, ints[a, 1] != 0, f[14], f[15], f[16], f[17], f[18], f[19],
-             ints[a, 2] != 0, ints[a, 3] != 0, ints[a, 4] != 0, f[20], ints[a, 5])
+             ints[a, 2] != 0, ints[a, 3] != 0, ints[a, 4] != 0, f[20], ints[a, 5], f[21])
         _axis(a, commands, noise, noisy, open_loop, nonlinear, stribeck, backlash, bound,
               ab_t[a], a_h[a], b_h[a], m, h, p, traces, slots, peaks, prefix, stopped)
 
@@ -334,7 +337,8 @@ def run_compiled(params, models, commands: np.ndarray, seed: int, bound: float,
         params.torque_limit, params.motor_coulomb,
         *params.friction_guards(), two.equivalent_stiffness, params.half_gap,
         two.lead_ratio / two.efficiency, params.scale_resolution, params.motor_step,
-        params.noise_std, params.max_command]).astype(float)
+        params.noise_std, params.max_command,
+        np.zeros(n_axes) if params.table_force is None else params.table_force]).astype(float)
     ints = np.column_stack([params.table_static > 0, params.motor_coulomb > 0,
                             params.position_from_motor, params.velocity_from_motor,
                             params.saturate, np.full(n_axes, params.delay)]).astype(np.int64)

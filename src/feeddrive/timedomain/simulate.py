@@ -39,6 +39,7 @@ from ..design.schema import Design
 from ..errors import DesignError
 from ..model.controller import StepGains, control_step, controller_from_values
 from ..model.mechanics import derive
+from ..model.sizing import axis_of
 from ..model.twomass import TwoMass
 from . import _kernel as compiled
 
@@ -77,6 +78,9 @@ class AxisParameters:
     motor_step: np.ndarray        # encoder quantum at the table [m], 0: ideal
     scale_resolution: np.ndarray  # [m], 0: ideal
     noise_std: np.ndarray         # [m]
+    #: constant force on the table [N], positive forward: gravity on an inclined axis,
+    #: -(M + payload - m_cw) g sin theta (docs/model.md, "Vertical axes")
+    table_force: np.ndarray | None = None
 
     @property
     def size(self) -> int:
@@ -147,7 +151,9 @@ def axis_parameters(designs: list[Design], friction: bool = True) -> AxisParamet
         motor_coulomb=on * col("friction.motor_coulomb"),
         half_gap=col("transmission.backlash") / 2.0,
         motor_step=np.where(counts > 0, 2 * np.pi * ratio / np.where(counts > 0, counts, 1), 0.0),
-        scale_resolution=col("sensors.scale_resolution"), noise_std=col("sensors.noise_std"))
+        scale_resolution=col("sensors.scale_resolution"), noise_std=col("sensors.noise_std"),
+        table_force=np.broadcast_to(-axis_of(v).gravity_force(v["operation.payload"]),
+                                    (n,)).astype(float))
 
 
 @dataclass(frozen=True)
@@ -203,6 +209,13 @@ def _level(v: np.ndarray, f_c, f_s, v_s) -> np.ndarray:
     return f_c + (f_s - f_c) * np.exp(-((v / v_s) ** 2))
 
 
+def _table_force(params: AxisParameters) -> np.ndarray:
+    """The constant force on each axis's table [N] (0 where none is given)."""
+    if params.table_force is None:
+        return np.zeros(params.size)
+    return params.table_force
+
+
 def _backlash_force(x: np.ndarray, params: AxisParameters, index=slice(None)):
     """The contact correction of a backlash: (force on the table, torque-side force)."""
     two = params.two_mass
@@ -227,9 +240,12 @@ def _substeps(x: np.ndarray, u: np.ndarray, params: AxisParameters, models: Disc
     a_h, b_h = models.a_h[i], models.b_h[i]
     inputs = np.zeros((x.shape[0], 3))
     inputs[:, 0] = u
+    load = _table_force(params)[i]
+    inputs[:, 1] = load
     for _ in range(models.substeps):
         if backlash:
             inputs[:, 1], inputs[:, 2] = _backlash_force(x, params, i)
+            inputs[:, 1] += load
         x = np.einsum("aij,aj->ai", a_h, x) + np.einsum("aij,aj->ai", b_h, inputs)
         v = x[:, 3]
         lim = h * _level(v, f_c, f_s, v_s) / mass
@@ -252,7 +268,8 @@ class _Advance:
         self.state = np.zeros((p.size, 7))
 
     def linear(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
-        return np.einsum("aij,aj->ai", self.models.a_t, x) + self.models.b_t[:, :, 0] * u[:, None]
+        return (np.einsum("aij,aj->ai", self.models.a_t, x) + self.models.b_t[:, :, 0] * u[:, None]
+                + self.models.b_t[:, :, 1] * _table_force(self.params)[:, None])
 
     def __call__(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         p = self.params
@@ -266,6 +283,7 @@ class _Advance:
         state[:, :4] = x
         state[:, 4] = u
         state[:, 5:] = -sgn * self.levels  # force on the table, torque on the motor
+        state[:, 5] += _table_force(p)
         if self.backlash:
             force, torque = _backlash_force(x, p)
             state[:, 5] += force

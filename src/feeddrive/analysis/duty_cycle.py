@@ -1,0 +1,79 @@
+"""One design's duty cycle against time: the motion profile and the motor's operating points.
+
+The sizing metrics (:mod:`feeddrive.model.sizing`) integrate the cycle piece by piece; this is
+the same evaluation laid out in time for a person to look at (``feeddrive check --report``,
+:func:`feeddrive.plot.motion_profile`, :func:`feeddrive.plot.torque_speed`). See docs/model.md,
+"Sizing checks".
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+
+from ..design.batch import make_batch
+from ..design.schema import Design
+from ..model.mechanics import derive
+from ..model.sizing import axis_of, cycle_loads, moves_of
+
+__all__ = ["duty_cycle"]
+
+
+def duty_cycle(design: Design) -> xr.Dataset:
+    """The duty cycle of ``design`` against time.
+
+    Parameters
+    ----------
+    design : Design
+        A design whose ``[operation]`` gives a cycle (a rapid speed, and a move length, a
+        stroke or a list of moves).
+
+    Returns
+    -------
+    xarray.Dataset
+        Over ``time`` [s] (each piece of each segment at its ends and Gauss nodes, in order):
+        ``position_m``, ``speed_m_s``, ``acceleration_m_s2``, ``axial_load_n``,
+        ``motor_torque_nm``, ``motor_speed_rad_s``; the motor's ``rated_torque``,
+        ``peak_torque`` and ``max_speed`` as attributes (NaN where not given), and its
+        ``peak_torque_curve`` ([[rad/s, N m], ...]) where given. Every variable has ``units``
+        and ``long_name``.
+    """
+    batch = make_batch(design)
+    p = batch.values
+    mech = derive(p, batch.reference_diameter)
+    loads = cycle_loads(moves_of(p, mech.acceleration), axis_of(p))
+    seg = loads.segments
+    dt = np.asarray(seg.duration, dtype=float)
+    start = np.concatenate([[0.0], np.cumsum(dt)[:-1]])
+    d, v0, a0, jerk = (np.asarray(x, dtype=float)[:, None, None] for x in
+                       (seg.direction, seg.v0, seg.a0, seg.jerk))
+    tau = loads.time
+    travel = d * (v0 * tau + a0 * tau**2 / 2 + jerk * tau**3 / 6)
+    ends = d[:, 0, 0] * (seg.v0 * dt + seg.a0 * dt**2 / 2 + seg.jerk * dt**3 / 6)
+    x0 = np.concatenate([[0.0], np.cumsum(ends)[:-1]])[:, None, None]
+    time = (start[:, None, None] + tau).ravel()
+    order = np.argsort(time, kind="stable")
+
+    def var(values, units, long_name):
+        return ("time", np.broadcast_to(values, tau.shape).ravel()[order],
+                {"units": units, "long_name": long_name})
+
+    curve = design.motor.peak_torque_curve
+    attrs = {"rated_torque": _number(design.motor.rated_torque),
+             "peak_torque": _number(design.motor.peak_torque),
+             "max_speed": _number(design.motor.max_speed), "name": design.name}
+    if curve is not None:
+        attrs["peak_torque_curve"] = [list(row) for row in curve]
+    return xr.Dataset(
+        {"position_m": var(x0 + travel, "m", "table position"),
+         "speed_m_s": var(loads.speed, "m/s", "table speed"),
+         "acceleration_m_s2": var(loads.acceleration, "m/s^2", "table acceleration"),
+         "axial_load_n": var(loads.force, "N", "axial load on the nut"),
+         "motor_torque_nm": var(loads.motor_torque, "N*m", "motor torque"),
+         "motor_speed_rad_s": var(loads.motor_speed, "rad/s", "motor speed")},
+        coords={"time": ("time", time[order], {"units": "s", "long_name": "time"})},
+        attrs=attrs)
+
+
+def _number(value) -> float:
+    return float("nan") if value is None else float(value)
