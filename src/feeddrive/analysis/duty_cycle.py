@@ -45,18 +45,17 @@ def duty_cycle(design: Design) -> xr.Dataset:
     seg = loads.segments
     dt = np.asarray(seg.duration, dtype=float)
     start = np.concatenate([[0.0], np.cumsum(dt)[:-1]])
-    d, v0, a0, jerk = (np.asarray(x, dtype=float)[:, None, None] for x in
+    d, v0, a0, jerk = (np.asarray(x, dtype=float) for x in
                        (seg.direction, seg.v0, seg.a0, seg.jerk))
-    tau = loads.time
-    travel = d * (v0 * tau + a0 * tau**2 / 2 + jerk * tau**3 / 6)
-    ends = d[:, 0, 0] * (seg.v0 * dt + seg.a0 * dt**2 / 2 + seg.jerk * dt**3 / 6)
-    x0 = np.concatenate([[0.0], np.cumsum(ends)[:-1]])[:, None, None]
-    time = (start[:, None, None] + tau).ravel()
+    ends = d * (v0 * dt + a0 * dt**2 / 2 + jerk * dt**3 / 6)
+    x0 = np.concatenate([[0.0], np.cumsum(ends)[:-1]])
+    k, tau = loads.segment, loads.time
+    position = x0[k] + d[k] * (v0[k] * tau + a0[k] * tau**2 / 2 + jerk[k] * tau**3 / 6)
+    time = start[k] + tau
     order = np.argsort(time, kind="stable")
 
     def var(values, units, long_name):
-        return ("time", np.broadcast_to(values, tau.shape).ravel()[order],
-                {"units": units, "long_name": long_name})
+        return ("time", np.asarray(values)[order], {"units": units, "long_name": long_name})
 
     curve = design.motor.peak_torque_curve
     attrs = {"rated_torque": _number(design.motor.rated_torque),
@@ -65,7 +64,7 @@ def duty_cycle(design: Design) -> xr.Dataset:
     if curve is not None:
         attrs["peak_torque_curve"] = [list(row) for row in curve]
     return xr.Dataset(
-        {"position_m": var(x0 + travel, "m", "table position"),
+        {"position_m": var(position, "m", "table position"),
          "speed_m_s": var(loads.speed, "m/s", "table speed"),
          "acceleration_m_s2": var(loads.acceleration, "m/s^2", "table acceleration"),
          "axial_load_n": var(loads.force, "N", "axial load on the nut"),

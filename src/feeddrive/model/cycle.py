@@ -63,6 +63,23 @@ class Segments:
     axial_load: np.ndarray
     payload: np.ndarray
 
+    @property
+    def has_jerk(self) -> bool:
+        """Whether any segment has a jerk (then forces vary within segments)."""
+        return bool(np.any(np.asarray(self.jerk) != 0))
+
+    def take(self, index) -> Segments:
+        """The segments at ``index`` (along the trailing axis)."""
+        return Segments(**{f: np.asarray(getattr(self, f))[..., index] for f in (
+            "duration", "direction", "v0", "a0", "jerk", "axial_load", "payload")})
+
+    def kinds(self) -> tuple[np.ndarray, np.ndarray]:
+        """(indices of the jerk segments, indices of the others): forces vary within the
+        first (they are split at their roots), not within the second."""
+        k = np.arange(np.shape(self.duration)[-1]) % SEGMENTS_PER_MOVE
+        jerk = np.isin(k, (0, 2, 4, 6))
+        return np.nonzero(jerk)[0], np.nonzero(~jerk)[0]
+
     def speed(self, tau):
         """Speed magnitude at local time ``tau`` (same trailing axes) [m/s]."""
         return self.v0 + self.a0 * tau + 0.5 * self.jerk * tau**2

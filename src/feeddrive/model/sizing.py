@@ -139,16 +139,18 @@ def moves_of(p, acceleration) -> Moves:
 
 @dataclass(frozen=True)
 class CycleLoads:
-    """The cycle evaluated on its pieces: arrays (..., segments, pieces, points), the points
-    of a piece being its start, the 3 Gauss nodes and its end.
+    """The cycle evaluated on its pieces, arrays (..., points): each piece of each segment at
+    its start, its 3 Gauss nodes and its end.
 
-    time [s] from the segment's start, weight [s] (the Gauss weights times the piece's
-    length; 0 at the ends), speed [m/s] and acceleration [m/s^2] of the table (signed),
-    force [N] on the nut, screw_torque and motor_torque [N m], motor_speed [rad/s].
-    ``segments`` is the cycle's :class:`~feeddrive.model.cycle.Segments`.
+    segment (points,) the segment of each point; time [s] from that segment's start; weight
+    [s] (the Gauss weights times the piece's length; 0 at the ends); speed [m/s] and
+    acceleration [m/s^2] of the table (signed); force [N] on the nut; screw_torque and
+    motor_torque [N m]; motor_speed [rad/s]. ``segments`` is the cycle's
+    :class:`~feeddrive.model.cycle.Segments`.
     """
 
     segments: Segments
+    segment: np.ndarray
     time: np.ndarray
     weight: np.ndarray
     speed: np.ndarray
@@ -170,45 +172,40 @@ def _batch(x):
 
 
 def _chain(seg: Segments, ax: Axis, tau, mid):
-    """Force, screw torque and motor torque at local times ``tau`` (..., K, P, n), each
-    branch chosen at ``mid`` (..., K, P, 1), the pieces' midpoints."""
-    e = {k: _expand(getattr(seg, k)) for k in ("direction", "v0", "a0", "jerk", "axial_load",
-                                               "payload")}
-    d = e["direction"]
-    mass = _batch(ax.table_mass) + e["payload"]
+    """(force, screw torque, motor torque, speed, acceleration) at local times ``tau``
+    (..., K, P, n), each branch chosen at ``mid`` (..., K, P, 1), the pieces' midpoints."""
+    d, v0, a0, jerk, f_a, payload = (_expand(getattr(seg, k)) for k in (
+        "direction", "v0", "a0", "jerk", "axial_load", "payload"))
+    mass = _batch(ax.table_mass) + payload
     cw, theta = _batch(ax.counterweight), _batch(ax.inclination)
     moving = d != 0
-
-    def force(t):
-        acc = e["a0"] + e["jerk"] * t
-        drag = _batch(ax.guide_friction) * mass * GRAVITY * np.cos(theta) \
-            + _batch(ax.guide_resistance)
-        return ((mass + cw) * acc * d + d * (drag + e["axial_load"])
-                + (mass - cw) * GRAVITY * np.sin(theta))
-
+    inertia = (mass + cw) * d
+    steady = (d * (_batch(ax.guide_friction) * mass * GRAVITY * np.cos(theta)
+                   + _batch(ax.guide_resistance) + f_a)
+              + (mass - cw) * GRAVITY * np.sin(theta))  # the force at zero acceleration
     r, i = _batch(ax.lead_ratio), _batch(ax.ratio)
     eta, back = _batch(ax.efficiency), _batch(ax.reverse_efficiency)
-    eta_t = _batch(ax.transmission_efficiency)
     brake = np.asarray(ax.holding_brake, dtype=bool)[..., None, None, None]
+    # at the screw: F R / eta where the motor drives, F R eta' where the load does, and the
+    # screw side's inertia; in a dwell the hold (0 with a brake)
+    hold = np.where(brake, 0.0, r * back)
+    j_s = _batch(ax.screw_side_inertia) / r * d
 
-    def screw(t, f):
-        f_mid = force(mid)
-        drives = moving & (f_mid * d > 0)
-        alpha = d * (e["a0"] + e["jerk"] * t) / r  # the screw's angular acceleration
-        load = np.where(drives, f * r / eta, f * r * back)
-        held = np.where(brake, 0.0, f * r * back)
-        return np.where(moving, load + _batch(ax.screw_side_inertia) * alpha, held), alpha
+    def screw(t):
+        acc = a0 + jerk * t
+        f = inertia * acc + steady
+        return f, acc, j_s * acc
 
-    def motor(t, f):
-        ts, alpha = screw(t, f)
-        ts_mid, _ = screw(mid, force(mid))
-        drives = moving & (ts_mid * d > 0)
-        through = np.where(drives, ts / (i * eta_t), ts * eta_t / i)
-        return through + _batch(ax.motor_side_inertia) * i * alpha
-
-    f = force(tau)
-    ts, _ = screw(tau, f)
-    return f, ts, motor(tau, f)
+    f_mid, _, rot_mid = screw(mid)
+    k_screw = np.where(moving, np.where(f_mid * d > 0, r / eta, r * back), hold)
+    ts_mid = k_screw * f_mid + np.where(moving, rot_mid, 0.0)
+    eta_t = _batch(ax.transmission_efficiency)
+    k_motor = np.where(moving & (ts_mid * d > 0), 1.0 / (i * eta_t), eta_t / i)
+    f, acc, rot = screw(tau)
+    ts = k_screw * f + np.where(moving, rot, 0.0)
+    tm = k_motor * ts + _batch(ax.motor_side_inertia) * i / r * d * acc
+    speed = d * (v0 + a0 * tau + 0.5 * jerk * tau**2)
+    return f, ts, tm, speed, d * acc
 
 
 def _split(bounds, quantity):
@@ -225,10 +222,14 @@ def _split(bounds, quantity):
     return np.concatenate([out, b[..., -1:]], axis=-1)
 
 
-def cycle_loads(moves: Moves, ax: Axis) -> CycleLoads:
-    """The cycle of ``moves`` on axis ``ax`` evaluated piece by piece (see the module
-    docstring)."""
-    seg = move_segments(moves)
+_UNIT = np.concatenate([[-1.0], _NODES, [1.0]])
+_UNIT_WEIGHTS = np.concatenate([[0.0], _WEIGHTS, [0.0]])
+
+
+def _group(seg: Segments, ax: Axis, levels: int):
+    """The points of ``seg`` (all of one kind), each segment split ``levels`` times at the
+    roots of F, of the screw's torque and of the motor's: arrays (..., K, P, 5) flattened
+    to (..., K P 5)."""
     dt = np.asarray(seg.duration, dtype=float)
     bounds = np.stack([np.zeros_like(dt), dt], axis=-1)
 
@@ -237,20 +238,39 @@ def cycle_loads(moves: Moves, ax: Axis) -> CycleLoads:
             return _chain(seg, ax, t[..., None], mid[..., None])[k][..., 0]
         return q
 
-    for k in range(3):  # the roots of the force, of the screw's torque, of the motor's
+    for k in range(levels):
         bounds = _split(bounds, level(k))
     a, b = bounds[..., :-1, None], bounds[..., 1:, None]
     half = 0.5 * (b - a)
-    unit = np.concatenate([[-1.0], _NODES, [1.0]])
-    tau = 0.5 * (a + b) + half * unit
-    weight = half * np.concatenate([[0.0], _WEIGHTS, [0.0]])
-    f, ts, tm = _chain(seg, ax, tau, 0.5 * (a + b))
-    d = _expand(seg.direction)
-    speed = d * (_expand(seg.v0) + _expand(seg.a0) * tau + 0.5 * _expand(seg.jerk) * tau**2)
-    acc = d * (_expand(seg.a0) + _expand(seg.jerk) * tau)
-    omega = speed / _batch(ax.lead_ratio) * _batch(ax.ratio)
-    return CycleLoads(segments=seg, time=tau, weight=weight, speed=speed, acceleration=acc,
-                      force=f, screw_torque=ts, motor_torque=tm, motor_speed=omega)
+    tau = 0.5 * (a + b) + half * _UNIT
+    out = (tau, half * _UNIT_WEIGHTS, *_chain(seg, ax, tau, 0.5 * (a + b)))
+    out = np.broadcast_arrays(*out)
+    return [x.reshape(x.shape[:-3] + (-1,)) for x in out], tau.shape[-3:]
+
+
+def _joined(arrays) -> np.ndarray:
+    """Arrays (..., n_i) of broadcastable batch shapes joined along their last axis."""
+    batch = np.broadcast_shapes(*(a.shape[:-1] for a in arrays))
+    return np.concatenate([np.broadcast_to(a, batch + a.shape[-1:]) for a in arrays], axis=-1)
+
+
+def cycle_loads(moves: Moves, ax: Axis) -> CycleLoads:
+    """The cycle of ``moves`` on axis ``ax`` evaluated piece by piece (see the module
+    docstring): the jerk segments split at their roots, the others (constant forces) whole."""
+    seg = move_segments(moves)
+    jerky, steady = seg.kinds()
+    groups = [(steady, 0)] + ([(jerky, 3)] if seg.has_jerk else [])
+    parts, index = [], []
+    for idx, levels in groups:
+        values, (k, pieces, points) = _group(seg.take(idx), ax, levels)
+        parts.append(values)
+        index.append(np.repeat(idx, pieces * points))
+    fields = [_joined(column) for column in zip(*parts, strict=True)]
+    tau, weight, f, ts, tm, speed, acc = fields
+    omega = speed / np.asarray(ax.lead_ratio)[..., None] * np.asarray(ax.ratio)[..., None]
+    return CycleLoads(segments=seg, segment=np.concatenate(index), time=tau, weight=weight,
+                      speed=speed, acceleration=acc, force=f, screw_torque=ts,
+                      motor_torque=tm, motor_speed=omega)
 
 
 @dataclass(frozen=True)
@@ -294,18 +314,18 @@ def mean_load(loads: CycleLoads, preloaded) -> np.ndarray:
     each direction loads its own flanks: F_m per direction (the other direction's distance
     counting at zero load), the larger of the two."""
     dist = loads.weight * np.abs(loads.speed)
-    total = np.sum(dist, axis=(-3, -2, -1))
-    both = np.cbrt(np.sum(np.abs(loads.force) ** 3 * dist, axis=(-3, -2, -1)) / total)
-    ahead = np.cbrt(np.sum(np.maximum(loads.force, 0) ** 3 * dist, axis=(-3, -2, -1)) / total)
-    back = np.cbrt(np.sum(np.maximum(-loads.force, 0) ** 3 * dist, axis=(-3, -2, -1)) / total)
-    return np.where(preloaded, both, np.maximum(ahead, back))
+    total = np.sum(dist, axis=-1)
+    f = loads.force
+    ahead = np.einsum("...i,...i->...", np.maximum(f, 0.0) ** 3, dist)
+    back = -np.einsum("...i,...i->...", np.minimum(f, 0.0) ** 3, dist)
+    return np.cbrt(np.where(preloaded, ahead + back, np.maximum(ahead, back)) / total)
 
 
 def _available_torque(p, omega) -> np.ndarray:
     """The motor's peak torque at speed ``omega`` [rad/s]: its curve where given (0 beyond
     the curve's last speed), else ``motor.peak_torque``."""
     curves = p.get("motor.peak_torque_curve")
-    flat = np.zeros(np.shape(omega)) + _batch(p["motor.peak_torque"])
+    flat = np.zeros(np.shape(omega)) + np.asarray(p["motor.peak_torque"], dtype=float)[..., None]
     if curves is None:
         return flat
     curves = np.asarray(curves, dtype=object)
@@ -319,7 +339,7 @@ def _available_torque(p, omega) -> np.ndarray:
     for curve in set(curves.ravel()) - {None}:  # one pass per distinct motor
         rows = np.array([c == curve for c in curves.ravel()]).reshape(curves.shape)
         speeds, torques = np.asarray(curve, dtype=float).T
-        at = np.broadcast_to(rows[(...,) + (None,) * 3], np.shape(out))
+        at = np.broadcast_to(rows[..., None], np.shape(out))
         out = np.where(at, np.interp(np.abs(omega), speeds, torques, right=0.0), out)
     return out
 
@@ -333,7 +353,7 @@ def sizing_metrics(p, mech_critical_speed, buckling_load, acceleration) -> Sizin
     """
     ax = axis_of(p)
     loads = cycle_loads(moves_of(p, acceleration), ax)
-    axes = (-3, -2, -1)
+    axes = -1
     seg = loads.segments
     cycle_time = np.sum(seg.duration, axis=-1)
     tm = loads.motor_torque
@@ -361,8 +381,9 @@ def sizing_metrics(p, mech_critical_speed, buckling_load, acceleration) -> Sizin
     loss = _winding_loss(p, tm)
     regen_rate = np.maximum(-power - loss, 0.0)
     regen = np.sum(regen_rate * loads.weight, axis=axes)
-    per_move = np.sum(regen_rate * loads.weight, axis=(-2, -1))
-    per_move = per_move.reshape(per_move.shape[:-1] + (-1, SEGMENTS_PER_MOVE)).sum(-1)
+    move = loads.segment // SEGMENTS_PER_MOVE
+    per_move = np.stack([np.sum((regen_rate * loads.weight)[..., move == m], axis=-1)
+                         for m in range(int(move.max()) + 1)], axis=-1)
     holding = np.abs(ax.gravity_force(p["operation.payload"])) * ax.lead_ratio * ax.reverse_efficiency \
         * ax.transmission_efficiency / ax.ratio
     return SizingMetrics(
@@ -390,7 +411,8 @@ def sizing_metrics(p, mech_critical_speed, buckling_load, acceleration) -> Sizin
 def _winding_loss(p, torque):
     """I^2 R of the winding at torque ``torque`` (I = T / K_t); 0 without motor.resistance."""
     resistance = np.nan_to_num(np.asarray(p["motor.resistance"], dtype=float), nan=0.0)
-    return (torque / _batch(p["motor.torque_constant"])) ** 2 * _batch(resistance)
+    return (torque / np.asarray(p["motor.torque_constant"], dtype=float)[..., None]) ** 2 \
+        * resistance[..., None]
 
 
 def _friction_torque(p, ax: Axis):
