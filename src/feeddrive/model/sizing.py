@@ -352,60 +352,80 @@ def sizing_metrics(p, mech_critical_speed, buckling_load, acceleration) -> Sizin
     operation gives no ramp of its own.
     """
     ax = axis_of(p)
-    loads = cycle_loads(moves_of(p, acceleration), ax)
-    axes = -1
-    seg = loads.segments
-    cycle_time = np.sum(seg.duration, axis=-1)
+    moves = moves_of(p, acceleration)
+    loads = cycle_loads(moves, ax)
+    cycle_time = np.sum(loads.segments.duration, axis=-1)
+    f_max = np.max(np.abs(loads.force), axis=-1)
+    return SizingMetrics(
+        **_torques(p, loads, cycle_time), **_life(p, loads, cycle_time),
+        **_speeds(p, ax, moves, mech_critical_speed), **_regeneration(p, loads, cycle_time),
+        **_holding(p, ax, moves),
+        buckling_safety=buckling_load / f_max,
+        static_safety=p["screw.static_load_rating"] / f_max,
+        max_axial_load=f_max, friction_torque=_friction_torque(p, ax), cycle_time=cycle_time)
+
+
+def _torques(p, loads: CycleLoads, cycle_time) -> dict[str, np.ndarray]:
+    """Peak and RMS motor torque, and their ratios to the motor's limits."""
     tm = loads.motor_torque
-    peak = np.max(np.abs(tm), axis=axes)
-    rms = np.sqrt(np.sum(tm**2 * loads.weight, axis=axes) / cycle_time)
+    rms = np.sqrt(np.sum(tm**2 * loads.weight, axis=-1) / cycle_time)
     available = _available_torque(p, loads.motor_speed)
     with np.errstate(invalid="ignore", divide="ignore"):
-        ratio_points = np.where(tm == 0, 0.0, np.abs(tm) / available)
-    f_max = np.max(np.abs(loads.force), axis=axes)
+        ratio = np.where(tm == 0, 0.0, np.abs(tm) / available)
+    return {"peak_torque": np.max(np.abs(tm), axis=-1), "rms_torque": rms,
+            "peak_torque_ratio": np.max(ratio, axis=-1),
+            "rms_torque_ratio": rms / p["motor.rated_torque"]}
+
+
+def _life(p, loads: CycleLoads, cycle_time) -> dict[str, np.ndarray]:
+    """F_m (per direction without preload) and the L10 life in revolutions and hours."""
     preloaded = ~np.isnan(p["screw.preload"]) & (np.nan_to_num(p["screw.preload"]) > 0)
     f_m = mean_load(loads, preloaded)
-    rating = p["screw.dynamic_load_rating"]
-    life_rev = (rating / (p["operation.load_factor"] * f_m)) ** 3 * 1e6
-    lead = p["screw.lead"]
-    screw_rev = np.sum(loads.weight * np.abs(loads.speed), axis=axes) / lead
-    mean_rpm = 60.0 * screw_rev / cycle_time
-    v_max = np.max(np.abs(moves_of(p, acceleration).speed), axis=-1)
-    screw_rps = v_max / lead
+    life_rev = (p["screw.dynamic_load_rating"] / (p["operation.load_factor"] * f_m)) ** 3 * 1e6
+    screw_rev = np.sum(loads.weight * np.abs(loads.speed), axis=-1) / p["screw.lead"]
+    return {"mean_axial_load": f_m, "life_rev": life_rev,
+            "life_h": life_rev / (60.0 * (60.0 * screw_rev / cycle_time))}
+
+
+def _speeds(p, ax: Axis, moves: Moves, critical_speed) -> dict[str, np.ndarray]:
+    """Motor and screw speed ratios at the cycle's top rapid speed, and the load inertia."""
+    v_max = np.max(np.abs(moves.speed), axis=-1)
+    screw_rps = v_max / p["screw.lead"]
     pcd = np.where(np.isnan(p["screw.pitch_circle_diameter"]), p["screw.diameter"],
                    p["screw.pitch_circle_diameter"])
     j_load = ((ax.screw_side_inertia + (ax.table_mass + p["operation.payload"]
                                         + ax.counterweight) * ax.lead_ratio**2) / ax.ratio**2
               + ax.motor_side_inertia - p["motor.inertia"])
-    power = tm * loads.motor_speed
-    loss = _winding_loss(p, tm)
-    regen_rate = np.maximum(-power - loss, 0.0)
-    regen = np.sum(regen_rate * loads.weight, axis=axes)
+    return {"motor_speed_ratio": screw_rps * 2 * np.pi * ax.ratio / p["motor.max_speed"],
+            "screw_speed_ratio": np.maximum(v_max / (0.8 * critical_speed),
+                                            2 * np.pi * screw_rps * pcd / p["screw.dn_limit"]),
+            "inertia_ratio": j_load / p["motor.inertia"], "load_inertia": j_load}
+
+
+def _regeneration(p, loads: CycleLoads, cycle_time) -> dict[str, np.ndarray]:
+    """Energy back to the drive per cycle (less the winding's loss), its mean and peak power,
+    and their ratios to what the drive absorbs."""
+    tm = loads.motor_torque
+    rate = np.maximum(-tm * loads.motor_speed - _winding_loss(p, tm), 0.0)
+    energy = rate * loads.weight
     move = loads.segment // SEGMENTS_PER_MOVE
-    per_move = np.stack([np.sum((regen_rate * loads.weight)[..., move == m], axis=-1)
+    per_move = np.stack([np.sum(energy[..., move == m], axis=-1)
                          for m in range(int(move.max()) + 1)], axis=-1)
-    holding = np.abs(ax.gravity_force(p["operation.payload"])) * ax.lead_ratio * ax.reverse_efficiency \
-        * ax.transmission_efficiency / ax.ratio
-    return SizingMetrics(
-        peak_torque=peak, rms_torque=rms,
-        peak_torque_ratio=np.max(ratio_points, axis=axes),
-        rms_torque_ratio=rms / p["motor.rated_torque"],
-        inertia_ratio=j_load / p["motor.inertia"], load_inertia=j_load,
-        motor_speed_ratio=screw_rps * 2 * np.pi * ax.ratio / p["motor.max_speed"],
-        screw_speed_ratio=np.maximum(v_max / (0.8 * mech_critical_speed),
-                                     2 * np.pi * screw_rps * pcd / p["screw.dn_limit"]),
-        buckling_safety=buckling_load / f_max,
-        static_safety=p["screw.static_load_rating"] / f_max,
-        max_axial_load=f_max, mean_axial_load=f_m, life_rev=life_rev,
-        life_h=life_rev / (60.0 * mean_rpm),
-        friction_torque=_friction_torque(p, ax), holding_torque=holding,
-        brake_safety=p["motor.brake_torque"] / holding,
-        regen_energy=regen, regen_power=regen / cycle_time,
-        peak_regen_power=np.max(regen_rate, axis=axes),
-        regen_energy_ratio=np.max(per_move, axis=-1) / p["amplifier.regen_energy"],
-        braking_power_ratio=regen / cycle_time / p["amplifier.braking_power"],
-        cycle_time=cycle_time,
-    )
+    regen = np.sum(energy, axis=-1)
+    return {"regen_energy": regen, "regen_power": regen / cycle_time,
+            "peak_regen_power": np.max(rate, axis=-1),
+            "regen_energy_ratio": np.max(per_move, axis=-1) / p["amplifier.regen_energy"],
+            "braking_power_ratio": regen / cycle_time / p["amplifier.braking_power"]}
+
+
+def _holding(p, ax: Axis, moves: Moves) -> dict[str, np.ndarray]:
+    """The motor torque that holds the axis at rest against gravity, with the heaviest
+    payload of the cycle (the load driving the screw back: eta', eta_t), and the brake's
+    margin over it."""
+    payload = np.maximum(np.max(moves.payload, axis=-1), p["operation.payload"])
+    holding = (np.abs(ax.gravity_force(payload)) * ax.lead_ratio * ax.reverse_efficiency
+               * ax.transmission_efficiency / ax.ratio)
+    return {"holding_torque": holding, "brake_safety": p["motor.brake_torque"] / holding}
 
 
 def _winding_loss(p, torque):
