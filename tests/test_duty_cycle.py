@@ -330,3 +330,19 @@ def test_the_cli_says_which_key_is_bad(tmp_path):
     assert r.returncode == 2
     assert "operation.inclination" in r.stderr + r.stdout
     assert "Traceback" not in r.stderr
+
+
+def test_a_design_with_moves_and_a_curve_is_written_back_as_it_is(tmp_path):
+    """best.toml and the explorer's saved file are design_toml: the list of moves and the
+    torque-speed curve survive the round trip."""
+    from feeddrive.io.designfile import design_toml
+
+    from conftest import EXAMPLES
+
+    d = with_values(fd.load_design(EXAMPLES / "vertical_axis_belt.toml"), {
+        "motor.peak_torque_curve": [["0 rpm", "4.46 N*m"], ["6000 rpm", "3 N*m"]]})
+    path = tmp_path / "again.toml"
+    path.write_text(design_toml(d))
+    again = fd.load_design(path)
+    assert again == d and len(again.operation.moves) == 2
+    assert fd.evaluate(again).regen_energy_j.item() == fd.evaluate(d).regen_energy_j.item()

@@ -26,6 +26,8 @@ def _literal(value: Any) -> str:
         return json.dumps(value)  # a TOML basic string: JSON's escapes are TOML's
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(_literal(v) for v in value) + "]"
+    if isinstance(value, dict):  # an inline table: a move of [[operation.moves]], SI values
+        return "{" + ", ".join(f"{k} = {_literal(v)}" for k, v in value.items()) + "}"
     raise TypeError(f"cannot write {value!r} to TOML")
 
 
