@@ -103,6 +103,8 @@ def test_demo_writes_report_and_figures(tmp_path):
     assert values["stable"] is True
     report = (out / "report.md").read_text()
     assert "bode.png" in report and "nyquist.png" in report and "loop_gain_margin_db" in report
+    page = (out / "report.html").read_text()
+    assert page.count("<svg") == 3 and "id='requirements'" in page
     r = run("demo", "--out", "rad", "--frequency-unit", "rpm", cwd=tmp_path)
     assert r.returncode == 2 and "--frequency-unit" in r.stderr
 

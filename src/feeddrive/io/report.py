@@ -1,4 +1,5 @@
-"""The demo report: Bode plots of G_m, L and G_c, and a table of the design requirements."""
+"""The demo report: Bode plots of G_m, L and G_c, a table of the design requirements, and the
+HTML page of ``feeddrive check --report``."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from ..analysis.requirements import hold
 from ..analysis.responses import frequency_responses
 from ..design.schema import Design
 from ..plot.bode import bode, nyquist
+from .html_report import write_html_report
 from .jsonout import check_json, format_value, metrics_json
 
 __all__ = ["write_report"]
@@ -19,8 +21,9 @@ __all__ = ["write_report"]
 def write_report(design: Design, out_dir: Path, source: str = "",
                  frequency_unit: str = "Hz") -> dict[str, Path]:
     """Evaluate ``design`` and write bode.png (G_m, L and G_c with the margins marked),
-    nyquist.png (L with the modulus-margin circle), results.json and report.md into
-    ``out_dir``; ``frequency_unit`` is ``"Hz"`` or ``"rad/s"``.
+    nyquist.png (L with the modulus-margin circle), results.json, report.md and report.html
+    (``feeddrive check --report``'s page) into ``out_dir``; ``frequency_unit`` is ``"Hz"`` or
+    ``"rad/s"``.
 
     The figures are drawn on ``matplotlib.figure.Figure``s of their own, so no pyplot state or
     backend is touched. Returns the paths written, by kind.
@@ -54,6 +57,8 @@ def write_report(design: Design, out_dir: Path, source: str = "",
     for key, (units, long_name) in METRICS.items():
         lines.append(f"| {long_name} (`{key}`) | {format_value(values[key])} | {units} |")
     paths["report"].write_text("\n".join(lines) + "\n")
+    paths["html"] = write_html_report(design, ds, check_json(hold(design, ds), ds),
+                                      out_dir / "report.html", source=source)
     return paths
 
 
