@@ -184,3 +184,22 @@ def test_an_absurd_circle_is_refused_before_it_runs():
     assert t.size < MAX_SAMPLES
     r = run("simulate", "circle", LOWER, "--radius", "25", "--out", "never")
     assert r.returncode == 2 and "6,283" in r.stderr and "did you mean 25 mm?" in r.stderr
+
+
+def test_help_and_tables_keep_brackets_and_whole_numbers():
+    """Help text is printed as written ([requirements], [dB] are not read as markup); catalogue
+    headers keep their units, with speeds in rpm as datasheets give them; a piped table cuts
+    no key and no number."""
+    assert "[requirements]" in run("--help").stdout
+    assert "[requirements]" in run("check", "--help").stdout
+    assert "[dB]" in run("identify", "experiment", "--help").stdout
+    listed = run("catalog", "list", "--kind", "motor").stdout
+    assert "inertia [kg*m^2]" in listed and "max_speed [rpm]" in listed
+    row = next(line for line in listed.splitlines() if "SGM7J-A5A" in line)
+    assert " 6000 " in row and "628.319" not in row  # rad/s shown as rpm
+    out = run("check", LOWER, "--set", "controller.kp=150")
+    values = json.loads(run("check", LOWER, "--set", "controller.kp=150", "--json").stdout)
+    for req in values["requirements"]:
+        line = next(ln for ln in out.stdout.splitlines() if f" {req['metric']} " in ln)
+        if isinstance(req["value"], float):
+            assert f"{req['value']:.6g}" in line, line

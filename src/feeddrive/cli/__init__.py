@@ -22,7 +22,7 @@ from .sweep import figures, plot_surface, sweep
 
 __all__ = ["BUNDLED", "app", "catalog_app", "main", "plot_app"]
 
-app = typer.Typer(add_completion=False, no_args_is_help=True,
+app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None,
                   help="Integrated design of ball-screw feed drives with discrete controllers.")
 
 
@@ -52,10 +52,11 @@ app.command()(figures)
 app.command()(optimize)
 app.command()(export)
 app.command()(explore)
-plot_app = typer.Typer(add_completion=False, no_args_is_help=True, help="Figures of sweep results.")
+plot_app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None,
+                       help="Figures of sweep results.")
 plot_app.command("surface")(plot_surface)
 app.add_typer(plot_app, name="plot")
-catalog_app = typer.Typer(add_completion=False, no_args_is_help=True,
+catalog_app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None,
                           help="Catalogues of motors and ball screws.")
 catalog_app.command("list")(catalog_list)
 app.add_typer(catalog_app, name="catalog")

@@ -217,3 +217,39 @@ class progress:
         if self.bar is not None:
             self.bar.stop()
         return False
+
+
+def console(stderr: bool = False):
+    """The console every table prints to: as wide as the terminal, and 200 columns when the
+    output is not a terminal (a pipe, a file), so that no number is cut or wrapped."""
+    import sys
+
+    from rich.console import Console
+
+    stream = sys.stderr if stderr else sys.stdout
+    return Console(stderr=stderr, width=None if stream.isatty() else 200)
+
+
+def literal(text) -> str:
+    """``text`` as rich prints it, brackets and all (no markup read into it)."""
+    from rich.markup import escape
+
+    return escape(str(text))
+
+
+def print_table(table) -> None:
+    """Print ``table`` so that no column of :func:`number_column` is ever narrower than its
+    widest value: on a narrow terminal the table grows past it rather than cut a number."""
+    from rich.text import Text
+
+    for column in table.columns:
+        if column.no_wrap:
+            cells = [column.header, *column.cells]
+            column.min_width = max(Text.from_markup(str(c)).cell_len for c in cells)
+    console().print(table)
+
+
+def number_column(table, name: str, justify: str = "right") -> None:
+    """A column of numbers, or of names a reader copies: not wrapped, and never cut (a value
+    wider than the terminal folds onto the next line whole digits and all)."""
+    table.add_column(literal(name), justify=justify, no_wrap=True, overflow="fold")

@@ -10,7 +10,17 @@ from typing import Annotated
 import typer
 
 from ..errors import DesignError
-from ._common import BUNDLED, FrequencyOption, FrequencyUnit, bad_input, flag, load
+from ._common import (
+    BUNDLED,
+    FrequencyOption,
+    FrequencyUnit,
+    bad_input,
+    flag,
+    literal,
+    load,
+    number_column,
+    print_table,
+)
 
 __all__ = ["CatalogOption", "Search", "SearchOption", "SetOption", "catalog_list", "check", "demo",
            "evaluate"]
@@ -52,17 +62,16 @@ def evaluate(
     if as_json:
         typer.echo(json.dumps(values))
         return
-    from rich.console import Console
     from rich.table import Table
 
     table = Table(title=design.name or str(file))
     table.add_column("requirement")
-    table.add_column("key", style="dim")
-    table.add_column("value", justify="right")
-    table.add_column("unit")
+    number_column(table, "key", justify="left")
+    number_column(table, "value")
+    number_column(table, "unit", justify="left")
     for key, (units, long_name) in METRICS.items():
-        table.add_row(long_name, key, format_value(values[key]), units)
-    Console().print(table)
+        table.add_row(literal(long_name), key, format_value(values[key]), literal(units))
+    print_table(table)
 
 
 def demo(
@@ -118,24 +127,24 @@ def check(
 
 
 def _check_table(out: dict, title: str) -> None:
-    from rich.console import Console
     from rich.table import Table
 
     from ..io.jsonout import format_value
 
     table = Table(title=f"{title}: {'PASS' if out['pass'] else 'FAIL'}")
-    table.add_column("requirement", overflow="fold")
+    number_column(table, "requirement", justify="left")
     for name, justify in (("bound", "left"), ("value", "right"), ("slack", "right"),
-                          ("unit", "left"), ("", "left")):
-        table.add_column(name, justify=justify)
+                          ("unit", "left")):
+        number_column(table, name, justify=justify)
+    table.add_column("")
     for row in out["requirements"]:
         verdict = "[green]pass[/green]" if row["pass"] else "[red]fail[/red]"
         note = f" (missing {', '.join(row['missing'])})" if "missing" in row else ""
         if row.get("certified") is False:
             note += " (not certified)"
-        table.add_row(row["metric"], row["bound"], format_value(row["value"]),
-                      format_value(row["slack"]), row["units"], verdict + note)
-    Console().print(table)
+        table.add_row(row["metric"], literal(row["bound"]), format_value(row["value"]),
+                      format_value(row["slack"]), literal(row["units"]), verdict + literal(note))
+    print_table(table)
 
 
 class _Kind(StrEnum):
@@ -143,11 +152,28 @@ class _Kind(StrEnum):
     screw = "screw"
 
 
-def _cell(value) -> str:
-    """A catalogue value as the table shows it: numbers to 6 digits, a choice or flag as is."""
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
-        return f"{value:.6g}"
-    return str(value).lower() if isinstance(value, bool) else str(value)
+#: catalogue keys shown in a datasheet's unit rather than SI: key -> (unit, factor from SI)
+_DATASHEET_UNITS = {"max_speed": ("rpm", 60.0 / (2.0 * 3.141592653589793))}
+
+
+def _shown_unit(key: str) -> str:
+    from ..design.schema import key_info
+
+    name = key.split(".", 1)[1]
+    if name in _DATASHEET_UNITS:
+        return _DATASHEET_UNITS[name][0]
+    unit = key_info(key)[0]
+    return "1" if unit in (None, "") else unit
+
+
+def _cell(kind: str, key: str, value) -> str:
+    """A catalogue value as the table shows it: numbers to 6 digits (speeds in rpm), a
+    choice or flag as it is written."""
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, (int, float)):
+        return f"{value * _DATASHEET_UNITS.get(key, ('', 1.0))[1]:.6g}"
+    return literal(value)
 
 
 def catalog_list(
@@ -157,7 +183,6 @@ def catalog_list(
 ) -> None:
     """List what a catalogue holds: every model with its values (SI units)."""
     from ..design.catalog import KINDS, load_catalog
-    from ..design.schema import key_info
 
     with bad_input():
         cat = load_catalog(str(catalog) if catalog is not None else None)
@@ -165,15 +190,15 @@ def catalog_list(
     if as_json:
         typer.echo(json.dumps({"catalog": cat.path, **{k: cat.entries[k] for k in kinds}}))
         return
-    from rich.console import Console
     from rich.table import Table
 
     for k in kinds:
         keys = sorted({key for entry in cat.entries[k].values() for key in entry})
         table = Table(title=f"{k}s in {cat.path}")
-        table.add_column("model")
+        number_column(table, "model", justify="left")
         for key in keys:
-            table.add_column(f"{key} [{key_info(f'{k}.{key}')[0] or '1'}]", justify="right")
+            number_column(table, f"{key} [{_shown_unit(f'{k}.{key}')}]")
         for model, entry in cat.entries[k].items():
-            table.add_row(model, *(_cell(entry[c]) if c in entry else "" for c in keys))
-        Console().print(table)
+            table.add_row(literal(model), *(_cell(k, c, entry[c]) if c in entry else ""
+                                            for c in keys))
+        print_table(table)

@@ -26,7 +26,7 @@ from .evaluate import SetOption
 
 __all__ = ["app", "excite", "experiment", "fit", "rigid"]
 
-app = typer.Typer(add_completion=False, no_args_is_help=True,
+app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None,
                   help="Identification of the mechanical subsystem (Section 5.1).")
 
 #: --columns short names -> the data's column names

@@ -133,13 +133,14 @@ def optimize(
 
 
 def _print(result, summary: dict, paths: dict) -> None:
-    from rich.console import Console
     from rich.table import Table
 
     from ..io.jsonout import format_value
     from ..io.optimization import comparison_rows
+    from ._common import console as make_console
+    from ._common import literal, number_column, print_table
 
-    console = Console()
+    console = make_console()
     if summary.get("uncertified_evaluations"):
         console.print(f"{summary['uncertified_evaluations']} of {summary['evaluations']} "
                       "evaluated designs could not be certified: their requirements on margins, "
@@ -157,16 +158,16 @@ def _print(result, summary: dict, paths: dict) -> None:
     table = Table(title="the compromise against the starting design")
     for name, justify in (("requirement", "left"), ("bound", "left"), ("start", "right"),
                           ("", "left"), ("compromise", "right"), (" ", "left"), ("unit", "left")):
-        table.add_column(name, justify=justify)
+        number_column(table, name, justify=justify)
 
     def verdict(ok):
         return "" if ok is None else ("[green]pass[/green]" if ok else "[red]fail[/red]")
 
     for row in comparison_rows(result):
-        table.add_row(row["metric"], row["bound"], format_value(row["start_value"]),
+        table.add_row(row["metric"], literal(row["bound"]), format_value(row["start_value"]),
                       verdict(row["start_pass"]), format_value(row["best_value"]),
-                      verdict(row["best_pass"]), row["units"])
-    console.print(table)
+                      verdict(row["best_pass"]), literal(row["units"]))
+    print_table(table)
     seq = summary.get("sequential")
     if seq is not None:
         console.print(f"sequential design: mechanism {seq['mechanism'] or 'none qualified'}, "

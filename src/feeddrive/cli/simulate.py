@@ -14,7 +14,7 @@ from .evaluate import SetOption
 
 __all__ = ["app", "circle", "step"]
 
-app = typer.Typer(add_completion=False, no_args_is_help=True,
+app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None,
                   help="Time-domain simulation: circular test and step response.")
 
 

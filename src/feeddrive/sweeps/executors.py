@@ -17,6 +17,7 @@ import numpy as np
 from ..analysis.evaluation import evaluate_batch
 from ..design.batch import make_batch
 from ..design.files import parse_design
+from ..errors import DesignError
 from .stores import ZarrBlocks
 
 __all__ = ["evaluate_block", "run_distributed", "run_local"]
@@ -97,7 +98,11 @@ def run_local(design_json, grid, todo, search: str = "certified", blocks: ZarrBl
 
 
 def run_distributed(address: str, design_json, grid, todo, search: str = "certified"):
-    from distributed import Client, as_completed
+    try:
+        from distributed import Client, as_completed
+    except ImportError:  # a missing optional library is bad input, not a traceback
+        raise DesignError("--scheduler", "needs dask.distributed: pip install "
+                          "'feeddrive[sweep]'") from None
 
     with Client(address, timeout="20s") as client:
         grid_future = client.scatter(grid, broadcast=True)
