@@ -216,3 +216,19 @@ def test_docstrings_point_inside_the_repository():
     for path in MODULES:
         text = path.read_text()
         assert "MODEL.md" not in text and "DESIGN.md" not in text, _name(path)
+
+
+def test_the_package_and_the_json_writer_import_light():
+    """`import feeddrive` loads none of xarray, scipy, pint or pydantic (its names load on
+    first use), and the JSON writer, which every command uses, no plotting or scipy.signal."""
+    import subprocess
+    import sys
+
+    code = ("import sys, feeddrive; heavy = [m for m in ('xarray', 'scipy', 'pint', 'pydantic',"
+            " 'matplotlib') if m in sys.modules]; import feeddrive.io.jsonout; "
+            "drawn = [m for m in ('matplotlib', 'scipy.signal', 'feeddrive.plot') "
+            "if m in sys.modules]; print(heavy, drawn); "
+            "assert callable(feeddrive.evaluate) and feeddrive.METRICS['life_h'][0] == 'h'")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == "[] []"

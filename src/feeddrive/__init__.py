@@ -13,19 +13,47 @@ behind it are
 >>> fd.evaluate(design)                                              # doctest: +SKIP
 """
 
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
 from ._version import __version__
-from .analysis.catalog import METRICS
-from .analysis.duty_cycle import duty_cycle
-from .analysis.evaluation import evaluate, evaluate_designs
-from .analysis.evaluation import evaluate_grid as sweep
-from .analysis.requirements import check
-from .design.files import load_design
-from .design.schema import Design, design_keys
 from .errors import DataError, DesignError, FeeddriveError, StoreError
-from .explore import explore  # the function: Panel loads only when it is called
-from .interop.control import margins, to_control
-from .sweeps.run import run_sweep
-from .sweeps.stores import open_sweep
+
+#: public name -> (module, attribute): imported on first use, so that ``import feeddrive``
+#: (and ``feeddrive --help``) does not load xarray, scipy, pint and pydantic up front
+_LAZY: dict[str, tuple[str, str]] = {
+    "METRICS": (".analysis.catalog", "METRICS"),
+    "Design": (".design.schema", "Design"),
+    "check": (".analysis.requirements", "check"),
+    "design_keys": (".design.schema", "design_keys"),
+    "duty_cycle": (".analysis.duty_cycle", "duty_cycle"),
+    "evaluate": (".analysis.evaluation", "evaluate"),
+    "evaluate_designs": (".analysis.evaluation", "evaluate_designs"),
+    "explore": (".explore", "explore"),  # the function: Panel loads only when it is called
+    "load_design": (".design.files", "load_design"),
+    "margins": (".interop.control", "margins"),
+    "open_sweep": (".sweeps.stores", "open_sweep"),
+    "optimize": (".optimization.search", "optimize"),
+    "run_sweep": (".sweeps.run", "run_sweep"),
+    "sweep": (".analysis.evaluation", "evaluate_grid"),
+    "to_control": (".interop.control", "to_control"),
+}
+
+if TYPE_CHECKING:  # what the lazy names are, for type checkers and editors
+    from .analysis.catalog import METRICS
+    from .analysis.duty_cycle import duty_cycle
+    from .analysis.evaluation import evaluate, evaluate_designs
+    from .analysis.evaluation import evaluate_grid as sweep
+    from .analysis.requirements import check
+    from .design.files import load_design
+    from .design.schema import Design, design_keys
+    from .explore import explore
+    from .interop.control import margins, to_control
+    from .optimization.search import optimize
+    from .sweeps.run import run_sweep
+    from .sweeps.stores import open_sweep
 
 __all__ = [
     "METRICS",
@@ -51,10 +79,15 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str):
-    """``fd.optimize`` loads the optimiser (and pymoo) on first use, not with the package."""
-    if name == "optimize":
-        from .optimization.search import optimize
-
-        return optimize
+def __getattr__(name: str) -> Any:
+    """A public name, imported from its module on first use (and kept)."""
+    if name in _LAZY:
+        module, attribute = _LAZY[name]
+        value = getattr(importlib.import_module(module, __name__), attribute)
+        globals()[name] = value
+        return value
     raise AttributeError(f"module 'feeddrive' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

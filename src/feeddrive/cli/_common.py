@@ -15,8 +15,8 @@ import typer
 from ..errors import DesignError, FeeddriveError
 
 __all__ = ["BUNDLED", "FLAGS", "STRICT", "Direction", "FrequencyOption", "FrequencyUnit", "Kind",
-           "Output", "bad_input", "flag", "band", "fail",
-           "load", "message", "pairs", "progress", "pyplot", "quantity", "save",
+           "Output", "bad_input", "band", "console", "fail", "flag", "literal", "load", "message",
+           "number_column", "pairs", "print_table", "progress", "pyplot", "quantity", "save",
            "warnings_to_stderr"]
 
 BUNDLED = Path(__file__).resolve().parents[1] / "examples" / "xy_table_lower_axis.toml"
