@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import re
 
 import numpy as np
 import pytest
@@ -207,3 +208,22 @@ def test_cli_rigid_from_a_logger_file_to_a_design(tmp_path, machine):
     assert written.friction.table_coulomb == pytest.approx(s["table_coulomb_n"], rel=1e-9)
     r = cli("identify", "rigid", "log.csv", "--sampling-period", "1ms", cwd=tmp_path)
     assert r.returncode == 2 and "--force-per-volt" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_the_readmes_rigid_walkthrough_reproduces(tmp_path):
+    """The README's `identify experiment examples/machine.toml --rigid` then `identify rigid`
+    on the shipped files prints the values the README and docs/identification.md show, and
+    finds the machine's 95 kg table within 3 sigma."""
+    machine = EXAMPLES / "machine.toml"
+    lower = EXAMPLES / "xy_table_lower_axis.toml"
+    r = cli("identify", "experiment", machine, "--rigid", "--out", "log.csv", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    r = cli("identify", "rigid", "log.csv", "--sampling-period", "0.5ms", "--design", lower,
+            "--json", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    s = json.loads(r.stdout)
+    assert abs(s["table_mass_kg"] - 95.0) < 3 * s["mass_kg_std"]
+    readme = (EXAMPLES.parents[2] / "README.md").read_text()
+    for key in ("mass_kg", "viscous_n_s_per_m", "coulomb_n", "table_mass_kg"):
+        shown = re.search(rf"^{key} +([-0-9.e]+) \+- ", readme, flags=re.M)
+        assert shown and float(shown.group(1)) == pytest.approx(s[key], rel=1e-4), key
