@@ -1,4 +1,4 @@
-"""A one-line notice on stderr while a compiled kernel is first built (docs/model.md, "Speed").
+"""A one-line notice on stderr while a compiled kernel is first built (docs/performance.md).
 
 numba compiles a kernel on its first call in an environment and caches it on disk; later
 processes load it in under a second. :func:`announce` wraps such a first call: if it is still

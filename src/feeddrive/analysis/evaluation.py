@@ -311,8 +311,8 @@ def evaluate(design: Design, vary: dict[str, Any] | None = None, *,
         What runs the search: the compiled kernel ("numba") or the numpy stages, its tested
         reference; they agree to 1e-9. "auto" (the default) picks the kernel, where numba is
         installed, for batches of ``AUTO_COMPILED_CERTIFIED`` (64) designs or more with the
-        certified search, ``AUTO_COMPILED`` (2048) with the grid search (docs/model.md,
-        "Speed").
+        certified search, ``AUTO_COMPILED`` (2048) with the grid search
+        (docs/performance.md).
 
     Returns
     -------

@@ -1,5 +1,5 @@
 """The closed-loop metrics' searches compiled with numba: one fused pass per design, the designs
-over the cores (``prange``). docs/model.md, "Speed" and "The guarantee".
+over the cores (``prange``). docs/performance.md and docs/model.md, "The guarantee".
 
 Per design the kernel computes what :func:`feeddrive.analysis.metrics.closed_loop_metrics`
 computes, on the same grid: the closed-loop and G_o eigenvalues, the frequency grid, the loop

@@ -1,7 +1,7 @@
 """The kernel's layouts: its output columns, the per-design table's and ZOH rows' columns,
 the searched functions, the certified search's records and bounds rows; constants only.
 
-Part of the compiled kernel (:mod:`feeddrive.analysis._kernel`; docs/model.md, "Speed").
+Part of the compiled kernel (:mod:`feeddrive.analysis._kernel`; docs/performance.md).
 """
 
 from __future__ import annotations

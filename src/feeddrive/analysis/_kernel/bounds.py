@@ -2,7 +2,7 @@
 loop's factors alone): a record holds z - 1 and every factor and response at one frequency,
 the bounds sup |F|, |F'|, |F''| of L, G_sat, N_o, D_o, N_c and 1 + L on an interval.
 
-Part of the compiled kernel (:mod:`feeddrive.analysis._kernel`; docs/model.md, "Speed").
+Part of the compiled kernel (:mod:`feeddrive.analysis._kernel`; docs/performance.md).
 """
 
 from __future__ import annotations

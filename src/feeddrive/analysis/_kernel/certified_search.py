@@ -2,7 +2,7 @@
 interval decided in place, the ones to split searched depth first; the intervals left
 unresolved counted (the design's ``certified``); the drivers over the designs.
 
-Part of the compiled kernel (:mod:`feeddrive.analysis._kernel`; docs/model.md, "Speed").
+Part of the compiled kernel (:mod:`feeddrive.analysis._kernel`; docs/performance.md).
 """
 
 from __future__ import annotations

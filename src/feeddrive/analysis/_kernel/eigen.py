@@ -1,7 +1,7 @@
 """The small eigenvalue problems: balancing, Hessenberg reduction and the double-shift QR
 (EISPACK's hqr), LAPACK's ``dgeev`` where they fail their checks.
 
-Part of the compiled kernel (:mod:`feeddrive.analysis._kernel`; docs/model.md, "Speed").
+Part of the compiled kernel (:mod:`feeddrive.analysis._kernel`; docs/performance.md).
 """
 
 from __future__ import annotations

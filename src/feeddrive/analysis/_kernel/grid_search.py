@@ -3,7 +3,7 @@ frequency grid (:mod:`feeddrive.analysis.grid`), the crossing brackets refined b
 Chandrupatla's method, the extrema by Brent's, the margins, the bandwidth and the circle; the
 closed-loop and G_o eigenvalues; the drivers over the designs.
 
-Part of the compiled kernel (:mod:`feeddrive.analysis._kernel`; docs/model.md, "Speed").
+Part of the compiled kernel (:mod:`feeddrive.analysis._kernel`; docs/performance.md).
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 complex arithmetic on (real, imaginary) pairs, polynomial sines, the plant's modes, the
 controller, the sensors; on a grid in loops that vectorise.
 
-Part of the compiled kernel (:mod:`feeddrive.analysis._kernel`; docs/model.md, "Speed").
+Part of the compiled kernel (:mod:`feeddrive.analysis._kernel`; docs/performance.md).
 """
 
 from __future__ import annotations

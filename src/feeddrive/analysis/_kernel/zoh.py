@@ -1,7 +1,7 @@
 """The zero-order-hold plant (Eq. 9) of one design: the velocity blocks' modes, the
 basis' inverse by its adjugate, (A_d, B_d) in modal form.
 
-Part of the compiled kernel (:mod:`feeddrive.analysis._kernel`; docs/model.md, "Speed").
+Part of the compiled kernel (:mod:`feeddrive.analysis._kernel`; docs/performance.md).
 """
 
 from __future__ import annotations
