@@ -15,7 +15,7 @@ from _cli import run_cli
 import feeddrive as fd
 from feeddrive.design import with_values
 from feeddrive.identify import experiment_rigid, rigid_design, rigid_fit, validate
-from feeddrive.identify.rigid import implied_mechanics
+from feeddrive.identify.rigid import implied_mechanics, predict_force
 from feeddrive.io.tables import write_csv
 from feeddrive.model import two_mass_of
 
@@ -126,10 +126,17 @@ def test_implied_mechanics_of_the_design_itself_are_its_keys(machine):
 
 def test_validation_tells_the_same_machine_from_another():
     result = rigid_fit(rigid_log(*TRUE, seed=0), 1e-3, force_per_volt=G)
-    same = validate(result, rigid_log(*TRUE, seed=9))
-    heavier = validate(result, rigid_log(2 * TRUE[0], *TRUE[1:], seed=9))
+    same = validate(result, rigid_log(*TRUE, seed=9), samples="moving")
+    heavier = validate(result, rigid_log(2 * TRUE[0], *TRUE[1:], seed=9), samples="moving")
     assert same < 1.5 * result.relative_error_percent + 1
     assert heavier > 3 * same
+    # over every sample (the benchmarks' definition) the stick phases, which the model does
+    # not hold, count too: a larger error, and still the heavier machine's is larger
+    same_all = validate(result, rigid_log(*TRUE, seed=9))
+    heavier_all = validate(result, rigid_log(2 * TRUE[0], *TRUE[1:], seed=9))
+    assert same < same_all < heavier_all
+    with pytest.raises(fd.DesignError, match="samples"):
+        validate(result, rigid_log(*TRUE, seed=9), samples="rest")
 
 
 def test_records_each_restart_their_time():
@@ -200,8 +207,15 @@ def test_cli_rigid_from_a_logger_file_to_a_design(tmp_path, machine):
     s = json.loads(r.stdout)
     direct = rigid_fit(data, 1e-3, design=design).summary()
     assert s["mass_kg"] == pytest.approx(direct["mass_kg"], rel=1e-12)
-    assert s["validation_relative_error_percent"] == pytest.approx(
+    # the same log: away from rest it is the fit's own error; over all samples (the IDIM-LS
+    # benchmarks' definition) it is the fit's error on every processed sample
+    assert s["validation_relative_error_moving_percent"] == pytest.approx(
         s["force_relative_error_percent"], rel=1e-9)
+    assert s["validation_relative_error_percent"] == pytest.approx(
+        s["force_relative_error_all_percent"], rel=1e-9)
+    processed, predicted = predict_force(rigid_fit(data, 1e-3, design=design), data)
+    by_hand = 100 * np.linalg.norm(processed.force - predicted) / np.linalg.norm(processed.force)
+    assert s["validation_relative_error_percent"] == pytest.approx(by_hand, rel=1e-9)
     assert (tmp_path / "fit" / "force.png").stat().st_size > 10_000
     written = fd.load_design(out)
     assert written.table.mass == pytest.approx(s["table_mass_kg"], rel=1e-9)

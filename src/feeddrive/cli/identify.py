@@ -275,8 +275,10 @@ def rigid(
         summary = result.summary()
         if validate_file is not None:
             other = _read_log(validate_file, columns, time_unit)
-            summary["validation_relative_error_percent"] = validate(result, other,
-                                                                    where=str(validate_file))
+            for key, samples in (("validation_relative_error_percent", "all"),
+                                 ("validation_relative_error_moving_percent", "moving")):
+                summary[key] = validate(result, other, where=str(validate_file),
+                                        samples=samples)
     summary = json_clean(summary)
     if out is not None:
         _write_rigid(result, summary, out)
@@ -293,7 +295,8 @@ def _print_rigid(summary: dict) -> None:
               "motor_damping", "table_coulomb_n"):
         if k in summary:
             typer.echo(f"{k:32s} {summary[k]:.6g} +- {summary[k + '_std']:.2g}")
-    for k in ("force_relative_error_percent", "validation_relative_error_percent",
+    for k in ("force_relative_error_percent", "force_relative_error_all_percent",
+              "validation_relative_error_percent", "validation_relative_error_moving_percent",
               "condition_number"):
         if k in summary:
             typer.echo(f"{k:32s} {summary[k]:.4g}")

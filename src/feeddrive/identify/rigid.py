@@ -102,9 +102,15 @@ class RigidFit:
 
     @property
     def relative_error_percent(self) -> float:
-        """100 |F - F_hat| / |F| over the samples the fit used."""
+        """100 |F - F_hat| / |F| over the samples the fit used (away from rest)."""
         return _relative_error(self.data.force[self.data.kept],
                                self.predicted[self.data.kept])
+
+    @property
+    def relative_error_all_percent(self) -> float:
+        """100 |F - F_hat| / |F| over every processed sample, rest included (the IDIM-LS
+        benchmarks' definition)."""
+        return _relative_error(self.data.force, self.predicted)
 
     def summary(self) -> dict[str, object]:
         std = np.sqrt(np.diag(self.covariance))
@@ -114,6 +120,7 @@ class RigidFit:
             out[f"{name}_std"] = float(s)
         out.update({
             "force_relative_error_percent": self.relative_error_percent,
+            "force_relative_error_all_percent": self.relative_error_all_percent,
             "condition_number": self.condition_number,
             "force_per_volt_n_per_v": self.force_per_volt,
             "cutoff_hz": self.cutoff_hz, "decimation": self.decimation,
@@ -338,11 +345,34 @@ def predict_force(result: RigidFit, data: dict[str, np.ndarray], *,
     return processed, processed.regressor @ result.parameters
 
 
-def validate(result: RigidFit, data: dict[str, np.ndarray], *, where: str = "data") -> float:
-    """``validation_relative_error_percent``: 100 |F - F_hat| / |F| on another log, over its
-    samples away from rest."""
+def validate(result: RigidFit, data: dict[str, np.ndarray], *, where: str = "data",
+             samples: str = "all") -> float:
+    """The fitted model's relative force error on another log [%]: 100 |F - F_hat| / |F|.
+
+    Parameters
+    ----------
+    result : RigidFit
+        The fit.
+    data : mapping of column -> array
+        The validation log (the fit's columns), processed as the fit's was.
+    where : str
+        The log's name in messages.
+    samples : {"all", "moving"}
+        ``"all"`` (the default): every processed sample of the record, as the IDIM-LS
+        benchmarks define the validation error (``validation_relative_error_percent``);
+        ``"moving"``: only the samples away from rest that a fit would use
+        (``validation_relative_error_moving_percent``).
+
+    Returns
+    -------
+    float
+        The error in percent.
+    """
+    if samples not in ("all", "moving"):
+        raise DesignError("samples", f"expected 'all' or 'moving', got {samples!r}")
     processed, predicted = predict_force(result, data, where=where)
-    return _relative_error(processed.force[processed.kept], predicted[processed.kept])
+    keep = processed.kept if samples == "moving" else slice(None)
+    return _relative_error(processed.force[keep], predicted[keep])
 
 
 def implied_mechanics(design: Design, result: RigidFit) -> dict[str, float]:
