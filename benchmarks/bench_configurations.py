@@ -8,7 +8,7 @@ configuration is one batch (a batch shares its loop's order). Every design is ev
 
 * by the default search (``fd.evaluate``, certified, compiled), timed;
 * by the certified search in numpy, a second proof of the same numbers with other bounds
-  (analysis/bounds.py's modal bounds of each response, where the kernel bounds the loop's
+  (analysis/interval_bounds.py's modal bounds of each response, where the kernel bounds the loop's
   factors);
 * by the opt-in grid search (compiled), timed.
 

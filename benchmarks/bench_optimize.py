@@ -96,9 +96,9 @@ def ours(lo, ref, evaluations, design, pop):
 
 def pymoo_loop(lo, ref, evaluations, design):
     """The same NSGA-II, each design evaluated on its own."""
-    from feeddrive.optimization import search
+    from feeddrive.optimization import run as optimization_run
 
-    real = search._evaluate
+    real = optimization_run.evaluate_population
     curve = Curve(lo, ref)
 
     def one_at_a_time(setup, x):
@@ -108,13 +108,13 @@ def pymoo_loop(lo, ref, evaluations, design):
         curve.add(f, np.where((g <= 0).all(axis=1), -1.0, 1.0)[:, None])
         return None, f, g
 
-    search._evaluate = one_at_a_time
+    optimization_run.evaluate_population = one_at_a_time
     try:
         start = time.perf_counter()
         run_optimization(design, VARY, OBJECTIVES, pop=POP, evaluations=evaluations, seed=1)
         seconds = time.perf_counter() - start
     finally:
-        search._evaluate = real
+        optimization_run.evaluate_population = real
     return curve, seconds
 
 

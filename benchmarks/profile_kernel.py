@@ -21,7 +21,7 @@ from bench_evaluate import EXAMPLE, random_variations
 
 import feeddrive as fd
 from feeddrive.analysis import _kernel as k
-from feeddrive.analysis import grid
+from feeddrive.analysis import frequency_grid as grid
 from feeddrive.analysis._kernel import _layout, eigen, grid_search, responses
 from feeddrive.analysis.metrics import DISTINCT
 from feeddrive.design.batch import make_batch

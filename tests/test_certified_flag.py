@@ -15,8 +15,8 @@ from _cli import run_cli
 import feeddrive as fd
 from feeddrive import _compiling
 from feeddrive.analysis import certify
-from feeddrive.analysis.catalog import METRICS, SEARCHED
 from feeddrive.analysis.evaluation import evaluate_designs
+from feeddrive.analysis.metric_table import METRICS, SEARCHED
 from feeddrive.analysis.requirements import parse_requirements
 from feeddrive.model import plant as plant_mod
 from feeddrive.optimization.goals import constraint_values

@@ -14,9 +14,9 @@ from _cli import run_cli
 
 import feeddrive as fd
 from feeddrive.analysis import certify
-from feeddrive.analysis.bounds import loop_bounds, modal_forms
 from feeddrive.analysis.certify import certified_minimum, isolate_roots
 from feeddrive.analysis.evaluation import evaluate_designs
+from feeddrive.analysis.interval_bounds import loop_bounds, modal_forms
 from feeddrive.design.batch import designs_batch
 from feeddrive.model.controller import controller_from_values, loop_responses
 from feeddrive.model.plant import build_plant

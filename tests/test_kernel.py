@@ -13,8 +13,8 @@ from test_certify import HARD, KEYS, _reference
 
 import feeddrive as fd
 from feeddrive.analysis import _kernel, certify, evaluation
-from feeddrive.analysis.catalog import METRICS
 from feeddrive.analysis.evaluation import evaluate_designs
+from feeddrive.analysis.metric_table import METRICS
 from feeddrive.model import plant as plant_mod
 
 from conftest import EXAMPLES, kernels_compiled, random_design
@@ -414,7 +414,7 @@ def test_the_polynomial_sine_and_the_clusters_against_libm():
     grid._cluster's sinh."""
     import math
 
-    from feeddrive.analysis import grid
+    from feeddrive.analysis import frequency_grid as grid
 
     xs = np.concatenate([np.geomspace(1e-9, np.pi / 2, 4000),
                          np.pi / 2 - np.geomspace(1e-12, 1.0, 1000)])
@@ -457,7 +457,7 @@ def _kernel_inputs(base, seed: int, n: int):
 
 def _compiled_grid(q, cl, go):
     """The kernel's frequency grid of one design (its table row q and poles)."""
-    from feeddrive.analysis import grid
+    from feeddrive.analysis import frequency_grid as grid
 
     search = _kernel.grid_search
     return search._grid(search._params(q), cl, go, _kernel._fixed_grid(), grid._CLUSTER_U,
@@ -468,7 +468,7 @@ def test_the_compiled_grid_is_numpy_s_frequency_grid(lower_axis):
     """The kernel's per-design grid (clusters sorted among themselves, then merged with the
     fixed part) against grid.frequency_grid, sorting every part at once, on the same poles:
     every point within rounding of the clusters' sinh (:func:`_cluster`), and sorted."""
-    from feeddrive.analysis import grid
+    from feeddrive.analysis import frequency_grid as grid
 
     q, cl, go, plant, _ = _kernel_inputs(lower_axis, 7, 200)
     want = grid.frequency_grid(plant, cl, go)

@@ -167,13 +167,13 @@ def test_cluster_picks_among_equal_keys_do_not_depend_on_the_poles_order():
     """A design with fewer lightly damped upper-half poles than clusters: the rest of the picks
     are ties (inf keys); they go to the smaller angle, then the smaller half-width, so the grid
     is the same whatever order an eigensolver lists the poles in."""
-    from feeddrive.analysis.grid import _cluster, _pole_feature, _sharpest
+    from feeddrive.analysis.frequency_grid import _cluster, _pole_feature, sharpest_poles
 
     poles = np.array([[0.5 + 0.0j, 0.9 - 0.1j, 0.8 + 0.2j, 0.7 + 0.0j, 0.6 - 0.3j]])
     ang, hw = _pole_feature(poles)
     # the one upper-half pole; then the real poles (angle 0), 0.7 (half-width 0.36) first
     expected = [2, 3, 0]
     for order in ([0, 1, 2, 3, 4], [4, 3, 2, 1, 0], [3, 0, 4, 2, 1]):
-        picks = _sharpest(poles[:, order], 3)
+        picks = sharpest_poles(poles[:, order], 3)
         for got, i in zip(picks, expected, strict=True):
             np.testing.assert_array_equal(got, _cluster(ang[:, i], hw[:, i]))

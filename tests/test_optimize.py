@@ -12,7 +12,7 @@ from _cli import run_cli
 from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
 
 import feeddrive as fd
-from feeddrive.analysis.catalog import CATALOG
+from feeddrive.analysis.metric_table import CATALOG
 from feeddrive.analysis.requirements import hold
 from feeddrive.design.files import with_values
 from feeddrive.errors import DesignError, StoreError
@@ -25,7 +25,7 @@ from feeddrive.optimization import (
     parse_vary,
     run_optimization,
 )
-from feeddrive.optimization import search as search_module
+from feeddrive.optimization import run as run_module
 from feeddrive.optimization.goals import objective_matrix
 from feeddrive.optimization.operators import MixedCrossover, MixedMutation
 from feeddrive.optimization.sequential import run_sequential
@@ -124,7 +124,7 @@ def test_same_seed_same_front(lower_axis, gains_run):
 def test_killed_run_resumes_to_the_same_front(lower_axis, tmp_path, monkeypatch):
     kwargs = dict(pop=20, evaluations=300, seed=5)
     whole = run_optimization(lower_axis, GAINS, ROBUST, **kwargs)
-    real = search_module._evaluate
+    real = run_module.evaluate_population
     calls = {"n": 0}
 
     def dies_on_the_sixth(*args):
@@ -133,10 +133,10 @@ def test_killed_run_resumes_to_the_same_front(lower_axis, tmp_path, monkeypatch)
             raise KeyboardInterrupt
         return real(*args)
 
-    monkeypatch.setattr(search_module, "_evaluate", dies_on_the_sixth)
+    monkeypatch.setattr(run_module, "evaluate_population", dies_on_the_sixth)
     with pytest.raises(KeyboardInterrupt):
         run_optimization(lower_axis, GAINS, ROBUST, checkpoint=tmp_path, **kwargs)
-    monkeypatch.setattr(search_module, "_evaluate", real)
+    monkeypatch.setattr(run_module, "evaluate_population", real)
     resumed = run_optimization(lower_axis, GAINS, ROBUST, checkpoint=tmp_path, resume=True,
                                **kwargs)
     assert resumed.front.attrs["evaluations"] == whole.front.attrs["evaluations"]
@@ -181,7 +181,7 @@ def test_more_than_three_objectives_use_reference_directions(lower_axis):
     objectives = ["bandwidth_rad_s:max", "modulus_margin:max", "loop_phase_margin_deg:max",
                   "max_command_v"]
     run = run_optimization(lower_axis, GAINS, objectives, pop=30, evaluations=300, seed=1)
-    algorithm = search_module._algorithm(search_module._setup(lower_axis, GAINS, objectives), 30,
+    algorithm = run_module._algorithm(run_module.problem_setup(lower_axis, GAINS, objectives), 30,
                                          np.zeros((30, 2)))
     assert type(algorithm).__name__ == "NSGA3"
     assert run.front.sizes["design"] > 0

@@ -322,7 +322,7 @@ class _Stopped(dict):
 def test_a_block_stopped_while_written_reads_as_not_computed(tmp_path, lower_axis, suffix):
     """A block's ``stable`` is written last: one whose write stops part way reads as not
     computed (NaN), not as a computed design with some metrics missing."""
-    from feeddrive.sweeps.grid import block_shape, blocks
+    from feeddrive.sweeps.axes import block_shape, blocks
     from feeddrive.sweeps.run import _attrs
     from feeddrive.sweeps.stores import open_store
 

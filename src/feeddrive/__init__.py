@@ -24,7 +24,7 @@ from .errors import DataError, DesignError, FeeddriveError, StoreError
 #: public name -> (module, attribute): imported on first use, so that ``import feeddrive``
 #: (and ``feeddrive --help``) does not load xarray, scipy, pint and pydantic up front
 _LAZY: dict[str, tuple[str, str]] = {
-    "METRICS": (".analysis.catalog", "METRICS"),
+    "METRICS": (".analysis.metric_table", "METRICS"),
     "Design": (".design.schema", "Design"),
     "check": (".analysis.requirements", "check"),
     "design_keys": (".design.schema", "design_keys"),
@@ -35,23 +35,23 @@ _LAZY: dict[str, tuple[str, str]] = {
     "load_design": (".design.files", "load_design"),
     "margins": (".interop.control", "margins"),
     "open_sweep": (".sweeps.stores", "open_sweep"),
-    "optimize": (".optimization.search", "optimize"),
+    "optimize": (".optimization.run", "optimize"),
     "run_sweep": (".sweeps.run", "run_sweep"),
     "sweep": (".analysis.evaluation", "evaluate_grid"),
     "to_control": (".interop.control", "to_control"),
 }
 
 if TYPE_CHECKING:  # what the lazy names are, for type checkers and editors
-    from .analysis.catalog import METRICS
     from .analysis.duty_cycle import duty_cycle
     from .analysis.evaluation import evaluate, evaluate_designs
     from .analysis.evaluation import evaluate_grid as sweep
+    from .analysis.metric_table import METRICS
     from .analysis.requirements import check
     from .design.files import load_design
     from .design.schema import Design, design_keys
     from .explore import explore
     from .interop.control import margins, to_control
-    from .optimization.search import optimize
+    from .optimization.run import optimize
     from .sweeps.run import run_sweep
     from .sweeps.stores import open_sweep
 

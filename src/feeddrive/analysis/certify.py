@@ -5,7 +5,7 @@ Each grid interval [a, b] of each design is either certified or bisected, all in
 batch at once, until every one is certified:
 
 * **roots** of a real f with |f'| <= M1 and |f''| <= M2 on the interval (from
-  :mod:`feeddrive.analysis.bounds`): same signs at both ends and |f(a)| + |f(b)| > M1 h, or
+  :mod:`feeddrive.analysis.interval_bounds`): same signs at both ends and |f(a)| + |f(b)| > M1 h, or
   min |f(a)|, |f(b)| > M2 h^2 / 8 (the linear interpolant's error), rule out any root; a sign
   change with |f(b) - f(a)| > M2 h^2 makes f strictly monotone, so the bracket holds exactly
   one root. An interval narrower than ``rtol`` b is not split further: a pair of roots that

@@ -30,7 +30,7 @@ from ..model.mechanics import Mechanics
 from ..model.plant import DiscretePlant, build_plant
 from ..model.sizing import sizing_metrics
 from . import _kernel
-from .catalog import METRICS
+from .metric_table import METRICS
 from .metrics import circle_metrics, closed_loop_metrics
 
 __all__ = ["AUTO_COMPILED", "AUTO_COMPILED_CERTIFIED", "CHUNK", "COMPILED_CHUNK", "ENGINES",

@@ -17,9 +17,9 @@ import numpy as np
 import scipy.linalg
 
 from ..errors import DesignError
-from .bounds import Bound, arc_distance, modal_bound, tighten
-from .grid import _BASE, _NYQUIST, THETA_MIN, _sharpest
-from .metrics import _extremum, _margins, _modulus_squared
+from .frequency_grid import BASE_GRID, NYQUIST_GRID, THETA_MIN, sharpest_poles
+from .interval_bounds import IntervalBound, arc_distance, modal_bound, tighten
+from .metrics import crossing_margins, modulus_squared_bound, refined_extremum
 
 __all__ = ["LoopMargins", "system_margins"]
 
@@ -74,12 +74,12 @@ class _Response:
     def fn(self, designs, name, transform):
         return lambda sel, x: transform(self(np.asarray(x, dtype=float)))
 
-    def bounds(self, designs, a, b, name) -> Bound:
+    def bounds(self, designs, a, b, name) -> IntervalBound:
         """Bounds of L on each interval [a, b] from its poles and residues; infinite where the
         system is not in modal form (nothing is then certified)."""
         if self.a is not None or self.lam.size == 0:
             inf = np.full(a.shape, np.inf if self.a is not None else 0.0)
-            return Bound(inf + abs(self.d), inf, inf)
+            return IntervalBound(inf + abs(self.d), inf, inf)
         m = a.size
         gap = np.broadcast_to(1.0 - self.lam, (m, self.lam.size))
         bound = modal_bound(np.full(m, self.d), np.broadcast_to(self.res, gap.shape),
@@ -117,14 +117,14 @@ def _zeros(a, b, c, d) -> np.ndarray:
 
 
 def _grid(features: list[np.ndarray]) -> np.ndarray:
-    parts = [_BASE[None, :], _NYQUIST[None, :]]
+    parts = [BASE_GRID[None, :], NYQUIST_GRID[None, :]]
     for poles in features:
         upper = poles[np.abs(poles) > 0]
         if upper.size == 0:
             continue
         count = min(_CLUSTERS, int((upper.imag > 0).sum()))
         if count:
-            parts += _sharpest(upper[None, :], count)
+            parts += sharpest_poles(upper[None, :], count)
     theta = np.clip(np.concatenate(parts, axis=1), THETA_MIN, np.pi)
     return np.unique(theta)[None, :]
 
@@ -150,9 +150,9 @@ def system_margins(a, b, c, d, dt) -> LoopMargins:
     d = np.zeros(theta.shape[1] - 1, dtype=int)
     first = response.bounds(d, theta[0, :-1], theta[0, 1:], "L")
     misses: list[np.ndarray] = []
-    pm, wg, gm, wp, red, _ = _margins(h, theta, t, response, "L", first, misses)
-    mm2, at = _extremum(np.abs(1.0 + h) ** 2, theta, response, "L",
-                        lambda x: np.abs(1.0 + x) ** 2, lambda x: _modulus_squared(x, 1.0), first,
+    pm, wg, gm, wp, red, _ = crossing_margins(h, theta, t, response, "L", first, misses)
+    mm2, at = refined_extremum(np.abs(1.0 + h) ** 2, theta, response, "L",
+                        lambda x: np.abs(1.0 + x) ** 2, lambda x: modulus_squared_bound(x, 1.0), first,
                         misses)
     mm = np.sqrt(mm2)
     certified = not any(m.size for m in misses)

@@ -1,11 +1,11 @@
 """Design requirements of the closed loop (Eqs. 12-18, 28), one vectorised pass over a batch.
 
 Crossings are found, not sampled. Every design gets its own frequency grid in theta = omega T_s
-(rad/sample, :mod:`feeddrive.analysis.grid`). With ``search="grid"`` every sign change on that
+(rad/sample, :mod:`feeddrive.analysis.frequency_grid`). With ``search="grid"`` every sign change on that
 grid is a bracket, and extrema (modulus margin, peak command gain) are refined by
 golden-section search; with ``search="certified"`` every grid interval is certified from the
 responses' poles and residues to hide no crossing and no smaller extremum, or bisected until it
-is (:mod:`.bounds`, :mod:`.certify`). The brackets of the batch are refined together by the
+is (:mod:`.interval_bounds`, :mod:`.certify`). The brackets of the batch are refined together by the
 Illinois (modified regula falsi) method. Reductions over the crossings of one design (worst
 margin, first bandwidth crossing) are sorts, not loops. See docs/model.md, "The guarantee".
 """
@@ -18,13 +18,14 @@ import numpy as np
 
 from ..model.controller import DiscreteController, closed_loop_matrix, loop_responses
 from ..model.plant import DiscretePlant
-from .bounds import Bound, loop_bounds, modal_forms, response_bounds
-from .catalog import NAN_ON_UNSTABLE
 from .certify import certified_minimum, isolate_roots
-from .grid import frequency_grid
+from .frequency_grid import frequency_grid
+from .interval_bounds import IntervalBound, loop_bounds, modal_forms, response_bounds
+from .metric_table import NAN_ON_UNSTABLE
 from .roots import golden_section, illinois
 
-__all__ = ["DISTINCT", "circle_metrics", "closed_loop_metrics", "pole_radius"]
+__all__ = ["DISTINCT", "circle_metrics", "closed_loop_metrics", "crossing_margins",
+           "modulus_squared_bound", "pole_radius", "refined_extremum"]
 
 _N_EXTREMA = 3
 #: grid points closer than this (relative) are one frequency: an extremum is refined out to the
@@ -55,7 +56,7 @@ def _worst(design: np.ndarray, value: np.ndarray, freq: np.ndarray, n: int):
 
 class _Evaluator:
     """Evaluates one transformed response of a 1-D batch at one theta per selected design, and
-    bounds it on intervals (:func:`feeddrive.analysis.bounds.loop_bounds`)."""
+    bounds it on intervals (:func:`feeddrive.analysis.interval_bounds.loop_bounds`)."""
 
     def __init__(self, plant: DiscretePlant, ctrl: DiscreteController, certified: bool = False):
         self.plant, self.ctrl = plant, ctrl
@@ -71,25 +72,25 @@ class _Evaluator:
     def fn(self, designs: np.ndarray, name: str, transform: Callable[[np.ndarray], np.ndarray]):
         return lambda sel, x: transform(self.at(designs[sel], x, name))
 
-    def all_bounds(self, designs: np.ndarray, a: np.ndarray, b: np.ndarray) -> dict[str, Bound]:
+    def all_bounds(self, designs: np.ndarray, a: np.ndarray, b: np.ndarray) -> dict[str, IntervalBound]:
         forms = None if self.forms is None else self.forms.take(designs)
         return loop_bounds(self.plant.take(designs, response_only=True), self.ctrl.take(designs),
                            a, b, forms)
 
-    def bounds(self, designs: np.ndarray, a: np.ndarray, b: np.ndarray, name: str) -> Bound:
+    def bounds(self, designs: np.ndarray, a: np.ndarray, b: np.ndarray, name: str) -> IntervalBound:
         forms = None if self.forms is None else self.forms.take(designs)
         return response_bounds(self.plant.take(designs, response_only=True),
                                self.ctrl.take(designs), a, b, name, forms)
 
 
 # What each searched function needs of its response H's bounds: (M1, M2) of the function.
-def _modulus_squared(x: Bound, shift: float = 0.0):
+def modulus_squared_bound(x: IntervalBound, shift: float = 0.0):
     """|H + shift|^2: 2 |H| |H'| and 2 (|H'|^2 + |H| |H''|)."""
     v0 = x.v0 + abs(shift)
     return 2 * v0 * x.v1, 2 * (x.v1**2 + v0 * x.v2)
 
 
-def _imaginary(x: Bound):
+def _imaginary(x: IntervalBound):
     return x.v1, x.v2
 
 
@@ -107,7 +108,7 @@ def _search(ev, name: str, transform, of_bound, d, a, b, fa, fb, first=None, kee
     that may count; ``misses`` collects the designs of intervals left uncertified."""
     if keep is not None:
         d, a, b, fa, fb = d[keep], a[keep], b[keep], fa[keep], fb[keep]
-        first = None if first is None else Bound(*(v[keep] for v in first))
+        first = None if first is None else IntervalBound(*(v[keep] for v in first))
     if first is None:
         change = fa * fb < 0
         lo, hi, flo, fhi, sel = a[change], b[change], fa[change], fb[change], d[change]
@@ -124,7 +125,7 @@ def _search(ev, name: str, transform, of_bound, d, a, b, fa, fb, first=None, kee
     return sel, root
 
 
-def _margins(h: np.ndarray, theta: np.ndarray, t: np.ndarray, ev, name: str, first=None,
+def crossing_margins(h: np.ndarray, theta: np.ndarray, t: np.ndarray, ev, name: str, first=None,
              misses: list | None = None):
     """Eq. 13 over every crossing of ``h`` (n, F): the worst phase, gain and reduction margins.
 
@@ -133,7 +134,7 @@ def _margins(h: np.ndarray, theta: np.ndarray, t: np.ndarray, ev, name: str, fir
     n = h.shape[0]
     d, a, b = _grid_intervals(theta)
     g = np.abs(h) ** 2 - 1.0
-    d_g, root = _search(ev, name, lambda x: np.abs(x) ** 2 - 1.0, _modulus_squared, d, a, b,
+    d_g, root = _search(ev, name, lambda x: np.abs(x) ** 2 - 1.0, modulus_squared_bound, d, a, b,
                         g[:, :-1].ravel(), g[:, 1:].ravel(), first, misses=misses)
     hr = ev.at(d_g, root, name)
     pm = 180.0 - np.degrees(np.abs(np.angle(hr)))
@@ -169,7 +170,7 @@ def _margins(h: np.ndarray, theta: np.ndarray, t: np.ndarray, ev, name: str, fir
     return phase_margin, gain_xover, gain_margin, phase_xover, reduction, main_xover
 
 
-def _extremum(values: np.ndarray, theta: np.ndarray, ev, name: str, transform, of_bound,
+def refined_extremum(values: np.ndarray, theta: np.ndarray, ev, name: str, transform, of_bound,
               first=None, misses: list | None = None):
     """The minimum over theta of transform(response), and the theta where it is.
 
@@ -246,7 +247,7 @@ def _bandwidth(r: dict, theta: np.ndarray, ev, first=None, misses: list | None =
     # certified: every interval up to the first grid dip; the grid search: that dip's own
     upto = (j < i[d]) if first is not None else (j == i[d] - 1) & below.any(axis=1)[d]
     bw = np.full(n, np.nan)
-    d_b, root = _search(ev, "Gc", lambda x: np.abs(x) ** 2 - 0.5, _modulus_squared, d, a, b,
+    d_b, root = _search(ev, "Gc", lambda x: np.abs(x) ** 2 - 0.5, modulus_squared_bound, d, a, b,
                         f[:, :-1].ravel(), f[:, 1:].ravel(), first, upto, misses)
     if d_b.size:
         first_root, _ = _worst(d_b, root, root, n)
@@ -270,17 +271,17 @@ def _frequency_metrics(plant: DiscretePlant, ctrl: DiscreteController, cl_poles:
     misses: list[np.ndarray] = []  # the designs of intervals the certified search left open
     (out["loop_phase_margin_deg"], out["loop_gain_crossover_rad_s"], out["loop_gain_margin_db"],
      out["loop_phase_crossover_rad_s"], out["loop_reduction_margin_db"],
-     out["loop_main_crossover_rad_s"]) = _margins(r["L"], theta, t, ev, "L", first["L"], misses)
+     out["loop_main_crossover_rad_s"]) = crossing_margins(r["L"], theta, t, ev, "L", first["L"], misses)
     (out["phase_margin_deg"], out["gain_crossover_rad_s"], out["gain_margin_db"],
-     out["phase_crossover_rad_s"], _, _) = _margins(r["Go"], theta, t, ev, "Go", first["Go"],
+     out["phase_crossover_rad_s"], _, _) = crossing_margins(r["Go"], theta, t, ev, "Go", first["Go"],
                                                            misses)
 
-    mm2, _ = _extremum(np.abs(1.0 + r["L"]) ** 2, theta, ev, "L",
-                       lambda h: np.abs(1.0 + h) ** 2, lambda x: _modulus_squared(x, 1.0),
+    mm2, _ = refined_extremum(np.abs(1.0 + r["L"]) ** 2, theta, ev, "L",
+                       lambda h: np.abs(1.0 + h) ** 2, lambda x: modulus_squared_bound(x, 1.0),
                        first["L"], misses)
     out["modulus_margin"] = np.sqrt(mm2)
-    peak2, _ = _extremum(-np.abs(r["Gsat"]) ** 2, theta, ev, "Gsat", lambda h: -np.abs(h) ** 2,
-                         _modulus_squared, first["Gsat"], misses)
+    peak2, _ = refined_extremum(-np.abs(r["Gsat"]) ** 2, theta, ev, "Gsat", lambda h: -np.abs(h) ** 2,
+                         modulus_squared_bound, first["Gsat"], misses)
     out["peak_command_gain_v_per_m"] = np.sqrt(-peak2)
 
     bw = _bandwidth(r, theta, ev, first["Gc"], misses)

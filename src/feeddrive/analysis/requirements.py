@@ -6,7 +6,7 @@ list of two, ``radius_error_m = ["> -5 um", "< 5 um"]``. Stability is always req
 check's first row is ``stable``, with the slack 1 - pole radius. The slack of a bound is how
 far inside it the value is, in the metric's unit (negative outside). A metric that is NaN
 (unstable, or an input not given) fails, and the check names the missing keys. A metric of the
-frequency search (:data:`~feeddrive.analysis.catalog.SEARCHED`: margins, crossovers,
+frequency search (:data:`~feeddrive.analysis.metric_table.SEARCHED`: margins, crossovers,
 bandwidth, peak command gain) whose design is not ``certified`` fails too, whatever its value:
 its row's ``certified`` is False (docs/cli.md, ``feeddrive check``).
 """
@@ -23,16 +23,16 @@ import xarray as xr
 from ..design.schema import Design
 from ..design.units import number_or_text, to_si
 from ..errors import DesignError
-from .catalog import INPUTS, METRICS, SEARCHED
 from .evaluation import evaluate
+from .metric_table import INPUTS, METRICS, SEARCHED
 
-__all__ = ["Bound", "check", "hold", "missing_inputs", "parse_requirements"]
+__all__ = ["RequirementBound", "check", "hold", "missing_inputs", "parse_requirements"]
 
 _OPS = {">=": operator.ge, ">": operator.gt, "<=": operator.le, "<": operator.lt}
 _BOUND = re.compile(r"^\s*(>=|<=|>|<)\s*(\S.*?)\s*$")
 
 
-class Bound(NamedTuple):
+class RequirementBound(NamedTuple):
     """One bound of a requirement: ``metric op value``, value in the metric's SI unit."""
 
     metric: str
@@ -55,7 +55,7 @@ def _number(text: str, units: str, key: str) -> float:
     return to_si(number_or_text(text), "" if units == "1" else units, key)
 
 
-def parse_requirements(design: Design) -> list[list[Bound]]:
+def parse_requirements(design: Design) -> list[list[RequirementBound]]:
     """The design's requirements as bounds, one list (of one or two) per metric.
 
     Raises
@@ -82,7 +82,7 @@ def parse_requirements(design: Design) -> list[list[Bound]]:
             if m is None:
                 raise DesignError(key, f"expected a bound such as '>= 40' or '<= 9 V', got {text!r}")
             value = _number(m.group(2), METRICS[metric][0], key)
-            bounds.append(Bound(metric, m.group(1), value, text.strip()))
+            bounds.append(RequirementBound(metric, m.group(1), value, text.strip()))
         out.append(bounds)
     return out
 
@@ -156,7 +156,7 @@ def _stable_row(ds: xr.Dataset) -> xr.Dataset:
                       coords={"requirement": "stable"})
 
 
-def _row(ds: xr.Dataset, bounds: list[Bound], design: Design) -> xr.Dataset:
+def _row(ds: xr.Dataset, bounds: list[RequirementBound], design: Design) -> xr.Dataset:
     metric = bounds[0].metric
     value = ds[metric].astype(float)
     slack = bounds[0].slack(value)

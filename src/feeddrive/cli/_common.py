@@ -14,7 +14,7 @@ import typer
 
 from ..errors import DesignError, FeeddriveError
 
-__all__ = ["BUNDLED", "FLAGS", "STRICT", "Direction", "FrequencyOption", "FrequencyUnit", "Kind",
+__all__ = ["BUNDLED", "FLAGS", "STRICT", "Direction", "FrequencyOption", "FrequencyUnit", "SurfaceKind",
            "Output", "bad_input", "band", "console", "fail", "flag", "literal", "load", "message",
            "number_column", "pairs", "print_table", "progress", "pyplot", "quantity", "save",
            "warnings_to_stderr"]
@@ -32,7 +32,7 @@ FLAGS = {"revolutions": "--revolutions", "step": "--step", "duration": "--durati
          "command_delay": "--command-delay", "frequency_unit": "--frequency-unit"}
 
 
-class Kind(StrEnum):
+class SurfaceKind(StrEnum):
     surface = "surface"
     heatmap = "heatmap"
 

@@ -54,8 +54,8 @@ def evaluate(
 ) -> None:
     """Evaluate one design: every requirement of Eqs. 3-29 and the sizing checks."""
     design = load(file, set_, catalog)
-    from ..analysis.catalog import METRICS
     from ..analysis.evaluation import evaluate as run
+    from ..analysis.metric_table import METRICS
     from ..io.jsonout import format_value, metrics_json
 
     values = metrics_json(run(design, search=search.value))
@@ -147,7 +147,7 @@ def _check_table(out: dict, title: str) -> None:
     print_table(table)
 
 
-class _Kind(StrEnum):
+class _CatalogKind(StrEnum):
     motor = "motor"
     screw = "screw"
 
@@ -177,7 +177,7 @@ def _cell(kind: str, key: str, value) -> str:
 
 
 def catalog_list(
-    kind: Annotated[_Kind | None, typer.Option(help="motor or screw (default: both)")] = None,
+    kind: Annotated[_CatalogKind | None, typer.Option(help="motor or screw (default: both)")] = None,
     catalog: CatalogOption = None,
     as_json: Annotated[bool, flag("--json", help="print one JSON object (SI units)")] = False,
 ) -> None:

@@ -50,7 +50,7 @@ def _vary(items: list[str]) -> dict:
 
 
 def _checkpoint_free(out: Path, resume: bool, overwrite: bool) -> None:
-    from ..optimization.search import CHECKPOINT
+    from ..optimization.run import CHECKPOINT
 
     if (out / CHECKPOINT).exists() and not (resume or overwrite):
         raise DesignError(str(out), "holds a run already: --resume continues it, --overwrite "
@@ -64,7 +64,7 @@ def _run(design, file: Path, vary: list[str], objective: list[str], out: Path, q
     """The integrated run (and the sequential one) with their files written; bad input ends
     the command (exit 2)."""
     from ..io.optimization import write_optimization
-    from ..optimization.search import run_optimization
+    from ..optimization.run import run_optimization
     from ..optimization.sequential import run_sequential
 
     with bad_input(), warnings_to_stderr():

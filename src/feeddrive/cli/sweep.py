@@ -12,7 +12,7 @@ import typer
 from ..errors import DesignError
 from ._common import (
     BUNDLED,
-    Kind,
+    SurfaceKind,
     bad_input,
     flag,
     load,
@@ -43,7 +43,7 @@ def sweep(
 ) -> None:
     """Evaluate the outer product of the --vary axes, block by block, into a zarr or netCDF store."""
     from ..design.schema import split_key
-    from ..sweeps.grid import parse_spec
+    from ..sweeps.axes import parse_spec
     from ..sweeps.run import run_sweep
 
     design = load(file, set_)
@@ -80,7 +80,7 @@ def plot_surface(
     z: Annotated[str, typer.Option("--z", help="metric to draw, e.g. contour_error_ratio")],
     at: Annotated[list[str] | None, typer.Option("--at", help="KEY=VALUE fixing another "
                                                  "dimension (nearest grid value)")] = None,
-    kind: Annotated[Kind, typer.Option(help="surface or heatmap")] = Kind.surface,
+    kind: Annotated[SurfaceKind, typer.Option(help="surface or heatmap")] = SurfaceKind.surface,
     out: Annotated[Path | None, typer.Option(help="image file")] = None,
     log: Annotated[bool | None, flag("--log/--linear", help="colour (or z) scale; "
                                              "default: log when z spans decades")] = None,
@@ -108,7 +108,7 @@ def plot_surface(
             levels = [quantity(b, "" if units == "1" else units, "--bound", positive=False)
                       for b in bound]
         fig = plt.figure(figsize=(7, 5.5))
-        three_d = kind is Kind.surface and z != "stable"
+        three_d = kind is SurfaceKind.surface and z != "stable"
         ax = fig.add_subplot(projection="3d" if three_d else None)
         try:
             surface(ds, x, y, z, at=fixed, kind=kind.value, ax=ax, log=log, bounds=levels)

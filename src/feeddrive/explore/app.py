@@ -20,7 +20,7 @@ import panel as pn
 import param
 import xarray as xr
 
-from ..analysis.catalog import METRICS
+from ..analysis.metric_table import METRICS
 from ..design.files import load_design
 from ..design.schema import Design
 from ..errors import FeeddriveError

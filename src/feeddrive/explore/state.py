@@ -16,8 +16,8 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from ..analysis.catalog import METRICS
 from ..analysis.evaluation import evaluate, evaluate_grid
+from ..analysis.metric_table import METRICS
 from ..analysis.requirements import hold
 from ..analysis.responses import frequency_responses
 from ..design.catalog import load_catalog

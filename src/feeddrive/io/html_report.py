@@ -15,8 +15,8 @@ from pathlib import Path
 
 import xarray as xr
 
-from ..analysis.catalog import METRICS
 from ..analysis.duty_cycle import duty_cycle
+from ..analysis.metric_table import METRICS
 from ..analysis.responses import frequency_responses
 from ..design.schema import Design
 from ..plot.bode import bode

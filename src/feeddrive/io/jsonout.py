@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-from ..analysis.catalog import METRICS
+from ..analysis.metric_table import METRICS
 
 __all__ = ["check_json", "circle_summary", "circle_trace", "format_value", "json_clean", "json_value",
            "metrics_json", "step_summary", "step_traces"]

@@ -13,7 +13,7 @@ from ..analysis.evaluation import evaluate
 from ..analysis.requirements import hold
 from ..optimization.front import compare_fronts
 from ..optimization.goals import objective_matrix, parse_objective
-from ..optimization.search import Optimization
+from ..optimization.run import Optimization
 from ..plot.front import front as draw_front
 from .designfile import design_toml
 from .jsonout import check_json, json_clean, json_value

@@ -6,8 +6,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from ..analysis.catalog import METRICS
 from ..analysis.evaluation import evaluate
+from ..analysis.metric_table import METRICS
 from ..analysis.requirements import hold
 from ..analysis.responses import frequency_responses
 from ..design.schema import Design

@@ -276,7 +276,7 @@ def cycle_loads(moves: Moves, ax: Axis) -> CycleLoads:
 @dataclass(frozen=True)
 class SizingMetrics:
     """The sizing metrics of a batch, SI units (NaN where an input is not given); the keys of
-    ``analysis.catalog`` that end in a unit are these values in it."""
+    ``analysis.metric_table`` that end in a unit are these values in it."""
 
     peak_torque: np.ndarray
     rms_torque: np.ndarray

@@ -4,7 +4,7 @@ mechanics first (docs/optimize.md)."""
 
 from .front import compare_fronts, compromise_index, hypervolume, non_dominated
 from .goals import Objective, parse_objective
-from .search import COMPROMISE_RULE, Optimization, optimize, run_optimization
+from .run import COMPROMISE_RULE, Optimization, optimize, run_optimization
 from .space import Space, Variable, make_space, parse_vary
 
 __all__ = ["COMPROMISE_RULE", "Objective", "Optimization", "Space", "Variable", "compare_fronts",

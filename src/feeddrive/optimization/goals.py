@@ -5,7 +5,7 @@ The constraints are the design file's ``[requirements]`` plus stability. Each bo
 nondimensional column g <= 0, its violation over the bound's scale, so requirements of different
 units weigh alike; a NaN metric (an unstable loop) violates by 1 plus the pole radius' excess,
 which still leads an infeasible population toward stability. A metric of the frequency search
-(:data:`~feeddrive.analysis.catalog.SEARCHED`) on a design whose search could not be certified
+(:data:`~feeddrive.analysis.metric_table.SEARCHED`) on a design whose search could not be certified
 violates by 1 too, whatever it reads: an optimiser must not win on a margin nobody proved
 (docs/optimize.md).
 """
@@ -18,8 +18,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..analysis.catalog import METRICS, SEARCHED
-from ..analysis.requirements import Bound
+from ..analysis.metric_table import METRICS, SEARCHED
+from ..analysis.requirements import RequirementBound
 from ..errors import DesignError
 
 __all__ = ["Objective", "constraint_names", "constraint_values", "objective_matrix", "objective_values",
@@ -73,12 +73,12 @@ def objective_values(results: dict[str, np.ndarray], objectives: list[Objective]
     return np.stack(cols, axis=1)
 
 
-def constraint_names(requirements: list[list[Bound]]) -> list[str]:
+def constraint_names(requirements: list[list[RequirementBound]]) -> list[str]:
     """One name per constraint column: ``stable``, then ``metric op value`` per bound."""
     return ["stable"] + [f"{b.metric} {b.text}" for bounds in requirements for b in bounds]
 
 
-def constraint_values(results: dict[str, np.ndarray], requirements: list[list[Bound]],
+def constraint_values(results: dict[str, np.ndarray], requirements: list[list[RequirementBound]],
                       scales: np.ndarray | None = None) -> np.ndarray:
     """The (n, k) matrix of violations, feasible where every column is <= 0.
 

@@ -20,11 +20,11 @@ from typing import Any
 
 import numpy as np
 
-from ..analysis.catalog import CATALOG
+from ..analysis.metric_table import CATALOG
 from ..design.files import with_values
 from ..design.schema import Design
 from ..errors import DesignError
-from .search import Optimization, _evaluate, _setup, run_optimization
+from .run import Optimization, evaluate_population, problem_setup, run_optimization
 
 __all__ = ["SIZE_ORDER", "Sequential", "is_control", "run_sequential"]
 
@@ -86,13 +86,13 @@ def run_sequential(design: Design, vary: dict[str, Any], objectives: list, *, po
     Parameters are those of :func:`feeddrive.optimize.run_optimization`; the varied keys split
     into the mechanism (every key outside ``[controller]``) and the gains.
     """
-    setup = _setup(design, vary, objectives)
+    setup = problem_setup(design, vary, objectives)
     mechanical = [v for v in setup.space.variables if not is_control(v.key)]
     if not mechanical:
         raise DesignError("vary", "the sequential design needs a mechanical variable (a key "
                           "outside [controller])")
     x = _candidates(setup)
-    _, _, g = _evaluate(setup, x)
+    _, _, g = evaluate_population(setup, x)
     flat = [b for group in setup.bounds for b in group]
     cols = [j + 1 for j, b in enumerate(flat) if b.metric in _MECHANICAL_METRICS]
     ok = (g[:, cols] <= 0).all(axis=1) if cols else np.ones(len(x), dtype=bool)

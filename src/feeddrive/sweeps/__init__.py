@@ -4,7 +4,7 @@ A sweep here is a design-space study of any size, streamed block by block to a z
 store and resumable; :func:`feeddrive.sweep` evaluates a small grid in memory instead.
 """
 
-from .grid import block_shape, parse_spec
+from .axes import block_shape, parse_spec
 from .run import run_sweep
 from .stores import open_sweep
 

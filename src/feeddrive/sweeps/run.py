@@ -33,8 +33,8 @@ from ..analysis.evaluation import checked_search, evaluate_grid
 from ..design.batch import coerce_values
 from ..design.schema import Design
 from ..errors import DesignError
+from .axes import block_shape, blocks, region_size
 from .executors import run_distributed, run_local
-from .grid import block_shape, blocks, region_size
 from .stores import open_store
 
 __all__ = ["run_sweep"]

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from ..analysis.catalog import METRICS
+from ..analysis.metric_table import METRICS
 from ..design.schema import key_info
 from ..errors import StoreError
 

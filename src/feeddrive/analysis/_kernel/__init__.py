@@ -42,8 +42,8 @@ from ..._compiling import announce
 from ...model import plant as plant_mod
 from ...model.controller import DiscreteController
 from ...model.plant import DiscretePlant
-from .. import certify, grid
-from ..catalog import NAN_ON_UNSTABLE
+from .. import certify, frequency_grid
+from ..metric_table import NAN_ON_UNSTABLE
 from ..metrics import DISTINCT
 from . import bounds, certified_search, eigen, grid_search, responses, zoh
 from ._compiled import build
@@ -166,7 +166,8 @@ def _zoh_rows(plant: DiscretePlant, ctrl: DiscreteController) -> np.ndarray:
 
 def _fixed_grid() -> np.ndarray:
     """The design-independent part of the grid, sorted and clipped."""
-    return np.sort(np.clip(np.concatenate([grid._BASE, grid._NYQUIST]), grid.THETA_MIN, np.pi))
+    fg = frequency_grid
+    return np.sort(np.clip(np.concatenate([fg.BASE_GRID, fg.NYQUIST_GRID]), fg.THETA_MIN, np.pi))
 
 
 def go_poles(plant: DiscretePlant, ctrl: DiscreteController, parallel: bool = True
@@ -221,8 +222,9 @@ def closed_loop_compiled(plant: DiscretePlant, ctrl: DiscreteController, radius:
     out = np.empty((q.shape[0], _N_OUT))
     go = (np.empty((0, 6 + int(ctrl.delay)), np.complex128) if go is None
           else np.ascontiguousarray(go, dtype=np.complex128))
-    args = (_zoh_rows(plant, ctrl), q, int(ctrl.delay), fixed, grid._CLUSTER_U,
-            grid._N_CL_CLUSTERS, grid._N_GO_CLUSTERS, grid.THETA_MIN, DISTINCT, go)
+    fg = frequency_grid
+    args = (_zoh_rows(plant, ctrl), q, int(ctrl.delay), fixed, fg._CLUSTER_U,
+            fg._N_CL_CLUSTERS, fg._N_GO_CLUSTERS, fg.THETA_MIN, DISTINCT, go)
     _drivers()
     driver = (_CERTIFIED if search == "certified" else _DRIVERS)[parallel]
     with announce(f"the {search} frequency search", COMPILE_SECONDS, driver):

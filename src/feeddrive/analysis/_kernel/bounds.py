@@ -1,4 +1,4 @@
-"""The certified search's records and bounds (:mod:`feeddrive.analysis.bounds`, from the
+"""The certified search's records and bounds (:mod:`feeddrive.analysis.interval_bounds`, from the
 loop's factors alone): a record holds z - 1 and every factor and response at one frequency,
 the bounds sup |F|, |F'|, |F''| of L, G_sat, N_o, D_o, N_c and 1 + L on an interval.
 
@@ -192,7 +192,7 @@ def _fmax(a, b):
 
 @compiled(inline=True)
 def _bmul(x0, x1, x2, y0, y1, y2):
-    """bounds.Bound.__mul__, the product rule."""
+    """interval_bounds.IntervalBound.__mul__, the product rule."""
     return x0 * y0, x1 * y0 + x0 * y1, x2 * y0 + 2.0 * x1 * y1 + x0 * y2
 
 

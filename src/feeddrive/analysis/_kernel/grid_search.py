@@ -1,5 +1,5 @@
 """The grid search of one design (metrics._frequency_metrics with search="grid"): the
-frequency grid (:mod:`feeddrive.analysis.grid`), the crossing brackets refined by
+frequency grid (:mod:`feeddrive.analysis.frequency_grid`), the crossing brackets refined by
 Chandrupatla's method, the extrema by Brent's, the margins, the bandwidth and the circle; the
 closed-loop and G_o eigenvalues; the drivers over the designs.
 

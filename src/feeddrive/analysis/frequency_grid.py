@@ -14,11 +14,11 @@ import numpy as np
 
 from ..model.plant import DiscretePlant
 
-__all__ = ["THETA_MIN", "frequency_grid"]
+__all__ = ["BASE_GRID", "NYQUIST_GRID", "THETA_MIN", "frequency_grid", "sharpest_poles"]
 
 THETA_MIN = 1e-6
-_BASE = np.geomspace(THETA_MIN, np.pi, 128)[:-1]
-_NYQUIST = np.pi - np.pi * np.geomspace(1e-7, 0.3, 24)[::-1]
+BASE_GRID = np.geomspace(THETA_MIN, np.pi, 128)[:-1]
+NYQUIST_GRID = np.pi - np.pi * np.geomspace(1e-7, 0.3, 24)[::-1]
 _CLUSTER_U = np.linspace(-1.0, 1.0, 25)
 _N_CL_CLUSTERS = 3
 _N_GO_CLUSTERS = 2
@@ -37,7 +37,7 @@ def _pole_feature(lam: np.ndarray):
     return np.abs(np.angle(lam)), -np.log(np.maximum(np.abs(lam), 1e-300))
 
 
-def _sharpest(poles: np.ndarray, count: int) -> list[np.ndarray]:
+def sharpest_poles(poles: np.ndarray, count: int) -> list[np.ndarray]:
     """Clusters around the ``count`` most lightly damped upper-half-plane poles of each design.
 
     Ties (the ``inf`` keys of real and lower-half-plane poles, when a design has fewer than
@@ -59,7 +59,8 @@ def frequency_grid(plant: DiscretePlant, cl_poles: np.ndarray,
     poles of the paper's G_o.
     """
     n = plant.shape[0]
-    parts = [np.broadcast_to(_BASE, (n, _BASE.size)), np.broadcast_to(_NYQUIST, (n, _NYQUIST.size))]
+    parts = [np.broadcast_to(BASE_GRID, (n, BASE_GRID.size)),
+             np.broadcast_to(NYQUIST_GRID, (n, NYQUIST_GRID.size))]
     # plant resonance: the velocity-block pole with the largest |Im s|
     k = np.argmax(np.abs(plant.poles_s.imag), axis=-1)
     res = np.take_along_axis(plant.lam, k[:, None], axis=-1)[:, 0]
@@ -67,7 +68,7 @@ def frequency_grid(plant: DiscretePlant, cl_poles: np.ndarray,
     # motor-side anti-resonance (zeros of M s^2 + (B_t + c) s + K_eq)
     parts.append(_cluster(*_pole_feature(plant.antiresonance)))
     # the most lightly damped closed-loop poles and poles of G_o
-    parts += _sharpest(cl_poles, _N_CL_CLUSTERS) + _sharpest(go_poles, _N_GO_CLUSTERS)
+    parts += sharpest_poles(cl_poles, _N_CL_CLUSTERS) + sharpest_poles(go_poles, _N_GO_CLUSTERS)
     theta = np.clip(np.concatenate(parts, axis=1), THETA_MIN, np.pi)
     theta.sort(axis=1)
     return theta

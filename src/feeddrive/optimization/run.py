@@ -42,7 +42,8 @@ from .goals import Objective, constraint_names, constraint_values, objective_val
 from .operators import MixedCrossover, MixedMutation
 from .space import Space, make_space
 
-__all__ = ["CHECKPOINT", "COMPROMISE_RULE", "Optimization", "optimize", "run_optimization"]
+__all__ = ["CHECKPOINT", "COMPROMISE_RULE", "Optimization", "ProblemSetup", "evaluate_population",
+           "optimize", "problem_setup", "run_optimization"]
 
 #: pymoo minimises a finite F; an infeasible design's NaN objective becomes this (never on a front)
 _WORST = 1e30
@@ -92,7 +93,10 @@ class Optimization:
 
 
 @dataclass(frozen=True)
-class _Setup:
+class ProblemSetup:
+    """An optimisation problem: its variables, objectives, requirement bounds and their
+    scales, the constraints' names and the starting design's evaluation."""
+
     space: Space
     objectives: tuple[Objective, ...]
     bounds: list
@@ -101,7 +105,10 @@ class _Setup:
     start: xr.Dataset
 
 
-def _setup(design: Design, vary: dict[str, Any], objectives: list[str | Objective]) -> _Setup:
+def problem_setup(design: Design, vary: dict[str, Any], objectives: list[str | Objective]
+                  ) -> ProblemSetup:
+    """The problem an optimisation solves: the scaled variables, the objectives, the
+    requirements as constraints and the starting design's evaluation (docs/optimize.md)."""
     space = make_space(design, vary)
     if not objectives:
         raise DesignError("objective", "give at least one objective (--objective METRIC)")
@@ -113,7 +120,7 @@ def _setup(design: Design, vary: dict[str, Any], objectives: list[str | Objectiv
     start = evaluate(design)
     values = [float(start[b.metric]) for group in bounds for b in group]
     scales = np.array([max(abs(v), 1e-12) if np.isfinite(v) else 1.0 for v in values])
-    return _Setup(space, objs, bounds, scales, constraint_names(bounds), start)
+    return ProblemSetup(space, objs, bounds, scales, constraint_names(bounds), start)
 
 
 def _inputs_given(space: Space, objectives: list[str], required: list[str]) -> None:
@@ -130,7 +137,7 @@ def _inputs_given(space: Space, objectives: list[str], required: list[str]) -> N
                                   "design does not give")
 
 
-def _evaluate(setup: _Setup, x: np.ndarray):
+def evaluate_population(setup: ProblemSetup, x: np.ndarray):
     """One population (n, n_var) in one batch -> (metrics, F, G)."""
     results = evaluate_batch(make_batch(setup.space.design, vary=setup.space.decode(x)))
     f = objective_values(results, list(setup.objectives))
@@ -138,7 +145,7 @@ def _evaluate(setup: _Setup, x: np.ndarray):
     return results, f, g
 
 
-def _algorithm(setup: _Setup, pop: int, first: np.ndarray):
+def _algorithm(setup: ProblemSetup, pop: int, first: np.ndarray):
     space = setup.space
     choice = space.choice_columns
     ops = dict(sampling=first, crossover=MixedCrossover(choice),
@@ -160,7 +167,7 @@ def _first_population(space: Space, pop: int, seed: int) -> np.ndarray:
     return np.vstack([space.encode(space.design), x])
 
 
-def _fingerprint(setup: _Setup, pop: int, seed: int) -> str:
+def _fingerprint(setup: ProblemSetup, pop: int, seed: int) -> str:
     text = json.dumps([setup.space.design.model_dump_json(),
                        [v.spec() for v in setup.space.variables],
                        [o.label for o in setup.objectives], pop, seed])
@@ -234,7 +241,7 @@ def run_optimization(design: Design, vary: dict[str, Any], objectives: list[str 
     if evaluations < pop:
         raise DesignError("evaluations", f"must be at least the population ({pop}), got "
                           f"{evaluations}")
-    setup = _setup(design, vary, objectives)
+    setup = problem_setup(design, vary, objectives)
     fingerprint = _fingerprint(setup, pop, seed)
     path = Path(checkpoint) / CHECKPOINT if checkpoint is not None else None
     if resume:
@@ -253,7 +260,7 @@ def run_optimization(design: Design, vary: dict[str, Any], objectives: list[str 
         t0 = time.perf_counter()
         infills = algorithm.ask()
         x = infills.get("X")
-        results, f, g = _evaluate(setup, x)
+        results, f, g = evaluate_population(setup, x)
         archive.uncertified += int((results["stable"] & ~results["certified"]).sum())
         Evaluator().eval(StaticProblem(algorithm.problem, F=np.where(np.isnan(f), _WORST, f),
                                        G=g), infills)
@@ -266,7 +273,7 @@ def run_optimization(design: Design, vary: dict[str, Any], objectives: list[str 
     return _result(setup, archive, seed)
 
 
-def _result(setup: _Setup, archive: _Archive, seed: int) -> Optimization:
+def _result(setup: ProblemSetup, archive: _Archive, seed: int) -> Optimization:
     space = setup.space
     ax, af, ag, agen = archive.arrays()
     front_idx = archive.front
@@ -302,7 +309,7 @@ COMPROMISE_RULE = ("pseudo-weights: the front design whose normalised distances 
                    "PseudoWeights, equal weights)")
 
 
-def _front_dataset(setup: _Setup, x: np.ndarray, pick: int | None) -> xr.Dataset:
+def _front_dataset(setup: ProblemSetup, x: np.ndarray, pick: int | None) -> xr.Dataset:
     space = setup.space
     if len(x):
         ds = evaluate(space.design, vary=space.decode(x))
@@ -326,7 +333,7 @@ def _front_dataset(setup: _Setup, x: np.ndarray, pick: int | None) -> xr.Dataset
     return ds
 
 
-def _history(setup: _Setup, archive: _Archive, ax, af, ag, agen) -> xr.Dataset:
+def _history(setup: ProblemSetup, archive: _Archive, ax, af, ag, agen) -> xr.Dataset:
     rows = archive.rows
     data = {k: ("generation", np.array([r[k] for r in rows]), {"units": u, "long_name": ln})
             for k, (u, ln) in _HISTORY.items()}
@@ -356,7 +363,7 @@ _HISTORY = {"evaluations": ("1", "evaluations so far"),
             "elapsed_s": ("s", "computing time so far")}
 
 
-def _hardest(setup: _Setup, g: np.ndarray) -> str:
+def _hardest(setup: ProblemSetup, g: np.ndarray) -> str:
     """The requirement the fewest evaluated designs meet, and by how much the least-violating
     design misses it."""
     met = (g <= 0).mean(axis=0)

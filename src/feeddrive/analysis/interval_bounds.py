@@ -13,7 +13,7 @@ with d_k the distance from l_k to the arc. A loop response is built from such su
 plant, the controller's lag, the differentiator, the delay) by products and quotients, and its
 bounds by the product rule; a quotient needs a lower bound of the denominator's modulus, which
 the values at the two ends and the second-derivative bound give. Every bound is a
-:class:`Bound` of arrays, one entry per interval. Rounding is not bounded: the bounds hold to
+:class:`IntervalBound` of arrays, one entry per interval. Rounding is not bounded: the bounds hold to
 the precision of the residues.
 """
 
@@ -26,35 +26,35 @@ import numpy as np
 from ..model.controller import DiscreteController, LoopPieces, loop_pieces, responses_of
 from ..model.plant import DiscretePlant
 
-__all__ = ["Bound", "ModalForms", "arc_distance", "loop_bounds", "lower_modulus", "modal_bound",
+__all__ = ["IntervalBound", "ModalForms", "arc_distance", "loop_bounds", "lower_modulus", "modal_bound",
            "modal_forms", "modal_loop_bounds", "response_bounds", "tighten"]
 
 
-class Bound(NamedTuple):
+class IntervalBound(NamedTuple):
     """sup |F|, sup |F'| and sup |F''| (theta-derivatives) on each interval."""
 
     v0: np.ndarray
     v1: np.ndarray
     v2: np.ndarray
 
-    def __add__(self, other: Bound) -> Bound:  # |F + G| (or |F - G|)
-        return Bound(self.v0 + other.v0, self.v1 + other.v1, self.v2 + other.v2)
+    def __add__(self, other: IntervalBound) -> IntervalBound:  # |F + G| (or |F - G|)
+        return IntervalBound(self.v0 + other.v0, self.v1 + other.v1, self.v2 + other.v2)
 
-    def __mul__(self, other: Bound) -> Bound:  # the product rule
+    def __mul__(self, other: IntervalBound) -> IntervalBound:  # the product rule
         # inf * 0 (an unbounded factor on an interval of a bounded one) is NaN: no bound, which
         # the certificates read as such
         with np.errstate(invalid="ignore"):
-            return Bound(self.v0 * other.v0, self.v1 * other.v0 + self.v0 * other.v1,
+            return IntervalBound(self.v0 * other.v0, self.v1 * other.v0 + self.v0 * other.v1,
                          self.v2 * other.v0 + 2 * self.v1 * other.v1 + self.v0 * other.v2)
 
-    def scaled(self, c: np.ndarray) -> Bound:
+    def scaled(self, c: np.ndarray) -> IntervalBound:
         c = np.abs(c)
-        return Bound(c * self.v0, c * self.v1, c * self.v2)
+        return IntervalBound(c * self.v0, c * self.v1, c * self.v2)
 
 
-def _constant(c: np.ndarray) -> Bound:
+def _constant(c: np.ndarray) -> IntervalBound:
     zero = np.zeros(np.shape(c))
-    return Bound(np.abs(c), zero, zero)
+    return IntervalBound(np.abs(c), zero, zero)
 
 
 def arc_distance(gap: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -69,12 +69,12 @@ def arc_distance(gap: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.where(within, radial, ends)
 
 
-def modal_bound(c: np.ndarray, r: np.ndarray, dist: np.ndarray) -> Bound:
+def modal_bound(c: np.ndarray, r: np.ndarray, dist: np.ndarray) -> IntervalBound:
     """Bounds of c + sum r_k / (z - l_k) from the distances of its poles to the arc."""
     ar = np.abs(r)
     with np.errstate(divide="ignore", invalid="ignore"):
         inv = np.where(ar > 0, 1.0 / dist, 0.0)
-        return Bound(np.abs(c) + (ar * inv).sum(-1), (ar * inv**2).sum(-1),
+        return IntervalBound(np.abs(c) + (ar * inv).sum(-1), (ar * inv**2).sum(-1),
                      (ar * (inv**2 + 2 * inv**3)).sum(-1))
 
 
@@ -88,7 +88,7 @@ def _segment_distance(xa: np.ndarray, xb: np.ndarray) -> np.ndarray:
     return np.abs(xa + t * step)
 
 
-def lower_modulus(xa: np.ndarray, xb: np.ndarray, x: Bound, h: np.ndarray) -> np.ndarray:
+def lower_modulus(xa: np.ndarray, xb: np.ndarray, x: IntervalBound, h: np.ndarray) -> np.ndarray:
     """A lower bound of |X| on an interval of width h from its end values and its bounds
     (never negative): first order, or the linear interpolant less h^2/8 sup |X''|."""
     with np.errstate(invalid="ignore"):  # an infinite bound on an interval of no width
@@ -97,20 +97,20 @@ def lower_modulus(xa: np.ndarray, xb: np.ndarray, x: Bound, h: np.ndarray) -> np
     return np.fmax(np.fmax(first, second), 0.0)
 
 
-def tighten(x: Bound, xa: np.ndarray, xb: np.ndarray, h: np.ndarray) -> Bound:
+def tighten(x: IntervalBound, xa: np.ndarray, xb: np.ndarray, h: np.ndarray) -> IntervalBound:
     """sup |X| no more than its end values allow (the derivative bounds unchanged)."""
     ends = np.maximum(np.abs(xa), np.abs(xb))
     with np.errstate(invalid="ignore"):  # an infinite bound on an interval of no width
         v0 = np.fmin(x.v0, np.fmin(ends + x.v2 * h**2 / 8,
                                    0.5 * (np.abs(xa) + np.abs(xb) + x.v1 * h)))
-    return Bound(v0, x.v1, x.v2)
+    return IntervalBound(v0, x.v1, x.v2)
 
 
-def _reciprocal(x: Bound, low: np.ndarray) -> Bound:
+def _reciprocal(x: IntervalBound, low: np.ndarray) -> IntervalBound:
     """Bounds of 1/X where |X| >= low (infinite where low is 0)."""
     with np.errstate(divide="ignore"):
         inv = np.where(low > 0, 1.0 / low, np.inf)
-    return Bound(inv, x.v1 * inv**2, x.v2 * inv**2 + 2 * x.v1**2 * inv**3)
+    return IntervalBound(inv, x.v1 * inv**2, x.v2 * inv**2 + 2 * x.v1**2 * inv**3)
 
 
 def _ends(pieces: LoopPieces) -> dict[str, tuple[np.ndarray, np.ndarray]]:
@@ -121,7 +121,7 @@ def _ends(pieces: LoopPieces) -> dict[str, tuple[np.ndarray, np.ndarray]]:
 
 
 def loop_bounds(plant: DiscretePlant, ctrl: DiscreteController, a: np.ndarray,
-                b: np.ndarray, forms: ModalForms | None = None) -> dict[str, Bound]:
+                b: np.ndarray, forms: ModalForms | None = None) -> dict[str, IntervalBound]:
     """Bounds of L, G_sat, G_c and G_o on [a_i, b_i] for design i of a 1-D batch (one interval
     per design; ``plant``, ``ctrl`` and ``forms`` taken at the intervals' designs).
 
@@ -132,21 +132,21 @@ def loop_bounds(plant: DiscretePlant, ctrl: DiscreteController, a: np.ndarray,
     e = _ends(loop_pieces(plant, ctrl, np.stack([a, b], axis=-1)))
     dist = arc_distance(plant.gap, a, b)
     d_one = np.abs(np.expm1(1j * a))  # the plant's integrator, z = 1
-    one = Bound(1.0 / d_one, 1.0 / d_one**2, 1.0 / d_one**2 + 2.0 / d_one**3)
+    one = IntervalBound(1.0 / d_one, 1.0 / d_one**2, 1.0 / d_one**2 + 2.0 / d_one**3)
     n = float(ctrl.delay)
-    delay = Bound(np.ones_like(a), np.full_like(a, n), np.full_like(a, n * n))
+    delay = IntervalBound(np.ones_like(a), np.full_like(a, n), np.full_like(a, n * n))
     p_t = modal_bound(plant.bx, plant.rho, dist) * one * delay
     p_m = p_t + modal_bound(np.zeros_like(a), plant.sigma, dist) * delay
     pick = {"p_t": p_t}
     for name, flag in (("p_pos", ctrl.position_from_motor), ("p_vel", ctrl.velocity_from_motor)):
-        pick[name] = Bound(*(np.where(flag, m, t) for m, t in zip(p_m, p_t, strict=True)))
+        pick[name] = IntervalBound(*(np.where(flag, m, t) for m, t in zip(p_m, p_t, strict=True)))
     pick = {k: tighten(v, *e[k], h) for k, v in pick.items()}
     t = ctrl.sampling_period
     g = t / ctrl.tau_vi
     gap = ctrl.one_minus_pole[:, None]
     gvc = modal_bound(ctrl.kv * (1 + g * ctrl.ki), (ctrl.kv * g * ctrl.ki * ctrl.pole)[:, None],
                       arc_distance(gap, a, b))
-    deriv = Bound(2 * np.sin(b / 2) / t, 1.0 / t, 1.0 / t)
+    deriv = IntervalBound(2 * np.sin(b / 2) / t, 1.0 / t, 1.0 / t)
     ff = deriv.scaled(ctrl.kf)
     loop = tighten(gvc * (pick["p_pos"].scaled(ctrl.kp) + deriv * pick["p_vel"]), *e["L"], h)
     forward = tighten(gvc * (_constant(ctrl.kp) + ff), *e["forward"], h)
@@ -159,7 +159,7 @@ def loop_bounds(plant: DiscretePlant, ctrl: DiscreteController, a: np.ndarray,
     out = {"L": loop, "Gsat": gsat, "Gc": gc, "Go": go}
     if not plant.modal.all():
         bad = ~plant.modal
-        out = {k: Bound(*(np.where(bad, np.inf, x) for x in v)) for k, v in out.items()}
+        out = {k: IntervalBound(*(np.where(bad, np.inf, x) for x in v)) for k, v in out.items()}
     if forms is not None:
         for k, v in modal_loop_bounds(forms, a, b, e).items():
             out[k] = _least(out[k], v)
@@ -215,7 +215,7 @@ def modal_forms(plant: DiscretePlant, ctrl: DiscreteController) -> ModalForms:
 
 def modal_loop_bounds(forms: ModalForms, a: np.ndarray, b: np.ndarray,
                       ends: dict[str, tuple[np.ndarray, np.ndarray]],
-                      only: str | None = None) -> dict[str, Bound]:
+                      only: str | None = None) -> dict[str, IntervalBound]:
     """Bounds of G_sat, G_c and G_o (or ``only`` one of them) on [a_i, b_i] from their own
     poles and residues (``forms`` taken at the intervals' designs); infinite where
     ``forms.ok`` is False."""
@@ -228,18 +228,18 @@ def modal_loop_bounds(forms: ModalForms, a: np.ndarray, b: np.ndarray,
             "Go": lambda: modal_bound(zero, forms.r_go, arc_distance(forms.gap_go, a, b))}
     out = {k: f() for k, f in make.items() if only in (None, k)}
     for k, v in out.items():
-        v = Bound(*(np.where(forms.ok, x * _SAFETY, np.inf) for x in v))
+        v = IntervalBound(*(np.where(forms.ok, x * _SAFETY, np.inf) for x in v))
         out[k] = tighten(v, *ends[k], h)
     return out
 
 
-def _least(x: Bound, y: Bound) -> Bound:
+def _least(x: IntervalBound, y: IntervalBound) -> IntervalBound:
     """Both bound the same function: the smaller of each."""
-    return Bound(*(np.minimum(p, q) for p, q in zip(x, y, strict=True)))
+    return IntervalBound(*(np.minimum(p, q) for p, q in zip(x, y, strict=True)))
 
 
 def response_bounds(plant: DiscretePlant, ctrl: DiscreteController, a: np.ndarray,
-                    b: np.ndarray, name: str, forms: ModalForms | None = None) -> Bound:
+                    b: np.ndarray, name: str, forms: ModalForms | None = None) -> IntervalBound:
     """The bounds of one response (``"L"``, ``"Gsat"``, ``"Gc"`` or ``"Go"``) as
     :func:`loop_bounds` gives them, computing only what that one needs: a closed-loop response
     with well-conditioned modal forms everywhere is bounded from those alone."""
