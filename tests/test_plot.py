@@ -222,3 +222,33 @@ def test_stability_map_shows_the_unstable_region(results):
         assert requirement_bounds(grid, "radius_error_m") == pytest.approx([-5e-6, 5e-6])
     finally:
         plt.close("all")
+
+
+def test_plots_speak_the_units_of_their_axes(lower_axis):
+    """A surface fixed at a screw lead says so in mm, as its axes do; the front draws its
+    designs as points (nothing lies between two catalogue choices) under axis labels that name
+    the metric, its unit and its sense."""
+    from feeddrive.io.optimization import objective_label
+    from feeddrive.optimization.goals import parse_objective
+    from feeddrive.plot import front
+
+    grid = fd.sweep(lower_axis, {"controller.kp": [80.0, 120.0, 160.0],
+                                 "controller.kv": [60.0, 120.0],
+                                 "screw.lead": [0.005, 0.01]})
+    fig, ax = plt.subplots()
+    surface(grid, "controller.kp", "controller.kv", "gain_margin_db",
+            at={"screw.lead": "10 mm"}, kind="heatmap", ax=ax)
+    assert "screw.lead = 10 mm" in ax.get_title()
+    plt.close(fig)
+    fig, ax = plt.subplots()
+    values = np.array([[1.0, 3.0], [2.0, 2.0], [3.0, 1.0]])
+    drawn = front([ax], ["a", "b"], values)
+    assert drawn[0].get_linestyle() == "None" and drawn[0].get_marker() == "o"
+    np.testing.assert_array_equal(drawn[0].get_xdata(), values[:, 0])
+    plt.close(fig)
+    attrs = {"units": "rad/s", "long_name": "bandwidth omega_B (Eq. 16)"}
+    assert objective_label(parse_objective("bandwidth_rad_s:max"), attrs) == \
+        "bandwidth omega_B (Eq. 16) [rad/s], maximised"
+    assert objective_label(parse_objective("abs(radius_error_m)"),
+                           {"units": "m", "long_name": "radius error"}) == \
+        "|radius error| [m], minimised"

@@ -137,6 +137,7 @@ def _print(result, summary: dict, paths: dict) -> None:
 
     from ..io.jsonout import format_value
     from ..io.optimization import comparison_rows
+    from ..optimization.goals import parse_objective
     from ._common import console as make_console
     from ._common import literal, number_column, print_table
 
@@ -175,8 +176,10 @@ def _print(result, summary: dict, paths: dict) -> None:
         cmp = seq.get("comparison")
         if cmp:
             names = json.loads(result.front.attrs["objectives"])
-            gains = ", ".join(f"{n} by up to {format_value(g)}" for n, g in
-                              zip(names, cmp["improvement"], strict=True))
+            units = [result.front[parse_objective(n).metric].attrs.get("units", "")
+                     for n in names]
+            gains = ", ".join(f"{n} by up to {format_value(g)} {u}".rstrip() for n, g, u in
+                              zip(names, cmp["improvement"], units, strict=True))
             console.print(f"the integrated front dominates {cmp['dominated_share']:.0%} of it; "
                           f"hypervolume {cmp['hypervolume_integrated']:.4f} against "
                           f"{cmp['hypervolume_sequential']:.4f} (normalised together); at no "

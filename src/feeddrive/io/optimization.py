@@ -18,7 +18,8 @@ from ..plot.front import front as draw_front
 from .designfile import design_toml
 from .jsonout import check_json, json_clean, json_value
 
-__all__ = ["comparison_rows", "optimization_json", "sequential_json", "write_optimization"]
+__all__ = ["comparison_rows", "objective_label", "optimization_json", "sequential_json",
+           "write_optimization"]
 
 
 def _objectives(front: xr.Dataset) -> list:
@@ -50,12 +51,21 @@ def write_optimization(result: Optimization, out: Path, *, source: str = "",
     return paths
 
 
+def objective_label(objective, attrs: dict) -> str:
+    """An axis label a reader understands: the metric's long name, |.| when taken as an
+    absolute value, its unit, and which way is better ("bandwidth omega_B (Eq. 16) [rad/s],
+    maximised")."""
+    name = attrs.get("long_name", objective.metric)
+    name = f"|{name}|" if objective.absolute else name
+    return f"{name} [{attrs.get('units', '1')}], {'maximised' if objective.maximize else 'minimised'}"
+
+
 def _figure(result: Optimization, sequential: Optimization | None):
     from matplotlib.figure import Figure
 
     front = result.front
     objectives = _objectives(front)
-    labels = [f"{o.label} [{front[o.metric].attrs['units']}]" for o in objectives]
+    labels = [objective_label(o, front[o.metric].attrs) for o in objectives]
     m = len(labels)
     n_pairs = max(1, m * (m - 1) // 2)
     fig = Figure(figsize=(5.5 * min(n_pairs, 3), 4.5 * ((n_pairs + 2) // 3)))

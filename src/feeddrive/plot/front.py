@@ -28,12 +28,12 @@ def front(axes, labels: list[str], front_values: np.ndarray, *, evaluated: np.nd
         if evaluated is not None and len(evaluated):
             drawn.append(ax.scatter(evaluated[:, i], evaluated[:, j], s=4, c="0.8",
                                     label="feasible designs evaluated"))
-        order = np.argsort(front_values[:, i])
-        drawn += ax.plot(front_values[order, i], front_values[order, j], "o-", ms=4, lw=1,
-                         color="C0", label="integrated front")
+        # the front's designs as points: no line joins them, since no design lies between two
+        # (a choice of catalogue screws or motors has nothing between its options)
+        drawn += ax.plot(front_values[:, i], front_values[:, j], "o", ms=4, color="C0",
+                         label="integrated front")
         if sequential is not None and len(sequential):
-            order = np.argsort(sequential[:, i])
-            drawn += ax.plot(sequential[order, i], sequential[order, j], "s--", ms=4, lw=1,
+            drawn += ax.plot(sequential[:, i], sequential[:, j], "s", ms=4, mfc="none",
                              color="C1", label="sequential design")
         if start is not None and np.all(np.isfinite(start[[i, j]])):
             drawn += ax.plot(start[i], start[j], "k^", ms=8, label="starting design")

@@ -55,7 +55,11 @@ def _slice(ds: xr.Dataset, x: str, y: str, z: str,
             raise DesignError(key, f"{text!r} is not on the grid ({', '.join(map(str, coord))})",
                               parameter="at")
         ds = ds.isel({key: i})
-        notes.append(f"{key} = {coord[i]:.6g}" if unit is not None else f"{key} = {coord[i]}")
+        if unit is not None:  # in the unit the axes show (mm for a length)
+            shown, scale = _DISPLAY.get(unit, (unit or "", 1.0))
+            notes.append(f"{key} = {coord[i] * scale:.6g} {shown}".rstrip())
+        else:
+            notes.append(f"{key} = {coord[i]}")
     for key in [d for d in ds.dims if d not in (x, y)]:
         if ds.sizes[key] > 1:
             raise DesignError(key, "has several values in the result: fix one", parameter="at")
