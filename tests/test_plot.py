@@ -216,7 +216,7 @@ def test_stability_map_shows_the_unstable_region(results):
         labels = [t.get_text() for t in ax.get_legend().get_texts()]
         assert labels == ["stable (15)", "unstable (5)"]
         # the requirement bounds stored with a sweep are the design's own
-        from feeddrive.plot.surface import requirement_bounds
+        from feeddrive.analysis.requirements import stored_requirement_bounds as requirement_bounds
 
         assert requirement_bounds(grid, "loop_gain_margin_db") == [10.0]
         assert requirement_bounds(grid, "radius_error_m") == pytest.approx([-5e-6, 5e-6])

@@ -26,7 +26,8 @@ from ..errors import DesignError
 from .evaluation import evaluate
 from .metric_table import INPUTS, METRICS, SEARCHED
 
-__all__ = ["RequirementBound", "check", "hold", "missing_inputs", "parse_requirements"]
+__all__ = ["RequirementBound", "check", "hold", "missing_inputs", "parse_requirements",
+           "stored_requirement_bounds"]
 
 _OPS = {">=": operator.ge, ">": operator.gt, "<=": operator.le, "<": operator.lt}
 _BOUND = re.compile(r"^\s*(>=|<=|>|<)\s*(\S.*?)\s*$")
@@ -175,3 +176,20 @@ def _row(ds: xr.Dataset, bounds: list[RequirementBound], design: Design) -> xr.D
                        "missing": ((), ", ".join(missing_inputs(design, metric))),
                        "certified": certified},
                       coords={"requirement": metric})
+
+
+def stored_requirement_bounds(ds: xr.Dataset, metric: str) -> list[float]:
+    """The bounds [SI] that the design stored with a sweep (its ``design_json`` attribute)
+    puts on ``metric``; none when the result holds no design (the surface plot draws them)."""
+    import json
+
+    from ..design.files import parse_design
+
+    text = ds.attrs.get("design_json")
+    if not text:
+        return []
+    try:
+        rows = parse_requirements(parse_design(json.loads(text)))
+    except (ValueError, TypeError):
+        return []
+    return [b.value for row in rows for b in row if b.metric == metric]

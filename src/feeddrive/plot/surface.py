@@ -5,11 +5,12 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
+from ..analysis.requirements import stored_requirement_bounds
 from ..design.schema import key_info
 from ..design.units import number_or_text, to_si
 from ..errors import DesignError
 
-__all__ = ["reads_in_log", "requirement_bounds", "select", "surface"]
+__all__ = ["reads_in_log", "select", "surface"]
 
 #: display scale for SI units that read badly on an axis
 _DISPLAY = {"m": ("mm", 1e3)}
@@ -80,24 +81,6 @@ def _axis_values(values: np.ndarray, scale: float):
     if values.dtype.kind in "fiu":
         return values * scale, None
     return np.arange(values.size, dtype=float), [str(v) for v in values]
-
-
-def requirement_bounds(ds: xr.Dataset, z: str) -> list[float]:
-    """The bounds [SI] that the design stored with a sweep (``design_json``) puts on ``z``."""
-    import json
-
-    from ..analysis.requirements import parse_requirements
-    from ..design.files import parse_design
-
-    text = ds.attrs.get("design_json")
-    if not text:
-        return []
-    try:
-        design = parse_design(json.loads(text))
-        rows = parse_requirements(design)
-    except (ValueError, TypeError):
-        return []
-    return [b.value for row in rows for b in row if b.metric == z]
 
 
 def _power(values: np.ndarray) -> int:
@@ -174,7 +157,7 @@ def _draw_metric(ax, ds, sl, x, y, z, xv, yv, kind, log, bounds):
     shown = data / 10.0**power
     label = zl if not power else _scaled_label(zl, power)
     levels = sorted(v * zs / 10.0**power for v in
-                    (requirement_bounds(ds, z) if bounds is None else bounds))
+                    (stored_requirement_bounds(ds, z) if bounds is None else bounds))
     if kind == "surface":
         gx, gy = np.meshgrid(xv, yv)
         values = np.log10(shown) if log else shown
