@@ -1,6 +1,6 @@
 PYTHON ?= python3
 
-.PHONY: demo test install install-test lint bench
+.PHONY: demo test install install-test lint bench docs
 
 install:
 	$(PYTHON) -m pip install -q -e .
@@ -15,11 +15,16 @@ demo: install
 	$(PYTHON) -m feeddrive demo
 
 test: install-test
-	$(PYTHON) -m ruff check src tests benchmarks
+	$(PYTHON) -m ruff check src tests benchmarks tools
 	$(PYTHON) -m pytest
 
 lint:
-	$(PYTHON) -m ruff check src tests benchmarks
+	$(PYTHON) -m ruff check src tests benchmarks tools
+
+docs:
+	$(PYTHON) -m pip install -q -e ".[docs]"
+	$(PYTHON) -m sphinx -W --keep-going -q -b html docs/api docs/api/_build/html
+	@echo "the API reference: docs/api/_build/html/index.html"
 
 bench: install-test
 	$(PYTHON) -m pip install -q -e ".[test,bench]"

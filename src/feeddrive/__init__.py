@@ -31,6 +31,7 @@ _LAZY: dict[str, tuple[str, str]] = {
     "duty_cycle": (".analysis.duty_cycle", "duty_cycle"),
     "evaluate": (".analysis.evaluation", "evaluate"),
     "evaluate_designs": (".analysis.evaluation", "evaluate_designs"),
+    "example_path": (".design.files", "example_path"),
     "explore": (".explore", "explore"),  # the function: Panel loads only when it is called
     "load_design": (".design.files", "load_design"),
     "margins": (".interop.control", "margins"),
@@ -47,7 +48,7 @@ if TYPE_CHECKING:  # what the lazy names are, for type checkers and editors
     from .analysis.evaluation import evaluate_grid as sweep
     from .analysis.metric_table import METRICS
     from .analysis.requirements import check
-    from .design.files import load_design
+    from .design.files import example_path, load_design
     from .design.schema import Design, design_keys
     from .explore import explore
     from .interop.control import margins, to_control
@@ -68,6 +69,7 @@ __all__ = [
     "duty_cycle",
     "evaluate",
     "evaluate_designs",
+    "example_path",
     "explore",
     "load_design",
     "margins",

@@ -37,6 +37,13 @@ def duty_cycle(design: Design) -> xr.Dataset:
         ``peak_torque`` and ``max_speed`` as attributes (NaN where not given), and its
         ``peak_torque_curve`` ([[rad/s, N m], ...]) where given. Every variable has ``units``
         and ``long_name``.
+
+    Examples
+    --------
+    >>> import feeddrive as fd
+    >>> cycle = fd.duty_cycle(fd.load_design(fd.example_path("xy_table_lower_axis")))
+    >>> round(float(cycle.time[-1]), 3), cycle.motor_torque_nm.attrs["units"]
+    (3.733, 'N*m')
     """
     batch = make_batch(design)
     p = batch.values

@@ -321,6 +321,20 @@ def evaluate(design: Design, vary: dict[str, Any] | None = None, *,
         ``units`` and ``long_name``; varied keys are coordinates along ``design``. An unstable
         design has ``stable = False`` and NaN frequency-domain metrics; it never raises.
         ``certified`` says, per design, whether its frequency-domain metrics are proved.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import feeddrive as fd
+    >>> design = fd.load_design(fd.example_path("xy_table_lower_axis"))
+    >>> one = fd.evaluate(design)
+    >>> bool(one.stable), bool(one.certified), round(one.loop_phase_margin_deg.item(), 1)
+    (True, True, 45.1)
+    >>> one.loop_phase_margin_deg.attrs["units"]
+    'deg'
+    >>> pairs = fd.evaluate(design, vary={"controller.kp": np.array([100.0, 170.0])})
+    >>> pairs.loop_phase_margin_deg.dims
+    ('design',)
     """
     batch = make_batch(design, vary=vary)
     return to_dataset(batch, evaluate_batch(batch, checked_search(search), engine), design)
@@ -377,6 +391,14 @@ def evaluate_grid(design: Design, grid: dict[str, Any], *, engine: str = "auto",
     xarray.Dataset
         Every metric over the grid's dimensions. For grids too large for memory, stream them
         to a store with :func:`feeddrive.run_sweep`.
+
+    Examples
+    --------
+    >>> import feeddrive as fd
+    >>> design = fd.load_design(fd.example_path("xy_table_lower_axis"))
+    >>> grid = fd.sweep(design, {"controller.kp": [100, 170], "screw.lead": ["5 mm", "10 mm"]})
+    >>> grid.loop_gain_margin_db.dims, grid["screw.lead"].values.tolist()
+    (('controller.kp', 'screw.lead'), [0.005, 0.01])
     """
     batch = make_batch(design, grid=grid)
     return to_dataset(batch, evaluate_batch(batch, checked_search(search), engine), design)

@@ -117,6 +117,13 @@ def check(design: Design, vary: dict[str, Any] | None = None) -> xr.Dataset:
         ``passed``, with the batch's dimensions after it; ``missing`` names the absent inputs
         of a NaN metric. The scalar (or per-design) ``all_passed`` is the verdict. A metric
         of the frequency search passes only where its design is ``certified``.
+
+    Examples
+    --------
+    >>> import feeddrive as fd
+    >>> result = fd.check(fd.load_design(fd.example_path("xy_table_lower_axis")))
+    >>> bool(result.all_passed), result.requirement.values[:2].tolist()
+    (True, ['stable', 'loop_phase_margin_deg'])
     """
     return hold(design, evaluate(design, vary=vary))
 

@@ -19,7 +19,7 @@ from .catalog import KINDS, apply_catalog, load_catalog
 from .plausible import check_plausible
 from .schema import SECTION_MODELS, Design, design_keys, split_key, suggest
 
-__all__ = ["load_design", "parse_assignment", "parse_design", "with_values"]
+__all__ = ["example_path", "load_design", "parse_assignment", "parse_design", "with_values"]
 
 
 def _describe(err: dict[str, Any]) -> DesignError:
@@ -89,6 +89,16 @@ def load_design(path: str | Path, overrides: dict[str, Any] | None = None,
         Naming the file and the key: unknown or missing keys, wrong dimensions, values out of
         range, an unknown catalogue model, a file that is missing, empty or not TOML; with
         ``strict``, an implausible value.
+
+    Examples
+    --------
+    >>> import feeddrive as fd
+    >>> design = fd.load_design(fd.example_path("xy_table_lower_axis"))
+    >>> design.table.mass, design.screw.lead        # SI: kg, m
+    (80.0, 0.01)
+    >>> fd.load_design(fd.example_path("xy_table_lower_axis"),
+    ...                {"controller.kp": "150 1/s"}).controller.kp
+    150.0
     """
     path = Path(path)
     data = _read_toml(path)
@@ -175,3 +185,36 @@ def parse_assignment(text: str) -> tuple[str, Any]:
     if isinstance(value, float) and not math.isfinite(value):
         raise DesignError(key, f"must be a finite number, got {raw!r}")
     return key, value
+
+
+def example_path(name: str) -> Path:
+    """The path of a design file shipped with feeddrive (``examples/`` of the repository).
+
+    Parameters
+    ----------
+    name : str
+        The file's name, with or without ``.toml``: ``"xy_table_lower_axis"``,
+        ``"xy_table_upper_axis"``, ``"vertical_axis_belt"``, ``"machine"``.
+
+    Returns
+    -------
+    Path
+        The file, inside the installed package.
+
+    Raises
+    ------
+    DesignError
+        For a name that is not shipped, naming the ones that are.
+
+    Examples
+    --------
+    >>> import feeddrive as fd
+    >>> fd.example_path("vertical_axis_belt").name
+    'vertical_axis_belt.toml'
+    """
+    folder = Path(__file__).resolve().parents[1] / "examples"
+    file = folder / (name if name.endswith(".toml") else f"{name}.toml")
+    if not file.is_file():
+        shipped = ", ".join(sorted(p.stem for p in folder.glob("*.toml")))
+        raise DesignError(name, f"no such example; shipped: {shipped}")
+    return file
