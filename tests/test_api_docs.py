@@ -20,6 +20,99 @@ DOCS = Path(__file__).resolve().parents[1] / "docs" / "api"
 EXAMPLED = ("load_design", "example_path", "evaluate", "sweep", "check", "duty_cycle")
 
 
+#: subpackages whose ``__all__`` callables are held to numpydoc too
+SUBPACKAGES = ("design", "model", "analysis", "sweeps", "timedomain", "identify",
+               "optimization", "interop", "io", "plot", "paper", "explore")
+#: the subpackages' public callables still without a full numpydoc docstring (issue 31's
+#: list, shrinking: a name fixed must leave it, and no new one may join)
+NOT_YET = {
+    "analysis.evaluate_batch",
+    "analysis.parse_requirements",
+    "sweeps.block_shape",
+    "sweeps.parse_spec",
+    "timedomain.circle_command",
+    "identify.excitation",
+    "identify.experiment",
+    "identify.experiment_closed_loop",
+    "identify.experiment_rigid",
+    "identify.fit",
+    "identify.identified_design",
+    "identify.physical_model",
+    "identify.rigid_design",
+    "identify.rigid_fit",
+    "identify.zoh_response",
+    "optimization.compare_fronts",
+    "optimization.compromise_index",
+    "optimization.hypervolume",
+    "optimization.make_space",
+    "optimization.non_dominated",
+    "optimization.parse_objective",
+    "optimization.parse_vary",
+    "optimization.run_optimization",
+    "interop.export_systems",
+    "interop.system_matrices",
+    "io.circle_summary",
+    "io.circle_trace",
+    "io.json_clean",
+    "io.json_value",
+    "io.metrics_json",
+    "io.read_csv",
+    "io.step_summary",
+    "io.write_csv",
+    "io.write_report",
+    "plot.bode",
+    "plot.circle_panels",
+    "plot.front",
+    "plot.identification",
+    "plot.motion_profile",
+    "plot.nyquist",
+    "plot.polar_error",
+    "plot.rigid_force",
+    "plot.select",
+    "plot.step",
+    "plot.surface",
+    "plot.torque_speed",
+}
+
+
+def _missing_sections(obj) -> list[str]:
+    """What ``obj``'s docstring lacks of numpydoc's: its summary, a description of every
+    parameter, and Returns (for a function that returns something)."""
+    from numpydoc.docscrape import ClassDoc, FunctionDoc
+
+    doc = (ClassDoc if inspect.isclass(obj) else FunctionDoc)(obj)
+    out = [] if doc["Summary"] else ["summary"]
+    if inspect.isfunction(obj):
+        sig = inspect.signature(obj)
+        documented = {n.strip() for p in doc["Parameters"] for n in p.name.split(",")}
+        out += [f"parameter {p.name}" for p in sig.parameters.values()
+                if p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD) and p.name not in documented]
+        if not doc["Returns"] and sig.return_annotation not in ("None", None):
+            out.append("Returns")
+    return out
+
+
+def _subpackage_callables():
+    import importlib
+
+    for sub in SUBPACKAGES:
+        module = importlib.import_module(f"feeddrive.{sub}")
+        for name in module.__all__:
+            obj = getattr(module, name)
+            if inspect.isfunction(obj) or inspect.isclass(obj):
+                yield f"{sub}.{name}", obj
+
+
+@pytest.mark.parametrize("name, obj", list(_subpackage_callables()),
+                         ids=lambda v: v if isinstance(v, str) else "")
+def test_the_subpackages_public_callables_have_numpydoc_docstrings(name, obj):
+    missing = _missing_sections(obj)
+    if name in NOT_YET:
+        assert missing, f"{name} is documented now: take it off NOT_YET"
+    else:
+        assert not missing, f"{name}: {missing}"
+
+
 def _public():
     for name in fd.__all__:
         obj = getattr(fd, name)

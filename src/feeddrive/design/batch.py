@@ -100,8 +100,39 @@ def _base_values(design: Design) -> dict[str, np.ndarray]:
 
 def make_batch(design: Design, vary: dict[str, Any] | None = None,
                grid: dict[str, Any] | None = None) -> Batch:
-    """The batch of ``design`` with ``vary`` (paired arrays of one shape) or ``grid`` (an outer
-    product, one axis per key in the order given)."""
+    """The batch of ``design``: its values with some keys varied, as a struct of arrays.
+
+    Parameters
+    ----------
+    design : Design
+        The validated design every batch member starts from.
+    vary : dict, optional
+        Dotted keys mapped to arrays of one shape (SI numbers or unit strings): element i of
+        every array together makes design i (paired values).
+    grid : dict, optional
+        Dotted keys mapped to 1-D values: the outer product, one axis per key in the order
+        given. Give ``vary`` or ``grid``, not both.
+
+    Returns
+    -------
+    Batch
+        ``values`` (dotted key -> array broadcastable to ``shape``; a key not varied stays a
+        0-d array, so what depends on it alone is computed once), ``shape``, ``varied``.
+
+    Raises
+    ------
+    DesignError
+        Naming the key: a value out of its bounds or of the wrong dimension, arrays of
+        different shapes, a key that cannot be varied, or both ``vary`` and ``grid``.
+
+    Examples
+    --------
+    >>> import feeddrive as fd
+    >>> from feeddrive.design import make_batch
+    >>> design = fd.load_design(fd.example_path("xy_table_lower_axis"))
+    >>> make_batch(design, grid={"controller.kp": [100, 150, 200], "screw.lead": ["5 mm", "10 mm"]}).shape
+    (3, 2)
+    """
     if vary and grid:
         raise DesignError("vary", "give either paired values (vary) or a grid, not both")
     values = _base_values(design)
@@ -128,8 +159,25 @@ def make_batch(design: Design, vary: dict[str, Any] | None = None,
 
 
 def designs_batch(designs: list[Design]) -> Batch:
-    """A 1-D batch of already validated designs (dimension ``design``): one array per key that
-    differs between them, NaN where an optional value is not given."""
+    """A 1-D batch (dimension ``design``) of already validated designs, e.g. a population.
+
+    Parameters
+    ----------
+    designs : list of Design
+        The designs; they must share the computation delay and the list of moves.
+
+    Returns
+    -------
+    Batch
+        One array per key that differs between the designs (NaN where an optional value is
+        not given); the keys they share stay 0-d.
+
+    Raises
+    ------
+    DesignError
+        Naming ``controller.computation_delay`` or ``operation.moves`` where the designs
+        differ in them (the loop's order, the cycle's structure).
+    """
     flats = [d.flat() for d in designs]
     values = _base_values(designs[0])
     varied = []

@@ -46,7 +46,24 @@ def _describe(err: dict[str, Any]) -> DesignError:
 
 
 def parse_design(data: dict[str, Any]) -> Design:
-    """Validate a raw (TOML-shaped) mapping into a :class:`Design`, or raise DesignError."""
+    """Validate a raw (TOML-shaped) mapping into a :class:`Design`.
+
+    Parameters
+    ----------
+    data : dict
+        Sections of keys as a design file holds them (values SI numbers or unit strings).
+
+    Returns
+    -------
+    Design
+        The validated design, every quantity in SI units.
+
+    Raises
+    ------
+    DesignError
+        Naming the key: unknown (with the nearest valid key), missing, of the wrong dimension
+        or out of range.
+    """
     try:
         return Design.model_validate(data)
     except ValidationError as exc:
@@ -157,10 +174,36 @@ def _set_raw(data: dict[str, Any], key: str, value: Any) -> None:
 
 
 def with_values(design: Design, values: dict[str, Any]) -> Design:
-    """A copy of ``design`` with the dotted keys set to new (SI or unit-string) values.
+    """A copy of ``design`` with some dotted keys set to new values, validated again.
 
     Setting ``motor.model`` or ``screw.model`` fills that section from the design's catalogue;
     the other keys of ``values`` still win.
+
+    Parameters
+    ----------
+    design : Design
+        The design to start from.
+    values : dict
+        Dotted keys (``"controller.kp"``) mapped to SI numbers, unit strings (``"150 1/s"``),
+        ``None`` (an optional key removed), or the structure a key takes (a list of moves).
+
+    Returns
+    -------
+    Design
+        The new design.
+
+    Raises
+    ------
+    DesignError
+        Naming the key: unknown, out of range, of the wrong dimension.
+
+    Examples
+    --------
+    >>> import feeddrive as fd
+    >>> from feeddrive.design import with_values
+    >>> design = fd.load_design(fd.example_path("xy_table_lower_axis"))
+    >>> with_values(design, {"table.mass": "95 kg"}).table.mass
+    95.0
     """
     data = design.model_dump(exclude_none=True)
     if "screw.diameter" in values or "screw.model" in values:
@@ -173,7 +216,24 @@ def with_values(design: Design, values: dict[str, Any]) -> Design:
 
 
 def parse_assignment(text: str) -> tuple[str, Any]:
-    """Parse ``KEY=VALUE`` from the CLI; VALUE is read as a TOML literal, else as a string."""
+    """Parse one ``--set KEY=VALUE`` of the command line.
+
+    Parameters
+    ----------
+    text : str
+        ``KEY=VALUE``; VALUE is read as a TOML literal (a number, a list, a table), else
+        taken as a string (``"25 mm"``).
+
+    Returns
+    -------
+    tuple
+        The dotted key and its value.
+
+    Raises
+    ------
+    DesignError
+        For text without ``=`` or an unknown key.
+    """
     if "=" not in text:
         raise DesignError(text, "expected KEY=VALUE")
     key, raw = (s.strip() for s in text.split("=", 1))

@@ -81,7 +81,19 @@ class DiscreteController:
 
 
 def controller_from_values(p) -> DiscreteController:
-    """The controller of a batch (dotted key -> array)."""
+    """The discrete controller of Eq. 8 of a batch.
+
+    Parameters
+    ----------
+    p : mapping of str to ndarray
+        A batch's values (dotted key -> array); reads the ``controller.*`` keys.
+
+    Returns
+    -------
+    DiscreteController
+        K_p [1/s], K_v [V s/m], K_i, tau_vi [s], K_f, T_s [s], the integrator form, the
+        feedback sensors and the computation delay, on the batch's shape.
+    """
     return DiscreteController(
         sampling_period=np.asarray(p["controller.sampling_period"], dtype=float),
         kp=np.asarray(p["controller.kp"], dtype=float),
@@ -120,8 +132,26 @@ def control_step(gains: StepGains, w, q, previous_command, command, y_pos, y_vel
 
     The velocity error is e = K_p (x_c - y_pos) + K_f (x_c - x_c,prev)/T - (y_vel - q)/T with
     q the previous velocity-sensor position; u = K_v (1 + g K_i) e + K_v g K_i p w, and the lag
-    (or PI) state advances as w <- p w + e. Returns ``(u, w, q, command)``, the last three the
-    state for the next sample. :func:`closed_loop_matrix` is the same law in matrix form.
+    (or PI) state advances as w <- p w + e. :func:`closed_loop_matrix` is the same law in
+    matrix form.
+
+    Parameters
+    ----------
+    gains : StepGains
+        The per-sample gains (``StepGains.of(controller)``).
+    w : ndarray
+        The lag (or PI) state.
+    q : ndarray
+        The previous velocity-sensor position [m].
+    previous_command, command : ndarray
+        The position command of the last and of this sample [m].
+    y_pos, y_vel : ndarray
+        The positions the position and velocity sensors read [m].
+
+    Returns
+    -------
+    tuple of ndarray
+        ``(u, w, q, command)``: V_s [V], and the state for the next sample.
     """
     e = (gains.kp * (command - y_pos) + gains.kf_t * (command - previous_command)
          - (y_vel - q) * gains.inv_t)
@@ -164,10 +194,25 @@ def loop_pieces(plant: DiscretePlant, ctrl: DiscreteController, theta: np.ndarra
 
 def loop_responses(plant: DiscretePlant, ctrl: DiscreteController, theta: np.ndarray,
                    which: tuple[str, ...] = ("L", "Gc", "Gsat", "Go")) -> dict[str, np.ndarray]:
-    """Frequency responses at z = exp(j theta) [theta = omega T_s, rad/sample].
+    """The loop's frequency responses at z = exp(j theta) (Eqs. 10, 11, 28b).
 
-    ``plant`` and ``ctrl`` have one batch shape; ``theta`` has that shape plus a frequency axis.
-    ``Go_den`` (the denominator of the paper's G_o) is given when asked for.
+    Parameters
+    ----------
+    plant : DiscretePlant
+        The ZOH plant of a batch.
+    ctrl : DiscreteController
+        Its controller, of one batch shape with ``plant``.
+    theta : ndarray
+        theta = omega T_s [rad/sample]: that shape plus a frequency axis.
+    which : tuple of str
+        The responses to compute, of ``"L"`` (the loop at the plant input), ``"Gc"`` (x_t per
+        reference), ``"Gsat"`` (V_s per reference [V/m]), ``"Go"`` (the paper's open loop) and
+        ``"Go_den"`` (its denominator).
+
+    Returns
+    -------
+    dict of str to ndarray
+        Each asked-for response, complex, of ``theta``'s shape.
     """
     return responses_of(loop_pieces(plant, ctrl, theta), which)
 
@@ -205,19 +250,31 @@ def closed_loop_matrix(plant: DiscretePlant, ctrl: DiscreteController,
                        paper_open_loop: bool = False, reference: bool = False):
     """State matrix of the closed loop 1 + L = 0 (Eq. 12), shape (..., 6 + delay, 6 + delay).
 
-    With ``paper_open_loop`` it is instead the loop whose poles are those of the paper's G_o,
-    1 + G_vc D (P_vel - K_f P_pos) = 0: the same structure with K_p = 0 and the velocity sensor
-    row c_vel - K_f c_pos.
-
-    With ``reference`` it returns the loop driven by a reference, ``(A, B, C_u, D_u)``: the
-    state r(k-1) appended, the reference entering the velocity error as K_p r + K_f (r(k) -
-    r(k-1))/T, and the controller output u = C_u x + D_u r. Then G_sat = u/r, G_c = x_t/r
-    and, with ``paper_open_loop``, G_o = y_pos/r (the input gain keeps the true K_p).
-
     States: plant [x_t, delta, v_m, v_t], the delayed outputs u(k-1) ... u(k-n), the previous
     fed-back velocity-sensor position q = y_vel(k-1), and the integrator/lag state w with
     w(k+1) = p w(k) + e(k). The velocity error is e = -K_p y_pos - (y_vel - q)/T and the
     controller output u = K_v (1 + g K_i) e + K_v g K_i p w, g = T/tau_vi.
+
+    Parameters
+    ----------
+    plant : DiscretePlant
+        The ZOH plant of a batch.
+    ctrl : DiscreteController
+        Its controller (one batch shape with ``plant``).
+    paper_open_loop : bool
+        Instead the loop whose poles are those of the paper's G_o,
+        1 + G_vc D (P_vel - K_f P_pos) = 0: the same structure with K_p = 0 and the velocity
+        sensor row c_vel - K_f c_pos.
+    reference : bool
+        Return the loop driven by a reference: the state r(k-1) appended, the reference
+        entering the velocity error as K_p r + K_f (r(k) - r(k-1))/T.
+
+    Returns
+    -------
+    ndarray or tuple
+        A; with ``reference``, ``(A, B, C_u, D_u)`` with the controller output
+        u = C_u x + D_u r. Then G_sat = u/r, G_c = x_t/r and, with ``paper_open_loop``,
+        G_o = y_pos/r (the input gain keeps the true K_p).
     """
     shape = np.broadcast_shapes(plant.shape, ctrl.kp.shape)
     ad = np.broadcast_to(plant.ad, shape + (4, 4))

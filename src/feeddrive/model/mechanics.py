@@ -123,10 +123,23 @@ class Mechanics:
 
 
 def derive(p: Mapping[str, np.ndarray], reference_diameter) -> Mechanics:
-    """All mechanical quantities of a batch ``p`` (dotted key -> array), in SI units.
+    """All mechanical quantities of a batch, in SI units (Section 2, Eqs. 3-6, 19-27, 29).
 
-    ``reference_diameter`` is the diameter at which the file gives K_nt and K_sb; when
-    ``screw.scale_stiffness_with_diameter`` is on they scale by D_bs / reference_diameter.
+    Parameters
+    ----------
+    p : mapping of str to ndarray
+        A batch's values (dotted key -> array, :func:`feeddrive.design.make_batch`).
+    reference_diameter : float or ndarray
+        The diameter [m] at which the file gives K_nt and K_sb; with
+        ``screw.scale_stiffness_with_diameter`` they scale by D_bs / reference_diameter.
+
+    Returns
+    -------
+    Mechanics
+        The two-mass parameters (:class:`~feeddrive.model.twomass.TwoMass`) and the static
+        requirements (critical speed, buckling load, Abbe error, deformation, Eq. 29's
+        torque), each on the broadcast shape of the keys it depends on. See docs/model.md,
+        "Mechanics".
     """
     d = p["screw.diameter"]
     lead = p["screw.lead"]
@@ -195,7 +208,19 @@ def nut_stiffness(p: Mapping[str, np.ndarray], acceleration) -> np.ndarray:
 
 
 def two_mass_of(design: Design) -> TwoMass:
-    """The two-mass parameters of one design, as 0-d float arrays."""
+    """The two-mass parameters of one design (Eq. 7; docs/model.md, "Mechanics").
+
+    Parameters
+    ----------
+    design : Design
+        A validated design.
+
+    Returns
+    -------
+    TwoMass
+        J_1 [kg m^2], M_t [kg], R [m/rad], eta, K_eq [N/m], B [N m s/rad], B_t [N s/m], c
+        [N s/m] and K_t per volt [N m/V], as 0-d float arrays.
+    """
     batch = make_batch(design)
     two = derive(batch.values, batch.reference_diameter).two_mass
     return two.broadcast_to(())

@@ -117,9 +117,25 @@ class DiscretePlant:
 
 def build_plant(values, reference_diameter, threads: int = 1, stage=None
                 ) -> tuple[Mechanics, DiscretePlant]:
-    """Mechanics and the ZOH plant of a batch (dotted key -> array), each on the broadcast shape
-    of its own inputs: a sweep over controller gains discretises the plant once (``threads``
-    and ``stage`` as for :func:`discretize`)."""
+    """The mechanics and the ZOH plant of a batch (Eqs. 3-9), each on the broadcast shape of its
+    own inputs: a sweep over the controller gains discretises one plant.
+
+    Parameters
+    ----------
+    values : mapping of str to ndarray
+        A batch's values (dotted key -> array).
+    reference_diameter : float or ndarray
+        The diameter [m] K_nt and K_sb are given at (as for :func:`derive`).
+    threads : int
+        Threads for a large numpy discretisation (as for :func:`discretize`).
+    stage : callable, optional
+        A replacement for the numpy discretisation of a 1-D batch (as for :func:`discretize`).
+
+    Returns
+    -------
+    tuple
+        ``(Mechanics, DiscretePlant)``.
+    """
     mech = derive(values, reference_diameter)
     return mech, discretize(mech.two_mass, values["controller.sampling_period"], threads, stage)
 
@@ -143,11 +159,29 @@ def _modes(a3: np.ndarray, shape: tuple[int, ...]):
 
 def discretize(two_mass: TwoMass, sampling_period, threads: int = 1, stage=None
                ) -> DiscretePlant:
-    """ZOH-discretise the two-mass model (Eq. 9): the velocity block plus the position
-    integrator, at ``sampling_period`` T_s [s]. A batch of 2 ``CHUNK`` designs or more runs in
-    chunks on ``threads`` threads (numpy's LAPACK calls release the GIL). ``stage`` replaces
-    the numpy stage of a 1-D batch, ``(a3, b3, t) -> DiscretePlant`` (the compiled one,
-    :func:`feeddrive.analysis._kernel.discretize_flat`, which runs over the cores itself)."""
+    """ZOH-discretise the two-mass model (Eq. 9): the velocity block plus the position integrator.
+
+    A batch of 2 ``CHUNK`` designs or more runs in chunks on ``threads`` threads (numpy's
+    LAPACK calls release the GIL). See docs/model.md, "Plant".
+
+    Parameters
+    ----------
+    two_mass : TwoMass
+        The continuous model of a batch.
+    sampling_period : float or ndarray
+        T_s [s].
+    threads : int
+        Threads for a large batch.
+    stage : callable, optional
+        Replaces the numpy stage of a 1-D batch, ``(a3, b3, t) -> DiscretePlant`` (the
+        compiled one, ``feeddrive.analysis._kernel.discretize_flat``, runs over the cores
+        itself).
+
+    Returns
+    -------
+    DiscretePlant
+        The discrete plant in modal form (poles, residues, ZOH matrices) of the batch's shape.
+    """
     a3, b3 = two_mass.velocity_block()
     t = np.asarray(sampling_period, dtype=float)
     shape = np.broadcast_shapes(a3.shape[:-2], t.shape)
@@ -220,9 +254,21 @@ def zoh_expm(a3: np.ndarray, b3: np.ndarray, sampling_period: float):
 
 
 def plant_response(plant: DiscretePlant, theta: np.ndarray, zm1: np.ndarray | None = None):
-    """P_t and P_m at z = exp(j theta); ``theta`` has the plant's batch shape plus one axis.
+    """The plant's responses P_t (table) and P_m (motor side) at z = exp(j theta).
 
-    ``zm1`` = z - 1 = expm1(j theta) may be passed in when the caller has it already.
+    Parameters
+    ----------
+    plant : DiscretePlant
+        The ZOH plant of a batch.
+    theta : ndarray
+        theta = omega T_s [rad/sample], the plant's batch shape plus one frequency axis.
+    zm1 : ndarray, optional
+        z - 1 = expm1(j theta), when the caller has it already.
+
+    Returns
+    -------
+    tuple of ndarray
+        ``(P_t, P_m)``, complex, of ``theta``'s shape [m/V].
     """
     if zm1 is None:
         zm1 = np.expm1(1j * theta)
