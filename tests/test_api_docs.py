@@ -60,18 +60,6 @@ NOT_YET = {
     "io.step_summary",
     "io.write_csv",
     "io.write_report",
-    "plot.bode",
-    "plot.circle_panels",
-    "plot.front",
-    "plot.identification",
-    "plot.motion_profile",
-    "plot.nyquist",
-    "plot.polar_error",
-    "plot.rigid_force",
-    "plot.select",
-    "plot.step",
-    "plot.surface",
-    "plot.torque_speed",
 }
 
 

@@ -83,15 +83,30 @@ def margin_marks(responses: xr.Dataset, metrics: xr.Dataset | None) -> MarginMar
 
 def bode(responses: xr.Dataset, *, axes=None, title: str = "", metrics: xr.Dataset | None = None,
          frequency_unit: str = "Hz") -> list:
-    """Magnitude and phase of ``Gm``, ``L`` and ``Gc``.
+    """Magnitude and phase of ``Gm``, ``L`` and ``Gc`` (docs/model.md, "Loop").
 
-    ``responses`` is :func:`feeddrive.analysis.frequency_responses`'s Dataset; ``axes`` a 2 x 3
-    array of axes (magnitudes on top), made on a new figure when None. Drawn: the 0 dB and
-    -180 deg lines of L, the -3 dB line of G_c and the Nyquist frequency on every panel. With
-    ``metrics`` (one design's :func:`feeddrive.evaluate` Dataset) also the worst gain margin at
-    its phase crossover, the worst phase margin at its gain crossover, the main crossover, the
-    bandwidth, and an unstable loop in red (:func:`margin_marks`). ``frequency_unit`` is
-    ``"Hz"`` or ``"rad/s"``. Returns the artists drawn.
+    Drawn: the 0 dB and -180 deg lines of L, the -3 dB line of G_c and the Nyquist frequency on
+    every panel; with ``metrics`` also the worst gain margin at its phase crossover, the worst
+    phase margin at its gain crossover, the main crossover, the bandwidth, and an unstable loop
+    in red (:func:`margin_marks`).
+
+    Parameters
+    ----------
+    responses : xarray.Dataset
+        :func:`feeddrive.analysis.frequency_responses`'s Dataset.
+    axes : array of matplotlib Axes, optional
+        2 x 3 axes, magnitudes on top; made on a new figure when None.
+    title : str
+        The figure's title.
+    metrics : xarray.Dataset, optional
+        One design's :func:`feeddrive.evaluate` Dataset, whose margins are marked.
+    frequency_unit : {"Hz", "rad/s"}
+        The frequency axis's unit.
+
+    Returns
+    -------
+    list
+        The artists drawn.
     """
     k = frequency_factor(frequency_unit)
     if axes is None:
@@ -159,10 +174,26 @@ def _margin_marks(axes, marks: MarginMarks, k: float, unit: str) -> list:
 
 def nyquist(responses: xr.Dataset, *, ax=None, metrics: xr.Dataset | None = None,
             span: float = 2.5) -> list:
-    """Nyquist plot of L(e^{j omega T}) for 0 < omega <= pi/T (solid) and its mirror (dashed),
-    the unit circle and the critical point -1, with ``metrics`` also the modulus-margin circle
-    (centre -1, radius min |1 + L| as computed) and an unstable loop in red. The view is the
-    square of half-width ``span`` around -1/2, where margins are read. Returns the artists.
+    """Nyquist plot of L(e^{j omega T}) for 0 < omega <= pi/T (solid) and its mirror (dashed).
+
+    Drawn: the unit circle, the critical point -1 and, with ``metrics``, the modulus-margin
+    circle (centre -1, radius min |1 + L| as computed) and an unstable loop in red.
+
+    Parameters
+    ----------
+    responses : xarray.Dataset
+        :func:`feeddrive.analysis.frequency_responses`'s Dataset.
+    ax : matplotlib Axes, optional
+        Made on a new figure when None.
+    metrics : xarray.Dataset, optional
+        One design's :func:`feeddrive.evaluate` Dataset.
+    span : float
+        The view is the square of this half-width around -1/2, where margins are read.
+
+    Returns
+    -------
+    list
+        The artists drawn.
     """
     if ax is None:
         import matplotlib.pyplot as plt

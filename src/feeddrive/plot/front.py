@@ -16,9 +16,30 @@ def front(axes, labels: list[str], front_values: np.ndarray, *, evaluated: np.nd
           sequential: np.ndarray | None = None) -> list[Any]:
     """Draw the front on ``axes``, one axes per pair of objectives (one for two objectives).
 
-    Values are in the objectives' own sense (a maximised one as its value, not negated);
-    ``evaluated`` are the feasible designs seen, ``start`` the starting design's objectives,
-    ``compromise`` the index of the chosen design in ``front_values``. Returns the artists.
+    The front's designs are drawn as points: no line joins them, since no design lies between
+    two (a choice of catalogue screws or motors has nothing between its options).
+
+    Parameters
+    ----------
+    axes : matplotlib Axes or array of them
+        One per pair of objectives.
+    labels : list of str
+        The objectives' axis labels (:func:`feeddrive.io.optimization.objective_label`).
+    front_values : ndarray
+        (designs, objectives), in the objectives' own sense (a maximised one as its value).
+    evaluated : ndarray, optional
+        The feasible designs seen, drawn behind.
+    start : ndarray, optional
+        The starting design's objectives.
+    compromise : int, optional
+        The index of the chosen design in ``front_values``.
+    sequential : ndarray, optional
+        The sequential design's front.
+
+    Returns
+    -------
+    list
+        The artists drawn.
     """
     m = front_values.shape[1]
     pairs = list(itertools.combinations(range(m), 2))

@@ -23,11 +23,24 @@ def identification(result: PlantFit, design: Design | None = None, *, axes=None,
                    frequency_unit: str = "Hz") -> list:
     """Bode magnitude, phase and coherence of an identification (Fig. 16).
 
-    With ``design`` its physical model is drawn too. The phase is wrapped to (-180, 180] deg
-    (an unwrapped noisy estimate drifts by whole turns), and the spectral estimate's points of
-    coherence below :data:`LOW_COHERENCE` are faded. ``axes`` are three axes sharing x, made on
-    a new figure when None; ``frequency_unit`` is ``"Hz"`` or ``"rad/s"``. Returns the artists
-    drawn.
+    The phase is wrapped to (-180, 180] deg (an unwrapped noisy estimate drifts by whole turns),
+    and the spectral estimate's points of coherence below :data:`LOW_COHERENCE` are faded.
+
+    Parameters
+    ----------
+    result : PlantFit
+        :func:`feeddrive.identify.fit`'s result.
+    design : Design, optional
+        Its physical model is drawn too.
+    axes : sequence of three matplotlib Axes, optional
+        Sharing x; made on a new figure when None.
+    frequency_unit : {"Hz", "rad/s"}
+        The frequency axis's unit.
+
+    Returns
+    -------
+    list
+        The artists drawn.
     """
     k = frequency_factor(frequency_unit) * 2 * np.pi
     if axes is None:
@@ -74,9 +87,20 @@ def identification(result: PlantFit, design: Design | None = None, *, axes=None,
 def rigid_force(result: RigidFit, *, axes=None) -> list:
     """Measured and predicted drive force over the processed samples, and the residuals.
 
-    The samples near rest, which the fit leaves out, are drawn grey. ``axes`` are two axes
-    sharing x (made on a new figure when None); returns the artists drawn. Records are drawn
-    one after another, each from its own time 0, separated by a vertical line.
+    The samples near rest, which the fit leaves out, are drawn grey. Records are drawn one
+    after another, each from its own time 0, separated by a vertical line.
+
+    Parameters
+    ----------
+    result : RigidFit
+        :func:`feeddrive.identify.rigid_fit`'s result.
+    axes : sequence of two matplotlib Axes, optional
+        Sharing x; made on a new figure when None.
+
+    Returns
+    -------
+    list
+        The artists drawn.
     """
     if axes is None:
         import matplotlib.pyplot as plt

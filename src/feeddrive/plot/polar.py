@@ -60,11 +60,27 @@ def polar_error(ds: xr.Dataset, pair: int = 0, *, ax=None, title: str = "",
                 scale: float | None = None) -> list:
     """Radial error of one circular test on a polar chart, magnified about the nominal circle.
 
-    ``ds`` is :func:`feeddrive.timedomain.circular_tests`'s Dataset. The nominal circle is drawn
-    at radius 1 and labelled; one ring step is ``scale`` metres of radial error (chosen from
-    the data when None), and the rings are labelled in um. The title gives the circular
-    deviation G, the hysteresis H (both directions), the radius and the feed. ``ax`` must be a
-    polar axes; without one a new figure is made. Returns the lines.
+    The nominal circle is drawn at radius 1 and labelled; the rings are labelled in um. The
+    title gives the circular deviation G, the hysteresis H (both directions), the radius and
+    the feed.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        :func:`feeddrive.timedomain.circular_tests`'s Dataset.
+    pair : int
+        The pair of axes whose test is drawn.
+    ax : matplotlib Axes, optional
+        A polar axes; without one a new figure is made.
+    title : str
+        Prefixed to the title.
+    scale : float, optional
+        Metres of radial error per ring step; chosen from the data when None.
+
+    Returns
+    -------
+    list
+        The lines drawn.
     """
     if ax is None:
         import matplotlib.pyplot as plt
@@ -95,8 +111,24 @@ def polar_error(ds: xr.Dataset, pair: int = 0, *, ax=None, title: str = "",
 def circle_panels(ds: xr.Dataset, labels: list[str], *, fig=None, title: str = "") -> list:
     """One polar panel per pair (2 x 2 for four), on one shared ring step (Figs. 17-18).
 
-    ``labels`` name the pairs (e.g. "K_p = 100 1/s"); each panel adds the mean radius error
-    and the circular deviation G, or says the loop is unstable. Returns the lines drawn.
+    Each panel adds the mean radius error and the circular deviation G, or says the loop is
+    unstable.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        :func:`feeddrive.timedomain.circular_tests`'s Dataset.
+    labels : list of str
+        The pairs' names (e.g. "K_p = 100 1/s").
+    fig : matplotlib Figure, optional
+        Made when None.
+    title : str
+        The figure's title.
+
+    Returns
+    -------
+    list
+        The lines drawn.
     """
     if fig is None:
         import matplotlib.pyplot as plt

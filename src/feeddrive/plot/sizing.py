@@ -15,8 +15,20 @@ _RPM = 60.0 / (2.0 * math.pi)
 
 
 def motion_profile(cycle: xr.Dataset, *, axes=None) -> list:
-    """Position [mm], speed [m/s] and motor torque [N m] over one cycle, on three ``axes``
-    (made on a new figure when None). Returns the lines drawn."""
+    """Position [mm], speed [m/s] and motor torque [N m] over one duty cycle.
+
+    Parameters
+    ----------
+    cycle : xarray.Dataset
+        :func:`feeddrive.duty_cycle`'s Dataset.
+    axes : sequence of three matplotlib Axes, optional
+        Made on a new figure when None.
+
+    Returns
+    -------
+    list
+        The lines drawn (the rated torque's too, where given).
+    """
     if axes is None:
         import matplotlib.pyplot as plt
 
@@ -41,9 +53,22 @@ def motion_profile(cycle: xr.Dataset, *, axes=None) -> list:
 
 
 def torque_speed(cycle: xr.Dataset, *, ax=None) -> list:
-    """The cycle's operating points (|motor speed| [rpm], motor torque [N m]) inside the
-    motor's limits: the continuous (rated) torque and the peak torque or its curve, up to the
-    maximum speed. Returns what was drawn."""
+    """The cycle's operating points (|motor speed| [rpm], motor torque [N m]) against the motor's
+    limits: the continuous (rated) torque and the peak torque or its curve, up to the maximum
+    speed.
+
+    Parameters
+    ----------
+    cycle : xarray.Dataset
+        :func:`feeddrive.duty_cycle`'s Dataset.
+    ax : matplotlib Axes, optional
+        Made on a new figure when None.
+
+    Returns
+    -------
+    list
+        What was drawn: the cycle's points first, then the limits.
+    """
     if ax is None:
         import matplotlib.pyplot as plt
 

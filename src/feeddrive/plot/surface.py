@@ -26,8 +26,21 @@ def select(ds: xr.Dataset, x: str, y: str, z: str,
            at: dict[str, str] | None = None) -> tuple[xr.DataArray, str]:
     """The 2-D slice of ``z`` over (y, x), unstable (and not yet computed) designs masked.
 
-    Other dimensions are fixed at the nearest ``at`` values (dotted key -> value, a unit
-    allowed). Returns the slice and a note of the fixed values.
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A sweep's result.
+    x, y : str
+        The two dimensions kept.
+    z : str
+        The metric.
+    at : dict, optional
+        Every other dimension fixed at its nearest value (dotted key -> value, a unit allowed).
+
+    Returns
+    -------
+    tuple
+        The slice (a DataArray over y, x) and a note of the fixed values, in the axes' units.
     """
     sl, notes = _slice(ds, x, y, z, at)
     return sl[z].where(sl["stable"] == 1).transpose(y, x), ", ".join(notes)
@@ -112,13 +125,38 @@ def surface(ds: xr.Dataset, x: str, y: str, z: str, *, at: dict[str, str] | None
     """Draw ``z`` over ``x`` and ``y`` as a 3-D surface or a heat map.
 
     Unstable designs are masked, except for ``z = "stable"``, which draws the stability map
-    itself (stable / unstable / not computed, in colour). ``log`` puts a heat map's colours on
-    a log scale (a surface: log10 of z); by default it is on when z is positive, spans more
-    than two decades and is not in dB or degrees. ``bounds`` [SI] are drawn as contour lines,
-    by default the requirement bounds on z of the design stored with the sweep. A power of ten
-    that the values need goes into the label, not onto the axis, so no label collides with it.
-    ``ax`` must be a 3-D axes for ``kind="surface"``; without one, a new figure is made (2-D
-    for the stability map). Returns the artist drawn (a ``Poly3DCollection`` or a ``QuadMesh``).
+    itself (stable / unstable / not computed, in colour). A power of ten that the values need
+    goes into the label, not onto the axis, so no label collides with it.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A sweep's result (:func:`feeddrive.sweep`, :func:`feeddrive.open_sweep`).
+    x, y : str
+        Its dimensions (dotted keys) on the horizontal axes.
+    z : str
+        The metric drawn.
+    at : dict, optional
+        The other dimensions fixed at their nearest values (dotted key -> value, a unit
+        allowed).
+    kind : {"surface", "heatmap"}
+        A 3-D surface or a 2-D heat map.
+    title : str
+        The title; default: z's long name.
+    ax : matplotlib Axes, optional
+        A 3-D axes for ``kind="surface"``; without one, a new figure (2-D for the stability
+        map).
+    log : bool, optional
+        A heat map's colours on a log scale (a surface: log10 of z); by default on when z is
+        positive, spans more than two decades and is not in dB or degrees.
+    bounds : list of float, optional
+        Values [SI] drawn as contour lines; default: the requirement bounds on z of the design
+        stored with the sweep.
+
+    Returns
+    -------
+    Poly3DCollection or QuadMesh
+        The artist drawn.
     """
     if kind not in ("surface", "heatmap"):
         raise DesignError("kind", f"expected surface or heatmap, got {kind!r}")

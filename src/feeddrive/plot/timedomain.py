@@ -10,10 +10,21 @@ __all__ = ["step"]
 def step(ds: xr.Dataset, *, axes=None) -> list:
     """Command and table position of the step and the ramp, in mm over time.
 
-    ``ds`` is :func:`feeddrive.timedomain.step_response`'s Dataset; ``axes`` two axes, made on
-    a new figure when None. The step's title gives its overshoot, 10-90 % rise time and 2 %
-    settling time; the ramp's panel adds the following error (command less position, in um,
-    on the right-hand axis) and its steady value. Returns the lines drawn.
+    The step's title gives its overshoot, 10-90 % rise time and 2 % settling time; the ramp's
+    panel adds the following error (command less position, in um, on the right-hand axis) and
+    its steady value.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        :func:`feeddrive.timedomain.step_response`'s Dataset.
+    axes : sequence of two matplotlib Axes, optional
+        Made on a new figure when None.
+
+    Returns
+    -------
+    list
+        The lines drawn.
     """
     if axes is None:
         import matplotlib.pyplot as plt
