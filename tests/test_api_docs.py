@@ -26,11 +26,6 @@ SUBPACKAGES = ("design", "model", "analysis", "sweeps", "timedomain", "identify"
 #: the subpackages' public callables still without a full numpydoc docstring (issue 31's
 #: list, shrinking: a name fixed must leave it, and no new one may join)
 NOT_YET = {
-    "analysis.evaluate_batch",
-    "analysis.parse_requirements",
-    "sweeps.block_shape",
-    "sweeps.parse_spec",
-    "timedomain.circle_command",
     "identify.excitation",
     "identify.experiment",
     "identify.experiment_closed_loop",
@@ -49,17 +44,6 @@ NOT_YET = {
     "optimization.parse_objective",
     "optimization.parse_vary",
     "optimization.run_optimization",
-    "interop.export_systems",
-    "interop.system_matrices",
-    "io.circle_summary",
-    "io.circle_trace",
-    "io.json_clean",
-    "io.json_value",
-    "io.metrics_json",
-    "io.read_csv",
-    "io.step_summary",
-    "io.write_csv",
-    "io.write_report",
 }
 
 

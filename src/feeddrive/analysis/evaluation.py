@@ -98,8 +98,22 @@ def mechanical_metrics(mech: Mechanics, p: dict[str, np.ndarray],
 
 def evaluate_batch(batch: Batch, search: str = "certified", engine: str = "auto"
                    ) -> dict[str, np.ndarray]:
-    """Every metric of ``batch`` as arrays of the batch shape (``search`` and ``engine`` as
-    for :func:`evaluate`)."""
+    """Every metric of a batch as arrays of the batch's shape (no Dataset).
+
+    Parameters
+    ----------
+    batch : Batch
+        :func:`feeddrive.design.make_batch`'s batch.
+    search : {"certified", "grid"}
+        As for :func:`evaluate`.
+    engine : {"auto", "numba", "numpy"}
+        As for :func:`evaluate`.
+
+    Returns
+    -------
+    dict of str to ndarray
+        Metric key (:data:`feeddrive.METRICS`) -> values, SI.
+    """
     p = batch.values
     shape = batch.shape
     compiled = _compiled(search, engine, batch.size)

@@ -57,7 +57,17 @@ def _number(text: str, units: str, key: str) -> float:
 
 
 def parse_requirements(design: Design) -> list[list[RequirementBound]]:
-    """The design's requirements as bounds, one list (of one or two) per metric.
+    """The design's ``[requirements]`` as bounds, one list (of one or two) per metric.
+
+    Parameters
+    ----------
+    design : Design
+        A design with a ``requirements`` table.
+
+    Returns
+    -------
+    list of list of RequirementBound
+        Per metric its bounds (metric, operator, SI value, the text as written).
 
     Raises
     ------

@@ -103,8 +103,18 @@ def to_control(design: Design) -> dict[str, Any]:
 
 
 def system_matrices(system) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
-    """``(A, B, C, D, dt)`` of a python-control system (state-space or transfer function) or of
-    a tuple ``(A, B, C, D, dt)``; dt is 0 for a continuous system."""
+    """The state-space matrices of a loop given to :func:`feeddrive.margins`.
+
+    Parameters
+    ----------
+    system : python-control system or tuple
+        A state-space or transfer-function system, or a tuple ``(A, B, C, D, dt)``.
+
+    Returns
+    -------
+    tuple
+        ``(A, B, C, D, dt)``; dt is 0 for a continuous system.
+    """
     if isinstance(system, (tuple, list)):
         if len(system) != 5:
             raise DesignError("system", f"expected (A, B, C, D, dt), got {len(system)} items")

@@ -29,7 +29,28 @@ def system_arrays(design: Design) -> dict[str, dict[str, np.ndarray | float]]:
 
 
 def export_systems(design: Design, path: Path, fmt: str | None = None) -> Path:
-    """Write the design's systems to ``path`` as ``fmt`` (default: the file's suffix)."""
+    """Write the design's systems (:func:`feeddrive.to_control`'s, as state-space matrices) to a
+    file for MATLAB or other tools.
+
+    Parameters
+    ----------
+    design : Design
+        The design.
+    path : Path
+        The file written.
+    fmt : {"mat", "json", "npz"}, optional
+        The format; default: the file's suffix.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    DesignError
+        For an unknown format.
+    """
     import scipy.io
 
     path = Path(path)

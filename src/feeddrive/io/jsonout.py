@@ -23,7 +23,18 @@ _DIVERGED = "the following error exceeded the bound; the run was stopped there"
 
 
 def json_value(v):
-    """SI value for JSON: NaN -> None, +-inf -> "inf"/"-inf" (docs/cli.md)."""
+    """A value as feeddrive writes it to JSON (docs/cli.md).
+
+    Parameters
+    ----------
+    v : object
+        A number (numpy's too), bool or other value.
+
+    Returns
+    -------
+    object
+        NaN -> None, +-inf -> "inf"/"-inf", numpy scalars -> Python's; others unchanged.
+    """
     if isinstance(v, (bool, np.bool_)):
         return bool(v)
     v = float(v)
@@ -35,7 +46,18 @@ def json_value(v):
 
 
 def json_clean(v):
-    """A nested structure with every float made JSON-safe by :func:`json_value`."""
+    """A nested structure with every float made JSON-safe.
+
+    Parameters
+    ----------
+    v : object
+        A value, list, tuple or dict (nested).
+
+    Returns
+    -------
+    object
+        The same structure, each float through :func:`json_value`.
+    """
     if isinstance(v, dict):
         return {k: json_clean(x) for k, x in v.items()}
     if isinstance(v, (list, tuple)):
@@ -51,7 +73,18 @@ def format_value(v) -> str:
 
 
 def metrics_json(ds: xr.Dataset) -> dict:
-    """The JSON object of ``feeddrive evaluate --json`` for a single-design Dataset."""
+    """The JSON object of ``feeddrive evaluate --json``.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A single design's :func:`feeddrive.evaluate` Dataset.
+
+    Returns
+    -------
+    dict
+        Every metric of :data:`feeddrive.METRICS` by its key, SI, JSON-safe.
+    """
     return {k: json_value(ds[k].item()) for k in METRICS}
 
 
@@ -78,8 +111,21 @@ def check_json(result: xr.Dataset, metrics: xr.Dataset) -> dict:
 
 
 def circle_summary(ds: xr.Dataset, pair: int = 0) -> dict[str, object]:
-    """The ``summary.json`` of one pair of a :func:`~feeddrive.timedomain.circular_tests`
-    result; null where there was no steady pass to evaluate."""
+    """The ``summary.json`` of one pair of a circular test.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        :func:`feeddrive.timedomain.circular_tests`'s result.
+    pair : int
+        The pair of axes.
+
+    Returns
+    -------
+    dict
+        The circle's statistics (radius error, circular deviation, hysteresis, peaks; SI),
+        null where there was no steady pass to evaluate.
+    """
     one = ds.isel(pair=pair)
     out: dict[str, object] = {k: json_value(one[k].item()) for k in _CIRCLE_KEYS if k in one}
     if bool(one["diverged"]):
@@ -92,7 +138,22 @@ def circle_summary(ds: xr.Dataset, pair: int = 0) -> dict[str, object]:
 
 
 def circle_trace(ds: xr.Dataset, pair: int = 0, direction: str = "ccw") -> dict[str, np.ndarray]:
-    """The columns of ``trace.csv`` for one pair and direction."""
+    """The columns of ``trace.csv`` for one pair and direction of a circular test.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        :func:`feeddrive.timedomain.circular_tests`'s result.
+    pair : int
+        The pair of axes.
+    direction : {"ccw", "cw"}
+        The direction of the test.
+
+    Returns
+    -------
+    dict of str to ndarray
+        Column name (with its unit suffix) -> values.
+    """
     one = ds.isel(pair=pair).sel(direction=direction)
     return {"t_s": ds.time.values, "x_ref_m": one.x_ref_m.values, "y_ref_m": one.y_ref_m.values,
             "x_m": one.x_m.values, "y_m": one.y_m.values, "angle_rad": one.angle_rad.values,
@@ -100,8 +161,19 @@ def circle_trace(ds: xr.Dataset, pair: int = 0, direction: str = "ccw") -> dict[
 
 
 def step_summary(ds: xr.Dataset) -> dict[str, object]:
-    """The ``summary.json`` of a :func:`~feeddrive.timedomain.step_response` result: only
-    ``stable`` for an unstable loop."""
+    """The ``summary.json`` of a step and ramp response.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        :func:`feeddrive.timedomain.step_response`'s result.
+
+    Returns
+    -------
+    dict
+        Overshoot, rise and settling time, the ramp's following error (SI); only ``stable``
+        for an unstable loop.
+    """
     if not bool(ds.stable):
         return {"stable": False}
     keys = ("overshoot_percent", "rise_time_s", "settling_time_s", "final_error_m",

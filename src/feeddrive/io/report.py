@@ -20,13 +20,28 @@ __all__ = ["write_report"]
 
 def write_report(design: Design, out_dir: Path, source: str = "",
                  frequency_unit: str = "Hz") -> dict[str, Path]:
-    """Evaluate ``design`` and write bode.png (G_m, L and G_c with the margins marked),
-    nyquist.png (L with the modulus-margin circle), results.json, report.md and report.html
-    (``feeddrive check --report``'s page) into ``out_dir``; ``frequency_unit`` is ``"Hz"`` or
-    ``"rad/s"``.
+    """Evaluate ``design`` and write the demo's report into ``out_dir``.
 
-    The figures are drawn on ``matplotlib.figure.Figure``s of their own, so no pyplot state or
-    backend is touched. Returns the paths written, by kind.
+    Written: bode.png (G_m, L and G_c with the margins marked), nyquist.png (L with the
+    modulus-margin circle), results.json, report.md and report.html (``feeddrive check
+    --report``'s page). The figures are drawn on ``matplotlib.figure.Figure``s of their own,
+    so no pyplot state or backend is touched.
+
+    Parameters
+    ----------
+    design : Design
+        The design.
+    out_dir : Path
+        The folder, made if needed.
+    source : str
+        The design file's name, shown in the reports.
+    frequency_unit : {"Hz", "rad/s"}
+        The Bode plot's frequency unit.
+
+    Returns
+    -------
+    dict of str to Path
+        The paths written, by kind.
     """
     from matplotlib.figure import Figure
 

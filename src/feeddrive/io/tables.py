@@ -10,7 +10,26 @@ __all__ = ["read_csv", "write_csv"]
 
 
 def read_csv(path, columns: dict[str, str] | None = None) -> dict[str, np.ndarray]:
-    """Read a log CSV with a header row; ``columns`` renames (ours -> theirs)."""
+    """Read a log CSV with a header row.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+    columns : dict, optional
+        Renames, feeddrive's column name -> the file's.
+
+    Returns
+    -------
+    dict of str to ndarray
+        Column -> values (floats).
+
+    Raises
+    ------
+    DataError
+        Naming the file: missing, unreadable as CSV, without data rows, or without a column
+    that ``columns`` names.
+    """
     from pathlib import Path
 
     path = Path(path)
@@ -32,7 +51,15 @@ def read_csv(path, columns: dict[str, str] | None = None) -> dict[str, np.ndarra
 
 
 def write_csv(path, columns: dict[str, np.ndarray]) -> None:
-    """Write equal-length columns as CSV with a header row, 12 significant digits."""
+    """Write equal-length columns as CSV with a header row, 12 significant digits.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file written.
+    columns : dict of str to ndarray
+        Column name -> values, all of one length.
+    """
     names = list(columns)
     np.savetxt(path, np.column_stack([np.asarray(columns[n], dtype=float) for n in names]),
                delimiter=",", header=",".join(names), comments="", fmt="%.12g")

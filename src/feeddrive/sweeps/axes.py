@@ -16,7 +16,25 @@ __all__ = ["block_shape", "blocks", "parse_spec", "region_size"]
 
 
 def parse_spec(key: str, spec: str) -> np.ndarray:
-    """Values of one ``--vary`` axis: ``START:STOP:NUM[:log]`` or a comma list ``v1,v2,v3``."""
+    """The values of one ``--vary`` axis.
+
+    Parameters
+    ----------
+    key : str
+        The dotted key varied (its unit reads the values).
+    spec : str
+        ``START:STOP:NUM[:log]`` or a comma list ``v1,v2,v3`` (units allowed).
+
+    Returns
+    -------
+    ndarray
+        The values, SI (or the choices, for a choice key).
+
+    Raises
+    ------
+    DesignError
+        Naming the key: a malformed spec, values out of the key's bounds.
+    """
     unit, _ = key_info(key)
     text = spec.strip()
     if not text:
@@ -50,7 +68,20 @@ def parse_spec(key: str, spec: str) -> np.ndarray:
 
 
 def block_shape(shape: tuple[int, ...], chunk: int) -> tuple[int, ...]:
-    """The largest C-order block of at most ``chunk`` designs: trailing dims whole."""
+    """The largest C-order block of at most ``chunk`` designs of a grid: trailing dims whole.
+
+    Parameters
+    ----------
+    shape : tuple of int
+        The grid's shape.
+    chunk : int
+        The most designs a block may hold.
+
+    Returns
+    -------
+    tuple of int
+        The block's shape.
+    """
     out = [1] * len(shape)
     room = max(1, chunk)
     for axis in range(len(shape) - 1, -1, -1):

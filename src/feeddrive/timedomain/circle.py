@@ -65,10 +65,28 @@ SUMMARY = {
 
 def circle_command(radius: float, feed: float, accel: float, revolutions: float,
                    sampling_period: float, settle: float = 0.05):
-    """Arc length s(k) [m] per sample of the trapezoidal feed profile.
+    """Arc length per sample of the circular test's trapezoidal feed profile.
 
-    Returns ``(t, s, steady)``: the sample times [s], the arc length [m] and the mask of the
-    constant-feed part.
+    Parameters
+    ----------
+    radius : float
+        R_i [m].
+    feed : float
+        v [m/s].
+    accel : float
+        The ramps' tangential acceleration [m/s^2].
+    revolutions : float
+        Turns at the constant feed.
+    sampling_period : float
+        T_s [s].
+    settle : float
+        Time [s] at rest after the ramp down.
+
+    Returns
+    -------
+    tuple of ndarray
+        ``(t, s, steady)``: the sample times [s], the arc length [m] and the mask of the
+        constant-feed part.
     """
     if radius <= 0:
         raise DesignError("operation.circle_radius", f"must be > 0, got {radius}")
