@@ -1,6 +1,7 @@
-"""The public API is documented as numpy's is: every callable of ``feeddrive.__all__`` has a
-numpydoc docstring (summary, Parameters, Returns), the main entry points carry Examples that
-run, and ``make docs`` (Sphinx with numpydoc) builds the reference with warnings as errors."""
+"""The public API is documented as numpy's is: every callable of ``feeddrive.__all__`` and of
+the subpackages' ``__all__`` has a numpydoc docstring (summary, every parameter, Returns),
+the main entry points carry Examples that run, and ``make docs`` (Sphinx with numpydoc)
+builds the reference with warnings as errors."""
 
 from __future__ import annotations
 
@@ -23,28 +24,6 @@ EXAMPLED = ("load_design", "example_path", "evaluate", "sweep", "check", "duty_c
 #: subpackages whose ``__all__`` callables are held to numpydoc too
 SUBPACKAGES = ("design", "model", "analysis", "sweeps", "timedomain", "identify",
                "optimization", "interop", "io", "plot", "paper", "explore")
-#: the subpackages' public callables still without a full numpydoc docstring (issue 31's
-#: list, shrinking: a name fixed must leave it, and no new one may join)
-NOT_YET = {
-    "identify.excitation",
-    "identify.experiment",
-    "identify.experiment_closed_loop",
-    "identify.experiment_rigid",
-    "identify.fit",
-    "identify.identified_design",
-    "identify.physical_model",
-    "identify.rigid_design",
-    "identify.rigid_fit",
-    "identify.zoh_response",
-    "optimization.compare_fronts",
-    "optimization.compromise_index",
-    "optimization.hypervolume",
-    "optimization.make_space",
-    "optimization.non_dominated",
-    "optimization.parse_objective",
-    "optimization.parse_vary",
-    "optimization.run_optimization",
-}
 
 
 def _missing_sections(obj) -> list[str]:
@@ -79,10 +58,7 @@ def _subpackage_callables():
                          ids=lambda v: v if isinstance(v, str) else "")
 def test_the_subpackages_public_callables_have_numpydoc_docstrings(name, obj):
     missing = _missing_sections(obj)
-    if name in NOT_YET:
-        assert missing, f"{name} is documented now: take it off NOT_YET"
-    else:
-        assert not missing, f"{name}: {missing}"
+    assert not missing, f"{name}: {missing}"
 
 
 def _public():

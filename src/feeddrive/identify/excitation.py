@@ -52,7 +52,7 @@ class Excitation:
 
 def excitation(design: Design, duration: float | None = None, clock: int | None = None,
                seed: int = 0) -> Excitation:
-    """The paper's pair of biased PRBS commands, sized from the design.
+    """The paper's pair of biased PRBS commands, sized from the design (Section 5.1, Fig. 16).
 
     * record length (each): 20 slow-pole time constants J_eq/B_eq (between 2 s and 30 s), so
       the Welch estimate resolves frequencies below the slow pole and the DC gain is measured;
@@ -61,6 +61,23 @@ def excitation(design: Design, duration: float | None = None, clock: int | None 
       ``guides.stroke``; the bias also overcomes the Coulomb and static friction;
     * amplitude: the velocity swing about the bias stays within half the bias velocity, and
       bias + amplitude stays within 90 % of ``amplifier.max_command``.
+
+    Parameters
+    ----------
+    design : Design
+        The axis the signal is for.
+    duration : float, optional
+        Each record's length [s] instead of the rule above.
+    clock : int, optional
+        Samples per PRBS bit instead of the rule above.
+    seed : int
+        The PRBS's seed.
+
+    Returns
+    -------
+    Excitation
+        ``time_s``, ``command_v`` [V], ``record`` (1, 2; 0 in the lead-in) and ``info``, how
+        each was sized.
     """
     two = two_mass_of(design)
     tau = float(two.time_constant)

@@ -16,8 +16,28 @@ def experiment(design: Design, command: np.ndarray, record: np.ndarray, *,
                output: str = "table", snr_db: float = 30.0, seed: int = 0):
     """A virtual experiment: the simulator driven open loop by ``command`` [V].
 
-    Returns columns time_s, command_v, velocity_m_s, record. Measurement noise is white, with
-    the rms of the bias-free velocity over the records divided by 10^(snr_db/20).
+    Measurement noise is white, with the rms of the bias-free velocity over the records
+    divided by 10^(snr_db/20).
+
+    Parameters
+    ----------
+    design : Design
+        The axis simulated (its friction acting).
+    command : ndarray
+        V_s [V] per sample (:func:`excitation`'s ``command_v``).
+    record : ndarray
+        The record of each sample (0: lead-in, not logged as a record).
+    output : {"table", "motor"}
+        Which velocity is logged.
+    snr_db : float
+        The signal-to-noise ratio of the logged velocity [dB].
+    seed : int
+        The noise's seed.
+
+    Returns
+    -------
+    dict of str to ndarray
+        Columns ``time_s``, ``command_v``, ``velocity_m_s``, ``record``.
     """
     res = simulate_axes([design], np.asarray(command)[None], open_loop=True)
     v = (res.velocity if output == "table" else res.motor_velocity).values[0]
@@ -36,9 +56,30 @@ def _with_noise(v: np.ndarray, record: np.ndarray, snr_db: float, seed: int) -> 
 
 def experiment_closed_loop(design: Design, *, output: str = "table", snr_db: float = 30.0,
                            seed: int = 0, duration: float | None = None):
-    """A virtual experiment logged inside the servo loop: the position command is a biased
-    ramp whose velocity carries a PRBS, the design's controller closes the loop, and the log
-    holds the command (``reference``), V_s and the velocity. Fit it with S_yr/S_ur."""
+    """A virtual experiment logged inside the servo loop.
+
+    The position command is a biased ramp whose velocity carries a PRBS, the design's
+    controller closes the loop, and the log holds the command (``reference``), V_s and the
+    velocity. Fit it with S_yr/S_ur (:func:`fit` with the ``reference`` column).
+
+    Parameters
+    ----------
+    design : Design
+        The axis and its controller.
+    output : {"table", "motor"}
+        Which velocity is logged.
+    snr_db : float
+        The signal-to-noise ratio of the logged velocity [dB].
+    seed : int
+        The seed of the PRBS and the noise.
+    duration : float, optional
+        Each record's length [s] (default: as for :func:`excitation`).
+
+    Returns
+    -------
+    dict of str to ndarray
+        Columns ``time_s``, ``command_v``, ``velocity_m_s``, ``reference``, ``record``.
+    """
     ex = excitation(design, duration=duration, seed=seed)
     t = design.controller.sampling_period
     v_b = ex.info["bias_velocity_m_s"]
@@ -78,12 +119,35 @@ def rigid_reference(sampling_period: float, duration: float, peak_speed: float,
 def experiment_rigid(design: Design, *, duration: float = 6.0, peak_speed: float = 0.1,
                      resolution: float = 1e-6, command_noise: float = 0.0, records: int = 2,
                      seed: int = 0):
-    """A closed-loop log with reversals, as a servo drive writes it: the design's loop follows
-    :func:`rigid_reference` with its friction acting, and the fed-back position is logged
-    quantised to ``resolution`` [m]. ``command_noise`` [V] is the std of white noise on the
-    logged command (its measurement, not what drives the axis). Each of ``records``
-    experiments has its own reference phases and restarts its time at 0. Columns time_s,
-    command_v, position_m, reference_m, record."""
+    """A closed-loop log with reversals, as a servo drive writes it (for :func:`rigid_fit`).
+
+    The design's loop follows :func:`rigid_reference` with its friction acting, and the
+    fed-back position is logged quantised to ``resolution``. Each of ``records`` experiments
+    has its own reference phases and restarts its time at 0.
+
+    Parameters
+    ----------
+    design : Design
+        The axis and its controller (its friction acting).
+    duration : float
+        Each record's length [s].
+    peak_speed : float
+        The reference's top speed [m/s].
+    resolution : float
+        The logged position's quantum [m].
+    command_noise : float
+        The std [V] of white noise on the logged command (its measurement, not what drives
+        the axis).
+    records : int
+        The number of records.
+    seed : int
+        The seed of the reference's phases and the noise.
+
+    Returns
+    -------
+    dict of str to ndarray
+        Columns ``time_s``, ``command_v``, ``position_m``, ``reference_m``, ``record``.
+    """
     t = design.controller.sampling_period
     refs = np.array([rigid_reference(t, duration, peak_speed, seed + k) for k in range(records)])
     res = simulate_axes([design] * records, refs, seed=seed,

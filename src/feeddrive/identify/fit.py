@@ -354,12 +354,40 @@ def fit(data: dict[str, np.ndarray], sampling_period: float, *, output: str = "t
         design: Design | None = None, na: int = 3, nb: int = 3,
         band_hz: tuple[float, float] | None = None, nperseg: int | None = None,
         where: str = "data") -> PlantFit:
-    """Identify the velocity plant from biased-PRBS data (see the module docstring).
+    """Identify the velocity plant from biased-PRBS data (Eqs. 30-31; see the module docstring).
 
-    ``data`` holds the columns of :data:`COLUMNS` (and optionally ``record`` and
-    ``reference``); ``sampling_period`` is T_s [s]; ``output`` says which velocity was logged;
-    with ``design``, K_eq, B and B_t are recovered; ``band_hz`` = (lo, hi) weights that band;
-    ``where`` names the data in messages.
+    Parameters
+    ----------
+    data : mapping of str to ndarray
+        The columns of :data:`COLUMNS` (and optionally ``record`` and ``reference``).
+    sampling_period : float
+        T_s [s].
+    output : {"table", "motor"}
+        Which velocity was logged.
+    design : Design, optional
+        With it, K_eq, B and B_t are recovered (:class:`PlantFit`'s physical parameters).
+    na, nb : int
+        The orders of the fitted denominator and numerator.
+    band_hz : tuple of float, optional
+        (lo, hi) [Hz]: the band the fit weights.
+    nperseg : int, optional
+        The Welch segment length (default from the records' length).
+    where : str
+        The data's name in messages.
+
+    Returns
+    -------
+    PlantFit
+        The fitted discrete model, its spectral estimate and coherence, and (with ``design``)
+        the physical parameters.
+
+    Raises
+    ------
+    DataError
+        Naming the data and record: a record too short for the segment length, a velocity
+        that reverses within a record (the bias is too small), no record.
+    DesignError
+        For an ``output`` or ``band_hz`` out of range.
     """
     if output not in ("table", "motor"):
         raise DesignError("output", f"expected table or motor, got {output!r}")
@@ -500,6 +528,18 @@ def identified_design(design: Design, result: PlantFit) -> Design:
     ``table.damping`` = B_t: the four that make the design's Eq. 7 the fitted structure, with
     M_t, R, K_t and eta the design's. Where no four do (a motor-side fit has more coefficients),
     J_1 stays the design's and K_eq, B, B_t are the fit's physical parameters.
+
+    Parameters
+    ----------
+    design : Design
+        The design the fit was made with.
+    result : PlantFit
+        :func:`fit`'s result (with its physical parameters).
+
+    Returns
+    -------
+    Design
+        The design with the measured values.
     """
     phys = result.physical
     if not phys:

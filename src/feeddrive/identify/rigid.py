@@ -296,6 +296,8 @@ def rigid_fit(data: dict[str, np.ndarray], sampling_period: float, *,
         zero-order hold holds u_k over the next period, so its force is centred half a
         sample later) plus the design's computation delay. Without it the viscous friction
         reads low by about M omega^2 T/2.
+    where : str
+        The data's name in messages.
 
     Returns
     -------
@@ -403,9 +405,24 @@ def implied_mechanics(design: Design, result: RigidFit) -> dict[str, float]:
 
 
 def rigid_design(design: Design, result: RigidFit) -> Design:
-    """``design`` with ``table.mass``, ``motor.damping`` and ``friction.table_coulomb`` set to
-    what the fit implies (:func:`implied_mechanics`), so that evaluate, simulate and check use
-    the measured machine. The constant force F_off has no design key and is not written."""
+    """``design`` with what a rigid fit implies written back.
+
+    ``table.mass``, ``motor.damping`` and ``friction.table_coulomb`` are set to
+    :func:`implied_mechanics`' values, so that evaluate, simulate and check use the measured
+    machine. The constant force F_off has no design key and is not written.
+
+    Parameters
+    ----------
+    design : Design
+        The design the fit was made with.
+    result : RigidFit
+        :func:`rigid_fit`'s result.
+
+    Returns
+    -------
+    Design
+        The design of the measured machine.
+    """
     implied = result.implied or implied_mechanics(design, result)
     for key, name in (("table.mass", "table_mass_kg"), ("motor.damping", "motor_damping"),
                       ("friction.table_coulomb", "table_coulomb_n")):

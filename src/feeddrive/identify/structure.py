@@ -16,13 +16,41 @@ __all__ = ["params_to_poly", "physical_model", "zoh_polynomials", "zoh_response"
 
 
 def physical_model(design: Design, output: str = "table"):
-    """Continuous (numerator, denominator) of V_s -> v_t (Eq. 7) or V_s -> v_m, high power
-    first, from the design's two-mass parameters."""
+    """Continuous (numerator, denominator) of V_s -> v_t (Eq. 7) or V_s -> v_m, high power first,
+    from the design's two-mass parameters.
+
+    Parameters
+    ----------
+    design : Design
+        The design.
+    output : {"table", "motor"}
+        The velocity the model is of.
+
+    Returns
+    -------
+    tuple of ndarray
+        ``(num, den)`` in s, high power first [m/(V s^k)].
+    """
     return two_mass_of(design).velocity_polynomials(output)
 
 
 def zoh_response(num, den, t, theta):
-    """Exact ZOH equivalent of num/den (distinct poles) at z = exp(j theta)."""
+    """The exact ZOH equivalent of num/den (distinct poles) at z = exp(j theta).
+
+    Parameters
+    ----------
+    num, den : ndarray
+        The continuous transfer function, high power first.
+    t : float
+        The sampling period [s].
+    theta : ndarray
+        theta = omega T [rad/sample].
+
+    Returns
+    -------
+    ndarray
+        The discrete response, complex, of ``theta``'s shape.
+    """
     poles = np.roots(den)
     dden = np.polyval(np.polyder(den), poles)
     res = np.polyval(num, poles) / dden

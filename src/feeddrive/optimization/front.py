@@ -15,8 +15,22 @@ __all__ = ["compare_fronts", "compromise_index", "hypervolume", "non_dominated"]
 
 
 def non_dominated(f: np.ndarray, g: np.ndarray, among: np.ndarray | None = None) -> np.ndarray:
-    """Indices (ascending) of the feasible rows of ``f`` that no other feasible row dominates,
-    one per distinct objective vector (the first evaluated); ``among`` restricts the rows."""
+    """The feasible rows that no other feasible row dominates.
+
+    Parameters
+    ----------
+    f : ndarray
+        (n, m) objectives in minimisation form.
+    g : ndarray
+        (n, k) constraint values, <= 0 where met.
+    among : ndarray, optional
+        The rows to consider (default all).
+
+    Returns
+    -------
+    ndarray
+        Their indices, ascending, one per distinct objective vector (the first evaluated).
+    """
     rows = np.arange(len(f)) if among is None else np.asarray(among, dtype=int)
     rows = rows[(g[rows] <= 0).all(axis=1) & np.isfinite(f[rows]).all(axis=1)]
     if len(rows) == 0:
@@ -28,8 +42,19 @@ def non_dominated(f: np.ndarray, g: np.ndarray, among: np.ndarray | None = None)
 
 
 def hypervolume(f: np.ndarray) -> float:
-    """The hypervolume of normalised objectives ``f`` against the reference point 1 in each
-    (rows not better than the reference in every objective add nothing)."""
+    """The hypervolume of normalised objectives against the reference point 1 in each.
+
+    Parameters
+    ----------
+    f : ndarray
+        (n, m) objectives normalised to [0, 1] (rows not better than the reference in every
+        objective add nothing).
+
+    Returns
+    -------
+    float
+        The hypervolume.
+    """
     f = np.atleast_2d(f)
     inside = f[(f < 1.0).all(axis=1)] if f.size else f
     if len(inside) == 0:
@@ -38,8 +63,19 @@ def hypervolume(f: np.ndarray) -> float:
 
 
 def compromise_index(f: np.ndarray) -> int:
-    """The compromise on a front ``f`` (n, m): pymoo's pseudo-weights with equal weights, over
-    the objectives that vary along the front; the first row when the front is one point."""
+    """The compromise on a front: pymoo's pseudo-weights with equal weights, over the objectives
+    that vary along the front.
+
+    Parameters
+    ----------
+    f : ndarray
+        The front, (n, m), in minimisation form.
+
+    Returns
+    -------
+    int
+        The compromise's row; the first row when the front is one point.
+    """
     spread = f.max(axis=0) > f.min(axis=0)
     if len(f) == 1 or not spread.any():
         return 0
@@ -49,8 +85,12 @@ def compromise_index(f: np.ndarray) -> int:
 
 
 def compare_fronts(integrated: np.ndarray, sequential: np.ndarray) -> dict:
-    """How the ``integrated`` front stands against the ``sequential`` one (both (n, m), in
-    minimisation form).
+    """How the ``integrated`` front stands against the ``sequential`` one.
+
+    Parameters
+    ----------
+    integrated, sequential : ndarray
+        The two fronts, (n, m), in minimisation form.
 
     Returns
     -------

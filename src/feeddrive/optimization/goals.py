@@ -47,7 +47,23 @@ class Objective(NamedTuple):
 
 
 def parse_objective(text: str) -> Objective:
-    """``METRIC``, ``abs(METRIC)``, either with ``:max`` -> an :class:`Objective`."""
+    """An objective from its text.
+
+    Parameters
+    ----------
+    text : str
+        ``METRIC`` or ``abs(METRIC)``, either with ``:max`` (or ``:min``, the default).
+
+    Returns
+    -------
+    Objective
+        The metric, whether taken as an absolute value, and whether maximised.
+
+    Raises
+    ------
+    DesignError
+        Naming the objective: malformed text or an unknown metric (with the nearest names).
+    """
     m = _OBJECTIVE.match(text)
     if m is None:
         raise DesignError(f"objective {text!r}", "expected METRIC, abs(METRIC), or either with :max")

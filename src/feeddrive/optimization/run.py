@@ -235,7 +235,25 @@ def run_optimization(design: Design, vary: dict[str, Any], objectives: list[str 
                      pop: int = 100, evaluations: int = 5000, seed: int = 1,
                      checkpoint: Path | None = None, resume: bool = False,
                      progress: Callable[[dict], None] | None = None) -> Optimization:
-    """:func:`optimize`, returning the front, the history, the compromise and the start."""
+    """:func:`optimize`, returning everything the run made: front, history, compromise, start.
+
+    Parameters
+    ----------
+    design, vary, objectives, pop, evaluations, seed
+        As for :func:`optimize`.
+    checkpoint : Path, optional
+        A file the run's state is saved to after every generation.
+    resume : bool
+        Continue from ``checkpoint`` (refused when it is of another problem).
+    progress : callable, optional
+        Called after every generation with a dict of its counts and hypervolume.
+
+    Returns
+    -------
+    Optimization
+        ``front`` (as :func:`optimize`'s), ``history`` (evaluations and hypervolume per
+        generation), ``best``, ``start`` and the run's counts.
+    """
     if pop < 4:
         raise DesignError("pop", f"the population needs at least 4 designs, got {pop}")
     if evaluations < pop:

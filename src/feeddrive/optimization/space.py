@@ -45,8 +45,24 @@ class Variable:
 
 
 def parse_vary(text: str) -> tuple[str, Any]:
-    """``KEY=LO:HI[:log]`` or ``KEY=A,B,C`` (the CLI's form) -> ``(key, range or options)``:
-    a range is a tuple ``(lo, hi)`` or ``(lo, hi, "log")``, options a list."""
+    """One ``--vary`` of ``feeddrive optimize``.
+
+    Parameters
+    ----------
+    text : str
+        ``KEY=LO:HI[:log]`` or ``KEY=A,B,C``.
+
+    Returns
+    -------
+    tuple
+        ``(key, range or options)``: a range is ``(lo, hi)`` or ``(lo, hi, "log")``, options
+        a list.
+
+    Raises
+    ------
+    DesignError
+        For text that is not ``KEY=...``.
+    """
     if "=" not in text:
         raise DesignError(text, "expected KEY=LO:HI[:log] or KEY=A,B,C")
     key, raw = (s.strip() for s in text.split("=", 1))
@@ -171,7 +187,20 @@ def _plain(value: Any) -> Any:
 
 
 def make_space(design: Design, vary: dict[str, Any]) -> Space:
-    """Parse and check ``vary`` (key -> range or options) against ``design``.
+    """The optimisation's variables: ``vary`` parsed and checked against ``design``.
+
+    Parameters
+    ----------
+    design : Design
+        The starting design.
+    vary : dict
+        Dotted key -> ``(lo, hi)`` or ``(lo, hi, "log")``, a list of options, or the CLI's text.
+
+    Returns
+    -------
+    Space
+        The scaled continuous variables and the catalogue or categorical choices, with the
+        decoding of a population into design values.
 
     Raises
     ------
