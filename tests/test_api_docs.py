@@ -106,5 +106,14 @@ def test_the_api_reference_builds_without_warnings(tmp_path):
     assert r.returncode == 0, r.stderr[-3000:]
     page = (tmp_path / "html" / "generated" / "feeddrive.evaluate.html").read_text()
     assert "Parameters" in page and "Examples" in page
-    for name, _ in _public():
-        assert (tmp_path / "html" / "generated" / f"feeddrive.{name}.html").exists(), name
+    pages = tmp_path / "html" / "generated"
+    for name, obj in _public():  # a page of its own, or its layer's (fd.Design is design's)
+        assert ((pages / f"feeddrive.{name}.html").exists()
+                or (pages / f"{obj.__module__.rsplit('.', 1)[0]}.{name}.html").exists()), name
+    for sub in SUBPACKAGES[:-2]:  # every layer has its page, each public name its own
+        module = __import__(f"feeddrive.{sub}", fromlist=["__all__"])
+        assert (pages / f"feeddrive.{sub}.html").exists(), sub
+        for name in module.__all__:
+            obj = getattr(module, name)
+            if inspect.isfunction(obj) or inspect.isclass(obj):
+                assert (pages / f"feeddrive.{sub}.{name}.html").exists(), f"{sub}.{name}"

@@ -102,13 +102,13 @@ class RigidFit:
 
     @property
     def relative_error_percent(self) -> float:
-        """100 |F - F_hat| / |F| over the samples the fit used (away from rest)."""
+        """``100 |F - F_hat| / |F|`` over the samples the fit used (away from rest)."""
         return _relative_error(self.data.force[self.data.kept],
                                self.predicted[self.data.kept])
 
     @property
     def relative_error_all_percent(self) -> float:
-        """100 |F - F_hat| / |F| over every processed sample, rest included (the IDIM-LS
+        """``100 |F - F_hat| / |F|`` over every processed sample, rest included (the IDIM-LS
         benchmarks' definition)."""
         return _relative_error(self.data.force, self.predicted)
 
@@ -290,7 +290,7 @@ def rigid_fit(data: dict[str, np.ndarray], sampling_period: float, *,
         The position filter's cut-off [Hz] (default: 1/40 of the sampling rate, and at most a
         fifth of the design's first natural frequency), the decimation factor (default: the
         decimated Nyquist frequency at twice the cut-off) and the speed below which samples
-        are left out [m/s] (default: 5 % of the 99th percentile of |v|).
+        are left out [m/s] (default: 5 % of the 99th percentile of ``|v|``).
     command_delay : float, optional
         Samples from the logged command to the force it is [-]: default 0.5 (the
         zero-order hold holds u_k over the next period, so its force is centred half a
@@ -349,7 +349,7 @@ def predict_force(result: RigidFit, data: dict[str, np.ndarray], *,
 
 def validate(result: RigidFit, data: dict[str, np.ndarray], *, where: str = "data",
              samples: str = "all") -> float:
-    """The fitted model's relative force error on another log [%]: 100 |F - F_hat| / |F|.
+    """The fitted model's relative force error on another log [%], ``100 |F - F_hat| / |F|``.
 
     Parameters
     ----------

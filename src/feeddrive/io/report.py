@@ -23,8 +23,8 @@ def write_report(design: Design, out_dir: Path, source: str = "",
     """Evaluate ``design`` and write the demo's report into ``out_dir``.
 
     Written: bode.png (G_m, L and G_c with the margins marked), nyquist.png (L with the
-    modulus-margin circle), results.json, report.md and report.html (``feeddrive check
-    --report``'s page). The figures are drawn on ``matplotlib.figure.Figure``s of their own,
+    modulus-margin circle), results.json, report.md and report.html (the page of
+    ``feeddrive check --report``). The figures are drawn on matplotlib Figures of their own,
     so no pyplot state or backend is touched.
 
     Parameters

@@ -177,7 +177,7 @@ def nyquist(responses: xr.Dataset, *, ax=None, metrics: xr.Dataset | None = None
     """Nyquist plot of L(e^{j omega T}) for 0 < omega <= pi/T (solid) and its mirror (dashed).
 
     Drawn: the unit circle, the critical point -1 and, with ``metrics``, the modulus-margin
-    circle (centre -1, radius min |1 + L| as computed) and an unstable loop in red.
+    circle (centre -1, radius ``min |1 + L|`` as computed) and an unstable loop in red.
 
     Parameters
     ----------

@@ -53,7 +53,7 @@ def motion_profile(cycle: xr.Dataset, *, axes=None) -> list:
 
 
 def torque_speed(cycle: xr.Dataset, *, ax=None) -> list:
-    """The cycle's operating points (|motor speed| [rpm], motor torque [N m]) against the motor's
+    """The cycle's operating points (``|motor speed|`` [rpm], motor torque [N m]) against the motor's
     limits: the continuous (rated) torque and the peak torque or its curve, up to the maximum
     speed.
 

@@ -388,7 +388,7 @@ def simulate_axes(designs: list[Design], commands: np.ndarray, *, substeps: int 
         ``raw_command``, ``velocity``, ``motor_velocity`` (NaN past a diverged axis's stop), or
         those asked for; per axis ``diverged``, ``stopped_at`` (sample index),
         ``torque_per_volt``, and ``peak_command`` and ``peak_raw_command``, the largest
-        |command| and |raw_command| over the whole trace (kept or not). The axes start at rest
+        ``|command|`` and ``|raw_command|`` over the whole trace (kept or not). The axes start at rest
         at their first command.
     """
     run = simulated(designs, commands, substeps=substeps, seed=seed, friction=friction,
@@ -400,7 +400,7 @@ def simulate_axes(designs: list[Design], commands: np.ndarray, *, substeps: int 
 class Run:
     """What :func:`simulated` returns: the batch's axes (``params``), the traces kept (name ->
     (axes, samples) array), the stop indices (the sample count where an axis never stopped)
-    and the peaks of |command| and |raw_command| (name -> (axes,) array)."""
+    and the peaks of ``|command|`` and ``|raw_command|`` (name -> (axes,) array)."""
 
     params: AxisParameters
     traces: dict[str, np.ndarray]
