@@ -232,3 +232,14 @@ def test_the_package_and_the_json_writer_import_light():
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == "[] []"
+
+
+def test_fd_explore_is_the_function_after_its_subpackage_is_imported():
+    """`feeddrive.explore` is both a subpackage and fd's function: importing the subpackage's
+    modules must not leave the module where the function is."""
+    import inspect
+
+    import feeddrive as fd
+    import feeddrive.explore.state  # noqa: F401
+
+    assert inspect.isfunction(fd.explore) and fd.explore.__module__ == "feeddrive.explore"

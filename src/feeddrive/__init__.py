@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, Any
 
 from ._version import __version__
 from .errors import DataError, DesignError, FeeddriveError, StoreError
+from .explore import explore  # the function (not lazy: the subpackage has its name); light
 
 #: public name -> (module, attribute): imported on first use, so that ``import feeddrive``
 #: (and ``feeddrive --help``) does not load xarray, scipy, pint and pydantic up front
@@ -32,7 +33,6 @@ _LAZY: dict[str, tuple[str, str]] = {
     "evaluate": (".analysis.evaluation", "evaluate"),
     "evaluate_designs": (".analysis.evaluation", "evaluate_designs"),
     "example_path": (".design.files", "example_path"),
-    "explore": (".explore", "explore"),  # the function: Panel loads only when it is called
     "load_design": (".design.files", "load_design"),
     "margins": (".interop.control", "margins"),
     "open_sweep": (".sweeps.stores", "open_sweep"),
@@ -50,7 +50,6 @@ if TYPE_CHECKING:  # what the lazy names are, for type checkers and editors
     from .analysis.requirements import check
     from .design.files import example_path, load_design
     from .design.schema import Design, design_keys
-    from .explore import explore
     from .interop.control import margins, to_control
     from .optimization.run import optimize
     from .sweeps.run import run_sweep
