@@ -1,11 +1,19 @@
-PYTHON ?= python3
+# The project's own virtual environment: nothing is installed into the Python on PATH (an
+# externally managed one refuses it; another would change the user's own environment). It
+# sees that Python's packages (--system-site-packages), so what is already there is not
+# downloaded again. PYTHON=... picks another interpreter, VENV=... another folder.
+VENV ?= .venv
+PYTHON ?= $(VENV)/bin/python
 
 .PHONY: demo test install install-test lint bench docs
 
-install:
+$(VENV)/bin/python:
+	python3 -m venv --system-site-packages $(VENV)
+
+install: $(VENV)/bin/python
 	$(PYTHON) -m pip install -q -e .
 
-install-test:
+install-test: $(VENV)/bin/python
 	$(PYTHON) -m pip install -q -e ".[test]"
 	@# the explorer's browser test drives Debian's chromium; without it that one test is skipped
 	-@command -v chromium >/dev/null 2>&1 || (apt-get update -qq && DEBIAN_FRONTEND=noninteractive \
@@ -21,7 +29,7 @@ test: install-test
 lint:
 	$(PYTHON) -m ruff check src tests benchmarks tools
 
-docs:
+docs: $(VENV)/bin/python
 	$(PYTHON) -m pip install -q -e ".[docs]"
 	$(PYTHON) -m sphinx -W --keep-going -q -b html docs/api docs/api/_build/html
 	@echo "the API reference: docs/api/_build/html/index.html"
