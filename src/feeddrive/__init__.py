@@ -3,10 +3,7 @@
 The public face: load a design file, evaluate it (or paired variations of it, or a list of
 designs), evaluate a grid in memory or stream a large one to a store, and optimise the screw,
 the motor and the gains together, and hand the loop to python-control or MATLAB. The layers
-behind it are
-``design -> model -> analysis -> {sweeps, timedomain, identify, optimization, interop} -> {io, plot, paper}
--> cli``
-(docs/model.md, the README's layout).
+behind it are drawn in docs/architecture.md.
 
 >>> import feeddrive as fd
 >>> design = fd.load_design("examples/xy_table_lower_axis.toml")   # doctest: +SKIP
