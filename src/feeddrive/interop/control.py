@@ -143,7 +143,10 @@ def margins(system) -> dict[str, float | bool]:
         ``gain_margin_db``, ``phase_margin_deg``, ``reduction_margin_db``, ``modulus_margin``,
         ``phase_crossover_rad_s``, ``gain_crossover_rad_s``, ``modulus_margin_rad_s`` and
         ``stable``: worst over every crossing, refined, as for a design's loop (inf where the
-        response never crosses).
+        response never crosses). These are the margins of the loop given: for a design's
+        ``to_control(design)["L"]`` they are :func:`feeddrive.evaluate`'s ``loop_*`` margins
+        (L at the plant input), not its ``gain_margin_db`` and ``phase_margin_deg``, which are
+        the paper's G_o (Eq. 13); the keys are python-control's names, kept for scripts.
     """
     a, b, c, d, dt = system_matrices(system)
     if np.shape(b)[-1] != 1 or np.shape(c)[0] != 1:
