@@ -80,14 +80,6 @@ class Segments:
         jerk = np.isin(k, (0, 2, 4, 6))
         return np.nonzero(jerk)[0], np.nonzero(~jerk)[0]
 
-    def speed(self, tau):
-        """Speed magnitude at local time ``tau`` (same trailing axes) [m/s]."""
-        return self.v0 + self.a0 * tau + 0.5 * self.jerk * tau**2
-
-    def acceleration(self, tau):
-        """Acceleration along the direction at local time ``tau`` [m/s^2]."""
-        return self.a0 + self.jerk * tau
-
 
 def ramp(speed, acceleration, jerk):
     """The ramp from rest to ``speed``: (peak acceleration [m/s^2], jerk time [s], time at
