@@ -129,7 +129,7 @@ def check(
 def _check_table(out: dict, title: str) -> None:
     from rich.table import Table
 
-    from ..io.jsonout import format_value
+    from ..io.jsonout import format_value, requirement_note
 
     table = Table(title=f"{title}: {'PASS' if out['pass'] else 'FAIL'}")
     number_column(table, "requirement", justify="left")
@@ -139,11 +139,9 @@ def _check_table(out: dict, title: str) -> None:
     table.add_column("")
     for row in out["requirements"]:
         verdict = "[green]pass[/green]" if row["pass"] else "[red]fail[/red]"
-        note = f" (missing {', '.join(row['missing'])})" if "missing" in row else ""
-        if row.get("certified") is False:
-            note += " (not certified)"
         table.add_row(row["metric"], literal(row["bound"]), format_value(row["value"]),
-                      format_value(row["slack"]), literal(row["units"]), verdict + literal(note))
+                      format_value(row["slack"]), literal(row["units"]),
+                      verdict + literal(requirement_note(row)))
     print_table(table)
 
 

@@ -21,7 +21,7 @@ from ..analysis.responses import frequency_responses
 from ..design.schema import Design
 from ..plot.bode import bode
 from ..plot.sizing import motion_profile, torque_speed
-from .jsonout import format_value
+from .jsonout import format_value, requirement_note
 
 __all__ = ["SIZING_KEYS", "write_html_report"]
 
@@ -78,11 +78,7 @@ def _requirements_table(check: dict) -> list[str]:
     rows = ["<table id='requirements'>", "<tr><th>requirement</th><th>bound</th><th>value</th>"
             "<th>slack</th><th>unit</th><th>verdict</th></tr>"]
     for row in check["requirements"]:
-        verdict = "pass" if row["pass"] else "fail"
-        if "missing" in row:
-            verdict += f" (missing {', '.join(row['missing'])})"
-        if row.get("certified") is False:
-            verdict += " (not certified)"
+        verdict = ("pass" if row["pass"] else "fail") + requirement_note(row)
         cells = [html.escape(str(row["metric"])), html.escape(str(row["bound"]))]
         rows.append(f"<tr class='{'pass' if row['pass'] else 'fail'}'><td>{cells[0]}</td>"
                     f"<td>{cells[1]}</td><td class='num'>{format_value(row['value'])}</td>"

@@ -12,7 +12,7 @@ import xarray as xr
 from ..analysis.metric_table import METRICS
 
 __all__ = ["check_json", "circle_summary", "circle_trace", "format_value", "json_clean", "json_value",
-           "metrics_json", "step_summary", "step_traces"]
+           "metrics_json", "requirement_note", "step_summary", "step_traces"]
 
 #: the order of the circle's summary.json
 _CIRCLE_KEYS = ("circular_deviation_m", "radial_deviation_max_m", "radial_deviation_min_m",
@@ -108,6 +108,24 @@ def check_json(result: xr.Dataset, metrics: xr.Dataset) -> dict:
         rows.append(item)
     return {"pass": bool(result.all_passed.item()), "requirements": rows,
             "metrics": metrics_json(metrics)}
+
+
+def requirement_note(row: dict) -> str:
+    """What a check row's verdict adds, as every table of it prints it (the CLI's, the
+    reports'): the absent inputs of a NaN metric, and a value the search could not prove.
+
+    Parameters
+    ----------
+    row : dict
+        One requirement of :func:`check_json`.
+
+    Returns
+    -------
+    str
+        ``" (missing KEY, ...)"`` and/or ``" (not certified)"``, or ``""``.
+    """
+    note = f" (missing {', '.join(row['missing'])})" if "missing" in row else ""
+    return note + (" (not certified)" if row.get("certified") is False else "")
 
 
 def circle_summary(ds: xr.Dataset, pair: int = 0) -> dict[str, object]:

@@ -13,7 +13,7 @@ from ..analysis.responses import frequency_responses
 from ..design.schema import Design
 from ..plot.bode import bode, nyquist
 from .html_report import write_html_report
-from .jsonout import check_json, format_value, metrics_json
+from .jsonout import check_json, format_value, metrics_json, requirement_note
 
 __all__ = ["write_report"]
 
@@ -83,11 +83,7 @@ def _check_lines(out: dict) -> list[str]:
              "| requirement | bound | value | slack | unit | verdict |",
              "|---|---|---|---|---|---|"]
     for row in out["requirements"]:
-        verdict = "pass" if row["pass"] else "**fail**"
-        if "missing" in row:
-            verdict += f" (missing {', '.join(row['missing'])})"
-        if row.get("certified") is False:
-            verdict += " (not certified)"
+        verdict = ("pass" if row["pass"] else "**fail**") + requirement_note(row)
         lines.append(f"| `{row['metric']}` | {row['bound']} | {format_value(row['value'])} | "
                      f"{format_value(row['slack'])} | {row['units']} | {verdict} |")
     return lines + [""]

@@ -95,8 +95,8 @@ def moves_of(p, acceleration) -> Moves:
     each value it leaves out taken from ``[operation]``; else one move out and one back.
     ``acceleration`` [m/s^2] is the axis's when neither ``max_acceleration`` nor
     ``acceleration_time`` is given (the circle's v^2/R_i, as in Eq. 29)."""
-    listed = p.get("operation.moves", np.asarray(())).item() if np.ndim(
-        p.get("operation.moves", ())) == 0 else ()
+    held = p.get("operation.moves")  # a 0-d object array holding the tuple of moves
+    listed = held.item() if held is not None else ()
     default_length = np.where(np.isnan(p["operation.move_length"]), p["guides.stroke"],
                               p["operation.move_length"])
     base = {"length": default_length, "speed": p["operation.rapid_speed"],
