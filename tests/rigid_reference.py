@@ -79,3 +79,34 @@ def rigid_log(mass: float, viscous: float, coulomb: float, offset: float, *,
                          mass, viscous, coulomb, offset)
         x += dx
     return {"time_s": t, "command_v": cmd, "position_m": pos, "reference_m": ref}
+
+
+def pid_log(mass: float, viscous: float, coulomb: float, offset: float, *,
+            period: float = 5e-4, duration: float = 12.0, noise: float = 0.3e-6,
+            seed: int = 0):
+    """A second rig, unlike the first in every choice the fit's defaults could have been tuned
+    to: a PID loop (its integral makes the axis stick and slip while it holds a position)
+    follows a sum of sines that reverses without a dwell, interrupted by holds; the encoder
+    adds Gaussian noise of std ``noise`` [m] instead of quantising; T = 0.5 ms and no force
+    disturbance. Columns as :func:`rigid_log`'s, the command in newtons (G = 1)."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(int(duration / period)) * period
+    hold = (t % 3.0) > 2.2               # the last 0.8 s of every 3 s: a feed hold
+    tau = np.cumsum(~hold) * period      # the reference's own time stands still in a hold
+    ref = (0.02 * np.sin(2 * math.pi * 0.7 * tau) + 0.008 * np.sin(2 * math.pi * 2.3 * tau + 1)
+           + 0.003 * np.sin(2 * math.pi * 5.1 * tau + 2))
+    w = 2 * math.pi * 12
+    kp, kd, ki = 3 * w**2 * mass, 3 * w * mass, w**3 * mass
+    x = v = integral = 0.0
+    y_prev = 0.0
+    pos, cmd = np.empty(t.size), np.empty(t.size)
+    for k in range(t.size):
+        y = x + noise * rng.standard_normal()
+        error = ref[k] - y
+        integral += error * period
+        r_dot = (ref[k] - ref[k - 1]) / period if k else 0.0
+        force = kp * error + ki * integral + kd * (r_dot - (y - y_prev) / period)
+        pos[k], cmd[k], y_prev = y, force, y
+        v, dx = _advance(v, force, period, mass, viscous, coulomb, offset)
+        x += dx
+    return {"time_s": t, "command_v": cmd, "position_m": pos, "reference_m": ref}

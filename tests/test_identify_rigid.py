@@ -20,7 +20,7 @@ from feeddrive.io.tables import write_csv
 from feeddrive.model import two_mass_of
 
 from conftest import EXAMPLES
-from rigid_reference import rigid_log
+from rigid_reference import pid_log, rigid_log
 
 #: mass [kg], viscous [N s/m], Coulomb [N], offset [N] of the independent logs
 TRUE = np.array([150.0, 300.0, 40.0, 25.0])
@@ -41,12 +41,52 @@ def test_independent_log_recovers_truth_within_3_sigma(seed):
     assert result.condition_number < 20
 
 
+#: the second rig's mass [kg], viscous [N s/m], Coulomb [N], offset [N]; its command is in N
+SECOND = np.array([40.0, 120.0, 15.0, -6.0])
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_defaults_hold_on_a_second_rig_they_were_not_chosen_on(seed):
+    """The defaults (filter, decimation, minimum speed) were set on the first rig; a second,
+    unlike it in controller (PID: stick-slip while holding), motion (reversing sines, feed
+    holds), encoder (Gaussian noise, no quantisation) and sampling (0.5 ms), gives every
+    parameter within 2 % and the offset within 0.3 N."""
+    result = rigid_fit(pid_log(*SECOND, seed=seed), 5e-4, force_per_volt=1.0)
+    np.testing.assert_allclose(result.parameters[:3], SECOND[:3], rtol=0.02)
+    assert result.parameters[3] == pytest.approx(SECOND[3], abs=0.3)
+    assert np.abs(z_scores(result, SECOND)).max() < 4
+
+
+def test_the_fit_hardly_depends_on_the_minimum_speed():
+    """The force and sign(v) pass the position's filter too, so the model holds for the
+    filtered columns wherever the direction is known: from the default (about 8 mm/s) down to
+    0.2 mm/s the parameters move by under 1 % (with the force and sign unfiltered they moved by
+    3-5 % at 1 mm/s)."""
+    data = rigid_log(*TRUE, seed=0)
+    default = rigid_fit(data, 1e-3, force_per_volt=G)
+    assert default.min_speed == pytest.approx(0.05 * 0.157, rel=0.05)
+    for speed in (2e-4, 1e-3, 3e-3):
+        slower = rigid_fit(data, 1e-3, force_per_volt=G, min_speed=speed)
+        assert slower.data.kept.sum() > default.data.kept.sum()
+        np.testing.assert_allclose(slower.parameters[:3], default.parameters[:3], rtol=0.01)
+
+
+def test_min_speed_zero_keeps_every_sample_and_is_wrong_where_the_axis_sticks():
+    """``min_speed=0`` is the benchmarks' protocol (every sample); on a log with dwells, where
+    the axis sticks, it is what the default's exclusion prevents: F_v and F_c off by over 5 %."""
+    data = rigid_log(*TRUE, seed=0)
+    every = rigid_fit(data, 1e-3, force_per_volt=G, min_speed=0.0)
+    assert every.data.kept.all() and every.min_speed == 0.0
+    error = np.abs(every.parameters[1:3] / TRUE[1:3] - 1)
+    assert error.min() > 0.05
+
+
 def test_reported_std_covers_the_spread_over_seeds():
-    """The standard deviations are not far too small: over 8 seeds the rms z-score of each
+    """The standard deviations are not far too small: over 16 seeds the rms z-score of each
     parameter stays below 1.5 (a too-small std, e.g. plain OLS on correlated samples, would
     give several)."""
     z = np.array([z_scores(rigid_fit(rigid_log(*TRUE, seed=s, disturbance=6.0), 1e-3,
-                                     force_per_volt=G), TRUE) for s in range(8)])
+                                     force_per_volt=G), TRUE) for s in range(16)])
     assert np.sqrt(np.mean(z**2, axis=0)).max() < 1.5
 
 
@@ -181,6 +221,8 @@ def test_bad_logs_are_named():
         rigid_fit(data, 1e-3, force_per_volt=G, min_speed=10.0)
     with pytest.raises(fd.DesignError, match="cutoff_hz"):
         rigid_fit(data, 1e-3, force_per_volt=G, cutoff_hz=600.0)
+    with pytest.raises(fd.DesignError, match="min_speed: must be >= 0"):
+        rigid_fit(data, 1e-3, force_per_volt=G, min_speed=-1e-3)
 
 
 def cli(*args, cwd):

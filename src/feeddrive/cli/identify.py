@@ -238,7 +238,9 @@ def rigid(
     = None,
     decimation: Annotated[int | None, typer.Option(help="decimation factor")] = None,
     min_speed: Annotated[str | None, typer.Option("--min-speed", help="samples slower than "
-                                                  "this are left out, e.g. 5mm/s")] = None,
+                                                  "this are left out, e.g. 5mm/s; 0 keeps every "
+                                                  "sample (default: 5 % of the 99th percentile "
+                                                  "of |v|)")] = None,
     command_delay: Annotated[float | None, typer.Option(
         "--command-delay", help="samples from the logged command to its force (default 0.5 "
         "+ the design's computation delay)")] = None,
@@ -266,7 +268,7 @@ def rigid(
             "force_per_volt": quantity(force_per_volt, "N/V", "--force-per-volt")
             if force_per_volt is not None else None,
             "cutoff_hz": quantity(cutoff, "Hz", "--cutoff") if cutoff is not None else None,
-            "min_speed": quantity(min_speed, "m/s", "--min-speed")
+            "min_speed": quantity(min_speed, "m/s", "--min-speed", positive=False)
             if min_speed is not None else None,
         }
         table = _read_log(data, columns, time_unit)

@@ -14,11 +14,15 @@ least squares (IDIM-LS) of robotics:
 
 1. the position of each record is low-pass filtered without phase (Butterworth, forward and
    backward: ``scipy.signal.filtfilt``), and v and a are its central differences;
-2. the force and every column of the regressor [a, v, sign(v), 1] are filtered and decimated
-   alike ("parallel decimation", ``scipy.signal.decimate``), so that the filter cancels from
-   the model and the samples left are far less correlated;
-3. samples near rest (|v| below ``min_speed``, and one cut-off period either side) are left
-   out: there the friction is stiction and the Stribeck curve, which the model does not hold;
+2. the force and the column sign(v) are filtered by the same Butterworth, so that every
+   column holds the same filter and the model holds for the filtered signals wherever the
+   direction of motion is known (B F = M B a + F_v B v + F_c B sign(v) + F_off). Then all
+   are decimated alike ("parallel decimation", ``scipy.signal.decimate``), so that the
+   samples left are far less correlated;
+3. samples at rest (|v| below ``min_speed``, and ``REST_MARGIN`` cut-off periods either side,
+   where the filter's response to them has not yet decayed below 4 %) are left out: there
+   the friction is stiction, whatever holds the axis, not F_c sign(v). The default
+   ``min_speed`` is 5 % of the 99th percentile of |v|; 0 keeps every sample;
 4. ordinary least squares on the column-scaled regressor. The standard deviations are the
    heteroscedasticity-and-autocorrelation-consistent (Newey-West) ones, so that residuals
    still correlated after decimation do not make them too small.
@@ -44,6 +48,7 @@ from ..model.mechanics import two_mass_of
 from .logs import check_log, record_runs
 
 __all__ = ["COLUMNS", "CUTOFF_FRACTION", "CUTOFF_OF_RESONANCE", "MIN_SPEED_FRACTION",
+           "REST_MARGIN",
            "PARAMETERS", "Processed", "RigidFit", "force_per_volt", "implied_mechanics",
            "predict_force", "rigid_design", "rigid_fit", "validate"]
 
@@ -59,8 +64,12 @@ PARAMETERS = {
 #: the first natural frequency it is kept below when a design is given
 CUTOFF_FRACTION = 1 / 40
 CUTOFF_OF_RESONANCE = 1 / 5
-#: the default min_speed, as a fraction of the 99th percentile of |v|
+#: the default min_speed, as a fraction of the 99th percentile of |v| (docs/identification.md,
+#: "Near rest")
 MIN_SPEED_FRACTION = 0.05
+#: cut-off periods left out either side of rest: the filter's impulse response (a fourth-order
+#: Butterworth forward and backward) falls below 4 % of its peak within one
+REST_MARGIN = 1.0
 
 
 @dataclass(frozen=True)
@@ -173,9 +182,10 @@ def _decimate(x: np.ndarray, q: int) -> np.ndarray:
 
 def _record_rows(arrays: dict[str, np.ndarray], dt: float, cutoff_hz: float, decimation: int,
                  delay: float, where: str):
-    """Per record: its filtered and decimated time, regressor and command [V], the command
-    moved ``delay`` samples earlier (linear interpolation)."""
+    """Per record: its decimated time and its filtered and decimated regressor and command [V]
+    (the command moved ``delay`` samples earlier, linear interpolation)."""
     t = arrays["time_s"]
+    b, a = scipy.signal.butter(4, cutoff_hz * 2 * dt)
     out = []
     for value, rows in record_runs(arrays["record"]):
         if value <= 0:
@@ -187,11 +197,12 @@ def _record_rows(arrays: dict[str, np.ndarray], dt: float, cutoff_hz: float, dec
         if x.size < 4 * edge + 8 * decimation:
             raise DataError(f"{where}: record {value:g}", f"{x.size} samples is too short for "
                             f"a filter at {cutoff_hz:g} Hz (need {4 * edge + 8 * decimation})")
-        b, a = scipy.signal.butter(4, cutoff_hz * 2 * dt)
         xf = scipy.signal.filtfilt(b, a, x)
         v = np.gradient(xf, dt)
         acc = np.gradient(v, dt)
-        columns = np.column_stack([acc, v, np.sign(v), np.ones_like(v), u])
+        sign = scipy.signal.filtfilt(b, a, np.sign(v))
+        columns = np.column_stack([acc, v, sign, np.ones_like(v),
+                                   scipy.signal.filtfilt(b, a, u)])
         dec = _decimate(columns, decimation)
         keep = slice(int(math.ceil(edge / decimation)), dec.shape[0] - int(math.ceil(
             edge / decimation)))
@@ -214,13 +225,14 @@ def _process(arrays: dict[str, np.ndarray], sampling_period: float, gain: float,
              cutoff_hz: float, decimation: int, delay: float, min_speed: float | None,
              where: str) -> tuple[Processed, float]:
     rows = _record_rows(arrays, sampling_period, cutoff_hz, decimation, delay, where)
-    speed = np.abs(np.concatenate([r[2][:, 1] for r in rows]))
     if min_speed is None:
+        speed = np.abs(np.concatenate([r[2][:, 1] for r in rows]))
         min_speed = MIN_SPEED_FRACTION * float(np.quantile(speed, 0.99))
-    width = int(math.ceil(1.0 / (cutoff_hz * sampling_period * decimation)))
+    width = int(math.ceil(REST_MARGIN / (cutoff_hz * sampling_period * decimation)))
     parts = []
     for value, time, dec in rows:
-        kept = _erode(np.abs(dec[:, 1]) >= min_speed, width)
+        kept = (np.ones(time.size, dtype=bool) if min_speed == 0
+                else _erode(np.abs(dec[:, 1]) >= min_speed, width))
         parts.append((time, np.full(time.size, value), gain * dec[:, 4], dec[:, :4], kept))
     data = Processed(*(np.concatenate(p) for p in zip(*parts, strict=True)))
     return data, float(min_speed)
@@ -290,7 +302,9 @@ def rigid_fit(data: dict[str, np.ndarray], sampling_period: float, *,
         The position filter's cut-off [Hz] (default: 1/40 of the sampling rate, and at most a
         fifth of the design's first natural frequency), the decimation factor (default: the
         decimated Nyquist frequency at twice the cut-off) and the speed below which samples
-        are left out [m/s] (default: 5 % of the 99th percentile of ``|v|``).
+        are left out [m/s] (default: 5 % of the 99th percentile of ``|v|``; 0 keeps every
+        sample, the protocol of the published IDIM-LS benchmarks, which suits a log without
+        stick phases).
     command_delay : float, optional
         Samples from the logged command to the force it is [-]: default 0.5 (the
         zero-order hold holds u_k over the next period, so its force is centred half a
@@ -313,8 +327,8 @@ def rigid_fit(data: dict[str, np.ndarray], sampling_period: float, *,
     else:
         gain = float(force_per_volt)
     cutoff_hz, decimation = _defaults(sampling_period, design, cutoff_hz, decimation)
-    if min_speed is not None and not min_speed > 0:
-        raise DesignError("min_speed", f"must be > 0, got {min_speed}")
+    if min_speed is not None and not min_speed >= 0:
+        raise DesignError("min_speed", f"must be >= 0 (0 keeps every sample), got {min_speed}")
     if command_delay is None:
         command_delay = 0.5 + (design.controller.computation_delay if design else 0)
     elif not 0 <= command_delay <= 16:
