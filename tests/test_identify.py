@@ -48,8 +48,8 @@ def check_accuracy(design, result, band=True):
     f = two_mass_of(design)
     assert s["natural_frequency_rad_s"] == pytest.approx(wn, rel=0.01)
     assert 0.5 * zeta < s["damping_ratio"] < 2 * zeta
-    assert s["rigid_body_gain"] == pytest.approx(f.rigid_body_gain, rel=0.02)
-    assert s["dc_gain"] == pytest.approx(f.dc_gain, rel=0.05)
+    assert s["rigid_body_gain_m_s2_per_v"] == pytest.approx(f.rigid_body_gain, rel=0.02)
+    assert s["dc_gain_m_s_per_v"] == pytest.approx(f.dc_gain, rel=0.05)
     assert s["equivalent_stiffness_n_per_m"] == pytest.approx(f.equivalent_stiffness, rel=0.05)
     if band:
         t = design.controller.sampling_period
@@ -180,10 +180,11 @@ def test_cli_excite_experiment_fit(cli_data):
             "--json", "--out", "fig", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
-    for key in ("a1", "a2", "a3", "b1", "natural_frequency_rad_s", "damping_ratio", "dc_gain",
-                "armax", "simulation_fit_percent", "equivalent_stiffness_n_per_m",
-                "equivalent_stiffness_n_per_m_std", "motor_damping", "motor_damping_std",
-                "table_damping", "table_damping_std"):
+    for key in ("a1", "a2", "a3", "b1", "natural_frequency_rad_s", "damping_ratio",
+                "dc_gain_m_s_per_v", "armax", "simulation_fit_percent",
+                "equivalent_stiffness_n_per_m", "equivalent_stiffness_n_per_m_std",
+                "motor_damping_nms_per_rad", "motor_damping_nms_per_rad_std",
+                "table_damping_n_s_per_m", "table_damping_n_s_per_m_std"):
         assert key in out, key
     assert (tmp_path / "fig" / "bode.png").stat().st_size > 10_000
     # renamed columns and a bad file
@@ -272,7 +273,8 @@ def test_short_records_get_the_dc_gain_or_say_how_uncertain_it_is():
     design = with_values(fd.load_design(EXAMPLES / "xy_table_lower_axis.toml"), FRICTION)
     num, den = physical_model(design)
     ex = excitation(design, duration=1.5)
-    truth = {"dc_gain": num[-1] / den[3], "rigid_body_gain": num[-1] / den[2],
+    truth = {"dc_gain_m_s_per_v": num[-1] / den[3],
+             "rigid_body_gain_m_s2_per_v": num[-1] / den[2],
              "a1": den[1], "a2": den[2], "a3": den[3], "b1": num[-1],
              "natural_frequency_rad_s": truth_of(design)[2]}
     for seed in (1, 2, 3):
@@ -313,8 +315,8 @@ def test_a_logger_file_with_its_own_time_per_record():
             "velocity_m_s": np.concatenate([r[1] for r in records])}
     s = fit(data, t).summary()
     assert "warnings" not in s
-    assert abs(s["dc_gain"] - num[-1] / den[3]) < 3 * s["dc_gain_std"]
+    assert abs(s["dc_gain_m_s_per_v"] - num[-1] / den[3]) < 3 * s["dc_gain_m_s_per_v_std"]
     wn = truth_of(design)[2]
     assert abs(s["natural_frequency_rad_s"] - wn) < 3 * s["natural_frequency_rad_s_std"]
     one_base = fit(dict(data, time_s=np.arange(2 * m) * t), t).summary()
-    assert one_base["dc_gain"] == pytest.approx(s["dc_gain"], rel=1e-12)
+    assert one_base["dc_gain_m_s_per_v"] == pytest.approx(s["dc_gain_m_s_per_v"], rel=1e-12)

@@ -120,7 +120,7 @@ def test_two_mass_simulator_log_recovers_the_rigid_limit(machine):
     s = result.summary()
     assert s["table_mass_kg"] == pytest.approx(80.0, abs=3 * s["table_mass_kg_std"] + 0.05)
     assert s["table_coulomb_n"] == pytest.approx(40.0, abs=3 * s["table_coulomb_n_std"] + 0.05)
-    assert s["motor_damping"] == pytest.approx(1e-3, rel=0.01)
+    assert s["motor_damping_nms_per_rad"] == pytest.approx(1e-3, rel=0.01)
 
 
 def test_zero_order_hold_delay_is_why_the_default_is_half_a_sample(machine):
@@ -158,7 +158,7 @@ def test_implied_mechanics_of_the_design_itself_are_its_keys(machine):
         implied={})
     implied = implied_mechanics(design, exact)
     assert implied["table_mass_kg"] == pytest.approx(design.table.mass, rel=1e-12)
-    assert implied["motor_damping"] == pytest.approx(design.motor.damping, rel=1e-9)
+    assert implied["motor_damping_nms_per_rad"] == pytest.approx(design.motor.damping, rel=1e-9)
     assert implied["table_coulomb_n"] == pytest.approx(40.0, rel=1e-12)
     rebuilt = rigid_design(design, exact)
     assert rebuilt.table.mass == pytest.approx(design.table.mass, rel=1e-12)

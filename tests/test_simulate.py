@@ -38,7 +38,7 @@ def test_linear_simulation_equals_python_control(upper_axis, seed):
     sim = simulate_axes([design], command)
     ref = ct.forced_response(Reference(design).closed_loop_system(), T=k * t, U=command)
     y = np.asarray(ref.outputs).ravel()
-    assert np.max(np.abs(sim.position.values[0] - y)) <= 1e-9 * np.max(np.abs(y))
+    assert np.max(np.abs(sim.position_m.values[0] - y)) <= 1e-9 * np.max(np.abs(y))
 
 
 @pytest.mark.parametrize("name", ["lower_axis", "upper_axis"])
@@ -82,7 +82,7 @@ def test_substeps_converge(lower_axis):
     t = d.controller.sampling_period
     k = np.arange(1500)
     command = 0.005 * np.sin(2 * np.pi * 2 * k * t)
-    runs = {m: simulate_axes([d], command, substeps=m).position.values[0]
+    runs = {m: simulate_axes([d], command, substeps=m).position_m.values[0]
             for m in (2, 8, 32, 128)}
     err = {m: np.max(np.abs(runs[m] - runs[128])) for m in (2, 8, 32)}
     assert err[2] > err[8] > err[32]
@@ -113,7 +113,7 @@ def test_saturation_quantisation_backlash(lower_axis):
     dq = with_values(lower_axis, {"sensors.motor_counts_per_rev": counts})
     res = simulate_axes([dq], np.full(4000, 1.234567e-3))
     step = 2 * np.pi * 0.01 / (2 * np.pi) / counts  # one count at the motor side [m]
-    final = res.motor_position.values[0, -500:]
+    final = res.motor_position_m.values[0, -500:]
     assert np.abs(final - 1.234567e-3).max() <= 1.5 * step  # the loop holds within a count
 
     b = 20e-6
@@ -121,7 +121,7 @@ def test_saturation_quantisation_backlash(lower_axis):
     v = lower_axis.operation.feed
     t = lower_axis.controller.sampling_period
     res = simulate_axes([db], v * np.arange(3000) * t)
-    gap = res.motor_position.values[0, -200:] - res.position.values[0, -200:]
+    gap = res.motor_position_m.values[0, -200:] - res.position_m.values[0, -200:]
     spring = lower_axis.table.damping * v / fd.evaluate(lower_axis).equivalent_stiffness_n_per_m.item()
     assert np.median(gap) == pytest.approx(b / 2 + spring, rel=0.05)
 
@@ -136,9 +136,9 @@ def test_hysteresis_needs_friction(lower_axis):
 def test_noise_is_deterministic(lower_axis):
     d = with_values(lower_axis, {"sensors.noise_std": 1e-7})
     cmd = np.full(500, 1e-3)
-    a = simulate_axes([d], cmd, seed=4).position.values
-    b = simulate_axes([d], cmd, seed=4).position.values
-    c = simulate_axes([d], cmd, seed=5).position.values
+    a = simulate_axes([d], cmd, seed=4).position_m.values
+    b = simulate_axes([d], cmd, seed=4).position_m.values
+    c = simulate_axes([d], cmd, seed=5).position_m.values
     assert np.array_equal(a, b) and not np.array_equal(a, c)
 
 
@@ -332,18 +332,18 @@ def _engines_agree(designs, commands, **options):
     wide = _over_the_cores(lambda: simulate_axes(designs, commands, engine="numba", **options))
     xr.testing.assert_identical(wide, a)
     b = simulate_axes(designs, commands, engine="numpy", **options)
-    alone = simulate_axes(designs, commands, engine="numba", traces=("position",), **options)
-    assert list(alone.data_vars) == ["position", "peak_command", "peak_raw_command", "diverged",
-                                     "stopped_at", "torque_per_volt"]
-    assert np.array_equal(alone.position.values, a.position.values, equal_nan=True)
+    alone = simulate_axes(designs, commands, engine="numba", traces=("position_m",), **options)
+    assert list(alone.data_vars) == ["position_m", "peak_command_v", "peak_raw_command_v", "diverged",
+                                     "stopped_at", "torque_per_volt_nm_per_v"]
+    assert np.array_equal(alone.position_m.values, a.position_m.values, equal_nan=True)
     assert np.array_equal(a.stopped_at.values, b.stopped_at.values)
-    for name in ("position", "motor_position", "command", "raw_command", "velocity",
-                 "motor_velocity"):
+    for name in ("position_m", "motor_position_m", "command_v", "raw_command_v", "velocity_m_s",
+                 "motor_velocity_m_s"):
         x, y = a[name].values, b[name].values
         assert np.array_equal(np.isnan(x), np.isnan(y)), name
         scale = max(float(np.nanmax(np.abs(y), initial=0.0)), 1e-12)
         assert float(np.nanmax(np.abs(x - y), initial=0.0)) <= 1e-9 * scale, name
-        if "command" in name:
+        if "command_v" in name:
             peak = np.nanmax(np.abs(y), axis=1)
             for ds in (a, b, alone):
                 np.testing.assert_allclose(ds[f"peak_{name}"].values, peak, rtol=1e-9,
@@ -400,13 +400,13 @@ def test_a_run_keeps_the_traces_asked_for(lower_axis):
     for engine in ("numba", "numpy"):
         every = simulate_axes([lower_axis], commands, engine=engine)
         some = simulate_axes([lower_axis], commands, engine=engine,
-                             traces=["velocity", "command"])
+                             traces=["velocity_m_s", "command_v"])
         assert [k for k in some.data_vars if some[k].dims == ("axis", "time")] == [
-            "command", "velocity"]
-        for name in ("command", "velocity", "peak_command", "peak_raw_command"):
+            "command_v", "velocity_m_s"]
+        for name in ("command_v", "velocity_m_s", "peak_command_v", "peak_raw_command_v"):
             assert np.array_equal(some[name].values, every[name].values), (engine, name)
     with pytest.raises(fd.DesignError, match="traces.*'speed'"):
-        simulate_axes([lower_axis], commands, traces=["position", "speed"])
+        simulate_axes([lower_axis], commands, traces=["position_m", "speed"])
 
 
 def test_the_compiled_loop_s_traces_are_the_simulator_s():
@@ -425,7 +425,7 @@ def test_without_numba_the_numpy_loop_runs(lower_axis, monkeypatch):
     monkeypatch.setattr(_kernel, "AVAILABLE", False)
     commands = np.linspace(0, 1e-3, 200)[None]
     ds = simulate_axes([lower_axis], commands)
-    assert np.isfinite(ds.position.values).all()
+    assert np.isfinite(ds.position_m.values).all()
     with pytest.raises(fd.DesignError, match="numba is not installed"):
         simulate_axes([lower_axis], commands, engine="numba")
     with pytest.raises(fd.DesignError, match="engine"):
@@ -473,12 +473,12 @@ def test_gravity_sags_a_lag_controller_and_not_a_pi(lower_axis, friction):
     pi = with_values(lower_axis, {**values, "controller.integrator": "pi"})
     n = 8000  # 4 s at 0.5 ms
     runs = {e: simulate_axes([lag, pi], np.zeros((2, n)), engine=e) for e in ("numpy", "numba")}
-    motor = runs["numba"].motor_position.values
-    np.testing.assert_allclose(motor, runs["numpy"].motor_position.values, rtol=0, atol=1e-12)
+    motor = runs["numba"].motor_position_m.values
+    np.testing.assert_allclose(motor, runs["numpy"].motor_position_m.values, rtol=0, atol=1e-12)
     ds = fd.evaluate(lag)
     r = 0.01 / (2 * np.pi)
     u_hold = r * 100.0 * 9.80665 / (0.9 * lag.motor.torque_constant)
-    command = runs["numba"].command.values
+    command = runs["numba"].command_v.values
     if friction:  # friction holds part of the load at rest: the hold lies within its band
         band = r * 30.0 / (0.9 * lag.motor.torque_constant)
         assert np.all(np.abs(command[:, -1] - u_hold) <= band * (1 + 1e-9))
@@ -492,6 +492,6 @@ def test_gravity_sags_a_lag_controller_and_not_a_pi(lower_axis, friction):
     assert -motor[0, -1] == pytest.approx(sag, rel=1e-6)
     assert abs(motor[1, -1]) < 1e-3 * sag  # the PI's integrator holds it at the command
     # the table hangs below the motor by the spring's deflection
-    table = runs["numba"].position.values[0, -1]
+    table = runs["numba"].position_m.values[0, -1]
     k_eq = ds.equivalent_stiffness_n_per_m.item()
     assert motor[0, -1] - table == pytest.approx(100.0 * 9.80665 / k_eq, rel=1e-6)

@@ -165,9 +165,10 @@ def fit(
     if as_json:
         typer.echo(json.dumps(summary))
         return
-    for k in ("natural_frequency_rad_s", "damping_ratio", "slow_pole_rad_s", "dc_gain",
-              "rigid_body_gain", "equivalent_stiffness_n_per_m", "motor_damping", "table_damping",
-              "low_frequency_limit_hz", "simulation_fit_percent"):
+    for k in ("natural_frequency_rad_s", "damping_ratio", "slow_pole_rad_s", "dc_gain_m_s_per_v",
+              "rigid_body_gain_m_s2_per_v", "equivalent_stiffness_n_per_m",
+              "motor_damping_nms_per_rad", "table_damping_n_s_per_m", "low_frequency_limit_hz",
+              "simulation_fit_percent"):
         if k in summary:
             std = f" +- {summary[k + '_std']:.2g}" if k + "_std" in summary else ""
             typer.echo(f"{k:32s} {summary[k]:.6g}{std}")
@@ -184,8 +185,8 @@ def _write_identified(result, design, data: Path, path: Path) -> None:
                   "(feeddrive identify fit --write-design): [measured] and the damping keys make\n"
                   "its G_m the fitted one. The fit's physical parameters, J_1 held at the design's:\n"
                   f"K_eq = {_pm(s, 'equivalent_stiffness_n_per_m', 'N/m')}, "
-                  f"B = {_pm(s, 'motor_damping', 'N m s/rad')}, "
-                  f"B_t = {_pm(s, 'table_damping', 'N s/m')}")
+                  f"B = {_pm(s, 'motor_damping_nms_per_rad', 'N m s/rad')}, "
+                  f"B_t = {_pm(s, 'table_damping_n_s_per_m', 'N s/m')}")
         _write_toml(path, identified, header)
 
 
@@ -294,7 +295,7 @@ def rigid(
 
 def _print_rigid(summary: dict) -> None:
     for k in ("mass_kg", "viscous_n_s_per_m", "coulomb_n", "offset_n", "table_mass_kg",
-              "motor_damping", "table_coulomb_n"):
+              "motor_damping_nms_per_rad", "table_coulomb_n"):
         if k in summary:
             typer.echo(f"{k:32s} {summary[k]:.6g} +- {summary[k + '_std']:.2g}")
     for k in ("force_relative_error_percent", "force_relative_error_all_percent",

@@ -40,9 +40,9 @@ def experiment(design: Design, command: np.ndarray, record: np.ndarray, *,
         Columns ``time_s``, ``command_v``, ``velocity_m_s``, ``record``.
     """
     res = simulate_axes([design], np.asarray(command)[None], open_loop=True)
-    v = (res.velocity if output == "table" else res.motor_velocity).values[0]
+    v = (res.velocity_m_s if output == "table" else res.motor_velocity_m_s).values[0]
     t = design.controller.sampling_period
-    return {"time_s": np.arange(v.size) * t, "command_v": res.command.values[0],
+    return {"time_s": np.arange(v.size) * t, "command_v": res.command_v.values[0],
             "velocity_m_s": _with_noise(v, np.asarray(record), snr_db, seed), "record": record}
 
 
@@ -92,8 +92,8 @@ def experiment_closed_loop(design: Design, *, output: str = "table", snr_db: flo
     velocity_ref = direction * v_b * (1.0 + 0.4 * bits)
     reference = np.cumsum(velocity_ref) * t
     res = simulate_axes([design], reference[None], bound=0.5 * (design.guides.stroke or 1.0))
-    v = (res.velocity if output == "table" else res.motor_velocity).values[0]
-    return {"time_s": np.arange(v.size) * t, "command_v": res.command.values[0],
+    v = (res.velocity_m_s if output == "table" else res.motor_velocity_m_s).values[0]
+    return {"time_s": np.arange(v.size) * t, "command_v": res.command_v.values[0],
             "velocity_m_s": _with_noise(v, ex.record, snr_db, seed), "record": ex.record,
             "reference": reference}
 
@@ -153,11 +153,11 @@ def experiment_rigid(design: Design, *, duration: float = 6.0, peak_speed: float
     res = simulate_axes([design] * records, refs, seed=seed,
                         bound=0.5 * (design.guides.stroke or 1.0))
     motor = design.controller.position_feedback == "motor"
-    x = (res.motor_position if motor else res.position).values
+    x = (res.motor_position_m if motor else res.position_m).values
     if resolution > 0:
         x = np.round(x / resolution) * resolution
     n = refs.shape[1]
     noise = command_noise * np.random.default_rng(seed + 101).standard_normal(records * n)
     return {"time_s": np.tile(np.arange(n) * t, records),
-            "command_v": res.command.values.ravel() + noise, "position_m": x.ravel(),
+            "command_v": res.command_v.values.ravel() + noise, "position_m": x.ravel(),
             "reference_m": refs.ravel(), "record": np.repeat(np.arange(1, records + 1), n)}

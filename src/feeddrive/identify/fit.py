@@ -109,7 +109,8 @@ def _quantities(p: np.ndarray, output: str) -> dict[str, float]:
             "b1": float(num[-1]),
             "natural_frequency_rad_s": float(np.exp(p[1])), "damping_ratio": float(np.exp(p[2])),
             "slow_pole_rad_s": float(np.exp(p[0])),
-            "dc_gain": float(num[-1] / den[3]), "rigid_body_gain": float(num[-1] / den[2])}
+            "dc_gain_m_s_per_v": float(num[-1] / den[3]),
+            "rigid_body_gain_m_s2_per_v": float(num[-1] / den[2])}
 
 
 def _with_std(p: np.ndarray, cov: np.ndarray, output: str):
@@ -346,8 +347,9 @@ def _physical(design: Design, p, cov, output):
     std = np.sqrt(np.maximum(np.diag(jac @ cov @ jac.T), 0))
     return {"equivalent_stiffness_n_per_m": float(est[0]),
             "equivalent_stiffness_n_per_m_std": float(std[0]),
-            "motor_damping": float(est[1]), "motor_damping_std": float(std[1]),
-            "table_damping": float(est[2]), "table_damping_std": float(std[2])}
+            "motor_damping_nms_per_rad": float(est[1]),
+            "motor_damping_nms_per_rad_std": float(std[1]),
+            "table_damping_n_s_per_m": float(est[2]), "table_damping_n_s_per_m_std": float(std[2])}
 
 
 def fit(data: dict[str, np.ndarray], sampling_period: float, *, output: str = "table",
@@ -461,8 +463,8 @@ def _exact_mechanics(design: Design, result: PlantFit, start: dict[str, float]):
                                        motor_side_inertia=j1).velocity_polynomials(result.output)
         return np.r_[m_den[1:], m_num] / target - 1
 
-    q0 = np.log([start["equivalent_stiffness_n_per_m"], max(start["motor_damping"], 1e-9),
-                 max(start["table_damping"], 1e-9), float(two.motor_side_inertia)])
+    q0 = np.log([start["equivalent_stiffness_n_per_m"], max(start["motor_damping_nms_per_rad"], 1e-9),
+                 max(start["table_damping_n_s_per_m"], 1e-9), float(two.motor_side_inertia)])
     sol = scipy.optimize.least_squares(resid, q0, method="lm", xtol=1e-15, ftol=1e-15)
     if np.abs(sol.fun).max() > 1e-9:
         return None
@@ -548,7 +550,8 @@ def identified_design(design: Design, result: PlantFit) -> Design:
     exact = _exact_mechanics(design, result, phys)
     values = exact if exact is not None else {
         "equivalent_stiffness": phys["equivalent_stiffness_n_per_m"],
-        "motor_damping": phys["motor_damping"], "table_damping": phys["table_damping"]}
+        "motor_damping": phys["motor_damping_nms_per_rad"],
+        "table_damping": phys["table_damping_n_s_per_m"]}
     two = two_mass_of(design)
     back_emf = float(two.motor_damping) - design.motor.damping
     motor_damping = values["motor_damping"] - back_emf

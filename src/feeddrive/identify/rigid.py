@@ -409,8 +409,8 @@ def implied_mechanics(design: Design, result: RigidFit) -> dict[str, float]:
     back_emf = float(two.motor_damping) - design.motor.damping
     return {
         "table_mass_kg": float(m - eta * j1 / r**2), "table_mass_kg_std": float(std[0]),
-        "motor_damping": float((fv - bt) * r**2 / eta - back_emf),
-        "motor_damping_std": float(std[1] * r**2 / eta),
+        "motor_damping_nms_per_rad": float((fv - bt) * r**2 / eta - back_emf),
+        "motor_damping_nms_per_rad_std": float(std[1] * r**2 / eta),
         "table_coulomb_n": float(fc - motor_coulomb), "table_coulomb_n_std": float(std[2]),
         "design_mass_kg": float(two.table_mass + eta * j1 / r**2),
         "design_viscous_n_s_per_m": float(bt + eta * float(two.motor_damping) / r**2),
@@ -438,7 +438,7 @@ def rigid_design(design: Design, result: RigidFit) -> Design:
         The design of the measured machine.
     """
     implied = result.implied or implied_mechanics(design, result)
-    for key, name in (("table.mass", "table_mass_kg"), ("motor.damping", "motor_damping"),
+    for key, name in (("table.mass", "table_mass_kg"), ("motor.damping", "motor_damping_nms_per_rad"),
                       ("friction.table_coulomb", "table_coulomb_n")):
         if not implied[name] >= 0 or (key == "table.mass" and implied[name] == 0):
             raise DesignError(key, f"the fit implies {implied[name]:.4g} (from M = "
@@ -446,5 +446,5 @@ def rigid_design(design: Design, result: RigidFit) -> Design:
                               f"N s/m, F_c = {result.parameters[2]:.4g} N): the log and the "
                               "design disagree (force per volt, inertia or damping)")
     return with_values(design, {"table.mass": implied["table_mass_kg"],
-                                "motor.damping": implied["motor_damping"],
+                                "motor.damping": implied["motor_damping_nms_per_rad"],
                                 "friction.table_coulomb": implied["table_coulomb_n"]})

@@ -30,8 +30,8 @@ __all__ = ["AVAILABLE", "COMPILE_SECONDS", "PARALLEL_WORK", "TRACE_NAMES", "circ
 
 AVAILABLE = numba is not None
 #: the loop's traces, in the order of simulate.TRACES
-TRACE_NAMES = ("position", "motor_position", "command", "raw_command", "velocity",
-               "motor_velocity")
+TRACE_NAMES = ("position_m", "motor_position_m", "command_v", "raw_command_v", "velocity_m_s",
+               "motor_velocity_m_s")
 
 
 #: work (axis-samples) below which a compiled loop runs on the calling thread alone: on
@@ -363,14 +363,14 @@ def run_compiled(params, models, commands: np.ndarray, seed: int, bound: float,
     out = dict(zip(kept, traces, strict=True))
     if (stopped < n).all():  # the numpy loop ends when the last axis stops
         last = int(stopped.max())
-        for name in ("command", "raw_command"):
+        for name in ("command_v", "raw_command_v"):
             if name in out:
                 out[name][:, last + 1:] = 0.0
         peaks = prefix[:, :, last // 8]  # the stops fall on every 8th sample
         if last + 1 < n:
             peaks = np.fmax(peaks, 0.0)  # the zeros past the last stop
     for a in np.nonzero(stopped < n)[0]:
-        for name in ("position", "motor_position", "velocity", "motor_velocity"):
+        for name in ("position_m", "motor_position_m", "velocity_m_s", "motor_velocity_m_s"):
             if name in out:
                 out[name][a, stopped[a]:] = np.nan
-    return out, stopped, {"command": peaks[0], "raw_command": peaks[1]}
+    return out, stopped, {"command_v": peaks[0], "raw_command_v": peaks[1]}

@@ -226,12 +226,12 @@ def _simulate_groups(designs: list[Design], t: np.ndarray, commands, options: di
     per-axis peaks taken over each group's every sample."""
     keys = [(d.controller.sampling_period, d.controller.computation_delay) for d in designs]
     n = t.size
-    out = {"position": None, "diverged": np.empty(len(designs), bool),
+    out = {"position_m": None, "diverged": np.empty(len(designs), bool),
            "raw_peak": np.empty(len(designs)), "command_peak": np.empty(len(designs)),
-           "torque_per_volt": np.empty(len(designs))}
+           "torque_per_volt_nm_per_v": np.empty(len(designs))}
     groups = list(dict.fromkeys(keys))
     if len(groups) > 1:
-        out["position"] = np.empty((len(designs), n))
+        out["position_m"] = np.empty((len(designs), n))
     for key in groups:
         idx = [i for i, k in enumerate(keys) if k == key]
         step = int(round((t[1] - t[0]) / key[0])) if n > 1 else 1
@@ -239,15 +239,15 @@ def _simulate_groups(designs: list[Design], t: np.ndarray, commands, options: di
         whole = len(idx) == len(designs)  # one group: no copy of the commands or traces
         rows = commands(t_group)
         run = simulated([designs[i] for i in idx], rows if whole else rows[idx],
-                        traces=("position",), **options)
+                        traces=("position_m",), **options)
         if whole:
-            out["position"] = run.traces["position"]
+            out["position_m"] = run.traces["position_m"]
         else:
-            out["position"][idx] = run.traces["position"][:, ::step]
+            out["position_m"][idx] = run.traces["position_m"][:, ::step]
         out["diverged"][idx] = run.diverged
-        out["raw_peak"][idx] = run.peaks["raw_command"]
-        out["command_peak"][idx] = run.peaks["command"]
-        out["torque_per_volt"][idx] = run.params.two_mass.torque_per_volt
+        out["raw_peak"][idx] = run.peaks["raw_command_v"]
+        out["command_peak"][idx] = run.peaks["command_v"]
+        out["torque_per_volt_nm_per_v"][idx] = run.params.two_mass.torque_per_volt
     return out
 
 
@@ -291,7 +291,7 @@ def _traces(sim: dict, rows: np.ndarray, angle, steady, r: float, n_pairs: int,
     """The simulated axes as (pair, direction, time) arrays, and ``steady`` (pair, time),
     named as in :data:`_TRACES`; axes are ordered pair, direction, (x, y)."""
     shape = (n_pairs, n_dirs, 2, -1)
-    pos = sim["position"].reshape(shape)
+    pos = sim["position_m"].reshape(shape)
     ref = rows.reshape(shape)
     x_m, y_m = pos[:, :, 0], pos[:, :, 1]
     return {"x_ref_m": ref[:, :, 0], "y_ref_m": ref[:, :, 1], "x_m": x_m, "y_m": y_m,
@@ -328,7 +328,7 @@ def _summaries(traces: dict, sim: dict, linear, pairs, n_dirs: int) -> dict:
     shape = (n_pairs, n_dirs, 2)
     diverged = sim["diverged"].reshape(shape).any(axis=(1, 2))
     raw = sim["raw_peak"].reshape(shape).max(axis=(1, 2))
-    torque = (sim["command_peak"] * sim["torque_per_volt"]).reshape(shape).max(axis=1)
+    torque = (sim["command_peak"] * sim["torque_per_volt_nm_per_v"]).reshape(shape).max(axis=1)
     stable_lin = linear["stable"].all(axis=1)
     stable = stable_lin & ~diverged
     stats = _iso230(traces, stable)

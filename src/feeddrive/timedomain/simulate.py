@@ -49,12 +49,12 @@ __all__ = ["ENGINES", "TRACES", "AxisParameters", "DiscreteModels", "Run", "axis
 _TABLE_MOTOR = [3, 2]  # state columns of v_t and v_m
 #: the traces of a simulation: name -> (units, long_name)
 TRACES = {
-    "position": ("m", "table position x_t"),
-    "motor_position": ("m", "motor-side position x_m = R theta_m"),
-    "command": ("V", "controller output V_s after saturation"),
-    "raw_command": ("V", "controller output V_s before saturation"),
-    "velocity": ("m/s", "table velocity v_t"),
-    "motor_velocity": ("m/s", "motor-side linear velocity R dtheta_m/dt"),
+    "position_m": ("m", "table position x_t"),
+    "motor_position_m": ("m", "motor-side position x_m = R theta_m"),
+    "command_v": ("V", "controller output V_s after saturation"),
+    "raw_command_v": ("V", "controller output V_s before saturation"),
+    "velocity_m_s": ("m/s", "table velocity v_t"),
+    "motor_velocity_m_s": ("m/s", "motor-side linear velocity R dtheta_m/dt"),
 }
 
 
@@ -384,12 +384,12 @@ def simulate_axes(designs: list[Design], commands: np.ndarray, *, substeps: int 
     Returns
     -------
     xarray.Dataset
-        Traces over (axis, time): ``position``, ``motor_position``, ``command``,
-        ``raw_command``, ``velocity``, ``motor_velocity`` (NaN past a diverged axis's stop), or
-        those asked for; per axis ``diverged``, ``stopped_at`` (sample index),
-        ``torque_per_volt``, and ``peak_command`` and ``peak_raw_command``, the largest
-        ``|command|`` and ``|raw_command|`` over the whole trace (kept or not). The axes start at rest
-        at their first command.
+        Traces over (axis, time): ``position_m``, ``motor_position_m``, ``command_v``,
+        ``raw_command_v``, ``velocity_m_s``, ``motor_velocity_m_s`` (NaN past a diverged axis's
+        stop), or those asked for; per axis ``diverged``, ``stopped_at`` (sample index),
+        ``torque_per_volt_nm_per_v``, and ``peak_command_v`` and ``peak_raw_command_v``, the
+        largest ``|command_v|`` and ``|raw_command_v|`` over the whole trace (kept or not). The
+        axes start at rest at their first command.
     """
     run = simulated(designs, commands, substeps=substeps, seed=seed, friction=friction,
                     bound=bound, open_loop=open_loop, engine=engine, traces=traces)
@@ -400,7 +400,7 @@ def simulate_axes(designs: list[Design], commands: np.ndarray, *, substeps: int 
 class Run:
     """What :func:`simulated` returns: the batch's axes (``params``), the traces kept (name ->
     (axes, samples) array), the stop indices (the sample count where an axis never stopped)
-    and the peaks of ``|command|`` and ``|raw_command|`` (name -> (axes,) array)."""
+    and the peaks of ``|command_v|`` and ``|raw_command_v|`` (name -> (axes,) array)."""
 
     params: AxisParameters
     traces: dict[str, np.ndarray]
@@ -436,7 +436,7 @@ def simulated(designs: list[Design], commands: np.ndarray, *, substeps: int | No
                                                      open_loop, keep)
     else:
         every, stopped = _run(params, models, commands, seed, bound, open_loop)
-        peaks = {k: _peak(every[k]) for k in ("command", "raw_command")}
+        peaks = {k: _peak(every[k]) for k in ("command_v", "raw_command_v")}
         kept = {k: v for k, v in every.items() if k in keep}
     return Run(params, kept, stopped, commands.shape[1], peaks)
 
@@ -468,9 +468,9 @@ def _run(params: AxisParameters, models: DiscreteModels, commands: np.ndarray, s
     step = advance if params.nonlinear else advance.linear
     sensors, clip = _Sensors(params, seed), _clipper(params)
     traces = {k: np.full((n_axes, n_samples), np.nan) for k in TRACES}
-    pos, mot, vel, mvel = (traces[k] for k in ("position", "motor_position", "velocity",
-                                               "motor_velocity"))
-    cmd, raw = traces["command"], traces["raw_command"]
+    pos, mot, vel, mvel = (traces[k] for k in ("position_m", "motor_position_m", "velocity_m_s",
+                                               "motor_velocity_m_s"))
+    cmd, raw = traces["command_v"], traces["raw_command_v"]
     cmd[:], raw[:] = 0.0, 0.0
     x = np.zeros((n_axes, 4))
     x[:, 0] = 0.0 if open_loop else commands[:, 0]
@@ -502,7 +502,7 @@ def _run(params: AxisParameters, models: DiscreteModels, commands: np.ndarray, s
             u_plant = np.where(alive, u_plant, 0.0)
         x = step(x, u_plant)
     for a in np.nonzero(~alive)[0]:  # a stopped axis has no trace past its stop
-        for name in ("position", "motor_position", "velocity", "motor_velocity"):
+        for name in ("position_m", "motor_position_m", "velocity_m_s", "motor_velocity_m_s"):
             traces[name][a, stopped[a]:] = np.nan
     return traces, stopped
 
@@ -528,7 +528,7 @@ def _dataset(run: Run) -> xr.Dataset:
                         {"units": "1", "long_name": "following error exceeded the bound"})
     data["stopped_at"] = ("axis", run.stopped, {"units": "1", "long_name": "sample index where "
                                                 "the axis was frozen (the sample count if never)"})
-    data["torque_per_volt"] = ("axis", run.params.two_mass.torque_per_volt,
+    data["torque_per_volt_nm_per_v"] = ("axis", run.params.two_mass.torque_per_volt,
                                {"units": "N*m/V", "long_name": "torque per volt K_t"})
     time = np.arange(run.n_samples) * run.params.sampling_period
     return xr.Dataset(data, coords={"time": ("time", time, {"units": "s", "long_name": "time"})})

@@ -58,12 +58,12 @@ def step_response(design: Design, *, step: float = 1e-3, duration: float = 0.3,
     reference = np.array([np.where(t > 0, step, 0.0), design.operation.feed * t])
     res = simulate_axes([design, design], reference, substeps=substeps, seed=seed,
                         friction=friction, bound=max(10 * step, 1.0))
-    x = res.position.values
+    x = res.position_m.values
     stable = bool(evaluate(design).stable.item() and not res.diverged.values.any())
     summary = _step_summary(t, x[0], step, reference[1, -1] - x[1, -1]) if stable else {}
     data = {"reference_m": (("test", "time"), reference, {"units": "m", "long_name": "command"}),
             "position_m": (("test", "time"), x, {"units": "m", "long_name": "table position"}),
-            "command_v": (("test", "time"), res.command.values,
+            "command_v": (("test", "time"), res.command_v.values,
                           {"units": "V", "long_name": "controller output V_s"}),
             "stable": ((), stable, {"units": "1", "long_name": "stable, and no run diverged"})}
     for k, (units, long_name) in STEP_SUMMARY.items():
