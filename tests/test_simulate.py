@@ -147,7 +147,7 @@ def test_cli_circle_outputs(tmp_path):
                 "--set", "friction.table_coulomb=20")
     assert r.returncode == 0, r.stderr
     header = (tmp_path / "trace.csv").read_text().splitlines()[0]
-    assert header == "t_s,x_ref_m,y_ref_m,x_m,y_m,angle_rad,radial_error_m"
+    assert header == "time_s,x_ref_m,y_ref_m,x_m,y_m,angle_rad,radial_error_m"
     summary = json.loads((tmp_path / "summary.json").read_text())
     for key in ("circular_deviation_m", "radial_deviation_max_m", "radial_deviation_min_m",
                 "mean_radius_error_m", "predicted_radius_error_m", "max_command_v", "saturated",

@@ -173,7 +173,7 @@ def circle_trace(ds: xr.Dataset, pair: int = 0, direction: str = "ccw") -> dict[
         Column name (with its unit suffix) -> values.
     """
     one = ds.isel(pair=pair).sel(direction=direction)
-    return {"t_s": ds.time.values, "x_ref_m": one.x_ref_m.values, "y_ref_m": one.y_ref_m.values,
+    return {"time_s": ds.time.values, "x_ref_m": one.x_ref_m.values, "y_ref_m": one.y_ref_m.values,
             "x_m": one.x_m.values, "y_m": one.y_m.values, "angle_rad": one.angle_rad.values,
             "radial_error_m": one.radial_error_m.values}
 
@@ -201,7 +201,7 @@ def step_summary(ds: xr.Dataset) -> dict[str, object]:
 
 def step_traces(ds: xr.Dataset) -> dict[str, dict[str, np.ndarray]]:
     """The columns of ``step.csv`` and ``ramp.csv``."""
-    return {name: {"t_s": ds.time.values, "ref_m": ds.reference_m.sel(test=name).values,
+    return {name: {"time_s": ds.time.values, "reference_m": ds.reference_m.sel(test=name).values,
                    "x_m": ds.position_m.sel(test=name).values,
                    "command_v": ds.command_v.sel(test=name).values}
             for name in ("step", "ramp")}
