@@ -28,7 +28,8 @@ ALLOWED = {
     "identify": {"design", "model", "analysis", "timedomain"},
     "optimization": {"design", "model", "analysis"},
     "interop": {"design", "model", "analysis"},
-    "io": {"design", "model", "analysis", "sweeps", "timedomain", "identify", "optimization", "plot"},
+    "io": {"design", "model", "analysis", "sweeps", "timedomain", "identify", "optimization", "plot",
+           "paper"},
     "plot": {"design", "model", "analysis", "sweeps", "timedomain", "identify"},
     "paper": {"design", "model", "analysis", "sweeps", "timedomain", "identify"},
     "cli": {"design", "model", "analysis", "sweeps", "timedomain", "identify", "optimization",
@@ -125,10 +126,21 @@ def test_importing_the_package_does_not_load_pymoo():
     assert r.stdout.split() == ["False", "False", "False", "True", "True"], r.stderr
 
 
-def test_only_the_cli_picks_a_backend():
+def test_no_module_picks_a_backend():
+    """The files are drawn on Figures of their own (io), so nothing needs pyplot's backend."""
     for path in MODULES:
-        if _layer(_name(path)) != "cli":
-            assert "matplotlib.use(" not in path.read_text(), _name(path)
+        assert "matplotlib.use(" not in path.read_text(), _name(path)
+
+
+#: calls that write a file: they belong to io (and the sweep stores), never to the CLI
+_WRITERS = re.compile(r"\.(write_text|write_bytes|savefig|to_netcdf|to_zarr)\(|np\.savetxt\(")
+
+
+def test_the_cli_writes_no_file_itself():
+    for path in MODULES:
+        if _layer(_name(path)) == "cli":
+            found = _WRITERS.search(path.read_text())
+            assert found is None, f"{_name(path)} writes a file ({found.group(0)}): use io"
 
 
 def _public_definitions(tree: ast.Module) -> set[str]:

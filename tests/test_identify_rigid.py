@@ -283,3 +283,24 @@ def test_the_readmes_rigid_walkthrough_reproduces(tmp_path):
     for key in ("mass_kg", "viscous_n_s_per_m", "coulomb_n", "table_mass_kg"):
         shown = re.search(rf"^{key} +([-0-9.e]+) \+- ", readme, flags=re.M)
         assert shown and float(shown.group(1)) == pytest.approx(s[key], rel=1e-4), key
+
+
+def test_force_trace_lays_records_end_to_end_and_sums_to_the_force():
+    """What the force figure draws (identify.force_trace): predicted + residual is the measured
+    force on every sample, time increases through every record boundary by one decimated
+    period, and the kept flags are the fit's."""
+    from feeddrive.identify import force_trace
+
+    a, b = rigid_log(*TRUE, seed=0, duration=5.0), rigid_log(*TRUE, seed=1, duration=5.0)
+    joined = {k: np.concatenate([a[k], b[k]]) for k in ("command_v", "position_m")}
+    n = a["time_s"].size
+    joined.update(time_s=np.r_[a["time_s"], b["time_s"]], record=np.r_[np.ones(n), 2 * np.ones(n)])
+    result = rigid_fit(joined, 1e-3, force_per_volt=G)
+    ds = force_trace(result)
+    np.testing.assert_allclose(ds.predicted_n + ds.residual_n, ds.force_n, rtol=0, atol=1e-9)
+    step = np.diff(ds.time_s.values)
+    assert step.min() > 0
+    np.testing.assert_allclose(step, result.sampling_period * result.decimation, rtol=1e-9)
+    assert int(ds.record_start.sum()) == 2 and np.array_equal(ds.kept, result.data.kept)
+    assert ds.attrs["mass_kg"] == pytest.approx(result.parameters[0])
+    assert {ds[k].attrs["units"] for k in ("force_n", "predicted_n", "residual_n")} == {"N"}

@@ -1,7 +1,8 @@
 """The command line (docs/cli.md): a typer app with one module per command group.
 
 Bad input is reported on stderr as one line that names the key, file or flag, with exit
-code 2. Only this layer picks a matplotlib backend (Agg) and writes figures.
+code 2. It parses, calls and prints: the files are written by :mod:`feeddrive.io`, on figures
+of their own (no pyplot, so no backend is chosen).
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 """What every command shares: loading a design with ``--set``, quantity and list options,
-one-line errors with exit code 2, the progress bar, and the figure backend."""
+one-line errors with exit code 2, and the progress bar."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ from ..errors import DesignError, FeeddriveError
 
 __all__ = ["BUNDLED", "FLAGS", "STRICT", "Direction", "FrequencyOption", "FrequencyUnit", "SurfaceKind",
            "Output", "bad_input", "band", "console", "fail", "flag", "literal", "load", "message",
-           "number_column", "pairs", "print_table", "progress", "pyplot", "quantity", "save",
+           "number_column", "pairs", "print_table", "progress", "quantity",
            "warnings_to_stderr"]
 
 BUNDLED = Path(__file__).resolve().parents[1] / "examples" / "xy_table_lower_axis.toml"
@@ -163,22 +163,6 @@ def band(text: str | None) -> tuple[float, float] | None:
     if not 0 <= lo < hi:
         raise DesignError("--band", f"expected 0 <= LO < HI, got {text!r}")
     return lo, hi
-
-
-def pyplot():
-    """matplotlib's pyplot on the Agg backend: the CLI writes files and shows no window."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def save(fig, path: Path, dpi: int = 110) -> None:
-    fig.tight_layout()
-    fig.savefig(path, dpi=dpi)
-    pyplot().close(fig)
 
 
 class progress:

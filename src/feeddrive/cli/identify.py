@@ -17,9 +17,7 @@ from ._common import (
     band,
     flag,
     load,
-    pyplot,
     quantity,
-    save,
     warnings_to_stderr,
 )
 from .evaluate import SetOption
@@ -159,7 +157,9 @@ def fit(
                          where=str(data))
     summary = json_clean(result.summary())
     if out is not None:
-        _write_fit(result, summary, design, out, frequency_unit.value)
+        from ..io.identification import write_plant_fit
+
+        write_plant_fit(out, result, summary, design, frequency_unit=frequency_unit.value)
     if write_design is not None:
         _write_identified(result, design, data, write_design)
     if as_json:
@@ -177,48 +177,12 @@ def fit(
 def _write_identified(result, design, data: Path, path: Path) -> None:
     """The design with the identified mechanics, as a design file that evaluate reads."""
     from ..identify.fit import identified_design
+    from ..io.identification import plant_fit_header, write_design_file
 
     with bad_input():
-        identified = identified_design(design, result)
-        s = result.physical
-        header = (f"{design.name or 'design'} with the mechanics identified from {data}\n"
-                  "(feeddrive identify fit --write-design): [measured] and the damping keys make\n"
-                  "its G_m the fitted one. The fit's physical parameters, J_1 held at the design's:\n"
-                  f"K_eq = {_pm(s, 'equivalent_stiffness_n_per_m', 'N/m')}, "
-                  f"B = {_pm(s, 'motor_damping_nms_per_rad', 'N m s/rad')}, "
-                  f"B_t = {_pm(s, 'table_damping_n_s_per_m', 'N s/m')}")
-        _write_toml(path, identified, header)
-
-
-def _pm(summary: dict, key: str, unit: str) -> str:
-    """``value +- std unit`` of one identified quantity, for a design file's header."""
-    return f"{summary[key]:.6g} +- {summary[key + '_std']:.2g} {unit}"
-
-
-def _write_toml(path: Path, design, header: str) -> None:
-    from ..io.designfile import design_toml
-
-    path.write_text(design_toml(design, header), encoding="utf-8")
+        write_design_file(path, identified_design(design, result),
+                          plant_fit_header(design, result, str(data)))
     typer.echo(f"wrote {path}", err=True)
-
-
-def _write_fit(result, summary: dict, design, out: Path, frequency_unit: str) -> None:
-    """bode.png (Fig. 16), coherence.csv, residuals.csv and fit.json into ``out``."""
-    import numpy as np
-
-    from ..io.tables import write_csv
-    from ..plot.identification import identification
-
-    out.mkdir(parents=True, exist_ok=True)
-    plt = pyplot()
-    fig, axes = plt.subplots(3, 1, figsize=(8, 9), sharex=True)
-    identification(result, design, axes=axes, frequency_unit=frequency_unit)
-    save(fig, out / "bode.png")
-    write_csv(out / "coherence.csv", {"frequency_hz": result.freq_hz,
-                                      "coherence": result.coherence})
-    write_csv(out / "residuals.csv", {"sample": np.arange(result.residuals.size),
-                                      "residual_m_s": result.residuals})
-    (out / "fit.json").write_text(json.dumps(summary, indent=2) + "\n")
 
 
 @app.command("rigid")
@@ -284,7 +248,9 @@ def rigid(
                                         samples=samples)
     summary = json_clean(summary)
     if out is not None:
-        _write_rigid(result, summary, out)
+        from ..io.identification import write_rigid_fit
+
+        write_rigid_fit(out, result, summary)
     if write_design is not None:
         _write_rigid_design(result, design, data, write_design)
     if as_json:
@@ -305,29 +271,12 @@ def _print_rigid(summary: dict) -> None:
             typer.echo(f"{k:32s} {summary[k]:.4g}")
 
 
-def _write_rigid(result, summary: dict, out: Path) -> None:
-    """force.png (measured and predicted force, residuals) and fit.json into ``out``."""
-    from ..plot.identification import rigid_force
-
-    out.mkdir(parents=True, exist_ok=True)
-    plt = pyplot()
-    fig, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
-    rigid_force(result, axes=axes)
-    save(fig, out / "force.png")
-    (out / "fit.json").write_text(json.dumps(summary, indent=2) + "\n")
-
-
 def _write_rigid_design(result, design, data: Path, path: Path) -> None:
     """The design with the identified table mass, motor damping and Coulomb friction."""
     from ..identify.rigid import rigid_design
+    from ..io.identification import rigid_fit_header, write_design_file
 
     with bad_input():
-        identified = rigid_design(design, result)
-        s = result.summary()
-        header = (f"{design.name or 'design'} with the rigid body and friction identified from "
-                  f"{data}\n(feeddrive identify rigid --write-design): table.mass, motor.damping "
-                  "and friction.table_coulomb\nare the fit's, the rest is the design's. The fit: "
-                  f"M = {_pm(s, 'mass_kg', 'kg')}, F_v = {_pm(s, 'viscous_n_s_per_m', 'N s/m')},"
-                  f"\nF_c = {_pm(s, 'coulomb_n', 'N')}, F_off = {_pm(s, 'offset_n', 'N')} (no "
-                  "design key holds F_off)")
-        _write_toml(path, identified, header)
+        write_design_file(path, rigid_design(design, result),
+                          rigid_fit_header(design, result, str(data)))
+    typer.echo(f"wrote {path}", err=True)

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
 from ..errors import DesignError
-from ._common import Direction, bad_input, flag, load, pyplot, quantity, save, warnings_to_stderr
+from ._common import Direction, bad_input, flag, load, quantity, warnings_to_stderr
 from .evaluate import SetOption
 
 __all__ = ["app", "circle", "step"]
@@ -35,9 +34,7 @@ def circle(
     seed: Annotated[int, typer.Option(help="seed of the measurement noise")] = 0,
 ) -> None:
     """Simulate a two-axis circular test; write trace.csv, summary.json and polar.png."""
-    from ..io.jsonout import circle_summary, circle_trace
-    from ..io.tables import write_csv
-    from ..plot.polar import polar_error
+    from ..io.timedomain import write_circle
     from ..timedomain.circle import circular_tests
 
     sets = list(set_ or [])
@@ -52,17 +49,7 @@ def circle(
             raise DesignError("--substeps", "must be at least 1")
         run = circular_tests([(dx, dy)], revolutions=revolutions, direction=direction.value,
                              friction=not no_friction, substeps=substeps, seed=seed)
-    out.mkdir(parents=True, exist_ok=True)
-    dirs = list(run.direction.values)
-    write_csv(out / "trace.csv", circle_trace(run, 0, dirs[0]))
-    if len(dirs) > 1:
-        write_csv(out / "trace_cw.csv", circle_trace(run, 0, "cw"))
-    summary = circle_summary(run, 0)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    plt = pyplot()
-    fig = plt.figure(figsize=(5.5, 5.8))
-    polar_error(run, 0, ax=fig.add_subplot(projection="polar"), title=dx.name)
-    save(fig, out / "polar.png")
+    summary = write_circle(out, run, title=dx.name)
     if not summary["stable"]:
         typer.echo("feeddrive: warning: the loop is unstable: " + str(summary.get(
             "message", "see summary.json")), err=True)
@@ -79,9 +66,7 @@ def step(
     no_friction: Annotated[bool, flag("--no-friction", help="switch friction off")] = False,
 ) -> None:
     """Step and ramp response of one axis; write step.csv, ramp.csv, summary.json, step.png."""
-    from ..io.jsonout import step_summary, step_traces
-    from ..io.tables import write_csv
-    from ..plot.timedomain import step as draw_step
+    from ..io.timedomain import write_step
     from ..timedomain.step import step_response
 
     design = load(file, set_)
@@ -90,14 +75,7 @@ def step(
                                                      like="operation.circle_radius"),
                                duration=quantity(duration, "s", "--duration"),
                                friction=not no_friction)
-    out.mkdir(parents=True, exist_ok=True)
-    for name, columns in step_traces(result).items():
-        write_csv(out / f"{name}.csv", columns)
-    (out / "summary.json").write_text(json.dumps(step_summary(result), indent=2) + "\n")
-    plt = pyplot()
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
-    draw_step(result, axes=axes)
-    save(fig, out / "step.png")
+    write_step(out, result)
     if not bool(result.stable):
         typer.echo("feeddrive: warning: the loop is unstable: the step and ramp responses grow "
                    "without bound (summary.json has only stable: false)", err=True)

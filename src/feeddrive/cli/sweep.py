@@ -18,9 +18,7 @@ from ._common import (
     load,
     pairs,
     progress,
-    pyplot,
     quantity,
-    save,
     warnings_to_stderr,
 )
 from .evaluate import Search, SearchOption, SetOption
@@ -90,10 +88,9 @@ def plot_surface(
 ) -> None:
     """Draw one metric over two grid dimensions; unstable designs are masked, and --z stable
     draws the stability map itself."""
-    from ..plot.surface import surface
+    from ..io.figures import write_surface
     from ..sweeps.stores import open_sweep
 
-    plt = pyplot()
     with bad_input():
         fixed = pairs(at, "--at")
         with warnings_to_stderr():
@@ -107,14 +104,7 @@ def plot_surface(
                 units = ""
             levels = [quantity(b, "" if units == "1" else units, "--bound", positive=False)
                       for b in bound]
-        fig = plt.figure(figsize=(7, 5.5))
-        three_d = kind is SurfaceKind.surface and z != "stable"
-        ax = fig.add_subplot(projection="3d" if three_d else None)
-        try:
-            surface(ds, x, y, z, at=fixed, kind=kind.value, ax=ax, log=log, bounds=levels)
-            save(fig, target)
-        finally:
-            plt.close(fig)
+        write_surface(target, ds, x, y, z, at=fixed, kind=kind.value, log=log, bounds=levels)
     typer.echo(f"wrote {target}")
 
 
@@ -123,32 +113,9 @@ def figures(
     file: Annotated[Path, typer.Option(help="design file")] = BUNDLED,
 ) -> None:
     """Reproduce the paper's Figs. 7-13 (parametric study) and 17-18 (circular tests)."""
-    from ..analysis.evaluation import evaluate_grid
-    from ..io.jsonout import circle_summary
-    from ..paper.figures import CIRCLE_FIGURES, CIRCLE_GAINS, FIGURES
-    from ..plot.polar import circle_panels
-    from ..plot.surface import surface
-    from ..timedomain.circle import circular_tests
+    from ..io.paper import write_paper_figures
 
     design = load(file, None)
-    plt = pyplot()
-    out.mkdir(parents=True, exist_ok=True)
-    for spec in FIGURES:
-        ds = evaluate_grid(spec.base(design), spec.grid)
-        fig = plt.figure(figsize=(7, 5.5))
-        surface(ds, spec.x[0], spec.y[0], spec.metric, title=spec.title,
-                ax=fig.add_subplot(projection="3d"))
-        save(fig, out / f"{spec.name}.png")
-        ds.to_netcdf(out / f"{spec.name}.nc")
-        typer.echo(f"wrote {out / f'{spec.name}.png'}")
-    summaries = {}
-    for i, spec in enumerate(CIRCLE_FIGURES):
-        axis = design if i == 0 else load(BUNDLED.with_name(spec.example), None)
-        runs = circular_tests([(v, v) for v in spec.variants(axis)], revolutions=1.0)
-        fig = plt.figure(figsize=(10, 10))
-        circle_panels(runs, spec.panel_labels, fig=fig, title=spec.title)
-        save(fig, out / f"{spec.name}.png", dpi=100)
-        typer.echo(f"wrote {out / f'{spec.name}.png'}")
-        summaries[spec.label] = {str(kp): circle_summary(runs, j)
-                                 for j, kp in enumerate(CIRCLE_GAINS)}
-    (out / "circular_tests.json").write_text(json.dumps(summaries, indent=2) + "\n")
+    for path in write_paper_figures(design, out, lambda name: load(BUNDLED.with_name(name),
+                                                                   None)):
+        typer.echo(f"wrote {path}")

@@ -8,9 +8,11 @@ See docs/identification.md.
 from .excitation import Excitation, excitation
 from .experiment import experiment, experiment_closed_loop, experiment_rigid
 from .fit import PlantFit, fit, identified_design
+from .responses import fit_responses, force_trace
 from .rigid import RigidFit, rigid_design, rigid_fit, validate
 from .structure import physical_model, zoh_response
 
 __all__ = ["Excitation", "PlantFit", "RigidFit", "excitation", "experiment",
-           "experiment_closed_loop", "experiment_rigid", "fit", "identified_design",
+           "experiment_closed_loop", "experiment_rigid", "fit", "fit_responses", "force_trace",
+           "identified_design",
            "physical_model", "rigid_design", "rigid_fit", "validate", "zoh_response"]

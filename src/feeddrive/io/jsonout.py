@@ -6,13 +6,16 @@ the time-domain tests keep the keys of ``summary.json`` (docs/cli.md).
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import numpy as np
 import xarray as xr
 
 from ..analysis.metric_table import METRICS
 
 __all__ = ["check_json", "circle_summary", "circle_trace", "format_value", "json_clean", "json_value",
-           "metrics_json", "requirement_note", "step_summary", "step_traces"]
+           "metrics_json", "requirement_note", "step_summary", "step_traces", "write_json"]
 
 #: the order of the circle's summary.json
 _CIRCLE_KEYS = ("circular_deviation_m", "radial_deviation_max_m", "radial_deviation_min_m",
@@ -65,6 +68,13 @@ def json_clean(v):
     if isinstance(v, (bool, np.bool_, float, np.floating)):
         return json_value(v)
     return v
+
+
+def write_json(path: Path, obj: object) -> Path:
+    """Write ``obj`` (already :func:`json_clean`: no NaN) to ``path`` as indented JSON with a
+    final newline; returns ``path``."""
+    path.write_text(json.dumps(obj, indent=2) + "\n", encoding="utf-8")
+    return path
 
 
 def format_value(v) -> str:

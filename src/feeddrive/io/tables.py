@@ -50,7 +50,7 @@ def read_csv(path, columns: dict[str, str] | None = None) -> dict[str, np.ndarra
     return data
 
 
-def write_csv(path, columns: dict[str, np.ndarray]) -> None:
+def write_csv(path, columns: dict[str, np.ndarray]):
     """Write equal-length columns as CSV with a header row, 12 significant digits.
 
     Parameters
@@ -59,7 +59,13 @@ def write_csv(path, columns: dict[str, np.ndarray]) -> None:
         The file written.
     columns : dict of str to ndarray
         Column name -> values, all of one length.
+
+    Returns
+    -------
+    str or Path
+        ``path``.
     """
     names = list(columns)
     np.savetxt(path, np.column_stack([np.asarray(columns[n], dtype=float) for n in names]),
                delimiter=",", header=",".join(names), comments="", fmt="%.12g")
+    return path
