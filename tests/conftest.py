@@ -3,6 +3,7 @@ kernels built in a background process while the first tests run."""
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -12,6 +13,11 @@ import pytest
 
 import feeddrive as fd
 from feeddrive.design import with_values
+
+# the suite compiles its kernels itself (below), in the foreground of the tests that need
+# them: a first run's background warm-up (feeddrive._compiling) is tested apart, in
+# tests/test_first_run.py
+os.environ["FEEDDRIVE_COMPILE"] = "foreground"
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "src" / "feeddrive" / "examples"

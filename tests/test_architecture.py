@@ -36,6 +36,8 @@ ALLOWED = {
             "interop", "io", "plot", "paper", "explore"},
     "explore": {"design", "model", "analysis", "sweeps", "timedomain", "identify",
                 "optimization", "interop", "io", "plot", "paper"},
+    # the background compile of a first run (feeddrive._compiling) runs the core's kernels
+    "_warmup": {"design", "model", "analysis", "sweeps", "timedomain"},
 }
 FOUNDATION = {"errors", "_version", "_compiling"}
 CORE = ("design", "model", "analysis")

@@ -1,21 +1,54 @@
-"""A one-line notice on stderr while a compiled kernel is first built (docs/performance.md).
+"""What a first run does about feeddrive's compiled kernels (docs/performance.md).
 
 numba compiles a kernel on its first call in an environment and caches it on disk; later
-processes load it in under a second. :func:`announce` wraps such a first call: if it is still
-being compiled after :data:`PATIENCE` seconds (the numba function holds no new compilation
-yet: neither compiled nor loaded from the cache), one line says what is happening and about
-how long it takes. A process prints the notice once, however many kernels
-it then compiles. The module imports nothing of feeddrive.
+processes load it in under a second. Compiling takes about a minute, while the numpy stages,
+which the kernels reproduce (and are tested against), answer a few thousand designs or a few
+circular tests in seconds. So, by default (``FEEDDRIVE_COMPILE=background``):
+
+- a batch small enough for numpy (:func:`compile_later`) whose kernels are not yet compiled
+  in this environment runs the numpy path, and one process in the background
+  (``python -m feeddrive._warmup``) compiles every kernel into numba's cache and then leaves a
+  marker (:func:`ready`); one line on stderr says so. The results are the same certified
+  numbers; the next runs use the kernels;
+- a larger batch compiles in the foreground, as does every run with
+  ``FEEDDRIVE_COMPILE=foreground``: :func:`announce` wraps such a first call and, if it is
+  still being compiled after :data:`PATIENCE` seconds, one line says what is happening and
+  about how long it takes.
+
+A process prints one such notice, however many kernels it then compiles. The module imports
+nothing of feeddrive.
 """
 
 from __future__ import annotations
 
+import hashlib
+import importlib.metadata
+import os
+import subprocess
 import sys
 import threading
+import time
 from collections.abc import Iterator
 from contextlib import contextmanager
+from pathlib import Path
 
-__all__ = ["PATIENCE", "announce", "message"]
+__all__ = ["MODE", "PATIENCE", "STALE_SECONDS", "announce", "compile_later", "digest",
+           "mark_ready", "marker_folder", "message", "ready"]
+
+#: the environment variable that chooses a first run's way: "background" (the default) or
+#: "foreground" (compile on the first call, as the kernels' own tests and the warm-up do)
+MODE = "FEEDDRIVE_COMPILE"
+#: seconds after which a warm-up that left no marker is taken for dead and started again
+STALE_SECONDS = 900
+_PACKAGE = Path(__file__).resolve().parent
+#: each kernel group's source files: a marker holds for the sources it was made from
+_SOURCES = {
+    "analysis": (*sorted((_PACKAGE / "analysis" / "_kernel").glob("*.py")),
+                 _PACKAGE / "analysis" / "certify.py", _PACKAGE / "analysis" / "roots.py"),
+    "timedomain": (_PACKAGE / "timedomain" / "_kernel.py",),
+}
+_READY: set[str] = set()
+_DIGESTS: dict[str, str] = {}
 
 #: seconds a first call may take before it is announced (loading numba's cache takes < 1 s)
 PATIENCE = 1.5
@@ -71,3 +104,97 @@ def announce(kernel: str, seconds: int, dispatcher=None) -> Iterator[None]:
         yield
     finally:
         timer.cancel()
+
+
+def digest(group: str) -> str:
+    """A digest of ``group``'s kernel sources ("analysis" or "timedomain"), with the numba and
+    Python versions that a cache is made for."""
+    if group not in _DIGESTS:
+        try:
+            numba = importlib.metadata.version("numba")
+        except importlib.metadata.PackageNotFoundError:
+            numba = "none"
+        h = hashlib.sha256(f"{numba} {sys.version}".encode())
+        for path in _SOURCES[group]:
+            h.update(path.read_bytes())
+        _DIGESTS[group] = h.hexdigest()[:20]
+    return _DIGESTS[group]
+
+
+def marker_folder() -> Path | None:
+    """Where the markers live: numba's cache folder when ``NUMBA_CACHE_DIR`` sets one, else the
+    package's ``__pycache__`` (where numba caches the kernels); None where neither can be
+    written."""
+    folder = (Path(os.environ["NUMBA_CACHE_DIR"]) if os.environ.get("NUMBA_CACHE_DIR")
+              else _PACKAGE / "__pycache__")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return None
+    return folder if os.access(folder, os.W_OK) else None
+
+
+def ready(group: str) -> bool:
+    """Whether ``group``'s kernels were compiled into the cache from these sources (a marker
+    left by the warm-up, or by a foreground first run)."""
+    if group in _READY:
+        return True
+    folder = marker_folder()
+    if folder is not None and (folder / f"feeddrive-ready-{group}-{digest(group)}").exists():
+        _READY.add(group)
+    return group in _READY
+
+
+def mark_ready(group: str) -> None:
+    """Leave the marker of ``group``: its kernels are in the cache."""
+    _READY.add(group)
+    folder = marker_folder()
+    if folder is not None:
+        try:
+            (folder / f"feeddrive-ready-{group}-{digest(group)}").write_text("")
+        except OSError:
+            pass
+
+
+def compile_later(group: str) -> bool:
+    """Whether a call that could run either way should take the numpy path now: the mode is
+    "background", ``group``'s kernels are not ready, and a background warm-up compiles them
+    (started here, once, unless one is running). Says so once on stderr."""
+    if os.environ.get(MODE, "background") != "background" or ready(group):
+        return False
+    folder = marker_folder()
+    if folder is None:  # no cache to fill: compile in the foreground, as numba would anyway
+        return False
+    lock = folder / f"feeddrive-warming-{digest('analysis')}-{digest('timedomain')}"
+    if _take(lock):
+        try:
+            subprocess.Popen([sys.executable, "-m", "feeddrive._warmup"],
+                             stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                             stderr=subprocess.DEVNULL, start_new_session=True,
+                             env={**os.environ, MODE: "foreground"})
+        except OSError:
+            return False
+    with _LOCK:
+        if not _TOLD:
+            _TOLD.append(True)
+            print("feeddrive's kernels are being compiled in the background, once (about a "
+                  "minute); until then this process runs their numpy reference: the same "
+                  "certified numbers, slower on large batches", file=sys.stderr, flush=True)
+    return True
+
+
+def _take(lock: Path) -> bool:
+    """Create ``lock`` if no warm-up holds it (atomically: of several processes starting at
+    once, one takes it); a lock older than :data:`STALE_SECONDS` is taken over."""
+    try:
+        if time.time() - lock.stat().st_mtime > STALE_SECONDS:
+            lock.unlink()
+    except OSError:
+        pass
+    try:
+        fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+    except OSError:
+        return False
+    with os.fdopen(fd, "w") as f:
+        f.write(str(os.getpid()))
+    return True

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
+from .._compiling import compile_later
 from .._version import __version__
 from ..design.batch import Batch, designs_batch, make_batch
 from ..design.schema import Design, key_info
@@ -34,7 +35,7 @@ from .metric_table import METRICS
 from .metrics import circle_metrics, closed_loop_metrics
 
 __all__ = ["AUTO_COMPILED", "AUTO_COMPILED_CERTIFIED", "CHUNK", "COMPILED_CHUNK", "ENGINES",
-           "SEARCHES", "WORKERS", "checked_search", "evaluate", "evaluate_batch",
+           "NUMPY_WHILE_COMPILING", "SEARCHES", "WORKERS", "checked_search", "evaluate", "evaluate_batch",
            "evaluate_designs", "evaluate_grid", "mechanical_metrics", "to_dataset"]
 
 CHUNK = 1024
@@ -47,6 +48,10 @@ AUTO_COMPILED = 2048
 #: small batches (64 designs: 0.16 s, compiled 0.02 s once loaded): an optimiser's population
 #: or the explorer's design map runs compiled, a single design in numpy
 AUTO_COMPILED_CERTIFIED = 64
+#: the largest batch that engine="auto" runs in numpy while the kernels are first compiled in
+#: the background: about 25 s of the certified numpy stages on 2 cores (some 1200 designs a
+#: second), less than the compile itself (about a minute); a larger batch compiles first
+NUMPY_WHILE_COMPILING = 30_000
 WORKERS = max(1, min(4, os.cpu_count() or 1))
 
 #: metric key -> attribute of :class:`~feeddrive.model.mechanics.Mechanics` (or of its two_mass)
@@ -257,14 +262,19 @@ def _compiled_chunk(plant: DiscretePlant, ctrl: DiscreteController, radius: np.n
 def _compiled(search: str, engine: str, size: int) -> bool:
     """Whether the compiled kernel runs (either search): asked of "numba", or of "auto" for
     ``AUTO_COMPILED`` designs or more (``AUTO_COMPILED_CERTIFIED`` for the certified search)
-    where numba is installed."""
+    where numba is installed, unless the kernels are not compiled yet in this environment and
+    the batch is at most ``NUMPY_WHILE_COMPILING`` designs (:func:`feeddrive._compiling.
+    compile_later`: numpy now, the kernels compiled in the background)."""
     if engine not in ENGINES:
         raise DesignError("engine", f"expected one of {', '.join(ENGINES)}, got {engine!r}")
     if engine == "numba" and not _kernel.AVAILABLE:
         raise DesignError("engine", "numba is not installed: use engine='numpy'")
     if engine == "auto":
         least = AUTO_COMPILED_CERTIFIED if search == "certified" else AUTO_COMPILED
-        return _kernel.AVAILABLE and size >= least
+        if not (_kernel.AVAILABLE and size >= least):
+            return False
+        # a first run: numpy while the kernels compile in the background (docs/performance.md)
+        return not (size <= NUMPY_WHILE_COMPILING and compile_later("analysis"))
     return engine == "numba"
 
 

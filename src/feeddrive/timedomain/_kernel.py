@@ -18,15 +18,15 @@ from contextlib import contextmanager
 
 import numpy as np
 
-from .._compiling import announce
+from .._compiling import announce, compile_later
 
 try:  # numba is a dependency, but the package works without it (the numpy loop)
     import numba
 except ImportError:  # pragma: no cover - exercised only where numba is absent
     numba = None
 
-__all__ = ["AVAILABLE", "COMPILE_SECONDS", "PARALLEL_WORK", "TRACE_NAMES", "circle_statistics",
-           "run_compiled"]
+__all__ = ["AVAILABLE", "COMPILE_SECONDS", "NUMPY_WHILE_COMPILING", "PARALLEL_WORK", "TRACE_NAMES",
+           "circle_statistics", "run_compiled", "use_compiled"]
 
 AVAILABLE = numba is not None
 #: the loop's traces, in the order of simulate.TRACES
@@ -40,6 +40,17 @@ TRACE_NAMES = ("position_m", "motor_position_m", "command_v", "raw_command_v", "
 PARALLEL_WORK = 2**20
 #: about how long a first compilation of the loop and the ISO pass takes (docs/simulation.md)
 COMPILE_SECONDS = 35
+#: the most work (axis-samples) that engine="auto" runs in the numpy loop while the kernels
+#: are first compiled in the background: some 30 circular tests (a circle of two axes, both
+#: ways, takes about 0.3 s in numpy, against half a minute to compile the loop)
+NUMPY_WHILE_COMPILING = 2**20
+
+
+def use_compiled(work: int) -> bool:
+    """Whether engine="auto" runs the compiled loop for ``work`` axis-samples: where numba is
+    installed, unless the loop is not compiled yet in this environment and the work is at most
+    :data:`NUMPY_WHILE_COMPILING` (:func:`feeddrive._compiling.compile_later`)."""
+    return AVAILABLE and not (work <= NUMPY_WHILE_COMPILING and compile_later("timedomain"))
 
 
 @contextmanager

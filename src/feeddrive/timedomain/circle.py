@@ -331,7 +331,7 @@ def _summaries(traces: dict, sim: dict, linear, pairs, n_dirs: int) -> dict:
     torque = (sim["command_peak"] * sim["torque_per_volt_nm_per_v"]).reshape(shape).max(axis=1)
     stable_lin = linear["stable"].all(axis=1)
     stable = stable_lin & ~diverged
-    stats = _iso230(traces, stable)
+    stats = _iso230(traces, stable, compiled=_kernel.use_compiled(int(np.size(traces["x_m"]))))
     limit = np.array([min(dx.amplifier.max_command, dy.amplifier.max_command) for dx, dy in pairs])
     values = {**stats,
               "predicted_radius_error_m": np.where(stable_lin,

@@ -429,7 +429,8 @@ def simulated(designs: list[Design], commands: np.ndarray, *, substeps: int | No
     keep = _checked_traces(traces)
     params = axis_parameters(designs, friction)
     models = discrete_models(params, substeps)
-    if engine == "numba" or (engine == "auto" and compiled.AVAILABLE):
+    if engine == "numba" or (engine == "auto"
+                             and compiled.use_compiled(commands.shape[0] * commands.shape[1])):
         if not compiled.AVAILABLE:
             raise DesignError("engine", "numba is not installed: use engine='numpy'")
         kept, stopped, peaks = compiled.run_compiled(params, models, commands, seed, bound,

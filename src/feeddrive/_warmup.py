@@ -1,0 +1,43 @@
+"""``python -m feeddrive._warmup``: compile every kernel a first run uses into numba's cache,
+then leave the markers that say so (:mod:`feeddrive._compiling`). Started in the background
+by a first run; ``FEEDDRIVE_WARMUP=dry`` makes it exit at once (the tests of the start)."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+__all__ = ["main"]
+
+
+def main() -> None:
+    """Run the analysis kernels (over the cores and on one thread, as a sweep's workers do;
+    a grid over K_p and one over the feed) and a circular test, compiled, on the bundled
+    lower axis, marking each group ready as it is done."""
+    if os.environ.get("FEEDDRIVE_WARMUP") == "dry":
+        return
+    from ._compiling import mark_ready
+    from .analysis import evaluation
+    from .analysis.evaluation import evaluate, evaluate_grid
+    from .design.files import example_path, load_design
+    from .timedomain.circle import circular_tests
+
+    design = load_design(example_path("xy_table_lower_axis.toml"))
+    # paired: every design its own plant (the plant's kernel runs only where the mechanics vary)
+    vary = {"controller.kp": np.linspace(40.0, 60.0, 3), "screw.lead": [0.008, 0.01, 0.012]}
+    workers = evaluation.WORKERS
+    for evaluation.WORKERS in sorted({workers, 1}, reverse=True):
+        evaluate(design, vary=vary, engine="numba")
+        evaluate_grid(design, {"controller.kp": [40.0, 60.0], "controller.kv": [100.0, 140.0]},
+                      engine="numba")
+        evaluate_grid(design, {"controller.kp": [40.0, 60.0], "operation.feed": [0.1, 0.2]},
+                      engine="numba")
+    evaluation.WORKERS = workers
+    mark_ready("analysis")
+    circular_tests([(design, design)], direction="both")
+    mark_ready("timedomain")
+
+
+if __name__ == "__main__":
+    main()
