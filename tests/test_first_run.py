@@ -86,10 +86,10 @@ c.marker_folder = lambda: Path(sys.argv[1])
 from feeddrive import _warmup
 _warmup.main()
 """
-    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
     markers.mkdir()
     r = subprocess.run([sys.executable, "-c", code, str(markers)], capture_output=True,
-                       text=True, timeout=900, env={**env, "FEEDDRIVE_COMPILE": "foreground"})
+                       text=True, timeout=900,
+                       env={**os.environ, "FEEDDRIVE_COMPILE": "foreground"})
     assert r.returncode == 0, r.stderr
     names = sorted(p.name.rsplit("-", 1)[0] for p in markers.iterdir())
     assert names == ["feeddrive-ready-analysis", "feeddrive-ready-timedomain"]
