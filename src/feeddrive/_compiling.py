@@ -1,7 +1,7 @@
 """What a first run does about feeddrive's compiled kernels (docs/performance.md).
 
 numba compiles a kernel on its first call in an environment and caches it on disk; later
-processes load it in under a second. Compiling takes about a minute, while the numpy stages,
+processes load it in under a second. Compiling takes one to two minutes, while the numpy stages,
 which the kernels reproduce (and are tested against), answer a few thousand designs or a few
 circular tests in seconds. So, by default (``FEEDDRIVE_COMPILE=background``):
 
@@ -177,8 +177,8 @@ def compile_later(group: str) -> bool:
     with _LOCK:
         if not _TOLD:
             _TOLD.append(True)
-            print("feeddrive's kernels are being compiled in the background, once (about a "
-                  "minute); until then this process runs their numpy reference: the same "
+            print("feeddrive's kernels are being compiled in the background, once (about two "
+                  "minutes); until then this process runs their numpy reference: the same "
                   "certified numbers, slower on large batches", file=sys.stderr, flush=True)
     return True
 

@@ -50,7 +50,7 @@ AUTO_COMPILED = 2048
 AUTO_COMPILED_CERTIFIED = 64
 #: the largest batch that engine="auto" runs in numpy while the kernels are first compiled in
 #: the background: about 25 s of the certified numpy stages on 2 cores (some 1200 designs a
-#: second), less than the compile itself (about a minute); a larger batch compiles first
+#: second), less than the compile itself (one to two minutes); a larger batch compiles first
 NUMPY_WHILE_COMPILING = 30_000
 WORKERS = max(1, min(4, os.cpu_count() or 1))
 
