@@ -395,7 +395,7 @@ def implied_mechanics(design: Design, result: RigidFit) -> dict[str, float]:
     """What the fit implies for the design's keys, holding the rest of the design:
 
     * ``table_mass_kg`` = M - eta J_1/R^2 (J_1 the design's);
-    * ``motor_damping`` [N m s/rad] = (F_v - B_t) R^2/eta (B_t the design's);
+    * ``motor_damping_nms_per_rad`` = (F_v - B_t) R^2/eta (B_t the design's);
     * ``table_coulomb_n`` = F_c - eta T_c/R (the motor's Coulomb torque T_c the design's);
 
     each with its ``_std``, and the design's own M, F_v and F_c for comparison.
