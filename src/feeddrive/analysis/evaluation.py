@@ -335,8 +335,9 @@ def evaluate(design: Design, vary: dict[str, Any] | None = None, *,
         What runs the search: the compiled kernel ("numba") or the numpy stages, its tested
         reference; they agree to 1e-9. "auto" (the default) picks the kernel, where numba is
         installed, for batches of ``AUTO_COMPILED_CERTIFIED`` (64) designs or more with the
-        certified search, ``AUTO_COMPILED`` (2048) with the grid search
-        (docs/performance.md).
+        certified search, ``AUTO_COMPILED`` (2048) with the grid search; until the kernels are
+        compiled in this environment, a batch of at most ``NUMPY_WHILE_COMPILING`` designs
+        runs numpy while they compile in the background (docs/performance.md).
 
     Returns
     -------
