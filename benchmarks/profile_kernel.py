@@ -1,13 +1,17 @@
-"""Where a design's time goes in the compiled grid search, stage by stage, on one core.
+"""Where a design's time goes in the compiled grid search, or (``--search certified``, the
+default search) the certified one, stage by stage, on one core.
 
 The kernel's own stages (feeddrive.analysis._kernel) run on N random designs of
 bench_evaluate.py, stopping after each stage in turn; each stage's time is the difference
 between two consecutive runs. Unstable designs stop after the eigenvalues, as in the kernel.
 The last stage runs the kernel's whole pass of a design (``_design``): what it adds is the
 margins from the roots, the bandwidth's bracket and root and the circle's predictions, and
-so the cumulative column ends at the kernel's own time a design.
+so the cumulative column ends at the kernel's own time a design. The certified search's
+stages are those of ``_design_certified``: the eigenvalues and the grid, the grid's records,
+its bounds, the search itself (every interval's verdicts and the bisections), and the whole
+pass (the roots, margins, bandwidth and circle).
 
-Run: python benchmarks/profile_kernel.py [--designs N]
+Run: python benchmarks/profile_kernel.py [--designs N] [--search grid|certified]
 """
 
 from __future__ import annotations
@@ -21,8 +25,9 @@ from bench_evaluate import EXAMPLE, random_variations
 
 import feeddrive as fd
 from feeddrive.analysis import _kernel as k
+from feeddrive.analysis import certify
 from feeddrive.analysis import frequency_grid as grid
-from feeddrive.analysis._kernel import _layout, eigen, grid_search, responses
+from feeddrive.analysis._kernel import _layout, certified_search, eigen, grid_search, responses
 from feeddrive.analysis.metrics import DISTINCT
 from feeddrive.design.batch import make_batch
 from feeddrive.model.controller import controller_from_values
@@ -38,6 +43,13 @@ _eig, _grid, _responses = eigen._eigvals, grid_search._grid, responses._grid_res
 _params, _matrix, _go_eigvals = grid_search._params, grid_search._loop_matrix, grid_search._go_eigvals
 _brackets, _roots = grid_search._crossing_brackets, grid_search._roots
 _minimum, _design, _KF = grid_search._minimum, grid_search._design, _layout._P_KF
+CERTIFIED_STAGES = ("eigenvalues and the grid", "the grid's records", "the grid's bounds",
+                    "verdicts and bisections", "roots, margins, bandwidth, circle (all)")
+_cs = certified_search
+_stable_grid, _grid_records, _constants = _cs._stable_grid, _cs._grid_records, _cs._constants
+_grid_bounds, _search, _design_certified = (_cs._grid_bounds, _cs._certified_search,
+                                            _cs._design_certified)
+_RTOL, _BUDGET, _DEPTH = certify.RTOL, _layout.BUDGET, _layout._MAX_DEPTH
 
 
 @numba.njit(error_model="numpy")
@@ -87,10 +99,49 @@ def _run(stop, zoh, q, delay, fixed, u):
     return acc
 
 
+@numba.njit(error_model="numpy")
+def _run_certified(stop, zoh, q, delay, fixed, u):
+    acc = 0.0
+    out = np.empty(_layout._N_OUT)
+    no_go = np.empty(0, np.complex128)
+    for i in range(q.shape[0]):
+        if stop == 4:  # the kernel's whole pass of a design
+            _design_certified(zoh[i], q[i], delay, fixed, u, grid._N_CL_CLUSTERS,
+                              grid._N_GO_CLUSTERS, grid.THETA_MIN, DISTINCT, no_go, _RTOL,
+                              _BUDGET, out)
+            acc += out[0]
+            continue
+        p, th = _stable_grid(zoh[i], q[i], delay, fixed, u, grid._N_CL_CLUSTERS,
+                             grid._N_GO_CLUSTERS, grid.THETA_MIN, no_go, out)
+        f = th.size
+        if stop < 1 or f == 0:
+            acc += f
+            continue
+        rr, mm = np.empty((_layout._N_R, f)), np.empty((_layout._N_M, f))
+        _grid_records(p, delay, th, rr, mm)
+        if stop < 2:
+            acc += rr[0, 1]
+            continue
+        bnd = np.empty((_layout._N_B, f - 1))
+        c = _constants(p)
+        _grid_bounds(p, delay, c, th, rr, mm, bnd)
+        if stop < 3:
+            acc += bnd[0, 0]
+            continue
+        work = (np.empty((_DEPTH + 4, 7)), np.empty((_layout._N_R, _DEPTH + 4)),
+                np.empty((_layout._N_M, _DEPTH + 4)), np.empty((_layout._N_B, 1)), np.zeros(1))
+        acc += _search(th, rr, mm, bnd, p, delay, c, work, _RTOL, _BUDGET, DISTINCT)[4]
+    return acc
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--designs", type=int, default=20_000)
-    n = parser.parse_args().designs
+    parser.add_argument("--search", choices=("grid", "certified"), default="certified")
+    options = parser.parse_args()
+    n = options.designs
+    run, stages = ((_run_certified, CERTIFIED_STAGES) if options.search == "certified"
+                   else (_run, STAGES))
     batch = make_batch(fd.load_design(EXAMPLE), vary=random_variations(n))
     _, plant = build_plant(batch.values, batch.reference_diameter)
     plant, ctrl = plant.broadcast_to((n,)), controller_from_values(batch.values).broadcast_to((n,))
@@ -99,25 +150,25 @@ def main() -> None:
                  np.broadcast_to(values["operation.feed"], (n,)))
     args = (k._zoh_rows(plant, ctrl), q, int(ctrl.delay), k._fixed_grid(), grid._CLUSTER_U)
     warm = (args[0][:10], q[:10], *args[2:])
-    for stop in range(len(STAGES)):
-        _run(stop, *warm)
+    for stop in range(len(stages)):
+        run(stop, *warm)
     # the stages' runs interleaved on chunks of the designs, round after round, so that the
     # machine's drift (some 30 % over minutes here) falls on every stage alike
-    spent = np.zeros(len(STAGES))
+    spent = np.zeros(len(stages))
     chunk = min(CHUNK, n)
     for r in range(ROUNDS):
         j = (r * chunk) % (n - chunk + 1)
         part = (args[0][j:j + chunk], args[1][j:j + chunk], *args[2:])
-        for stop in range(len(STAGES)):
+        for stop in range(len(stages)):
             t0 = time.perf_counter()
-            _run(stop, *part)
+            run(stop, *part)
             spent[stop] += time.perf_counter() - t0
     cumulative = spent / (ROUNDS * chunk) * 1e6
     before = 0.0
-    for name, total in zip(STAGES, cumulative, strict=True):
+    for name, total in zip(stages, cumulative, strict=True):
         print(f"{name:34s} {total - before:5.1f} us per design (cumulative {total:5.1f})")
         before = total
-    print(f"{n} designs, one core")
+    print(f"{n} designs, one core, the {options.search} search")
 
 
 if __name__ == "__main__":
