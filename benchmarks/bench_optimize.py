@@ -20,6 +20,12 @@ Run: python benchmarks/bench_optimize.py [--evaluations N] [--long N] [--slow N]
 
 from __future__ import annotations
 
+import os
+
+# the kernels timed here are compiled ones: no numpy while a first run's warm-up compiles them
+# (feeddrive._compiling); this machine's cache is compiled by the benchmark's own first call
+os.environ.setdefault("FEEDDRIVE_COMPILE", "foreground")
+
 import argparse
 import time
 from pathlib import Path

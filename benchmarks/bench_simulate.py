@@ -17,6 +17,12 @@ Run: python benchmarks/bench_simulate.py [--batch N]
 
 from __future__ import annotations
 
+import os
+
+# the kernels timed here are compiled ones: no numpy while a first run's warm-up compiles them
+# (feeddrive._compiling); this machine's cache is compiled by the benchmark's own first call
+os.environ.setdefault("FEEDDRIVE_COMPILE", "foreground")
+
 import argparse
 import time
 from pathlib import Path
