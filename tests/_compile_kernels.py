@@ -14,10 +14,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-
 import feeddrive as fd
-from feeddrive.analysis import evaluation
+from feeddrive._warmup import compile_analysis
 from feeddrive.timedomain.circle import circular_tests
 
 LOWER = Path(__file__).resolve().parents[1] / "src" / "feeddrive" / "examples" / \
@@ -27,17 +25,7 @@ LOWER = Path(__file__).resolve().parents[1] / "src" / "feeddrive" / "examples" /
 def main() -> None:
     design = fd.load_design(LOWER)
     circular_tests([(design, design)], direction="both")  # first: the explorer's tests need it
-    vary = {"controller.kp": np.linspace(40.0, 60.0, 3)}
-    for workers in (2, 1):  # the drivers over the cores, then the serial ones (sweep workers)
-        evaluation.WORKERS = workers
-        for search in ("grid", "certified"):
-            fd.evaluate(design, vary=vary, engine="numba", search=search)
-        # a grid over K_p: the G_o poles computed once for every K_p; over the feed: the loop
-        # once for every circle
-        fd.sweep(design, {"controller.kp": [40.0, 60.0], "controller.kv": [100.0, 140.0]},
-                 engine="numba")
-        fd.sweep(design, {"controller.kp": [40.0, 60.0], "operation.feed": [0.1, 0.2]},
-                 engine="numba")
+    compile_analysis(design, searches=("grid", "certified"))
 
 
 if __name__ == "__main__":

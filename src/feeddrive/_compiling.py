@@ -32,7 +32,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-__all__ = ["MODE", "PATIENCE", "STALE_SECONDS", "announce", "compile_later", "digest",
+__all__ = ["MODE", "PATIENCE", "SOURCES", "STALE_SECONDS", "announce", "compile_later", "digest",
            "mark_ready", "marker_folder", "message", "ready"]
 
 #: the environment variable that chooses a first run's way: "background" (the default) or
@@ -41,9 +41,13 @@ MODE = "FEEDDRIVE_COMPILE"
 #: seconds after which a warm-up that left no marker is taken for dead and started again
 STALE_SECONDS = 900
 _PACKAGE = Path(__file__).resolve().parent
-#: each kernel group's source files: a marker holds for the sources it was made from
-_SOURCES = {
-    "analysis": (*sorted((_PACKAGE / "analysis" / "_kernel").glob("*.py")),
+#: each kernel group's source files, whose digest keys its markers and (for the analysis
+#: kernel) the stamp that clears a stale numba cache: the kernel's own modules (but the
+#: package's ``__init__``, which compiles nothing) and the constants it reads from elsewhere
+#: (certify.SLACK, roots.RTOL)
+SOURCES = {
+    "analysis": (*sorted(p for p in (_PACKAGE / "analysis" / "_kernel").glob("*.py")
+                         if p.name != "__init__.py"),
                  _PACKAGE / "analysis" / "certify.py", _PACKAGE / "analysis" / "roots.py"),
     "timedomain": (_PACKAGE / "timedomain" / "_kernel.py",),
 }
@@ -115,7 +119,7 @@ def digest(group: str) -> str:
         except importlib.metadata.PackageNotFoundError:
             numba = "none"
         h = hashlib.sha256(f"{numba} {sys.version}".encode())
-        for path in _SOURCES[group]:
+        for path in SOURCES[group]:
             h.update(path.read_bytes())
         _DIGESTS[group] = h.hexdigest()[:20]
     return _DIGESTS[group]

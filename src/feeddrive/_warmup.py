@@ -8,32 +8,43 @@ import os
 
 import numpy as np
 
-__all__ = ["main"]
+__all__ = ["compile_analysis", "main"]
+
+
+def compile_analysis(design, searches: tuple[str, ...] = ("certified",)) -> None:
+    """Run the analysis kernels of ``searches`` compiled on ``design``: over the cores and on
+    one thread (as a sweep's workers run them), a paired batch in which every design has its
+    own plant (the plant's kernel runs only where the mechanics vary), a grid over K_p and
+    K_v (the G_o poles once for every K_p) and one over the feed (the loop once for every
+    circle). The test suite's background compile calls it too (tests/_compile_kernels.py)."""
+    from .analysis import evaluation
+    from .analysis.evaluation import evaluate, evaluate_grid
+
+    vary = {"controller.kp": np.linspace(40.0, 60.0, 3), "screw.lead": [0.008, 0.01, 0.012]}
+    workers = evaluation.WORKERS
+    try:
+        for evaluation.WORKERS in sorted({workers, 1}, reverse=True):
+            for search in searches:
+                evaluate(design, vary=vary, engine="numba", search=search)
+            evaluate_grid(design, {"controller.kp": [40.0, 60.0],
+                                   "controller.kv": [100.0, 140.0]}, engine="numba")
+            evaluate_grid(design, {"controller.kp": [40.0, 60.0],
+                                   "operation.feed": [0.1, 0.2]}, engine="numba")
+    finally:
+        evaluation.WORKERS = workers
 
 
 def main() -> None:
-    """Run the analysis kernels (over the cores and on one thread, as a sweep's workers do;
-    a grid over K_p and one over the feed) and a circular test, compiled, on the bundled
-    lower axis, marking each group ready as it is done."""
+    """Compile the analysis kernels (:func:`compile_analysis`) and the simulator's (a
+    circular test) on the bundled lower axis, marking each group ready as it is done."""
     if os.environ.get("FEEDDRIVE_WARMUP") == "dry":
         return
     from ._compiling import mark_ready
-    from .analysis import evaluation
-    from .analysis.evaluation import evaluate, evaluate_grid
     from .design.files import example_path, load_design
     from .timedomain.circle import circular_tests
 
     design = load_design(example_path("xy_table_lower_axis.toml"))
-    # paired: every design its own plant (the plant's kernel runs only where the mechanics vary)
-    vary = {"controller.kp": np.linspace(40.0, 60.0, 3), "screw.lead": [0.008, 0.01, 0.012]}
-    workers = evaluation.WORKERS
-    for evaluation.WORKERS in sorted({workers, 1}, reverse=True):
-        evaluate(design, vary=vary, engine="numba")
-        evaluate_grid(design, {"controller.kp": [40.0, 60.0], "controller.kv": [100.0, 140.0]},
-                      engine="numba")
-        evaluate_grid(design, {"controller.kp": [40.0, 60.0], "operation.feed": [0.1, 0.2]},
-                      engine="numba")
-    evaluation.WORKERS = workers
+    compile_analysis(design)
     mark_ready("analysis")
     circular_tests([(design, design)], direction="both")
     mark_ready("timedomain")

@@ -19,11 +19,13 @@ This module imports nothing else of the kernel.
 
 from __future__ import annotations
 
-import hashlib
 import types
 from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
+
+from ..._compiling import SOURCES as _SOURCES
+from ..._compiling import digest
 
 __all__ = ["OPTIONS", "REGISTRY", "SOURCES", "build", "compiled"]
 
@@ -33,11 +35,8 @@ OPTIONS: dict[str, Any] = dict(cache=True, nogil=True, error_model="numpy",
 #: plain function -> its extra numba options, in the order they were registered
 REGISTRY: dict[Callable, dict[str, Any]] = {}
 _HERE = Path(__file__).resolve().parent
-#: the files whose text the compiled kernel depends on: its own modules (but the package's
-#: ``__init__``, which compiles nothing) and the constants it reads from elsewhere
-#: (certify.SLACK, roots.RTOL)
-SOURCES = (*sorted(p for p in _HERE.glob("*.py") if p.name != "__init__.py"),
-           _HERE.parent / "certify.py", _HERE.parent / "roots.py")
+#: the files whose text the compiled kernel depends on (feeddrive._compiling.SOURCES)
+SOURCES = _SOURCES["analysis"]
 
 
 def compiled(fn: Callable | None = None, *, inline: bool = False, parallel: bool = False):
@@ -69,10 +68,9 @@ def _late_names() -> dict[str, Any]:
 
 
 def _digest() -> str:
-    h = hashlib.sha256()
-    for path in SOURCES:
-        h.update(path.read_bytes())
-    return h.hexdigest()
+    """The digest of :data:`SOURCES` (with the numba and Python versions), as a first run's
+    markers are keyed (:func:`feeddrive._compiling.digest`)."""
+    return digest("analysis")
 
 
 def _fresh_cache(dispatchers: Iterable[Any]) -> None:
