@@ -20,6 +20,7 @@ from feeddrive.analysis.interval_bounds import loop_bounds, modal_forms
 from feeddrive.design.batch import designs_batch
 from feeddrive.model.controller import controller_from_values, loop_responses
 from feeddrive.model.plant import build_plant
+from feeddrive.optimization import run_optimization
 
 from conftest import EXAMPLES, random_design
 from reference import Reference
@@ -143,8 +144,8 @@ KEYS = ("screw.diameter", "screw.lead", "controller.kp", "controller.kv", "contr
         "table.mass", "table.damping")
 
 
-def _reference(design, name):
-    ref = Reference(design)
+def _reference(design, name, ref=None):
+    ref = Reference(design) if ref is None else ref
     if name == "bandwidth_rad_s":
         return ref.bandwidth()
     if name == "modulus_margin":
@@ -179,6 +180,34 @@ def test_random_designs_agree_with_the_grid_or_with_the_reference(lower_axis):
         differ = np.nonzero(_relative(grid[name].values, cert[name].values) > 1e-9)[0]
         for i in differ[:3]:
             assert _relative(cert[name].values[i], _reference(designs[i], name)) < 1e-8
+
+
+def test_designs_an_optimiser_found_agree_with_the_dense_reference(lower_axis):
+    """Designs not of our own random making: NSGA-II's, where the requirements are active (a
+    short run in the configuration the grid search missed most in: lag, table position, motor
+    velocity, one sample of delay). Three designs along its front, by the default search,
+    against the dense reference (benchmarks/bench_optimized_designs.py does this on four
+    configurations' fronts)."""
+    base = fd.design.with_values(lower_axis, {
+        "controller.integrator": "lag", "controller.position_feedback": "table",
+        "controller.velocity_feedback": "motor", "controller.computation_delay": 1})
+    vary = {"screw.model": ["16x5", "20x5", "25x10", "32x10"],
+            "motor.model": ["SGMSH-10A", "SGM7G-09A"], "controller.kp": (20, 600, "log"),
+            "controller.kv": (10, 900, "log"), "controller.kf": (0, 1)}
+    front = run_optimization(base, vary, ["bandwidth_rad_s:max", "loop_gain_margin_db:max",
+                                          "modulus_margin:max"],
+                             pop=40, evaluations=400, seed=5).front
+    n = front.sizes["design"]
+    assert n >= 3
+    # the front sits on the requirements: its smallest loop phase margin is near the 40 deg
+    assert front.loop_phase_margin_deg.min() < 45
+    order = np.argsort(front.bandwidth_rad_s.values)
+    for i in order[[0, n // 2, n - 1]]:
+        one = fd.design.with_values(base, {k: front[k].values[i].item() for k in vary})
+        ds, ref = fd.evaluate(one), Reference(one)
+        assert bool(ds.certified)
+        for name in CHECKED:
+            assert _relative(ds[name].item(), _reference(one, name, ref)) < 1e-9, name
 
 
 def test_a_finer_tolerance_changes_no_metric(lower_axis, monkeypatch):
