@@ -27,6 +27,7 @@ from pymoo.algorithms.moo.nsga2 import NSGA2
 from pymoo.algorithms.moo.nsga3 import NSGA3
 from pymoo.core.evaluator import Evaluator
 from pymoo.core.problem import Problem
+from pymoo.core.termination import NoTermination
 from pymoo.problems.static import StaticProblem
 from pymoo.util.ref_dirs import get_reference_directions
 from scipy.stats import qmc
@@ -272,7 +273,9 @@ def run_optimization(design: Design, vary: dict[str, Any], objectives: list[str 
         problem = Problem(n_var=setup.space.n_var, n_obj=len(setup.objectives),
                           n_ieq_constr=len(setup.names), xl=np.zeros(setup.space.n_var),
                           xu=setup.space.upper)
-        algorithm.setup(problem, seed=seed)
+        # no pymoo termination: the loop below stops on the evaluations, and pymoo's default
+        # criterion (a front's movement, computed every generation) was a fifth of tell's time
+        algorithm.setup(problem, seed=seed, termination=NoTermination())
         archive = _Archive()
     while archive.size < evaluations:
         t0 = time.perf_counter()
