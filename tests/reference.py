@@ -61,9 +61,14 @@ def dense_minimum(fun):
     v = fun(th)
     i = int(np.argmin(v))
     lo, hi = th[max(i - 1, 0)], th[min(i + 1, th.size - 1)]
-    res = minimize_scalar(lambda x: fun(np.array([x]))[0], bounds=(lo, hi), method="bounded",
-                          options={"xatol": 1e-14})
-    return (res.fun, res.x) if res.fun < v[i] else (v[i], th[i])
+    # bounded Brent stops within sqrt(eps) |x| of the minimum whatever xatol says (scipy's
+    # tol1), some 1e-8 of theta: too coarse for a sharp minimum (a modulus margin of 3.5e-4
+    # read 8e-9 high). It searches the offset u in the bracket instead, x = lo + u (hi - lo),
+    # where that stop is sqrt(eps) of the bracket's width.
+    res = minimize_scalar(lambda u: fun(np.array([lo + u * (hi - lo)]))[0], bounds=(0.0, 1.0),
+                          method="bounded", options={"xatol": 1e-14})
+    x = lo + res.x * (hi - lo)
+    return (res.fun, x) if res.fun < v[i] else (v[i], th[i])
 
 
 class Reference:

@@ -23,7 +23,7 @@ from feeddrive.model.plant import build_plant
 from feeddrive.optimization import run_optimization
 
 from conftest import EXAMPLES, random_design
-from reference import Reference
+from reference import Reference, dense_minimum
 
 LOWER = EXAMPLES / "xy_table_lower_axis.toml"
 CHECKED = ["loop_gain_margin_db", "loop_phase_margin_deg", "loop_reduction_margin_db",
@@ -208,6 +208,31 @@ def test_designs_an_optimiser_found_agree_with_the_dense_reference(lower_axis):
         assert bool(ds.certified)
         for name in CHECKED:
             assert _relative(ds[name].item(), _reference(one, name, ref)) < 1e-9, name
+
+
+#: a loop that all but touches -1 (modulus margin 3.5e-4): PI, motor feedback, two samples of
+#: delay, a table damped by 1 N s/m and no structural damping, outside the random designs'
+#: ranges. The dense reference's Brent read its minimum 8e-9 high until it searched the
+#: bracket's offset (tests/reference.py, dense_minimum); a fine scan gives 3.4779131073e-4.
+SHARP = {"controller.integrator": "pi", "controller.position_feedback": "motor",
+         "controller.velocity_feedback": "motor", "controller.computation_delay": 2,
+         "table.damping": 1.0077975699611592, "motor.damping": 6.80226401698004e-08,
+         "structure.damping": 0.0, "controller.kp": 11.4147057340424,
+         "controller.kv": 14.564611817337232, "controller.sampling_period": 0.0002623868746839722,
+         "table.mass": 77.33827092448091, "screw.lead": 0.02617584413994277}
+
+
+def test_a_sharp_minimum_against_the_dense_reference_and_a_fine_scan(lower_axis):
+    design = fd.design.with_values(lower_axis, SHARP)
+    ds, ref = fd.evaluate(design), Reference(design)
+    assert bool(ds.certified)
+    for name in ("modulus_margin", "peak_command_gain_v_per_m"):
+        assert _relative(ds[name].item(), _reference(design, name, ref)) < 1e-9, name
+    # the minimum of |1 + L| by a scan of 200 001 points within 1e-6 rad of the reference's
+    _, at = dense_minimum(lambda th: np.abs(1 + ref.responses(th)["L"]))
+    scan = np.abs(1 + ref.responses(np.linspace(at - 1e-6, at + 1e-6, 200_001))["L"]).min()
+    assert ds.modulus_margin.item() == pytest.approx(scan, rel=1e-9)
+    assert ds.modulus_margin.item() < 4e-4
 
 
 def test_a_finer_tolerance_changes_no_metric(lower_axis, monkeypatch):
