@@ -20,6 +20,7 @@ compiled searches, the counts of designs the default search could not certify, o
 disagreements, and of differences of the default search from the dense reference beyond 1e-9.
 
 Run: python benchmarks/bench_configurations.py [--designs 100000] [--sample 100] [--seed 29]
+[--wide]
 """
 
 from __future__ import annotations
@@ -50,19 +51,21 @@ CONFIGURATIONS = [dict(zip(("controller.integrator", "controller.position_feedba
                                              (0, 1, 2), ("current", "voltage"))]
 
 
-def variations(n: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
-    """Random mechanics, damping, drive and gains: n designs."""
+def variations(n: int, rng: np.random.Generator, wide: bool = False) -> dict[str, np.ndarray]:
+    """Random mechanics, damping, drive and gains: n designs. ``wide``: lighter damping
+    (the table's down to 1e-3 N s/m, the motor's to 1e-8 N m s), masses of 5-600 kg, leads of
+    2-40 mm and sampling periods of 0.05-2 ms, beyond the ranges the search was tuned on."""
     log = lambda lo, hi: np.exp(rng.uniform(np.log(lo), np.log(hi), n))  # noqa: E731
     return {"screw.diameter": rng.uniform(0.012, 0.05, n),
-            "screw.lead": rng.uniform(0.004, 0.03, n),
-            "table.mass": rng.uniform(10, 300, n),
-            "table.damping": log(5, 2000),
-            "motor.damping": log(1e-5, 1e-2),
+            "screw.lead": rng.uniform(*((0.002, 0.04) if wide else (0.004, 0.03)), n),
+            "table.mass": rng.uniform(*((5, 600) if wide else (10, 300)), n),
+            "table.damping": log(*((1e-3, 2000) if wide else (5, 2000))),
+            "motor.damping": log(*((1e-8, 1e-2) if wide else (1e-5, 1e-2))),
             "structure.damping": np.where(rng.uniform(size=n) < 0.5, 0.0,
                                           rng.uniform(0, 3000, n)),
             "amplifier.resistance": rng.uniform(0.5, 5.0, n),
             "motor.back_emf_constant": rng.uniform(0.2, 1.0, n),
-            "controller.sampling_period": log(1e-4, 1e-3),
+            "controller.sampling_period": log(*((5e-5, 2e-3) if wide else (1e-4, 1e-3))),
             "controller.kp": rng.uniform(10, 400, n),
             "controller.kv": log(5, 600),
             "controller.ki": rng.uniform(0, 3, n),
@@ -83,6 +86,8 @@ def main() -> None:
     parser.add_argument("--designs", type=int, default=100_000)
     parser.add_argument("--sample", type=int, default=100)
     parser.add_argument("--seed", type=int, default=29)
+    parser.add_argument("--wide", action="store_true",
+                        help="lighter damping, wider masses, leads and sampling periods")
     args = parser.parse_args()
     rng = np.random.default_rng(args.seed)
     design = fd.load_design(EXAMPLE)
@@ -92,7 +97,7 @@ def main() -> None:
     suspects: list[tuple[dict, dict, str]] = []  # (configuration, values, why)
     for config in CONFIGURATIONS:
         base = with_values(design, config)
-        vary = variations(per, rng)
+        vary = variations(per, rng, args.wide)
         fd.evaluate(base, vary={k: v[:8] for k, v in vary.items()}, engine="numba")  # warm
         runs = {}
         for label, search, engine in (("certified", "certified", "numba"),
@@ -124,20 +129,20 @@ def main() -> None:
     print(f"designs on which the default, the numpy certified and the grid search disagree "
           f"beyond 1e-9: {len(suspects)}")
     sample = rng.choice(len(CONFIGURATIONS) * per, size=min(args.sample, total), replace=False)
-    checked = _against_reference(design, suspects, sample, per, rng)
+    checked = _against_reference(design, suspects, sample, per, rng, args.wide)
     print(f"default search against the dense reference on {checked[0]} designs (the "
           f"disagreements and a sample of {len(sample)}): {checked[1]} differences beyond 1e-9; "
           f"the grid search's: {checked[2]}")
 
 
-def _against_reference(design, suspects, sample, per, rng) -> tuple[int, int, int]:
+def _against_reference(design, suspects, sample, per, rng, wide) -> tuple[int, int, int]:
     """Every suspect, and ``sample`` (flat indices into the configurations' batches, drawn
     anew), against the dense reference: (designs checked, default search's differences, grid
     search's differences)."""
     cases = list(suspects)
     for flat in sample:  # a new random design of that configuration (the batches are gone)
         config = CONFIGURATIONS[int(flat) // per]
-        values = {k: float(v[0]) for k, v in variations(1, rng).items()}
+        values = {k: float(v[0]) for k, v in variations(1, rng, wide).items()}
         one = fd.evaluate(with_values(design, config), vary={k: [v] for k, v in values.items()})
         grid = fd.evaluate(with_values(design, config), vary={k: [v] for k, v in values.items()},
                            search="grid")

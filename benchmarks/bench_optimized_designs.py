@@ -47,24 +47,15 @@ VARY = {"screw.model": ["16x5", "16x10", "20x5", "20x20", "25x10", "32x10", "40x
         "controller.kp": (20, 600, "log"), "controller.kv": (10, 900, "log"),
         "controller.kf": (0, 1)}
 OBJECTIVES = ["bandwidth_rad_s:max", "loop_gain_margin_db:max", "modulus_margin:max"]
-#: the configurations: the worst one for the grid search first (lag, table position, motor
-#: velocity), then others of position and velocity feedback, with delays of 0-2 samples. Left
-#: out: a voltage drive, and table velocity with table position or with PI and no delay,
-#: in which no design in these ranges met the requirements (1000 evaluations each)
-CONFIGURATIONS = [
-    {"controller.integrator": "lag", "controller.position_feedback": "table",
-     "controller.velocity_feedback": "motor", "controller.computation_delay": 1},
-    {"controller.integrator": "pi", "controller.position_feedback": "motor",
-     "controller.velocity_feedback": "motor", "controller.computation_delay": 1},
-    {"controller.integrator": "lag", "controller.position_feedback": "motor",
-     "controller.velocity_feedback": "table", "controller.computation_delay": 2},
-    {"controller.integrator": "lag", "controller.position_feedback": "motor",
-     "controller.velocity_feedback": "motor", "controller.computation_delay": 0},
-    {"controller.integrator": "pi", "controller.position_feedback": "table",
-     "controller.velocity_feedback": "motor", "controller.computation_delay": 1},
-    {"controller.integrator": "pi", "controller.position_feedback": "motor",
-     "controller.velocity_feedback": "table", "controller.computation_delay": 2},
-]
+#: the configurations (integrator, position and velocity feedback, delay): the worst one for
+#: the grid search first. Left out, since no design in these ranges met the requirements in
+#: 1000 evaluations: a voltage drive, and (lag or PI, table, table, 0), (PI, motor, table, 0),
+#: (PI, table, motor, 2)
+KEYS = ("controller.integrator", "controller.position_feedback",
+        "controller.velocity_feedback", "controller.computation_delay")
+CONFIGURATIONS = [dict(zip(KEYS, c, strict=True)) for c in (
+    ("lag", "table", "motor", 1), ("pi", "motor", "motor", 1), ("lag", "motor", "table", 2),
+    ("lag", "motor", "motor", 0), ("pi", "table", "motor", 1), ("pi", "motor", "table", 2))]
 
 
 def front_designs(front, base, count: int) -> list:
