@@ -235,6 +235,32 @@ def test_a_sharp_minimum_against_the_dense_reference_and_a_fine_scan(lower_axis)
     assert ds.modulus_margin.item() < 4e-4
 
 
+#: loops with a closed-loop pole some 1e-7 from the unit circle (tables damped by 1.6e-3 to
+#: 5e-3 N s/m, no structural damping; benchmarks/bench_configurations.py --wide --seed 31).
+#: Their resonances are too sharp for the dense reference's 152 000 frequencies (it read a
+#: modulus margin of 0.167 where the first one's is 0.0518). The kernel proves the first,
+#: which numpy cannot; the other two it cannot, and says so (numpy proves the second).
+LIGHT = json.loads((Path(__file__).parent / "data" / "lightly_damped.json").read_text())
+
+
+def test_what_numpy_cannot_prove_the_kernel_may(lower_axis):
+    """The default engine for one design is numpy; where its proof fails, the kernel's is
+    tried (evaluation._prove_by_the_kernel): one certified answer in check and in a sweep."""
+    design = fd.design.with_values(lower_axis, LIGHT[0])
+    assert not bool(fd.evaluate(design, engine="numpy").certified)
+    ds, kernel = fd.evaluate(design), fd.evaluate(design, engine="numba")
+    assert bool(ds.certified) and bool(kernel.certified)
+    assert ds.modulus_margin.item() == pytest.approx(0.0517665429, rel=1e-9)
+    for name in CHECKED:
+        assert _relative(ds[name].item(), kernel[name].item()) < 1e-9, name
+
+
+@pytest.mark.parametrize("values", LIGHT[1:], ids=["pi-delay-1", "pi-delay-2"])
+def test_a_loop_too_sharp_to_prove_is_not_called_certified(lower_axis, values):
+    ds = fd.evaluate(fd.design.with_values(lower_axis, values), engine="numba")
+    assert bool(ds.stable) and not bool(ds.certified)
+
+
 def test_a_finer_tolerance_changes_no_metric(lower_axis, monkeypatch):
     rng = np.random.default_rng(5)
     designs = [random_design(lower_axis, rng, **{"controller.computation_delay": 0})

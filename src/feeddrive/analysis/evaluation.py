@@ -128,6 +128,8 @@ def evaluate_batch(batch: Batch, search: str = "certified", engine: str = "auto"
     out = mechanical_metrics(mech, p, shape)
     ctrl = controller_from_values(p)
     out.update(_closed_loop(plant, ctrl, p, shape, batch.size, search, compiled=compiled))
+    if search == "certified" and engine == "auto" and not compiled:
+        _prove_by_the_kernel(out, plant, ctrl, p, shape)
     out["resonance_ratio"] = out["natural_frequency_rad_s"] / out["bandwidth_rad_s"]
     return out
 
@@ -173,6 +175,31 @@ def _closed_loop(plant: DiscretePlant, ctrl: DiscreteController, p: dict[str, np
         with ThreadPoolExecutor(max_workers=min(WORKERS, len(starts))) as pool:
             store(pool.map(run, starts))
     return {k: v.reshape(shape) for k, v in closed.items()}
+
+
+def _prove_by_the_kernel(out: dict[str, np.ndarray], plant: DiscretePlant,
+                         ctrl: DiscreteController, p: dict[str, np.ndarray],
+                         shape: tuple[int, ...]) -> None:
+    """Where the numpy search could not complete its proof (a stable design not certified),
+    the kernel's bounds, from the loop's factors, may: those designs are searched again
+    compiled, where the kernel may run now (compiled already, or the foreground mode), and
+    take the kernel's closed-loop metrics where it certifies them (the two searches agree
+    to 1e-9 wherever both complete; tests/test_kernel.py). In ``out`` in place."""
+    work = shape or (1,)
+    modal = np.broadcast_to(np.asarray(plant.modal, dtype=bool), work)  # none to bound else
+    left = np.flatnonzero(np.ravel(out["stable"] & ~out["certified"] & modal))
+    if left.size == 0 or not _kernel.AVAILABLE or compile_later("analysis"):
+        return
+    index = np.unravel_index(left, work)
+    radius = np.broadcast_to(p["operation.circle_radius"], work)[index]
+    feed = np.broadcast_to(p["operation.feed"], work)[index]
+    again = _compiled_chunk(plant.broadcast_to(work).take(index),
+                            ctrl.broadcast_to(work).take(index), radius, feed, "certified")
+    proved = np.asarray(again["certified"], dtype=bool)
+    for k, v in again.items():
+        flat = np.array(out[k]).reshape(-1)
+        flat[left[proved]] = v[proved]
+        out[k] = flat.reshape(np.shape(out[k]))
 
 
 def _loop_shape(plant: DiscretePlant, ctrl: DiscreteController, work: tuple[int, ...],
