@@ -163,6 +163,8 @@ def _against_reference(design, suspects, sample, per, rng, wide) -> tuple[int, i
             if bad_c or bad_g:
                 print(f"  {config} {name:26s} default {c:.10g}  grid {g:.10g}  dense reference "
                       f"{truth:.10g}")
+            if bad_c:  # the design itself, to be looked at again
+                print(f"    the design: {values}")
     return len(cases), ours, theirs
 
 
