@@ -186,7 +186,7 @@ def test_designs_an_optimiser_found_agree_with_the_dense_reference(lower_axis):
     """Designs not of our own random making: NSGA-II's, where the requirements are active (a
     short run in the configuration the grid search missed most in: lag, table position, motor
     velocity, one sample of delay). Three designs along its front, by the default search,
-    against the dense reference (benchmarks/bench_optimized_designs.py does this on four
+    against the dense reference (benchmarks/bench_optimized_designs.py does this on six
     configurations' fronts)."""
     base = fd.design.with_values(lower_axis, {
         "controller.integrator": "lag", "controller.position_feedback": "table",
@@ -247,12 +247,20 @@ def test_what_numpy_cannot_prove_the_kernel_may(lower_axis):
     """The default engine for one design is numpy; where its proof fails, the kernel's is
     tried (evaluation._prove_by_the_kernel): one certified answer in check and in a sweep."""
     design = fd.design.with_values(lower_axis, LIGHT[0])
-    assert not bool(fd.evaluate(design, engine="numpy").certified)
-    ds, kernel = fd.evaluate(design), fd.evaluate(design, engine="numba")
-    assert bool(ds.certified) and bool(kernel.certified)
-    assert ds.modulus_margin.item() == pytest.approx(0.0517665429, rel=1e-9)
-    for name in CHECKED:
-        assert _relative(ds[name].item(), kernel[name].item()) < 1e-9, name
+    numpy = fd.evaluate(design, engine="numpy")
+    assert not bool(numpy.certified)
+    ds = fd.evaluate(design)
+    assert bool(ds.certified)
+    for name in CHECKED:  # numpy's numbers, unproved, are the same
+        assert _relative(ds[name].item(), numpy[name].item()) < 1e-9, name
+    # the modulus margin from the dense reference's own responses, scanned ever finer about
+    # the resonance (a 2e6-point scan of (0, pi] put its dip at 0.50053507 rad)
+    ref, at = Reference(design), 0.50053507
+    for width in (2e-6, 2e-7, 1e-9):
+        th = np.linspace(at - width, at + width, 200_001)
+        v = np.abs(1 + ref.responses(th)["L"])
+        at = th[np.argmin(v)]
+    assert ds.modulus_margin.item() == pytest.approx(v.min(), rel=1e-9)
 
 
 @pytest.mark.parametrize("values", LIGHT[1:], ids=["pi-delay-1", "pi-delay-2"])
