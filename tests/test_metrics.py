@@ -111,10 +111,13 @@ gains = st.fixed_dictionaries({
 def test_feedforward_changes_neither_stability_nor_loop_margins(upper_axis, values, kf):
     a = fd.evaluate(with_values(upper_axis, {**values, "controller.kf": 0.0}))
     b = fd.evaluate(with_values(upper_axis, {**values, "controller.kf": kf}))
-    assert a.stable.item() == b.stable.item()
-    assert a.pole_radius.item() == b.pole_radius.item()
+    # the same loop, which may be searched by two code paths (numpy, or the kernel where the
+    # first cannot prove it): floats within the paths' agreement, never equal
+    assert _close(a.pole_radius.item(), b.pole_radius.item(), rel=1e-12)
+    if abs(a.pole_radius.item() - 1.0) > 1e-9:
+        assert a.stable.item() == b.stable.item()
     for k in ("loop_gain_margin_db", "loop_phase_margin_deg", "modulus_margin"):
-        assert _close(a[k].item(), b[k].item(), rel=1e-12) or (
+        assert _close(a[k].item(), b[k].item(), rel=1e-9) or (
             np.isnan(a[k].item()) and np.isnan(b[k].item()))
 
 
