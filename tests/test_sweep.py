@@ -30,10 +30,15 @@ def cli(*args, **kw):
 
 
 def same(a: xr.Dataset, b: xr.Dataset) -> None:
+    """Every metric of two stores alike: floats within 1e-9 (blocks of one sweep may run by
+    two code paths, a worker's kernel or numpy while it compiles), the rest equal."""
     for k in fd.METRICS:
         x, y = a[k].values, b[k].values
         assert x.shape == y.shape and x.dtype == y.dtype, k
-        assert np.array_equal(x, y, equal_nan=x.dtype.kind == "f"), k
+        if x.dtype.kind == "f":
+            np.testing.assert_allclose(x, y, rtol=1e-9, atol=1e-300, equal_nan=True, err_msg=k)
+        else:
+            assert np.array_equal(x, y), k
 
 
 def test_specs():
