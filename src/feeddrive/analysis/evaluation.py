@@ -127,8 +127,10 @@ def evaluate_batch(batch: Batch, search: str = "certified", engine: str = "auto"
     mech, plant = build_plant(p, batch.reference_diameter, threads=WORKERS, stage=stage)
     out = mechanical_metrics(mech, p, shape)
     ctrl = controller_from_values(p)
-    out.update(_closed_loop(plant, ctrl, p, shape, batch.size, search, compiled=compiled))
-    if search == "certified" and engine == "auto" and not compiled:
+    auto = engine == "auto"
+    out.update(_closed_loop(plant, ctrl, p, shape, batch.size, search, compiled=compiled,
+                            exhaustive=not auto))
+    if search == "certified" and auto and not compiled:
         _prove_by_the_kernel(out, plant, ctrl, p, shape)
     out["resonance_ratio"] = out["natural_frequency_rad_s"] / out["bandwidth_rad_s"]
     return out
@@ -136,10 +138,12 @@ def evaluate_batch(batch: Batch, search: str = "certified", engine: str = "auto"
 
 def _closed_loop(plant: DiscretePlant, ctrl: DiscreteController, p: dict[str, np.ndarray],
                  shape: tuple[int, ...], size: int, search: str = "certified",
-                 compiled: bool = False) -> dict[str, np.ndarray]:
+                 compiled: bool = False, exhaustive: bool = True) -> dict[str, np.ndarray]:
     """The closed-loop metrics of the whole batch: by the numpy stages in chunks of ``CHUNK``
     designs on threads, or ``compiled``, by the kernel in chunks of ``COMPILED_CHUNK`` (it runs
-    over every core itself; one thread in a sweep's worker processes)."""
+    over every core itself; one thread in a sweep's worker processes). ``exhaustive``: the
+    numpy stages try their interval bounds where the search on polynomial roots leaves a
+    design unproved (metrics.closed_loop_metrics)."""
     work = shape or (1,)  # a single design is a batch of one
     shared = _shared_over_the_circle(plant, ctrl, p, work, search) if compiled else None
     if shared is not None:
@@ -149,7 +153,8 @@ def _closed_loop(plant: DiscretePlant, ctrl: DiscreteController, p: dict[str, np
     plant_full = plant.broadcast_to(work)
     ctrl_full = ctrl.broadcast_to(work)
     step = COMPILED_CHUNK if compiled else CHUNK
-    go = _shared_go_poles(plant, ctrl, work) if compiled else None
+    # the G_o poles serve the grid search's frequency grid; the certified search needs none
+    go = _shared_go_poles(plant, ctrl, work) if compiled and search == "grid" else None
 
     def run(start: int):
         flat = np.arange(start, min(start + step, size))
@@ -159,7 +164,7 @@ def _closed_loop(plant: DiscretePlant, ctrl: DiscreteController, p: dict[str, np
         args = (plant_full.take(index), ctrl_full.take(index), radius[index], feed[index])
         if compiled:
             return flat, _compiled_chunk(*args, search, None if go is None else go[index])
-        return flat, closed_loop_metrics(*args, search)
+        return flat, closed_loop_metrics(*args, search, exhaustive)
 
     closed: dict[str, np.ndarray] = {}
 
@@ -193,8 +198,9 @@ def _prove_by_the_kernel(out: dict[str, np.ndarray], plant: DiscretePlant,
     index = np.unravel_index(left, work)
     radius = np.broadcast_to(p["operation.circle_radius"], work)[index]
     feed = np.broadcast_to(p["operation.feed"], work)[index]
-    again = _compiled_chunk(plant.broadcast_to(work).take(index),
-                            ctrl.broadcast_to(work).take(index), radius, feed, "certified")
+    again, _ = _kernel.closed_loop_compiled(plant.broadcast_to(work).take(index),
+                                            ctrl.broadcast_to(work).take(index), radius, feed,
+                                            parallel=WORKERS > 1)
     proved = np.asarray(again["certified"], dtype=bool)
     for k, v in again.items():
         flat = np.array(out[k]).reshape(-1)
@@ -276,14 +282,36 @@ def _compiled_chunk(plant: DiscretePlant, ctrl: DiscreteController, radius: np.n
                     ) -> dict[str, np.ndarray]:
     """The kernel's metrics of a 1-D batch (``go``: its G_o poles, where known); the designs
     it leaves (no modal form of the plant) by the numpy stages."""
-    chunk, left = _kernel.closed_loop_compiled(plant, ctrl, radius, feed, parallel=WORKERS > 1,
-                                               search=search, go=go)
+    if search == "certified":
+        chunk, left = _kernel.closed_loop_polynomial(plant, ctrl, radius, feed,
+                                                     parallel=WORKERS > 1)
+        _by_the_bounds(chunk, plant, ctrl, radius, feed)
+    else:
+        chunk, left = _kernel.closed_loop_compiled(plant, ctrl, radius, feed,
+                                                   parallel=WORKERS > 1, search=search, go=go)
     if left.size:
         rest = closed_loop_metrics(plant.take(left), ctrl.take(left), radius[left], feed[left],
                                    search)
         for k, v in rest.items():
             chunk[k][left] = v
     return chunk
+
+
+def _by_the_bounds(chunk: dict[str, np.ndarray], plant: DiscretePlant, ctrl: DiscreteController,
+                   radius: np.ndarray, feed: np.ndarray) -> None:
+    """The fallback of the certified search on polynomial roots: the stable designs of a 1-D
+    batch it left unproved (a modal plant) searched again by the interval-bound kernel
+    (:mod:`._kernel.certified_search`), whose metrics are taken where it certifies them. In
+    ``chunk`` in place; a design is certified when either search proves it."""
+    modal = np.broadcast_to(np.asarray(plant.modal, dtype=bool), chunk["stable"].shape)
+    left = np.flatnonzero(chunk["stable"] & ~chunk["certified"] & modal)
+    if left.size == 0:
+        return
+    again, _ = _kernel.closed_loop_compiled(plant.take(left), ctrl.take(left), radius[left],
+                                            feed[left], parallel=WORKERS > 1)
+    proved = left[again["certified"]]
+    for k, v in again.items():
+        chunk[k][proved] = v[again["certified"]]
 
 
 def _compiled(search: str, engine: str, size: int) -> bool:

@@ -23,7 +23,10 @@ nothing else of it:
 ``responses``          the loop's responses at one frequency and on a grid
 ``grid_search``        the grid search, the margins, the extrema, the circle; its drivers
 ``bounds``             the certified search's records and interval bounds
-``certified_search``   the certified search (descents, verdicts); its drivers
+``certified_search``   the interval-bound certified search (descents, verdicts): the fallback
+``polynomials``        the loop's responses as polynomials in w with rounding radii
+``bernstein``          real roots in u isolated by Descartes' rule on Bernstein coefficients
+``polynomial_search``  the certified search on polynomial roots (the default); its drivers
 this module            the Python face: the drivers compiled on first use, the tables
 =====================  ===================================================================
 
@@ -45,7 +48,17 @@ from ...model.plant import DiscretePlant
 from .. import certify, frequency_grid
 from ..metric_table import NAN_ON_UNSTABLE
 from ..metrics import DISTINCT
-from . import bounds, certified_search, eigen, grid_search, responses, zoh
+from . import (
+    bernstein,
+    bounds,
+    certified_search,
+    eigen,
+    grid_search,
+    polynomial_search,
+    polynomials,
+    responses,
+    zoh,
+)
 from ._compiled import build
 from ._layout import (
     _N_OUT,
@@ -76,14 +89,16 @@ from ._layout import (
 )
 
 __all__ = ["AVAILABLE", "BUDGET", "CIRCLE_OUTPUTS", "COMPILE_SECONDS", "OUTPUTS", "circle_compiled",
-           "closed_loop_compiled", "discretize_flat", "go_poles"]
+           "closed_loop_compiled", "closed_loop_polynomial", "discretize_flat", "go_poles",
+           "one_minus_radius_squared", "polynomial_metrics"]
 
 #: numba is a dependency, but the package works without it (the numpy stages run)
 AVAILABLE = importlib.util.find_spec("numba") is not None
 #: about how long a first compilation of these kernels takes on 2 cores (docs/model.md)
 COMPILE_SECONDS = 90
 #: the modules whose names :func:`_compiled.build` rebinds
-_MODULES = (eigen, zoh, responses, grid_search, bounds, certified_search)
+_MODULES = (eigen, zoh, responses, grid_search, bounds, certified_search, polynomials, bernstein,
+            polynomial_search)
 #: parallel -> the compiled drivers: the grid search, the certified search, the plant, the G_o
 #: poles and the circle's predictions
 _DRIVERS: dict[bool, object] = {}
@@ -91,11 +106,15 @@ _CERTIFIED: dict[bool, object] = {}
 _PLANT: dict[bool, object] = {}
 _GO: dict[bool, object] = {}
 _CIRCLES: dict[bool, object] = {}
+_POLYNOMIAL: dict[bool, object] = {}
 _PAIRS = ((_DRIVERS, grid_search._all, grid_search._each),
           (_CERTIFIED, certified_search._all_certified, certified_search._each_certified),
           (_PLANT, zoh._plant_all, zoh._plant_each),
           (_GO, grid_search._go_poles_all, grid_search._go_poles_each),
-          (_CIRCLES, grid_search._circles_all, grid_search._circles_each))
+          (_CIRCLES, grid_search._circles_all, grid_search._circles_each),
+          (_POLYNOMIAL, polynomial_search._all_polynomial, polynomial_search._each_polynomial))
+#: no drive between the controller and the plant: H = 1 / 1 (polynomials.loop_polynomials)
+_NO_DRIVE = (np.ones(1), np.zeros(1), np.ones(1), np.zeros(1))
 
 
 def _drivers() -> dict[bool, object]:
@@ -232,8 +251,52 @@ def closed_loop_compiled(plant: DiscretePlant, ctrl: DiscreteController, radius:
             driver(*args, certify.RTOL, BUDGET, out)
         else:
             driver(*args, out)
-    metrics = {k: np.full(out.shape[0], np.nan) for k in NAN_ON_UNSTABLE}  # as the numpy stages
+    return _as_metrics(out), np.nonzero(~np.asarray(plant.modal, dtype=bool))[0]
+
+
+def one_minus_radius_squared(plant: DiscretePlant, ctrl: DiscreteController) -> np.ndarray:
+    """1 - |lambda_k|^2 of each plant pole, (n, 3), as -expm1(2 Re(s_k) T): the digits that
+    2 Re(1 - lambda) - |1 - lambda|^2 would cancel near z = 1 (polynomials._pole_factor)."""
+    t = np.broadcast_to(ctrl.sampling_period, plant.shape)
+    return np.ascontiguousarray(-np.expm1(2.0 * np.broadcast_to(plant.poles_s, plant.shape + (3,))
+                                          .real * t[:, None]))
+
+
+def _as_metrics(out: np.ndarray) -> dict[str, np.ndarray]:
+    """The kernel's output columns as the numpy stages' metrics."""
+    metrics = {k: np.full(out.shape[0], np.nan) for k in NAN_ON_UNSTABLE}
     metrics.update({k: out[:, i] for i, k in enumerate(OUTPUTS) if not k.startswith("_")})
     metrics["stable"] = metrics["stable"] > 0.5
     metrics["certified"] = metrics["certified"] > 0.5
-    return metrics, np.nonzero(~np.asarray(plant.modal, dtype=bool))[0]
+    return metrics
+
+
+def closed_loop_polynomial(plant: DiscretePlant, ctrl: DiscreteController, radius: np.ndarray,
+                           feed: np.ndarray, parallel: bool = True
+                           ) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """The closed-loop metrics of a 1-D batch by the certified search on polynomial roots
+    (:mod:`.polynomial_search`), compiled, over every core when ``parallel``. Returns the
+    metrics and the indices of the designs left to numpy (no modal form of the plant)."""
+    q = _table(plant, ctrl, radius, feed)
+    out = np.empty((q.shape[0], _N_OUT))
+    _drivers()
+    driver = _POLYNOMIAL[parallel]
+    with announce("the certified frequency search", COMPILE_SECONDS, driver):
+        driver(_zoh_rows(plant, ctrl), q, one_minus_radius_squared(plant, ctrl),
+               int(ctrl.delay), *_NO_DRIVE, out)
+    return _as_metrics(out), np.nonzero(~np.asarray(plant.modal, dtype=bool))[0]
+
+
+def polynomial_metrics(plant: DiscretePlant, ctrl: DiscreteController, radius: np.ndarray,
+                       feed: np.ndarray, stable: np.ndarray) -> dict[str, np.ndarray]:
+    """The frequency-domain metrics of the ``stable`` designs of a small 1-D batch with a
+    modal plant, by the same search run as plain Python (no compiler: a single design in a
+    few milliseconds where the kernels are not compiled), the closed-loop poles the
+    caller's: the OUTPUTS columns, (n, _N_OUT), NaN elsewhere."""
+    q = _table(plant, ctrl, radius, feed)
+    omr = one_minus_radius_squared(plant, ctrl)
+    out = np.full((q.shape[0], _N_OUT), np.nan)
+    for i in np.flatnonzero(stable):  # a small batch: at most AUTO_COMPILED_CERTIFIED designs
+        polynomial_search.frequency_metrics(tuple(q[i]), omr[i], int(ctrl.delay), *_NO_DRIVE,
+                                            out[i])
+    return out

@@ -1,0 +1,194 @@
+"""Real roots of a polynomial in u = tan^2(theta/2) on theta in (0, pi], isolated by Descartes'
+rule of signs on Bernstein coefficients, every sign taken only where its rounding radius
+decides it.
+
+With t = u / (1 + u) = sin^2(theta/2) in [0, 1], (1 - t)^d p(u) = sum_k (c_k / C(d, k)) C(d, k)
+t^k (1 - t)^(d - k): the coefficients of p in u, divided by the binomials, are the Bernstein
+coefficients of a polynomial with p's roots on [0, 1], t = 1 the Nyquist end (its value there
+the top coefficient). The interval is cut at t = 1/2 (theta = pi/2) into two halves, each in its
+own coordinate x = t (the lower) or x = 1 - t (the upper, its coefficients reversed), so that x
+keeps its digits at both ends: theta = 2 asin(sqrt(x)) or pi - 2 asin(sqrt(x)).
+
+On an interval of a half, de Casteljau's subdivision gives the Bernstein coefficients of its
+two parts; a coefficient's radius grows by the rounding of each convex combination. Descartes'
+rule: no sign change among the coefficients, no root; exactly one, exactly one root. A
+coefficient whose radius leaves its sign open counts as neither: the interval is split again,
+at a point where the new end's sign is decided if one of a few is. An interval too narrow to
+split (``_tiny``) is left unresolved, and the design is then not certified by this method.
+
+Part of the compiled kernel (:mod:`feeddrive.analysis._kernel`; docs/model.md, "The guarantee").
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ._compiled import compiled
+from .polynomials import _UP, UNIT
+
+#: the kernel's other modules import this module, not its names
+__all__ = []
+
+#: the deepest subdivision: an interval of a half is at least 2^-_DEPTH wide relative to its
+#: end, far below the resolution the searches need (:func:`_tiny`)
+_DEPTH = 200
+#: where a split point's sign is open, these others are tried (dyadic: 1 - s is exact)
+_SPLITS = (0.5, 0.4375, 0.5625, 0.375, 0.625, 0.25, 0.75)
+#: theta below this is outside the searched band (frequency_grid.THETA_MIN)
+THETA_MIN = 1e-6
+#: the searched band's lower end and its last part below the Nyquist end, in each half's x:
+#: a crossing within 1e-12 pi of pi is the Nyquist end itself, as the grid searches take it
+X_MIN = math.sin(0.5 * THETA_MIN) ** 2
+X_END = math.sin(0.5 * math.pi * 1e-12) ** 2
+
+
+@compiled
+def strip(c, rc):
+    """c without its exact zero coefficients at either end (a factor u^k, whose roots are at
+    theta = 0, outside the band; or a top that is exactly zero): (c, rc) of the remaining
+    span, or empty arrays where nothing is left."""
+    lo, hi = 0, c.size - 1
+    while lo <= hi and c[lo] == 0.0 and rc[lo] == 0.0:
+        lo += 1
+    while hi >= lo and c[hi] == 0.0 and rc[hi] == 0.0:
+        hi -= 1
+    if lo > hi:
+        return np.empty(0), np.empty(0)
+    return c[lo:hi + 1].copy(), rc[lo:hi + 1].copy()
+
+
+@compiled
+def halves(c, rc):
+    """The Bernstein coefficients of the polynomial c in u (radii rc) on each half of [0, 1]
+    in t, both in their x (lower: x = t on [0, 1/2]; upper: x = 1 - t on [0, 1/2]): a (2, d +
+    1) array of coefficients and one of radii."""
+    d = c.size - 1
+    b, rb = np.empty(d + 1), np.empty(d + 1)
+    binom = 1.0
+    for k in range(d + 1):
+        b[k] = c[k] / binom
+        rb[k] = (rc[k] / binom + UNIT * abs(b[k])) * _UP
+        binom = binom * (d - k) / (k + 1)  # exact for the degrees of a loop (< 2^53)
+    out, rout = np.empty((2, d + 1)), np.empty((2, d + 1))
+    left, rleft, right, rright = np.empty(d + 1), np.empty(d + 1), np.empty(d + 1), np.empty(
+        d + 1)
+    split(b, rb, 0.5, left, rleft, right, rright)
+    out[0], rout[0] = left, rleft
+    for k in range(d + 1):  # the upper half reversed: x = 1 - t
+        out[1, k], rout[1, k] = right[d - k], rright[d - k]
+    return out, rout
+
+
+@compiled
+def split(b, rb, s, left, rleft, right, rright):
+    """de Casteljau at s (0 < s < 1, dyadic): the Bernstein coefficients of [0, s] and [s, 1]
+    of the interval's, with radii: each step (1 - s) x + s y, two products and a sum (3 u of
+    the moduli), where s = 1/2 only the sum (exact halving)."""
+    d = b.size - 1
+    w, rw = b.copy(), rb.copy()
+    half = s == 0.5
+    g = UNIT if half else 3.0 * UNIT
+    left[0], rleft[0] = w[0], rw[0]
+    right[d], rright[d] = w[d], rw[d]
+    for m in range(1, d + 1):
+        for k in range(d - m + 1):
+            x, y = (1.0 - s) * w[k], s * w[k + 1]
+            w[k] = x + y
+            rw[k] = ((1.0 - s) * rw[k] + s * rw[k + 1] + g * (abs(x) + abs(y))) * _UP
+        left[m], rleft[m] = w[0], rw[0]
+        right[d - m], rright[d - m] = w[d - m], rw[d - m]
+
+
+@compiled(inline=True)
+def _sign(x, r):
+    """+1 or -1 where the radius r decides the sign of x, else 0."""
+    return 1 if x > r else (-1 if x < -r else 0)
+
+
+@compiled
+def changes(b, rb):
+    """Descartes' count on one interval: the sign changes of its coefficients, or -1 where a
+    sign is open."""
+    count, last = 0, 0
+    for k in range(b.size):
+        s = _sign(b[k], rb[k])
+        if s == 0:
+            return -1
+        if last != 0 and s != last:
+            count += 1
+        last = s
+    return count
+
+
+@compiled
+def value_at(b, rb, s):
+    """The polynomial at s of its interval (de Casteljau's last point), and its radius."""
+    d = b.size - 1
+    w, rw = b.copy(), rb.copy()
+    for m in range(1, d + 1):
+        for k in range(d - m + 1):
+            x, y = (1.0 - s) * w[k], s * w[k + 1]
+            w[k] = x + y
+            rw[k] = ((1.0 - s) * rw[k] + s * rw[k + 1] + 3.0 * UNIT * (abs(x) + abs(y))) * _UP
+    return w[0], rw[0]
+
+
+@compiled
+def theta_of(half, x):
+    """theta of a half's x: 2 asin(sqrt(x)), or pi less that on the upper half."""
+    a = 2.0 * math.asin(math.sqrt(x))
+    return a if half == 0 else math.pi - a
+
+
+@compiled
+def v_of(half, x):
+    """v = tan(theta/2) of a half's x: sqrt(x / (1 - x)), or its reciprocal on the upper."""
+    return math.sqrt(x / (1.0 - x)) if half == 0 else math.sqrt((1.0 - x) / x)
+
+
+@compiled(inline=True)
+def _tiny(xa, xb, depth):
+    """An interval too narrow to split again: a few ulps of its end, or past _DEPTH."""
+    return xb - xa <= 8.0 * UNIT * xb or depth >= _DEPTH
+
+
+@compiled
+def root_in(b, rb):
+    """The one root of an interval's polynomial whose ends' signs differ (decided), as the
+    fraction s of the interval: the Illinois method on de Casteljau's values, ending where
+    the bracket is a few ulps wide or the value's sign is open."""
+    a, c = 0.0, 1.0
+    fa, fc = b[0], b[b.size - 1]
+    side = 0
+    for _ in range(100):
+        s = (a * fc - c * fa) / (fc - fa)
+        if not (a < s < c):
+            s = 0.5 * (a + c)
+        if c - a <= 4.0 * UNIT * max(c, 1e-300):
+            break
+        f, r = value_at(b, rb, s)
+        if abs(f) <= r:
+            return s
+        if (f > 0) == (fa > 0):
+            a, fa = s, f
+            if side == -1:
+                fc *= 0.5
+            side = -1
+        else:
+            c, fc = s, f
+            if side == 1:
+                fa *= 0.5
+            side = 1
+    return 0.5 * (a + c)
+
+
+@compiled
+def split_point(b, rb):
+    """The first of _SPLITS at which the polynomial's sign is decided, else 1/2."""
+    for s in _SPLITS:
+        f, r = value_at(b, rb, s)
+        if abs(f) > r:
+            return s
+    return 0.5
