@@ -238,8 +238,9 @@ def test_a_sharp_minimum_against_the_dense_reference_and_a_fine_scan(lower_axis)
 #: loops with a closed-loop pole some 1e-7 from the unit circle (tables damped by 1.6e-3 to
 #: 5e-3 N s/m, no structural damping; benchmarks/bench_configurations.py --wide --seed 31).
 #: Their resonances are too sharp for the dense reference's 152 000 frequencies (it read a
-#: modulus margin of 0.167 where the first one's is 0.0518). The kernel proves the first,
-#: which numpy cannot; the other two it cannot, and says so (numpy proves the second).
+#: modulus margin of 0.167 where the first one's is 0.0518). The interval-bound kernel proves
+#: the first, which the search on polynomial roots cannot; that search proves the other two,
+#: which the kernel cannot.
 LIGHT = json.loads((Path(__file__).parent / "data" / "lightly_damped.json").read_text())
 
 
@@ -264,9 +265,23 @@ def test_what_numpy_cannot_prove_the_kernel_may(lower_axis):
 
 
 @pytest.mark.parametrize("values", LIGHT[1:], ids=["pi-delay-1", "pi-delay-2"])
-def test_a_loop_too_sharp_to_prove_is_not_called_certified(lower_axis, values):
-    ds = fd.evaluate(fd.design.with_values(lower_axis, values), engine="numba")
-    assert bool(ds.stable) and not bool(ds.certified)
+def test_loops_too_sharp_for_the_interval_bounds_are_proved_on_polynomial_roots(lower_axis,
+                                                                                 values):
+    """The two loops the interval-bound kernel cannot prove: the default search (on
+    polynomial roots) certifies them, at the modulus margin the dense reference's own
+    responses give, scanned ever finer about their sharpest dip."""
+    design = fd.design.with_values(lower_axis, values)
+    ds = fd.evaluate(design, engine="numba")
+    assert bool(ds.stable) and bool(ds.certified)
+    ref = Reference(design)
+    th = np.concatenate([np.geomspace(1e-6, 0.1, 400_000), np.linspace(0.1, np.pi, 1_600_000)])
+    v = np.abs(1 + ref.responses(th)["L"])
+    at, width = th[np.argmin(v)], 4 * np.max(np.diff(th))
+    for _ in range(4):
+        th = np.linspace(at - width, at + width, 200_001)
+        v = np.abs(1 + ref.responses(th)["L"])
+        at, width = th[np.argmin(v)], width / 200
+    assert ds.modulus_margin.item() == pytest.approx(v.min(), rel=1e-9)
 
 
 def test_a_finer_tolerance_changes_no_metric(lower_axis, monkeypatch):

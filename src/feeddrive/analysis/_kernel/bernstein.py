@@ -42,6 +42,22 @@ THETA_MIN = 1e-6
 #: a crossing within 1e-12 pi of pi is the Nyquist end itself, as the grid searches take it
 X_MIN = math.sin(0.5 * THETA_MIN) ** 2
 X_END = math.sin(0.5 * math.pi * 1e-12) ** 2
+#: the same for a phase crossing, within 1e-7 pi of pi: there the response is real to
+#: rounding, and the phase function's top coefficient (its value at pi) can be rounding noise,
+#: whose open sign would put a crossing at some pi (1 - 1e-8) that no count can rule out. The
+#: end is counted by its own real part instead; |L| is even about pi, so a crossing that
+#: near it would change a gain margin by some 1e-14 relative (docs/model.md, "The guarantee")
+X_END_PHASE = math.sin(0.5 * math.pi * 1e-7) ** 2
+
+
+@compiled
+def binomial(n, k):
+    """C(n, k) as a float, exact for the degrees of a loop (every partial product an integer
+    below 2^53)."""
+    c = 1.0
+    for i in range(min(k, n - k)):
+        c = c * (n - i) / (i + 1)
+    return c
 
 
 @compiled

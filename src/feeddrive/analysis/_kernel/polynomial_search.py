@@ -31,8 +31,10 @@ from ._layout import _GAIN_L, _N_OUT, _O_CERTIFIED
 from .bernstein import (
     _DEPTH,
     X_END,
+    X_END_PHASE,
     X_MIN,
     _tiny,
+    binomial,
     changes,
     halves,
     root_in,
@@ -95,16 +97,18 @@ def _children(sb, sr, sx, top, b, rb, xa, xb, depth, s, half):
 
 
 @compiled(inline=True)
-def _outside(half, xb):
-    """An interval wholly below the band (theta < THETA_MIN) or at the Nyquist end."""
-    return (half == 0 and xb <= X_MIN) or (half == 1 and xb <= X_END)
+def _outside(half, xb, x_end=X_END):
+    """An interval wholly below the band (theta < THETA_MIN) or at the Nyquist end (the
+    upper half's x below ``x_end``)."""
+    return (half == 0 and xb <= X_MIN) or (half == 1 and xb <= x_end)
 
 
 @compiled
-def roots_of(c, rc, first_only):
+def roots_of(c, rc, first_only, x_end=X_END):
     """Every root of the polynomial c in u (radii rc) in the band, ascending in theta, each
     isolated alone and refined: (thetas, count, unresolved intervals). ``first_only`` stops at
-    the first root (an unresolved interval before it counts, none after)."""
+    the first root (an unresolved interval before it counts, none after); ``x_end`` where the
+    Nyquist end starts (X_END, or X_END_PHASE for a phase function)."""
     c, rc = strip(c, rc)
     out = np.empty(max(c.size, 1))
     if c.size <= 1:  # a constant: no root where its sign is decided
@@ -119,14 +123,14 @@ def roots_of(c, rc, first_only):
             top -= 1
             b, rb = sb[top].copy(), sr[top].copy()
             xa, xb, depth = sx[top, 0], sx[top, 1], sx[top, 2]
-            if _outside(half, xb):
+            if _outside(half, xb, x_end):
                 continue
             v = changes(b, rb)
             if v == 0:
                 continue
             if v == 1:
                 x = xa + root_in(b, rb) * (xb - xa)
-                if (half == 0 and x < X_MIN) or (half == 1 and x < X_END):
+                if (half == 0 and x < X_MIN) or (half == 1 and x < x_end):
                     continue
                 out[count] = theta_of(half, x)
                 count += 1
@@ -186,7 +190,7 @@ def _product(f, rf, g, rg, out, rout):
     mag = np.zeros(m + n + 1)
     for i in range(m + 1):
         for j in range(n + 1):
-            w = math.comb(m, i) * math.comb(n, j) / math.comb(m + n, i + j)
+            w = binomial(m, i) * binomial(n, j) / binomial(m + n, i + j)
             x = w * f[i] * g[j]
             out[i + j] += x
             mag[i + j] += abs(x)
@@ -303,7 +307,7 @@ def _crossing_roots(num, rnum, den, rden, nl, rnl, dl, rdl):
     gain, rgain = difference(a, ra, 1.0, b, rb)
     groots, ng, mg = roots_of(gain, rgain, False)
     im, rim, _, _ = cross(nl, rnl, dl, rdl)
-    proots, np_, mp = roots_of(im, rim, False)
+    proots, np_, mp = roots_of(im, rim, False, X_END_PHASE)
     return groots, ng, proots, np_, mg + mp
 
 
