@@ -1,12 +1,16 @@
 """The default search against two other searches and the dense reference, over every loop
 configuration.
 
-Random designs of the lower axis in every configuration: lag and PI integrators, position and
+Random designs of the lower axis in every configuration: lag and PI integrators, K_f of 0, 0.5
+or 1, position and
 velocity fed back from the motor or the table, a computation delay of 0-2 samples, current and
 voltage drive, sampling periods of 0.1-1 ms, and the mechanics, damping and gains varied. Each
 configuration is one batch (a batch shares its loop's order). Every design is evaluated
 
-* by the default search (``fd.evaluate``, certified, compiled), timed;
+* by the default search (``fd.evaluate``, certified, compiled: on polynomial roots, the
+  interval-bound kernel where it leaves a design unproved), timed;
+* by the interval-bound certified kernel alone (the default before the search on polynomial
+  roots), timed in the same run: the speed ratio is printed against it;
 * by the certified search in numpy, a second proof of the same numbers with other bounds
   (analysis/interval_bounds.py's modal bounds of each response, where the kernel bounds the loop's
   factors);
@@ -70,7 +74,29 @@ def variations(n: int, rng: np.random.Generator, wide: bool = False) -> dict[str
             "controller.kv": log(5, 600),
             "controller.ki": rng.uniform(0, 3, n),
             "controller.tau_vi": rng.uniform(2e-3, 0.1, n),
-            "controller.kf": rng.uniform(0, 1, n)}
+            "controller.kf": np.array([0.0, 0.5, 1.0])[rng.integers(0, 3, n)]}
+
+
+def interval_bounds(base, vary: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The interval-bound certified kernel alone on the batch (its plant built as fd.evaluate
+    builds it): its metrics, ``certified`` True for the designs it proves (and the unstable:
+    nothing to prove), every design's own circle."""
+    from feeddrive.analysis import _kernel
+    from feeddrive.design import make_batch
+    from feeddrive.model.controller import controller_from_values
+    from feeddrive.model.plant import build_plant
+
+    batch = make_batch(base, vary=vary)
+    _, plant = build_plant(batch.values, batch.reference_diameter, threads=2,
+                           stage=_kernel.discretize_flat)
+    ctrl = controller_from_values(batch.values)
+    n = batch.size
+    plant, ctrl = plant.broadcast_to((n,)), ctrl.broadcast_to((n,))
+    radius = np.broadcast_to(batch.values["operation.circle_radius"], (n,))
+    feed = np.broadcast_to(batch.values["operation.feed"], (n,))
+    out, _ = _kernel.closed_loop_compiled(plant, ctrl, radius, feed)
+    out["certified"] = out["certified"] & np.asarray(plant.modal, dtype=bool) | ~out["stable"]
+    return out
 
 
 def relative(x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -92,7 +118,8 @@ def main() -> None:
     rng = np.random.default_rng(args.seed)
     design = fd.load_design(EXAMPLE)
     per = max(1, args.designs // len(CONFIGURATIONS))
-    seconds = {"certified": 0.0, "grid": 0.0}
+    seconds = {"certified": 0.0, "grid": 0.0, "bounds": 0.0}
+    uncertified_bounds = 0
     uncertified, stable, total = 0, 0, 0
     suspects: list[tuple[dict, dict, str]] = []  # (configuration, values, why)
     for config in CONFIGURATIONS:
@@ -101,32 +128,40 @@ def main() -> None:
         fd.evaluate(base, vary={k: v[:8] for k, v in vary.items()}, engine="numba")  # warm
         runs = {}
         for label, search, engine in (("certified", "certified", "numba"),
-                                      ("grid", "grid", "numba"),
-                                      ("numpy", "certified", "numpy")):
+                                      ("grid", "grid", "numba")):
             start = time.perf_counter()
             runs[label] = fd.evaluate(base, vary=vary, search=search, engine=engine)
             if label in seconds:
                 seconds[label] += time.perf_counter() - start
+        start = time.perf_counter()
+        runs["numpy"] = interval_bounds(base, vary)  # the second proof, by other bounds
+        seconds["bounds"] += time.perf_counter() - start
         cert = runs["certified"]
+        uncertified_bounds += int((cert.stable.values & ~runs["numpy"]["certified"]).sum())
         total += per
         stable += int(cert.stable.sum())
         uncertified += int((cert.stable & ~cert.certified).sum())
         odd = np.zeros(per, dtype=bool)
+        both = cert.certified.values & runs["numpy"]["certified"]
         for name in METRICS:
-            odd |= relative(cert[name].values, runs["numpy"][name].values) > 1e-9
+            odd |= (relative(cert[name].values, runs["numpy"][name]) > 1e-9) & both
             odd |= relative(cert[name].values, runs["grid"][name].values) > 1e-9
-        odd |= cert.certified.values != runs["numpy"].certified.values
         for i in np.nonzero(odd)[0]:
             suspects.append((config, {k: float(v[i]) for k, v in vary.items()},
                              {m: (float(cert[m].values[i]), float(runs["grid"][m].values[i]),
-                                  float(runs["numpy"][m].values[i])) for m in METRICS}))
+                                  float(runs["numpy"][m][i])) for m in METRICS}))
     print(f"{total} designs in {len(CONFIGURATIONS)} configurations ({stable} stable): default "
           f"(certified, compiled) {total / seconds['certified']:,.0f} designs/s, grid (opt-in, "
           f"compiled) {total / seconds['grid']:,.0f} designs/s, certified / grid time "
           f"{seconds['certified'] / seconds['grid']:.1f}x; target 100,000 designs/s, ratio "
           f"{total / seconds['certified'] / 1e5:.2f}")
-    print(f"stable designs the default search could not certify: {uncertified}")
-    print(f"designs on which the default, the numpy certified and the grid search disagree "
+    print(f"the same designs by the interval-bound kernel alone: {total / seconds['bounds']:,.0f} "
+          f"designs/s; default / interval-bound speed {seconds['bounds'] / seconds['certified']:.1f}x")
+    print(f"stable designs the default search could not certify: {uncertified} of {stable} "
+          f"(target at most 1 in 10,000: {stable / 1e4:.1f}); the interval-bound kernel alone: "
+          f"{uncertified_bounds}")
+    print(f"designs on which the default, the interval-bound kernel (both certified) and the grid "
+          f"search disagree "
           f"beyond 1e-9: {len(suspects)}")
     sample = rng.choice(len(CONFIGURATIONS) * per, size=min(args.sample, total), replace=False)
     checked = _against_reference(design, suspects, sample, per, rng, args.wide)

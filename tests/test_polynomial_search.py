@@ -395,24 +395,35 @@ def test_a_loop_with_more_states_against_a_dense_reference(lower_axis):
                - bare[OUTPUTS.index("loop_phase_margin_deg")]) > 1.0
 
 
-def test_compiled_and_python_agree(lower_axis):
-    """The same search compiled (batches) and as Python (a single design): floats within
-    1e-9 where both certify, on random designs of every integrator and feed-forward."""
+def test_the_two_proofs_agree_compiled(lower_axis):
+    """The search on polynomial roots and the interval-bound kernel, two proofs by other
+    means, compiled on one batch: floats within 1e-9 wherever both certify, on random designs
+    of both integrators and K_f of 0, 0.5 and 1."""
+    from feeddrive.design.batch import designs_batch
+
     from conftest import kernels_compiled, random_design
 
     kernels_compiled()
     rng = np.random.default_rng(11)
-    designs = [random_design(lower_axis, rng, **{"controller.integrator": ("lag", "pi")[i % 2],
+    designs = [random_design(lower_axis, rng, **{"controller.computation_delay": 0,
+                                                 "controller.integrator": ("lag", "pi")[i % 2],
                                                  "controller.kf": (0.0, 0.5, 1.0)[i % 3]})
-               for i in range(24)]
-    compiled = fd.evaluate_designs(designs, engine="numba")
-    python = fd.evaluate_designs(designs, engine="numpy")
-    both = (compiled.certified & python.certified & compiled.stable).values
-    assert both.sum() >= 12
+               for i in range(60)]
+    batch = designs_batch(designs)
+    _, plant = build_plant(batch.values, batch.reference_diameter)
+    ctrl = controller_from_values(batch.values)
+    n = batch.size
+    plant, ctrl = plant.broadcast_to((n,)), ctrl.broadcast_to((n,))
+    radius = np.broadcast_to(batch.values["operation.circle_radius"], (n,))
+    feed = np.broadcast_to(batch.values["operation.feed"], (n,))
+    poly, _ = _kernel.closed_loop_polynomial(plant, ctrl, radius, feed)
+    bounds, _ = _kernel.closed_loop_compiled(plant, ctrl, radius, feed)
+    both = poly["certified"] & bounds["certified"] & poly["stable"]
+    assert both.sum() >= 15
     for k in ("loop_phase_margin_deg", "loop_gain_margin_db", "modulus_margin",
-              "phase_margin_deg", "peak_command_gain_v_per_m", "bandwidth_rad_s"):
-        np.testing.assert_allclose(compiled[k].values[both], python[k].values[both], rtol=1e-9,
-                                   err_msg=k)
+              "phase_margin_deg", "gain_margin_db", "peak_command_gain_v_per_m",
+              "bandwidth_rad_s", "contour_error_ratio"):
+        np.testing.assert_allclose(poly[k][both], bounds[k][both], rtol=1e-9, err_msg=k)
 
 
 def test_the_dense_reference_agrees_on_random_designs(lower_axis):

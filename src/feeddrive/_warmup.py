@@ -26,12 +26,29 @@ def compile_analysis(design, searches: tuple[str, ...] = ("certified",)) -> None
         for evaluation.WORKERS in sorted({workers, 1}, reverse=True):
             for search in searches:
                 evaluate(design, vary=vary, engine="numba", search=search)
+            if "certified" in searches:  # its fallback, which runs where a design is unproved
+                _interval_bounds(design, evaluation.WORKERS > 1)
             evaluate_grid(design, {"controller.kp": [40.0, 60.0],
                                    "controller.kv": [100.0, 140.0]}, engine="numba")
             evaluate_grid(design, {"controller.kp": [40.0, 60.0],
                                    "operation.feed": [0.1, 0.2]}, engine="numba")
     finally:
         evaluation.WORKERS = workers
+
+
+def _interval_bounds(design, parallel: bool) -> None:
+    """The interval-bound certified kernel, the fallback of the search on polynomial roots
+    (evaluation._by_the_bounds), on a small batch of ``design``."""
+    from .analysis import _kernel
+    from .design.batch import make_batch
+    from .model.controller import controller_from_values
+    from .model.plant import build_plant
+
+    batch = make_batch(design, vary={"controller.kp": [40.0, 60.0]})
+    _, plant = build_plant(batch.values, batch.reference_diameter)
+    ctrl = controller_from_values(batch.values)
+    plant, ctrl = plant.broadcast_to((2,)), ctrl.broadcast_to((2,))
+    _kernel.closed_loop_compiled(plant, ctrl, np.ones(2), np.ones(2), parallel=parallel)
 
 
 def main() -> None:

@@ -314,13 +314,18 @@ def circle_metrics(plant: DiscretePlant, ctrl: DiscreteController, radius: np.nd
 def closed_loop_metrics(plant: DiscretePlant, ctrl: DiscreteController, radius: np.ndarray,
                         feed: np.ndarray, search: str = "certified", exhaustive: bool = True
                         ) -> dict[str, np.ndarray]:
-    """Eqs. 12-18 and 28 for a 1-D batch without the compiled kernel (its reference).
+    """Eqs. 12-18 and 28 for a 1-D batch without the compiled drivers (their reference).
     Unstable designs get NaN frequency-domain metrics. ``search`` is "grid" or "certified"
-    (:func:`feeddrive.evaluate`): certified, a modal plant's design is searched on polynomial
-    roots (:mod:`._kernel.polynomial_search`, run as Python: milliseconds a design), and,
-    where that leaves it unproved and ``exhaustive``, by the interval bounds of the numpy
-    stages (:mod:`.interval_bounds`; seconds a design), as every design without a modal form
-    (docs/model.md, "The guarantee")."""
+    (:func:`feeddrive.evaluate`). Certified, the search on polynomial roots
+    (:mod:`._kernel.polynomial_search`) and the interval bounds of the numpy stages
+    (:mod:`.interval_bounds`) take each design in turn, the quicker first: where the kernel
+    is compiled in this process, the search on polynomial roots (compiled, some 0.2 ms a
+    design), then the numpy stages for what it leaves unproved if ``exhaustive``; else the
+    numpy stages (vectorised, some 3 ms a design), then the search on polynomial roots, run
+    as Python (some 0.3 s a design), for what they leave unproved. Designs without a modal
+    plant are the numpy stages' (docs/model.md, "The guarantee")."""
+    from . import _kernel  # the kernel package imports this module
+
     n = plant.shape[0]
     poles, rad = pole_radius(plant, ctrl)
     out = {k: np.full(n, np.nan) for k in NAN_ON_UNSTABLE}
@@ -328,32 +333,38 @@ def closed_loop_metrics(plant: DiscretePlant, ctrl: DiscreteController, radius: 
     out["stable"] = rad < 1.0
     out["certified"] = ~out["stable"]  # an unstable verdict is exact: nothing is searched
     s = np.nonzero(out["stable"])[0]
-    if search == "certified" and s.size:
+    compiled = search == "certified" and _kernel.built()
+    if compiled and s.size:
         s = _by_polynomials(plant, ctrl, radius, feed, s, out, exhaustive)
     if s.size:
         sub = _frequency_metrics(plant.take(s), ctrl.take(s), poles[s], radius[s], feed[s],
                                  search)
         for k, v in sub.items():
             out[k][s] = v
+        if search == "certified" and not compiled:
+            _by_polynomials(plant, ctrl, radius, feed, s[~out["certified"][s]], out, False)
     return out
 
 
 def _by_polynomials(plant: DiscretePlant, ctrl: DiscreteController, radius: np.ndarray,
                     feed: np.ndarray, s: np.ndarray, out: dict[str, np.ndarray],
                     exhaustive: bool) -> np.ndarray:
-    """The stable designs ``s`` with a modal plant searched on polynomial roots, into
-    ``out``; returns those left to the numpy stages: the designs without a modal form, and,
-    ``exhaustive``, those the search could not prove."""
-    from . import _kernel  # the kernel package imports this module
+    """The stable designs ``s`` with a modal plant searched on polynomial roots, into ``out``
+    where it certifies them (or where nothing was there before); returns those left to the
+    numpy stages: the designs without a modal form, and, ``exhaustive``, those the search
+    could not prove."""
+    from . import _kernel
 
     modal = np.broadcast_to(np.asarray(plant.modal, dtype=bool), plant.shape)[s]
     m = s[modal]
     if m.size:
         got = _kernel.polynomial_metrics(plant.take(m), ctrl.take(m), radius[m], feed[m],
                                          np.ones(m.size, dtype=bool))
+        proved = got[:, _kernel.OUTPUTS.index("certified")] > 0.5
+        take = proved | np.isnan(out["modulus_margin"][m])  # nothing better is there
         for i, k in enumerate(_kernel.OUTPUTS):
             if k in out and k not in ("stable", "pole_radius"):
-                out[k][m] = got[:, i] > 0.5 if k == "certified" else got[:, i]
+                out[k][m[take]] = (got[take, i] > 0.5) if k == "certified" else got[take, i]
     left = ~modal
     if exhaustive:
         left[modal] = ~out["certified"][m]

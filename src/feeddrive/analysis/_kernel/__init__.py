@@ -88,7 +88,8 @@ from ._layout import (
     OUTPUTS,
 )
 
-__all__ = ["AVAILABLE", "BUDGET", "CIRCLE_OUTPUTS", "COMPILE_SECONDS", "OUTPUTS", "circle_compiled",
+__all__ = ["AVAILABLE", "BUDGET", "CIRCLE_OUTPUTS", "COMPILE_SECONDS", "OUTPUTS", "built",
+           "circle_compiled",
            "closed_loop_compiled", "closed_loop_polynomial", "discretize_flat", "go_poles",
            "one_minus_radius_squared", "polynomial_metrics"]
 
@@ -126,6 +127,12 @@ def _drivers() -> dict[bool, object]:
         for table, parallel, serial in _PAIRS:
             table[True], table[False] = jitted[parallel], jitted[serial]
     return _DRIVERS
+
+
+def built() -> bool:
+    """Whether the kernel's functions are numba's in this process (compiled, or loaded from
+    its cache): then calling one of them runs compiled code."""
+    return bool(_DRIVERS)
 
 
 def discretize_flat(a3: np.ndarray, b3: np.ndarray, t: np.ndarray, parallel: bool = True
