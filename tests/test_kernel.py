@@ -169,7 +169,8 @@ def test_a_sweep_grid_agrees(lower_axis):
 
 @pytest.mark.parametrize("workers", [2, 1])
 def test_a_grid_over_kp_computes_the_g_o_poles_once(lower_axis, monkeypatch, workers):
-    """The G_o loop holds no K_p, so a grid over K_p computes its poles on the shape of the
+    """The G_o loop holds no K_p, so a grid over K_p computes its poles (the grid search's
+    frequency grid is made of them; the certified search needs none) on the shape of the
     other keys (here 3 x 4 of 3 x 5 x 4 designs) and hands them to the kernel: the metrics
     are the ones the kernel computes design by design, bit for bit, and the poles are
     LAPACK's of controller.closed_loop_matrix's G_o loop."""
@@ -182,10 +183,12 @@ def test_a_grid_over_kp_computes_the_g_o_poles_once(lower_axis, monkeypatch, wor
     batch = make_batch(lower_axis, grid=grid)
     calls = []
     monkeypatch.setattr(_kernel, "go_poles", _counted(_kernel.go_poles, calls))
-    shared = evaluation.evaluate_batch(batch, engine="numba")
+    shared = evaluation.evaluate_batch(batch, search="grid", engine="numba")
     assert calls == [12]  # 3 leads x 4 K_v, for 60 designs
+    evaluation.evaluate_batch(batch, engine="numba")  # certified: no G_o poles
+    assert calls == [12]
     monkeypatch.setattr(evaluation, "_shared_go_poles", lambda *args: None)
-    each = evaluation.evaluate_batch(batch, engine="numba")
+    each = evaluation.evaluate_batch(batch, search="grid", engine="numba")
     for key in shared:
         np.testing.assert_array_equal(shared[key], each[key], err_msg=key)
 
@@ -212,8 +215,8 @@ def test_a_grid_over_the_circle_runs_the_loop_once(lower_axis, monkeypatch, work
             "operation.feed": np.linspace(0.01, 8.0, 4), "operation.circle_radius": [1e-3, 0.1]}
     batch = make_batch(lower_axis, grid=grid)
     calls = []
-    monkeypatch.setattr(_kernel, "closed_loop_compiled",
-                        _counted(_kernel.closed_loop_compiled, calls))
+    monkeypatch.setattr(_kernel, "closed_loop_polynomial",
+                        _counted(_kernel.closed_loop_polynomial, calls))
     shared = evaluation.evaluate_batch(batch, engine="numba")
     assert calls == [12]
     theta = (batch.values["operation.feed"] / batch.values["operation.circle_radius"]
@@ -275,6 +278,8 @@ def test_auto_picks_the_kernel_for_large_batches(lower_axis, monkeypatch):
     calls = []
     monkeypatch.setattr(_kernel, "closed_loop_compiled",
                         _counted(_kernel.closed_loop_compiled, calls))
+    monkeypatch.setattr(_kernel, "closed_loop_polynomial",
+                        _counted(_kernel.closed_loop_polynomial, calls))
     monkeypatch.setattr(evaluation, "AUTO_COMPILED", 50)
     monkeypatch.setattr(evaluation, "AUTO_COMPILED_CERTIFIED", 20)
     vary = {"controller.kp": np.linspace(30, 300, 49)}

@@ -389,7 +389,24 @@ def test_cli_interrupted_by_ctrl_c_resumes_to_the_uninterrupted_front(tmp_path):
     assert "--resume to continue" in err and "Traceback" not in err
     resumed = _cli("optimize", example, *problem, "--out", out, "--resume")
     assert resumed.returncode == 0, resumed.stderr
-    assert json.loads(resumed.stdout) == json.loads(whole.stdout)
+    _same_summary(json.loads(resumed.stdout), json.loads(whole.stdout))
+
+
+def _same_summary(got, want, where="summary"):
+    """Two JSON summaries alike: floats within 1e-9 (a resumed run's evaluations may take
+    another code path than the uninterrupted run's), everything else equal."""
+    if isinstance(want, dict):
+        assert isinstance(got, dict) and got.keys() == want.keys(), where
+        for k in want:
+            _same_summary(got[k], want[k], f"{where}.{k}")
+    elif isinstance(want, list):
+        assert isinstance(got, list) and len(got) == len(want), where
+        for i, (g, w) in enumerate(zip(got, want, strict=True)):
+            _same_summary(g, w, f"{where}[{i}]")
+    elif isinstance(want, float) and not isinstance(got, bool):
+        assert got == pytest.approx(want, rel=1e-9, nan_ok=True), where
+    else:
+        assert got == want, where
 
 
 def test_uncertified_designs_are_counted_and_never_feasible(lower_axis, monkeypatch):

@@ -185,11 +185,13 @@ def _closed_loop(plant: DiscretePlant, ctrl: DiscreteController, p: dict[str, np
 def _prove_by_the_kernel(out: dict[str, np.ndarray], plant: DiscretePlant,
                          ctrl: DiscreteController, p: dict[str, np.ndarray],
                          shape: tuple[int, ...]) -> None:
-    """Where the numpy search could not complete its proof (a stable design not certified),
-    the kernel's bounds, from the loop's factors, may: those designs are searched again
-    compiled, where the kernel may run now (compiled already, or the foreground mode), and
-    take the kernel's closed-loop metrics where it certifies them (the two searches agree
-    to 1e-9 wherever both complete; tests/test_kernel.py). In ``out`` in place."""
+    """Where the numpy engine could not complete its proof (a stable design not certified by
+    the search on polynomial roots nor, where it ran, by the numpy stages' bounds), the
+    interval-bound kernel's bounds, from the loop's factors, may: those designs are searched
+    again compiled, where the kernel may run now (compiled already, or the foreground mode),
+    and take the kernel's closed-loop metrics where it certifies them (the searches agree to
+    1e-9 wherever both complete; tests/test_kernel.py, tests/test_polynomial_search.py). In
+    ``out`` in place."""
     work = shape or (1,)
     modal = np.broadcast_to(np.asarray(plant.modal, dtype=bool), work)  # none to bound else
     left = np.flatnonzero(np.ravel(out["stable"] & ~out["certified"] & modal))

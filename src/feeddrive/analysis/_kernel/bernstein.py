@@ -28,8 +28,10 @@ import numpy as np
 from ._compiled import compiled
 from .polynomials import _UP, UNIT
 
-#: the kernel's other modules import this module, not its names
-__all__ = []
+__all__ = [
+    "THETA_MIN", "X_END", "X_END_PHASE", "X_MIN", "binomial", "changes", "halves", "root_in",
+    "split", "split_point", "strip", "theta_of", "v_of", "value_at"
+]
 
 #: the deepest subdivision: an interval of a half is at least 2^-_DEPTH wide relative to its
 #: end, far below the resolution the searches need (:func:`_tiny`)

@@ -56,8 +56,7 @@ from .polynomials import (
     ratio_at,
 )
 
-#: the kernel's other modules import this module, not its names
-__all__ = []
+__all__ = ["frequency_metrics", "minimum_of", "roots_of"]
 
 _prange = range  # numba.prange once compiled (_compiled.build)
 

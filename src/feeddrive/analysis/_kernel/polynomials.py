@@ -43,8 +43,10 @@ from ._layout import (
     _P_VEL,
 )
 
-#: the kernel's other modules import this module, not its names
-__all__ = []
+__all__ = [
+    "UNIT", "at_w", "cross", "degree_of", "difference", "even_odd", "loop_polynomials",
+    "modulus_squared", "plant_polynomials", "ratio_at"
+]
 
 #: the unit roundoff of binary64
 UNIT = 2.0 ** -53
