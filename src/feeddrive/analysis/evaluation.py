@@ -193,21 +193,17 @@ def _prove_by_the_kernel(out: dict[str, np.ndarray], plant: DiscretePlant,
     1e-9 wherever both complete; tests/test_kernel.py, tests/test_polynomial_search.py). In
     ``out`` in place."""
     work = shape or (1,)
-    modal = np.broadcast_to(np.asarray(plant.modal, dtype=bool), work)  # none to bound else
-    left = np.flatnonzero(np.ravel(out["stable"] & ~out["certified"] & modal))
-    if left.size == 0 or not _kernel.AVAILABLE or compile_later("analysis"):
+    if not (np.any(out["stable"] & ~out["certified"]) and _kernel.AVAILABLE
+            and not compile_later("analysis")):
         return
-    index = np.unravel_index(left, work)
-    radius = np.broadcast_to(p["operation.circle_radius"], work)[index]
-    feed = np.broadcast_to(p["operation.feed"], work)[index]
-    again, _ = _kernel.closed_loop_compiled(plant.broadcast_to(work).take(index),
-                                            ctrl.broadcast_to(work).take(index), radius, feed,
-                                            parallel=WORKERS > 1)
-    proved = np.asarray(again["certified"], dtype=bool)
-    for k, v in again.items():
-        flat = np.array(out[k]).reshape(-1)
-        flat[left[proved]] = v[proved]
-        out[k] = flat.reshape(np.shape(out[k]))
+    flat = {k: np.array(v).reshape(-1) for k, v in out.items()}
+    index = np.unravel_index(np.arange(flat["stable"].size), work)
+    _by_the_bounds(flat, plant.broadcast_to(work).take(index),
+                   ctrl.broadcast_to(work).take(index),
+                   np.broadcast_to(p["operation.circle_radius"], work)[index],
+                   np.broadcast_to(p["operation.feed"], work)[index])
+    for k, v in flat.items():
+        out[k] = v.reshape(np.shape(out[k]))
 
 
 def _loop_shape(plant: DiscretePlant, ctrl: DiscreteController, work: tuple[int, ...],

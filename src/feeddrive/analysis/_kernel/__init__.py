@@ -284,6 +284,13 @@ def closed_loop_polynomial(plant: DiscretePlant, ctrl: DiscreteController, radiu
     """The closed-loop metrics of a 1-D batch by the certified search on polynomial roots
     (:mod:`.polynomial_search`), compiled, over every core when ``parallel``. Returns the
     metrics and the indices of the designs left to numpy (no modal form of the plant)."""
+    out = _polynomial_columns(plant, ctrl, radius, feed, parallel)
+    return _as_metrics(out), np.nonzero(~np.asarray(plant.modal, dtype=bool))[0]
+
+
+def _polynomial_columns(plant: DiscretePlant, ctrl: DiscreteController, radius: np.ndarray,
+                        feed: np.ndarray, parallel: bool) -> np.ndarray:
+    """:func:`closed_loop_polynomial`'s driver run: the OUTPUTS columns, (n, _N_OUT)."""
     q = _table(plant, ctrl, radius, feed)
     out = np.empty((q.shape[0], _N_OUT))
     _drivers()
@@ -291,15 +298,17 @@ def closed_loop_polynomial(plant: DiscretePlant, ctrl: DiscreteController, radiu
     with announce("the certified frequency search", COMPILE_SECONDS, driver):
         driver(_zoh_rows(plant, ctrl), q, one_minus_radius_squared(plant, ctrl),
                int(ctrl.delay), *_NO_DRIVE, out)
-    return _as_metrics(out), np.nonzero(~np.asarray(plant.modal, dtype=bool))[0]
+    return out
 
 
 def polynomial_metrics(plant: DiscretePlant, ctrl: DiscreteController, radius: np.ndarray,
                        feed: np.ndarray, stable: np.ndarray) -> dict[str, np.ndarray]:
     """The frequency-domain metrics of the ``stable`` designs of a small 1-D batch with a
-    modal plant, by the same search run as plain Python (no compiler: a single design in a
-    few milliseconds where the kernels are not compiled), the closed-loop poles the
-    caller's: the OUTPUTS columns, (n, _N_OUT), NaN elsewhere."""
+    modal plant, by the search on polynomial roots: the kernel's serial driver where it is
+    compiled in this process, else the same functions run as plain Python, design by design
+    (no compiler; some 0.3 s a design). The OUTPUTS columns, (n, _N_OUT), NaN elsewhere."""
+    if built():
+        return _polynomial_columns(plant, ctrl, radius, feed, parallel=False)
     q = _table(plant, ctrl, radius, feed)
     omr = one_minus_radius_squared(plant, ctrl)
     out = np.full((q.shape[0], _N_OUT), np.nan)

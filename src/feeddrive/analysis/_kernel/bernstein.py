@@ -25,11 +25,12 @@ import math
 
 import numpy as np
 
+from ..frequency_grid import THETA_MIN
 from ._compiled import compiled
 from .polynomials import _UP, UNIT
 
 __all__ = [
-    "THETA_MIN", "X_END", "X_END_PHASE", "X_MIN", "binomial", "changes", "halves", "root_in",
+    "X_END", "X_END_PHASE", "X_MIN", "binomial", "changes", "halves", "root_in",
     "split", "split_point", "strip", "theta_of", "v_of", "value_at"
 ]
 
@@ -38,8 +39,6 @@ __all__ = [
 _DEPTH = 200
 #: where a split point's sign is open, these others are tried (dyadic: 1 - s is exact)
 _SPLITS = (0.5, 0.4375, 0.5625, 0.375, 0.625, 0.25, 0.75)
-#: theta below this is outside the searched band (frequency_grid.THETA_MIN)
-THETA_MIN = 1e-6
 #: the searched band's lower end and its last part below the Nyquist end, in each half's x:
 #: a crossing within 1e-12 pi of pi is the Nyquist end itself, as the grid searches take it
 X_MIN = math.sin(0.5 * THETA_MIN) ** 2
@@ -142,15 +141,12 @@ def changes(b, rb):
 
 @compiled
 def value_at(b, rb, s):
-    """The polynomial at s of its interval (de Casteljau's last point), and its radius."""
-    d = b.size - 1
-    w, rw = b.copy(), rb.copy()
-    for m in range(1, d + 1):
-        for k in range(d - m + 1):
-            x, y = (1.0 - s) * w[k], s * w[k + 1]
-            w[k] = x + y
-            rw[k] = ((1.0 - s) * rw[k] + s * rw[k + 1] + 3.0 * UNIT * (abs(x) + abs(y))) * _UP
-    return w[0], rw[0]
+    """The polynomial at s of its interval, and its radius: the last point of de Casteljau's
+    subdivision there (:func:`split`)."""
+    d = b.size
+    left, rleft, right, rright = np.empty(d), np.empty(d), np.empty(d), np.empty(d)
+    split(b, rb, s, left, rleft, right, rright)
+    return left[d - 1], rleft[d - 1]
 
 
 @compiled
