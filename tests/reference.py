@@ -55,20 +55,38 @@ def dense_margins(get, t):
     return {"pm": pm, "wg": wg, "gm": gm, "wp": wp, "red": red, "w0": w0}
 
 
-def dense_minimum(fun):
-    """min over the dense grid of fun(theta), refined by bounded Brent: (value, theta)."""
-    th = DENSE
-    v = fun(th)
-    i = int(np.argmin(v))
-    lo, hi = th[max(i - 1, 0)], th[min(i + 1, th.size - 1)]
-    # bounded Brent stops within sqrt(eps) |x| of the minimum whatever xatol says (scipy's
-    # tol1), some 1e-8 of theta: too coarse for a sharp minimum (a modulus margin of 3.5e-4
-    # read 8e-9 high). It searches the offset u in the bracket instead, x = lo + u (hi - lo),
-    # where that stop is sqrt(eps) of the bracket's width.
+#: how many of the dense grid's local minima are refined, the least first
+LOCAL_MINIMA = 64
+
+
+def _refined(fun, lo, hi):
+    """fun's least value in [lo, hi] by bounded Brent: (value, theta). Bounded Brent stops
+    within sqrt(eps) |x| of the minimum whatever xatol says (scipy's tol1), some 1e-8 of
+    theta: too coarse for a sharp minimum (a modulus margin of 3.5e-4 read 8e-9 high). It
+    searches the offset u in the bracket instead, x = lo + u (hi - lo), where that stop is
+    sqrt(eps) of the bracket's width."""
     res = minimize_scalar(lambda u: fun(np.array([lo + u * (hi - lo)]))[0], bounds=(0.0, 1.0),
                           method="bounded", options={"xatol": 1e-14})
-    x = lo + res.x * (hi - lo)
-    return (res.fun, x) if res.fun < v[i] else (v[i], th[i])
+    return res.fun, lo + res.x * (hi - lo)
+
+
+def dense_minimum(fun):
+    """min over the dense grid of fun(theta), each of its LOCAL_MINIMA least local minima
+    refined by bounded Brent in its bracket: (value, theta). Every local minimum, not only
+    the grid's least: a resonance's sharp dip can fall between two points of the grid and
+    read higher there than a broad minimum elsewhere (a modulus margin of 0.01165 read
+    0.03076 from the grid's least point alone)."""
+    th = DENSE
+    v = fun(th)
+    inner = np.nonzero((v[1:-1] <= v[:-2]) & (v[1:-1] <= v[2:]))[0] + 1
+    picks = np.unique(np.concatenate([[int(np.argmin(v))],
+                                      inner[np.argsort(v[inner])[:LOCAL_MINIMA]]]))
+    best, at = float(v.min()), float(th[int(np.argmin(v))])
+    for i in picks:
+        value, x = _refined(fun, th[max(i - 1, 0)], th[min(i + 1, th.size - 1)])
+        if value < best:
+            best, at = value, x
+    return best, at
 
 
 class Reference:

@@ -284,6 +284,28 @@ def test_the_first_root_only():
     assert (n, misses) == (1, 0) and found[0] == pytest.approx(0.2, rel=1e-12)
 
 
+def test_a_crossing_is_polished_on_the_response_to_its_last_digits():
+    """L = K / ((w + a)(w + b)(w + c)): its gain crossing (a root of a cubic in v^2, solved
+    in 50 digits) and its phase crossing (v^2 = ab + bc + ca) from an estimate 1e-6 off in
+    their isolating intervals, refined on L itself to 1e-14; an estimate whose interval's
+    ends the residual does not bracket is kept."""
+    a, b, c, k = 0.02, 0.3, 4.0, 0.05
+    den = np.array([a * b * c, a * b + b * c + c * a, a + b + c, 1.0])
+    num = np.array([k, 0.0, 0.0, 0.0])
+    mp = [mpmath.mpf(x) for x in (a, b, c, k)]
+    x2 = mpmath.findroot(lambda y: (mp[0] ** 2 + y) * (mp[1] ** 2 + y) * (mp[2] ** 2 + y)
+                         - mp[3] ** 2, 0.001)
+    gain_at = float(2 * mpmath.atan(mpmath.sqrt(x2)))
+    phase_at = float(2 * mpmath.atan(mpmath.sqrt(mp[0] * mp[1] + mp[1] * mp[2] + mp[2] * mp[0])))
+    for kind, at in ((polynomial_search._GAIN, gain_at), (polynomial_search._PHASE, phase_at)):
+        got = polynomial_search.polish(kind, num, den, at * (1 + 1e-6), 0.5 * at,
+                                         min(2.0 * at, 3.0))
+        assert got == pytest.approx(at, rel=1e-14)
+    # not bracketed: [2 at, 3 at] holds no crossing, the estimate stays as given
+    assert polynomial_search.polish(polynomial_search._GAIN, num, den, 2.5 * gain_at,
+                                    2.0 * gain_at, 3.0 * gain_at) == 2.5 * gain_at
+
+
 # ---- the searched metrics against dense references ------------------------------------------
 
 #: the regression designs' dense-reference values (their headers; tests/reference.py)
@@ -387,9 +409,9 @@ def test_a_loop_with_more_states_against_a_dense_reference(lower_axis):
     j = int(np.argmin(np.abs(1 + h)))
     mod = minimize_scalar(lambda x: abs(1 + loop(x)[0]), bounds=(th[j - 1], th[j + 1]),
                           method="bounded", options={"xatol": 1e-14}).fun
-    assert out[OUTPUTS.index("loop_phase_margin_deg")] == pytest.approx(min(pm), rel=1e-8)
-    assert out[OUTPUTS.index("loop_gain_margin_db")] == pytest.approx(min(gm), rel=1e-8)
-    assert out[OUTPUTS.index("modulus_margin")] == pytest.approx(mod, rel=1e-8)
+    assert out[OUTPUTS.index("loop_phase_margin_deg")] == pytest.approx(min(pm), rel=1e-9)
+    assert out[OUTPUTS.index("loop_gain_margin_db")] == pytest.approx(min(gm), rel=1e-9)
+    assert out[OUTPUTS.index("modulus_margin")] == pytest.approx(mod, rel=1e-9)
     # the filters matter: the margins are not the bare loop's
     assert abs(out[OUTPUTS.index("loop_phase_margin_deg")]
                - bare[OUTPUTS.index("loop_phase_margin_deg")]) > 1.0
@@ -428,7 +450,8 @@ def test_the_two_proofs_agree_compiled(lower_axis):
 
 def test_the_dense_reference_agrees_on_random_designs(lower_axis):
     """Random designs, both integrators and K_f of 0, 0.5 and 1, against the suite's dense
-    reference (python-control's ZOH, 152 000 frequencies)."""
+    reference (python-control's ZOH, 152 000 frequencies): every searched metric to 1e-9,
+    the crossings polished on the responses."""
     from conftest import random_design
 
     rng = np.random.default_rng(17)
@@ -441,7 +464,12 @@ def test_the_dense_reference_agrees_on_random_designs(lower_axis):
             continue
         assert bool(ds.certified)
         ref = Reference(design)
-        m = ref.margins("L")
-        assert ds.loop_phase_margin_deg.item() == pytest.approx(m["pm"], rel=1e-8)
+        m, o = ref.margins("L"), ref.margins("Go")
+        want = {"loop_phase_margin_deg": m["pm"], "loop_gain_margin_db": m["gm"],
+                "phase_margin_deg": o["pm"], "gain_margin_db": o["gm"],
+                "modulus_margin": ref.extremum(lambda th, ref=ref: np.abs(1 + ref.responses(th)["L"])),
+                "bandwidth_rad_s": ref.bandwidth()}
+        for name, value in want.items():
+            assert ds[name].item() == pytest.approx(value, rel=1e-9), name
         checked += 1
     assert checked >= 3

@@ -56,7 +56,7 @@ from .polynomials import (
     ratio_at,
 )
 
-__all__ = ["frequency_metrics", "minimum_of", "roots_of"]
+__all__ = ["frequency_metrics", "isolated_roots", "minimum_of", "polish", "roots_of"]
 
 _prange = range  # numba.prange once compiled (_compiled.build)
 
@@ -103,15 +103,17 @@ def _outside(half, xb, x_end=X_END):
 
 
 @compiled
-def roots_of(c, rc, first_only, x_end=X_END):
+def isolated_roots(c, rc, first_only, x_end=X_END):
     """Every root of the polynomial c in u (radii rc) in the band, ascending in theta, each
-    isolated alone and refined: (thetas, count, unresolved intervals). ``first_only`` stops at
-    the first root (an unresolved interval before it counts, none after); ``x_end`` where the
-    Nyquist end starts (X_END, or X_END_PHASE for a phase function)."""
+    isolated alone in an interval and refined there on c: (thetas, the isolating intervals'
+    lower and upper theta, count, unresolved intervals). ``first_only`` stops at the first
+    root (an unresolved interval before it counts, none after); ``x_end`` where the Nyquist
+    end starts (X_END, or X_END_PHASE for a phase function)."""
     c, rc = strip(c, rc)
-    out = np.empty(max(c.size, 1))
+    size = max(c.size, 1)
+    out, lo, hi = np.empty(size), np.empty(size), np.empty(size)
     if c.size <= 1:  # a constant: no root where its sign is decided
-        return out, 0, (0 if c.size == 1 and abs(c[0]) > rc[0] else 1)
+        return out, lo, hi, 0, (0 if c.size == 1 and abs(c[0]) > rc[0] else 1)
     hb, hr = halves(c, rc)
     n = c.size
     sb, sr, sx = np.empty((_DEPTH + 3, n)), np.empty((_DEPTH + 3, n)), np.empty((_DEPTH + 3, 3))
@@ -132,18 +134,86 @@ def roots_of(c, rc, first_only, x_end=X_END):
                 if (half == 0 and x < X_MIN) or (half == 1 and x < x_end):
                     continue
                 out[count] = theta_of(half, x)
+                ta, tb = theta_of(half, max(xa, X_MIN if half == 0 else x_end)), theta_of(half, xb)
+                lo[count], hi[count] = min(ta, tb), max(ta, tb)
                 count += 1
                 if first_only:
-                    return out, count, misses
+                    return out, lo, hi, count, misses
                 continue
             if _tiny(xa, xb, depth) or used >= _BUDGET:
                 misses += 1
                 if first_only or used >= _BUDGET:
-                    return out, count, misses
+                    return out, lo, hi, count, misses
                 continue
             used += 1
             top = _children(sb, sr, sx, top, b, rb, xa, xb, depth, split_point(b, rb), half)
+    return out, lo, hi, count, misses
+
+
+@compiled
+def roots_of(c, rc, first_only, x_end=X_END):
+    """Every root of c in the band, as :func:`isolated_roots` finds them: (thetas, count,
+    unresolved intervals)."""
+    out, _, _, count, misses = isolated_roots(c, rc, first_only, x_end)
     return out, count, misses
+
+
+#: what :func:`_residual` measures of num / den at a crossing: its squared modulus less 1
+#: (a gain crossing), its imaginary part (a phase crossing), its squared modulus less 1/2
+#: (the bandwidth's, Eq. 16)
+_GAIN, _PHASE, _HALF = 0, 1, 2
+
+
+@compiled
+def _residual(kind, num, den, theta):
+    """The searched function of a crossing, from the response num / den at theta itself
+    (:data:`_GAIN`, :data:`_PHASE`, :data:`_HALF`): the same roots as the polynomial whose
+    roots were isolated, evaluated without expanding |num|^2 - |den|^2, whose cancellation
+    caps a root's digits at the polynomial's rounding radius."""
+    h = ratio_at(num, den, math.tan(0.5 * theta))
+    if kind == _PHASE:
+        return h.imag
+    return h.real * h.real + h.imag * h.imag - (1.0 if kind == _GAIN else 0.5)
+
+
+@compiled
+def polish(kind, num, den, theta, lo, hi):
+    """A root isolated in [lo, hi] (theta its estimate) refined on the response itself
+    (:func:`_residual`): the Illinois method inside the isolating interval, from a bracket
+    of 1e-7 relative about the estimate where the residual's signs make one. The root stays
+    the interval's one root; where the residual's signs at the interval's ends do not differ
+    (rounding at a band's end), the estimate is kept."""
+    fa, fb = _residual(kind, num, den, lo), _residual(kind, num, den, hi)
+    if not fa * fb < 0.0:
+        return theta
+    a, b = lo, hi
+    for step in (1e-7, 1e-5):  # a narrow bracket about the estimate, where one holds
+        ta, tb = max(lo, theta * (1.0 - step)), min(hi, theta * (1.0 + step))
+        ga, gb = _residual(kind, num, den, ta), _residual(kind, num, den, tb)
+        if ga * fa > 0.0 and gb * fb > 0.0:
+            a, fa, b, fb = ta, ga, tb, gb
+            break
+    side = 0
+    for _ in range(80):
+        if b - a <= 4.0 * UNIT * b:
+            break
+        t = (a * fb - b * fa) / (fb - fa)
+        if not a < t < b:
+            t = 0.5 * (a + b)
+        f = _residual(kind, num, den, t)
+        if f == 0.0:
+            return t
+        if (f > 0.0) == (fa > 0.0):
+            a, fa = t, f
+            if side == -1:
+                fb *= 0.5
+            side = -1
+        else:
+            b, fb = t, f
+            if side == 1:
+                fa *= 0.5
+            side = 1
+    return 0.5 * (a + b)
 
 
 @compiled
@@ -299,14 +369,19 @@ def minimum_of(num, rnum, den, rden, best):
 @compiled
 def _crossing_roots(num, rnum, den, rden, nl, rnl, dl, rdl):
     """The gain crossings (|num|^2 - |den|^2: num / den the response without its all-pass
-    delay) and the phase crossings (Im(nl conj dl) / v: the full response) of one response:
-    (gain thetas, count, phase thetas, count, unresolved)."""
+    delay) and the phase crossings (Im(nl conj dl) / v: the full response) of one response,
+    each polished on the response (:func:`polish`): (gain thetas, count, phase thetas, count,
+    unresolved)."""
     a, ra = modulus_squared(num, rnum)
     b, rb = modulus_squared(den, rden)
     gain, rgain = difference(a, ra, 1.0, b, rb)
-    groots, ng, mg = roots_of(gain, rgain, False)
+    groots, glo, ghi, ng, mg = isolated_roots(gain, rgain, False)
+    for k in range(ng):
+        groots[k] = polish(_GAIN, num, den, groots[k], glo[k], ghi[k])
     im, rim, _, _ = cross(nl, rnl, dl, rdl)
-    proots, np_, mp = roots_of(im, rim, False, X_END_PHASE)
+    proots, plo, phi, np_, mp = isolated_roots(im, rim, False, X_END_PHASE)
+    for k in range(np_):
+        proots[k] = polish(_PHASE, nl, dl, proots[k], plo[k], phi[k])
     return groots, ng, proots, np_, mg + mp
 
 
@@ -343,9 +418,9 @@ def frequency_metrics(p, omr, delay, hn, rhn, hd, rhd, out):
     a, ra = modulus_squared(nc, rnc)
     b, rb = modulus_squared(m, rm)
     bw_c, rbw_c = difference(a, ra, 0.5, b, rb)
-    bws, nbw, more = roots_of(bw_c, rbw_c, True)
+    bws, blo, bhi, nbw, more = isolated_roots(bw_c, rbw_c, True)
     misses += more
-    bw = bws[0] if nbw else np.nan
+    bw = polish(_HALF, nc, m, bws[0], blo[0], bhi[0]) if nbw else np.nan
     # the extrema, seeded at pi, the crossings and a few fractions of pi
     mod = _abs2_ratio(m, dl, np.inf)
     peak = _abs2_ratio(m, ns, np.inf)
