@@ -186,6 +186,53 @@ def test_the_rounding_radii_bound_the_error_of_every_coefficient(designs):
         _within(im, rim, want, f"{label} Im L")
 
 
+def _mp_bernstein_product(f, g):
+    m, n = len(f) - 1, len(g) - 1
+    return [sum(mpmath.binomial(m, i) * mpmath.binomial(n, k - i) / mpmath.binomial(m + n, k)
+                * f[i] * g[k - i] for i in range(max(0, k - n), min(m, k) + 1))
+            for k in range(m + n + 1)]
+
+
+def _mp_bernstein_at(b, tau):
+    d = len(b) - 1
+    return sum(mpmath.binomial(d, k) * tau ** k * (1 - tau) ** (d - k) * b[k]
+               for k in range(d + 1))
+
+
+def test_a_local_square_s_radii_bound_its_rounding():
+    """The squares formed on an interval (minimum_of's bound): every Bernstein coefficient
+    within its radius of the same algebra in 50 digits, and the polynomial they make equal,
+    at random points, to E^2 (1 - t)^(d - 2m) + t (1 - t)^(d - 1 - 2m') O^2 evaluated apart;
+    random intervals of both halves, coefficients of mixed signs and magnitudes."""
+    rng = np.random.default_rng(5)
+    for _ in range(40):
+        me, mo = int(rng.integers(1, 6)), int(rng.integers(1, 6))
+        e = rng.normal(size=me) * 10.0 ** rng.uniform(-6, 6, me)
+        o = rng.normal(size=mo) * 10.0 ** rng.uniform(-6, 6, mo)
+        d = max(2 * me - 2, 2 * mo - 1) + int(rng.integers(0, 3))
+        half = int(rng.integers(0, 2))
+        xa = float(rng.uniform(0, 0.5)) * float(rng.choice([1.0, 1e-6, 1e-12]))
+        xb = xa + (0.5 - xa) * float(rng.uniform(1e-9, 1.0))
+        work, out, rout = np.empty((6, d + 2)), np.empty(d + 1), np.empty(d + 1)
+        polynomial_search._local_square(e, np.zeros(me), o, np.zeros(mo), d, half, xa, xb,
+                                        work, out, rout)
+        a, b = mpmath.mpf(xa), mpmath.mpf(xb)
+        t0, t1, s0, s1 = (a, b, 1 - a, 1 - b) if half == 0 else (1 - a, 1 - b, a, b)
+        ee, oo = _mp(e), _mp(o)
+        line = lambda c0, c1, j: [c0 ** (j - i) * c1 ** i for i in range(j + 1)]  # noqa: E731
+        sq = _mp_bernstein_product(_mp_bernstein_product(ee, ee), line(s0, s1, d - 2 * me + 2))
+        so = _mp_bernstein_product(_mp_bernstein_product(oo, oo), line(s0, s1, d - 2 * mo + 1))
+        so = _mp_bernstein_product(so, [t0, t1])
+        exact = [x + y for x, y in zip(sq, so, strict=True)]
+        for k in range(d + 1):
+            assert abs(mpmath.mpf(float(out[k])) - exact[k]) <= mpmath.mpf(float(rout[k])), k
+        for tau in (mpmath.mpf(0.3), mpmath.mpf(0.8)):
+            t, s_ = t0 + (t1 - t0) * tau, s0 + (s1 - s0) * tau
+            direct = (_mp_bernstein_at(ee, tau) ** 2 * s_ ** (d - 2 * me + 2)
+                      + t * s_ ** (d - 2 * mo + 1) * _mp_bernstein_at(oo, tau) ** 2)
+            assert _mp_bernstein_at(exact, tau) == pytest.approx(direct, rel=1e-40)
+
+
 def test_de_casteljau_s_radii_bound_its_rounding():
     """Subdivisions along random paths (at 1/2 and at the other split points) against the
     same subdivisions done exactly, from coefficients of mixed signs and magnitudes."""

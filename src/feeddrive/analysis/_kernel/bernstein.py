@@ -31,7 +31,7 @@ from .polynomials import _UP, UNIT
 
 __all__ = [
     "X_END", "X_END_PHASE", "X_MIN", "binomial", "changes", "halves", "root_in",
-    "split", "split_point", "strip", "theta_of", "v_of", "value_at"
+    "split", "split_point", "strip", "theta_of", "v_of", "value_at", "value_at_split"
 ]
 
 #: the deepest subdivision: an interval of a half is at least 2^-_DEPTH wide relative to its
@@ -51,10 +51,17 @@ X_END = math.sin(0.5 * math.pi * 1e-12) ** 2
 X_END_PHASE = math.sin(0.5 * math.pi * 1e-7) ** 2
 
 
+#: C(n, k) for n < 64 as floats (exact while below 2^53: every degree of a loop and of its
+#: squares' products), so that no search recomputes one in its inner loops
+_BINOMIALS = np.array([[float(math.comb(n, k)) for k in range(64)] for n in range(64)])
+
+
 @compiled
 def binomial(n, k):
-    """C(n, k) as a float, exact for the degrees of a loop (every partial product an integer
-    below 2^53)."""
+    """C(n, k) as a float: from :data:`_BINOMIALS` below n = 64, else by the product (every
+    partial product an integer, exact below 2^53)."""
+    if n < 64:
+        return _BINOMIALS[n, k]
     c = 1.0
     for i in range(min(k, n - k)):
         c = c * (n - i) / (i + 1)
@@ -199,10 +206,29 @@ def root_in(b, rb):
 
 
 @compiled
+def value_at_split(b, rb, s):
+    """The polynomial at a split point s (one of _SPLITS, s >= 1/4) of its interval, and its
+    radius, without de Casteljau's triangle: sum_k b_k C(d, k) s^k (1 - s)^(d - k), each
+    basis value rounded by at most d + 1 products (1 - s is exact) and the sum by d more; the
+    coefficients' radii pass through the basis, which is positive and sums to 1."""
+    d = b.size - 1
+    value, spread, radius = 0.0, 0.0, 0.0
+    sk, one = 1.0, 1.0 - s
+    for k in range(d + 1):
+        basis = binomial(d, k) * sk * one ** (d - k)
+        x = b[k] * basis
+        value += x
+        spread += abs(x)
+        radius += rb[k] * basis
+        sk *= s
+    return value, (radius + (2 * d + 4) * UNIT * spread) * _UP
+
+
+@compiled
 def split_point(b, rb):
     """The first of _SPLITS at which the polynomial's sign is decided, else 1/2."""
     for s in _SPLITS:
-        f, r = value_at(b, rb, s)
+        f, r = value_at_split(b, rb, s)
         if abs(f) > r:
             return s
     return 0.5

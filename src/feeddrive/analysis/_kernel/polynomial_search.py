@@ -26,6 +26,7 @@ import math
 
 import numpy as np
 
+from ..frequency_grid import THETA_MIN
 from ._compiled import compiled
 from ._layout import _GAIN_L, _N_OUT, _O_CERTIFIED
 from .bernstein import (
@@ -56,7 +57,8 @@ from .polynomials import (
     ratio_at,
 )
 
-__all__ = ["frequency_metrics", "isolated_roots", "minimum_of", "polish", "roots_of"]
+__all__ = ["frequency_metrics", "isolated_roots", "minimum_of", "polish", "polished_roots",
+           "roots_of"]
 
 _prange = range  # numba.prange once compiled (_compiled.build)
 
@@ -81,18 +83,17 @@ def _push(sb, sr, sx, top, b, rb, xa, xb, depth):
 
 
 @compiled
-def _children(sb, sr, sx, top, b, rb, xa, xb, depth, s, half):
-    """The interval's two parts at s onto the stack, the one of lower theta last (taken
-    first): theta grows with x on the lower half and falls on the upper."""
-    d = b.size
-    left, rl, right, rr = np.empty(d), np.empty(d), np.empty(d), np.empty(d)
-    split(b, rb, s, left, rl, right, rr)
+def _children(sb, sr, sx, top, xa, xb, depth, s, half):
+    """The interval in slot ``top`` (its coefficients sb[top], radii sr[top]) replaced by its
+    two parts at s, in slots top and top + 1, the one of lower theta in top + 1 (taken
+    first): theta grows with x on the lower half and falls on the upper. :func:`split` reads
+    its input before it writes, so that a part may take its parent's slot."""
     xm = xa + s * (xb - xa)
-    if half == 0:
-        top = _push(sb, sr, sx, top, right, rr, xm, xb, depth + 1)
-        return _push(sb, sr, sx, top, left, rl, xa, xm, depth + 1)
-    top = _push(sb, sr, sx, top, left, rl, xa, xm, depth + 1)
-    return _push(sb, sr, sx, top, right, rr, xm, xb, depth + 1)
+    lower, upper = (top + 1, top) if half == 0 else (top, top + 1)
+    split(sb[top], sr[top], s, sb[lower], sr[lower], sb[upper], sr[upper])
+    sx[lower, 0], sx[lower, 1], sx[lower, 2] = xa, xm, depth + 1
+    sx[upper, 0], sx[upper, 1], sx[upper, 2] = xm, xb, depth + 1
+    return top + 2
 
 
 @compiled(inline=True)
@@ -103,12 +104,13 @@ def _outside(half, xb, x_end=X_END):
 
 
 @compiled
-def isolated_roots(c, rc, first_only, x_end=X_END):
+def isolated_roots(c, rc, first_only, x_end=X_END, estimate=True):
     """Every root of the polynomial c in u (radii rc) in the band, ascending in theta, each
-    isolated alone in an interval and refined there on c: (thetas, the isolating intervals'
-    lower and upper theta, count, unresolved intervals). ``first_only`` stops at the first
-    root (an unresolved interval before it counts, none after); ``x_end`` where the Nyquist
-    end starts (X_END, or X_END_PHASE for a phase function)."""
+    isolated alone in an interval: (thetas, the isolating intervals' lower and upper theta,
+    count, unresolved intervals). ``first_only`` stops at the first root (an unresolved
+    interval before it counts, none after); ``x_end`` where the Nyquist end starts (X_END, or
+    X_END_PHASE for a phase function); ``estimate``: each root refined on c
+    (:func:`root_in`), else NaN (a caller that refines on the response, :func:`polish`)."""
     c, rc = strip(c, rc)
     size = max(c.size, 1)
     out, lo, hi = np.empty(size), np.empty(size), np.empty(size)
@@ -122,7 +124,7 @@ def isolated_roots(c, rc, first_only, x_end=X_END):
         top = _push(sb, sr, sx, 0, hb[half], hr[half], 0.0, 0.5, 0.0)
         while top > 0:
             top -= 1
-            b, rb = sb[top].copy(), sr[top].copy()
+            b, rb = sb[top], sr[top]
             xa, xb, depth = sx[top, 0], sx[top, 1], sx[top, 2]
             if _outside(half, xb, x_end):
                 continue
@@ -130,11 +132,15 @@ def isolated_roots(c, rc, first_only, x_end=X_END):
             if v == 0:
                 continue
             if v == 1:
-                x = xa + root_in(b, rb) * (xb - xa)
-                if (half == 0 and x < X_MIN) or (half == 1 and x < x_end):
-                    continue
-                out[count] = theta_of(half, x)
-                ta, tb = theta_of(half, max(xa, X_MIN if half == 0 else x_end)), theta_of(half, xb)
+                start = max(xa, X_MIN if half == 0 else x_end)
+                if estimate:
+                    x = xa + root_in(b, rb) * (xb - xa)
+                    if x < start:
+                        continue
+                    out[count] = theta_of(half, x)
+                else:
+                    out[count] = np.nan
+                ta, tb = theta_of(half, start), theta_of(half, xb)
                 lo[count], hi[count] = min(ta, tb), max(ta, tb)
                 count += 1
                 if first_only:
@@ -146,7 +152,7 @@ def isolated_roots(c, rc, first_only, x_end=X_END):
                     return out, lo, hi, count, misses
                 continue
             used += 1
-            top = _children(sb, sr, sx, top, b, rb, xa, xb, depth, split_point(b, rb), half)
+            top = _children(sb, sr, sx, top, xa, xb, depth, split_point(b, rb), half)
     return out, lo, hi, count, misses
 
 
@@ -178,23 +184,24 @@ def _residual(kind, num, den, theta):
 
 @compiled
 def polish(kind, num, den, theta, lo, hi):
-    """A root isolated in [lo, hi] (theta its estimate) refined on the response itself
-    (:func:`_residual`): the Illinois method inside the isolating interval, from a bracket
-    of 1e-7 relative about the estimate where the residual's signs make one. The root stays
-    the interval's one root; where the residual's signs at the interval's ends do not differ
-    (rounding at a band's end), the estimate is kept."""
+    """A root isolated in [lo, hi] (theta its estimate, or NaN) refined on the response
+    itself (:func:`_residual`): the Illinois method inside the isolating interval, from a
+    bracket of 1e-7 relative about the estimate where the residual's signs make one. The
+    root stays the interval's one root. Where the residual's signs at the interval's ends do
+    not differ (rounding at a band's end), the estimate is returned as it is (NaN if none)."""
     fa, fb = _residual(kind, num, den, lo), _residual(kind, num, den, hi)
     if not fa * fb < 0.0:
         return theta
     a, b = lo, hi
-    for step in (1e-7, 1e-5):  # a narrow bracket about the estimate, where one holds
-        ta, tb = max(lo, theta * (1.0 - step)), min(hi, theta * (1.0 + step))
-        ga, gb = _residual(kind, num, den, ta), _residual(kind, num, den, tb)
-        if ga * fa > 0.0 and gb * fb > 0.0:
-            a, fa, b, fb = ta, ga, tb, gb
-            break
+    if theta == theta:  # a narrow bracket about the estimate, where one holds
+        for step in (1e-7, 1e-5):
+            ta, tb = max(lo, theta * (1.0 - step)), min(hi, theta * (1.0 + step))
+            ga, gb = _residual(kind, num, den, ta), _residual(kind, num, den, tb)
+            if ga * fa > 0.0 and gb * fb > 0.0:
+                a, fa, b, fb = ta, ga, tb, gb
+                break
     side = 0
-    for _ in range(80):
+    for _ in range(100):
         if b - a <= 4.0 * UNIT * b:
             break
         t = (a * fb - b * fa) / (fb - fa)
@@ -214,6 +221,23 @@ def polish(kind, num, den, theta, lo, hi):
                 fa *= 0.5
             side = 1
     return 0.5 * (a + b)
+
+
+@compiled
+def polished_roots(kind, c, rc, first_only, x_end, num, den):
+    """The roots of c (:func:`isolated_roots`), each refined on the response num / den
+    (:func:`polish`, the searched function ``kind``) from its isolating interval alone; where
+    one interval's ends do not bracket the response's residual, the roots are isolated again
+    with their estimates on c, and those are polished or kept. (thetas, count, unresolved)."""
+    roots, lo, hi, count, misses = isolated_roots(c, rc, first_only, x_end, False)
+    for k in range(count):
+        roots[k] = polish(kind, num, den, np.nan, lo[k], hi[k])
+        if roots[k] != roots[k]:
+            roots, lo, hi, count, misses = isolated_roots(c, rc, first_only, x_end, True)
+            for j in range(count):
+                roots[j] = polish(kind, num, den, roots[j], lo[j], hi[j])
+            break
+    return roots, count, misses
 
 
 @compiled
@@ -251,82 +275,117 @@ def _above(b, rb, e, re_, level):
 
 @compiled
 def _product(f, rf, g, rg, out, rout):
-    """The Bernstein coefficients of f g on their interval (degrees m, n -> m + n):
-    sum_(i+j=k) C(m, i) C(n, j) / C(m + n, k) f_i g_j, with radii (the weights rounded too)."""
+    """The Bernstein coefficients of f g on their interval (degrees m, n -> m + n) into out
+    (rout their radii): sum_(i+j=k) C(m, i) C(n, j) / C(m + n, k) f_i g_j, the weights
+    rounded too (a reciprocal and two products: within (m + n + 6) u with the rest)."""
     m, n = f.size - 1, g.size - 1
     for k in range(m + n + 1):
-        out[k], rout[k] = 0.0, 0.0
-    mag = np.zeros(m + n + 1)
-    for i in range(m + 1):
-        for j in range(n + 1):
-            w = binomial(m, i) * binomial(n, j) / binomial(m + n, i + j)
-            x = w * f[i] * g[j]
-            out[i + j] += x
-            mag[i + j] += abs(x)
-            rout[i + j] += w * (abs(f[i]) * rg[j] + rf[i] * abs(g[j]) + rf[i] * rg[j])
-    for k in range(m + n + 1):
-        rout[k] = (rout[k] + (m + n + 4) * UNIT * mag[k]) * _UP
+        x, mag, r = 0.0, 0.0, 0.0
+        scale = 1.0 / binomial(m + n, k)
+        for i in range(max(0, k - n), min(m, k) + 1):
+            j = k - i
+            w = binomial(m, i) * binomial(n, j) * scale
+            y = w * f[i] * g[j]
+            x += y
+            mag += abs(y)
+            r += w * (abs(f[i]) * rg[j] + rf[i] * abs(g[j]) + rf[i] * rg[j])
+        out[k] = x
+        rout[k] = (r + (m + n + 6) * UNIT * mag) * _UP
 
 
 @compiled
-def _times_linear(f, rf, c0, c1):
-    """f times the linear polynomial of end values c0, c1 on the interval: t or 1 - t at the
-    interval's ends as stored (a midpoint rounded, 1 - x rounded: 2 u of each)."""
-    r = 2.0 * UNIT * max(abs(c0), abs(c1))
-    g, rg = np.array([c0, c1]), np.array([r, r])
-    out, rout = np.empty(f.size + 1), np.empty(f.size + 1)
-    _product(f, rf, g, rg, out, rout)
-    return out, rout
+def _linear_power(c0, c1, j, t0, t1, g, rg):
+    """The Bernstein coefficients (degree j, or j + 1 with a factor t) of l^j, or of
+    t l^j, on the interval, into g and rg: l the linear polynomial of end values c0, c1 and
+    t that of t0, t1 (t or 1 - t at the interval's ends as stored: a midpoint rounded, 1 - x
+    rounded, 2 u of each). l^j's coefficients are c0^(j - i) c1^i; t l^j's the degree
+    elevation of their product with t. Pass t0 = t1 = NaN for l^j alone. Returns the
+    degree."""
+    for i in range(j + 1):
+        g[i] = c0 ** (j - i) * c1 ** i
+        rg[i] = (3 * j + 1) * UNIT * abs(g[i]) * _UP
+    if t0 != t0:
+        return j
+    # t l^j: coefficient i of degree j + 1 is (i t1 l_(i-1) + (j + 1 - i) t0 l_i) / (j + 1)
+    for i in range(j + 1, -1, -1):
+        left = g[i - 1] * t1 * i if i > 0 else 0.0
+        right = g[i] * t0 * (j + 1 - i) if i <= j else 0.0
+        rl = (rg[i - 1] * abs(t1) * i if i > 0 else 0.0)
+        rr = (rg[i] * abs(t0) * (j + 1 - i) if i <= j else 0.0)
+        g[i] = (left + right) / (j + 1)
+        rg[i] = ((rl + rr) / (j + 1) + 8.0 * UNIT * (abs(left) + abs(right)) / (j + 1)) * _UP
+    return j + 1
 
 
 @compiled
-def _local_square(e, re_, o, ro, d, half, xa, xb):
+def _local_square(e, re_, o, ro, d, half, xa, xb, work, out, rout):
     """The Bernstein coefficients, of degree d, of (1 - t)^d |P(jv)|^2 = (1 - t)^d (E^2 + u
-    O^2) on the interval [xa, xb] of a half, from those of E and O there (e, o: (1 - t)^m E
-    and (1 - t)^m' O): E_B^2 (1 - t)^(d - 2m) + t (1 - t)^(d - 1 - 2m') O_B^2. Formed on the
-    interval itself, a square's rounding is relative to E and O there, not to the whole
-    band's coefficients: near a lightly damped pole, where |P| is small, the expanded square
-    would lose twice the digits (docs/model.md, "The guarantee")."""
+    O^2) on the interval [xa, xb] of a half into out (rout their radii), from those of E and O
+    there (e, o: (1 - t)^m E and (1 - t)^m' O): E_B^2 (1 - t)^(d - 2m) + t (1 - t)^(d - 1 -
+    2m') O_B^2. Formed on the interval itself, a square's rounding is relative to E and O
+    there, not to the whole band's coefficients: near a lightly damped pole, where |P| is
+    small, the expanded square would lose twice the digits (docs/model.md, "The
+    guarantee"). ``work``: (6, d + 2) scratch."""
     one_a, one_b = 1.0 - xa, 1.0 - xb
     # t and 1 - t on the interval: t = x below pi/2, 1 - x above
     t0, t1, s0, s1 = (xa, xb, one_a, one_b) if half == 0 else (one_a, one_b, xa, xb)
-    sq, rsq = np.empty(2 * e.size - 1), np.empty(2 * e.size - 1)
-    _product(e, re_, e, re_, sq, rsq)
-    for _ in range(d - (2 * e.size - 2)):
-        sq, rsq = _times_linear(sq, rsq, s0, s1)
-    so, rso = np.empty(2 * o.size - 1), np.empty(2 * o.size - 1)
-    _product(o, ro, o, ro, so, rso)
-    so, rso = _times_linear(so, rso, t0, t1)
-    for _ in range(d - (2 * o.size - 1)):
-        so, rso = _times_linear(so, rso, s0, s1)
-    out, rout = np.empty(d + 1), np.empty(d + 1)
+    sq, rsq, g, rg, tmp, rtmp = work[0], work[1], work[2], work[3], work[4], work[5]
+    m2 = 2 * e.size - 2
+    _product(e, re_, e, re_, sq[:m2 + 1], rsq[:m2 + 1])
+    j = _linear_power(s0, s1, d - m2, np.nan, np.nan, g, rg)
+    _product(sq[:m2 + 1], rsq[:m2 + 1], g[:j + 1], rg[:j + 1], out, rout)
+    o2 = 2 * o.size - 2
+    _product(o, ro, o, ro, sq[:o2 + 1], rsq[:o2 + 1])
+    j = _linear_power(s0, s1, d - 1 - o2, t0, t1, g, rg)
+    _product(sq[:o2 + 1], rsq[:o2 + 1], g[:j + 1], rg[:j + 1], tmp[:d + 1], rtmp[:d + 1])
     for k in range(d + 1):
-        out[k] = sq[k] + so[k]
-        rout[k] = (rsq[k] + rso[k] + UNIT * abs(out[k])) * _UP
-    return out, rout
+        x = out[k] + tmp[k]
+        rout[k] = (rout[k] + rtmp[k] + UNIT * abs(x)) * _UP
+        out[k] = x
 
 
 @compiled
-def minimum_of(num, rnum, den, rden, best):
+def _reduced(num, rnum, den, rden):
+    """num / den without the exact zeros atop each and a factor w^k common to both: the
+    squares' Bernstein coefficients at the band's ends are then not both 0 (0 / 0, which no
+    bound can prune: an interval at the Nyquist end would be split down to X_END)."""
+    hn, hd = num.size, den.size
+    while hn > 1 and num[hn - 1] == 0.0 and rnum[hn - 1] == 0.0:
+        hn -= 1
+    while hd > 1 and den[hd - 1] == 0.0 and rden[hd - 1] == 0.0:
+        hd -= 1
+    k = 0
+    while (k < hn - 1 and k < hd - 1 and num[k] == 0.0 and rnum[k] == 0.0 and den[k] == 0.0
+           and rden[k] == 0.0):
+        k += 1
+    return num[k:hn].copy(), rnum[k:hn].copy(), den[k:hd].copy(), rden[k:hd].copy()
+
+
+@compiled
+def minimum_of(num, rnum, den, rden, best, at=np.nan):
     """The least value of |num / den|^2 over the band, certified to _FLAT: (value, unresolved
-    intervals). ``best`` a value it takes (a seed). A branch and bound on the Bernstein
-    coefficients of P = |num|^2 and Q = |den|^2, formed on each interval from those of the
-    even and odd parts of num and den there (:func:`_local_square`): an interval whose lower
-    bound (:func:`_lower_bound`, or P - level Q > 0, :func:`_above`) is within _FLAT of the
-    best value found holds nothing smaller; the others are split, the ratio taken at each
-    split point (a value it takes). The second bound closes as the square of the width, so
-    that a minimum is closed in a few dozen splits; an interval too narrow to split, or past
-    the budget, is unresolved."""
+    intervals). ``best`` a value it takes (a seed), at theta ``at``. A branch and bound on
+    the Bernstein coefficients of P = |num|^2 and Q = |den|^2, formed on each interval from
+    those of the even and odd parts of num and den there (:func:`_local_square`): an interval
+    whose lower bound (:func:`_lower_bound`, or P - level Q > 0, :func:`_above`) is within
+    _FLAT of the best value found holds nothing smaller; the others are split, the ratio
+    taken at each split point (a value it takes). The second bound closes as the square of
+    the width, so that a minimum is closed in a few dozen splits; an interval too narrow to
+    split, or past the budget, is unresolved. The least value found is then refined about
+    its point (:func:`_polish_minimum`), so that it is the minimum's to rounding, not only to
+    _FLAT."""
+    num, rnum, den, rden = _reduced(num, rnum, den, rden)
     ne, rne, no_, rno = even_odd(num, rnum)
     de, rde, do_, rdo = even_odd(den, rden)
     d = max(2 * ne.size - 2, 2 * no_.size - 1, 2 * de.size - 2, 2 * do_.size - 1)
     parts = (halves(ne, rne), halves(no_, rno), halves(de, rde), halves(do_, rdo))
     sizes = (ne.size, no_.size, de.size, do_.size)
     width = max(sizes)
-    misses, used = 0, 0
-    stack = np.zeros((_DEPTH + 3, 4, 2, width))  # per interval: 4 parts, coefficients, radii
+    misses, used, span = 0, 0, 0.0
+    stack = np.empty((_DEPTH + 3, 4, 2, width))  # per interval: 4 parts, coefficients, radii
     sx = np.empty((_DEPTH + 3, 3))
-    lo, rlo, hi, rhi = np.empty(width), np.empty(width), np.empty(width), np.empty(width)
+    work = np.empty((6, d + 2))
+    b, rb, e, re_ = np.empty(d + 1), np.empty(d + 1), np.empty(d + 1), np.empty(d + 1)
     for half in range(2):
         for j in range(4):
             stack[0, j, 0, :sizes[j]] = parts[j][0][half]
@@ -338,11 +397,11 @@ def minimum_of(num, rnum, den, rden, best):
             xa, xb, depth = sx[top, 0], sx[top, 1], sx[top, 2]
             if _outside(half, xb):
                 continue
-            cur = stack[top].copy()
-            b, rb = _local_square(cur[0, 0, :sizes[0]], cur[0, 1, :sizes[0]],
-                                  cur[1, 0, :sizes[1]], cur[1, 1, :sizes[1]], d, half, xa, xb)
-            e, re_ = _local_square(cur[2, 0, :sizes[2]], cur[2, 1, :sizes[2]],
-                                   cur[3, 0, :sizes[3]], cur[3, 1, :sizes[3]], d, half, xa, xb)
+            cur = stack[top]
+            _local_square(cur[0, 0, :sizes[0]], cur[0, 1, :sizes[0]], cur[1, 0, :sizes[1]],
+                          cur[1, 1, :sizes[1]], d, half, xa, xb, work, b, rb)
+            _local_square(cur[2, 0, :sizes[2]], cur[2, 1, :sizes[2]], cur[3, 0, :sizes[3]],
+                          cur[3, 1, :sizes[3]], d, half, xa, xb, work, e, re_)
             level = best * (1.0 - _FLAT)
             if _lower_bound(b, rb, e, re_) >= level or _above(b, rb, e, re_, level):
                 continue
@@ -354,16 +413,43 @@ def minimum_of(num, rnum, den, rden, best):
             used += 1
             xm = 0.5 * (xa + xb)
             if not ((half == 0 and xm < X_MIN) or (half == 1 and xm < X_END)):
-                best = min(best, _abs2_ratio(num, den, v_of(half, xm)))
-            for j in range(4):  # the right part into slot top + 1, the left into top
+                value = _abs2_ratio(num, den, v_of(half, xm))
+                if value < best:
+                    best, at = value, theta_of(half, xm)
+                    span = abs(theta_of(half, xb) - theta_of(half, xa))
+            for j in range(4):  # the upper part into slot top + 1, the lower into top
                 k = sizes[j]
-                split(cur[j, 0, :k], cur[j, 1, :k], 0.5, lo[:k], rlo[:k], hi[:k], rhi[:k])
-                stack[top, j, 0, :k], stack[top, j, 1, :k] = lo[:k], rlo[:k]
-                stack[top + 1, j, 0, :k], stack[top + 1, j, 1, :k] = hi[:k], rhi[:k]
+                split(cur[j, 0, :k], cur[j, 1, :k], 0.5, stack[top, j, 0, :k],
+                      stack[top, j, 1, :k], stack[top + 1, j, 0, :k], stack[top + 1, j, 1, :k])
             sx[top, 0], sx[top, 1], sx[top, 2] = xa, xm, depth + 1
             sx[top + 1, 0], sx[top + 1, 1], sx[top + 1, 2] = xm, xb, depth + 1
             top += 2
+    if at == at:
+        best = _polish_minimum(num, den, best, at, span if span > 0.0 else 1e-6 * at)
     return best, misses
+
+
+@compiled
+def _polish_minimum(num, den, best, at, h):
+    """The least value of |num / den|^2 found by golden-section search in [at - h, at + h]
+    (inside the band), from ``best`` at ``at``: a value the ratio takes, never more than
+    ``best``."""
+    a, b = max(at - h, THETA_MIN), min(at + h, math.pi)
+    r = 0.5 * (math.sqrt(5.0) - 1.0)
+    c, d = b - r * (b - a), a + r * (b - a)
+    fc = _abs2_ratio(num, den, math.tan(0.5 * c))
+    fd = _abs2_ratio(num, den, math.tan(0.5 * d))
+    for _ in range(60):
+        if fc < fd:
+            b, d, fd = d, c, fc
+            c = b - r * (b - a)
+            fc = _abs2_ratio(num, den, math.tan(0.5 * c))
+        else:
+            a, c, fc = c, d, fd
+            d = a + r * (b - a)
+            fd = _abs2_ratio(num, den, math.tan(0.5 * d))
+        best = min(best, fc, fd)
+    return best
 
 
 @compiled
@@ -375,13 +461,9 @@ def _crossing_roots(num, rnum, den, rden, nl, rnl, dl, rdl):
     a, ra = modulus_squared(num, rnum)
     b, rb = modulus_squared(den, rden)
     gain, rgain = difference(a, ra, 1.0, b, rb)
-    groots, glo, ghi, ng, mg = isolated_roots(gain, rgain, False)
-    for k in range(ng):
-        groots[k] = polish(_GAIN, num, den, groots[k], glo[k], ghi[k])
+    groots, ng, mg = polished_roots(_GAIN, gain, rgain, False, X_END, num, den)
     im, rim, _, _ = cross(nl, rnl, dl, rdl)
-    proots, plo, phi, np_, mp = isolated_roots(im, rim, False, X_END_PHASE)
-    for k in range(np_):
-        proots[k] = polish(_PHASE, nl, dl, proots[k], plo[k], phi[k])
+    proots, np_, mp = polished_roots(_PHASE, im, rim, False, X_END_PHASE, nl, dl)
     return groots, ng, proots, np_, mg + mp
 
 
@@ -418,21 +500,25 @@ def frequency_metrics(p, omr, delay, hn, rhn, hd, rhd, out):
     a, ra = modulus_squared(nc, rnc)
     b, rb = modulus_squared(m, rm)
     bw_c, rbw_c = difference(a, ra, 0.5, b, rb)
-    bws, blo, bhi, nbw, more = isolated_roots(bw_c, rbw_c, True)
+    bws, nbw, more = polished_roots(_HALF, bw_c, rbw_c, True, X_END, nc, m)
     misses += more
-    bw = polish(_HALF, nc, m, bws[0], blo[0], bhi[0]) if nbw else np.nan
+    bw = bws[0] if nbw else np.nan
     # the extrema, seeded at pi, the crossings and a few fractions of pi
-    mod = _abs2_ratio(m, dl, np.inf)
-    peak = _abs2_ratio(m, ns, np.inf)
+    mod, mod_at = _abs2_ratio(m, dl, np.inf), math.pi
+    peak, peak_at = _abs2_ratio(m, ns, np.inf), math.pi
     for k in range(len(_SEEDS) + ngl + 1):
         th = (_SEEDS[k] * math.pi if k < len(_SEEDS) else
               (gl[k - len(_SEEDS)] if k < len(_SEEDS) + ngl else bw))
         if th == th:
             v = math.tan(0.5 * th)
-            mod, peak = min(mod, _abs2_ratio(m, dl, v)), min(peak, _abs2_ratio(m, ns, v))
-    mod, more = minimum_of(m, rm, dl, rdl, mod)
+            x, y = _abs2_ratio(m, dl, v), _abs2_ratio(m, ns, v)
+            if x < mod:
+                mod, mod_at = x, th
+            if y < peak:
+                peak, peak_at = y, th
+    mod, more = minimum_of(m, rm, dl, rdl, mod, mod_at)
     misses += more
-    peak, more = minimum_of(m, rm, ns, rns, peak)
+    peak, more = minimum_of(m, rm, ns, rns, peak, peak_at)
     misses += more
     out[12], out[13] = math.sqrt(mod), 1.0 / math.sqrt(peak)
     _bandwidth_and_circle(p, delay, bw, out)
