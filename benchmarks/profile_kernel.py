@@ -27,7 +27,14 @@ import feeddrive as fd
 from feeddrive.analysis import _kernel as k
 from feeddrive.analysis import certify
 from feeddrive.analysis import frequency_grid as grid
-from feeddrive.analysis._kernel import _layout, certified_search, eigen, grid_search, responses
+from feeddrive.analysis._kernel import (
+    _layout,
+    certified_search,
+    closed_loop,
+    eigen,
+    grid_search,
+    responses,
+)
 from feeddrive.analysis.metrics import DISTINCT
 from feeddrive.design.batch import make_batch
 from feeddrive.model.controller import controller_from_values
@@ -40,7 +47,7 @@ STAGES = ("closed-loop matrix and eigenvalues", "G_o matrix and eigenvalues", "t
           "margins, bandwidth, circle (all)")
 k._drivers()
 _eig, _grid, _responses = eigen._eigvals, grid_search._grid, responses._grid_responses
-_params, _matrix, _go_eigvals = grid_search._params, grid_search._loop_matrix, grid_search._go_eigvals
+_params, _matrix, _go_eigvals = closed_loop.params, closed_loop.loop_matrix, closed_loop.go_eigvals
 _brackets, _roots = grid_search._crossing_brackets, grid_search._roots
 _minimum, _design, _KF = grid_search._minimum, grid_search._design, _layout._P_KF
 CERTIFIED_STAGES = ("eigenvalues and the grid", "the grid's records", "the grid's bounds",

@@ -177,18 +177,17 @@ def test_a_grid_over_kp_computes_the_g_o_poles_once(lower_axis, monkeypatch, wor
     from feeddrive.design.batch import make_batch
     from feeddrive.model.controller import closed_loop_matrix, controller_from_values
 
-    monkeypatch.setattr(evaluation, "WORKERS", workers)
     grid = {"screw.lead": [0.005, 0.01, 0.02], "controller.kp": np.linspace(20, 400, 5),
             "controller.kv": np.geomspace(5, 500, 4)}
     batch = make_batch(lower_axis, grid=grid)
     calls = []
     monkeypatch.setattr(_kernel, "go_poles", _counted(_kernel.go_poles, calls))
-    shared = evaluation.evaluate_batch(batch, search="grid", engine="numba")
+    shared = evaluation.evaluate_batch(batch, search="grid", engine="numba", workers=workers)
     assert calls == [12]  # 3 leads x 4 K_v, for 60 designs
-    evaluation.evaluate_batch(batch, engine="numba")  # certified: no G_o poles
+    evaluation.evaluate_batch(batch, engine="numba", workers=workers)  # certified: no G_o poles
     assert calls == [12]
     monkeypatch.setattr(evaluation, "_shared_go_poles", lambda *args: None)
-    each = evaluation.evaluate_batch(batch, search="grid", engine="numba")
+    each = evaluation.evaluate_batch(batch, search="grid", engine="numba", workers=workers)
     for key in shared:
         np.testing.assert_array_equal(shared[key], each[key], err_msg=key)
 
@@ -210,14 +209,13 @@ def test_a_grid_over_the_circle_runs_the_loop_once(lower_axis, monkeypatch, work
     without a modal form of the plant the circle is numpy's."""
     from feeddrive.design.batch import make_batch
 
-    monkeypatch.setattr(evaluation, "WORKERS", workers)
     grid = {"controller.kp": np.linspace(20, 400, 4), "controller.kv": np.geomspace(5, 500, 3),
             "operation.feed": np.linspace(0.01, 8.0, 4), "operation.circle_radius": [1e-3, 0.1]}
     batch = make_batch(lower_axis, grid=grid)
     calls = []
     monkeypatch.setattr(_kernel, "closed_loop_polynomial",
                         _counted(_kernel.closed_loop_polynomial, calls))
-    shared = evaluation.evaluate_batch(batch, engine="numba")
+    shared = evaluation.evaluate_batch(batch, engine="numba", workers=workers)
     assert calls == [12]
     theta = (batch.values["operation.feed"] / batch.values["operation.circle_radius"]
              * lower_axis.controller.sampling_period)
@@ -227,7 +225,7 @@ def test_a_grid_over_the_circle_runs_the_loop_once(lower_axis, monkeypatch, work
     assert np.isfinite(shared["contour_error_ratio"][~past & shared["stable"]]).all()
     with monkeypatch.context() as m:
         m.setattr(evaluation, "_shared_over_the_circle", lambda *args: None)
-        each = evaluation.evaluate_batch(batch, engine="numba")
+        each = evaluation.evaluate_batch(batch, engine="numba", workers=workers)
     assert calls == [12, 96]
     for key in shared:
         np.testing.assert_array_equal(shared[key], each[key], err_msg=key)
@@ -398,7 +396,7 @@ def test_the_g_o_loop_s_eigenvalues_deflated_at_one(lower_axis, delay, integrato
     np.testing.assert_allclose(np.einsum("nij,nj->ni", go, vector), vector, rtol=0,
                                atol=1e-13 * np.abs(go).max())
     for i in range(n):
-        got = _kernel.grid_search._go_eigvals(go[i].copy(), iq, 1.0 - ctrl.kf[i])
+        got = _kernel.closed_loop.go_eigvals(go[i].copy(), iq, 1.0 - ctrl.kf[i])
         assert got[0] == 1.0
         assert _matched_error(got, np.linalg.eigvals(go[i])) < 1e-12
 
@@ -499,7 +497,7 @@ def test_roots_do_not_depend_on_the_size_of_the_bracket_ends_values(lower_axis):
     for i in range(q.shape[0]):
         if not np.abs(cl[i]).max() < 1.0:
             continue
-        p = _kernel.grid_search._params(q[i])
+        p = _kernel.closed_loop.params(q[i])
         th = _compiled_grid(q[i], cl[i], go[i])
         y = np.empty((_kernel._layout._N_Y, th.size))
         _kernel.responses._grid_responses(p, 1, th, y)

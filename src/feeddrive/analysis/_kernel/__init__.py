@@ -2,13 +2,15 @@
 over the cores (``prange``). docs/performance.md and docs/model.md, "The guarantee".
 
 Per design the kernel computes what :func:`feeddrive.analysis.metrics.closed_loop_metrics`
-computes, on the same grid: the closed-loop and G_o eigenvalues, the frequency grid, the loop
-responses, every crossing bracketed and refined, the extrema, the bandwidth and the circle's
-linear predictions; with ``search="certified"`` (the default) every grid interval is also
-certified from bounds of the loop's factors, and the design says whether the proof was
-completed (``certified``). The numpy stages stay the reference: ``tests/test_kernel.py`` holds
-the two to 1e-9. Designs whose plant has no well-conditioned modal form are left to numpy
-(:func:`closed_loop_compiled` returns where they are).
+computes: the closed-loop eigenvalues, every crossing of L and G_o, the margins, the extrema,
+the bandwidth and the circle's linear predictions. The certified search (the default) runs
+on polynomial roots in w (:func:`closed_loop_polynomial`), with the interval-bound certified
+search on the frequency grid (:func:`closed_loop_compiled`) its fallback for a design it leaves
+unproved; each design says whether the proof was completed (``certified``). The opt-in grid
+search refines what the grid shows. The numpy stages stay the reference:
+``tests/test_kernel.py`` and ``tests/test_polynomial_search.py`` hold them to 1e-9. Designs
+whose plant has no well-conditioned modal form are left to numpy (the drivers return where
+they are).
 
 The package, one module per stage; the layouts and the decorator are leaves that import
 nothing else of it:
@@ -21,7 +23,9 @@ nothing else of it:
 ``eigen``              balancing, Hessenberg, the double-shift QR, LAPACK's ``dgeev``
 ``zoh``                the ZOH plant (Eq. 9) in modal form
 ``responses``          the loop's responses at one frequency and on a grid
-``grid_search``        the grid search, the margins, the extrema, the circle; its drivers
+``closed_loop``        the closed-loop and G_o matrices and their poles, the bandwidth's
+                       conversion, the circle; the G_o poles' and the circle's drivers
+``grid_search``        the grid search, the margins, the extrema; its drivers
 ``bounds``             the certified search's records and interval bounds
 ``certified_search``   the interval-bound certified search (descents, verdicts): the fallback
 ``polynomials``        the loop's responses as polynomials in w with rounding radii
@@ -52,6 +56,7 @@ from . import (
     bernstein,
     bounds,
     certified_search,
+    closed_loop,
     eigen,
     grid_search,
     polynomial_search,
@@ -98,8 +103,8 @@ AVAILABLE = importlib.util.find_spec("numba") is not None
 #: about how long a first compilation of these kernels takes on 2 cores (docs/model.md)
 COMPILE_SECONDS = 90
 #: the modules whose names :func:`_compiled.build` rebinds
-_MODULES = (eigen, zoh, responses, grid_search, bounds, certified_search, polynomials, bernstein,
-            polynomial_search)
+_MODULES = (eigen, zoh, responses, closed_loop, grid_search, bounds, certified_search, polynomials,
+            bernstein, polynomial_search)
 #: parallel -> the compiled drivers: the grid search, the certified search, the plant, the G_o
 #: poles and the circle's predictions
 _DRIVERS: dict[bool, object] = {}
@@ -111,8 +116,8 @@ _POLYNOMIAL: dict[bool, object] = {}
 _PAIRS = ((_DRIVERS, grid_search._all, grid_search._each),
           (_CERTIFIED, certified_search._all_certified, certified_search._each_certified),
           (_PLANT, zoh._plant_all, zoh._plant_each),
-          (_GO, grid_search._go_poles_all, grid_search._go_poles_each),
-          (_CIRCLES, grid_search._circles_all, grid_search._circles_each),
+          (_GO, closed_loop.go_poles_all, closed_loop.go_poles_each),
+          (_CIRCLES, closed_loop.circles_all, closed_loop.circles_each),
           (_POLYNOMIAL, polynomial_search._all_polynomial, polynomial_search._each_polynomial))
 #: no drive between the controller and the plant: H = 1 / 1 (polynomials.loop_polynomials)
 _NO_DRIVE = (np.ones(1), np.zeros(1), np.ones(1), np.zeros(1))
@@ -211,7 +216,7 @@ def go_poles(plant: DiscretePlant, ctrl: DiscreteController, parallel: bool = Tr
     return out
 
 
-#: the circle's outputs (:func:`_circle`), a run of OUTPUTS
+#: the circle's outputs (:func:`circle`), a run of OUTPUTS
 CIRCLE_OUTPUTS = OUTPUTS[_O_CIRCLE:_O_CIRCLE + 3]
 
 
@@ -219,7 +224,7 @@ def circle_compiled(plant: DiscretePlant, ctrl: DiscreteController, radius: np.n
                     feed: np.ndarray, stable: np.ndarray, parallel: bool = True
                     ) -> dict[str, np.ndarray]:
     """The circle's linear predictions (Eqs. 17-18, 28a) of a 1-D batch, compiled: the
-    kernel's own (:func:`_circle`), NaN where ``stable`` is False or past the Nyquist
+    kernel's own (:func:`circle`), NaN where ``stable`` is False or past the Nyquist
     frequency. For a grid over the circle (feed, radius) whose loop does not vary with it:
     the rest of the kernel runs once per loop (evaluation's ``_closed_loop``). Designs
     without a modal form of the plant are the caller's (their table is not valid)."""
@@ -232,12 +237,13 @@ def circle_compiled(plant: DiscretePlant, ctrl: DiscreteController, radius: np.n
 
 
 def closed_loop_compiled(plant: DiscretePlant, ctrl: DiscreteController, radius: np.ndarray,
-                         feed: np.ndarray, parallel: bool = True, search: str = "certified",
+                         feed: np.ndarray, parallel: bool = True, certified: bool = True,
                          go: np.ndarray | None = None
                          ) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """The closed-loop metrics of a 1-D batch by the compiled kernel, over every core when
-    ``parallel`` (else on this thread: a sweep's forked workers); ``search`` "grid" or
-    "certified" (then bounded from the loop's factors, :func:`_bounds`); ``go`` the designs'
+    ``parallel`` (else on this thread: a sweep's forked workers); ``certified``: every grid
+    interval bounded from the loop's factors (the interval-bound certified search, the
+    fallback of the search on polynomial roots), else the grid search; ``go`` the designs'
     G_o poles where they are known (:func:`go_poles`), else the kernel computes them.
 
     Returns the metrics (the keys of the numpy stages' output) and the indices of the
@@ -252,9 +258,10 @@ def closed_loop_compiled(plant: DiscretePlant, ctrl: DiscreteController, radius:
     args = (_zoh_rows(plant, ctrl), q, int(ctrl.delay), fixed, fg._CLUSTER_U,
             fg._N_CL_CLUSTERS, fg._N_GO_CLUSTERS, fg.THETA_MIN, DISTINCT, go)
     _drivers()
-    driver = (_CERTIFIED if search == "certified" else _DRIVERS)[parallel]
-    with announce(f"the {search} frequency search", COMPILE_SECONDS, driver):
-        if search == "certified":
+    driver = (_CERTIFIED if certified else _DRIVERS)[parallel]
+    name = "certified" if certified else "grid"
+    with announce(f"the {name} frequency search", COMPILE_SECONDS, driver):
+        if certified:
             driver(*args, certify.RTOL, BUDGET, out)
         else:
             driver(*args, out)

@@ -45,7 +45,7 @@ _DEGREES = 180.0 / math.pi
 _GAIN_L, _IMAG_L, _GAIN_GO, _IMAG_GO, _BANDWIDTH, _MODULUS, _PEAK = range(7)
 
 # columns of the per-design table: complex values as (real, imaginary) pairs. A design's row
-# travels as a tuple of floats (_params), passed by value: no reference counting per call.
+# travels as a tuple of floats (params), passed by value: no reference counting per call.
 _P_GAP, _P_RHO, _P_SIGMA, _P_BX = 0, 6, 12, 18   # 1 - lambda_k, rho_k, sigma_k (3 each), b_x
 _P_T, _P_KP, _P_KV, _P_GKI, _P_OMP, _P_KF, _P_POS, _P_VEL, _P_RADIUS, _P_FEED = range(20, 30)
 _P_RES, _P_ANTI = 30, 32  # the plant's resonance pole and the anti-resonance zero (z-plane)

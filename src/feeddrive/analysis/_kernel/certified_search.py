@@ -46,9 +46,9 @@ from .bounds import (
     _real_value,
     _record_at,
 )
+from .closed_loop import bandwidth_and_circle
 from .grid_search import (
     _append,
-    _bandwidth_and_circle,
     _go_row,
     _margins,
     _minimum,
@@ -294,8 +294,8 @@ def _certified_search(th, rr, mm, bnd, p, delay, c, work, rtol, budget, distinct
 @compiled
 def _design_certified(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, go, rtol,
                       budget, out):
-    """:func:`_design` with every grid interval certified (metrics._frequency_metrics with
-    search="certified"), bounded from the loop's factors."""
+    """:func:`_design` with every grid interval certified (metrics._frequency_metrics,
+    certified), bounded from the loop's factors."""
     p, th = _stable_grid(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, go, out)
     f = th.size
     if f == 0:  # unstable
@@ -320,7 +320,7 @@ def _design_certified(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, 
     _margins(_runtime(_GAIN_GO), kinds, roots, at_root, nb, rr[_R_GO], rr[_R_GO + 1], th, p,
              out, _runtime(6))
     out[12], out[13] = math.sqrt(mod), math.sqrt(-peak)
-    _bandwidth_and_circle(p, delay, bw if bw < np.inf and dip > 0 else np.nan, out)
+    bandwidth_and_circle(p, delay, bw if bw < np.inf and dip > 0 else np.nan, out)
     out[_O_CERTIFIED] = 1.0 if work[4][0] == 0.0 else 0.0
 
 

@@ -45,7 +45,8 @@ from .bernstein import (
     theta_of,
     v_of,
 )
-from .grid_search import _bandwidth_and_circle, _loop_matrix, _margins, _params, _stability
+from .closed_loop import bandwidth_and_circle, loop_matrix, params, stability
+from .grid_search import _margins
 from .polynomials import (
     _UP,
     UNIT,
@@ -521,7 +522,7 @@ def frequency_metrics(p, omr, delay, hn, rhn, hd, rhd, out):
     peak, more = minimum_of(m, rm, ns, rns, peak, peak_at)
     misses += more
     out[12], out[13] = math.sqrt(mod), 1.0 / math.sqrt(peak)
-    _bandwidth_and_circle(p, delay, bw, out)
+    bandwidth_and_circle(p, delay, bw, out)
     out[_O_CERTIFIED] = 1.0 if misses == 0 else 0.0
 
 
@@ -529,8 +530,8 @@ def frequency_metrics(p, omr, delay, hn, rhn, hd, rhd, out):
 def _design_polynomial(zoh, q, omr, delay, hn, rhn, hd, rhd, out):
     """Every closed-loop metric of one design (its table row ``q``) into ``out``: Eq. 12 from
     the closed-loop matrix, the rest by :func:`frequency_metrics` where it is stable."""
-    p = _params(q)
-    _stability(_loop_matrix(zoh, p, delay, False), out)
+    p = params(q)
+    stability(loop_matrix(zoh, p, delay, False), out)
     if out[_N_OUT - 1] > 0.5:
         frequency_metrics(p, omr, delay, hn, rhn, hd, rhd, out)
 
