@@ -125,7 +125,10 @@ def main() -> None:
     for config in CONFIGURATIONS:
         base = with_values(design, config)
         vary = variations(per, rng, args.wide)
-        fd.evaluate(base, vary={k: v[:8] for k, v in vary.items()}, engine="numba")  # warm
+        few = {k: v[:8] for k, v in vary.items()}  # every search compiled before it is timed
+        fd.evaluate(base, vary=few, engine="numba")
+        fd.evaluate(base, vary=few, search="grid", engine="numba")
+        interval_bounds(base, few)
         runs = {}
         for label, search, engine in (("certified", "certified", "numba"),
                                       ("grid", "grid", "numba")):

@@ -140,3 +140,20 @@ def test_a_design_without_requirements_checks_stability(lower_axis):
     unstable = with_values(bare, {"controller.position_feedback": "table",
                                         "controller.velocity_feedback": "table"})
     assert not bool(fd.check(unstable).all_passed)
+
+
+def test_check_takes_the_search(lower_axis):
+    """fd.check(search=...): the grid search's values are those of evaluate's grid search,
+    its searched metrics never certified and so failed; a search of another name is refused,
+    naming it."""
+    d = with_requirements(lower_axis, {"loop_phase_margin_deg": ">= 10", "inertia_ratio": "<= 5"})
+    grid, default = fd.check(d, search="grid"), fd.check(d)
+    ds = fd.evaluate(d, search="grid")
+    value = grid.value.to_series()
+    assert value["loop_phase_margin_deg"] == pytest.approx(ds.loop_phase_margin_deg.item(),
+                                                           rel=1e-12)
+    assert not bool(grid.passed.sel(requirement="loop_phase_margin_deg"))
+    assert bool(grid.passed.sel(requirement="inertia_ratio"))
+    assert bool(default.passed.sel(requirement="loop_phase_margin_deg"))
+    with pytest.raises(fd.DesignError, match="search"):
+        fd.check(d, search="dense")

@@ -22,8 +22,8 @@ auto = fd.evaluate(d, vary=vary)
 again = fd.evaluate(d, vary=vary)
 numpy = fd.evaluate(d, vary=vary, engine="numpy")
 same = all(np.array_equal(auto[k].values, numpy[k].values, equal_nan=True) for k in numpy)
-print(json.dumps({"same": bool(same), "auto_compiled": evaluation._compiled("certified", "auto", 200),
-                  "big_compiled": evaluation._compiled("certified", "auto", 10**6),
+print(json.dumps({"same": bool(same), "auto_compiled": evaluation._compiled(True, "auto", 200),
+                  "big_compiled": evaluation._compiled(True, "auto", 10**6),
                   "circle_compiled": tk.use_compiled(30000)}))
 """
 
@@ -58,8 +58,8 @@ from feeddrive._compiling import mark_ready
 from feeddrive.analysis import evaluation
 from feeddrive.timedomain import _kernel as tk
 mark_ready("analysis"); mark_ready("timedomain")
-print(json.dumps([evaluation._compiled("certified", "auto", 200), tk.use_compiled(30000),
-                  evaluation._compiled("certified", "auto", 10)]))
+print(json.dumps([evaluation._compiled(True, "auto", 200), tk.use_compiled(30000),
+                  evaluation._compiled(True, "auto", 10)]))
 """
     r, cache = run(tmp_path, code)
     assert json.loads(r.stdout) == [True, True, False]
@@ -67,7 +67,7 @@ print(json.dumps([evaluation._compiled("certified", "auto", 200), tk.use_compile
     code = """
 import json
 from feeddrive.analysis import evaluation
-print(json.dumps(evaluation._compiled("certified", "auto", 200)))
+print(json.dumps(evaluation._compiled(True, "auto", 200)))
 """
     r, cache = run(tmp_path / "other", code, FEEDDRIVE_COMPILE="foreground")
     assert json.loads(r.stdout) is True and not list(cache.glob("feeddrive-warming-*"))

@@ -422,3 +422,17 @@ def test_uncertified_designs_are_counted_and_never_feasible(lower_axis, monkeypa
     uncertified = int(run.front.attrs["uncertified_evaluations"])
     assert 0 < uncertified <= int(run.front.attrs["evaluations"])
     assert optimization_json(run)["uncertified_evaluations"] == uncertified
+
+
+def test_the_optimiser_takes_the_search(lower_axis):
+    """run_optimization(search="grid"): every population evaluated by the grid search, whose
+    metrics are never certified, so no design with margin requirements is feasible; the
+    default search's run of the same problem finds some; another name is refused."""
+    grid = run_optimization(lower_axis, GAINS, ROBUST, pop=10, evaluations=20, seed=1,
+                            search="grid")
+    assert grid.best is None
+    assert int(grid.front.attrs["uncertified_evaluations"]) > 0
+    certified = run_optimization(lower_axis, GAINS, ROBUST, pop=10, evaluations=20, seed=1)
+    assert int(certified.front.attrs["uncertified_evaluations"]) == 0
+    with pytest.raises(fd.DesignError, match="search"):
+        run_optimization(lower_axis, GAINS, ROBUST, pop=10, evaluations=20, search="dense")

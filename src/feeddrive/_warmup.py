@@ -17,23 +17,17 @@ def compile_analysis(design, searches: tuple[str, ...] = ("certified",)) -> None
     own plant (the plant's kernel runs only where the mechanics vary), a grid over K_p and
     K_v (the G_o poles once for every K_p) and one over the feed (the loop once for every
     circle). The test suite's background compile calls it too (tests/_compile_kernels.py)."""
-    from .analysis import evaluation
-    from .analysis.evaluation import evaluate, evaluate_grid
+    from .analysis.evaluation import WORKERS, evaluate, evaluate_grid
 
     vary = {"controller.kp": np.linspace(40.0, 60.0, 3), "screw.lead": [0.008, 0.01, 0.012]}
-    workers = evaluation.WORKERS
-    try:
-        for evaluation.WORKERS in sorted({workers, 1}, reverse=True):
-            for search in searches:
-                evaluate(design, vary=vary, engine="numba", search=search)
-            if "certified" in searches:  # its fallback, which runs where a design is unproved
-                _interval_bounds(design, evaluation.WORKERS > 1)
-            evaluate_grid(design, {"controller.kp": [40.0, 60.0],
-                                   "controller.kv": [100.0, 140.0]}, engine="numba")
-            evaluate_grid(design, {"controller.kp": [40.0, 60.0],
-                                   "operation.feed": [0.1, 0.2]}, engine="numba")
-    finally:
-        evaluation.WORKERS = workers
+    for workers in sorted({WORKERS, 1}, reverse=True):
+        for search in searches:
+            evaluate(design, vary=vary, engine="numba", search=search, workers=workers)
+        if "certified" in searches:  # its fallback, which runs where a design is unproved
+            _interval_bounds(design, workers > 1)
+        for grid in ({"controller.kp": [40.0, 60.0], "controller.kv": [100.0, 140.0]},
+                     {"controller.kp": [40.0, 60.0], "operation.feed": [0.1, 0.2]}):
+            evaluate_grid(design, grid, engine="numba", workers=workers)
 
 
 def _interval_bounds(design, parallel: bool) -> None:

@@ -35,7 +35,8 @@ from .metric_table import METRICS
 from .metrics import circle_metrics, closed_loop_metrics
 
 __all__ = ["AUTO_COMPILED", "AUTO_COMPILED_CERTIFIED", "CHUNK", "COMPILED_CHUNK", "ENGINES",
-           "NUMPY_WHILE_COMPILING", "SEARCHES", "WORKERS", "checked_search", "evaluate", "evaluate_batch",
+           "NUMPY_WHILE_COMPILING", "SEARCHES", "WORKERS", "checked_search", "checked_workers", "evaluate",
+           "evaluate_batch",
            "evaluate_designs", "evaluate_grid", "mechanical_metrics", "to_dataset"]
 
 CHUNK = 1024
@@ -101,8 +102,8 @@ def mechanical_metrics(mech: Mechanics, p: dict[str, np.ndarray],
     return {k: np.broadcast_to(v, shape).copy() for k, v in out.items()}
 
 
-def evaluate_batch(batch: Batch, search: str = "certified", engine: str = "auto"
-                   ) -> dict[str, np.ndarray]:
+def evaluate_batch(batch: Batch, search: str = "certified", engine: str = "auto",
+                   workers: int | None = None) -> dict[str, np.ndarray]:
     """Every metric of a batch as arrays of the batch's shape (no Dataset).
 
     Parameters
@@ -113,39 +114,46 @@ def evaluate_batch(batch: Batch, search: str = "certified", engine: str = "auto"
         As for :func:`evaluate`.
     engine : {"auto", "numba", "numpy"}
         As for :func:`evaluate`.
+    workers : int, optional
+        As for :func:`evaluate`.
 
     Returns
     -------
     dict of str to ndarray
         Metric key (:data:`feeddrive.METRICS`) -> values, SI.
     """
+    certified = checked_search(search) == "certified"  # resolved here, once
+    workers = checked_workers(workers)
     p = batch.values
     shape = batch.shape
-    compiled = _compiled(search, engine, batch.size)
+    compiled = _compiled(certified, engine, batch.size)
     # with the kernel, the plant is compiled too (the numpy discretisation is its reference)
-    stage = partial(_kernel.discretize_flat, parallel=WORKERS > 1) if compiled else None
-    mech, plant = build_plant(p, batch.reference_diameter, threads=WORKERS, stage=stage)
+    stage = partial(_kernel.discretize_flat, parallel=workers > 1) if compiled else None
+    mech, plant = build_plant(p, batch.reference_diameter, threads=workers, stage=stage)
     out = mechanical_metrics(mech, p, shape)
     ctrl = controller_from_values(p)
     auto = engine == "auto"
-    out.update(_closed_loop(plant, ctrl, p, shape, batch.size, search, compiled=compiled,
-                            exhaustive=not auto))
-    if search == "certified" and auto and not compiled:
-        _prove_by_the_kernel(out, plant, ctrl, p, shape)
+    out.update(_closed_loop(plant, ctrl, p, shape, batch.size, certified, compiled=compiled,
+                            exhaustive=not auto, workers=workers))
+    if certified and auto and not compiled:
+        _prove_by_the_kernel(out, plant, ctrl, p, shape, workers)
     out["resonance_ratio"] = out["natural_frequency_rad_s"] / out["bandwidth_rad_s"]
     return out
 
 
 def _closed_loop(plant: DiscretePlant, ctrl: DiscreteController, p: dict[str, np.ndarray],
-                 shape: tuple[int, ...], size: int, search: str = "certified",
-                 compiled: bool = False, exhaustive: bool = True) -> dict[str, np.ndarray]:
-    """The closed-loop metrics of the whole batch: by the numpy stages in chunks of ``CHUNK``
+                 shape: tuple[int, ...], size: int, certified: bool = True,
+                 compiled: bool = False, exhaustive: bool = True, workers: int = WORKERS
+                 ) -> dict[str, np.ndarray]:
+    """The closed-loop metrics of the whole batch (``certified``: by the certified search, else
+    the grid search), over ``workers`` cores: by the numpy stages in chunks of ``CHUNK``
     designs on threads, or ``compiled``, by the kernel in chunks of ``COMPILED_CHUNK`` (it runs
     over every core itself; one thread in a sweep's worker processes). ``exhaustive``: the
     numpy stages try their interval bounds where the search on polynomial roots leaves a
     design unproved (metrics.closed_loop_metrics)."""
     work = shape or (1,)  # a single design is a batch of one
-    shared = _shared_over_the_circle(plant, ctrl, p, work, search) if compiled else None
+    shared = (_shared_over_the_circle(plant, ctrl, p, work, certified, workers) if compiled
+              else None)
     if shared is not None:
         return shared
     radius = np.broadcast_to(p["operation.circle_radius"], work)
@@ -154,7 +162,7 @@ def _closed_loop(plant: DiscretePlant, ctrl: DiscreteController, p: dict[str, np
     ctrl_full = ctrl.broadcast_to(work)
     step = COMPILED_CHUNK if compiled else CHUNK
     # the G_o poles serve the grid search's frequency grid; the certified search needs none
-    go = _shared_go_poles(plant, ctrl, work) if compiled and search == "grid" else None
+    go = _shared_go_poles(plant, ctrl, work, workers) if compiled and not certified else None
 
     def run(start: int):
         flat = np.arange(start, min(start + step, size))
@@ -163,8 +171,9 @@ def _closed_loop(plant: DiscretePlant, ctrl: DiscreteController, p: dict[str, np
             flat, work)
         args = (plant_full.take(index), ctrl_full.take(index), radius[index], feed[index])
         if compiled:
-            return flat, _compiled_chunk(*args, search, None if go is None else go[index])
-        return flat, closed_loop_metrics(*args, search, exhaustive)
+            return flat, _compiled_chunk(*args, certified, None if go is None else go[index],
+                                         workers)
+        return flat, closed_loop_metrics(*args, certified=certified, exhaustive=exhaustive)
 
     closed: dict[str, np.ndarray] = {}
 
@@ -177,14 +186,14 @@ def _closed_loop(plant: DiscretePlant, ctrl: DiscreteController, p: dict[str, np
     if compiled:
         store(map(run, starts))
     else:  # numpy releases the GIL inside its kernels: chunks on two threads use both cores
-        with ThreadPoolExecutor(max_workers=min(WORKERS, len(starts))) as pool:
+        with ThreadPoolExecutor(max_workers=min(workers, len(starts))) as pool:
             store(pool.map(run, starts))
     return {k: v.reshape(shape) for k, v in closed.items()}
 
 
 def _prove_by_the_kernel(out: dict[str, np.ndarray], plant: DiscretePlant,
                          ctrl: DiscreteController, p: dict[str, np.ndarray],
-                         shape: tuple[int, ...]) -> None:
+                         shape: tuple[int, ...], workers: int = WORKERS) -> None:
     """Where the numpy engine could not complete its proof (a stable design not certified by
     the search on polynomial roots nor, where it ran, by the numpy stages' bounds), the
     interval-bound kernel's bounds, from the loop's factors, may: those designs are searched
@@ -201,7 +210,7 @@ def _prove_by_the_kernel(out: dict[str, np.ndarray], plant: DiscretePlant,
     _by_the_bounds(flat, plant.broadcast_to(work).take(index),
                    ctrl.broadcast_to(work).take(index),
                    np.broadcast_to(p["operation.circle_radius"], work)[index],
-                   np.broadcast_to(p["operation.feed"], work)[index])
+                   np.broadcast_to(p["operation.feed"], work)[index], workers)
     for k, v in flat.items():
         out[k] = v.reshape(np.shape(out[k]))
 
@@ -220,8 +229,8 @@ def _loop_shape(plant: DiscretePlant, ctrl: DiscreteController, work: tuple[int,
 
 
 def _shared_over_the_circle(plant: DiscretePlant, ctrl: DiscreteController,
-                            p: dict[str, np.ndarray], work: tuple[int, ...], search: str
-                            ) -> dict[str, np.ndarray] | None:
+                            p: dict[str, np.ndarray], work: tuple[int, ...], certified: bool,
+                            workers: int = WORKERS) -> dict[str, np.ndarray] | None:
     """The closed-loop metrics of an N-D batch that varies the circle (feed, radius) over
     axes its loop does not vary: every metric but the circle's computed once per loop (the
     plant and controller's shape) and broadcast, the circle's design by design
@@ -233,8 +242,8 @@ def _shared_over_the_circle(plant: DiscretePlant, ctrl: DiscreteController,
     # a stand-in circle at a quarter of the sampling frequency, whose predictions are replaced
     t = np.asarray(p["controller.sampling_period"], dtype=float)
     no_circle = {**p, "operation.feed": 0.5 * np.pi / t, "operation.circle_radius": 1.0}
-    loop = _closed_loop(plant, ctrl, no_circle, shape, int(np.prod(shape)), search,
-                        compiled=True)
+    loop = _closed_loop(plant, ctrl, no_circle, shape, int(np.prod(shape)), certified,
+                        compiled=True, workers=workers)
     out = {k: np.broadcast_to(v, work).copy() for k, v in loop.items()}
     size = int(np.prod(work))
     radius = np.broadcast_to(p["operation.circle_radius"], work)
@@ -246,7 +255,7 @@ def _shared_over_the_circle(plant: DiscretePlant, ctrl: DiscreteController,
         index = np.unravel_index(flat, work)
         chunk_plant, chunk_ctrl = plant_full.take(index), ctrl_full.take(index)
         circle = _kernel.circle_compiled(chunk_plant, chunk_ctrl, radius[index], feed[index],
-                                         stable[flat], parallel=WORKERS > 1)
+                                         stable[flat], parallel=workers > 1)
         left = np.nonzero(~np.asarray(chunk_plant.modal, dtype=bool) & stable[flat])[0]
         if left.size:
             rest = circle_metrics(chunk_plant.take(left), chunk_ctrl.take(left),
@@ -259,7 +268,7 @@ def _shared_over_the_circle(plant: DiscretePlant, ctrl: DiscreteController,
 
 
 def _shared_go_poles(plant: DiscretePlant, ctrl: DiscreteController,
-                     work: tuple[int, ...]) -> np.ndarray | None:
+                     work: tuple[int, ...], workers: int = WORKERS) -> np.ndarray | None:
     """The G_o loop's poles of an N-D batch, broadcast to (work..., 6 + delay) from the shape
     they vary over: every key of the plant and controller but K_p, which the G_o loop does
     not hold (K_p = 0). A grid over K_p computes them once for all its K_p. None where that
@@ -271,32 +280,33 @@ def _shared_go_poles(plant: DiscretePlant, ctrl: DiscreteController,
     index = np.unravel_index(np.arange(n), shape)
     no_kp = dataclasses.replace(ctrl, kp=np.zeros(()))  # the G_o loop has K_p = 0
     poles = _kernel.go_poles(plant.broadcast_to(shape).take(index),
-                             no_kp.broadcast_to(shape).take(index), parallel=WORKERS > 1)
+                             no_kp.broadcast_to(shape).take(index), parallel=workers > 1)
     return np.broadcast_to(poles.reshape(shape + poles.shape[1:]), work + poles.shape[1:])
 
 
 def _compiled_chunk(plant: DiscretePlant, ctrl: DiscreteController, radius: np.ndarray,
-                    feed: np.ndarray, search: str = "certified", go: np.ndarray | None = None
-                    ) -> dict[str, np.ndarray]:
-    """The kernel's metrics of a 1-D batch (``go``: its G_o poles, where known); the designs
-    it leaves (no modal form of the plant) by the numpy stages."""
-    if search == "certified":
+                    feed: np.ndarray, certified: bool = True, go: np.ndarray | None = None,
+                    workers: int = WORKERS) -> dict[str, np.ndarray]:
+    """The kernel's metrics of a 1-D batch, by the certified search or (not ``certified``) the
+    grid search (``go``: its G_o poles, where known); the designs it leaves (no modal form
+    of the plant) by the numpy stages."""
+    if certified:
         chunk, left = _kernel.closed_loop_polynomial(plant, ctrl, radius, feed,
-                                                     parallel=WORKERS > 1)
-        _by_the_bounds(chunk, plant, ctrl, radius, feed)
+                                                     parallel=workers > 1)
+        _by_the_bounds(chunk, plant, ctrl, radius, feed, workers)
     else:
         chunk, left = _kernel.closed_loop_compiled(plant, ctrl, radius, feed,
-                                                   parallel=WORKERS > 1, search=search, go=go)
+                                                   parallel=workers > 1, certified=False, go=go)
     if left.size:
         rest = closed_loop_metrics(plant.take(left), ctrl.take(left), radius[left], feed[left],
-                                   search)
+                                   certified=certified)
         for k, v in rest.items():
             chunk[k][left] = v
     return chunk
 
 
 def _by_the_bounds(chunk: dict[str, np.ndarray], plant: DiscretePlant, ctrl: DiscreteController,
-                   radius: np.ndarray, feed: np.ndarray) -> None:
+                   radius: np.ndarray, feed: np.ndarray, workers: int = WORKERS) -> None:
     """The fallback of the certified search on polynomial roots: the stable designs of a 1-D
     batch it left unproved (a modal plant) searched again by the interval-bound kernel
     (:mod:`._kernel.certified_search`), whose metrics are taken where it certifies them. In
@@ -306,13 +316,13 @@ def _by_the_bounds(chunk: dict[str, np.ndarray], plant: DiscretePlant, ctrl: Dis
     if left.size == 0:
         return
     again, _ = _kernel.closed_loop_compiled(plant.take(left), ctrl.take(left), radius[left],
-                                            feed[left], parallel=WORKERS > 1)
+                                            feed[left], parallel=workers > 1)
     proved = left[again["certified"]]
     for k, v in again.items():
         chunk[k][proved] = v[again["certified"]]
 
 
-def _compiled(search: str, engine: str, size: int) -> bool:
+def _compiled(certified: bool, engine: str, size: int) -> bool:
     """Whether the compiled kernel runs (either search): asked of "numba", or of "auto" for
     ``AUTO_COMPILED`` designs or more (``AUTO_COMPILED_CERTIFIED`` for the certified search)
     where numba is installed, unless the kernels are not compiled yet in this environment and
@@ -323,7 +333,7 @@ def _compiled(search: str, engine: str, size: int) -> bool:
     if engine == "numba" and not _kernel.AVAILABLE:
         raise DesignError("engine", "numba is not installed: use engine='numpy'")
     if engine == "auto":
-        least = AUTO_COMPILED_CERTIFIED if search == "certified" else AUTO_COMPILED
+        least = AUTO_COMPILED_CERTIFIED if certified else AUTO_COMPILED
         if not (_kernel.AVAILABLE and size >= least):
             return False
         # a first run: numpy while the kernels compile in the background (docs/performance.md)
@@ -365,7 +375,8 @@ ENGINES = ("auto", "numba", "numpy")
 
 
 def evaluate(design: Design, vary: dict[str, Any] | None = None, *,
-             search: str = "certified", engine: str = "auto") -> xr.Dataset:
+             search: str = "certified", engine: str = "auto",
+             workers: int | None = None) -> xr.Dataset:
     """Evaluate one design, or paired variations of it, in one vectorised pass.
 
     Parameters
@@ -376,14 +387,15 @@ def evaluate(design: Design, vary: dict[str, Any] | None = None, *,
         Dotted keys mapped to arrays of one shape (SI numbers or unit strings); element i of
         every array together makes design i.
     search : {"certified", "grid"}
-        "certified" (the default) refines every sign change and local extremum of each
-        design's frequency grid and proves, from the responses' poles and residues, that no
-        grid interval hides a crossing or a smaller extremum (subdividing where it cannot
-        rule one out), so none is missed; a design whose proof could not be completed has
-        ``certified = False``. "grid" only refines what the grid shows: it is faster, but it
-        can miss a pair of crossings between two grid points (on the flank of a resonance,
-        say), so a margin, a crossover or the bandwidth can be wrong, and it certifies
-        nothing (docs/model.md, "The guarantee").
+        "certified" (the default) proves every crossing and extremum found: each searched
+        function is a polynomial in tan^2(theta/2), whose roots in the band are isolated by
+        Descartes' rule on Bernstein coefficients with rounding radii and refined on the
+        response, the extrema by branch and bound; where that proof cannot close, the
+        interval bounds of the responses' factors on the frequency grid take over. A design
+        whose proof could not be completed has ``certified = False``. "grid" only refines what
+        the frequency grid shows: it is faster, but it can miss a pair of crossings between
+        two grid points (on the flank of a resonance, say), so a margin, a crossover or the
+        bandwidth can be wrong, and it certifies nothing (docs/model.md, "The guarantee").
     engine : {"auto", "numba", "numpy"}
         What runs the search: the compiled kernel ("numba") or the numpy stages, its tested
         reference; they agree to 1e-9. "auto" (the default) picks the kernel, where numba is
@@ -391,6 +403,10 @@ def evaluate(design: Design, vary: dict[str, Any] | None = None, *,
         certified search, ``AUTO_COMPILED`` (2048) with the grid search; until the kernels are
         compiled in this environment, a batch of at most ``NUMPY_WHILE_COMPILING`` designs
         runs numpy while they compile in the background (docs/performance.md).
+    workers : int, optional
+        The cores the evaluation may use (threads for numpy, the kernel's parallel drivers
+        when more than 1); default :data:`WORKERS`, the machine's cores up to 4. A sweep's
+        worker processes pass 1.
 
     Returns
     -------
@@ -415,7 +431,7 @@ def evaluate(design: Design, vary: dict[str, Any] | None = None, *,
     ('design',)
     """
     batch = make_batch(design, vary=vary)
-    return to_dataset(batch, evaluate_batch(batch, checked_search(search), engine), design)
+    return to_dataset(batch, evaluate_batch(batch, search, engine, workers), design)
 
 
 def checked_search(search: str) -> str:
@@ -423,6 +439,16 @@ def checked_search(search: str) -> str:
     if search not in SEARCHES:
         raise DesignError("search", f"expected one of {', '.join(SEARCHES)}, got {search!r}")
     return search
+
+
+def checked_workers(workers: int | None) -> int:
+    """``workers`` (:data:`WORKERS` where None) if it is a whole number of at least 1, else a
+    DesignError naming ``workers``."""
+    if workers is None:
+        return WORKERS
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
+        raise DesignError("workers", f"expected a whole number of at least 1, got {workers!r}")
+    return int(workers)
 
 
 def evaluate_designs(designs: list[Design], *, search: str = "certified",
@@ -445,11 +471,11 @@ def evaluate_designs(designs: list[Design], *, search: str = "certified",
         are coordinates.
     """
     batch = designs_batch(designs)
-    return to_dataset(batch, evaluate_batch(batch, checked_search(search), engine), designs[0])
+    return to_dataset(batch, evaluate_batch(batch, search, engine), designs[0])
 
 
 def evaluate_grid(design: Design, grid: dict[str, Any], *, engine: str = "auto",
-                  search: str = "certified") -> xr.Dataset:
+                  search: str = "certified", workers: int | None = None) -> xr.Dataset:
     """Evaluate the outer product of ``grid`` in memory (public as :func:`feeddrive.sweep`).
 
     Parameters
@@ -462,6 +488,8 @@ def evaluate_grid(design: Design, grid: dict[str, Any], *, engine: str = "auto",
     engine : {"auto", "numba", "numpy"}
         As for :func:`evaluate`.
     search : {"certified", "grid"}
+        As for :func:`evaluate`.
+    workers : int, optional
         As for :func:`evaluate`.
 
     Returns
@@ -479,4 +507,4 @@ def evaluate_grid(design: Design, grid: dict[str, Any], *, engine: str = "auto",
     (('controller.kp', 'screw.lead'), [0.005, 0.01])
     """
     batch = make_batch(design, grid=grid)
-    return to_dataset(batch, evaluate_batch(batch, checked_search(search), engine), design)
+    return to_dataset(batch, evaluate_batch(batch, search, engine, workers), design)

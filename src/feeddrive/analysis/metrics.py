@@ -258,14 +258,14 @@ def _bandwidth(r: dict, theta: np.ndarray, ev, first=None, misses: list | None =
 
 def _frequency_metrics(plant: DiscretePlant, ctrl: DiscreteController, cl_poles: np.ndarray,
                        radius: np.ndarray, feed: np.ndarray,
-                       search: str = "certified") -> dict[str, np.ndarray]:
+                       certified: bool = True) -> dict[str, np.ndarray]:
     t = ctrl.sampling_period
     go_poles = np.linalg.eigvals(closed_loop_matrix(plant, ctrl, paper_open_loop=True))
     theta = frequency_grid(plant, cl_poles, go_poles)
     r = loop_responses(plant, ctrl, theta)
-    ev = _Evaluator(plant, ctrl, certified=search == "certified")
+    ev = _Evaluator(plant, ctrl, certified=certified)
     first = dict.fromkeys(("L", "Go", "Gsat", "Gc"))
-    if search == "certified":  # the grid's intervals, bounded once for every search
+    if certified:  # the grid's intervals, bounded once for every search
         first = ev.all_bounds(*_grid_intervals(theta))
     out: dict[str, np.ndarray] = {}
     misses: list[np.ndarray] = []  # the designs of intervals the certified search left open
@@ -289,7 +289,7 @@ def _frequency_metrics(plant: DiscretePlant, ctrl: DiscreteController, cl_poles:
     out["bandwidth_w_rad_s"] = 2.0 / t * np.tan(bw / 2.0)
 
     n = theta.shape[0]
-    if search == "certified":
+    if certified:
         out["certified"] = np.ones(n, dtype=bool)
         out["certified"][np.concatenate([np.empty(0, int), *misses]).astype(int)] = False
     else:  # the grid search proves nothing
@@ -312,11 +312,11 @@ def circle_metrics(plant: DiscretePlant, ctrl: DiscreteController, radius: np.nd
 
 
 def closed_loop_metrics(plant: DiscretePlant, ctrl: DiscreteController, radius: np.ndarray,
-                        feed: np.ndarray, search: str = "certified", exhaustive: bool = True
+                        feed: np.ndarray, *, certified: bool = True, exhaustive: bool = True
                         ) -> dict[str, np.ndarray]:
     """Eqs. 12-18 and 28 for a 1-D batch without the compiled drivers (their reference).
-    Unstable designs get NaN frequency-domain metrics. ``search`` is "grid" or "certified"
-    (:func:`feeddrive.evaluate`). Certified, the search on polynomial roots
+    Unstable designs get NaN frequency-domain metrics. ``certified``: the certified search,
+    else the grid search (:func:`feeddrive.evaluate`'s ``search``). Certified, the search on polynomial roots
     (:mod:`._kernel.polynomial_search`) and the interval bounds of the numpy stages
     (:mod:`.interval_bounds`) take each design in turn, the quicker first: where the kernel
     is compiled in this process, the search on polynomial roots (compiled, some 0.2 ms a
@@ -333,15 +333,15 @@ def closed_loop_metrics(plant: DiscretePlant, ctrl: DiscreteController, radius: 
     out["stable"] = rad < 1.0
     out["certified"] = ~out["stable"]  # an unstable verdict is exact: nothing is searched
     s = np.nonzero(out["stable"])[0]
-    compiled = search == "certified" and _kernel.built()
+    compiled = certified and _kernel.built()
     if compiled and s.size:
         s = _by_polynomials(plant, ctrl, radius, feed, s, out, exhaustive)
     if s.size:
         sub = _frequency_metrics(plant.take(s), ctrl.take(s), poles[s], radius[s], feed[s],
-                                 search)
+                                 certified)
         for k, v in sub.items():
             out[k][s] = v
-        if search == "certified" and not compiled:
+        if certified and not compiled:
             _by_polynomials(plant, ctrl, radius, feed, s[~out["certified"][s]], out, False)
     return out
 

@@ -108,7 +108,8 @@ def missing_inputs(design: Design, metric: str) -> list[str]:
     return out
 
 
-def check(design: Design, vary: dict[str, Any] | None = None) -> xr.Dataset:
+def check(design: Design, vary: dict[str, Any] | None = None, *,
+          search: str = "certified") -> xr.Dataset:
     """Hold every requirement of ``design`` (and stability) against its evaluation.
 
     Parameters
@@ -118,6 +119,9 @@ def check(design: Design, vary: dict[str, Any] | None = None) -> xr.Dataset:
     vary : dict, optional
         Paired variations, as for :func:`feeddrive.evaluate`: every design of the batch is
         checked.
+    search : {"certified", "grid"}
+        The frequency search, as for :func:`feeddrive.evaluate`: under the opt-in grid search
+        no searched metric is ``certified``, so none of them passes.
 
     Returns
     -------
@@ -135,7 +139,7 @@ def check(design: Design, vary: dict[str, Any] | None = None) -> xr.Dataset:
     >>> bool(result.all_passed), result.requirement.values[:2].tolist()
     (True, ['stable', 'loop_phase_margin_deg'])
     """
-    return hold(design, evaluate(design, vary=vary))
+    return hold(design, evaluate(design, vary=vary, search=search))
 
 
 def hold(design: Design, ds: xr.Dataset) -> xr.Dataset:

@@ -36,13 +36,14 @@ def _version(value: bool) -> None:
 
 
 @app.callback()
-def _root(version: Annotated[bool, flag("--version", callback=_version, is_eager=True,
-                                                help="print the version and exit")] = False,
+def _root(ctx: typer.Context,
+          version: Annotated[bool, flag("--version", callback=_version, is_eager=True,
+                                        help="print the version and exit")] = False,
           strict: Annotated[bool, flag(
               "--strict", help="make a value no feed drive has (a 25 m screw: a bare number "
               "is SI) an error, not a warning")] = False):
     """Integrated design of ball-screw feed drives with discrete controllers."""
-    _common.STRICT = strict
+    ctx.obj = _common.Invocation(strict=strict)
 
 
 app.command()(evaluate)

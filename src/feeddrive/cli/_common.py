@@ -6,6 +6,7 @@ from __future__ import annotations
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
+from dataclasses import dataclass
 from enum import StrEnum
 from pathlib import Path
 from typing import Annotated
@@ -14,9 +15,9 @@ import typer
 
 from ..errors import DesignError, FeeddriveError
 
-__all__ = ["BUNDLED", "FLAGS", "STRICT", "Direction", "FrequencyOption", "FrequencyUnit", "SurfaceKind",
+__all__ = ["BUNDLED", "FLAGS", "Direction", "Invocation", "FrequencyOption", "FrequencyUnit", "SurfaceKind",
            "Output", "bad_input", "band", "console", "fail", "flag", "literal", "load", "message",
-           "number_column", "pairs", "print_table", "progress", "quantity",
+           "number_column", "pairs", "print_table", "progress", "quantity", "strict",
            "warnings_to_stderr"]
 
 BUNDLED = Path(__file__).resolve().parents[1] / "examples" / "xy_table_lower_axis.toml"
@@ -103,8 +104,26 @@ def warnings_to_stderr() -> Iterator[None]:
         typer.echo(f"feeddrive: warning: {w.message}", err=True)
 
 
-#: ``feeddrive --strict``: an implausible value (a 25 m screw) is an error, not a warning
-STRICT = False
+@dataclass(frozen=True)
+class Invocation:
+    """The root options of one ``feeddrive`` invocation, which every command reads from its
+    click context (:func:`strict`)."""
+
+    #: ``feeddrive --strict``: an implausible value (a 25 m screw) is an error, not a warning
+    strict: bool = False
+
+
+def strict() -> bool:
+    """Whether this invocation runs with ``--strict`` (False outside a command): its root
+    context's :class:`Invocation`. The context is that of whichever copy of click typer runs
+    on (its own or click itself), found through typer's Context's base class."""
+    import importlib
+
+    core = typer.Context.__mro__[1].__module__  # "click.core", or typer's copy of it
+    current = importlib.import_module(core.rsplit(".", 1)[0] + ".globals").get_current_context
+    ctx = current(silent=True)
+    obj = ctx.find_root().obj if ctx is not None else None
+    return isinstance(obj, Invocation) and obj.strict
 
 
 def load(file: Path, sets: list[str] | None, catalog: Path | None = None):
@@ -114,7 +133,7 @@ def load(file: Path, sets: list[str] | None, catalog: Path | None = None):
 
     with bad_input(), warnings_to_stderr():
         overrides = dict(parse_assignment(s) for s in sets or [])
-        return load_design(file, overrides, catalog=catalog, strict=STRICT)
+        return load_design(file, overrides, catalog=catalog, strict=strict())
 
 
 def quantity(text: str, unit: str, flag: str, *, positive: bool = True,
@@ -134,7 +153,7 @@ def quantity(text: str, unit: str, flag: str, *, positive: bool = True,
         hint = suggest_unit(value, unit, low, high)
         text = (f"{value:g} {unit} is far outside what it is in a feed drive ({low:g} to "
                 f"{high:g} {unit})" + (f": did you mean {hint}?" if hint else ""))
-        if STRICT:
+        if strict():
             raise DesignError(flag, text + " (--strict)")
         typer.echo(f"feeddrive: warning: {flag}: {text}", err=True)
     return value

@@ -33,7 +33,7 @@ from pymoo.util.ref_dirs import get_reference_directions
 from scipy.stats import qmc
 
 from .._version import __version__
-from ..analysis.evaluation import evaluate, evaluate_batch
+from ..analysis.evaluation import checked_search, evaluate, evaluate_batch
 from ..analysis.requirements import missing_inputs, parse_requirements
 from ..design.batch import make_batch
 from ..design.schema import Design
@@ -104,12 +104,16 @@ class ProblemSetup:
     scales: np.ndarray
     names: list[str]
     start: xr.Dataset
+    #: the frequency search every population is evaluated with ("certified" or "grid")
+    search: str = "certified"
 
 
-def problem_setup(design: Design, vary: dict[str, Any], objectives: list[str | Objective]
-                  ) -> ProblemSetup:
+def problem_setup(design: Design, vary: dict[str, Any], objectives: list[str | Objective],
+                  search: str = "certified") -> ProblemSetup:
     """The problem an optimisation solves: the scaled variables, the objectives, the
-    requirements as constraints and the starting design's evaluation (docs/optimize.md)."""
+    requirements as constraints and the starting design's evaluation (docs/optimize.md),
+    every evaluation by the frequency search ``search``."""
+    search = checked_search(search)
     space = make_space(design, vary)
     if not objectives:
         raise DesignError("objective", "give at least one objective (--objective METRIC)")
@@ -118,10 +122,10 @@ def problem_setup(design: Design, vary: dict[str, Any], objectives: list[str | O
         raise DesignError("objective", "an objective is given twice")
     bounds = parse_requirements(design)
     _inputs_given(space, [o.metric for o in objs], [g[0].metric for g in bounds])
-    start = evaluate(design)
+    start = evaluate(design, search=search)
     values = [float(start[b.metric]) for group in bounds for b in group]
     scales = np.array([max(abs(v), 1e-12) if np.isfinite(v) else 1.0 for v in values])
-    return ProblemSetup(space, objs, bounds, scales, constraint_names(bounds), start)
+    return ProblemSetup(space, objs, bounds, scales, constraint_names(bounds), start, search)
 
 
 def _inputs_given(space: Space, objectives: list[str], required: list[str]) -> None:
@@ -140,7 +144,8 @@ def _inputs_given(space: Space, objectives: list[str], required: list[str]) -> N
 
 def evaluate_population(setup: ProblemSetup, x: np.ndarray):
     """One population (n, n_var) in one batch -> (metrics, F, G)."""
-    results = evaluate_batch(make_batch(setup.space.design, vary=setup.space.decode(x)))
+    results = evaluate_batch(make_batch(setup.space.design, vary=setup.space.decode(x)),
+                             search=setup.search)
     f = objective_values(results, list(setup.objectives))
     g = constraint_values(results, setup.bounds, setup.scales)
     return results, f, g
@@ -171,7 +176,8 @@ def _first_population(space: Space, pop: int, seed: int) -> np.ndarray:
 def _fingerprint(setup: ProblemSetup, pop: int, seed: int) -> str:
     text = json.dumps([setup.space.design.model_dump_json(),
                        [v.spec() for v in setup.space.variables],
-                       [o.label for o in setup.objectives], pop, seed])
+                       [o.label for o in setup.objectives], pop, seed]
+                      + ([setup.search] if setup.search != "certified" else []))
     return hashlib.sha256(text.encode()).hexdigest()
 
 
@@ -235,7 +241,8 @@ def _record(archive: _Archive, x, f, g, generation: int, seconds: float) -> dict
 def run_optimization(design: Design, vary: dict[str, Any], objectives: list[str | Objective], *,
                      pop: int = 100, evaluations: int = 5000, seed: int = 1,
                      checkpoint: Path | None = None, resume: bool = False,
-                     progress: Callable[[dict], None] | None = None) -> Optimization:
+                     progress: Callable[[dict], None] | None = None,
+                     search: str = "certified") -> Optimization:
     """:func:`optimize`, returning everything the run made: front, history, compromise, start.
 
     Parameters
@@ -248,6 +255,9 @@ def run_optimization(design: Design, vary: dict[str, Any], objectives: list[str 
         Continue from ``checkpoint`` (refused when it is of another problem).
     progress : callable, optional
         Called after every generation with a dict of its counts and hypervolume.
+    search : {"certified", "grid"}
+        The frequency search every design is evaluated with, as for :func:`evaluate`: the
+        certified search (default), or the opt-in grid search, whose metrics are not proved.
 
     Returns
     -------
@@ -260,7 +270,7 @@ def run_optimization(design: Design, vary: dict[str, Any], objectives: list[str 
     if evaluations < pop:
         raise DesignError("evaluations", f"must be at least the population ({pop}), got "
                           f"{evaluations}")
-    setup = problem_setup(design, vary, objectives)
+    setup = problem_setup(design, vary, objectives, search)
     fingerprint = _fingerprint(setup, pop, seed)
     path = Path(checkpoint) / CHECKPOINT if checkpoint is not None else None
     if resume:
@@ -333,9 +343,9 @@ COMPROMISE_RULE = ("pseudo-weights: the front design whose normalised distances 
 def _front_dataset(setup: ProblemSetup, x: np.ndarray, pick: int | None) -> xr.Dataset:
     space = setup.space
     if len(x):
-        ds = evaluate(space.design, vary=space.decode(x))
+        ds = evaluate(space.design, vary=space.decode(x), search=setup.search)
     else:
-        ds = evaluate(space.design).expand_dims(design=0)
+        ds = evaluate(space.design, search=setup.search).expand_dims(design=0)
     for v in space.variables:
         if v.is_choice:
             values = space.values(x)[v.key] if len(x) else np.array([], dtype=object)
@@ -395,7 +405,7 @@ def _hardest(setup: ProblemSetup, g: np.ndarray) -> str:
 
 
 def optimize(design: Design, vary: dict[str, Any], objectives: list[str], *, pop: int = 100,
-             evaluations: int = 5000, seed: int = 1) -> xr.Dataset:
+             evaluations: int = 5000, seed: int = 1, search: str = "certified") -> xr.Dataset:
     """Search the screw, the motor and the gains together for the Pareto front (Part II).
 
     Parameters
@@ -414,6 +424,8 @@ def optimize(design: Design, vary: dict[str, Any], objectives: list[str], *, pop
         Designs to evaluate in all.
     seed : int
         The random seed; the same seed and inputs give the same front.
+    search : {"certified", "grid"}
+        The frequency search, as for :func:`evaluate`.
 
     Returns
     -------
@@ -423,4 +435,4 @@ def optimize(design: Design, vary: dict[str, Any], objectives: list[str], *, pop
         the run (evaluations, hypervolume, the compromise rule).
     """
     return run_optimization(design, vary, objectives, pop=pop, evaluations=evaluations,
-                            seed=seed).front
+                            seed=seed, search=search).front

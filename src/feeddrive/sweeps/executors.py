@@ -24,14 +24,15 @@ __all__ = ["evaluate_block", "run_distributed", "run_local"]
 
 
 def evaluate_block(design_json: str, grid: dict[str, np.ndarray], region: tuple[slice, ...],
-                   search: str = "certified", blocks: ZarrBlocks | None = None
-                   ) -> dict[str, np.ndarray] | None:
-    """Every metric of one block (a sub-grid), by ``search`` ("grid" or "certified"): returned,
-    or written by ``blocks`` into its store (then None). Pure without ``blocks``, so it can
-    run on any dask worker."""
+                   search: str = "certified", blocks: ZarrBlocks | None = None,
+                   workers: int | None = None) -> dict[str, np.ndarray] | None:
+    """Every metric of one block (a sub-grid), by ``search`` ("grid" or "certified") over
+    ``workers`` cores (one in a worker process of a local sweep): returned, or written by
+    ``blocks`` into its store (then None). Pure without ``blocks``, so it can run on any dask
+    worker."""
     design = parse_design(json.loads(design_json))
     sub = {k: v[s] for (k, v), s in zip(grid.items(), region, strict=True)}
-    values = evaluate_batch(make_batch(design, grid=sub), search)
+    values = evaluate_batch(make_batch(design, grid=sub), search, workers=workers)
     if blocks is None:
         return values
     blocks.write(region, values)
@@ -39,16 +40,14 @@ def evaluate_block(design_json: str, grid: dict[str, np.ndarray], region: tuple[
 
 
 def _worker_init(parent: int) -> None:
-    """A block worker: no threads inside, deaf to Ctrl-C (the sweep process handles it, so no
-    worker prints a traceback), and gone as soon as its sweep process is."""
+    """A block worker: deaf to Ctrl-C (the sweep process handles it, so no worker prints a
+    traceback), and gone as soon as its sweep process is. Its blocks run on one core
+    (``workers=1``: one process per core)."""
     import os
     import signal
     import threading
     import time
 
-    from ..analysis import evaluation
-
-    evaluation.WORKERS = 1  # one process per core
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
     def watch() -> None:  # a killed sweep must not leave its workers behind
@@ -81,7 +80,7 @@ def run_local(design_json, grid, todo, search: str = "certified", blocks: ZarrBl
         running = {}
         for index, region in itertools.islice(queue, 2 * workers):
             running[pool.submit(evaluate_block, design_json, grid, region, search,
-                                blocks)] = index
+                                blocks, 1)] = index
         while running:
             done, _ = wait(running, return_when=FIRST_COMPLETED)
             for fut in done:
@@ -89,7 +88,7 @@ def run_local(design_json, grid, todo, search: str = "certified", blocks: ZarrBl
                 nxt = next(queue, None)
                 if nxt is not None:
                     running[pool.submit(evaluate_block, design_json, grid, nxt[1],
-                                        search, blocks)] = nxt[0]
+                                        search, blocks, 1)] = nxt[0]
                 yield index, fut.result()
     except BaseException:  # Ctrl-C, an error or an abandoned sweep: start no more blocks
         pool.shutdown(wait=True, cancel_futures=True)  # the few in flight end; none is left
