@@ -363,8 +363,8 @@ def test_the_kernel_s_loop_matrices_are_numpy_s(lower_axis, delay):
     zoh, q = _kernel._zoh_rows(plant, ctrl), _kernel._table(plant, ctrl, np.ones(n), np.ones(n))
     for paper in (False, True):
         want = closed_loop_matrix(plant, ctrl, paper_open_loop=paper)
-        search = _kernel.grid_search
-        got = np.array([search._loop_matrix(zoh[i], search._params(q[i]), delay, paper)
+        loop = _kernel.closed_loop
+        got = np.array([loop.loop_matrix(zoh[i], loop.params(q[i]), delay, paper)
                         for i in range(n)])
         assert got.shape == want.shape == (n, 6 + delay, 6 + delay)
         np.testing.assert_allclose(got, want, rtol=1e-14, atol=0)
@@ -463,7 +463,7 @@ def _compiled_grid(q, cl, go):
     from feeddrive.analysis import frequency_grid as grid
 
     search = _kernel.grid_search
-    return search._grid(search._params(q), cl, go, _kernel._fixed_grid(), grid._CLUSTER_U,
+    return search._grid(_kernel.closed_loop.params(q), cl, go, _kernel._fixed_grid(), grid._CLUSTER_U,
                         grid._N_CL_CLUSTERS, grid._N_GO_CLUSTERS, grid.THETA_MIN)
 
 
