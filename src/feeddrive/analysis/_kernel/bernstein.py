@@ -31,7 +31,7 @@ from .polynomials import _UP, UNIT
 
 __all__ = [
     "X_END", "X_END_PHASE", "X_MIN", "binomial", "changes", "halves", "root_in",
-    "split", "split_point", "strip", "theta_of", "v_of", "value_at", "value_at_split"
+    "split", "split_point", "split_with", "strip", "theta_of", "v_of", "value_at", "value_at_split", "x_of"
 ]
 
 #: the deepest subdivision: an interval of a half is at least 2^-_DEPTH wide relative to its
@@ -107,11 +107,21 @@ def halves(c, rc):
 
 @compiled
 def split(b, rb, s, left, rleft, right, rright):
-    """de Casteljau at s (0 < s < 1, dyadic): the Bernstein coefficients of [0, s] and [s, 1]
-    of the interval's, with radii: each step (1 - s) x + s y, two products and a sum (3 u of
-    the moduli), where s = 1/2 only the sum (exact halving)."""
+    """de Casteljau at s (0 < s < 1): the Bernstein coefficients of [0, s] and [s, 1] of the
+    interval's, with radii (:func:`split_with`, its scratch allocated here)."""
+    split_with(b, rb, s, left, rleft, right, rright, np.empty(b.size), np.empty(b.size))
+
+
+@compiled
+def split_with(b, rb, s, left, rleft, right, rright, w, rw):
+    """de Casteljau at s (0 < s < 1, dyadic where it can be): the Bernstein coefficients of
+    [0, s] and [s, 1] of the interval's, with radii: each step (1 - s) x + s y, two products
+    and a sum (3 u of the moduli), where s = 1/2 only the sum (exact halving). ``w`` and
+    ``rw`` are scratch of b's size; b is read into them first, so that a part may be written
+    over it."""
     d = b.size - 1
-    w, rw = b.copy(), rb.copy()
+    for k in range(d + 1):
+        w[k], rw[k] = b[k], rb[k]
     half = s == 0.5
     g = UNIT if half else 3.0 * UNIT
     left[0], rleft[0] = w[0], rw[0]
@@ -161,6 +171,18 @@ def theta_of(half, x):
     """theta of a half's x: 2 asin(sqrt(x)), or pi less that on the upper half."""
     a = 2.0 * math.asin(math.sqrt(x))
     return a if half == 0 else math.pi - a
+
+
+@compiled
+def x_of(theta):
+    """The half and the x of a theta in (0, pi] (the inverse of :func:`theta_of`): (0,
+    sin^2(theta/2)) up to pi/2, else (1, cos^2(theta/2)). Where only a split point is
+    chosen from it, not a bound."""
+    if theta <= 0.5 * math.pi:
+        s = math.sin(0.5 * theta)
+        return 0, s * s
+    c = math.cos(0.5 * theta)
+    return 1, c * c
 
 
 @compiled

@@ -41,9 +41,11 @@ from .bernstein import (
     root_in,
     split,
     split_point,
+    split_with,
     strip,
     theta_of,
     v_of,
+    x_of,
 )
 from .closed_loop import bandwidth_and_circle, loop_matrix, params, stability
 from .grid_search import _margins
@@ -70,6 +72,12 @@ _FLAT = 1e-9
 #: the splits one search may make, at most: past them it stops, unresolved (a polynomial whose
 #: signs its radii leave open over a wide band would otherwise split without end)
 _BUDGET = 2000
+#: golden-section steps for a basin's least value (the bracket 0.618^40 = 4e-9 of its width:
+#: the value to rounding, its error second order in the point's)
+_GOLDEN = 40
+#: the same for a basin found while the search goes on (its point chooses where to split;
+#: the bracket 0.618^30 = 5e-7 of the interval's width, the value's error second order)
+_GOLDEN_STEP = 30
 #: the seeds of the extrema: theta at these fractions of pi, besides the crossings and pi
 _SEEDS = (1e-3, 3e-3, 1e-2, 3e-2, 0.1, 0.2, 0.35, 0.5, 0.7, 0.9)
 
@@ -187,7 +195,8 @@ def _residual(kind, num, den, theta):
 def polish(kind, num, den, theta, lo, hi):
     """A root isolated in [lo, hi] (theta its estimate, or NaN) refined on the response
     itself (:func:`_residual`): the Illinois method inside the isolating interval, from a
-    bracket of 1e-7 relative about the estimate where the residual's signs make one. The
+    bracket of 1e-7 relative about the estimate where the residual's signs make one (else
+    from the interval, halved in log theta while it spans decades). The
     root stays the interval's one root. Where the residual's signs at the interval's ends do
     not differ (rounding at a band's end), the estimate is returned as it is (NaN if none)."""
     fa, fb = _residual(kind, num, den, lo), _residual(kind, num, den, hi)
@@ -201,6 +210,22 @@ def polish(kind, num, den, theta, lo, hi):
             if ga * fa > 0.0 and gb * fb > 0.0:
                 a, fa, b, fb = ta, ga, tb, gb
                 break
+    # a bracket over decades (theta, or pi - theta on the upper half) is first halved in
+    # its logarithm, where a secant through its ends would creep
+    upper = a >= 0.5 * math.pi
+    for _ in range(64):
+        ga, gb = (math.pi - b, math.pi - a) if upper else (a, b)
+        if not (ga > 0.0 and gb > 4.0 * ga):
+            break
+        t = math.sqrt(ga * gb)
+        t = math.pi - t if upper else t
+        f = _residual(kind, num, den, t)
+        if f == 0.0:
+            return t
+        if (f > 0.0) == (fa > 0.0):
+            a, fa = t, f
+        else:
+            b, fb = t, f
     side = 0
     for _ in range(100):
         if b - a <= 4.0 * UNIT * b:
@@ -372,9 +397,11 @@ def minimum_of(num, rnum, den, rden, best, at=np.nan):
     _FLAT of the best value found holds nothing smaller; the others are split, the ratio
     taken at each split point (a value it takes). The second bound closes as the square of
     the width, so that a minimum is closed in a few dozen splits; an interval too narrow to
-    split, or past the budget, is unresolved. The least value found is then refined about
-    its point (:func:`_polish_minimum`), so that it is the minimum's to rounding, not only to
-    _FLAT."""
+    split, or past the budget, is unresolved. Each lower basin found (the seed's, and each
+    split point's that improves on the best) has its least value taken by golden section
+    (:func:`_golden`), so that the best value is the minimum's to rounding, not only to
+    _FLAT; an interval holding that point is split there, which leaves it at the parts'
+    ends, where P - best Q has zero slope, and lets the bound close on wide parts."""
     num, rnum, den, rden = _reduced(num, rnum, den, rden)
     ne, rne, no_, rno = even_odd(num, rnum)
     de, rde, do_, rdo = even_odd(den, rden)
@@ -382,11 +409,18 @@ def minimum_of(num, rnum, den, rden, best, at=np.nan):
     parts = (halves(ne, rne), halves(no_, rno), halves(de, rde), halves(do_, rdo))
     sizes = (ne.size, no_.size, de.size, do_.size)
     width = max(sizes)
-    misses, used, span = 0, 0, 0.0
+    misses, used = 0, 0
+    at_half, at_x = -1, 0.0  # where the least value found lies (its half and x)
+    if at == at:  # the seed's basin, by golden section about it
+        value, th = _golden(num, den, max(0.5 * at, THETA_MIN), min(1.5 * at, math.pi), _GOLDEN)
+        if value < best:
+            best, at = value, th
+        at_half, at_x = x_of(at)
     stack = np.empty((_DEPTH + 3, 4, 2, width))  # per interval: 4 parts, coefficients, radii
     sx = np.empty((_DEPTH + 3, 3))
     work = np.empty((6, d + 2))
     b, rb, e, re_ = np.empty(d + 1), np.empty(d + 1), np.empty(d + 1), np.empty(d + 1)
+    w, rw = np.empty(width), np.empty(width)  # the splits' scratch
     for half in range(2):
         for j in range(4):
             stack[0, j, 0, :sizes[j]] = parts[j][0][half]
@@ -415,42 +449,53 @@ def minimum_of(num, rnum, den, rden, best, at=np.nan):
             xm = 0.5 * (xa + xb)
             if not ((half == 0 and xm < X_MIN) or (half == 1 and xm < X_END)):
                 value = _abs2_ratio(num, den, v_of(half, xm))
-                if value < best:
-                    best, at = value, theta_of(half, xm)
-                    span = abs(theta_of(half, xb) - theta_of(half, xa))
+                if value < best:  # a lower basin: its least value, by golden section
+                    ta, tb = theta_of(half, max(xa, X_MIN if half == 0 else X_END)), \
+                        theta_of(half, xb)
+                    value, th = _golden(num, den, min(ta, tb), max(ta, tb), _GOLDEN_STEP)
+                    if value < best:
+                        best = value
+                        at_half, at_x = x_of(th)
+            # split at the least value's point where it lies inside: the parts then hold it
+            # at an end, where P - best Q has its minimum (0 slope), and close wide
+            s = 0.5
+            if at_half == half and xa < at_x < xb:
+                s = min(max((at_x - xa) / (xb - xa), 1.0 / 64.0), 63.0 / 64.0)
+            xs = xa + s * (xb - xa)
             for j in range(4):  # the upper part into slot top + 1, the lower into top
                 k = sizes[j]
-                split(cur[j, 0, :k], cur[j, 1, :k], 0.5, stack[top, j, 0, :k],
-                      stack[top, j, 1, :k], stack[top + 1, j, 0, :k], stack[top + 1, j, 1, :k])
-            sx[top, 0], sx[top, 1], sx[top, 2] = xa, xm, depth + 1
-            sx[top + 1, 0], sx[top + 1, 1], sx[top + 1, 2] = xm, xb, depth + 1
+                split_with(cur[j, 0, :k], cur[j, 1, :k], s, stack[top, j, 0, :k],
+                           stack[top, j, 1, :k], stack[top + 1, j, 0, :k],
+                           stack[top + 1, j, 1, :k], w[:k], rw[:k])
+            sx[top, 0], sx[top, 1], sx[top, 2] = xa, xs, depth + 1
+            sx[top + 1, 0], sx[top + 1, 1], sx[top + 1, 2] = xs, xb, depth + 1
             top += 2
-    if at == at:
-        best = _polish_minimum(num, den, best, at, span if span > 0.0 else 1e-6 * at)
     return best, misses
 
 
 @compiled
-def _polish_minimum(num, den, best, at, h):
-    """The least value of |num / den|^2 found by golden-section search in [at - h, at + h]
-    (inside the band), from ``best`` at ``at``: a value the ratio takes, never more than
-    ``best``."""
-    a, b = max(at - h, THETA_MIN), min(at + h, math.pi)
+def _golden(num, den, a, b, steps):
+    """The least value of |num / den|^2 found by golden-section search in [a, b] (theta, in
+    the band), and its theta: a value the ratio takes."""
     r = 0.5 * (math.sqrt(5.0) - 1.0)
     c, d = b - r * (b - a), a + r * (b - a)
     fc = _abs2_ratio(num, den, math.tan(0.5 * c))
     fd = _abs2_ratio(num, den, math.tan(0.5 * d))
-    for _ in range(60):
+    best, at = (fc, c) if fc < fd else (fd, d)
+    for _ in range(steps):
         if fc < fd:
             b, d, fd = d, c, fc
             c = b - r * (b - a)
             fc = _abs2_ratio(num, den, math.tan(0.5 * c))
+            if fc < best:
+                best, at = fc, c
         else:
             a, c, fc = c, d, fd
             d = a + r * (b - a)
             fd = _abs2_ratio(num, den, math.tan(0.5 * d))
-        best = min(best, fc, fd)
-    return best
+            if fd < best:
+                best, at = fd, d
+    return best, at
 
 
 @compiled
