@@ -520,3 +520,23 @@ def test_the_dense_reference_agrees_on_random_designs(lower_axis):
             assert ds[name].item() == pytest.approx(value, rel=1e-9), name
         checked += 1
     assert checked >= 3
+
+
+def test_a_single_design_takes_the_compiled_search_first(monkeypatch):
+    """With the kernels compiled in the environment, a single design (engine "auto", numpy's
+    size) is searched on polynomial roots by the compiled kernel first: the numpy stages'
+    interval bounds, which took 17 s on this design, are not run at all, and the values are
+    the regression design's dense reference's."""
+    from feeddrive.analysis import metrics
+
+    from conftest import kernels_compiled
+
+    kernels_compiled()
+    calls = []
+    real = metrics._frequency_metrics
+    monkeypatch.setattr(metrics, "_frequency_metrics",
+                        lambda *a, **k: calls.append(1) or real(*a, **k))
+    ds = fd.evaluate(REGRESSION["pi_feedforward_table_motor"])
+    assert bool(ds.certified) and calls == []
+    for k, want in REGRESSION_VALUES["pi_feedforward_table_motor"].items():
+        assert ds[k].item() == pytest.approx(want, rel=1e-9), k

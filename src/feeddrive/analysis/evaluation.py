@@ -133,6 +133,11 @@ def evaluate_batch(batch: Batch, search: str = "certified", engine: str = "auto"
     out = mechanical_metrics(mech, p, shape)
     ctrl = controller_from_values(p)
     auto = engine == "auto"
+    if certified and auto and not compiled and _kernel_ready():
+        # a small batch: the search on polynomial roots compiled, loaded from numba's cache
+        # (0.8 s, once a process), goes first: some 1 ms a design, where the numpy stages'
+        # bounds take 3 ms to 20 s (metrics.closed_loop_metrics)
+        _kernel.load()
     out.update(_closed_loop(plant, ctrl, p, shape, batch.size, certified, compiled=compiled,
                             exhaustive=not auto, workers=workers))
     if certified and auto and not compiled:
@@ -202,8 +207,7 @@ def _prove_by_the_kernel(out: dict[str, np.ndarray], plant: DiscretePlant,
     1e-9 wherever both complete; tests/test_kernel.py, tests/test_polynomial_search.py). In
     ``out`` in place."""
     work = shape or (1,)
-    if not (np.any(out["stable"] & ~out["certified"]) and _kernel.AVAILABLE
-            and not compile_later("analysis")):
+    if not (np.any(out["stable"] & ~out["certified"]) and _kernel_ready()):
         return
     flat = {k: np.array(v).reshape(-1) for k, v in out.items()}
     index = np.unravel_index(np.arange(flat["stable"].size), work)
@@ -213,6 +217,12 @@ def _prove_by_the_kernel(out: dict[str, np.ndarray], plant: DiscretePlant,
                    np.broadcast_to(p["operation.feed"], work)[index], workers)
     for k, v in flat.items():
         out[k] = v.reshape(np.shape(out[k]))
+
+
+def _kernel_ready() -> bool:
+    """Whether the compiled kernel may run now: numba installed, and the kernels compiled in
+    this environment already (or the foreground mode, which compiles them now)."""
+    return _kernel.AVAILABLE and not compile_later("analysis")
 
 
 def _loop_shape(plant: DiscretePlant, ctrl: DiscreteController, work: tuple[int, ...],

@@ -93,7 +93,7 @@ from ._layout import (
     OUTPUTS,
 )
 
-__all__ = ["AVAILABLE", "BUDGET", "CIRCLE_OUTPUTS", "COMPILE_SECONDS", "OUTPUTS", "built",
+__all__ = ["AVAILABLE", "BUDGET", "CIRCLE_OUTPUTS", "COMPILE_SECONDS", "OUTPUTS", "built", "load",
            "circle_compiled",
            "closed_loop_compiled", "closed_loop_polynomial", "discretize_flat", "go_poles",
            "one_minus_radius_squared", "polynomial_metrics"]
@@ -132,6 +132,12 @@ def _drivers() -> dict[bool, object]:
         for table, parallel, serial in _PAIRS:
             table[True], table[False] = jitted[parallel], jitted[serial]
     return _DRIVERS
+
+
+def load() -> None:
+    """Make the kernel's functions numba's in this process (compiled, or loaded from its
+    cache at their first call): :func:`built` is then True."""
+    _drivers()
 
 
 def built() -> bool:
