@@ -46,23 +46,23 @@ STAGES = ("closed-loop matrix and eigenvalues", "G_o matrix and eigenvalues", "t
           "roots and the responses there", "modulus margin and peak gain",
           "margins, bandwidth, circle (all)")
 k._drivers()
-_eig, _grid, _responses = eigen._eigvals, grid_search._grid, responses._grid_responses
+_eig, _grid, _responses = eigen.eigvals, grid_search.grid, responses.grid_responses
 _params, _matrix, _go_eigvals = closed_loop.params, closed_loop.loop_matrix, closed_loop.go_eigvals
-_brackets, _roots = grid_search._crossing_brackets, grid_search._roots
-_minimum, _design, _KF = grid_search._minimum, grid_search._design, _layout._P_KF
+_brackets, _roots = grid_search.crossing_brackets, grid_search.refined_roots
+_minimum, _design, _KF = grid_search.minimum, grid_search.design, _layout.P_KF
 CERTIFIED_STAGES = ("eigenvalues and the grid", "the grid's records", "the grid's bounds",
                     "verdicts and bisections", "roots, margins, bandwidth, circle (all)")
 _cs = certified_search
-_stable_grid, _grid_records, _constants = _cs._stable_grid, _cs._grid_records, _cs._constants
-_grid_bounds, _search, _design_certified = (_cs._grid_bounds, _cs._certified_search,
-                                            _cs._design_certified)
-_RTOL, _BUDGET, _DEPTH = certify.RTOL, _layout.BUDGET, _layout._MAX_DEPTH
+_stable_grid, _grid_records, _constants = _cs.stable_grid, _cs.grid_records, _cs.constants
+_grid_bounds, _search, _design_certified = (_cs.grid_bounds, _cs.certified_search,
+                                            _cs.design_certified)
+_RTOL, _BUDGET, _DEPTH = certify.RTOL, _layout.BUDGET, _layout.MAX_DEPTH
 
 
 @numba.njit(error_model="numpy")
 def _run(stop, zoh, q, delay, fixed, u):
     acc = 0.0
-    out = np.empty(_layout._N_OUT)
+    out = np.empty(_layout.N_OUT)
     no_go = np.empty(0, np.complex128)
     for i in range(q.shape[0]):
         if stop == 7:  # the kernel's whole pass of a design, as closed_loop_compiled runs it
@@ -85,7 +85,7 @@ def _run(stop, zoh, q, delay, fixed, u):
         if stop < 3:
             acc += th[4]
             continue
-        y = np.empty((_layout._N_Y, f))
+        y = np.empty((_layout.N_Y, f))
         _responses(p, delay, th, y)
         if stop < 4:
             acc += y[0, 3]
@@ -101,15 +101,15 @@ def _run(stop, zoh, q, delay, fixed, u):
         if stop < 6:
             acc += (roots[0] + at_root[0].real) if nb else 0.0
             continue
-        acc += _minimum(5, y[_layout._Y_MODULUS], th, p, delay, DISTINCT) + _minimum(
-            6, y[_layout._Y_PEAK], th, p, delay, DISTINCT)
+        acc += _minimum(5, y[_layout.Y_MODULUS], th, p, delay, DISTINCT) + _minimum(
+            6, y[_layout.Y_PEAK], th, p, delay, DISTINCT)
     return acc
 
 
 @numba.njit(error_model="numpy")
 def _run_certified(stop, zoh, q, delay, fixed, u):
     acc = 0.0
-    out = np.empty(_layout._N_OUT)
+    out = np.empty(_layout.N_OUT)
     no_go = np.empty(0, np.complex128)
     for i in range(q.shape[0]):
         if stop == 4:  # the kernel's whole pass of a design
@@ -124,19 +124,19 @@ def _run_certified(stop, zoh, q, delay, fixed, u):
         if stop < 1 or f == 0:
             acc += f
             continue
-        rr, mm = np.empty((_layout._N_R, f)), np.empty((_layout._N_M, f))
+        rr, mm = np.empty((_layout.N_R, f)), np.empty((_layout.N_M, f))
         _grid_records(p, delay, th, rr, mm)
         if stop < 2:
             acc += rr[0, 1]
             continue
-        bnd = np.empty((_layout._N_B, f - 1))
+        bnd = np.empty((_layout.N_B, f - 1))
         c = _constants(p)
         _grid_bounds(p, delay, c, th, rr, mm, bnd)
         if stop < 3:
             acc += bnd[0, 0]
             continue
-        work = (np.empty((_DEPTH + 4, 7)), np.empty((_layout._N_R, _DEPTH + 4)),
-                np.empty((_layout._N_M, _DEPTH + 4)), np.empty((_layout._N_B, 1)), np.zeros(1))
+        work = (np.empty((_DEPTH + 4, 7)), np.empty((_layout.N_R, _DEPTH + 4)),
+                np.empty((_layout.N_M, _DEPTH + 4)), np.empty((_layout.N_B, 1)), np.zeros(1))
         acc += _search(th, rr, mm, bnd, p, delay, c, work, _RTOL, _BUDGET, DISTINCT)[4]
     return acc
 

@@ -104,13 +104,13 @@ def test_the_compiled_bounds_hold_against_dense_samples(lower_axis, delay):
     sampled = {0: r["L"], 1: r["Gsat"], 2: r["forward"] * pieces.p_pos, 3: r["Go_den"],
                4: r["forward"] * pieces.p_t, 5: 1.0 + r["L"]}
     _kernel._drivers()
-    out = np.empty((_kernel._layout._N_B, 1))
+    out = np.empty((_kernel._layout.N_B, 1))
     for i in range(len(designs)):
         p = tuple(float(v) for v in table[i])
-        rec, mod = np.empty((_kernel._layout._N_R, 2)), np.empty((_kernel._layout._N_M, 2))
+        rec, mod = np.empty((_kernel._layout.N_R, 2)), np.empty((_kernel._layout.N_M, 2))
         for j, x in enumerate((a[i], b[i])):
-            _kernel.bounds._record_at(p, delay, x, rec, mod, j)
-        _kernel.bounds._bounds(p, float(delay), _kernel.bounds._constants(p), a[i], b[i], rec, mod,
+            _kernel.bounds.record_at(p, delay, x, rec, mod, j)
+        _kernel.bounds.bounds(p, float(delay), _kernel.bounds.constants(p), a[i], b[i], rec, mod,
                                0, 1, out, 0)
         for k, h in sampled.items():
             size = np.abs(h[i]).max()
@@ -337,8 +337,8 @@ def test_the_compiled_eigenvalues_against_lapack(lower_axis):
                 *closed_loop_matrix(plant, ctrl, paper_open_loop=True)]
     for m in matrices:
         expected = np.linalg.eigvals(m)
-        assert _matched_error(_kernel.eigen._eigvals(m), expected) < 1e-12
-        np.testing.assert_array_equal(_kernel.eigen._lapack_eigvals(m), expected)
+        assert _matched_error(_kernel.eigen.eigvals(m), expected) < 1e-12
+        np.testing.assert_array_equal(_kernel.eigen.lapack_eigvals(m), expected)
 
 
 @pytest.mark.parametrize("delay", [0, 1, 2])
@@ -422,16 +422,16 @@ def test_the_polynomial_sine_and_the_clusters_against_libm():
     xs = np.concatenate([np.geomspace(1e-9, np.pi / 2, 4000),
                          np.pi / 2 - np.geomspace(1e-12, 1.0, 1000)])
     for x in xs:
-        s = _python(_kernel.responses._sin_quadrant)(float(x))
+        s = _python(_kernel.responses.sin_quadrant)(float(x))
         assert abs(s - math.sin(x)) <= 4 * np.spacing(math.sin(x)), x
     for th in np.geomspace(grid.THETA_MIN, np.pi, 500):
-        xr, xi = _python(_kernel.responses._zm1)(float(th))
+        xr, xi = _python(_kernel.responses.zm1)(float(th))
         z = np.expm1(1j * th)
         assert abs(xr - z.real) <= 1e-15 * abs(z) and abs(xi - z.imag) <= 1e-15 * abs(z), th
     u = grid._CLUSTER_U
     for center, half_width in [(0.3, 1e-3), (1e-4, 1e-4), (2.0, 1e-9), (1.0, 5.0), (3.1, 1e-16)]:
         got = np.empty(u.size)
-        _python(_kernel.grid_search._cluster)(got, 0, center, half_width, u, grid.THETA_MIN)
+        _python(_kernel.grid_search.cluster)(got, 0, center, half_width, u, grid.THETA_MIN)
         want = np.clip(grid._cluster(np.array([center]), np.array([half_width]))[0],
                        grid.THETA_MIN, np.pi)
         np.testing.assert_allclose(got, want, rtol=1e-14)
@@ -452,8 +452,8 @@ def _kernel_inputs(base, seed: int, n: int):
     plant = plant.broadcast_to((n,))
     ctrl = controller_from_values(batch.values).broadcast_to((n,))
     _kernel._drivers()
-    cl = np.array([_kernel.eigen._eigvals(m) for m in closed_loop_matrix(plant, ctrl)])
-    go = np.array([_kernel.eigen._eigvals(m) for m in closed_loop_matrix(plant, ctrl,
+    cl = np.array([_kernel.eigen.eigvals(m) for m in closed_loop_matrix(plant, ctrl)])
+    go = np.array([_kernel.eigen.eigvals(m) for m in closed_loop_matrix(plant, ctrl,
                                                                    paper_open_loop=True)])
     return _kernel._table(plant, ctrl, np.ones(n), np.ones(n)), cl, go, plant, ctrl
 
@@ -463,7 +463,7 @@ def _compiled_grid(q, cl, go):
     from feeddrive.analysis import frequency_grid as grid
 
     search = _kernel.grid_search
-    return search._grid(_kernel.closed_loop.params(q), cl, go, _kernel._fixed_grid(), grid._CLUSTER_U,
+    return search.grid(_kernel.closed_loop.params(q), cl, go, _kernel._fixed_grid(), grid._CLUSTER_U,
                         grid._N_CL_CLUSTERS, grid._N_GO_CLUSTERS, grid.THETA_MIN)
 
 
@@ -499,21 +499,21 @@ def test_roots_do_not_depend_on_the_size_of_the_bracket_ends_values(lower_axis):
             continue
         p = _kernel.closed_loop.params(q[i])
         th = _compiled_grid(q[i], cl[i], go[i])
-        y = np.empty((_kernel._layout._N_Y, th.size))
-        _kernel.responses._grid_responses(p, 1, th, y)
+        y = np.empty((_kernel._layout.N_Y, th.size))
+        _kernel.responses.grid_responses(p, 1, th, y)
         kinds, br = np.empty(4 * th.size + 1, np.int64), np.empty((4 * th.size + 1, 4))
-        nb = _kernel.grid_search._crossing_brackets(y, th, kinds, br)
+        nb = _kernel.grid_search.crossing_brackets(y, th, kinds, br)
         roots, scaled = np.empty(nb), np.empty(nb)
         stale = br[:nb].copy()
         stale[:, 2:] *= np.exp(rng.uniform(-4, 4, (nb, 2)))
         at_root, at_scaled = np.empty(nb, complex), np.empty(nb, complex)
-        _kernel.grid_search._roots(kinds, br[:nb].copy(), nb, p, 1, roots, at_root)
-        _kernel.grid_search._roots(kinds, stale, nb, p, 1, scaled, at_scaled)
+        _kernel.grid_search.refined_roots(kinds, br[:nb].copy(), nb, p, 1, roots, at_root)
+        _kernel.grid_search.refined_roots(kinds, stale, nb, p, 1, scaled, at_scaled)
         np.testing.assert_allclose(scaled, roots, rtol=1e-12, atol=0)
         assert np.all((roots >= br[:nb, 0]) & (roots <= br[:nb, 1]))
         want = loop_responses(plant.take(np.array([i])), ctrl.take(np.array([i])),
                               roots[None], which=("L", "Go"))
-        of_l = kinds[:nb] <= _kernel._layout._IMAG_L
+        of_l = kinds[:nb] <= _kernel._layout.IMAG_L
         want = np.where(of_l, want["L"][0], want["Go"][0])
         np.testing.assert_allclose(at_root, want, rtol=1e-12, atol=0)
         checked += nb
@@ -524,7 +524,7 @@ def test_a_grid_without_local_minima_reports_nan():
     """Where no grid value is a finite local minimum, the refined minimum is NaN (nothing
     was computed), not the grid's +inf."""
     v = np.full(20, np.nan)
-    assert np.isnan(_python(_kernel.grid_search._minimum)(5, v, np.linspace(0.1, 1.0, 20), None, 0, 1e-13))
+    assert np.isnan(_python(_kernel.grid_search.minimum)(5, v, np.linspace(0.1, 1.0, 20), None, 0, 1e-13))
 
 
 def _term_sizes(plant, theta):
@@ -603,7 +603,7 @@ def test_build_rebinds_every_registered_function_in_every_module():
             assert not (isinstance(value, types.FunctionType) and value in plain), (
                 module.__name__, name)
     assert _kernel.grid_search._prange is not range and _kernel.eigen._dgeev is not None
-    assert _python(_kernel.grid_search._roots) in plain
+    assert _python(_kernel.grid_search.refined_roots) in plain
 
 
 def test_a_changed_kernel_source_clears_its_cache(tmp_path, monkeypatch):
@@ -613,7 +613,7 @@ def test_a_changed_kernel_source_clears_its_cache(tmp_path, monkeypatch):
 
     folder = tmp_path / "cache"
     folder.mkdir()
-    mine = folder / "grid_search._all-10.py311.nbi"
+    mine = folder / "grid_search.all_designs-10.py311.nbi"
     other = folder / "somebody_else._f-3.py311.nbi"
     for f in (mine, other):
         f.write_text("x")

@@ -120,9 +120,9 @@ def _mp_loop(p, omr, delay):
     f = lambda k: mpmath.mpf(float(p[k]))  # noqa: E731
     q, r, s = [mpmath.mpf(1)], [mpmath.mpf(0)], [mpmath.mpf(0)]
     for k in range(3):
-        gr, gi = f(lay._P_GAP + 2 * k), f(lay._P_GAP + 2 * k + 1)
-        rho = (f(lay._P_RHO + 2 * k), f(lay._P_RHO + 2 * k + 1))
-        sig = (f(lay._P_SIGMA + 2 * k), f(lay._P_SIGMA + 2 * k + 1))
+        gr, gi = f(lay.P_GAP + 2 * k), f(lay.P_GAP + 2 * k + 1)
+        rho = (f(lay.P_RHO + 2 * k), f(lay.P_RHO + 2 * k + 1))
+        sig = (f(lay.P_SIGMA + 2 * k), f(lay.P_SIGMA + 2 * k + 1))
         if gi < 0:
             continue
         if gi == 0:
@@ -133,13 +133,13 @@ def _mp_loop(p, omr, delay):
             b = [2 * (sig[0] * gr + sig[1] * gi), 2 * (sig[0] * (2 - gr) - sig[1] * gi)]
         r, s = _add(_mul(r, fac), _mul(a, q)), _add(_mul(s, fac), _mul(b, q))
         q = _mul(q, fac)
-    nt = _add([f(lay._P_BX) * x for x in q], _mul([mpmath.mpf(1), mpmath.mpf(-1)], r))
+    nt = _add([f(lay.P_BX) * x for x in q], _mul([mpmath.mpf(1), mpmath.mpf(-1)], r))
     nm = _add(nt, _shift(s), 1, 2)
-    npos = nm if p[lay._P_POS] > 0.5 else nt
-    nvel = nm if p[lay._P_VEL] > 0.5 else nt
-    t, kv, kf, omp, gki = (f(lay._P_T), f(lay._P_KV), f(lay._P_KF), f(lay._P_OMP),
-                           f(lay._P_GKI))
-    kpt = mpmath.mpf(float(p[lay._P_KP] * p[lay._P_T]))  # the product as the float code rounds it
+    npos = nm if p[lay.P_POS] > 0.5 else nt
+    nvel = nm if p[lay.P_VEL] > 0.5 else nt
+    t, kv, kf, omp, gki = (f(lay.P_T), f(lay.P_KV), f(lay.P_KF), f(lay.P_OMP),
+                           f(lay.P_GKI))
+    kpt = mpmath.mpf(float(p[lay.P_KP] * p[lay.P_T]))  # the product as the float code rounds it
     cn = [kv * (omp + gki), kv * (2 - omp + gki)]
     cd = [omp, 2 - omp]
     bb = [kpt, kpt + 2 * kf]
@@ -214,7 +214,7 @@ def test_a_local_square_s_radii_bound_its_rounding():
         xa = float(rng.uniform(0, 0.5)) * float(rng.choice([1.0, 1e-6, 1e-12]))
         xb = xa + (0.5 - xa) * float(rng.uniform(1e-9, 1.0))
         work, out, rout = np.empty((6, d + 2)), np.empty(d + 1), np.empty(d + 1)
-        polynomial_search._local_square(e, np.zeros(me), o, np.zeros(mo), d, half, xa, xb,
+        polynomial_search.local_square(e, np.zeros(me), o, np.zeros(mo), d, half, xa, xb,
                                         work, out, rout)
         a, b = mpmath.mpf(xa), mpmath.mpf(xb)
         t0, t1, s0, s1 = (a, b, 1 - a, 1 - b) if half == 0 else (1 - a, 1 - b, a, b)
@@ -243,7 +243,7 @@ def test_de_casteljau_s_radii_bound_its_rounding():
         rb = np.zeros(d + 1)
         exact = _mp(b)
         for _ in range(30):
-            s = float(rng.choice(bernstein._SPLITS))
+            s = float(rng.choice(bernstein.SPLITS))
             left, rl, right, rr = (np.empty(d + 1) for _ in range(4))
             bernstein.split(b, rb, s, left, rl, right, rr)
             w, lo, hi = list(exact), [], []
@@ -344,12 +344,12 @@ def test_a_crossing_is_polished_on_the_response_to_its_last_digits():
                          - mp[3] ** 2, 0.001)
     gain_at = float(2 * mpmath.atan(mpmath.sqrt(x2)))
     phase_at = float(2 * mpmath.atan(mpmath.sqrt(mp[0] * mp[1] + mp[1] * mp[2] + mp[2] * mp[0])))
-    for kind, at in ((polynomial_search._GAIN, gain_at), (polynomial_search._PHASE, phase_at)):
+    for kind, at in ((polynomial_search.GAIN, gain_at), (polynomial_search.PHASE, phase_at)):
         got = polynomial_search.polish(kind, num, den, at * (1 + 1e-6), 0.5 * at,
                                          min(2.0 * at, 3.0))
         assert got == pytest.approx(at, rel=1e-14)
     # not bracketed: [2 at, 3 at] holds no crossing, the estimate stays as given
-    assert polynomial_search.polish(polynomial_search._GAIN, num, den, 2.5 * gain_at,
+    assert polynomial_search.polish(polynomial_search.GAIN, num, den, 2.5 * gain_at,
                                     2.0 * gain_at, 3.0 * gain_at) == 2.5 * gain_at
 
 

@@ -66,31 +66,31 @@ from . import (
 )
 from ._compiled import build
 from ._layout import (
-    _N_OUT,
-    _N_P,
-    _N_Z,
-    _O_CIRCLE,
-    _P_ANTI,
-    _P_BX,
-    _P_FEED,
-    _P_GAP,
-    _P_GKI,
-    _P_KF,
-    _P_KP,
-    _P_KV,
-    _P_OMP,
-    _P_POS,
-    _P_RADIUS,
-    _P_RES,
-    _P_RHO,
-    _P_SIGMA,
-    _P_T,
-    _P_VEL,
-    _Z_AD,
-    _Z_BD,
-    _Z_POLE,
     BUDGET,
+    N_OUT,
+    N_P,
+    N_Z,
+    O_CIRCLE,
     OUTPUTS,
+    P_ANTI,
+    P_BX,
+    P_FEED,
+    P_GAP,
+    P_GKI,
+    P_KF,
+    P_KP,
+    P_KV,
+    P_OMP,
+    P_POS,
+    P_RADIUS,
+    P_RES,
+    P_RHO,
+    P_SIGMA,
+    P_T,
+    P_VEL,
+    Z_AD,
+    Z_BD,
+    Z_POLE,
 )
 
 __all__ = ["AVAILABLE", "BUDGET", "CIRCLE_OUTPUTS", "COMPILE_SECONDS", "OUTPUTS", "built", "load",
@@ -113,12 +113,12 @@ _PLANT: dict[bool, object] = {}
 _GO: dict[bool, object] = {}
 _CIRCLES: dict[bool, object] = {}
 _POLYNOMIAL: dict[bool, object] = {}
-_PAIRS = ((_DRIVERS, grid_search._all, grid_search._each),
-          (_CERTIFIED, certified_search._all_certified, certified_search._each_certified),
-          (_PLANT, zoh._plant_all, zoh._plant_each),
+_PAIRS = ((_DRIVERS, grid_search.all_designs, grid_search.each_design),
+          (_CERTIFIED, certified_search.all_certified, certified_search.each_certified),
+          (_PLANT, zoh.plant_all, zoh.plant_each),
           (_GO, closed_loop.go_poles_all, closed_loop.go_poles_each),
           (_CIRCLES, closed_loop.circles_all, closed_loop.circles_each),
-          (_POLYNOMIAL, polynomial_search._all_polynomial, polynomial_search._each_polynomial))
+          (_POLYNOMIAL, polynomial_search.all_polynomial, polynomial_search.each_polynomial))
 #: no drive between the controller and the plant: H = 1 / 1 (polynomials.loop_polynomials)
 _NO_DRIVE = (np.ones(1), np.zeros(1), np.ones(1), np.zeros(1))
 
@@ -170,34 +170,34 @@ def discretize_flat(a3: np.ndarray, b3: np.ndarray, t: np.ndarray, parallel: boo
 
 
 def _table(plant: DiscretePlant, ctrl: DiscreteController, radius, feed) -> np.ndarray:
-    """The per-design table the kernel reads (the _P_ columns), (n, _N_P): each column written
+    """The per-design table the kernel reads (the _P_ columns), (n, N_P): each column written
     in place (complex values as real, imaginary pairs)."""
     n = plant.shape[0]
-    table = np.empty((n, _N_P))
-    for col, v in ((_P_GAP, plant.gap), (_P_RHO, plant.rho), (_P_SIGMA, plant.sigma)):
+    table = np.empty((n, N_P))
+    for col, v in ((P_GAP, plant.gap), (P_RHO, plant.rho), (P_SIGMA, plant.sigma)):
         v = np.broadcast_to(v, (n, 3))
         table[:, col:col + 6:2], table[:, col + 1:col + 6:2] = v.real, v.imag
     k = np.argmax(np.abs(plant.poles_s.imag), axis=-1)
     res = np.take_along_axis(plant.lam, k[:, None], axis=-1)[:, 0]
     t = np.broadcast_to(ctrl.sampling_period, n)
-    for col, v in ((_P_BX, plant.bx), (_P_RES, res), (_P_ANTI, plant.antiresonance)):
+    for col, v in ((P_BX, plant.bx), (P_RES, res), (P_ANTI, plant.antiresonance)):
         table[:, col], table[:, col + 1] = np.real(v), np.imag(v)
-    for col, v in ((_P_T, t), (_P_KP, ctrl.kp), (_P_KV, ctrl.kv),
-                   (_P_GKI, (t / ctrl.tau_vi) * ctrl.ki), (_P_OMP, ctrl.one_minus_pole),
-                   (_P_KF, ctrl.kf), (_P_POS, ctrl.position_from_motor),
-                   (_P_VEL, ctrl.velocity_from_motor), (_P_RADIUS, radius), (_P_FEED, feed)):
+    for col, v in ((P_T, t), (P_KP, ctrl.kp), (P_KV, ctrl.kv),
+                   (P_GKI, (t / ctrl.tau_vi) * ctrl.ki), (P_OMP, ctrl.one_minus_pole),
+                   (P_KF, ctrl.kf), (P_POS, ctrl.position_from_motor),
+                   (P_VEL, ctrl.velocity_from_motor), (P_RADIUS, radius), (P_FEED, feed)):
         table[:, col] = v
     return table
 
 
 def _zoh_rows(plant: DiscretePlant, ctrl: DiscreteController) -> np.ndarray:
     """The rows the kernel builds each design's loop matrices from (the _Z_ columns): A_d,
-    B_d and the integrator's pole, (n, _N_Z)."""
+    B_d and the integrator's pole, (n, N_Z)."""
     n = plant.shape[0]
-    rows = np.empty((n, _N_Z))
-    rows[:, _Z_AD:_Z_BD] = np.broadcast_to(plant.ad, (n, 4, 4)).reshape(n, 16)
-    rows[:, _Z_BD:_Z_POLE] = np.broadcast_to(plant.bd, (n, 4))
-    rows[:, _Z_POLE] = np.broadcast_to(ctrl.pole, n)
+    rows = np.empty((n, N_Z))
+    rows[:, Z_AD:Z_BD] = np.broadcast_to(plant.ad, (n, 4, 4)).reshape(n, 16)
+    rows[:, Z_BD:Z_POLE] = np.broadcast_to(plant.bd, (n, 4))
+    rows[:, Z_POLE] = np.broadcast_to(ctrl.pole, n)
     return rows
 
 
@@ -223,7 +223,7 @@ def go_poles(plant: DiscretePlant, ctrl: DiscreteController, parallel: bool = Tr
 
 
 #: the circle's outputs (:func:`circle`), a run of OUTPUTS
-CIRCLE_OUTPUTS = OUTPUTS[_O_CIRCLE:_O_CIRCLE + 3]
+CIRCLE_OUTPUTS = OUTPUTS[O_CIRCLE:O_CIRCLE + 3]
 
 
 def circle_compiled(plant: DiscretePlant, ctrl: DiscreteController, radius: np.ndarray,
@@ -257,7 +257,7 @@ def closed_loop_compiled(plant: DiscretePlant, ctrl: DiscreteController, radius:
     """
     q = _table(plant, ctrl, radius, feed)
     fixed = _fixed_grid()
-    out = np.empty((q.shape[0], _N_OUT))
+    out = np.empty((q.shape[0], N_OUT))
     go = (np.empty((0, 6 + int(ctrl.delay)), np.complex128) if go is None
           else np.ascontiguousarray(go, dtype=np.complex128))
     fg = frequency_grid
@@ -276,7 +276,7 @@ def closed_loop_compiled(plant: DiscretePlant, ctrl: DiscreteController, radius:
 
 def one_minus_radius_squared(plant: DiscretePlant, ctrl: DiscreteController) -> np.ndarray:
     """1 - |lambda_k|^2 of each plant pole, (n, 3), as -expm1(2 Re(s_k) T): the digits that
-    2 Re(1 - lambda) - |1 - lambda|^2 would cancel near z = 1 (polynomials._pole_factor)."""
+    2 Re(1 - lambda) - |1 - lambda|^2 would cancel near z = 1 (polynomials.pole_factor)."""
     t = np.broadcast_to(ctrl.sampling_period, plant.shape)
     return np.ascontiguousarray(-np.expm1(2.0 * np.broadcast_to(plant.poles_s, plant.shape + (3,))
                                           .real * t[:, None]))
@@ -303,9 +303,9 @@ def closed_loop_polynomial(plant: DiscretePlant, ctrl: DiscreteController, radiu
 
 def _polynomial_columns(plant: DiscretePlant, ctrl: DiscreteController, radius: np.ndarray,
                         feed: np.ndarray, parallel: bool) -> np.ndarray:
-    """:func:`closed_loop_polynomial`'s driver run: the OUTPUTS columns, (n, _N_OUT)."""
+    """:func:`closed_loop_polynomial`'s driver run: the OUTPUTS columns, (n, N_OUT)."""
     q = _table(plant, ctrl, radius, feed)
-    out = np.empty((q.shape[0], _N_OUT))
+    out = np.empty((q.shape[0], N_OUT))
     _drivers()
     driver = _POLYNOMIAL[parallel]
     with announce("the certified frequency search", COMPILE_SECONDS, driver):
@@ -319,12 +319,12 @@ def polynomial_metrics(plant: DiscretePlant, ctrl: DiscreteController, radius: n
     """The frequency-domain metrics of the ``stable`` designs of a small 1-D batch with a
     modal plant, by the search on polynomial roots: the kernel's serial driver where it is
     compiled in this process, else the same functions run as plain Python, design by design
-    (no compiler; some 0.3 s a design). The OUTPUTS columns, (n, _N_OUT), NaN elsewhere."""
+    (no compiler; some 0.3 s a design). The OUTPUTS columns, (n, N_OUT), NaN elsewhere."""
     if built():
         return _polynomial_columns(plant, ctrl, radius, feed, parallel=False)
     q = _table(plant, ctrl, radius, feed)
     omr = one_minus_radius_squared(plant, ctrl)
-    out = np.full((q.shape[0], _N_OUT), np.nan)
+    out = np.full((q.shape[0], N_OUT), np.nan)
     for i in np.flatnonzero(stable):  # a small batch: at most AUTO_COMPILED_CERTIFIED designs
         polynomial_search.frequency_metrics(tuple(q[i]), omr[i], int(ctrl.delay), *_NO_DRIVE,
                                             out[i])

@@ -14,7 +14,7 @@ two parts; a coefficient's radius grows by the rounding of each convex combinati
 rule: no sign change among the coefficients, no root; exactly one, exactly one root. A
 coefficient whose radius leaves its sign open counts as neither: the interval is split again,
 at a point where the new end's sign is decided if one of a few is. An interval too narrow to
-split (``_tiny``) is left unresolved, and the design is then not certified by this method.
+split (``tiny``) is left unresolved, and the design is then not certified by this method.
 
 Part of the compiled kernel (:mod:`feeddrive.analysis._kernel`; docs/model.md, "The guarantee").
 """
@@ -27,18 +27,18 @@ import numpy as np
 
 from ..frequency_grid import THETA_MIN
 from ._compiled import compiled
-from .polynomials import _UP, UNIT
+from .polynomials import UNIT, UP
 
-__all__ = [
-    "X_END", "X_END_PHASE", "X_MIN", "binomial", "changes", "halves", "root_in",
-    "split", "split_point", "split_with", "strip", "theta_of", "v_of", "value_at", "value_at_split", "x_of"
-]
+#: every name of the module: the kernel package is private, its modules import each other's
+__all__ = ["BINOMIALS", "DEPTH", "SPLITS", "X_END", "X_END_PHASE", "X_MIN", "binomial", "changes",
+           "halves", "root_in", "sign", "split", "split_point", "split_with", "strip", "theta_of",
+           "tiny", "v_of", "value_at", "value_at_split", "x_of"]
 
-#: the deepest subdivision: an interval of a half is at least 2^-_DEPTH wide relative to its
-#: end, far below the resolution the searches need (:func:`_tiny`)
-_DEPTH = 200
+#: the deepest subdivision: an interval of a half is at least 2^-DEPTH wide relative to its
+#: end, far below the resolution the searches need (:func:`tiny`)
+DEPTH = 200
 #: where a split point's sign is open, these others are tried (dyadic: 1 - s is exact)
-_SPLITS = (0.5, 0.4375, 0.5625, 0.375, 0.625, 0.25, 0.75)
+SPLITS = (0.5, 0.4375, 0.5625, 0.375, 0.625, 0.25, 0.75)
 #: the searched band's lower end and its last part below the Nyquist end, in each half's x:
 #: a crossing within 1e-12 pi of pi is the Nyquist end itself, as the grid searches take it
 X_MIN = math.sin(0.5 * THETA_MIN) ** 2
@@ -53,15 +53,15 @@ X_END_PHASE = math.sin(0.5 * math.pi * 1e-7) ** 2
 
 #: C(n, k) for n < 64 as floats (exact while below 2^53: every degree of a loop and of its
 #: squares' products), so that no search recomputes one in its inner loops
-_BINOMIALS = np.array([[float(math.comb(n, k)) for k in range(64)] for n in range(64)])
+BINOMIALS = np.array([[float(math.comb(n, k)) for k in range(64)] for n in range(64)])
 
 
 @compiled
 def binomial(n, k):
-    """C(n, k) as a float: from :data:`_BINOMIALS` below n = 64, else by the product (every
+    """C(n, k) as a float: from :data:`BINOMIALS` below n = 64, else by the product (every
     partial product an integer, exact below 2^53)."""
     if n < 64:
-        return _BINOMIALS[n, k]
+        return BINOMIALS[n, k]
     c = 1.0
     for i in range(min(k, n - k)):
         c = c * (n - i) / (i + 1)
@@ -93,7 +93,7 @@ def halves(c, rc):
     binom = 1.0
     for k in range(d + 1):
         b[k] = c[k] / binom
-        rb[k] = (rc[k] / binom + UNIT * abs(b[k])) * _UP
+        rb[k] = (rc[k] / binom + UNIT * abs(b[k])) * UP
         binom = binom * (d - k) / (k + 1)  # exact for the degrees of a loop (< 2^53)
     out, rout = np.empty((2, d + 1)), np.empty((2, d + 1))
     left, rleft, right, rright = np.empty(d + 1), np.empty(d + 1), np.empty(d + 1), np.empty(
@@ -130,13 +130,13 @@ def split_with(b, rb, s, left, rleft, right, rright, w, rw):
         for k in range(d - m + 1):
             x, y = (1.0 - s) * w[k], s * w[k + 1]
             w[k] = x + y
-            rw[k] = ((1.0 - s) * rw[k] + s * rw[k + 1] + g * (abs(x) + abs(y))) * _UP
+            rw[k] = ((1.0 - s) * rw[k] + s * rw[k + 1] + g * (abs(x) + abs(y))) * UP
         left[m], rleft[m] = w[0], rw[0]
         right[d - m], rright[d - m] = w[d - m], rw[d - m]
 
 
 @compiled(inline=True)
-def _sign(x, r):
+def sign(x, r):
     """+1 or -1 where the radius r decides the sign of x, else 0."""
     return 1 if x > r else (-1 if x < -r else 0)
 
@@ -147,7 +147,7 @@ def changes(b, rb):
     sign is open."""
     count, last = 0, 0
     for k in range(b.size):
-        s = _sign(b[k], rb[k])
+        s = sign(b[k], rb[k])
         if s == 0:
             return -1
         if last != 0 and s != last:
@@ -192,9 +192,9 @@ def v_of(half, x):
 
 
 @compiled(inline=True)
-def _tiny(xa, xb, depth):
-    """An interval too narrow to split again: a few ulps of its end, or past _DEPTH."""
-    return xb - xa <= 8.0 * UNIT * xb or depth >= _DEPTH
+def tiny(xa, xb, depth):
+    """An interval too narrow to split again: a few ulps of its end, or past DEPTH."""
+    return xb - xa <= 8.0 * UNIT * xb or depth >= DEPTH
 
 
 @compiled
@@ -229,7 +229,7 @@ def root_in(b, rb):
 
 @compiled
 def value_at_split(b, rb, s):
-    """The polynomial at a split point s (one of _SPLITS, s >= 1/4) of its interval, and its
+    """The polynomial at a split point s (one of SPLITS, s >= 1/4) of its interval, and its
     radius, without de Casteljau's triangle: sum_k b_k C(d, k) s^k (1 - s)^(d - k), each
     basis value rounded by at most d + 1 products (1 - s is exact) and the sum by d more; the
     coefficients' radii pass through the basis, which is positive and sums to 1."""
@@ -243,13 +243,13 @@ def value_at_split(b, rb, s):
         spread += abs(x)
         radius += rb[k] * basis
         sk *= s
-    return value, (radius + (2 * d + 4) * UNIT * spread) * _UP
+    return value, (radius + (2 * d + 4) * UNIT * spread) * UP
 
 
 @compiled
 def split_point(b, rb):
-    """The first of _SPLITS at which the polynomial's sign is decided, else 1/2."""
-    for s in _SPLITS:
+    """The first of SPLITS at which the polynomial's sign is decided, else 1/2."""
+    for s in SPLITS:
         f, r = value_at_split(b, rb, s)
         if abs(f) > r:
             return s

@@ -13,98 +13,101 @@ import numpy as np
 
 from ._compiled import compiled
 from ._layout import (
-    _BANDWIDTH,
-    _BRACKET,
-    _GAIN_GO,
-    _GAIN_L,
-    _IMAG_GO,
-    _IMAG_L,
-    _MAX_DEPTH,
-    _MODULUS,
-    _N_B,
-    _N_M,
-    _N_R,
-    _NONE,
-    _O_CERTIFIED,
-    _PEAK,
-    _R_GO,
-    _R_L,
-    _SLACK,
-    _SPLIT,
-    _UNRESOLVED,
+    BANDWIDTH,
+    BRACKET,
+    GAIN_GO,
+    GAIN_L,
+    IMAG_GO,
+    IMAG_L,
+    MAX_DEPTH,
+    MODULUS,
+    N_B,
+    N_M,
+    N_R,
+    NONE,
+    O_CERTIFIED,
+    PEAK,
+    R_GO,
+    R_L,
+    SLACK,
+    SPLIT,
+    UNRESOLVED,
 )
 from .bounds import (
-    _bounds,
-    _certified_value,
-    _constants,
-    _copy_column,
-    _end_value,
-    _function,
-    _grid_bounds,
-    _grid_records,
-    _of_bound,
-    _real_value,
-    _record_at,
+    bounds,
+    certified_value,
+    constants,
+    copy_column,
+    end_value,
+    function,
+    grid_bounds,
+    grid_records,
+    of_bound,
+    real_value,
+    record_at,
 )
 from .closed_loop import bandwidth_and_circle
 from .grid_search import (
-    _append,
-    _go_row,
-    _margins,
-    _minimum,
-    _roots,
-    _runtime,
-    _sign,
-    _stable_grid,
+    append,
+    go_row,
+    margins,
+    minimum,
+    refined_roots,
+    runtime,
+    sign,
+    stable_grid,
 )
 
-#: the kernel's other modules import this module, not its names
-__all__ = []
+#: every name of the module: the kernel package is private, its modules import each other's
+__all__ = ["all_certified", "bandwidth_keep", "certified_search", "descend_shared",
+           "design_certified", "each_certified", "grid_minimum", "grid_slopes", "grid_values",
+           "grown", "minimum_verdict", "node_verdict", "real_part_may_be_negative", "root_verdict",
+           "too_small"]
 
 
 _prange = range  # numba.prange once compiled (_compiled.build)
 
 
 @compiled(inline=True)
-def _root_verdict(fa, fb, m1, m2, h, tiny):
+def root_verdict(fa, fb, m1, m2, h, tiny):
     """certify.isolate_roots on one interval: no root (equal signs, and a bound that rules one
     out or f monotone), a bracket of one root (a sign change on which f is monotone, or an
     interval too small to split), or split it."""
-    same = _sign(fa) * _sign(fb) > 0
+    same = sign(fa) * sign(fb) > 0
     monotone = abs(fb - fa) > m2 * h * h  # f' has no zero: f' moves by at most m2 h
     if same and (monotone or abs(fa) + abs(fb) > m1 * h
                  or min(abs(fa), abs(fb)) > m2 * h * h / 8):
-        return _NONE
+        return NONE
     if not same and (tiny or monotone):
-        return _BRACKET
-    return _UNRESOLVED if tiny else _SPLIT
+        return BRACKET
+    return UNRESOLVED if tiny else SPLIT
 
 
 @compiled(inline=True)
-def _minimum_verdict(va, vb, m1, m2, h, best, rtol, tiny):
+def minimum_verdict(va, vb, m1, m2, h, best, rtol, tiny):
     """certify.certified_minimum on one interval: its lower bound is within ``rtol`` of
     ``best`` (it cannot hold a smaller value), or split it; one too small to split is
     unresolved unless its lower bound is within certify.SLACK of ``best``."""
     floor = best - (rtol * abs(best) + 1e-300)
     lower = max(0.5 * (va + vb - m1 * h), min(va, vb) - m2 * h * h / 8)
     if lower >= floor:
-        return _NONE
+        return NONE
     if not tiny:
-        return _SPLIT
-    return _NONE if lower >= best - (_SLACK * abs(best) + 1e-300) else _UNRESOLVED
+        return SPLIT
+    return NONE if lower >= best - (SLACK * abs(best) + 1e-300) else UNRESOLVED
 
 
 @compiled(inline=True)
-def _too_small(a, b, depth, used, rtol, budget):
+def too_small(a, b, depth, used, rtol, budget):
     """An interval not to split: narrower than rtol (relative), past the depth limit, or past
     the budget of bisections. One without a finite bound is split: the kernel's designs all
     have a modal form, and a bound is infinite only where an interval is too wide for the
     lower bound of |1 + L| to stay above 0 (G_sat's quotient), which a narrower one cures."""
-    return not (b - a > rtol * b) or depth >= _MAX_DEPTH or used >= budget
+    return not (b - a > rtol * b) or depth >= MAX_DEPTH or used >= budget
 
 
 @compiled
-def _grown(kinds, br, nb):
+def grown(kinds, br, nb):
     """The bracket arrays, twice as long when full."""
     if nb < kinds.size:
         return kinds, br
@@ -116,37 +119,37 @@ def _grown(kinds, br, nb):
 
 
 @compiled
-def _grid_values(kind, rr, certified, v):
-    """The certified function of ``kind`` (:func:`_certified_value`) or the searched one at
-    every grid point into v; an imaginary part is 0 at the Nyquist end (:func:`_end_value`)."""
+def grid_values(kind, rr, certified, v):
+    """The certified function of ``kind`` (:func:`certified_value`) or the searched one at
+    every grid point into v; an imaginary part is 0 at the Nyquist end (:func:`end_value`)."""
     f = rr.shape[1]
     for j in range(f):
-        v[j] = _end_value(kind, rr, j, certified, j == f - 1)
+        v[j] = end_value(kind, rr, j, certified, j == f - 1)
 
 
 @compiled
-def _grid_slopes(kind, bnd, m1, m2):
-    """(M1, M2) of the certified function of ``kind`` on every grid interval (:func:`_of_bound`)."""
+def grid_slopes(kind, bnd, m1, m2):
+    """(M1, M2) of the certified function of ``kind`` on every grid interval (:func:`of_bound`)."""
     for j in range(bnd.shape[1]):
-        m1[j], m2[j] = _of_bound(kind, bnd, j)
+        m1[j], m2[j] = of_bound(kind, bnd, j)
 
 
 @compiled
-def _real_part_may_be_negative(kind, rr, th, m1, m2, keep):
-    """metrics._margins, certified: the intervals on which the real part that goes with the
-    imaginary search ``kind`` (:func:`_real_value`; m1, m2 the bounds of the imaginary part,
+def real_part_may_be_negative(kind, rr, th, m1, m2, keep):
+    """metrics.margins, certified: the intervals on which the real part that goes with the
+    imaginary search ``kind`` (:func:`real_value`; m1, m2 the bounds of the imaginary part,
     which are the response's) is not proved positive into keep; the others hold no phase
     crossing that counts."""
     for j in range(th.size - 1):
-        ra, rb, h = _real_value(kind, rr, j), _real_value(kind, rr, j + 1), th[j + 1] - th[j]
+        ra, rb, h = real_value(kind, rr, j), real_value(kind, rr, j + 1), th[j + 1] - th[j]
         keep[j] = not max(0.5 * (ra + rb - m1[j] * h), min(ra, rb) - m2[j] * h * h / 8) > 0
 
 
 @compiled
-def _grid_minimum(kind, v, th, p, delay, distinct):
-    """The grid's refined minimum of ``kind`` (v on the grid; :func:`_minimum`), or the grid's
+def grid_minimum(kind, v, th, p, delay, distinct):
+    """The grid's refined minimum of ``kind`` (v on the grid; :func:`minimum`), or the grid's
     smallest value where it has no local minimum: where the certified minimum starts."""
-    best = _minimum(kind, v, th, p, delay, distinct)
+    best = minimum(kind, v, th, p, delay, distinct)
     for j in range(v.size):
         if v[j] < best or best != best:
             best = v[j]
@@ -154,7 +157,7 @@ def _grid_minimum(kind, v, th, p, delay, distinct):
 
 
 @compiled
-def _bandwidth_keep(v, keep):
+def bandwidth_keep(v, keep):
     """metrics._bandwidth, certified: every interval up to the grid's first dip of |G_c|
     below 1/sqrt(2) (v of the same sign as |G_c|^2 - 1/2 on the grid); returns that dip's index
     (the last point's where there is none)."""
@@ -170,24 +173,24 @@ def _bandwidth_keep(v, keep):
 
 
 @compiled(inline=True)
-def _node_verdict(kind, sr, ia, ib, a, b, end, m1, m2, best, rtol, tiny):
-    """The verdict on one interval of one searched function (:func:`_root_verdict`, or
-    :func:`_minimum_verdict` for _MODULUS and _PEAK against ``best``), its ends' records in
+def node_verdict(kind, sr, ia, ib, a, b, end, m1, m2, best, rtol, tiny):
+    """The verdict on one interval of one searched function (:func:`root_verdict`, or
+    :func:`minimum_verdict` for MODULUS and PEAK against ``best``), its ends' records in
     columns ia and ib of ``sr``."""
     h = b - a
-    if kind == _MODULUS or kind == _PEAK:
-        return _minimum_verdict(_certified_value(kind, sr, ia), _certified_value(kind, sr, ib),
-                                m1, m2, h, best[kind - _MODULUS], rtol, tiny)
-    return _root_verdict(_end_value(kind, sr, ia, True, a == end),
-                         _end_value(kind, sr, ib, True, b == end), m1, m2, h, tiny)
+    if kind == MODULUS or kind == PEAK:
+        return minimum_verdict(certified_value(kind, sr, ia), certified_value(kind, sr, ib),
+                                m1, m2, h, best[kind - MODULUS], rtol, tiny)
+    return root_verdict(end_value(kind, sr, ia, True, a == end),
+                         end_value(kind, sr, ib, True, b == end), m1, m2, h, tiny)
 
 
 @compiled
-def _descend_shared(j, mask, th, rr, mm, bnd, p, delay, c, work, rtol, budget, best, kinds, br,
+def descend_shared(j, mask, th, rr, mm, bnd, p, delay, c, work, rtol, budget, best, kinds, br,
                     nb):
     """Grid interval j searched depth first for every searched function whose bit is set in
     ``mask`` at once (certify.isolate_roots for the crossings, each certified root a bracket;
-    certify.certified_minimum for _MODULUS and _PEAK below ``best``, which every new sample
+    certify.certified_minimum for MODULUS and PEAK below ``best``, which every new sample
     lowers): one record and one set of bounds per interval serve them all, and an interval
     is split while one of them needs it. ``work`` holds the stack of intervals (a, b, depth,
     the columns of their ends' records, the mask of functions still open), the records (a
@@ -196,8 +199,8 @@ def _descend_shared(j, mask, th, rr, mm, bnd, p, delay, c, work, rtol, budget, b
     st, sr, sm, scratch, misses = work
     n, end = float(delay), th[th.size - 1]
     for k, col in ((0, j), (1, j + 1)):
-        _copy_column(rr, col, sr, k)
-        _copy_column(mm, col, sm, k)
+        copy_column(rr, col, sr, k)
+        copy_column(mm, col, sm, k)
     st[0, 0], st[0, 1], st[0, 2], st[0, 3], st[0, 4], st[0, 5] = th[j], th[j + 1], 0.0, 0.0, 1.0, mask
     top, used = 1, 0
     while top > 0:
@@ -208,28 +211,28 @@ def _descend_shared(j, mask, th, rr, mm, bnd, p, delay, c, work, rtol, budget, b
         if depth == 0.0:
             src, at = bnd, j
         else:
-            _bounds(p, n, c, a, b, sr, sm, ia, ib, scratch, _runtime(0))
+            bounds(p, n, c, a, b, sr, sm, ia, ib, scratch, runtime(0))
             src, at = scratch, 0
-        tiny = _too_small(a, b, depth, used, rtol, budget)
+        tiny = too_small(a, b, depth, used, rtol, budget)
         split = 0
         for kind in range(7):
             if not (open_ >> kind) & 1:
                 continue
-            m1, m2 = _of_bound(kind, src, at)
-            verdict = _node_verdict(kind, sr, ia, ib, a, b, end, m1, m2, best, rtol, tiny)
-            if verdict == _BRACKET:  # the searched function's values at its ends, for _roots
-                kinds, br = _grown(kinds, br, nb)
-                nb = _append(kind, a, b, _function(kind, sr, ia),
-                             _end_value(kind, sr, ib, False, b == end), kinds, br, nb)
-            elif verdict == _UNRESOLVED:
+            m1, m2 = of_bound(kind, src, at)
+            verdict = node_verdict(kind, sr, ia, ib, a, b, end, m1, m2, best, rtol, tiny)
+            if verdict == BRACKET:  # the searched function's values at its ends, for refined_roots
+                kinds, br = grown(kinds, br, nb)
+                nb = append(kind, a, b, function(kind, sr, ia),
+                             end_value(kind, sr, ib, False, b == end), kinds, br, nb)
+            elif verdict == UNRESOLVED:
                 misses[0] += 1.0
-            elif verdict == _SPLIT:
+            elif verdict == SPLIT:
                 split |= 1 << kind
         if split:
             m = 0.5 * (a + b)
-            _record_at(p, delay, m, sr, sm, new)
-            best[0] = min(best[0], _function(_MODULUS, sr, new))  # a value each one takes
-            best[1] = min(best[1], _function(_PEAK, sr, new))
+            record_at(p, delay, m, sr, sm, new)
+            best[0] = min(best[0], function(MODULUS, sr, new))  # a value each one takes
+            best[1] = min(best[1], function(PEAK, sr, new))
             st[top, 0], st[top, 2], st[top, 3], st[top, 5] = m, depth + 1.0, new, split  # right
             top += 1
             st[top, 0], st[top, 1], st[top, 2] = a, m, depth + 1.0  # left, taken first
@@ -240,11 +243,11 @@ def _descend_shared(j, mask, th, rr, mm, bnd, p, delay, c, work, rtol, budget, b
 
 
 @compiled
-def _certified_search(th, rr, mm, bnd, p, delay, c, work, rtol, budget, distinct):
+def certified_search(th, rr, mm, bnd, p, delay, c, work, rtol, budget, distinct):
     """Every crossing of L and G_o and the bandwidth's, each certified alone in a bracket, and
     the certified minima of |1 + L|^2 and -|G_sat|^2: every grid interval decided for each
     searched function from the grid's bounds, the ones to split descended once for all that
-    need it (:func:`_descend_shared`). Returns (kinds, br, nb, the bandwidth's first dip's
+    need it (:func:`descend_shared`). Returns (kinds, br, nb, the bandwidth's first dip's
     index, the two minima)."""
     f = th.size
     kinds = np.empty(4 * f + 1, np.int64)
@@ -255,88 +258,88 @@ def _certified_search(th, rr, mm, bnd, p, delay, c, work, rtol, budget, distinct
     dip = f - 1
     best = np.empty(2)
     for kind in range(7):
-        _grid_values(kind, rr, True, g[kind])
-        _grid_values(kind, rr, False, v[kind])
-        _grid_slopes(kind, bnd, m1[kind], m2[kind])
-        if kind == _IMAG_L or kind == _IMAG_GO:
-            _real_part_may_be_negative(kind, rr, th, m1[kind], m2[kind], keep[kind])
-        elif kind == _BANDWIDTH:
-            dip = _bandwidth_keep(g[kind], keep[kind])
-        elif kind == _MODULUS or kind == _PEAK:
-            best[kind - _MODULUS] = _grid_minimum(kind, v[kind], th, p, delay, distinct)
-    nb = _runtime(0)
+        grid_values(kind, rr, True, g[kind])
+        grid_values(kind, rr, False, v[kind])
+        grid_slopes(kind, bnd, m1[kind], m2[kind])
+        if kind == IMAG_L or kind == IMAG_GO:
+            real_part_may_be_negative(kind, rr, th, m1[kind], m2[kind], keep[kind])
+        elif kind == BANDWIDTH:
+            dip = bandwidth_keep(g[kind], keep[kind])
+        elif kind == MODULUS or kind == PEAK:
+            best[kind - MODULUS] = grid_minimum(kind, v[kind], th, p, delay, distinct)
+    nb = runtime(0)
     for j in range(f - 1):
         a, b = th[j], th[j + 1]
-        tiny = _too_small(a, b, 0.0, 0, rtol, budget)
+        tiny = too_small(a, b, 0.0, 0, rtol, budget)
         mask = 0
         for kind in range(7):
             if not keep[kind, j]:
                 continue
-            if kind == _MODULUS or kind == _PEAK:
-                verdict = _minimum_verdict(g[kind, j], g[kind, j + 1], m1[kind, j],
-                                           m2[kind, j], b - a, best[kind - _MODULUS], rtol, tiny)
+            if kind == MODULUS or kind == PEAK:
+                verdict = minimum_verdict(g[kind, j], g[kind, j + 1], m1[kind, j],
+                                           m2[kind, j], b - a, best[kind - MODULUS], rtol, tiny)
             else:
-                verdict = _root_verdict(g[kind, j], g[kind, j + 1], m1[kind, j], m2[kind, j],
+                verdict = root_verdict(g[kind, j], g[kind, j + 1], m1[kind, j], m2[kind, j],
                                         b - a, tiny)
-            if verdict == _BRACKET:
-                kinds, br = _grown(kinds, br, nb)
-                nb = _append(kind, a, b, v[kind, j], v[kind, j + 1], kinds, br, nb)
-            elif verdict == _UNRESOLVED:
+            if verdict == BRACKET:
+                kinds, br = grown(kinds, br, nb)
+                nb = append(kind, a, b, v[kind, j], v[kind, j + 1], kinds, br, nb)
+            elif verdict == UNRESOLVED:
                 work[4][0] += 1.0
-            elif verdict == _SPLIT:
+            elif verdict == SPLIT:
                 mask |= 1 << kind
         if mask:
-            nb, kinds, br = _descend_shared(j, mask, th, rr, mm, bnd, p, delay, c, work, rtol,
+            nb, kinds, br = descend_shared(j, mask, th, rr, mm, bnd, p, delay, c, work, rtol,
                                             budget, best, kinds, br, nb)
     return kinds, br, nb, dip, best[0], best[1]
 
 
 @compiled
-def _design_certified(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, go, rtol,
+def design_certified(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, go, rtol,
                       budget, out):
-    """:func:`_design` with every grid interval certified (metrics._frequency_metrics,
+    """:func:`design` with every grid interval certified (metrics._frequency_metrics,
     certified), bounded from the loop's factors."""
-    p, th = _stable_grid(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, go, out)
+    p, th = stable_grid(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, go, out)
     f = th.size
     if f == 0:  # unstable
         return
-    rr, mm, bnd = np.empty((_N_R, f)), np.empty((_N_M, f)), np.empty((_N_B, f - 1))
-    _grid_records(p, delay, th, rr, mm)
-    c = _constants(p)
-    _grid_bounds(p, delay, c, th, rr, mm, bnd)
-    work = (np.empty((_MAX_DEPTH + 4, 7)), np.empty((_N_R, _MAX_DEPTH + 4)),
-            np.empty((_N_M, _MAX_DEPTH + 4)), np.empty((_N_B, 1)), np.zeros(1))
-    kinds, br, nb, dip, mod, peak = _certified_search(th, rr, mm, bnd, p, delay, c, work, rtol,
+    rr, mm, bnd = np.empty((N_R, f)), np.empty((N_M, f)), np.empty((N_B, f - 1))
+    grid_records(p, delay, th, rr, mm)
+    c = constants(p)
+    grid_bounds(p, delay, c, th, rr, mm, bnd)
+    work = (np.empty((MAX_DEPTH + 4, 7)), np.empty((N_R, MAX_DEPTH + 4)),
+            np.empty((N_M, MAX_DEPTH + 4)), np.empty((N_B, 1)), np.zeros(1))
+    kinds, br, nb, dip, mod, peak = certified_search(th, rr, mm, bnd, p, delay, c, work, rtol,
                                                       budget, distinct)
     roots = np.empty(nb)
     at_root = np.empty(nb, np.complex128)
-    _roots(kinds, br, nb, p, delay, roots, at_root)
+    refined_roots(kinds, br, nb, p, delay, roots, at_root)
     bw = np.inf
     for k in range(nb):
-        if kinds[k] == _BANDWIDTH:
+        if kinds[k] == BANDWIDTH:
             bw = min(bw, roots[k])
-    _margins(_runtime(_GAIN_L), kinds, roots, at_root, nb, rr[_R_L], rr[_R_L + 1], th, p, out,
-             _runtime(0))
-    _margins(_runtime(_GAIN_GO), kinds, roots, at_root, nb, rr[_R_GO], rr[_R_GO + 1], th, p,
-             out, _runtime(6))
+    margins(runtime(GAIN_L), kinds, roots, at_root, nb, rr[R_L], rr[R_L + 1], th, p, out,
+             runtime(0))
+    margins(runtime(GAIN_GO), kinds, roots, at_root, nb, rr[R_GO], rr[R_GO + 1], th, p,
+             out, runtime(6))
     out[12], out[13] = math.sqrt(mod), math.sqrt(-peak)
     bandwidth_and_circle(p, delay, bw if bw < np.inf and dip > 0 else np.nan, out)
-    out[_O_CERTIFIED] = 1.0 if work[4][0] == 0.0 else 0.0
+    out[O_CERTIFIED] = 1.0 if work[4][0] == 0.0 else 0.0
 
 
 @compiled(parallel=True)
-def _all_certified(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, go, rtol,
+def all_certified(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, go, rtol,
                    budget, out):
     """Every design, certified, over the cores."""
     for i in _prange(q.shape[0]):
-        _design_certified(zoh[i], q[i], delay, fixed, u, n_cl, n_go, theta_min,
-                          distinct, _go_row(go, i), rtol, budget, out[i])
+        design_certified(zoh[i], q[i], delay, fixed, u, n_cl, n_go, theta_min,
+                          distinct, go_row(go, i), rtol, budget, out[i])
 
 
 @compiled
-def _each_certified(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, go, rtol,
+def each_certified(zoh, q, delay, fixed, u, n_cl, n_go, theta_min, distinct, go, rtol,
                     budget, out):
     """Every design, certified, on this thread."""
     for i in range(q.shape[0]):
-        _design_certified(zoh[i], q[i], delay, fixed, u, n_cl, n_go, theta_min,
-                          distinct, _go_row(go, i), rtol, budget, out[i])
+        design_certified(zoh[i], q[i], delay, fixed, u, n_cl, n_go, theta_min,
+                          distinct, go_row(go, i), rtol, budget, out[i])

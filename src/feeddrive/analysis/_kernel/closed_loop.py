@@ -15,25 +15,26 @@ import numpy as np
 
 from ._compiled import compiled
 from ._layout import (
-    _N_OUT,
-    _O_CERTIFIED,
-    _O_CIRCLE,
-    _P_FEED,
-    _P_GKI,
-    _P_KF,
-    _P_KP,
-    _P_KV,
-    _P_POS,
-    _P_RADIUS,
-    _P_T,
-    _P_VEL,
-    _Z_AD,
-    _Z_BD,
-    _Z_POLE,
+    N_OUT,
+    O_CERTIFIED,
+    O_CIRCLE,
+    P_FEED,
+    P_GKI,
+    P_KF,
+    P_KP,
+    P_KV,
+    P_POS,
+    P_RADIUS,
+    P_T,
+    P_VEL,
+    Z_AD,
+    Z_BD,
+    Z_POLE,
 )
-from .eigen import _eigvals
-from .responses import _responses
+from .eigen import eigvals
+from .responses import responses
 
+#: every name of the module: the kernel package is private, its modules import each other's
 __all__ = ["bandwidth_and_circle", "circle", "circle_of", "circles_all", "circles_each",
            "go_eigvals", "go_poles", "go_poles_all", "go_poles_each", "loop_matrix", "params",
            "stability"]
@@ -55,12 +56,12 @@ def loop_matrix(zoh, p, delay, paper_open_loop):
     with ``paper_open_loop`` of the loop whose poles are the paper's G_o (K_p = 0, the
     velocity sensor's row c_vel - K_f c_pos), (6 + delay) square. ``zoh`` is the design's row
     of the ZOH plant (_Z_ columns), ``p`` its parameters."""
-    t, kv, gki, pos, vel = p[_P_T], p[_P_KV], p[_P_GKI], p[_P_POS], p[_P_VEL]
-    kp = 0.0 if paper_open_loop else p[_P_KP]
+    t, kv, gki, pos, vel = p[P_T], p[P_KV], p[P_GKI], p[P_POS], p[P_VEL]
+    kp = 0.0 if paper_open_loop else p[P_KP]
     c_pos = (1.0, pos, 0.0, 0.0)  # C_MOTOR where the position is read at the motor, C_TABLE
     c_vel = (1.0, vel, 0.0, 0.0)
     if paper_open_loop:
-        kf = p[_P_KF]
+        kf = p[P_KF]
         c_vel = (c_vel[0] - kf * c_pos[0], c_vel[1] - kf * c_pos[1], 0.0, 0.0)
     e_x = (-kp * c_pos[0] - c_vel[0] / t, -kp * c_pos[1] - c_vel[1] / t, 0.0, 0.0)
     gain_e = kv * (1.0 + gki)  # the velocity error e = e_x . x + q / T
@@ -69,18 +70,18 @@ def loop_matrix(zoh, p, delay, paper_open_loop):
     u_row = np.zeros(size)  # the controller's output u = u_row . state
     for j in range(4):
         u_row[j] = gain_e * e_x[j]
-    u_row[iq], u_row[iw] = gain_e / t, kv * gki * zoh[_Z_POLE]
+    u_row[iq], u_row[iw] = gain_e / t, kv * gki * zoh[Z_POLE]
     m = np.zeros((size, size))
     for i in range(4):
         for j in range(4):
-            m[i, j] = zoh[_Z_AD + 4 * i + j]
+            m[i, j] = zoh[Z_AD + 4 * i + j]
     if delay == 0:
         for i in range(4):
             for j in range(size):
-                m[i, j] += zoh[_Z_BD + i] * u_row[j]
+                m[i, j] += zoh[Z_BD + i] * u_row[j]
     else:
         for i in range(4):
-            m[i, 3 + delay] += zoh[_Z_BD + i]
+            m[i, 3 + delay] += zoh[Z_BD + i]
         for j in range(size):
             m[4, j] = u_row[j]
         for i in range(1, delay):
@@ -88,14 +89,14 @@ def loop_matrix(zoh, p, delay, paper_open_loop):
     for j in range(4):
         m[iq, j], m[iw, j] = c_vel[j], e_x[j]
     m[iw, iq] = 1.0 / t
-    m[iw, iw] += zoh[_Z_POLE]
+    m[iw, iw] += zoh[Z_POLE]
     return m
 
 
 @compiled
 def go_poles(zoh, p, delay):
     """The poles of one design's G_o loop (the paper's G_o), its z = 1 deflated."""
-    return go_eigvals(loop_matrix(zoh, p, delay, True), 4 + delay, 1.0 - p[_P_KF])
+    return go_eigvals(loop_matrix(zoh, p, delay, True), 4 + delay, 1.0 - p[P_KF])
 
 
 @compiled(parallel=True)
@@ -134,7 +135,7 @@ def go_eigvals(m, iq, q):
             rest[i - 1, j - 1] = (c * m[iq, j] - s * m[0, j]) if i == iq else m[i, j]
     poles = np.empty(n, np.complex128)
     poles[0] = 1.0
-    poles[1:] = _eigvals(rest)
+    poles[1:] = eigvals(rest)
     return poles
 
 
@@ -143,17 +144,17 @@ def stability(cl, out):
     """Eq. 12: the closed-loop poles; every output NaN but the pole radius and ``stable``."""
     for k in range(out.size):
         out[k] = np.nan
-    poles = _eigvals(cl)
+    poles = eigvals(cl)
     rad = 0.0
     for k in range(poles.size):  # the largest modulus, NaN if one is NaN (as numpy's max)
         v = abs(poles[k])
         if math.isnan(v) or v > rad:
             rad = v
-    out[_N_OUT - 2] = rad
-    out[_N_OUT - 1] = 1.0 if rad < 1.0 else 0.0
+    out[N_OUT - 2] = rad
+    out[N_OUT - 1] = 1.0 if rad < 1.0 else 0.0
     # an unstable design's verdict is exact (no search); a stable one's margins are certified
-    # only by the certified search (:func:`_design_certified`)
-    out[_O_CERTIFIED] = 1.0 - out[_N_OUT - 1]
+    # only by the certified search (:func:`design_certified`)
+    out[O_CERTIFIED] = 1.0 - out[N_OUT - 1]
     return poles
 
 
@@ -161,9 +162,9 @@ def stability(cl, out):
 def bandwidth_and_circle(p, delay, bw, out):
     """The bandwidth from its crossing ``bw`` (rad/sample; Eqs. 15-16) and the circle's
     linear predictions (Eqs. 17-18, 28a)."""
-    t = p[_P_T]
+    t = p[P_T]
     out[14], out[15] = bw / t, 2.0 / t * math.tan(bw / 2.0)
-    circle(p, delay, out, _O_CIRCLE)
+    circle(p, delay, out, O_CIRCLE)
 
 
 @compiled
@@ -171,12 +172,12 @@ def circle(p, delay, out, o):
     """The circle's linear predictions (Eqs. 17-18, 28a) into out[o:o + 3]: the contour error
     ratio, the radius error and the command amplitude, from G_c and G_sat at the circle's
     frequency (left as they are past the Nyquist frequency)."""
-    theta_i = p[_P_FEED] / p[_P_RADIUS] * p[_P_T]
+    theta_i = p[P_FEED] / p[P_RADIUS] * p[P_T]
     if theta_i <= math.pi:
-        _, gc, gsat, _ = _responses(p, delay, theta_i)
+        _, gc, gsat, _ = responses(p, delay, theta_i)
         gain = abs(gc)
-        out[o], out[o + 1] = 1.0 - gain, (gain - 1.0) * p[_P_RADIUS]
-        out[o + 2] = abs(gsat) * p[_P_RADIUS]
+        out[o], out[o + 1] = 1.0 - gain, (gain - 1.0) * p[P_RADIUS]
+        out[o + 2] = abs(gsat) * p[P_RADIUS]
 
 
 @compiled

@@ -12,14 +12,15 @@ import numpy as np
 
 from ._compiled import compiled
 
-#: what the kernel's other modules take from this one
-__all__ = ["_eigvals"]
+#: every name of the module: the kernel package is private, its modules import each other's
+__all__ = ["balance", "eigvals", "hessenberg", "hqr", "lapack_eigvals", "small_subdiagonal",
+           "sweep", "sweep_start", "two_roots"]
 
 _dgeev = None  # LAPACK's dgeev once compiled (_compiled.build)
 
 
 @compiled
-def _lapack_eigvals(m):
+def lapack_eigvals(m):
     """Eigenvalues of one real square matrix by LAPACK's dgeev (no eigenvectors)."""
     s = m.shape[0]
     a = np.asfortranarray(m.copy())
@@ -38,7 +39,7 @@ def _lapack_eigvals(m):
 
 
 @compiled
-def _balance(a, n):
+def balance(a, n):
     """Scale rows and columns of a (1-based, n x n) by powers of 2 until their norms balance
     (the balancing of EISPACK's balanc, as in Numerical Recipes, 2nd ed., 11.5)."""
     done = False
@@ -67,7 +68,7 @@ def _balance(a, n):
 
 
 @compiled
-def _hessenberg(a, n):
+def hessenberg(a, n):
     """Reduce a (1-based) to upper Hessenberg form by elimination with pivoting (EISPACK's
     elmhes), zeroing what lies below the subdiagonal."""
     for m in range(2, n):
@@ -96,7 +97,7 @@ def _hessenberg(a, n):
 
 
 @compiled
-def _small_subdiagonal(a, nn, anorm):
+def small_subdiagonal(a, nn, anorm):
     """The largest l <= nn with a negligible a[l, l - 1] (set to 0), or 1: the active block
     is rows l..nn."""
     for ll in range(nn, 1, -1):
@@ -110,7 +111,7 @@ def _small_subdiagonal(a, nn, anorm):
 
 
 @compiled
-def _two_roots(a, nn, t, wr, wi):
+def two_roots(a, nn, t, wr, wi):
     """The eigenvalues of the trailing 2 x 2 block (rows nn - 1, nn), shifted back by t."""
     x, y = a[nn, nn], a[nn - 1, nn - 1]
     w = a[nn, nn - 1] * a[nn - 1, nn]
@@ -131,7 +132,7 @@ def _two_roots(a, nn, t, wr, wi):
 
 
 @compiled
-def _sweep_start(a, nn, l, x, y, w):  # noqa: E741 - EISPACK's name
+def sweep_start(a, nn, l, x, y, w):  # noqa: E741 - EISPACK's name
     """Where the double-shift sweep starts: the largest m >= l below which two consecutive
     subdiagonals are small enough, and the first column of the shifted product (p, q, r)."""
     m = nn - 2
@@ -153,7 +154,7 @@ def _sweep_start(a, nn, l, x, y, w):  # noqa: E741 - EISPACK's name
 
 
 @compiled
-def _sweep(a, nn, l, m, p, q, r):  # noqa: E741 - EISPACK's name
+def sweep(a, nn, l, m, p, q, r):  # noqa: E741 - EISPACK's name
     """One Francis double-shift QR sweep of rows and columns m..nn by 3 x 3 Householder
     reflections, chasing the bulge down the Hessenberg form."""
     for i in range(m + 2, nn + 1):
@@ -198,7 +199,7 @@ def _sweep(a, nn, l, m, p, q, r):  # noqa: E741 - EISPACK's name
 
 
 @compiled
-def _hqr(a, n, wr, wi):
+def hqr(a, n, wr, wi):
     """Eigenvalues of the upper Hessenberg a (1-based) by the Francis double-shift QR
     iteration (EISPACK's hqr, as in Numerical Recipes, 2nd ed., 11.6) into wr, wi; False if
     an eigenvalue takes more than 30 iterations."""
@@ -210,13 +211,13 @@ def _hqr(a, n, wr, wi):
     while nn >= 1:
         its = 0
         while True:
-            l = _small_subdiagonal(a, nn, anorm)  # noqa: E741 - EISPACK's name
+            l = small_subdiagonal(a, nn, anorm)  # noqa: E741 - EISPACK's name
             if l == nn:  # one root found
                 wr[nn], wi[nn] = a[nn, nn] + t, 0.0
                 nn -= 1
                 break
             if l == nn - 1:  # two roots found
-                _two_roots(a, nn, t, wr, wi)
+                two_roots(a, nn, t, wr, wi)
                 nn -= 2
                 break
             if its == 30:
@@ -231,13 +232,13 @@ def _hqr(a, n, wr, wi):
                 y = x = 0.75 * s
                 w = -0.4375 * s * s
             its += 1
-            m, p, q, r = _sweep_start(a, nn, l, x, y, w)
-            _sweep(a, nn, l, m, p, q, r)
+            m, p, q, r = sweep_start(a, nn, l, x, y, w)
+            sweep(a, nn, l, m, p, q, r)
     return True
 
 
 @compiled
-def _eigvals(m):
+def eigvals(m):
     """Eigenvalues of one small real square matrix: balancing, Hessenberg reduction and the
     double-shift QR iteration in compiled code (a LAPACK call costs some 9 us on a 6 x 6
     matrix, mostly overhead); LAPACK's dgeev where the iteration does not converge or the
@@ -247,15 +248,15 @@ def _eigvals(m):
     for i in range(n):
         for j in range(n):
             a[i + 1, j + 1] = m[i, j]
-    _balance(a, n)
-    _hessenberg(a, n)
+    balance(a, n)
+    hessenberg(a, n)
     wr = np.zeros(n + 1)
     wi = np.zeros(n + 1)
     trace = scale = 0.0
     for i in range(n):
         trace += m[i, i]
         scale += abs(m[i, i])
-    if _hqr(a, n, wr, wi):
+    if hqr(a, n, wr, wi):
         total = size = 0.0
         for i in range(1, n + 1):
             total += wr[i]
@@ -265,4 +266,4 @@ def _eigvals(m):
             for i in range(n):
                 out[i] = complex(wr[i + 1], wi[i + 1])
             return out
-    return _lapack_eigvals(m)
+    return lapack_eigvals(m)

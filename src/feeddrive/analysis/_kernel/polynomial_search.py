@@ -28,13 +28,12 @@ import numpy as np
 
 from ..frequency_grid import THETA_MIN
 from ._compiled import compiled
-from ._layout import _GAIN_L, _N_OUT, _O_CERTIFIED
+from ._layout import GAIN_L, N_OUT, O_CERTIFIED
 from .bernstein import (
-    _DEPTH,
+    DEPTH,
     X_END,
     X_END_PHASE,
     X_MIN,
-    _tiny,
     binomial,
     changes,
     halves,
@@ -44,14 +43,15 @@ from .bernstein import (
     split_with,
     strip,
     theta_of,
+    tiny,
     v_of,
     x_of,
 )
 from .closed_loop import bandwidth_and_circle, loop_matrix, params, stability
-from .grid_search import _margins
+from .grid_search import margins
 from .polynomials import (
-    _UP,
     UNIT,
+    UP,
     cross,
     difference,
     even_odd,
@@ -60,30 +60,34 @@ from .polynomials import (
     ratio_at,
 )
 
-__all__ = ["frequency_metrics", "isolated_roots", "minimum_of", "polish", "polished_roots",
-           "roots_of"]
+#: every name of the module: the kernel package is private, its modules import each other's
+__all__ = ["BUDGET", "FLAT", "GAIN", "GOLDEN", "GOLDEN_STEP", "HALF", "PHASE", "SEEDS", "above",
+           "abs2_ratio", "all_polynomial", "children", "crossing_roots", "design_polynomial",
+           "each_polynomial", "frequency_metrics", "golden", "isolated_roots", "linear_power",
+           "local_square", "lower_bound", "margins_of", "minimum_of", "outside", "polish",
+           "polished_roots", "product", "push", "reduced", "residual", "roots_of"]
 
 _prange = range  # numba.prange once compiled (_compiled.build)
 
 #: the extrema are certified to this (relative, of the squared modulus; half of it on the
 #: modulus itself): no value below
-#: best (1 - _FLAT) anywhere in the band
-_FLAT = 1e-9
+#: best (1 - FLAT) anywhere in the band
+FLAT = 1e-9
 #: the splits one search may make, at most: past them it stops, unresolved (a polynomial whose
 #: signs its radii leave open over a wide band would otherwise split without end)
-_BUDGET = 2000
+BUDGET = 2000
 #: golden-section steps for a basin's least value (the bracket 0.618^40 = 4e-9 of its width:
 #: the value to rounding, its error second order in the point's)
-_GOLDEN = 40
+GOLDEN = 40
 #: the same for a basin found while the search goes on (its point chooses where to split;
 #: the bracket 0.618^30 = 5e-7 of the interval's width, the value's error second order)
-_GOLDEN_STEP = 30
+GOLDEN_STEP = 30
 #: the seeds of the extrema: theta at these fractions of pi, besides the crossings and pi
-_SEEDS = (1e-3, 3e-3, 1e-2, 3e-2, 0.1, 0.2, 0.35, 0.5, 0.7, 0.9)
+SEEDS = (1e-3, 3e-3, 1e-2, 3e-2, 0.1, 0.2, 0.35, 0.5, 0.7, 0.9)
 
 
 @compiled
-def _push(sb, sr, sx, top, b, rb, xa, xb, depth):
+def push(sb, sr, sx, top, b, rb, xa, xb, depth):
     """An interval onto the search's stack: its coefficients, radii and (xa, xb, depth)."""
     sb[top, :b.size] = b
     sr[top, :b.size] = rb
@@ -92,7 +96,7 @@ def _push(sb, sr, sx, top, b, rb, xa, xb, depth):
 
 
 @compiled
-def _children(sb, sr, sx, top, xa, xb, depth, s, half):
+def children(sb, sr, sx, top, xa, xb, depth, s, half):
     """The interval in slot ``top`` (its coefficients sb[top], radii sr[top]) replaced by its
     two parts at s, in slots top and top + 1, the one of lower theta in top + 1 (taken
     first): theta grows with x on the lower half and falls on the upper. :func:`split` reads
@@ -106,7 +110,7 @@ def _children(sb, sr, sx, top, xa, xb, depth, s, half):
 
 
 @compiled(inline=True)
-def _outside(half, xb, x_end=X_END):
+def outside(half, xb, x_end=X_END):
     """An interval wholly below the band (theta < THETA_MIN) or at the Nyquist end (the
     upper half's x below ``x_end``)."""
     return (half == 0 and xb <= X_MIN) or (half == 1 and xb <= x_end)
@@ -127,15 +131,15 @@ def isolated_roots(c, rc, first_only, x_end=X_END, estimate=True):
         return out, lo, hi, 0, (0 if c.size == 1 and abs(c[0]) > rc[0] else 1)
     hb, hr = halves(c, rc)
     n = c.size
-    sb, sr, sx = np.empty((_DEPTH + 3, n)), np.empty((_DEPTH + 3, n)), np.empty((_DEPTH + 3, 3))
+    sb, sr, sx = np.empty((DEPTH + 3, n)), np.empty((DEPTH + 3, n)), np.empty((DEPTH + 3, 3))
     count, misses, used = 0, 0, 0
     for half in range(2):
-        top = _push(sb, sr, sx, 0, hb[half], hr[half], 0.0, 0.5, 0.0)
+        top = push(sb, sr, sx, 0, hb[half], hr[half], 0.0, 0.5, 0.0)
         while top > 0:
             top -= 1
             b, rb = sb[top], sr[top]
             xa, xb, depth = sx[top, 0], sx[top, 1], sx[top, 2]
-            if _outside(half, xb, x_end):
+            if outside(half, xb, x_end):
                 continue
             v = changes(b, rb)
             if v == 0:
@@ -155,13 +159,13 @@ def isolated_roots(c, rc, first_only, x_end=X_END, estimate=True):
                 if first_only:
                     return out, lo, hi, count, misses
                 continue
-            if _tiny(xa, xb, depth) or used >= _BUDGET:
+            if tiny(xa, xb, depth) or used >= BUDGET:
                 misses += 1
-                if first_only or used >= _BUDGET:
+                if first_only or used >= BUDGET:
                     return out, lo, hi, count, misses
                 continue
             used += 1
-            top = _children(sb, sr, sx, top, xa, xb, depth, split_point(b, rb), half)
+            top = children(sb, sr, sx, top, xa, xb, depth, split_point(b, rb), half)
     return out, lo, hi, count, misses
 
 
@@ -173,40 +177,40 @@ def roots_of(c, rc, first_only, x_end=X_END):
     return out, count, misses
 
 
-#: what :func:`_residual` measures of num / den at a crossing: its squared modulus less 1
+#: what :func:`residual` measures of num / den at a crossing: its squared modulus less 1
 #: (a gain crossing), its imaginary part (a phase crossing), its squared modulus less 1/2
 #: (the bandwidth's, Eq. 16)
-_GAIN, _PHASE, _HALF = 0, 1, 2
+GAIN, PHASE, HALF = 0, 1, 2
 
 
 @compiled
-def _residual(kind, num, den, theta):
+def residual(kind, num, den, theta):
     """The searched function of a crossing, from the response num / den at theta itself
-    (:data:`_GAIN`, :data:`_PHASE`, :data:`_HALF`): the same roots as the polynomial whose
+    (:data:`GAIN`, :data:`PHASE`, :data:`HALF`): the same roots as the polynomial whose
     roots were isolated, evaluated without expanding |num|^2 - |den|^2, whose cancellation
     caps a root's digits at the polynomial's rounding radius."""
     h = ratio_at(num, den, math.tan(0.5 * theta))
-    if kind == _PHASE:
+    if kind == PHASE:
         return h.imag
-    return h.real * h.real + h.imag * h.imag - (1.0 if kind == _GAIN else 0.5)
+    return h.real * h.real + h.imag * h.imag - (1.0 if kind == GAIN else 0.5)
 
 
 @compiled
 def polish(kind, num, den, theta, lo, hi):
     """A root isolated in [lo, hi] (theta its estimate, or NaN) refined on the response
-    itself (:func:`_residual`): the Illinois method inside the isolating interval, from a
+    itself (:func:`residual`): the Illinois method inside the isolating interval, from a
     bracket of 1e-7 relative about the estimate where the residual's signs make one (else
     from the interval, halved in log theta while it spans decades). The
     root stays the interval's one root. Where the residual's signs at the interval's ends do
     not differ (rounding at a band's end), the estimate is returned as it is (NaN if none)."""
-    fa, fb = _residual(kind, num, den, lo), _residual(kind, num, den, hi)
+    fa, fb = residual(kind, num, den, lo), residual(kind, num, den, hi)
     if not fa * fb < 0.0:
         return theta
     a, b = lo, hi
     if theta == theta:  # a narrow bracket about the estimate, where one holds
         for step in (1e-7, 1e-5):
             ta, tb = max(lo, theta * (1.0 - step)), min(hi, theta * (1.0 + step))
-            ga, gb = _residual(kind, num, den, ta), _residual(kind, num, den, tb)
+            ga, gb = residual(kind, num, den, ta), residual(kind, num, den, tb)
             if ga * fa > 0.0 and gb * fb > 0.0:
                 a, fa, b, fb = ta, ga, tb, gb
                 break
@@ -219,7 +223,7 @@ def polish(kind, num, den, theta, lo, hi):
             break
         t = math.sqrt(ga * gb)
         t = math.pi - t if upper else t
-        f = _residual(kind, num, den, t)
+        f = residual(kind, num, den, t)
         if f == 0.0:
             return t
         if (f > 0.0) == (fa > 0.0):
@@ -233,7 +237,7 @@ def polish(kind, num, den, theta, lo, hi):
         t = (a * fb - b * fa) / (fb - fa)
         if not a < t < b:
             t = 0.5 * (a + b)
-        f = _residual(kind, num, den, t)
+        f = residual(kind, num, den, t)
         if f == 0.0:
             return t
         if (f > 0.0) == (fa > 0.0):
@@ -267,14 +271,14 @@ def polished_roots(kind, c, rc, first_only, x_end, num, den):
 
 
 @compiled
-def _abs2_ratio(num, den, v):
+def abs2_ratio(num, den, v):
     """|num(jv) / den(jv)|^2."""
     h = ratio_at(num, den, v)
     return h.real * h.real + h.imag * h.imag
 
 
 @compiled
-def _lower_bound(b, rb, e, re_):
+def lower_bound(b, rb, e, re_):
     """A lower bound of P / Q on an interval from their Bernstein coefficients (the convex
     hull: P >= min_k P_k, Q <= max_k Q_k there), each widened by its radius; inf where Q is
     certainly 0 and 0 where P's bound is not positive (none then)."""
@@ -288,19 +292,19 @@ def _lower_bound(b, rb, e, re_):
 
 
 @compiled
-def _above(b, rb, e, re_, level):
+def above(b, rb, e, re_, level):
     """Whether P - level Q > 0 on the interval for certain: every Bernstein coefficient of the
-    difference decided positive. Unlike :func:`_lower_bound`, whose bound closes on the
+    difference decided positive. Unlike :func:`lower_bound`, whose bound closes on the
     ratio's least value as the width, this one closes as its square."""
     for k in range(b.size):
         x, y = b[k], level * e[k]
-        if not x - y > (rb[k] + level * re_[k] + 3.0 * UNIT * (abs(x) + abs(y))) * _UP:
+        if not x - y > (rb[k] + level * re_[k] + 3.0 * UNIT * (abs(x) + abs(y))) * UP:
             return False
     return True
 
 
 @compiled
-def _product(f, rf, g, rg, out, rout):
+def product(f, rf, g, rg, out, rout):
     """The Bernstein coefficients of f g on their interval (degrees m, n -> m + n) into out
     (rout their radii): sum_(i+j=k) C(m, i) C(n, j) / C(m + n, k) f_i g_j, the weights
     rounded too (a reciprocal and two products: within (m + n + 6) u with the rest)."""
@@ -316,11 +320,11 @@ def _product(f, rf, g, rg, out, rout):
             mag += abs(y)
             r += w * (abs(f[i]) * rg[j] + rf[i] * abs(g[j]) + rf[i] * rg[j])
         out[k] = x
-        rout[k] = (r + (m + n + 6) * UNIT * mag) * _UP
+        rout[k] = (r + (m + n + 6) * UNIT * mag) * UP
 
 
 @compiled
-def _linear_power(c0, c1, j, t0, t1, g, rg):
+def linear_power(c0, c1, j, t0, t1, g, rg):
     """The Bernstein coefficients (degree j, or j + 1 with a factor t) of l^j, or of
     t l^j, on the interval, into g and rg: l the linear polynomial of end values c0, c1 and
     t that of t0, t1 (t or 1 - t at the interval's ends as stored: a midpoint rounded, 1 - x
@@ -329,7 +333,7 @@ def _linear_power(c0, c1, j, t0, t1, g, rg):
     degree."""
     for i in range(j + 1):
         g[i] = c0 ** (j - i) * c1 ** i
-        rg[i] = (3 * j + 1) * UNIT * abs(g[i]) * _UP
+        rg[i] = (3 * j + 1) * UNIT * abs(g[i]) * UP
     if t0 != t0:
         return j
     # t l^j: coefficient i of degree j + 1 is (i t1 l_(i-1) + (j + 1 - i) t0 l_i) / (j + 1)
@@ -339,12 +343,12 @@ def _linear_power(c0, c1, j, t0, t1, g, rg):
         rl = (rg[i - 1] * abs(t1) * i if i > 0 else 0.0)
         rr = (rg[i] * abs(t0) * (j + 1 - i) if i <= j else 0.0)
         g[i] = (left + right) / (j + 1)
-        rg[i] = ((rl + rr) / (j + 1) + 8.0 * UNIT * (abs(left) + abs(right)) / (j + 1)) * _UP
+        rg[i] = ((rl + rr) / (j + 1) + 8.0 * UNIT * (abs(left) + abs(right)) / (j + 1)) * UP
     return j + 1
 
 
 @compiled
-def _local_square(e, re_, o, ro, d, half, xa, xb, work, out, rout):
+def local_square(e, re_, o, ro, d, half, xa, xb, work, out, rout):
     """The Bernstein coefficients, of degree d, of (1 - t)^d |P(jv)|^2 = (1 - t)^d (E^2 + u
     O^2) on the interval [xa, xb] of a half into out (rout their radii), from those of E and O
     there (e, o: (1 - t)^m E and (1 - t)^m' O): E_B^2 (1 - t)^(d - 2m) + t (1 - t)^(d - 1 -
@@ -357,21 +361,21 @@ def _local_square(e, re_, o, ro, d, half, xa, xb, work, out, rout):
     t0, t1, s0, s1 = (xa, xb, one_a, one_b) if half == 0 else (one_a, one_b, xa, xb)
     sq, rsq, g, rg, tmp, rtmp = work[0], work[1], work[2], work[3], work[4], work[5]
     m2 = 2 * e.size - 2
-    _product(e, re_, e, re_, sq[:m2 + 1], rsq[:m2 + 1])
-    j = _linear_power(s0, s1, d - m2, np.nan, np.nan, g, rg)
-    _product(sq[:m2 + 1], rsq[:m2 + 1], g[:j + 1], rg[:j + 1], out, rout)
+    product(e, re_, e, re_, sq[:m2 + 1], rsq[:m2 + 1])
+    j = linear_power(s0, s1, d - m2, np.nan, np.nan, g, rg)
+    product(sq[:m2 + 1], rsq[:m2 + 1], g[:j + 1], rg[:j + 1], out, rout)
     o2 = 2 * o.size - 2
-    _product(o, ro, o, ro, sq[:o2 + 1], rsq[:o2 + 1])
-    j = _linear_power(s0, s1, d - 1 - o2, t0, t1, g, rg)
-    _product(sq[:o2 + 1], rsq[:o2 + 1], g[:j + 1], rg[:j + 1], tmp[:d + 1], rtmp[:d + 1])
+    product(o, ro, o, ro, sq[:o2 + 1], rsq[:o2 + 1])
+    j = linear_power(s0, s1, d - 1 - o2, t0, t1, g, rg)
+    product(sq[:o2 + 1], rsq[:o2 + 1], g[:j + 1], rg[:j + 1], tmp[:d + 1], rtmp[:d + 1])
     for k in range(d + 1):
         x = out[k] + tmp[k]
-        rout[k] = (rout[k] + rtmp[k] + UNIT * abs(x)) * _UP
+        rout[k] = (rout[k] + rtmp[k] + UNIT * abs(x)) * UP
         out[k] = x
 
 
 @compiled
-def _reduced(num, rnum, den, rden):
+def reduced(num, rnum, den, rden):
     """num / den without the exact zeros atop each and a factor w^k common to both: the
     squares' Bernstein coefficients at the band's ends are then not both 0 (0 / 0, which no
     bound can prune: an interval at the Nyquist end would be split down to X_END)."""
@@ -389,20 +393,20 @@ def _reduced(num, rnum, den, rden):
 
 @compiled
 def minimum_of(num, rnum, den, rden, best, at=np.nan):
-    """The least value of |num / den|^2 over the band, certified to _FLAT: (value, unresolved
+    """The least value of |num / den|^2 over the band, certified to FLAT: (value, unresolved
     intervals). ``best`` a value it takes (a seed), at theta ``at``. A branch and bound on
     the Bernstein coefficients of P = |num|^2 and Q = |den|^2, formed on each interval from
-    those of the even and odd parts of num and den there (:func:`_local_square`): an interval
-    whose lower bound (:func:`_lower_bound`, or P - level Q > 0, :func:`_above`) is within
-    _FLAT of the best value found holds nothing smaller; the others are split, the ratio
+    those of the even and odd parts of num and den there (:func:`local_square`): an interval
+    whose lower bound (:func:`lower_bound`, or P - level Q > 0, :func:`above`) is within
+    FLAT of the best value found holds nothing smaller; the others are split, the ratio
     taken at each split point (a value it takes). The second bound closes as the square of
     the width, so that a minimum is closed in a few dozen splits; an interval too narrow to
     split, or past the budget, is unresolved. Each lower basin found (the seed's, and each
     split point's that improves on the best) has its least value taken by golden section
-    (:func:`_golden`), so that the best value is the minimum's to rounding, not only to
-    _FLAT; an interval holding that point is split there, which leaves it at the parts'
+    (:func:`golden`), so that the best value is the minimum's to rounding, not only to
+    FLAT; an interval holding that point is split there, which leaves it at the parts'
     ends, where P - best Q has zero slope, and lets the bound close on wide parts."""
-    num, rnum, den, rden = _reduced(num, rnum, den, rden)
+    num, rnum, den, rden = reduced(num, rnum, den, rden)
     ne, rne, no_, rno = even_odd(num, rnum)
     de, rde, do_, rdo = even_odd(den, rden)
     d = max(2 * ne.size - 2, 2 * no_.size - 1, 2 * de.size - 2, 2 * do_.size - 1)
@@ -412,12 +416,12 @@ def minimum_of(num, rnum, den, rden, best, at=np.nan):
     misses, used = 0, 0
     at_half, at_x = -1, 0.0  # where the least value found lies (its half and x)
     if at == at:  # the seed's basin, by golden section about it
-        value, th = _golden(num, den, max(0.5 * at, THETA_MIN), min(1.5 * at, math.pi), _GOLDEN)
+        value, th = golden(num, den, max(0.5 * at, THETA_MIN), min(1.5 * at, math.pi), GOLDEN)
         if value < best:
             best, at = value, th
         at_half, at_x = x_of(at)
-    stack = np.empty((_DEPTH + 3, 4, 2, width))  # per interval: 4 parts, coefficients, radii
-    sx = np.empty((_DEPTH + 3, 3))
+    stack = np.empty((DEPTH + 3, 4, 2, width))  # per interval: 4 parts, coefficients, radii
+    sx = np.empty((DEPTH + 3, 3))
     work = np.empty((6, d + 2))
     b, rb, e, re_ = np.empty(d + 1), np.empty(d + 1), np.empty(d + 1), np.empty(d + 1)
     w, rw = np.empty(width), np.empty(width)  # the splits' scratch
@@ -430,29 +434,29 @@ def minimum_of(num, rnum, den, rden, best, at=np.nan):
         while top > 0:
             top -= 1
             xa, xb, depth = sx[top, 0], sx[top, 1], sx[top, 2]
-            if _outside(half, xb):
+            if outside(half, xb):
                 continue
             cur = stack[top]
-            _local_square(cur[0, 0, :sizes[0]], cur[0, 1, :sizes[0]], cur[1, 0, :sizes[1]],
+            local_square(cur[0, 0, :sizes[0]], cur[0, 1, :sizes[0]], cur[1, 0, :sizes[1]],
                           cur[1, 1, :sizes[1]], d, half, xa, xb, work, b, rb)
-            _local_square(cur[2, 0, :sizes[2]], cur[2, 1, :sizes[2]], cur[3, 0, :sizes[3]],
+            local_square(cur[2, 0, :sizes[2]], cur[2, 1, :sizes[2]], cur[3, 0, :sizes[3]],
                           cur[3, 1, :sizes[3]], d, half, xa, xb, work, e, re_)
-            level = best * (1.0 - _FLAT)
-            if _lower_bound(b, rb, e, re_) >= level or _above(b, rb, e, re_, level):
+            level = best * (1.0 - FLAT)
+            if lower_bound(b, rb, e, re_) >= level or above(b, rb, e, re_, level):
                 continue
-            if used >= _BUDGET or _tiny(xa, xb, depth):
+            if used >= BUDGET or tiny(xa, xb, depth):
                 misses += 1
-                if used >= _BUDGET:
+                if used >= BUDGET:
                     return best, misses
                 continue
             used += 1
             xm = 0.5 * (xa + xb)
             if not ((half == 0 and xm < X_MIN) or (half == 1 and xm < X_END)):
-                value = _abs2_ratio(num, den, v_of(half, xm))
+                value = abs2_ratio(num, den, v_of(half, xm))
                 if value < best:  # a lower basin: its least value, by golden section
                     ta, tb = theta_of(half, max(xa, X_MIN if half == 0 else X_END)), \
                         theta_of(half, xb)
-                    value, th = _golden(num, den, min(ta, tb), max(ta, tb), _GOLDEN_STEP)
+                    value, th = golden(num, den, min(ta, tb), max(ta, tb), GOLDEN_STEP)
                     if value < best:
                         best = value
                         at_half, at_x = x_of(th)
@@ -474,32 +478,32 @@ def minimum_of(num, rnum, den, rden, best, at=np.nan):
 
 
 @compiled
-def _golden(num, den, a, b, steps):
+def golden(num, den, a, b, steps):
     """The least value of |num / den|^2 found by golden-section search in [a, b] (theta, in
     the band), and its theta: a value the ratio takes."""
     r = 0.5 * (math.sqrt(5.0) - 1.0)
     c, d = b - r * (b - a), a + r * (b - a)
-    fc = _abs2_ratio(num, den, math.tan(0.5 * c))
-    fd = _abs2_ratio(num, den, math.tan(0.5 * d))
+    fc = abs2_ratio(num, den, math.tan(0.5 * c))
+    fd = abs2_ratio(num, den, math.tan(0.5 * d))
     best, at = (fc, c) if fc < fd else (fd, d)
     for _ in range(steps):
         if fc < fd:
             b, d, fd = d, c, fc
             c = b - r * (b - a)
-            fc = _abs2_ratio(num, den, math.tan(0.5 * c))
+            fc = abs2_ratio(num, den, math.tan(0.5 * c))
             if fc < best:
                 best, at = fc, c
         else:
             a, c, fc = c, d, fd
             d = a + r * (b - a)
-            fd = _abs2_ratio(num, den, math.tan(0.5 * d))
+            fd = abs2_ratio(num, den, math.tan(0.5 * d))
             if fd < best:
                 best, at = fd, d
     return best, at
 
 
 @compiled
-def _crossing_roots(num, rnum, den, rden, nl, rnl, dl, rdl):
+def crossing_roots(num, rnum, den, rden, nl, rnl, dl, rdl):
     """The gain crossings (|num|^2 - |den|^2: num / den the response without its all-pass
     delay) and the phase crossings (Im(nl conj dl) / v: the full response) of one response,
     each polished on the response (:func:`polish`): (gain thetas, count, phase thetas, count,
@@ -507,16 +511,16 @@ def _crossing_roots(num, rnum, den, rden, nl, rnl, dl, rdl):
     a, ra = modulus_squared(num, rnum)
     b, rb = modulus_squared(den, rden)
     gain, rgain = difference(a, ra, 1.0, b, rb)
-    groots, ng, mg = polished_roots(_GAIN, gain, rgain, False, X_END, num, den)
+    groots, ng, mg = polished_roots(GAIN, gain, rgain, False, X_END, num, den)
     im, rim, _, _ = cross(nl, rnl, dl, rdl)
-    proots, np_, mp = polished_roots(_PHASE, im, rim, False, X_END_PHASE, nl, dl)
+    proots, np_, mp = polished_roots(PHASE, im, rim, False, X_END_PHASE, nl, dl)
     return groots, ng, proots, np_, mg + mp
 
 
 @compiled
-def _margins_of(kind, num, den, groots, ng, proots, np_, t_row, out, o):
+def margins_of(kind, num, den, groots, ng, proots, np_, t_row, out, o):
     """Eq. 13's margins of the response num / den from its crossings into out[o:o + 6]
-    (grid_search._margins, the responses taken from the polynomials, the Nyquist end's
+    (grid_search.margins, the responses taken from the polynomials, the Nyquist end's
     among them)."""
     nb = ng + np_
     kinds, roots = np.empty(nb, np.int64), np.empty(nb)
@@ -527,7 +531,7 @@ def _margins_of(kind, num, den, groots, ng, proots, np_, t_row, out, o):
         roots[k] = th
         at_root[k] = ratio_at(num, den, math.tan(0.5 * th))
     end = ratio_at(num, den, np.inf)
-    _margins(kind, kinds, roots, at_root, nb, np.array([end.real]), np.array([end.imag]),
+    margins(kind, kinds, roots, at_root, nb, np.array([end.real]), np.array([end.imag]),
              np.array([math.pi]), t_row, out, o)
 
 
@@ -538,26 +542,26 @@ def frequency_metrics(p, omr, delay, hn, rhn, hd, rhd, out):
     ``certified``; the closed-loop poles are the caller's."""
     ((n0, rn0), (d0, rd0), (nl, rnl), (dl, rdl), (m, rm), (nc, rnc), (ns, rns), (no, rno),
      (do, rdo)) = loop_polynomials(p, omr, delay, hn, rhn, hd, rhd)
-    gl, ngl, pl, npl, misses = _crossing_roots(n0, rn0, d0, rd0, nl, rnl, dl, rdl)
-    go, ngo, po, npo, more = _crossing_roots(no, rno, do, rdo, no, rno, do, rdo)
+    gl, ngl, pl, npl, misses = crossing_roots(n0, rn0, d0, rd0, nl, rnl, dl, rdl)
+    go, ngo, po, npo, more = crossing_roots(no, rno, do, rdo, no, rno, do, rdo)
     misses += more
-    _margins_of(_GAIN_L, nl, dl, gl, ngl, pl, npl, p, out, 0)
-    _margins_of(_GAIN_L, no, do, go, ngo, po, npo, p, out, 6)
+    margins_of(GAIN_L, nl, dl, gl, ngl, pl, npl, p, out, 0)
+    margins_of(GAIN_L, no, do, go, ngo, po, npo, p, out, 6)
     a, ra = modulus_squared(nc, rnc)
     b, rb = modulus_squared(m, rm)
     bw_c, rbw_c = difference(a, ra, 0.5, b, rb)
-    bws, nbw, more = polished_roots(_HALF, bw_c, rbw_c, True, X_END, nc, m)
+    bws, nbw, more = polished_roots(HALF, bw_c, rbw_c, True, X_END, nc, m)
     misses += more
     bw = bws[0] if nbw else np.nan
     # the extrema, seeded at pi, the crossings and a few fractions of pi
-    mod, mod_at = _abs2_ratio(m, dl, np.inf), math.pi
-    peak, peak_at = _abs2_ratio(m, ns, np.inf), math.pi
-    for k in range(len(_SEEDS) + ngl + 1):
-        th = (_SEEDS[k] * math.pi if k < len(_SEEDS) else
-              (gl[k - len(_SEEDS)] if k < len(_SEEDS) + ngl else bw))
+    mod, mod_at = abs2_ratio(m, dl, np.inf), math.pi
+    peak, peak_at = abs2_ratio(m, ns, np.inf), math.pi
+    for k in range(len(SEEDS) + ngl + 1):
+        th = (SEEDS[k] * math.pi if k < len(SEEDS) else
+              (gl[k - len(SEEDS)] if k < len(SEEDS) + ngl else bw))
         if th == th:
             v = math.tan(0.5 * th)
-            x, y = _abs2_ratio(m, dl, v), _abs2_ratio(m, ns, v)
+            x, y = abs2_ratio(m, dl, v), abs2_ratio(m, ns, v)
             if x < mod:
                 mod, mod_at = x, th
             if y < peak:
@@ -568,28 +572,28 @@ def frequency_metrics(p, omr, delay, hn, rhn, hd, rhd, out):
     misses += more
     out[12], out[13] = math.sqrt(mod), 1.0 / math.sqrt(peak)
     bandwidth_and_circle(p, delay, bw, out)
-    out[_O_CERTIFIED] = 1.0 if misses == 0 else 0.0
+    out[O_CERTIFIED] = 1.0 if misses == 0 else 0.0
 
 
 @compiled
-def _design_polynomial(zoh, q, omr, delay, hn, rhn, hd, rhd, out):
+def design_polynomial(zoh, q, omr, delay, hn, rhn, hd, rhd, out):
     """Every closed-loop metric of one design (its table row ``q``) into ``out``: Eq. 12 from
     the closed-loop matrix, the rest by :func:`frequency_metrics` where it is stable."""
     p = params(q)
     stability(loop_matrix(zoh, p, delay, False), out)
-    if out[_N_OUT - 1] > 0.5:
+    if out[N_OUT - 1] > 0.5:
         frequency_metrics(p, omr, delay, hn, rhn, hd, rhd, out)
 
 
 @compiled(parallel=True)
-def _all_polynomial(zoh, q, omr, delay, hn, rhn, hd, rhd, out):
+def all_polynomial(zoh, q, omr, delay, hn, rhn, hd, rhd, out):
     """Every design, over the cores."""
     for i in _prange(q.shape[0]):
-        _design_polynomial(zoh[i], q[i], omr[i], delay, hn, rhn, hd, rhd, out[i])
+        design_polynomial(zoh[i], q[i], omr[i], delay, hn, rhn, hd, rhd, out[i])
 
 
 @compiled
-def _each_polynomial(zoh, q, omr, delay, hn, rhn, hd, rhd, out):
+def each_polynomial(zoh, q, omr, delay, hn, rhn, hd, rhd, out):
     """Every design, on this thread."""
     for i in range(q.shape[0]):
-        _design_polynomial(zoh[i], q[i], omr[i], delay, hn, rhn, hd, rhd, out[i])
+        design_polynomial(zoh[i], q[i], omr[i], delay, hn, rhn, hd, rhd, out[i])

@@ -11,7 +11,7 @@ polynomial in u = v^2 = tan^2(theta/2) made of the even and odd parts of those i
 Every coefficient carries a radius that bounds its rounding error, propagated through each
 operation by the standard bounds of floating-point arithmetic (unit roundoff ``UNIT`` = 2^-53;
 a sum of m rounded products is within gamma_m of the sum of their moduli, gamma_m = m u / (1 - m
-u)), the radii themselves rounded up (``_UP``). The inputs (the modal data and the gains) are
+u)), the radii themselves rounded up (``UP``). The inputs (the modal data and the gains) are
 taken as exact: the proof is of the loop they define. ``tests/test_polynomial_search.py`` holds
 the radii against 50-digit arithmetic (mpmath) on adversarial designs.
 
@@ -29,40 +29,41 @@ import numpy as np
 
 from ._compiled import compiled
 from ._layout import (
-    _P_BX,
-    _P_GAP,
-    _P_GKI,
-    _P_KF,
-    _P_KP,
-    _P_KV,
-    _P_OMP,
-    _P_POS,
-    _P_RHO,
-    _P_SIGMA,
-    _P_T,
-    _P_VEL,
+    P_BX,
+    P_GAP,
+    P_GKI,
+    P_KF,
+    P_KP,
+    P_KV,
+    P_OMP,
+    P_POS,
+    P_RHO,
+    P_SIGMA,
+    P_T,
+    P_VEL,
 )
 
-__all__ = [
-    "UNIT", "at_w", "cross", "degree_of", "difference", "even_odd", "loop_polynomials",
-    "modulus_squared", "plant_polynomials", "ratio_at"
-]
+#: every name of the module: the kernel package is private, its modules import each other's
+__all__ = ["UNIT", "UP", "at_w", "binomial_power", "cross", "degree_of", "difference", "even_odd",
+           "gamma", "lin", "linear", "loop_polynomials", "modulus_squared", "mul",
+           "plant_polynomials", "pole_factor", "ratio_at", "residue_factor", "scalar", "sensor",
+           "shift"]
 
 #: the unit roundoff of binary64
 UNIT = 2.0 ** -53
 #: every computed radius is multiplied by this: it covers the rounding of the radius' own
 #: arithmetic (a few dozen operations of relative error UNIT each) many times over
-_UP = 1.0 + 1e-12
+UP = 1.0 + 1e-12
 
 
 @compiled(inline=True)
-def _gamma(m):
+def gamma(m):
     """gamma_m = m u / (1 - m u): the relative bound of m rounded operations in a row."""
     return m * UNIT / (1.0 - m * UNIT)
 
 
 @compiled
-def _mul(a, ra, b, rb):
+def mul(a, ra, b, rb):
     """The product of two polynomials (ascending coefficients, radii): each coefficient a
     sum of at most min(len) rounded products, so within gamma_(m+1) of the sum of their
     moduli, besides the inputs' radii carried through."""
@@ -73,14 +74,14 @@ def _mul(a, ra, b, rb):
             c[i + j] += a[i] * b[j]
             mag[i + j] += abs(a[i] * b[j])
             rc[i + j] += abs(a[i]) * rb[j] + ra[i] * abs(b[j]) + ra[i] * rb[j]
-    g = _gamma(min(na, nb) + 1)
+    g = gamma(min(na, nb) + 1)
     for k in range(c.size):
-        rc[k] = (rc[k] + g * mag[k]) * _UP
+        rc[k] = (rc[k] + g * mag[k]) * UP
     return c, rc
 
 
 @compiled
-def _lin(alpha, a, ra, beta, b, rb):
+def lin(alpha, a, ra, beta, b, rb):
     """alpha a + beta b of two polynomials, alpha and beta exact: two products and a sum,
     rounded (3 u of the moduli)."""
     n = max(a.size, b.size)
@@ -91,12 +92,12 @@ def _lin(alpha, a, ra, beta, b, rb):
         r = (abs(alpha) * ra[k] if k < a.size else 0.0) + (abs(beta) * rb[k] if k < b.size
                                                            else 0.0)
         c[k] = x + y
-        rc[k] = (r + _gamma(2) * (abs(x) + abs(y))) * _UP
+        rc[k] = (r + gamma(2) * (abs(x) + abs(y))) * UP
     return c, rc
 
 
 @compiled
-def _shift(a, ra):
+def shift(a, ra):
     """w a(w): exact."""
     c, rc = np.zeros(a.size + 1), np.zeros(a.size + 1)
     c[1:], rc[1:] = a, ra
@@ -104,19 +105,19 @@ def _shift(a, ra):
 
 
 @compiled
-def _scalar(x, rx):
+def scalar(x, rx):
     """A constant polynomial."""
     return np.array([x]), np.array([rx])
 
 
 @compiled
-def _linear(c0, r0, c1, r1):
+def linear(c0, r0, c1, r1):
     """c0 + c1 w."""
     return np.array([c0, c1]), np.array([r0, r1])
 
 
 @compiled
-def _binomial_power(sign, n):
+def binomial_power(sign, n):
     """(1 + sign w)^n, exact (binomial coefficients, small integers)."""
     c = np.zeros(n + 1)
     c[0] = 1.0
@@ -127,37 +128,37 @@ def _binomial_power(sign, n):
 
 
 @compiled
-def _pole_factor(p, omr, k):
+def pole_factor(p, omr, k):
     """Pole k's factor of the common denominator, (z - lambda_k)(1 - w) = g + (2 - g) w with
     g = 1 - lambda_k, real for a real pole; for a complex pole (Im g > 0) the real quadratic of
     the pair, |g|^2 + 2 (1 - |lambda|^2) w + |2 - g|^2 w^2 (1 - |lambda|^2 from ``omr``, where
     2 Re g - |g|^2 would cancel). None (an empty array) for the pair's other member."""
-    gr, gi = p[_P_GAP + 2 * k], p[_P_GAP + 2 * k + 1]
+    gr, gi = p[P_GAP + 2 * k], p[P_GAP + 2 * k + 1]
     if gi < 0:
         return np.empty(0), np.empty(0)
     if gi == 0:
-        return _linear(gr, 0.0, 2.0 - gr, UNIT * abs(2.0 - gr))
+        return linear(gr, 0.0, 2.0 - gr, UNIT * abs(2.0 - gr))
     hr = 2.0 - gr
     g2, h2 = gr * gr + gi * gi, hr * hr + gi * gi
     c = np.array([g2, 2.0 * omr[k], h2])
-    rc = np.array([_gamma(2) * g2, 0.0, (_gamma(3) * h2 + 2.0 * UNIT * abs(hr) * abs(hr))])
-    return c, rc * _UP
+    rc = np.array([gamma(2) * g2, 0.0, (gamma(3) * h2 + 2.0 * UNIT * abs(hr) * abs(hr))])
+    return c, rc * UP
 
 
 @compiled
-def _residue_factor(p, col, k):
+def residue_factor(p, col, k):
     """Pole k's residue (``col`` the table's residues: rho or sigma) over its factor, times
     that factor: rho (real pole), or the pair's rho (conj(g) + (2 - conj(g)) w) + conj(.),
     2 Re(rho conj g) + 2 Re(rho (2 - conj g)) w."""
-    gr, gi = p[_P_GAP + 2 * k], p[_P_GAP + 2 * k + 1]
+    gr, gi = p[P_GAP + 2 * k], p[P_GAP + 2 * k + 1]
     cr, ci = p[col + 2 * k], p[col + 2 * k + 1]
     if gi == 0:
-        return _scalar(cr, 0.0)
+        return scalar(cr, 0.0)
     hr = 2.0 - gr
     a0, a1 = cr * gr + ci * gi, cr * hr - ci * gi
-    r0 = _gamma(2) * (abs(cr * gr) + abs(ci * gi))
-    r1 = _gamma(3) * (abs(cr * hr) + abs(ci * gi))
-    return _linear(2.0 * a0, 2.0 * r0 * _UP, 2.0 * a1, 2.0 * r1 * _UP)
+    r0 = gamma(2) * (abs(cr * gr) + abs(ci * gi))
+    r1 = gamma(3) * (abs(cr * hr) + abs(ci * gi))
+    return linear(2.0 * a0, 2.0 * r0 * UP, 2.0 * a1, 2.0 * r1 * UP)
 
 
 @compiled
@@ -170,29 +171,29 @@ def plant_polynomials(p, omr):
     r, rr = np.zeros(1), np.zeros(1)
     s, rs = np.zeros(1), np.zeros(1)
     for k in range(3):
-        f, rf = _pole_factor(p, omr, k)
+        f, rf = pole_factor(p, omr, k)
         if f.size == 0:
             continue
-        a, ra = _residue_factor(p, _P_RHO, k)
-        b, rb = _residue_factor(p, _P_SIGMA, k)
+        a, ra = residue_factor(p, P_RHO, k)
+        b, rb = residue_factor(p, P_SIGMA, k)
         # R <- R f + a Q (the new pole's share over the old denominator), then Q <- Q f
-        r1, rr1 = _mul(r, rr, f, rf)
-        r2, rr2 = _mul(a, ra, q, rq)
-        r, rr = _lin(1.0, r1, rr1, 1.0, r2, rr2)
-        s1, rs1 = _mul(s, rs, f, rf)
-        s2, rs2 = _mul(b, rb, q, rq)
-        s, rs = _lin(1.0, s1, rs1, 1.0, s2, rs2)
-        q, rq = _mul(q, rq, f, rf)
-    one_minus_w, zero = _binomial_power(-1.0, 1)
-    t1, rt1 = _mul(one_minus_w, zero, r, rr)
-    nt, rnt = _lin(p[_P_BX], q, rq, 1.0, t1, rt1)
-    ws, rws = _shift(s, rs)
-    nm, rnm = _lin(1.0, nt, rnt, 2.0, ws, rws)
+        r1, rr1 = mul(r, rr, f, rf)
+        r2, rr2 = mul(a, ra, q, rq)
+        r, rr = lin(1.0, r1, rr1, 1.0, r2, rr2)
+        s1, rs1 = mul(s, rs, f, rf)
+        s2, rs2 = mul(b, rb, q, rq)
+        s, rs = lin(1.0, s1, rs1, 1.0, s2, rs2)
+        q, rq = mul(q, rq, f, rf)
+    one_minus_w, zero = binomial_power(-1.0, 1)
+    t1, rt1 = mul(one_minus_w, zero, r, rr)
+    nt, rnt = lin(p[P_BX], q, rq, 1.0, t1, rt1)
+    ws, rws = shift(s, rs)
+    nm, rnm = lin(1.0, nt, rnt, 2.0, ws, rws)
     return q, rq, nt, rnt, nm, rnm
 
 
 @compiled
-def _sensor(pick, nt, rnt, nm, rnm):
+def sensor(pick, nt, rnt, nm, rnm):
     """The sensor's numerator: N_m where ``pick`` (the motor encoder), else N_t."""
     return (nm, rnm) if pick > 0.5 else (nt, rnt)
 
@@ -215,49 +216,49 @@ def loop_polynomials(p, omr, delay, hn, rhn, hd, rhd):
     Returns the tuple (N0, D0, NL, DL, M, N_c, N_sat, N_o, D_o), each as (coefficients, radii).
     """
     q, rq, nt, rnt, nm, rnm = plant_polynomials(p, omr)
-    npos, rnpos = _sensor(p[_P_POS], nt, rnt, nm, rnm)
-    nvel, rnvel = _sensor(p[_P_VEL], nt, rnt, nm, rnm)
-    t, kv, kf, omp, gki = p[_P_T], p[_P_KV], p[_P_KF], p[_P_OMP], p[_P_GKI]
-    kpt = p[_P_KP] * t
+    npos, rnpos = sensor(p[P_POS], nt, rnt, nm, rnm)
+    nvel, rnvel = sensor(p[P_VEL], nt, rnt, nm, rnm)
+    t, kv, kf, omp, gki = p[P_T], p[P_KV], p[P_KF], p[P_OMP], p[P_GKI]
+    kpt = p[P_KP] * t
     rkpt = UNIT * abs(kpt)
     hi = 2.0 - omp
-    cn, rcn = _linear(omp + gki, UNIT * abs(omp + gki), hi + gki,
+    cn, rcn = linear(omp + gki, UNIT * abs(omp + gki), hi + gki,
                       UNIT * (abs(hi) + abs(hi + gki)))
-    cn, rcn = _lin(kv, cn, rcn, 0.0, cn, rcn)  # K_v C_n
-    cd, rcd = _linear(omp, 0.0, hi, UNIT * abs(hi))
+    cn, rcn = lin(kv, cn, rcn, 0.0, cn, rcn)  # K_v C_n
+    cd, rcd = linear(omp, 0.0, hi, UNIT * abs(hi))
     kb = kpt + 2.0 * kf
-    b, rb = _linear(kpt, rkpt, kb, rkpt + UNIT * (abs(kb) + 2.0 * abs(kf)))
+    b, rb = linear(kpt, rkpt, kb, rkpt + UNIT * (abs(kb) + 2.0 * abs(kf)))
     # A = K_p T (1 + w) N_pos + 2 w N_vel
-    a1, ra1 = _mul(np.array([kpt, kpt]), np.array([rkpt, rkpt]), npos, rnpos)
-    wv, rwv = _shift(nvel, rnvel)
-    a, ra = _lin(1.0, a1, ra1, 2.0, wv, rwv)
-    cnh, rcnh = _mul(cn, rcn, hn, rhn)
-    n0, rn0 = _mul(cnh, rcnh, a, ra)
-    wq, rwq = _shift(q, rq)
-    qcd, rqcd = _mul(wq, rwq, cd, rcd)
-    qcd, rqcd = _mul(qcd, rqcd, hd, rhd)
-    d0, rd0 = _lin(2.0 * t, qcd, rqcd, 0.0, qcd, rqcd)
-    minus, zero_m = _binomial_power(-1.0, delay + 1)
-    plus, zero_p = _binomial_power(1.0, delay + 1)
-    nl, rnl = _mul(n0, rn0, minus, zero_m)
-    dl, rdl = _mul(d0, rd0, plus, zero_p)
-    m, rm = _lin(1.0, nl, rnl, 1.0, dl, rdl)
-    fwd, rfwd = _mul(cnh, rcnh, b, rb)  # K_v C_n B H_n
-    fwd, rfwd = _mul(fwd, rfwd, minus, zero_m)
-    nc, rnc = _mul(fwd, rfwd, nt, rnt)
-    no, rno = _mul(fwd, rfwd, npos, rnpos)
-    plus_n, zero_n = _binomial_power(1.0, delay)
-    cb, rcb = _mul(cn, rcn, b, rb)
-    ns, rns = _mul(cb, rcb, wq, rwq)
-    ns, rns = _mul(ns, rns, hd, rhd)
-    ns, rns = _mul(ns, rns, plus_n, zero_n)
-    ns, rns = _lin(2.0, ns, rns, 0.0, ns, rns)
-    dv, rdv = _lin(1.0, nvel, rnvel, -kf, npos, rnpos)
-    e1, re1 = _mul(cnh, rcnh, minus, zero_m)
-    e1, re1 = _mul(e1, re1, dv, rdv)
-    e1, re1 = _shift(e1, re1)
-    e2, re2 = _mul(qcd, rqcd, plus, zero_p)  # qcd holds the factor w already
-    do, rdo = _lin(2.0 * t, e2, re2, 2.0, e1, re1)
+    a1, ra1 = mul(np.array([kpt, kpt]), np.array([rkpt, rkpt]), npos, rnpos)
+    wv, rwv = shift(nvel, rnvel)
+    a, ra = lin(1.0, a1, ra1, 2.0, wv, rwv)
+    cnh, rcnh = mul(cn, rcn, hn, rhn)
+    n0, rn0 = mul(cnh, rcnh, a, ra)
+    wq, rwq = shift(q, rq)
+    qcd, rqcd = mul(wq, rwq, cd, rcd)
+    qcd, rqcd = mul(qcd, rqcd, hd, rhd)
+    d0, rd0 = lin(2.0 * t, qcd, rqcd, 0.0, qcd, rqcd)
+    minus, zero_m = binomial_power(-1.0, delay + 1)
+    plus, zero_p = binomial_power(1.0, delay + 1)
+    nl, rnl = mul(n0, rn0, minus, zero_m)
+    dl, rdl = mul(d0, rd0, plus, zero_p)
+    m, rm = lin(1.0, nl, rnl, 1.0, dl, rdl)
+    fwd, rfwd = mul(cnh, rcnh, b, rb)  # K_v C_n B H_n
+    fwd, rfwd = mul(fwd, rfwd, minus, zero_m)
+    nc, rnc = mul(fwd, rfwd, nt, rnt)
+    no, rno = mul(fwd, rfwd, npos, rnpos)
+    plus_n, zero_n = binomial_power(1.0, delay)
+    cb, rcb = mul(cn, rcn, b, rb)
+    ns, rns = mul(cb, rcb, wq, rwq)
+    ns, rns = mul(ns, rns, hd, rhd)
+    ns, rns = mul(ns, rns, plus_n, zero_n)
+    ns, rns = lin(2.0, ns, rns, 0.0, ns, rns)
+    dv, rdv = lin(1.0, nvel, rnvel, -kf, npos, rnpos)
+    e1, re1 = mul(cnh, rcnh, minus, zero_m)
+    e1, re1 = mul(e1, re1, dv, rdv)
+    e1, re1 = shift(e1, re1)
+    e2, re2 = mul(qcd, rqcd, plus, zero_p)  # qcd holds the factor w already
+    do, rdo = lin(2.0 * t, e2, re2, 2.0, e1, re1)
     return ((n0, rn0), (d0, rd0), (nl, rnl), (dl, rdl), (m, rm), (nc, rnc), (ns, rns),
             (no, rno), (do, rdo))
 
@@ -282,10 +283,10 @@ def even_odd(a, ra):
 def modulus_squared(a, ra):
     """|P(jv)|^2 = E^2 + u O^2 as a polynomial in u."""
     e, re_, o, ro = even_odd(a, ra)
-    e2, re2 = _mul(e, re_, e, re_)
-    o2, ro2 = _mul(o, ro, o, ro)
-    uo2, ruo2 = _shift(o2, ro2)
-    return _lin(1.0, e2, re2, 1.0, uo2, ruo2)
+    e2, re2 = mul(e, re_, e, re_)
+    o2, ro2 = mul(o, ro, o, ro)
+    uo2, ruo2 = shift(o2, ro2)
+    return lin(1.0, e2, re2, 1.0, uo2, ruo2)
 
 
 @compiled
@@ -294,20 +295,20 @@ def cross(a, ra, b, rb):
     E_A E_B + u O_A O_B beside it."""
     ea, rea, oa, roa = even_odd(a, ra)
     eb, reb, ob, rob = even_odd(b, rb)
-    x, rx = _mul(oa, roa, eb, reb)
-    y, ry = _mul(ea, rea, ob, rob)
-    im, rim = _lin(1.0, x, rx, -1.0, y, ry)
-    x, rx = _mul(ea, rea, eb, reb)
-    y, ry = _mul(oa, roa, ob, rob)
-    uy, ruy = _shift(y, ry)
-    re, rre = _lin(1.0, x, rx, 1.0, uy, ruy)
+    x, rx = mul(oa, roa, eb, reb)
+    y, ry = mul(ea, rea, ob, rob)
+    im, rim = lin(1.0, x, rx, -1.0, y, ry)
+    x, rx = mul(ea, rea, eb, reb)
+    y, ry = mul(oa, roa, ob, rob)
+    uy, ruy = shift(y, ry)
+    re, rre = lin(1.0, x, rx, 1.0, uy, ruy)
     return im, rim, re, rre
 
 
 @compiled
 def difference(a, ra, scale, b, rb):
     """a - scale b (scale exact or not: its product rounded with the rest)."""
-    return _lin(1.0, a, ra, -scale, b, rb)
+    return lin(1.0, a, ra, -scale, b, rb)
 
 
 @compiled

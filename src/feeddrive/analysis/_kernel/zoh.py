@@ -11,17 +11,18 @@ import math
 import numpy as np
 
 from ._compiled import compiled
-from .eigen import _eigvals
+from .eigen import eigvals
 
-#: the kernel's other modules import this module, not its names
-__all__ = []
+#: every name of the module: the kernel package is private, its modules import each other's
+__all__ = ["cexpm1", "eigenvector", "inverse3", "phi1", "phi2", "plant_all", "plant_each",
+           "plant_one"]
 
 
 _prange = range  # numba.prange once compiled (_compiled.build)
 
 
 @compiled
-def _cexpm1(z):
+def cexpm1(z):
     """e^z - 1 of a complex z, keeping its digits near z = 0 (numpy's expm1 of a complex)."""
     half = math.sin(0.5 * z.imag)
     return complex(math.expm1(z.real) * math.cos(z.imag) - 2.0 * half * half,
@@ -29,21 +30,21 @@ def _cexpm1(z):
 
 
 @compiled
-def _phi1(x, em1):
-    """plant._phi1: (e^x - 1) / x, given em1 = e^x - 1 (:func:`_cexpm1`)."""
+def phi1(x, em1):
+    """plant.phi1: (e^x - 1) / x, given em1 = e^x - 1 (:func:`cexpm1`)."""
     return 1.0 + x / 2.0 if abs(x) < 1e-8 else em1 / x
 
 
 @compiled
-def _phi2(x, em1):
-    """plant._phi2: (e^x - 1 - x) / x^2, given em1 = e^x - 1."""
+def phi2(x, em1):
+    """plant.phi2: (e^x - 1 - x) / x^2, given em1 = e^x - 1."""
     if abs(x) < 1e-2:
         return 0.5 + x * (1 / 6 + x * (1 / 24 + x * (1 / 120 + x * (1 / 720 + x / 5040))))
     return (em1 - x) / (x * x)
 
 
 @compiled
-def _eigenvector(a, lam, v, k):
+def eigenvector(a, lam, v, k):
     """Column k of v: a unit eigenvector of the real 3 x 3 ``a`` for its simple eigenvalue
     ``lam``, the largest cross product of two rows of a - lam I (each is orthogonal to both
     rows, so it spans the null space of a matrix of rank 2)."""
@@ -62,7 +63,7 @@ def _eigenvector(a, lam, v, k):
 
 
 @compiled
-def _inverse3(v, out):
+def inverse3(v, out):
     """out = the inverse of the complex 3 x 3 v by its adjugate (NaN where v is singular)."""
     for i in range(3):
         for j in range(3):
@@ -75,7 +76,7 @@ def _inverse3(v, out):
 
 
 @compiled
-def _plant_one(a3, b3, t, ill_conditioned, s, lam, gap, rho, sigma, bx, ad, bd, anti):
+def plant_one(a3, b3, t, ill_conditioned, s, lam, gap, rho, sigma, bx, ad, bd, anti):
     """plant._discretize_flat of one design into the output rows; False where its eigenvector
     basis is ill-conditioned (then ad, bd are left for expm)."""
     w_t = math.sqrt(max(a3[2, 0], 1e-300))
@@ -84,16 +85,16 @@ def _plant_one(a3, b3, t, ill_conditioned, s, lam, gap, rho, sigma, bx, ad, bd, 
     for i in range(3):
         for j in range(3):
             a_bal[i, j] = a3[i, j] / scale[i] * scale[j]
-    poles = _eigvals(a_bal)
+    poles = eigvals(a_bal)
     vec = np.empty((3, 3), np.complex128)
     for k in range(3):
         s[k] = poles[k]
-        _eigenvector(a_bal, poles[k], vec, k)
+        eigenvector(a_bal, poles[k], vec, k)
     for i in range(3):
         for k in range(3):
             vec[i, k] *= scale[i]  # eigenvectors in physical coordinates
     inv = np.empty((3, 3), np.complex128)
-    _inverse3(vec, inv)
+    inverse3(vec, inv)
     big_inv = big_vec = 0.0
     finite = True
     for i in range(3):
@@ -108,12 +109,12 @@ def _plant_one(a3, b3, t, ill_conditioned, s, lam, gap, rho, sigma, bx, ad, bd, 
         if not modal:
             inv[k, 0] = inv[k, 1] = inv[k, 2] = 0.0
         st = s[k] * t
-        em1 = _cexpm1(st)  # once for phi_1, phi_2 and the gap
-        p1[k] = _phi1(st, em1) * t
+        em1 = cexpm1(st)  # once for phi_1, phi_2 and the gap
+        p1[k] = phi1(st, em1) * t
         for j in range(3):
             wb[k] += inv[k, j] * b3[j]
         lam[k], gap[k] = np.exp(st), -em1
-        bx[0] += vec[2, k] * _phi2(st, em1) * t * t * wb[k]
+        bx[0] += vec[2, k] * phi2(st, em1) * t * t * wb[k]
         rho[k] = vec[2, k] * wb[k] * p1[k] ** 2
         sigma[k] = vec[0, k] * wb[k] * p1[k]
     for i in range(4):  # plant._physical_zoh
@@ -134,16 +135,16 @@ def _plant_one(a3, b3, t, ill_conditioned, s, lam, gap, rho, sigma, bx, ad, bd, 
 
 
 @compiled(parallel=True)
-def _plant_all(a3, b3, t, ill_conditioned, s, lam, gap, rho, sigma, bx, ad, bd, anti, modal):
+def plant_all(a3, b3, t, ill_conditioned, s, lam, gap, rho, sigma, bx, ad, bd, anti, modal):
     """Every design's plant, over the cores."""
     for i in _prange(t.size):
-        modal[i] = _plant_one(a3[i], b3[i], t[i], ill_conditioned, s[i], lam[i], gap[i], rho[i],
+        modal[i] = plant_one(a3[i], b3[i], t[i], ill_conditioned, s[i], lam[i], gap[i], rho[i],
                               sigma[i], bx[i:i + 1], ad[i], bd[i], anti[i:i + 1])
 
 
 @compiled
-def _plant_each(a3, b3, t, ill_conditioned, s, lam, gap, rho, sigma, bx, ad, bd, anti, modal):
+def plant_each(a3, b3, t, ill_conditioned, s, lam, gap, rho, sigma, bx, ad, bd, anti, modal):
     """Every design's plant, on this thread."""
     for i in range(t.size):
-        modal[i] = _plant_one(a3[i], b3[i], t[i], ill_conditioned, s[i], lam[i], gap[i], rho[i],
+        modal[i] = plant_one(a3[i], b3[i], t[i], ill_conditioned, s[i], lam[i], gap[i], rho[i],
                               sigma[i], bx[i:i + 1], ad[i], bd[i], anti[i:i + 1])
