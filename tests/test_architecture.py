@@ -39,7 +39,7 @@ ALLOWED = {
     # the background compile of a first run (feeddrive._compiling) runs the core's kernels
     "_warmup": {"design", "model", "analysis", "sweeps", "timedomain"},
 }
-FOUNDATION = {"errors", "_version", "_compiling"}
+FOUNDATION = {"errors", "_version", "_compiling", "_compiled"}
 CORE = ("design", "model", "analysis")
 PRESENTATION = ("typer", "rich", "matplotlib", "click")
 
@@ -107,16 +107,16 @@ def test_an_optional_library_is_imported_by_its_layer_alone(library, layer):
 
 
 def test_numba_is_imported_by_the_compiled_kernels_alone():
-    """Each layer's compiled kernel is its private ``_kernel`` module (analysis': a package,
-    whose ``_compiled`` step alone imports numba), which says whether numba is there
-    (``AVAILABLE``): where it is absent, the numpy stages run."""
+    """Each layer's compiled kernel is its private ``_kernel`` module (analysis': a package),
+    which says whether numba is there (``AVAILABLE``): where it is absent, the numpy stages
+    run. Besides them only the shared ``feeddrive._compiled`` step imports numba."""
     kernels = []
     for path in MODULES:
         imports = [module for module, _ in _imports(path) if module.split(".")[0] == "numba"]
         if _name(path).endswith("._kernel"):
             kernels.append(_name(path))
             assert "AVAILABLE = " in path.read_text(), _name(path)
-        elif _name(path) != "feeddrive.analysis._kernel._compiled":
+        elif _name(path) != "feeddrive._compiled":
             assert not imports, f"{_name(path)} imports {imports}"
     assert sorted(kernels) == ["feeddrive.analysis._kernel", "feeddrive.timedomain._kernel"]
 

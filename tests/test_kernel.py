@@ -576,16 +576,21 @@ def test_the_compiled_plant_against_numpy(lower_axis, monkeypatch):
 
 
 def test_the_kernel_package_s_leaves_import_nothing_of_it():
-    """The layouts and the registering decorator are leaves; every other module is a stage."""
+    """The layouts are a leaf of the package, and the shared registering decorator
+    (feeddrive._compiled) imports nothing of either kernel; every other module is a stage."""
     import ast
     from pathlib import Path
 
+    import feeddrive
+
     folder = Path(_kernel.__file__).parent
-    for leaf in ("_layout.py", "_compiled.py"):
-        tree = ast.parse((folder / leaf).read_text())
-        relative = [node.module for node in ast.walk(tree)
-                    if isinstance(node, ast.ImportFrom) and node.level == 1]
-        assert relative == [], (leaf, relative)
+    tree = ast.parse((folder / "_layout.py").read_text())
+    relative = [node.module for node in ast.walk(tree)
+                if isinstance(node, ast.ImportFrom) and node.level == 1]
+    assert relative == []
+    tree = ast.parse((Path(feeddrive.__file__).parent / "_compiled.py").read_text())
+    imported = [node.module for node in ast.walk(tree) if isinstance(node, ast.ImportFrom)]
+    assert all("_kernel" not in (m or "") for m in imported), imported
 
 
 def test_build_rebinds_every_registered_function_in_every_module():
@@ -593,10 +598,10 @@ def test_build_rebinds_every_registered_function_in_every_module():
     is numba's (so compiled code calls compiled code), and none is left plain."""
     import types
 
-    from feeddrive.analysis._kernel import _compiled
+    from feeddrive import _compiled
 
     _kernel._drivers()
-    plain = set(_compiled.REGISTRY)
+    plain = {f for f in _compiled.REGISTRY if f.__module__.startswith("feeddrive.analysis")}
     assert len(plain) > 100
     for module in (*_kernel._MODULES, _kernel):
         for name, value in vars(module).items():
@@ -609,7 +614,7 @@ def test_build_rebinds_every_registered_function_in_every_module():
 def test_a_changed_kernel_source_clears_its_cache(tmp_path, monkeypatch):
     """numba keys a cached function by its own file alone: a digest of every file the kernel
     is made of decides whether the cached compilations still hold."""
-    from feeddrive.analysis._kernel import _compiled
+    from feeddrive import _compiled
 
     folder = tmp_path / "cache"
     folder.mkdir()
@@ -622,12 +627,12 @@ def test_a_changed_kernel_source_clears_its_cache(tmp_path, monkeypatch):
         class _cache:
             _cache_path = str(folder)
 
-    _compiled._fresh_cache([_Dispatcher()])
+    _compiled._fresh_cache([_Dispatcher()], "analysis")
     assert not mine.exists() and other.exists()
-    assert (folder / "feeddrive-kernel.sha256").read_text() == _compiled._digest()
+    assert (folder / "feeddrive-analysis.sha256").read_text() == _compiled.digest("analysis")
     mine.write_text("x")
-    _compiled._fresh_cache([_Dispatcher()])  # the same sources: kept
+    _compiled._fresh_cache([_Dispatcher()], "analysis")  # the same sources: kept
     assert mine.exists()
-    monkeypatch.setattr(_compiled, "_digest", lambda: "another")
-    _compiled._fresh_cache([_Dispatcher()])
+    monkeypatch.setattr(_compiled, "digest", lambda group: "another")
+    _compiled._fresh_cache([_Dispatcher()], "analysis")
     assert not mine.exists()

@@ -48,8 +48,9 @@ _PACKAGE = Path(__file__).resolve().parent
 SOURCES = {
     "analysis": (*sorted(p for p in (_PACKAGE / "analysis" / "_kernel").glob("*.py")
                          if p.name != "__init__.py"),
-                 _PACKAGE / "analysis" / "certify.py", _PACKAGE / "analysis" / "roots.py"),
-    "timedomain": (_PACKAGE / "timedomain" / "_kernel.py",),
+                 _PACKAGE / "analysis" / "certify.py", _PACKAGE / "analysis" / "roots.py",
+                 _PACKAGE / "_compiled.py"),
+    "timedomain": (_PACKAGE / "timedomain" / "_kernel.py", _PACKAGE / "_compiled.py"),
 }
 _READY: set[str] = set()
 _DIGESTS: dict[str, str] = {}

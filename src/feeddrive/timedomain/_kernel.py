@@ -8,27 +8,41 @@ numpy calls on arrays of two that dominate the numpy loop. The numpy loop stays 
 ``tests/test_simulate.py`` holds the two to 1e-9 on random batches. Measurement noise is drawn
 by numpy beforehand in the numpy loop's order, so both paths see the same noise.
 
-Importing this module compiles nothing; the first call compiles (cached on disk by numba's
-``cache=True``), see docs/simulation.md, "Speed".
+Its functions are marked ``@compiled`` where they are defined (the per-sample helpers inlined
+into the time loop: numba compiles each function apart, LLVM does not inline across them, and
+a call with array arguments costs reference counting on every sample), as the analysis
+kernel's are (:mod:`feeddrive._compiled`). Importing this module compiles nothing and imports
+no numba; the first call builds them and compiles (cached on disk by numba's ``cache=True``),
+see docs/simulation.md, "Speed".
 """
 
 from __future__ import annotations
 
+import importlib.util
+import sys
 from contextlib import contextmanager
 
 import numpy as np
 
+from .._compiled import build, compiled
 from .._compiling import announce, compile_later
-
-try:  # numba is a dependency, but the package works without it (the numpy loop)
-    import numba
-except ImportError:  # pragma: no cover - exercised only where numba is absent
-    numba = None
 
 __all__ = ["AVAILABLE", "COMPILE_SECONDS", "NUMPY_WHILE_COMPILING", "PARALLEL_WORK", "TRACE_NAMES",
            "circle_statistics", "run_compiled", "use_compiled"]
 
-AVAILABLE = numba is not None
+#: numba is a dependency, but the package works without it (the numpy loop)
+AVAILABLE = importlib.util.find_spec("numba") is not None
+
+_prange = range  # numba.prange once compiled (feeddrive._compiled.build)
+_BUILT: list[bool] = []  # not empty once build has made this module's functions numba's
+
+
+def _build() -> None:
+    """Make this module's compiled functions numba's (compiled, or loaded from numba's cache
+    at their first call), once."""
+    if not _BUILT:
+        build((sys.modules[__name__],), "timedomain", options=dict(cache=True, nogil=True))
+        _BUILT.append(True)
 #: the loop's traces, in the order of simulate.TRACES
 TRACE_NAMES = ("position_m", "motor_position_m", "command_v", "raw_command_v", "velocity_m_s",
                "motor_velocity_m_s")
@@ -57,6 +71,8 @@ def use_compiled(work: int) -> bool:
 def _threads_for(work: int):
     """The loops inside run over every core for ``work`` axis-samples or more, else on the
     calling thread (numba's thread count is the calling thread's own setting)."""
+    import numba
+
     if work >= PARALLEL_WORK:
         yield
         return
@@ -68,23 +84,28 @@ def _threads_for(work: int):
         numba.set_num_threads(before)
 
 
+@compiled(inline=True)
 def _level(v, f_c, f_s, v_s):
     return f_c + (f_s - f_c) * np.exp(-((v / v_s) ** 2))
 
 
+@compiled(inline=True)
 def _gap_side(d, half_gap):
     return 1 if d > half_gap else (-1 if d < -half_gap else 0)
 
 
+@compiled(inline=True)
 def _sign(v):
     return 1.0 if v > 0 else (-1.0 if v < 0 else 0.0)
 
 
+@compiled(inline=True)
 def _measure(x, step, noise_std, noise):
     q = np.rint(x / step) * step if step > 0 else x
     return q + noise_std * noise
 
 
+@compiled
 def _substeps(x, u, a_h, b_h, m, h, mass, f_c, f_s, v_s, torque_lim, k_eq, half_gap, ratio,
               f_g):
     """Advance one axis over one sample in ``m`` sub-steps of h (simulate._substeps); f_g
@@ -116,6 +137,7 @@ def _substeps(x, u, a_h, b_h, m, h, mass, f_c, f_s, v_s, torque_lim, k_eq, half_
     return out
 
 
+@compiled(inline=True)
 def _feedback(x_t, x_mot, nt, nm, scale_res, motor_step, noise_std, pos_motor, vel_motor):
     """(y_pos, y_vel): the measured positions fed back to the position and velocity loops."""
     meas_t = _measure(x_t, scale_res, noise_std, nt)
@@ -123,6 +145,7 @@ def _feedback(x_t, x_mot, nt, nm, scale_res, motor_step, noise_std, pos_motor, v
     return (meas_m if pos_motor else meas_t), (meas_m if vel_motor else meas_t)
 
 
+@compiled(inline=True)
 def _delayed(line, delay, u):
     """Push ``u`` into the computation-delay line of length ``delay``; return what leaves."""
     if delay == 0:
@@ -134,6 +157,7 @@ def _delayed(line, delay, u):
     return out
 
 
+@compiled(inline=True)
 def _matvec(m, v, out):
     """out = m @ v for a 4 x len(v) matrix."""
     for i in range(4):
@@ -143,6 +167,7 @@ def _matvec(m, v, out):
         out[i] = acc
 
 
+@compiled(inline=True)
 def _held_inputs(x, u, state, lev_t, lev_m, backlash, k_eq, half_gap, ratio, f_g):
     """[x, V_s, F_table, T_motor] with the friction and contact forces of the sample's start
     and the constant force f_g on the table."""
@@ -156,6 +181,7 @@ def _held_inputs(x, u, state, lev_t, lev_m, backlash, k_eq, half_gap, ratio, f_g
         state[6] += -ratio * corr
 
 
+@compiled(inline=True)
 def _has_event(x, x1, guard_t, guard_m, rub_t, rub_m, backlash, half_gap):
     """A velocity near zero or reversing (where friction acts), or a backlash flank changing."""
     table = (abs(x[3]) < guard_t or _sign(x1[3]) != _sign(x[3])) and rub_t
@@ -163,17 +189,20 @@ def _has_event(x, x1, guard_t, guard_m, rub_t, rub_m, backlash, half_gap):
     return table or motor or (backlash and _gap_side(x[1], half_gap) != _gap_side(x1[1], half_gap))
 
 
+@compiled(inline=True)
 def _kept(traces, slot, a, k, value):
     """traces[slot, a, k] = value where the trace is kept (``slot`` >= 0)."""
     if slot >= 0:
         traces[slot, a, k] = value
 
 
+@compiled(inline=True)
 def _fmax(peak, v):
     """np.fmax(peak, v): the larger, a NaN ignored."""
     return v if (peak != peak or v > peak) else peak
 
 
+@compiled
 def _axis(a, commands, noise, noisy, open_loop, nonlinear, stribeck, backlash, bound,
           ab_t, a_h, b_h, m, h, p, traces, slots, peaks, prefix, stopped):
     """Simulate axis ``a`` over every sample (it keeps running after its stop, with u = 0,
@@ -232,10 +261,11 @@ def _axis(a, commands, noise, noisy, open_loop, nonlinear, stribeck, backlash, b
     peaks[0, a], peaks[1, a] = peak_cmd, peak_raw
 
 
+@compiled(parallel=True)
 def _run_all(commands, noise, noisy, open_loop, nonlinear, stribeck, backlash, bound, ab_t,
              a_h, b_h, m, h, table, ints, traces, slots, peaks, prefix, stopped):
     n_axes = commands.shape[0]
-    for a in numba.prange(n_axes):
+    for a in _prange(n_axes):
         f = table[a]
         p = (f[0], f[1], f[2], f[3], f[4], f[5], f[6], f[7], f[8], f[9], f[10], f[11], f[12],
              f[13], ints[a, 0] != 0, ints[a, 1] != 0, f[14], f[15], f[16], f[17], f[18], f[19],
@@ -244,13 +274,14 @@ def _run_all(commands, noise, noisy, open_loop, nonlinear, stribeck, backlash, b
               ab_t[a], a_h[a], b_h[a], m, h, p, traces, slots, peaks, prefix, stopped)
 
 
+@compiled(parallel=True)
 def _circle_rows(x, y, radial, d, mask, out):
     """ISO 230-4 statistics of each trace (row i, direction d) over its masked samples, in
     one pass per row: the algebraic least-squares centre (the normal equations of x^2 + y^2
     = 2 a x + 2 b y + c), then G (max - min distance about that centre) and the max, min and
     mean of ``radial``. ``out`` (rows, 6): cx, cy, G, max, min, mean; NaN for a
     row with fewer than 3 samples."""
-    for i in numba.prange(x.shape[0]):
+    for i in _prange(x.shape[0]):
         m = np.zeros((3, 3))
         b = np.zeros(3)
         count = 0
@@ -288,6 +319,7 @@ def circle_statistics(x: np.ndarray, y: np.ndarray, radial: np.ndarray, mask: np
     """:func:`_circle_rows` of one direction of (rows, directions, samples) traces, ``mask``
     (rows, samples): a (rows, 6) array. The traces are read in place, whatever their strides
     (:func:`_iso_pass`)."""
+    _build()
     out = np.empty((x.shape[0], 6))
     x, y, radial = (np.asarray(v, dtype=np.float64) for v in (x, y, radial))
     with _threads_for(x.shape[0] * x.shape[2]), announce(
@@ -301,6 +333,9 @@ def _iso_pass():
     strides, and no other way: numba would otherwise compile it again for each layout it
     meets (a single pair's traces are contiguous, a batch's are strided views of the
     positions), and a user's first large batch would pay a second compilation."""
+    import numba
+
+    _build()
     if not _circle_rows.signatures:
         f64 = numba.types.float64
         strided = numba.types.Array(f64, 3, "A")
@@ -309,29 +344,6 @@ def _iso_pass():
                               numba.types.Array(f64, 2, "C")))
         _circle_rows.disable_compile()
     return _circle_rows
-
-
-if numba is not None:
-    _options = dict(cache=True, nogil=True)
-    # the per-sample helpers are inlined into the time loop: numba compiles each function
-    # apart, LLVM does not inline across them, and a call with array arguments costs
-    # reference counting on every sample
-    _inline = dict(inline="always", **_options)
-    _level = numba.njit(**_inline)(_level)
-    _gap_side = numba.njit(**_inline)(_gap_side)
-    _sign = numba.njit(**_inline)(_sign)
-    _measure = numba.njit(**_inline)(_measure)
-    _substeps = numba.njit(**_options)(_substeps)
-    _feedback = numba.njit(**_inline)(_feedback)
-    _delayed = numba.njit(**_inline)(_delayed)
-    _kept = numba.njit(**_inline)(_kept)
-    _fmax = numba.njit(**_inline)(_fmax)
-    _matvec = numba.njit(**_inline)(_matvec)
-    _held_inputs = numba.njit(**_inline)(_held_inputs)
-    _has_event = numba.njit(**_inline)(_has_event)
-    _axis = numba.njit(**_options)(_axis)
-    _run_all = numba.njit(parallel=True, **_options)(_run_all)
-    _circle_rows = numba.njit(parallel=True, **_options)(_circle_rows)
 
 
 def run_compiled(params, models, commands: np.ndarray, seed: int, bound: float,
@@ -364,6 +376,7 @@ def run_compiled(params, models, commands: np.ndarray, seed: int, bound: float,
     nonlinear = bool(params.nonlinear)
     # writable as well: numba compiles a loop apart for a read-only array (a broadcast view)
     commands = np.require(commands, dtype=float, requirements=["C", "W"])
+    _build()
     with _threads_for(n_axes * n), announce(
             "the simulator's time loop", COMPILE_SECONDS, _run_all):
         _run_all(commands, noise, noisy, open_loop, nonlinear,

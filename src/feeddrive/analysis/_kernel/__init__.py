@@ -12,14 +12,13 @@ search refines what the grid shows. The numpy stages stay the reference:
 whose plant has no well-conditioned modal form are left to numpy (the drivers return where
 they are).
 
-The package, one module per stage; the layouts and the decorator are leaves that import
+The package, one module per stage (its functions marked by :mod:`feeddrive._compiled`'s
+``@compiled``, which this module's ``build`` compiles); the layouts are a leaf that imports
 nothing else of it:
 
 =====================  ===================================================================
 ``_layout``            the output columns, the table's and ZOH rows' columns, the records'
                        and bounds' rows (constants only)
-``_compiled``          ``@compiled``, which registers a function, and ``build``, which
-                       compiles the registered ones and rebinds their names
 ``eigen``              balancing, Hessenberg, the double-shift QR, LAPACK's ``dgeev``
 ``zoh``                the ZOH plant (Eq. 9) in modal form
 ``responses``          the loop's responses at one frequency and on a grid
@@ -45,6 +44,7 @@ import sys
 
 import numpy as np
 
+from ..._compiled import build
 from ..._compiling import announce
 from ...model import plant as plant_mod
 from ...model.controller import DiscreteController
@@ -64,7 +64,6 @@ from . import (
     responses,
     zoh,
 )
-from ._compiled import build
 from ._layout import (
     BUDGET,
     N_OUT,

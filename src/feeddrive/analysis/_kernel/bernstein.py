@@ -25,8 +25,8 @@ import math
 
 import numpy as np
 
+from ..._compiled import compiled
 from ..frequency_grid import THETA_MIN
-from ._compiled import compiled
 from .polynomials import UNIT, UP
 
 #: every name of the module: the kernel package is private, its modules import each other's

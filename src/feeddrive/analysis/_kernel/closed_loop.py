@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from ._compiled import compiled
+from ..._compiled import compiled
 from ._layout import (
     N_OUT,
     O_CERTIFIED,

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from ._compiled import compiled
+from ..._compiled import compiled
 
 #: every name of the module: the kernel package is private, its modules import each other's
 __all__ = ["balance", "eigvals", "hessenberg", "hqr", "lapack_eigvals", "small_subdiagonal",

@@ -12,8 +12,8 @@ import math
 
 import numpy as np
 
+from ..._compiled import compiled
 from ..roots import RTOL
-from ._compiled import compiled
 from ._layout import (
     BANDWIDTH,
     DEGREES,

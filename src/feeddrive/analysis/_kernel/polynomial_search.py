@@ -26,8 +26,8 @@ import math
 
 import numpy as np
 
+from ..._compiled import compiled
 from ..frequency_grid import THETA_MIN
-from ._compiled import compiled
 from ._layout import GAIN_L, N_OUT, O_CERTIFIED
 from .bernstein import (
     DEPTH,

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._compiled import compiled
+from ..._compiled import compiled
 from ._layout import (
     P_BX,
     P_GAP,

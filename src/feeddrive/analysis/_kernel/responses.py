@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from ._compiled import compiled
+from ..._compiled import compiled
 from ._layout import (
     GAIN_GO,
     GAIN_L,

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from ._compiled import compiled
+from ..._compiled import compiled
 from .eigen import eigvals
 
 #: every name of the module: the kernel package is private, its modules import each other's
