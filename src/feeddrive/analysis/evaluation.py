@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from .._compiling import compile_later
+from .._compiling import MODE, compile_later, ready
 from .._version import __version__
 from ..design.batch import Batch, designs_batch, make_batch
 from ..design.schema import Design, key_info
@@ -133,7 +133,7 @@ def evaluate_batch(batch: Batch, search: str = "certified", engine: str = "auto"
     out = mechanical_metrics(mech, p, shape)
     ctrl = controller_from_values(p)
     auto = engine == "auto"
-    if certified and auto and not compiled and _kernel_ready():
+    if certified and auto and not compiled and _kernel_cached():
         # a small batch: the search on polynomial roots compiled, loaded from numba's cache
         # (0.8 s, once a process), goes first: some 1 ms a design, where the numpy stages'
         # bounds take 3 ms to 20 s (metrics.closed_loop_metrics)
@@ -217,6 +217,14 @@ def _prove_by_the_kernel(out: dict[str, np.ndarray], plant: DiscretePlant,
                    np.broadcast_to(p["operation.feed"], work)[index], workers)
     for k, v in flat.items():
         out[k] = v.reshape(np.shape(out[k]))
+
+
+def _kernel_cached() -> bool:
+    """Whether the compiled kernel can be loaded rather than compiled: numba installed, and
+    the kernels marked compiled into the cache from these sources (or the foreground mode,
+    which compiles them now). Not where no cache can be written: each process would compile
+    them again, a minute and more, for what the numpy stages do in milliseconds."""
+    return _kernel.AVAILABLE and (ready("analysis") or os.environ.get(MODE) == "foreground")
 
 
 def _kernel_ready() -> bool:
