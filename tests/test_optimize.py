@@ -436,3 +436,17 @@ def test_the_optimiser_takes_the_search(lower_axis):
     assert int(certified.front.attrs["uncertified_evaluations"]) == 0
     with pytest.raises(fd.DesignError, match="search"):
         run_optimization(lower_axis, GAINS, ROBUST, pop=10, evaluations=20, search="dense")
+
+
+def test_cli_takes_the_search(tmp_path):
+    """``optimize --search grid``: every evaluation by the grid search, never certified, so
+    the example's margin requirements leave no design feasible (exit 1), and the summary
+    counts the uncertified evaluations."""
+    import json
+
+    done = _cli("optimize", fd_example("xy_table_lower_axis.toml"), *CLI_PROBLEM, "--out",
+                tmp_path / "grid", "--json", "--search", "grid")
+    assert done.returncode == 1, done.stderr
+    summary = json.loads(done.stdout)
+    assert summary["feasible"] is False or summary["front_size"] == 0
+    assert 0 < summary["uncertified_evaluations"] <= summary["evaluations"]

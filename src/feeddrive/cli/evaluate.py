@@ -38,8 +38,8 @@ class Search(StrEnum):
 
 
 SearchOption = Annotated[Search, typer.Option(
-    help="certified (the default): prove from the responses' poles and residues that no "
-    "crossing or extremum hides between frequency-grid points, and flag each design whose "
+    help="certified (the default): prove every crossing and extremum found (roots of "
+    "polynomials in tan^2(theta/2), isolated with rounding radii), and flag each design whose "
     "proof could not be completed ('certified'); grid: refine only the sign changes and local "
     "minima the grid shows, faster but it can miss a crossing pair between two grid points "
     "near a resonance, so a margin or the bandwidth can be wrong (docs/model.md)")]

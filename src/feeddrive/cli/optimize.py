@@ -12,7 +12,7 @@ import typer
 
 from ..errors import DesignError
 from ._common import bad_input, flag, load, warnings_to_stderr
-from .evaluate import CatalogOption, SetOption
+from .evaluate import CatalogOption, Search, SearchOption, SetOption
 
 __all__ = ["optimize"]
 
@@ -105,6 +105,7 @@ def optimize(
         "--sequential", help="also run the sequential design (mechanics first, then the "
         "gains) into OUT/sequential and compare")] = False,
     as_json: Annotated[bool, flag("--json", help="print one JSON object (SI units)")] = False,
+    search: SearchOption = Search.certified,
 ) -> None:
     """Search the varied keys together for the Pareto front of the objectives under the
     requirements; write front.nc, history.nc, best.toml and front.png into OUT."""
@@ -115,7 +116,7 @@ def optimize(
     try:
         result, seq, paths = _run(design, file, vary, objective, out, quiet, sequential,
                                   dict(pop=pop, evaluations=evaluations, seed=seed,
-                                       resume=resume), overwrite)
+                                       resume=resume, search=search.value), overwrite)
     except KeyboardInterrupt:
         typer.echo(f"feeddrive: interrupted; every finished generation is in {out}: run again "
                    "with --resume to continue", err=True)

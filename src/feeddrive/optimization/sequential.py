@@ -80,13 +80,13 @@ def _size_order(setup, x: np.ndarray) -> np.ndarray:
 
 def run_sequential(design: Design, vary: dict[str, Any], objectives: list, *, pop: int = 100,
                    evaluations: int = 5000, seed: int = 1, checkpoint: Path | None = None,
-                   resume: bool = False, progress=None) -> Sequential:
+                   resume: bool = False, progress=None, search: str = "certified") -> Sequential:
     """Size the mechanics first, then optimise the gains (the paper's sequential design).
 
     Parameters are those of :func:`feeddrive.optimize.run_optimization`; the varied keys split
     into the mechanism (every key outside ``[controller]``) and the gains.
     """
-    setup = problem_setup(design, vary, objectives)
+    setup = problem_setup(design, vary, objectives, search)
     mechanical = [v for v in setup.space.variables if not is_control(v.key)]
     if not mechanical:
         raise DesignError("vary", "the sequential design needs a mechanical variable (a key "
@@ -112,5 +112,5 @@ def run_sequential(design: Design, vary: dict[str, Any], objectives: list, *, po
                           "(a [controller] key)")
     result = run_optimization(fixed, gains, objectives, pop=pop, evaluations=evaluations,
                               seed=seed, checkpoint=checkpoint, resume=resume,
-                              progress=progress)
+                              progress=progress, search=search)
     return Sequential(mechanism, len(x), int(ok.sum()), result, result.hardest)
