@@ -121,6 +121,10 @@ def _bad_values(key: str) -> list:
     elif key == "motor.peak_torque_curve":  # falling speeds, a single point, a bad unit
         out += [[["2000 rpm", "3 N*m"], ["1000 rpm", "3 N*m"]], [["0 rpm", "3 N*m"]],
                 [["0 rpm", "3 kg"], ["10 rpm", "3 N*m"]]]
+    elif key == "envelope.nut_positions":  # past the screw's end, at 0, a mass, a bad range
+        out += [["2 m"], ["0 mm", "100 mm"], ["3 kg"], "50 mm:650 mm:x", "50 mm:650 mm:0"]
+    elif key == "envelope.payloads":  # negative, a length
+        out += [["-1 kg"], [0.0, -5.0], ["3 m"], "0 kg:45 kg:-2"]
     elif key == "operation.moves":  # a move of no length, a negative dwell, an unknown key
         out += [[{"move_length": 0.0}], [{"move_length": 0.1, "dwell": -1.0}],
                 [{"move_length": 0.1, "speed": 1.0}]]

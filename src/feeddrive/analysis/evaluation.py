@@ -23,21 +23,23 @@ import xarray as xr
 
 from .._compiling import MODE, compile_later, ready
 from .._version import __version__
-from ..design.batch import Batch, designs_batch, make_batch
+from ..design.batch import Batch, designs_batch, envelope_points, make_batch, with_envelope
 from ..design.schema import Design, key_info
 from ..errors import DesignError
 from ..model.controller import DiscreteController, controller_from_values
-from ..model.mechanics import Mechanics
+from ..model.mechanics import Mechanics, derive
 from ..model.plant import DiscretePlant, build_plant
 from ..model.sizing import sizing_metrics
 from . import _kernel
+from .envelope import worst_over
 from .metric_table import METRICS
 from .metrics import circle_metrics, closed_loop_metrics
 
 __all__ = ["AUTO_COMPILED", "AUTO_COMPILED_CERTIFIED", "CHUNK", "COMPILED_CHUNK", "ENGINES",
+           "ENVELOPES",
            "NUMPY_WHILE_COMPILING", "SEARCHES", "WORKERS", "checked_search", "checked_workers", "evaluate",
            "evaluate_batch",
-           "evaluate_designs", "evaluate_grid", "mechanical_metrics", "to_dataset"]
+           "evaluate_designs", "evaluate_envelope", "evaluate_grid", "mechanical_metrics", "to_dataset"]
 
 CHUNK = 1024
 #: designs per call of the compiled kernel (its matrices and outputs bound the memory)
@@ -102,9 +104,21 @@ def mechanical_metrics(mech: Mechanics, p: dict[str, np.ndarray],
     return {k: np.broadcast_to(v, shape).copy() for k, v in out.items()}
 
 
+#: what an evaluation gives of a design with an ``[envelope]``: "worst" each loop metric's
+#: worst value over the operating points, "points" every metric at every point
+ENVELOPES = ("worst", "points")
+
+
 def evaluate_batch(batch: Batch, search: str = "certified", engine: str = "auto",
-                   workers: int | None = None) -> dict[str, np.ndarray]:
+                   workers: int | None = None, envelope: str = "worst"
+                   ) -> dict[str, np.ndarray]:
     """Every metric of a batch as arrays of the batch's shape (no Dataset).
+
+    A batch whose design has an ``[envelope]`` is evaluated at each of its operating points
+    (one more axis, :func:`feeddrive.design.batch.with_envelope`), in the same call: with
+    ``envelope="worst"`` its loop metrics are then the worst over the points
+    (:func:`feeddrive.analysis.envelope.worst_over`) and the others the nominal point's; with
+    ``"points"`` every metric keeps the points' axis, last.
 
     Parameters
     ----------
@@ -116,6 +130,8 @@ def evaluate_batch(batch: Batch, search: str = "certified", engine: str = "auto"
         As for :func:`evaluate`.
     workers : int, optional
         As for :func:`evaluate`.
+    envelope : {"worst", "points"}
+        As for :func:`evaluate`.
 
     Returns
     -------
@@ -124,6 +140,29 @@ def evaluate_batch(batch: Batch, search: str = "certified", engine: str = "auto"
     """
     certified = checked_search(search) == "certified"  # resolved here, once
     workers = checked_workers(workers)
+    if envelope not in ENVELOPES:
+        raise DesignError("envelope", f"expected one of {', '.join(ENVELOPES)}, got "
+                          f"{envelope!r}")
+    points = with_envelope(batch)
+    if points is batch:
+        return _evaluate_points(batch, certified, engine, workers)
+    out = _evaluate_points(points, certified, engine, workers)
+    return out if envelope == "points" else _worst_case(batch, out)[0]
+
+
+def _worst_case(batch: Batch, points: dict[str, np.ndarray]
+                ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """The loop metrics of ``points`` (the envelope's points last) at their worst, the other
+    metrics at the nominal point, and each loop metric's worst point (indices)."""
+    worst, index = worst_over(points)
+    nominal = mechanical_metrics(derive(batch.values, batch.reference_diameter), batch.values,
+                                 batch.shape)
+    return {**nominal, **worst}, index
+
+
+def _evaluate_points(batch: Batch, certified: bool, engine: str, workers: int
+                     ) -> dict[str, np.ndarray]:
+    """:func:`evaluate_batch` of a batch without an envelope (or with its points' axis)."""
     p = batch.values
     shape = batch.shape
     compiled = _compiled(certified, engine, batch.size)
@@ -359,9 +398,12 @@ def _compiled(certified: bool, engine: str, size: int) -> bool:
     return engine == "numba"
 
 
-def to_dataset(batch: Batch, results: dict[str, np.ndarray], design: Design) -> xr.Dataset:
+def to_dataset(batch: Batch, results: dict[str, np.ndarray], design: Design,
+               points: bool = False) -> xr.Dataset:
     """The metrics of ``batch`` as a Dataset: grid keys as dimensions, paired keys as
-    coordinates along ``design``; attributes carry the design and the version."""
+    coordinates along ``design``; attributes carry the design and the version. With
+    ``points`` (results of ``envelope="points"``) the last dimension is ``envelope``, with
+    the coordinates ``nut_position_m`` and ``payload_kg``."""
     if batch.grid:
         dims = list(batch.varied)
         coords: dict[str, Any] = {k: np.ravel(batch.values[k]) for k in batch.varied}
@@ -371,6 +413,15 @@ def to_dataset(batch: Batch, results: dict[str, np.ndarray], design: Design) -> 
         coords = {k: (dims, np.broadcast_to(batch.values[k], batch.shape)) for k in batch.varied}
     else:
         dims, coords = [], {}
+    envelope = envelope_points(batch.values) if points else None
+    if envelope is not None:
+        dims = [*dims, "envelope"]
+        x, m = envelope
+        coords["nut_position_m"] = ("envelope", x, {
+            "units": "m", "long_name": "nut position from the motor-side bearing (NaN: "
+            "Part I's screw term)"})
+        coords["payload_kg"] = ("envelope", np.where(np.isnan(m), design.operation.payload, m),
+                                {"units": "kg", "long_name": "payload moved with the table"})
     data = {}
     for key, (units, long_name) in METRICS.items():
         data[key] = xr.Variable(dims, results[key], attrs={"units": units, "long_name": long_name})
@@ -394,7 +445,7 @@ ENGINES = ("auto", "numba", "numpy")
 
 def evaluate(design: Design, vary: dict[str, Any] | None = None, *,
              search: str = "certified", engine: str = "auto",
-             workers: int | None = None) -> xr.Dataset:
+             workers: int | None = None, envelope: str = "worst") -> xr.Dataset:
     """Evaluate one design, or paired variations of it, in one vectorised pass.
 
     Parameters
@@ -425,6 +476,13 @@ def evaluate(design: Design, vary: dict[str, Any] | None = None, *,
         The cores the evaluation may use (threads for numpy, the kernel's parallel drivers
         when more than 1); default :data:`WORKERS`, the machine's cores up to 4. A sweep's
         worker processes pass 1.
+    envelope : {"worst", "points"}
+        For a design with an ``[envelope]``: "worst" (the default) gives each loop metric's
+        worst value over its operating points (least margins and bandwidth; largest pole
+        radius, contour error and peak command gain), ``certified`` true only where every
+        point is, the other metrics at the nominal point; "points" keeps a last dimension
+        ``envelope`` with the coordinates ``nut_position_m`` and ``payload_kg``
+        (docs/robust.md). Without an envelope it changes nothing.
 
     Returns
     -------
@@ -449,7 +507,35 @@ def evaluate(design: Design, vary: dict[str, Any] | None = None, *,
     ('design',)
     """
     batch = make_batch(design, vary=vary)
-    return to_dataset(batch, evaluate_batch(batch, search, engine, workers), design)
+    return to_dataset(batch, evaluate_batch(batch, search, engine, workers, envelope), design,
+                      points=envelope == "points")
+
+
+def evaluate_envelope(design: Design, *, search: str = "certified", engine: str = "auto",
+                      workers: int | None = None) -> tuple[xr.Dataset, dict[str, dict]]:
+    """One design's :func:`evaluate` (the worst case over its ``[envelope]``) and where each
+    loop metric's worst value lies, from one evaluation of the points.
+
+    Returns
+    -------
+    tuple
+        The Dataset, and metric -> ``{"nut_position_m": x, "payload_kg": m}`` for every loop
+        metric (:data:`feeddrive.analysis.envelope.LOOP_METRICS`; x None at Part I's screw
+        term); an empty dict for a design without an envelope.
+    """
+    batch = make_batch(design)
+    points = with_envelope(batch)
+    if points is batch:
+        return evaluate(design, search=search, engine=engine, workers=workers), {}
+    certified = checked_search(search) == "certified"
+    results, index = _worst_case(batch, _evaluate_points(points, certified, engine,
+                                                         checked_workers(workers)))
+    x, m = envelope_points(batch.values)
+    m = np.where(np.isnan(m), design.operation.payload, m)
+    where = {key: {"nut_position_m": None if np.isnan(x[i]) else float(x[i]),
+                   "payload_kg": float(m[i])} for key, i in
+             ((key, int(index[key])) for key in index)}
+    return to_dataset(batch, results, design), where
 
 
 def checked_search(search: str) -> str:

@@ -23,7 +23,7 @@ import xarray as xr
 from ..design.schema import Design
 from ..design.units import number_or_text, to_si
 from ..errors import DesignError
-from .evaluation import evaluate
+from .evaluation import evaluate, evaluate_envelope
 from .metric_table import INPUTS, METRICS, SEARCHED
 
 __all__ = ["RequirementBound", "check", "hold", "missing_inputs", "parse_requirements",
@@ -139,17 +139,30 @@ def check(design: Design, vary: dict[str, Any] | None = None, *,
     >>> bool(result.all_passed), result.requirement.values[:2].tolist()
     (True, ['stable', 'loop_phase_margin_deg'])
     """
+    if vary is None and design.envelope is not None:
+        return hold(design, *evaluate_envelope(design, search=search))
     return hold(design, evaluate(design, vary=vary, search=search))
 
 
-def hold(design: Design, ds: xr.Dataset) -> xr.Dataset:
-    """:func:`check` on an evaluation ``ds`` of ``design`` (or of its variations)."""
+def hold(design: Design, ds: xr.Dataset, where: dict[str, dict] | None = None) -> xr.Dataset:
+    """:func:`check` on an evaluation ``ds`` of ``design`` (or of its variations); ``where``
+    (:func:`~feeddrive.analysis.evaluation.evaluate_envelope`'s) adds each row's worst
+    point over the envelope, ``worst_nut_position_m`` and ``worst_payload_kg`` (NaN for a
+    metric the envelope does not reduce)."""
     rules = parse_requirements(design)
     rows = [_stable_row(ds)] + [_row(ds, bounds, design) for bounds in rules]
     out = xr.concat(rows, dim="requirement", coords="minimal", compat="override")
     out = out.assign(all_passed=out.passed.all("requirement"))
+    if where:
+        names = [str(n) for n in out.requirement.values]
+        for var, key in (("worst_nut_position_m", "nut_position_m"),
+                         ("worst_payload_kg", "payload_kg")):
+            column = [np.nan if n not in where or where[n][key] is None else where[n][key]
+                      for n in names]
+            out[var] = ("requirement", np.array(column, dtype=float))
     for name, (units, long_name) in _VARIABLES.items():
-        out[name].attrs.update(units=units, long_name=long_name)
+        if name in out:
+            out[name].attrs.update(units=units, long_name=long_name)
     out.attrs.update(design_name=design.name)
     return out
 
@@ -166,6 +179,8 @@ _VARIABLES = {
     "certified": ("1", "the metric's value is proved (a metric of the frequency search on a "
                   "design whose search could not be certified fails)"),
     "all_passed": ("1", "every requirement holds, stability included"),
+    "worst_nut_position_m": ("m", "the envelope's nut position where the value is worst"),
+    "worst_payload_kg": ("kg", "the envelope's payload where the value is worst"),
 }
 
 

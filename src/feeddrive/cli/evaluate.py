@@ -100,14 +100,14 @@ def check(
         "plot")] = None,
 ) -> None:
     """Hold the design against its [requirements] (and stability): exit 0 if all pass, 1 if not."""
-    from ..analysis.evaluation import evaluate as run
+    from ..analysis.evaluation import evaluate_envelope
     from ..analysis.requirements import hold
     from ..io.jsonout import check_json
 
     design = load(file, set_, catalog)
     with bad_input():
-        metrics = run(design, search=search.value)
-        out = check_json(hold(design, metrics), metrics)
+        metrics, where = evaluate_envelope(design, search=search.value)
+        out = check_json(hold(design, metrics, where), metrics)
     if report is not None:
         from ..io.html_report import write_html_report
 
@@ -137,12 +137,27 @@ def _check_table(out: dict, title: str) -> None:
                           ("unit", "left")):
         number_column(table, name, justify=justify)
     table.add_column("")
+    envelope = "envelope_worst" in out
+    if envelope:
+        table.add_column("worst at", justify="left")
     for row in out["requirements"]:
         verdict = "[green]pass[/green]" if row["pass"] else "[red]fail[/red]"
-        table.add_row(row["metric"], literal(row["bound"]), format_value(row["value"]),
-                      format_value(row["slack"]), literal(row["units"]),
-                      verdict + literal(requirement_note(row)))
+        cells = [row["metric"], literal(row["bound"]), format_value(row["value"]),
+                 format_value(row["slack"]), literal(row["units"]),
+                 verdict + literal(requirement_note(row))]
+        if envelope:
+            cells.append(literal(_point_text(row.get("worst_at"))))
+        table.add_row(*cells)
     print_table(table)
+
+
+def _point_text(point: dict | None) -> str:
+    """An envelope point as the check's table shows it: "x = 50 mm, 45 kg"; "" for none."""
+    if point is None:
+        return ""
+    x = point["nut_position_m"]
+    where = "Part I's screw" if x is None else f"x = {x * 1e3:.4g} mm"
+    return f"{where}, {point['payload_kg']:.4g} kg"
 
 
 class _CatalogKind(StrEnum):

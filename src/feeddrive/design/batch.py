@@ -17,7 +17,14 @@ from ..errors import DesignError
 from .schema import STRUCTURED, Design, bounds, key_info
 from .units import to_si
 
-__all__ = ["Batch", "coerce_values", "designs_batch", "make_batch"]
+__all__ = ["NUT_POSITION", "PAYLOAD", "Batch", "coerce_values", "designs_batch",
+           "envelope_points", "make_batch", "with_envelope"]
+
+#: the values a batch carries at each operating point of an ``[envelope]``, along its last
+#: axis (:func:`with_envelope`): the nut position x [m] (NaN: Part I's screw term) and the
+#: payload [kg] (NaN: ``operation.payload``)
+NUT_POSITION = "envelope.nut_position"
+PAYLOAD = "envelope.payload"
 
 
 @dataclass(frozen=True)
@@ -185,7 +192,8 @@ def designs_batch(designs: list[Design]) -> Batch:
         column = [f[key] for f in flats]
         if all(v == first for v in column):
             continue
-        if key in ("controller.computation_delay", "operation.moves"):
+        if key in ("controller.computation_delay", "operation.moves", "envelope.nut_positions",
+                   "envelope.payloads"):
             raise DesignError(key, "designs of one batch must share it")
         unit, _ = key_info(key)
         if key in STRUCTURED:
@@ -200,3 +208,47 @@ def designs_batch(designs: list[Design]) -> Batch:
     reference = np.array([d.screw.reference_diameter for d in designs])
     return Batch(values=values, shape=(len(designs),), varied=tuple(varied), grid=False,
                  reference_diameter=reference)
+
+
+def envelope_points(values: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray] | None:
+    """The operating points of a batch's ``[envelope]``, the outer product of its nut
+    positions and payloads, as two flat arrays (x [m], payload [kg]; NaN where the envelope
+    gives no list of that kind); None without an envelope."""
+    held = [values.get(k, np.asarray(None)).item() for k in ("envelope.nut_positions",
+                                                              "envelope.payloads")]
+    if not any(held):
+        return None
+    x, m = (np.asarray(v, dtype=float) if v else np.array([np.nan]) for v in held)
+    return np.repeat(x, m.size), np.tile(m, x.size)
+
+
+def with_envelope(batch: Batch) -> Batch:
+    """``batch`` with a last axis over its envelope's operating points (:data:`NUT_POSITION`
+    and :data:`PAYLOAD` along it); every other array gains that axis of length 1, so what
+    does not depend on the point is still computed once.
+
+    Raises
+    ------
+    DesignError
+        Naming ``envelope.nut_positions`` where a nut position is not inside a design's screw
+        (a varied ``screw.length`` shorter than it).
+    """
+    points = envelope_points(batch.values)
+    if points is None:
+        return batch
+    x, m = points
+    ndim = len(batch.shape)
+    values = {k: v[..., None] if v.ndim else v for k, v in batch.values.items()}
+    lead = (1,) * ndim + (x.size,)
+    values[NUT_POSITION], values[PAYLOAD] = x.reshape(lead), m.reshape(lead)
+    inside = np.isnan(x) | ((x > 0) & (x < values["screw.length"]))
+    if not np.all(inside):
+        length = float(np.min(np.broadcast_to(values["screw.length"], inside.shape)[~inside]))
+        raise DesignError("envelope.nut_positions", f"each must lie inside the screw, "
+                          f"0 < x < screw.length, got {np.nanmax(x) * 1e3:g} mm on a "
+                          f"{length * 1e3:g} mm screw")
+    reference = batch.reference_diameter
+    if np.ndim(reference):
+        reference = np.asarray(reference)[..., None]
+    return Batch(values=values, shape=batch.shape + (x.size,), varied=batch.varied,
+                 grid=batch.grid, reference_diameter=reference)

@@ -26,6 +26,7 @@ __all__ = [
     "Controller",
     "Coupling",
     "Design",
+    "Envelope",
     "Friction",
     "Guides",
     "Measured",
@@ -40,6 +41,7 @@ __all__ = [
     "Transmission",
     "bounds",
     "design_keys",
+    "parse_points",
     "key_info",
     "split_key",
     "suggest",
@@ -364,6 +366,69 @@ class Operation(_Section):
         return self
 
 
+def parse_points(value: Any, unit: str, key: str) -> tuple[float, ...]:
+    """A list of values (``["50 mm", "400 mm"]``) or a range ``"LO:HI:N"`` (N values from LO
+    to HI, both included) as SI floats; a single value is a list of one."""
+    if isinstance(value, str) and value.count(":") == 2:
+        lo, hi, count = (part.strip() for part in value.split(":"))
+        try:
+            n = int(count)
+        except ValueError:
+            raise DesignError(key, f"expected a range LO:HI:N with a whole number N, got "
+                              f"{value!r}") from None
+        if n < 1:
+            raise DesignError(key, f"a range needs N >= 1 values, got {value!r}")
+        start, stop = to_si(lo, unit, key), to_si(hi, unit, key)
+        if n == 1:
+            return (start,) if start == stop else _one_point(key, value)
+        return tuple(start + (stop - start) * i / (n - 1) for i in range(n))
+    items = value if isinstance(value, (list, tuple)) else [value]
+    return tuple(to_si(v, unit, key) for v in items)
+
+
+def _one_point(key: str, value: str) -> tuple[float, ...]:
+    raise DesignError(key, f"a range of 1 value needs LO = HI, got {value!r}")
+
+
+class Envelope(_Section):
+    """``[envelope]``: the operating points every loop metric must hold at, the outer product
+    of the nut positions and the payloads (docs/robust.md). Absent, the loop is Part I's, at
+    one point."""
+
+    section: ClassVar[str] = "envelope"
+    nut_positions: tuple[float, ...] = Field(
+        (), description="x [m], the motor-side (fixed) bearing to the nut, 0 < x < "
+        "screw.length: a list or a range 'LO:HI:N' (default: Part I's screw term)",
+        json_schema_extra={"points_unit": "m"})
+    payloads: tuple[float, ...] = Field(
+        (), description="m [kg] moved with the table at each point, in place of "
+        "operation.payload: a list or a range 'LO:HI:N' (default: operation.payload)",
+        json_schema_extra={"points_unit": "kg"})
+
+    @model_validator(mode="before")
+    @classmethod
+    def _units(cls, data: Any) -> Any:  # replaces the sections' scalar conversion
+        if not isinstance(data, dict):
+            raise DesignError("envelope", f"expected a table [envelope], got {data!r}")
+        out = dict(data)
+        for name in ("nut_positions", "payloads"):
+            if name in data and data[name] is not None:
+                unit = cls.model_fields[name].json_schema_extra["points_unit"]
+                out[name] = parse_points(data[name], unit, f"envelope.{name}")
+        if not out.get("nut_positions") and not out.get("payloads"):
+            raise DesignError("envelope", "an empty envelope: give nut_positions or payloads "
+                              "(or leave the section out)")
+        for value in out.get("payloads", ()):
+            if value < 0:
+                raise DesignError("envelope.payloads", f"must be >= 0 kg, got {value!r}")
+        return out
+
+    @property
+    def size(self) -> int:
+        """The number of operating points."""
+        return max(1, len(self.nut_positions)) * max(1, len(self.payloads))
+
+
 class Design(BaseModel):
     """A validated design, every quantity in SI units."""
 
@@ -384,9 +449,19 @@ class Design(BaseModel):
     controller: Controller
     operation: Operation = Field(default_factory=Operation)
     measured: Measured = Field(default_factory=Measured)
+    envelope: Envelope | None = None
     #: metric name -> bound (">= 40", "<= 9 V") or a list of two; checked by
     #: :func:`feeddrive.analysis.requirements.parse_requirements`
     requirements: dict[str, str | list[str]] = Field(default_factory=dict)
+
+    @model_validator(mode="after")
+    def _nut_inside(self) -> Design:
+        for x in self.envelope.nut_positions if self.envelope else ():
+            if not 0.0 < x < self.screw.length:
+                raise DesignError("envelope.nut_positions", f"each must lie inside the screw, "
+                                  f"0 < x < screw.length = {self.screw.length * 1e3:g} mm, "
+                                  f"got {x * 1e3:g} mm")
+        return self
 
     def flat(self) -> dict[str, Any]:
         """Every value by its dotted key (``None`` for an optional value not given); a new
@@ -398,8 +473,8 @@ class Design(BaseModel):
         out: dict[str, Any] = {}
         for sec in _SECTIONS:
             model = getattr(self, sec)
-            for name in type(model).model_fields:
-                out[f"{sec}.{name}"] = getattr(model, name)
+            for name in SECTION_MODELS[sec].model_fields:  # an absent section: None each
+                out[f"{sec}.{name}"] = None if model is None else getattr(model, name)
         return out
 
     def get(self, key: str) -> Any:
@@ -410,12 +485,13 @@ class Design(BaseModel):
 SECTION_MODELS: dict[str, type[_Section]] = {
     m.section: m
     for m in (Screw, Coupling, Motor, Amplifier, Table, Guides, Structure, Friction, Transmission,
-              Sensors, Controller, Operation, Measured)
+              Sensors, Controller, Operation, Measured, Envelope)
 }
 _SECTIONS = tuple(SECTION_MODELS)
 #: keys whose value is a structure (a curve, a list of moves), not a number: they travel in a
 #: batch as one object, and cannot be varied
-STRUCTURED = ("motor.peak_torque_curve", "operation.moves")
+STRUCTURED = ("motor.peak_torque_curve", "operation.moves", "envelope.nut_positions",
+              "envelope.payloads")
 
 
 def design_keys() -> list[str]:

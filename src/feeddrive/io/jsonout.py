@@ -115,9 +115,21 @@ def check_json(result: xr.Dataset, metrics: xr.Dataset) -> dict:
             item["certified"] = False
             item["note"] = ("the frequency search could not prove this value (no crossing or "
                             "extremum hidden): it fails")
+        if "worst_payload_kg" in row and not np.isnan(row.worst_payload_kg.item()):
+            item["worst_at"] = _worst_at(row)
         rows.append(item)
-    return {"pass": bool(result.all_passed.item()), "requirements": rows,
-            "metrics": metrics_json(metrics)}
+    out = {"pass": bool(result.all_passed.item()), "requirements": rows,
+           "metrics": metrics_json(metrics)}
+    if "worst_payload_kg" in result:
+        out["envelope_worst"] = {r["metric"]: r["worst_at"] for r in rows if "worst_at" in r}
+    return out
+
+
+def _worst_at(row: xr.Dataset) -> dict:
+    """A check row's worst point over the envelope (the nut position None at Part I's
+    screw term)."""
+    return {"nut_position_m": json_value(row.worst_nut_position_m.item()),
+            "payload_kg": json_value(row.worst_payload_kg.item())}
 
 
 def requirement_note(row: dict) -> str:

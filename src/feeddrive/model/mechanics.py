@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..design.batch import make_batch
+from ..design.batch import NUT_POSITION, PAYLOAD, make_batch
 from ..design.schema import Design
 from .twomass import TwoMass
 
@@ -30,6 +30,7 @@ __all__ = [
     "derive",
     "equivalent_stiffness",
     "nut_stiffness",
+    "screw_axial_stiffness",
     "screw_inertia",
     "table_deformation",
     "torsional_stiffness",
@@ -47,7 +48,8 @@ BUCKLING_FACTOR = {"fixed-fixed": 4.0, "fixed-supported": 2.046,
 
 
 def torsional_stiffness(diameter, length, shear_modulus, coupling_stiffness):
-    """Eq. 3: K_theta [N*m/rad] of screw torsion in series with the coupling."""
+    """Eq. 3: K_theta [N*m/rad] of screw torsion in series with the coupling; ``length`` is
+    the twisted length, the motor end to the nut (the whole screw at Part I's point)."""
     k_screw = np.pi * shear_modulus * diameter**4 / (32.0 * length)
     return 1.0 / (1.0 / k_screw + 1.0 / coupling_stiffness)
 
@@ -57,10 +59,31 @@ def coupling_stiffness(diameter, length, shear_modulus):
     return np.pi * shear_modulus * diameter**4 / (32.0 * length)
 
 
-def axial_stiffness(diameter, length, elastic_modulus, nut_stiffness, support_stiffness):
-    """Eq. 5: K_l [N/m], screw tension/compression, nut and two support-bearing sets in series."""
-    k_screw = np.pi * elastic_modulus * diameter**2 / (4.0 * length)
+def axial_stiffness(diameter, length, elastic_modulus, nut_stiffness, support_stiffness,
+                    screw_stiffness=None):
+    """Eq. 5: K_l [N/m], screw tension/compression, nut and two support-bearing sets in series;
+    ``screw_stiffness`` replaces Part I's screw term pi E D^2 / (4 L) where given
+    (:func:`screw_axial_stiffness` at a nut position)."""
+    k_screw = (np.pi * elastic_modulus * diameter**2 / (4.0 * length) if screw_stiffness is None
+               else screw_stiffness)
     return 1.0 / (1.0 / k_screw + 1.0 / nut_stiffness + 1.0 / (2.0 * support_stiffness))
+
+
+def screw_axial_stiffness(area_diameter, length, elastic_modulus, mounting, nut_position):
+    """The screw's axial stiffness K_bs [N/m] with the nut at x from the motor-side (fixed)
+    bearing (docs/robust.md, MODEL "The axis as it runs"), A = pi d^2 / 4:
+
+    * fixed-fixed (thrust at both ends): the two spans x and L - x in parallel,
+      A E L / (x (L - x)), least at the middle, 4 A E / L;
+    * the other mountings (thrust at the motor end only): A E / x.
+
+    ``nut_position`` NaN gives Part I's term of Eq. 5, A E / L (the nut at the far end)."""
+    x = np.where(np.isnan(nut_position), length, nut_position)
+    area_e = np.pi * area_diameter**2 / 4.0 * elastic_modulus
+    both = np.asarray(mounting) == "fixed-fixed"
+    with np.errstate(divide="ignore"):  # x = L is Part I's point only where x is not given
+        fixed_fixed = area_e * length / (x * (length - x))
+    return np.where(both & ~np.isnan(nut_position), fixed_fixed, area_e / x)
 
 
 def equivalent_stiffness(lead_ratio, efficiency, k_theta, k_axial):
@@ -149,15 +172,22 @@ def derive(p: Mapping[str, np.ndarray], reference_diameter) -> Mechanics:
                     coupling_stiffness(p["coupling.diameter"], p["coupling.length"],
                                        p["coupling.shear_modulus"]),
                     p["coupling.torsional_stiffness"])
-    k_theta = torsional_stiffness(d, length, p["screw.shear_modulus"], k_cp)
+    x = p.get(NUT_POSITION, np.nan)  # an envelope's point; NaN: Part I's
+    k_theta = torsional_stiffness(d, np.where(np.isnan(x), length, x), p["screw.shear_modulus"],
+                                  k_cp)
     k_theta = np.where(np.isnan(p["transmission.torsional_stiffness"]), k_theta,
                        1.0 / (1.0 / k_theta + 1.0 / p["transmission.torsional_stiffness"]))
     accel = np.where(np.isnan(p["operation.max_acceleration"]),
                      p["operation.feed"] ** 2 / p["operation.circle_radius"],
                      p["operation.max_acceleration"])
+    # at a nut position, the makers' area: on the root diameter where it is given
+    area_d = np.where(np.isnan(x) | np.isnan(p["screw.root_diameter"]), d,
+                      p["screw.root_diameter"])
+    k_screw = screw_axial_stiffness(area_d, length, p["screw.elastic_modulus"],
+                                    p["screw.mounting"], x)
     k_axial = axial_stiffness(d, length, p["screw.elastic_modulus"],
                               nut_stiffness(p, accel) * scale,
-                              p["screw.support_stiffness"] * scale)
+                              p["screw.support_stiffness"] * scale, k_screw)
     two_mass = _two_mass(p, k_theta, k_axial)
     mass, ratio, j1 = two_mass.table_mass, two_mass.lead_ratio, two_mass.motor_side_inertia
     mounting = p["screw.mounting"]
@@ -229,7 +259,8 @@ def two_mass_of(design: Design) -> TwoMass:
 def _two_mass(p: Mapping[str, np.ndarray], k_theta, k_axial) -> TwoMass:
     """The two-mass parameters: K_eq (Eq. 6), J_1, M_t and the amplifier's torque per volt.
 
-    The moving mass is the table's plus the payload and a counterweight's. A gear or belt
+    The moving mass is the table's plus the payload (an envelope point's where given) and a
+    counterweight's. A gear or belt
     stage of ratio i reflects the screw side to the motor (docs/model.md, "Transmission"):
     R becomes R/i and the screw side's inertia J/i^2; K_theta (screw torsion, coupling and
     the stage's own stiffness, all taken at the screw) reflects as K_theta/i^2, so that its
@@ -239,9 +270,11 @@ def _two_mass(p: Mapping[str, np.ndarray], k_theta, k_axial) -> TwoMass:
     i = p["transmission.ratio"]
     eta = p["screw.efficiency"] * p["transmission.efficiency"]
     ratio = p["screw.lead"] / (2.0 * np.pi) / i
+    point = p.get(PAYLOAD, np.nan)  # an envelope's payload, in place of operation.payload
+    payload = np.where(np.isnan(point), p["operation.payload"], point)
     mass = np.where(np.isnan(p["table.mass"]),
                     p["table.density"] * p["table.width"] * p["table.length"] * p["table.height"],
-                    p["table.mass"]) + p["operation.payload"] + p["operation.counterweight"]
+                    p["table.mass"]) + payload + p["operation.counterweight"]
     voltage = p["amplifier.mode"] == "voltage"
     k_t = p["motor.torque_constant"]
     screw_side = screw_inertia(d, length, p["screw.density"]) + p["transmission.screw_side_inertia"]
