@@ -210,3 +210,27 @@ def test_a_varied_screw_shorter_than_a_nut_position_names_it(lower_axis):
         fd.evaluate(design, vary={"screw.length": ["800 mm", "500 mm"]})
     with pytest.raises(fd.DesignError, match="envelope.nut_positions"):
         fd.evaluate(design, vary={"envelope.nut_positions": [0.1]})
+
+
+def test_optimize_holds_the_requirements_at_the_worst_point(lower_axis):
+    """The optimiser on a file with an envelope: every feasible front design passes its
+    requirements over the envelope, its front values are its worst case, and the nominal
+    optimum, evaluated over the same envelope, does not pass."""
+    from feeddrive.analysis.requirements import check
+    from feeddrive.optimization import run_optimization
+
+    envelope = {"envelope.nut_positions": "150 mm:550 mm:3", "envelope.payloads": [0, 60]}
+    vary = {"controller.kp": (30, 400, "log"), "controller.kv": (20, 600, "log"),
+            "controller.tau_vi": (0.005, 0.05, "log"), "screw.model": ["16x5", "25x10"]}
+    robust = run_optimization(with_values(lower_axis, envelope), vary,
+                              ["bandwidth_rad_s:max"], pop=24, evaluations=480, seed=3)
+    assert robust.best is not None
+    assert robust.best.envelope is not None
+    verdict = check(robust.best)
+    assert bool(verdict.all_passed)
+    again = fd.evaluate(robust.best)
+    assert again.bandwidth_rad_s.item() == pytest.approx(
+        float(robust.front.bandwidth_rad_s.max()), rel=1e-9)
+    nominal = run_optimization(lower_axis, vary, ["bandwidth_rad_s:max"], pop=24,
+                               evaluations=480, seed=3)
+    assert not bool(check(with_values(nominal.best, envelope)).all_passed)

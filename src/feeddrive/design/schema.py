@@ -16,7 +16,7 @@ from typing import Any, ClassVar, Literal
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from ..errors import DesignError
-from .units import to_si
+from .units import number_or_text, to_si
 
 __all__ = [
     "BOUND_OPS",
@@ -378,7 +378,7 @@ def parse_points(value: Any, unit: str, key: str) -> tuple[float, ...]:
                               f"{value!r}") from None
         if n < 1:
             raise DesignError(key, f"a range needs N >= 1 values, got {value!r}")
-        start, stop = to_si(lo, unit, key), to_si(hi, unit, key)
+        start, stop = (to_si(number_or_text(end), unit, key) for end in (lo, hi))
         if n == 1:
             return (start,) if start == stop else _one_point(key, value)
         return tuple(start + (stop - start) * i / (n - 1) for i in range(n))
