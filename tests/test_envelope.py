@@ -234,3 +234,22 @@ def test_optimize_holds_the_requirements_at_the_worst_point(lower_axis):
     nominal = run_optimization(lower_axis, vary, ["bandwidth_rad_s:max"], pop=24,
                                evaluations=480, seed=3)
     assert not bool(check(with_values(nominal.best, envelope)).all_passed)
+
+
+def test_the_envelope_map_marks_the_least_point(lower_axis):
+    """The map holds every point's value at its (x, payload) cell and marks the least."""
+    import matplotlib.pyplot as plt
+
+    from feeddrive.plot import envelope_map
+
+    points = fd.evaluate(with_values(lower_axis, ENVELOPE), envelope="points")
+    fig, ax = plt.subplots()
+    mesh, marker = envelope_map(points, "modulus_margin", ax)
+    cells = np.asarray(mesh.get_array()).reshape(2, 3)  # payloads x positions
+    assert cells[1, 0] == pytest.approx(points.modulus_margin.values[1])  # 50 mm, 45 kg
+    least = int(np.argmin(points.modulus_margin.values))
+    assert marker.get_xdata()[0] == pytest.approx(points.nut_position_m.values[least] * 1e3)
+    assert marker.get_ydata()[0] == points.payload_kg.values[least]
+    plt.close(fig)
+    with pytest.raises(fd.DesignError, match="envelope"):
+        envelope_map(fd.evaluate(lower_axis), "modulus_margin", ax)
