@@ -27,6 +27,7 @@ from ..design.batch import Batch, designs_batch, envelope_points, make_batch, wi
 from ..design.schema import Design, key_info
 from ..errors import DesignError
 from ..model.controller import DiscreteController, controller_from_values
+from ..model.drive import has_drive
 from ..model.mechanics import Mechanics, derive
 from ..model.plant import DiscretePlant, build_plant
 from ..model.sizing import sizing_metrics
@@ -171,6 +172,10 @@ def _evaluate_points(batch: Batch, certified: bool, engine: str, workers: int
     mech, plant = build_plant(p, batch.reference_diameter, threads=workers, stage=stage)
     out = mechanical_metrics(mech, p, shape)
     ctrl = controller_from_values(p)
+    if has_drive(p):  # the drive's filters or current loop: their own path
+        out.update(_drive_closed_loop(plant, ctrl, p, shape, batch.size, certified, workers))
+        out["resonance_ratio"] = out["natural_frequency_rad_s"] / out["bandwidth_rad_s"]
+        return out
     auto = engine == "auto"
     if certified and auto and not compiled and _kernel_cached():
         # a small batch: the search on polynomial roots compiled, loaded from numba's cache
@@ -232,6 +237,29 @@ def _closed_loop(plant: DiscretePlant, ctrl: DiscreteController, p: dict[str, np
     else:  # numpy releases the GIL inside its kernels: chunks on two threads use both cores
         with ThreadPoolExecutor(max_workers=min(workers, len(starts))) as pool:
             store(pool.map(run, starts))
+    return {k: v.reshape(shape) for k, v in closed.items()}
+
+
+def _drive_closed_loop(plant: DiscretePlant, ctrl: DiscreteController,
+                       p: dict[str, np.ndarray], shape: tuple[int, ...], size: int,
+                       certified: bool, workers: int) -> dict[str, np.ndarray]:
+    """The closed-loop metrics of a batch whose loop holds the drive (docs/robust.md, "The
+    drive"): by the search on polynomial roots alone (:func:`_kernel.drive_metrics`), in
+    chunks of ``COMPILED_CHUNK`` designs; under the grid search nothing is certified."""
+    work = shape or (1,)
+    plant_full, ctrl_full = plant.broadcast_to(work), ctrl.broadcast_to(work)
+    radius = np.broadcast_to(p["operation.circle_radius"], work)
+    feed = np.broadcast_to(p["operation.feed"], work)
+    closed: dict[str, np.ndarray] = {}
+    for start in range(0, size, COMPILED_CHUNK):
+        flat = np.arange(start, min(start + COMPILED_CHUNK, size))
+        index = np.unravel_index(flat, work)
+        chunk = _kernel.drive_metrics(plant_full.take(index), ctrl_full.take(index),
+                                      radius[index], feed[index], parallel=workers > 1)
+        for k, v in chunk.items():
+            closed.setdefault(k, np.empty(size, dtype=v.dtype))[flat] = v
+    if not certified:
+        closed["certified"][:] = False
     return {k: v.reshape(shape) for k, v in closed.items()}
 
 

@@ -26,6 +26,7 @@ __all__ = [
     "Controller",
     "Coupling",
     "Design",
+    "Drive",
     "Envelope",
     "Friction",
     "Guides",
@@ -366,6 +367,38 @@ class Operation(_Section):
         return self
 
 
+class Drive(_Section):
+    """``[drive]``: the servo drive's own dynamics between the controller's output and the
+    motor torque (docs/robust.md, "The drive"). Absent, the torque follows the command at
+    once, as in Part I."""
+
+    section: ClassVar[str] = "drive"
+    current_loop_bandwidth: float | None = _quantity(
+        "Hz", None, gt=0, doc="f_c: the torque follows the command through 1/(1 + s/(2 pi f_c)),"
+        " a state of the continuous plant")
+    torque_filter: float | None = _quantity(
+        "s", None, gt=0, doc="tau of a first-order torque-command low-pass 1/(1 + tau s)")
+    torque_filter_frequency: float | None = _quantity(
+        "Hz", None, gt=0, doc="f of a second-order torque-command low-pass (instead of "
+        "torque_filter)")
+    torque_filter_damping: float = _quantity("", 0.7, gt=0, doc="zeta of the second-order "
+                                             "low-pass")
+    notch_frequency: float | None = _quantity("Hz", None, gt=0, doc="f_n of the first notch")
+    notch_quality: float = _quantity("", 0.7, gt=0, doc="Q of the first notch, zeta = 1/(2Q)")
+    notch_depth: float = _quantity("", 0.0, ge=0, le=1, doc="the first notch's gain at f_n "
+                                   "(0: a full notch, 1: none)")
+    notch2_frequency: float | None = _quantity("Hz", None, gt=0, doc="f_n of the second notch")
+    notch2_quality: float = _quantity("", 0.7, gt=0, doc="Q of the second notch")
+    notch2_depth: float = _quantity("", 0.0, ge=0, le=1, doc="the second notch's gain at f_n")
+
+    @model_validator(mode="after")
+    def _one_low_pass(self) -> Drive:
+        if self.torque_filter is not None and self.torque_filter_frequency is not None:
+            raise DesignError("drive.torque_filter_frequency", "give it or drive.torque_filter, "
+                              "not both: either is the torque-command low-pass")
+        return self
+
+
 def parse_points(value: Any, unit: str, key: str) -> tuple[float, ...]:
     """A list of values (``["50 mm", "400 mm"]``) or a range ``"LO:HI:N"`` (N values from LO
     to HI, both included) as SI floats; a single value is a list of one."""
@@ -450,6 +483,7 @@ class Design(BaseModel):
     operation: Operation = Field(default_factory=Operation)
     measured: Measured = Field(default_factory=Measured)
     envelope: Envelope | None = None
+    drive: Drive | None = None
     #: metric name -> bound (">= 40", "<= 9 V") or a list of two; checked by
     #: :func:`feeddrive.analysis.requirements.parse_requirements`
     requirements: dict[str, str | list[str]] = Field(default_factory=dict)
@@ -461,6 +495,21 @@ class Design(BaseModel):
                 raise DesignError("envelope.nut_positions", f"each must lie inside the screw, "
                                   f"0 < x < screw.length = {self.screw.length * 1e3:g} mm, "
                                   f"got {x * 1e3:g} mm")
+        return self
+
+    @model_validator(mode="after")
+    def _drive_below_nyquist(self) -> Design:
+        nyquist = 0.5 / self.controller.sampling_period
+        for name in ("torque_filter_frequency", "notch_frequency", "notch2_frequency"):
+            f = getattr(self.drive, name) if self.drive else None
+            if f is not None and f >= nyquist:
+                raise DesignError(f"drive.{name}", f"must be below the Nyquist frequency "
+                                  f"1/(2 T_s) = {nyquist:g} Hz, got {f:g} Hz")
+        tau = self.drive.torque_filter if self.drive else None
+        if tau is not None and 1.0 / (2 * math.pi * tau) >= nyquist:
+            raise DesignError("drive.torque_filter", f"its corner 1/(2 pi tau) = "
+                              f"{1.0 / (2 * math.pi * tau):g} Hz must be below the Nyquist "
+                              f"frequency {nyquist:g} Hz (tau = {tau:g} s)")
         return self
 
     def flat(self) -> dict[str, Any]:
@@ -485,7 +534,7 @@ class Design(BaseModel):
 SECTION_MODELS: dict[str, type[_Section]] = {
     m.section: m
     for m in (Screw, Coupling, Motor, Amplifier, Table, Guides, Structure, Friction, Transmission,
-              Sensors, Controller, Operation, Measured, Envelope)
+              Sensors, Controller, Operation, Measured, Envelope, Drive)
 }
 _SECTIONS = tuple(SECTION_MODELS)
 #: keys whose value is a structure (a curve, a list of moves), not a number: they travel in a

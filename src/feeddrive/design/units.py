@@ -62,6 +62,8 @@ def to_si(value: object, unit: str, key: str) -> float:
         raise DesignError(key, f"{value!r} has dimension {q.dimensionality}; expected {want}")
     if "hertz" in str(q.units) and "radian" in str(target.units):
         q = q * (2 * math.pi)  # pint takes 1 Hz as 1 rad/s; a cycle is 2 pi rad
+    elif "radian" in str(q.units) and "hertz" in str(target.units):
+        q = q / (2 * math.pi)  # and 1 rad/s as 1 Hz
     out = float(q.to(target.units).magnitude)
     if math.isnan(out):
         raise DesignError(key, f"{value!r} is not a number")

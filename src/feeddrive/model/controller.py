@@ -24,6 +24,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..errors import DesignError
+from .drive import drive_polynomials, drive_response
 from .plant import C_MOTOR, C_TABLE, DiscretePlant, plant_response
 
 __all__ = [
@@ -58,9 +60,19 @@ class DiscreteController:
     position_from_motor: np.ndarray
     velocity_from_motor: np.ndarray
     delay: int = 0
+    #: the drive's torque-command filters H_d(w) = num / den, ascending in w = (z - 1)/(z + 1),
+    #: the batch shape plus one axis (:func:`feeddrive.model.drive.drive_polynomials`); None:
+    #: no filter
+    drive_num: np.ndarray | None = None
+    drive_den: np.ndarray | None = None
 
     _ARRAYS = ("sampling_period", "kp", "kv", "ki", "tau_vi", "kf", "pi",
                "position_from_motor", "velocity_from_motor")
+
+    def _filters(self, how) -> dict:
+        if self.drive_num is None:
+            return {}
+        return {"drive_num": how(self.drive_num), "drive_den": how(self.drive_den)}
 
     @property
     def pole(self) -> np.ndarray:
@@ -73,11 +85,12 @@ class DiscreteController:
 
     def broadcast_to(self, shape: tuple[int, ...]) -> DiscreteController:
         arrays = {k: np.broadcast_to(getattr(self, k), shape) for k in self._ARRAYS}
-        return DiscreteController(**arrays, delay=self.delay)
+        filters = self._filters(lambda v: np.broadcast_to(v, shape + v.shape[-1:]))
+        return DiscreteController(**arrays, delay=self.delay, **filters)
 
     def take(self, index) -> DiscreteController:
         return DiscreteController(**{k: getattr(self, k)[index] for k in self._ARRAYS},
-                                  delay=self.delay)
+                                  delay=self.delay, **self._filters(lambda v: v[index]))
 
 
 def controller_from_values(p) -> DiscreteController:
@@ -105,6 +118,8 @@ def controller_from_values(p) -> DiscreteController:
         position_from_motor=np.asarray(p["controller.position_feedback"] == "motor"),
         velocity_from_motor=np.asarray(p["controller.velocity_feedback"] == "motor"),
         delay=int(p["controller.computation_delay"]),
+        **dict(zip(("drive_num", "drive_den"), drive_polynomials(p) or (None, None),
+                   strict=True)),
     )
 
 
@@ -182,6 +197,8 @@ def loop_pieces(plant: DiscretePlant, ctrl: DiscreteController, theta: np.ndarra
     g = t / ctrl.tau_vi[..., None]
     gvc = ctrl.kv[..., None] * (1.0 + g * ctrl.ki[..., None] * z
                                 / (zm1 + ctrl.one_minus_pole[..., None]))
+    if ctrl.drive_num is not None:  # the drive's filters act on the controller's output
+        gvc = gvc * drive_response(ctrl.drive_num, ctrl.drive_den, zm1)
     deriv = zm1 / (t * z)
     ff = ctrl.kf[..., None] * deriv
     if ctrl.delay:
@@ -276,6 +293,10 @@ def closed_loop_matrix(plant: DiscretePlant, ctrl: DiscreteController,
         u = C_u x + D_u r. Then G_sat = u/r, G_c = x_t/r and, with ``paper_open_loop``,
         G_o = y_pos/r (the input gain keeps the true K_p).
     """
+    if ctrl.drive_num is not None or plant.ad.shape[-1] != 4:
+        raise DesignError("drive", "the loop's matrix form does not hold the drive's filters "
+                          "or current loop; its stability is found from the characteristic "
+                          "polynomial (docs/robust.md)")
     shape = np.broadcast_shapes(plant.shape, ctrl.kp.shape)
     ad = np.broadcast_to(plant.ad, shape + (4, 4))
     bd = np.broadcast_to(plant.bd, shape + (4,))

@@ -15,6 +15,7 @@ import numpy as np
 
 from ..design.batch import NUT_POSITION, PAYLOAD, make_batch
 from ..design.schema import Design
+from .drive import current_loop_of
 from .twomass import TwoMass
 
 __all__ = [
@@ -297,6 +298,7 @@ def _two_mass(p: Mapping[str, np.ndarray], k_theta, k_axial) -> TwoMass:
         structural_damping=p["structure.damping"],
         torque_per_volt=np.where(voltage, k_t / p["amplifier.resistance"],
                                  k_t * p["amplifier.gain"]),
+        current_loop=current_loop_of(p),
     )
 
 

@@ -145,7 +145,7 @@ def _modes(a3: np.ndarray, shape: tuple[int, ...]):
     blocks, and whether each basis is well conditioned (the inverse is 0 where it is not)."""
     # balance the deflection state (delta ~ um, velocities ~ m/s) before the eigensolver
     w_t = np.sqrt(np.maximum(a3[..., 2, 0], 1e-300))
-    scale = np.stack([1.0 / w_t, np.ones(shape), np.ones(shape)], axis=-1)
+    scale = np.stack([1.0 / w_t] + [np.ones(shape)] * (a3.shape[-1] - 1), axis=-1)
     a_bal = a3 / scale[..., :, None] * scale[..., None, :]
     s, vec_bal = np.linalg.eig(a_bal)
     vec = vec_bal * scale[..., :, None]  # eigenvectors in physical coordinates
@@ -186,8 +186,11 @@ def discretize(two_mass: TwoMass, sampling_period, threads: int = 1, stage=None
     t = np.asarray(sampling_period, dtype=float)
     shape = np.broadcast_shapes(a3.shape[:-2], t.shape)
     n = int(np.prod(shape))
-    flat = (np.broadcast_to(a3, shape + (3, 3)).reshape(n, 3, 3),
-            np.broadcast_to(b3, shape + (3,)).reshape(n, 3), np.broadcast_to(t, shape).reshape(n))
+    m = a3.shape[-1]  # 3 velocity states, 4 with a current loop
+    flat = (np.broadcast_to(a3, shape + (m, m)).reshape(n, m, m),
+            np.broadcast_to(b3, shape + (m,)).reshape(n, m), np.broadcast_to(t, shape).reshape(n))
+    if m != 3:  # the compiled stage is the 3-state plant's
+        stage = None
     if stage is None and threads > 1 and n >= 2 * CHUNK:
         with ThreadPoolExecutor(max_workers=threads) as pool:
             parts = list(pool.map(lambda i: _discretize_flat(*(v[i:i + CHUNK] for v in flat)),
@@ -200,7 +203,7 @@ def discretize(two_mass: TwoMass, sampling_period, threads: int = 1, stage=None
 
 
 def _discretize_flat(a3: np.ndarray, b3: np.ndarray, t: np.ndarray) -> DiscretePlant:
-    """:func:`discretize` of a 1-D batch: velocity blocks (n, 3, 3), inputs (n, 3), T_s (n,)."""
+    """:func:`discretize` of a 1-D batch: velocity blocks (n, m, m), inputs (n, m), T_s (n,)."""
     shape = t.shape
     s, vec, inv, modal = _modes(a3, shape)
 
@@ -233,24 +236,27 @@ def _physical_zoh(vec, inv, lam, p1, wb, bx, shape):
     a3d = np.einsum("...ik,...k,...kj->...ij", vec, lam, inv).real
     b3d = np.einsum("...ik,...k->...i", vec, p1 * wb).real
     h = np.einsum("...k,...k,...kj->...j", out_v, p1, inv).real
-    ad = np.zeros(shape + (4, 4))
+    m = vec.shape[-1] + 1
+    ad = np.zeros(shape + (m, m))
     ad[..., 0, 0] = 1.0
     ad[..., 0, 1:] = h
     ad[..., 1:, 1:] = a3d
-    bd = np.zeros(shape + (4,))
+    bd = np.zeros(shape + (m,))
     bd[..., 0] = bx.real
     bd[..., 1:] = b3d
     return ad, bd
 
 
 def zoh_expm(a3: np.ndarray, b3: np.ndarray, sampling_period: float):
-    """Reference ZOH of one design by ``scipy.linalg.expm`` of the augmented 5x5 matrix."""
-    m = np.zeros((5, 5))
+    """Reference ZOH of one design by ``scipy.linalg.expm`` of the augmented matrix (5 x 5,
+    6 x 6 with a current loop)."""
+    n = a3.shape[-1] + 1
+    m = np.zeros((n + 1, n + 1))
     m[0, 3] = 1.0
-    m[1:4, 1:4] = a3
-    m[1:4, 4] = b3
+    m[1:n, 1:n] = a3
+    m[1:n, n] = b3
     e = scipy.linalg.expm(m * sampling_period)
-    return e[:4, :4], e[:4, 4]
+    return e[:n, :n], e[:n, n]
 
 
 def plant_response(plant: DiscretePlant, theta: np.ndarray, zm1: np.ndarray | None = None):
@@ -277,8 +283,9 @@ def plant_response(plant: DiscretePlant, theta: np.ndarray, zm1: np.ndarray | No
     p_m = p_t + np.einsum("...k,...fk->...f", plant.sigma, inv)
     if not plant.modal.all():
         bad = ~np.broadcast_to(plant.modal, theta.shape[:-1])
-        ad = np.broadcast_to(plant.ad, bad.shape + (4, 4))[bad]
-        bd = np.broadcast_to(plant.bd, bad.shape + (4,))[bad]
+        n = plant.ad.shape[-1]
+        ad = np.broadcast_to(plant.ad, bad.shape + (n, n))[bad]
+        bd = np.broadcast_to(plant.bd, bad.shape + (n,))[bad]
         pt, pm = direct_response(ad, bd, theta[bad])
         p_t[bad], p_m[bad] = pt, pm
     return p_t, p_m
@@ -287,6 +294,6 @@ def plant_response(plant: DiscretePlant, theta: np.ndarray, zm1: np.ndarray | No
 def direct_response(ad: np.ndarray, bd: np.ndarray, theta: np.ndarray):
     """P_t, P_m by solving (zI - A_d) x = B_d at every frequency; for ill-conditioned designs."""
     z = np.exp(1j * theta)
-    m = z[..., None, None] * np.eye(4) - ad[..., None, :, :]
+    m = z[..., None, None] * np.eye(ad.shape[-1]) - ad[..., None, :, :]
     x = np.linalg.solve(m, np.broadcast_to(bd[..., None, :, None], m.shape[:-1] + (1,)))[..., 0]
-    return x @ C_TABLE, x @ C_MOTOR
+    return x[..., 0], x[..., 0] + x[..., 1]  # x_t and x_m = x_t + delta

@@ -36,6 +36,8 @@ class TwoMass:
     table_damping : B_t [N s/m]
     structural_damping : c, a damper across K_eq [N s/m]
     torque_per_volt : K_t, torque per volt of V_s [N m/V]
+    current_loop : omega_c, the drive's current-loop bandwidth [rad/s] (NaN: the torque
+        follows the command at once, Part I's)
     """
 
     motor_side_inertia: np.ndarray
@@ -47,6 +49,7 @@ class TwoMass:
     table_damping: np.ndarray
     structural_damping: np.ndarray
     torque_per_volt: np.ndarray
+    current_loop: np.ndarray = np.nan
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -62,11 +65,22 @@ class TwoMass:
         return replace(self, **values)
 
     # --- the state space -------------------------------------------------------------------
+    @property
+    def with_current_loop(self) -> bool:
+        """Whether the drive's current loop is a state (all designs or none)."""
+        given = ~np.isnan(np.asarray(self.current_loop, dtype=float))
+        if given.any() and not given.all():
+            raise ValueError("a batch's designs must all have a current loop or none")
+        return bool(given.all())
+
     def velocity_block(self) -> tuple[np.ndarray, np.ndarray]:
-        """A3 (..., 3, 3) and B3 (..., 3) of the velocity states [delta, v_m, v_t], input V_s."""
-        j1, mass, ratio, eta, k_eq, b_m, b_t, c, k_t = np.broadcast_arrays(
+        """A3 (..., m, m) and B3 (..., m) of the velocity states [delta, v_m, v_t], input V_s;
+        with a current loop (m = 4) its state y last, the torque K_t y with
+        y' = omega_c (V_s - y) (docs/robust.md, "The drive")."""
+        j1, mass, ratio, eta, k_eq, b_m, b_t, c, k_t, w_c = np.broadcast_arrays(
             *(np.asarray(getattr(self, f.name), dtype=float) for f in fields(self)))
-        a = np.zeros(j1.shape + (3, 3))
+        m = 4 if self.with_current_loop else 3
+        a = np.zeros(j1.shape + (m, m))
         g = ratio**2 / (eta * j1)
         a[..., 0, 1] = 1.0
         a[..., 0, 2] = -1.0
@@ -76,27 +90,34 @@ class TwoMass:
         a[..., 2, 0] = k_eq / mass
         a[..., 2, 1] = c / mass
         a[..., 2, 2] = -(b_t + c) / mass
-        b = np.zeros(j1.shape + (3,))
-        b[..., 1] = ratio * k_t / j1
+        b = np.zeros(j1.shape + (m,))
+        if m == 3:
+            b[..., 1] = ratio * k_t / j1
+        else:
+            a[..., 1, 3] = ratio * k_t / j1
+            a[..., 3, 3] = -w_c
+            b[..., 3] = w_c
         return a, b
 
     def state_space(self, disturbances: bool = False) -> tuple[np.ndarray, np.ndarray]:
-        """Continuous (A, B), A of shape (..., 4, 4), states ``[x_t, delta, v_m, v_t]``.
+        """Continuous (A, B), A of shape (..., 4, 4), states ``[x_t, delta, v_m, v_t]`` (and the
+        current loop's state y last where there is one: (..., 5, 5)).
 
         B is (..., 4) for the input V_s [V]; with ``disturbances`` it is (..., 4, 3), its columns
         V_s, a force on the table [N] and a torque on the motor [N m] (the simulator's friction
         and backlash act through the last two).
         """
         a3, b3 = self.velocity_block()
-        a = np.zeros(a3.shape[:-2] + (4, 4))
+        n = a3.shape[-1] + 1
+        a = np.zeros(a3.shape[:-2] + (n, n))
         a[..., 0, 3] = 1.0
         a[..., 1:, 1:] = a3
         if not disturbances:
-            b = np.zeros(b3.shape[:-1] + (4,))
+            b = np.zeros(b3.shape[:-1] + (n,))
             b[..., 1:] = b3
             return a, b
         j1 = np.broadcast_to(self.motor_side_inertia, b3.shape[:-1])
-        b = np.zeros(b3.shape[:-1] + (4, 3))
+        b = np.zeros(b3.shape[:-1] + (n, 3))
         b[..., 1:, 0] = b3
         b[..., 3, 1] = 1.0 / np.broadcast_to(self.table_mass, j1.shape)
         b[..., 2, 2] = np.broadcast_to(self.lead_ratio, j1.shape) / j1

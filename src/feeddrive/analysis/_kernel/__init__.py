@@ -79,6 +79,7 @@ from ._layout import (
     P_KF,
     P_KP,
     P_KV,
+    P_NPOLES,
     P_OMP,
     P_POS,
     P_RADIUS,
@@ -92,10 +93,10 @@ from ._layout import (
     Z_POLE,
 )
 
-__all__ = ["AVAILABLE", "BUDGET", "CIRCLE_OUTPUTS", "COMPILE_SECONDS", "OUTPUTS", "built", "load",
-           "circle_compiled",
-           "closed_loop_compiled", "closed_loop_polynomial", "discretize_flat", "go_poles",
-           "one_minus_radius_squared", "polynomial_metrics"]
+__all__ = ["AVAILABLE", "BUDGET", "CIRCLE_OUTPUTS", "COMPILE_SECONDS", "OUTPUTS", "built",
+           "circle_compiled", "closed_loop_compiled", "closed_loop_polynomial",
+           "discretize_flat", "drive_metrics", "go_poles", "load", "one_minus_radius_squared",
+           "polynomial_metrics"]
 
 #: numba is a dependency, but the package works without it (the numpy stages run)
 AVAILABLE = importlib.util.find_spec("numba") is not None
@@ -112,12 +113,14 @@ _PLANT: dict[bool, object] = {}
 _GO: dict[bool, object] = {}
 _CIRCLES: dict[bool, object] = {}
 _POLYNOMIAL: dict[bool, object] = {}
+_DRIVE: dict[bool, object] = {}
 _PAIRS = ((_DRIVERS, grid_search.all_designs, grid_search.each_design),
           (_CERTIFIED, certified_search.all_certified, certified_search.each_certified),
           (_PLANT, zoh.plant_all, zoh.plant_each),
           (_GO, closed_loop.go_poles_all, closed_loop.go_poles_each),
           (_CIRCLES, closed_loop.circles_all, closed_loop.circles_each),
-          (_POLYNOMIAL, polynomial_search.all_polynomial, polynomial_search.each_polynomial))
+          (_POLYNOMIAL, polynomial_search.all_polynomial, polynomial_search.each_polynomial),
+          (_DRIVE, polynomial_search.all_drive, polynomial_search.each_drive))
 #: no drive between the controller and the plant: H = 1 / 1 (polynomials.loop_polynomials)
 _NO_DRIVE = (np.ones(1), np.zeros(1), np.ones(1), np.zeros(1))
 
@@ -172,10 +175,13 @@ def _table(plant: DiscretePlant, ctrl: DiscreteController, radius, feed) -> np.n
     """The per-design table the kernel reads (the _P_ columns), (n, N_P): each column written
     in place (complex values as real, imaginary pairs)."""
     n = plant.shape[0]
-    table = np.empty((n, N_P))
+    poles = plant.gap.shape[-1]  # 3, or 4 with a current loop
+    table = np.zeros((n, N_P))
     for col, v in ((P_GAP, plant.gap), (P_RHO, plant.rho), (P_SIGMA, plant.sigma)):
-        v = np.broadcast_to(v, (n, 3))
-        table[:, col:col + 6:2], table[:, col + 1:col + 6:2] = v.real, v.imag
+        v = np.broadcast_to(v, (n, poles))
+        end = col + 2 * poles
+        table[:, col:end:2], table[:, col + 1:end:2] = v.real, v.imag
+    table[:, P_NPOLES] = poles
     k = np.argmax(np.abs(plant.poles_s.imag), axis=-1)
     res = np.take_along_axis(plant.lam, k[:, None], axis=-1)[:, 0]
     t = np.broadcast_to(ctrl.sampling_period, n)
@@ -274,11 +280,11 @@ def closed_loop_compiled(plant: DiscretePlant, ctrl: DiscreteController, radius:
 
 
 def one_minus_radius_squared(plant: DiscretePlant, ctrl: DiscreteController) -> np.ndarray:
-    """1 - |lambda_k|^2 of each plant pole, (n, 3), as -expm1(2 Re(s_k) T): the digits that
+    """1 - |lambda_k|^2 of each plant pole, (n, 3 or 4), as -expm1(2 Re(s_k) T): the digits that
     2 Re(1 - lambda) - |1 - lambda|^2 would cancel near z = 1 (polynomials.pole_factor)."""
     t = np.broadcast_to(ctrl.sampling_period, plant.shape)
-    return np.ascontiguousarray(-np.expm1(2.0 * np.broadcast_to(plant.poles_s, plant.shape + (3,))
-                                          .real * t[:, None]))
+    poles = np.broadcast_to(plant.poles_s, plant.shape + plant.poles_s.shape[-1:])
+    return np.ascontiguousarray(-np.expm1(2.0 * poles.real * t[:, None]))
 
 
 def _as_metrics(out: np.ndarray) -> dict[str, np.ndarray]:
@@ -328,3 +334,37 @@ def polynomial_metrics(plant: DiscretePlant, ctrl: DiscreteController, radius: n
         polynomial_search.frequency_metrics(tuple(q[i]), omr[i], int(ctrl.delay), *_NO_DRIVE,
                                             out[i])
     return out
+
+
+def drive_metrics(plant: DiscretePlant, ctrl: DiscreteController, radius: np.ndarray,
+                  feed: np.ndarray, parallel: bool = True) -> dict[str, np.ndarray]:
+    """Every closed-loop metric of a 1-D batch whose loop holds the drive (its filters
+    ``ctrl.drive_num / drive_den`` and, in the plant, a current loop's fourth pole): the
+    stability from the characteristic polynomial's roots, the rest by the search on
+    polynomial roots. Compiled where the kernel is built (over every core when
+    ``parallel``), else its functions run as plain Python, design by design (some 0.3 s a
+    design). ``certified`` where that search proves a design (no interval-bound fallback:
+    the bounds know no filter). Designs without a modal plant are not searched (NaN, not
+    certified)."""
+    n = plant.shape[0]
+    q = _table(plant, ctrl, radius, feed)
+    omr = one_minus_radius_squared(plant, ctrl)
+    if ctrl.drive_num is None:
+        hn, hd = np.ones((n, 1)), np.ones((n, 1))
+    else:
+        hn = np.ascontiguousarray(np.broadcast_to(ctrl.drive_num, (n,) + ctrl.drive_num.shape[-1:]))
+        hd = np.ascontiguousarray(np.broadcast_to(ctrl.drive_den, (n,) + ctrl.drive_den.shape[-1:]))
+    out = np.full((n, N_OUT), np.nan)
+    modal = np.broadcast_to(np.asarray(plant.modal, dtype=bool), (n,))
+    if AVAILABLE:  # compiled, or loaded from numba's cache, on first use
+        _drivers()
+        driver = _DRIVE[parallel]
+        with announce("the certified frequency search", COMPILE_SECONDS, driver):
+            driver(q, omr, int(ctrl.delay), hn, hd, out)
+    else:
+        for i in range(n):  # no compiler: the same functions as Python
+            polynomial_search.design_drive(q[i], omr[i], int(ctrl.delay), hn[i], hd[i], out[i])
+    out[~modal] = np.nan
+    metrics = _as_metrics(out)
+    metrics["certified"] &= modal
+    return metrics

@@ -15,8 +15,8 @@ __all__ = ["BANDWIDTH", "BRACKET", "BUDGET", "B_DEN", "B_L", "B_NGC", "B_NGO", "
            "DEGREES", "GAIN_GO", "GAIN_L", "HALF_PI", "IMAG_GO", "IMAG_L", "MAX_DEPTH", "MODULUS",
            "NONE", "N_B", "N_EXTREMA", "N_M", "N_OUT", "N_P", "N_R", "N_Y", "N_Z", "OUTPUTS",
            "O_CERTIFIED", "O_CIRCLE", "PEAK", "P_ANTI", "P_BX", "P_FEED", "P_GAP", "P_GKI", "P_KF",
-           "P_KP", "P_KV", "P_OMP", "P_POS", "P_RADIUS", "P_RES", "P_RHO", "P_SIGMA", "P_T",
-           "P_VEL", "R_GC", "R_GO", "R_L", "R_SAT", "SIN", "SLACK", "SPLIT", "UNRESOLVED",
+           "P_KP", "P_KV", "P_NPOLES", "P_OMP", "P_POS", "P_RADIUS", "P_RES", "P_RHO", "P_SIGMA",
+           "P_T", "P_VEL", "R_GC", "R_GO", "R_L", "R_SAT", "SIN", "SLACK", "SPLIT", "UNRESOLVED",
            "Y_GAIN_GO", "Y_GAIN_L", "Y_MODULUS", "Y_PEAK", "Z_AD", "Z_BD", "Z_POLE"]
 
 
@@ -45,10 +45,13 @@ GAIN_L, IMAG_L, GAIN_GO, IMAG_GO, BANDWIDTH, MODULUS, PEAK = range(7)
 
 # columns of the per-design table: complex values as (real, imaginary) pairs. A design's row
 # travels as a tuple of floats (params), passed by value: no reference counting per call.
-P_GAP, P_RHO, P_SIGMA, P_BX = 0, 6, 12, 18   # 1 - lambda_k, rho_k, sigma_k (3 each), b_x
-P_T, P_KP, P_KV, P_GKI, P_OMP, P_KF, P_POS, P_VEL, P_RADIUS, P_FEED = range(20, 30)
-P_RES, P_ANTI = 30, 32  # the plant's resonance pole and the anti-resonance zero (z-plane)
-N_P = 34
+# 1 - lambda_k, rho_k, sigma_k (4 slots each: the two-mass plant's 3 poles, and a current
+# loop's), b_x
+P_GAP, P_RHO, P_SIGMA, P_BX = 0, 8, 16, 24
+P_T, P_KP, P_KV, P_GKI, P_OMP, P_KF, P_POS, P_VEL, P_RADIUS, P_FEED = range(26, 36)
+P_RES, P_ANTI = 36, 38  # the plant's resonance pole and the anti-resonance zero (z-plane)
+P_NPOLES = 40  # the plant's modal poles: 3, or 4 with a current loop
+N_P = 41
 # rows of the grid's responses past Re, Im of L, G_c, G_sat, G_o (rows 0-7): the searched
 # functions |L|^2 - 1, |G_o|^2 - 1, |1 + L|^2 and -|G_sat|^2
 Y_GAIN_L, Y_GAIN_GO, Y_MODULUS, Y_PEAK = 8, 9, 10, 11

@@ -28,7 +28,7 @@ import numpy as np
 
 from ..._compiled import compiled
 from ..frequency_grid import THETA_MIN
-from ._layout import GAIN_L, N_OUT, O_CERTIFIED
+from ._layout import GAIN_L, N_OUT, O_CERTIFIED, O_CIRCLE, P_FEED, P_RADIUS, P_T
 from .bernstein import (
     DEPTH,
     X_END,
@@ -48,11 +48,13 @@ from .bernstein import (
     x_of,
 )
 from .closed_loop import bandwidth_and_circle, loop_matrix, params, stability
+from .eigen import eigvals
 from .grid_search import margins
 from .polynomials import (
     UNIT,
     UP,
     cross,
+    degree_of,
     difference,
     even_odd,
     loop_polynomials,
@@ -62,10 +64,12 @@ from .polynomials import (
 
 #: every name of the module: the kernel package is private, its modules import each other's
 __all__ = ["BUDGET", "FLAT", "GAIN", "GOLDEN", "GOLDEN_STEP", "HALF", "PHASE", "SEEDS", "above",
-           "abs2_ratio", "all_polynomial", "children", "crossing_roots", "design_polynomial",
+           "abs2_ratio", "adjacent", "all_drive", "all_polynomial", "characteristic_stability", "children",
+           "crossing_roots", "design_drive", "design_polynomial", "each_drive", "end_sign",
            "each_polynomial", "frequency_metrics", "golden", "isolated_roots", "linear_power",
            "local_square", "lower_bound", "margins_of", "minimum_of", "outside", "polish",
-           "polished_roots", "product", "push", "reduced", "residual", "roots_of"]
+           "polished_roots", "polynomial_circle", "product", "push", "reduced", "residual",
+           "roots_of", "settled"]
 
 _prange = range  # numba.prange once compiled (_compiled.build)
 
@@ -133,18 +137,35 @@ def isolated_roots(c, rc, first_only, x_end=X_END, estimate=True):
     n = c.size
     sb, sr, sx = np.empty((DEPTH + 3, n)), np.empty((DEPTH + 3, n)), np.empty((DEPTH + 3, 3))
     count, misses, used = 0, 0, 0
+    # intervals too narrow to split whose signs stay open (a root within its rounding radius
+    # of where two intervals meet, as a notch centred at a quarter of the sampling frequency
+    # puts one at pi/2, where the halves meet) come in a run, ascending in theta: the run is
+    # kept whole and settled by the signs of c beyond its ends (:func:`settled`)
+    run = np.full(3, np.nan)
+    before = 0.0  # the sign of c where the last interval taken ends (0: open)
     for half in range(2):
         top = push(sb, sr, sx, 0, hb[half], hr[half], 0.0, 0.5, 0.0)
         while top > 0:
             top -= 1
             b, rb = sb[top], sr[top]
             xa, xb, depth = sx[top, 0], sx[top, 1], sx[top, 2]
+            ta, tb = theta_of(half, xa), theta_of(half, xb)
+            ta, tb = min(ta, tb), max(ta, tb)
             if outside(half, xb, x_end):
                 continue
             v = changes(b, rb)
+            near, far = (0, b.size - 1) if half == 0 else (b.size - 1, 0)
+            decided = v == 0 or v == 1  # changes() is -1 where a sign is open
+            if run[0] == run[0] and (decided or not adjacent(run[1], ta)):
+                after = end_sign(b, rb, near) if decided and adjacent(run[1], ta) else 0.0
+                count, misses = settled(run, out, lo, hi, count, misses, after)
+                if first_only and (count or misses):
+                    return out, lo, hi, min(count, 1), misses
             if v == 0:
+                before = end_sign(b, rb, far)
                 continue
             if v == 1:
+                before = end_sign(b, rb, far)
                 start = max(xa, X_MIN if half == 0 else x_end)
                 if estimate:
                     x = xa + root_in(b, rb) * (xb - xa)
@@ -153,20 +174,57 @@ def isolated_roots(c, rc, first_only, x_end=X_END, estimate=True):
                     out[count] = theta_of(half, x)
                 else:
                     out[count] = np.nan
-                ta, tb = theta_of(half, start), theta_of(half, xb)
-                lo[count], hi[count] = min(ta, tb), max(ta, tb)
+                t0, t1 = theta_of(half, start), theta_of(half, xb)
+                lo[count], hi[count] = min(t0, t1), max(t0, t1)
                 count += 1
                 if first_only:
                     return out, lo, hi, count, misses
                 continue
-            if tiny(xa, xb, depth) or used >= BUDGET:
-                misses += 1
-                if first_only or used >= BUDGET:
-                    return out, lo, hi, count, misses
+            if tiny(xa, xb, depth):
+                if run[0] == run[0]:
+                    run[1] = tb
+                else:
+                    run[0], run[1], run[2] = ta, tb, before
                 continue
+            if used >= BUDGET:
+                return out, lo, hi, count, misses + 1
             used += 1
             top = children(sb, sr, sx, top, xa, xb, depth, split_point(b, rb), half)
+    if run[0] == run[0]:
+        count, misses = settled(run, out, lo, hi, count, misses, 0.0)
+    if first_only:
+        count = min(count, 1)
     return out, lo, hi, count, misses
+
+
+@compiled(inline=True)
+def end_sign(b, rb, k):
+    """The sign of an interval's polynomial at the end of Bernstein coefficient k (its
+    value there), 0 where its radius leaves it open."""
+    return (1.0 if b[k] > 0.0 else -1.0) if abs(b[k]) > rb[k] else 0.0
+
+
+@compiled(inline=True)
+def adjacent(end, theta):
+    """Whether an interval starting at ``theta`` continues a run that ends at ``end`` (to a
+    few ulps: the halves' x map to theta through different sums)."""
+    return abs(theta - end) <= 8.0 * UNIT * max(theta, 1.0)
+
+
+@compiled
+def settled(run, out, lo, hi, count, misses, after):
+    """A run of intervals too narrow to split (theta from run[0] to run[1], run[2] the sign
+    of c just before it; emptied): one root where the signs of c either side of it (the
+    neighbouring intervals' decided ends; ``after`` the one beyond it) are decided and
+    differ, an odd number of roots within some 1e-13 of each other, whose crossings are one
+    to that (estimate: its middle); else an unresolved interval (an even number: a
+    tangency). (count, misses)."""
+    ta, tb, before = run[0], run[1], run[2]
+    run[0] = run[1] = run[2] = np.nan
+    if not before * after < 0.0:
+        return count, misses + 1
+    out[count], lo[count], hi[count] = 0.5 * (ta + tb), ta, tb
+    return count + 1, misses
 
 
 @compiled
@@ -536,10 +594,12 @@ def margins_of(kind, num, den, groots, ng, proots, np_, t_row, out, o):
 
 
 @compiled
-def frequency_metrics(p, omr, delay, hn, rhn, hd, rhd, out):
+def frequency_metrics(p, omr, delay, hn, rhn, hd, rhd, out, drive=False):
     """Every frequency-domain metric of one stable design (its parameters ``p``, the
     per-pole 1 - |lambda|^2 ``omr``, the drive hn / hd) into ``out`` (OUTPUTS' order) with
-    ``certified``; the closed-loop poles are the caller's."""
+    ``certified``; the closed-loop poles are the caller's. With ``drive`` the circle's
+    predictions come from the polynomials too (the table's responses are the 3-pole plant's
+    without filters)."""
     ((n0, rn0), (d0, rd0), (nl, rnl), (dl, rdl), (m, rm), (nc, rnc), (ns, rns), (no, rno),
      (do, rdo)) = loop_polynomials(p, omr, delay, hn, rhn, hd, rhd)
     gl, ngl, pl, npl, misses = crossing_roots(n0, rn0, d0, rd0, nl, rnl, dl, rdl)
@@ -571,8 +631,81 @@ def frequency_metrics(p, omr, delay, hn, rhn, hd, rhd, out):
     peak, more = minimum_of(m, rm, ns, rns, peak, peak_at)
     misses += more
     out[12], out[13] = math.sqrt(mod), 1.0 / math.sqrt(peak)
-    bandwidth_and_circle(p, delay, bw, out)
+    if drive:
+        polynomial_circle(p, bw, nc, m, ns, out)
+    else:
+        bandwidth_and_circle(p, delay, bw, out)
     out[O_CERTIFIED] = 1.0 if misses == 0 else 0.0
+
+
+@compiled
+def polynomial_circle(p, bw, nc, m, ns, out):
+    """The bandwidths (Eqs. 15-16) and the circle's linear predictions (Eqs. 17-18, 28a) from
+    G_c = N_c / M and G_sat = N_sat / M at the circle's frequency (left as they are past
+    the Nyquist frequency)."""
+    t = p[P_T]
+    out[14], out[15] = bw / t, 2.0 / t * math.tan(bw / 2.0)
+    theta_i = p[P_FEED] / p[P_RADIUS] * t
+    if theta_i <= math.pi:
+        v = math.tan(0.5 * theta_i)
+        gain = abs(ratio_at(nc, m, v))
+        out[O_CIRCLE], out[O_CIRCLE + 1] = 1.0 - gain, (gain - 1.0) * p[P_RADIUS]
+        out[O_CIRCLE + 2] = abs(ratio_at(ns, m, v)) * p[P_RADIUS]
+
+
+@compiled
+def characteristic_stability(m, out):
+    """Eq. 12 from the characteristic polynomial M(w) (1 + L = M / DL): its roots w map to
+    the closed-loop poles z = (1 + w)/(1 - w); every output NaN but the pole radius and
+    ``stable`` (as closed_loop.stability). For a loop whose matrix form the table does not
+    hold (the drive's filters and current loop)."""
+    for k in range(out.size):
+        out[k] = np.nan
+    d = degree_of(m)
+    rad = 0.0
+    if d > 0:
+        top = m[d]
+        comp = np.zeros((d, d))  # the companion matrix of M / top
+        for i in range(1, d):
+            comp[i, i - 1] = 1.0
+        for i in range(d):
+            comp[i, d - 1] = -m[i] / top
+        w = eigvals(comp)
+        for k in range(w.size):
+            gap = 1.0 - w[k]
+            z = abs((1.0 + w[k]) / gap) if gap != 0.0 else np.inf
+            if math.isnan(z) or z > rad:
+                rad = z
+    out[N_OUT - 2] = rad
+    out[N_OUT - 1] = 1.0 if rad < 1.0 else 0.0
+    out[O_CERTIFIED] = 1.0 - out[N_OUT - 1]
+
+
+@compiled
+def design_drive(q, omr, delay, hn, hd, out):
+    """Every closed-loop metric of one design with a drive (its table row ``q``, the filters
+    hn / hd, exact inputs): Eq. 12 from M's roots, the rest by :func:`frequency_metrics`
+    where it is stable."""
+    p = params(q)
+    rhn, rhd = np.zeros(hn.size), np.zeros(hd.size)
+    polys = loop_polynomials(p, omr, delay, hn, rhn, hd, rhd)
+    characteristic_stability(polys[4][0], out)
+    if out[N_OUT - 1] > 0.5:
+        frequency_metrics(p, omr, delay, hn, rhn, hd, rhd, out, True)
+
+
+@compiled(parallel=True)
+def all_drive(q, omr, delay, hn, hd, out):
+    """Every design with a drive, over the cores."""
+    for i in _prange(q.shape[0]):
+        design_drive(q[i], omr[i], delay, hn[i], hd[i], out[i])
+
+
+@compiled
+def each_drive(q, omr, delay, hn, hd, out):
+    """Every design with a drive, on this thread."""
+    for i in range(q.shape[0]):
+        design_drive(q[i], omr[i], delay, hn[i], hd[i], out[i])
 
 
 @compiled

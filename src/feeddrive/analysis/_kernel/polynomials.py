@@ -15,7 +15,8 @@ u)), the radii themselves rounded up (``UP``). The inputs (the modal data and th
 taken as exact: the proof is of the loop they define. ``tests/test_polynomial_search.py`` holds
 the radii against 50-digit arithmetic (mpmath) on adversarial designs.
 
-Degrees follow from the design: the plant's modal poles (3 today), the computation delay n and
+Degrees follow from the design: the plant's modal poles (3, or 4 with the drive's current loop;
+``P_NPOLES``), the computation delay n and
 an optional drive between the controller's output and the plant (a ratio of polynomials in w,
 its degree free), so that a loop with more states is the same code.
 
@@ -35,6 +36,7 @@ from ._layout import (
     P_KF,
     P_KP,
     P_KV,
+    P_NPOLES,
     P_OMP,
     P_POS,
     P_RHO,
@@ -170,7 +172,7 @@ def plant_polynomials(p, omr):
     q, rq = np.ones(1), np.zeros(1)
     r, rr = np.zeros(1), np.zeros(1)
     s, rs = np.zeros(1), np.zeros(1)
-    for k in range(3):
+    for k in range(int(p[P_NPOLES])):
         f, rf = pole_factor(p, omr, k)
         if f.size == 0:
             continue
@@ -209,7 +211,7 @@ def loop_polynomials(p, omr, delay, hn, rhn, hd, rhd):
     * M = NL + DL, the characteristic polynomial: 1 + L = M / DL;
     * G_c = N_c / M, N_c = K_v C_n B H_n (1 - w)^(n+1) N_t, B = K_p T + (K_p T + 2 K_f) w
       (T (1 + w) (K_p + F));
-    * G_sat = N_sat / M, N_sat = K_v C_n B 2 w Q H_d (1 + w)^n;
+    * G_sat = N_sat / M, N_sat = K_v C_n B 2 w Q H_n (1 + w)^n (G_c / P_t);
     * G_o = N_o / D_o, N_o = K_v C_n B H_n (1 - w)^(n+1) N_pos and D_o = 2 w (T Q C_d H_d (1 +
       w)^(n+1) + K_v C_n H_n (1 - w)^(n+1) (N_vel - K_f N_pos)) (Eq. 10).
 
@@ -250,7 +252,7 @@ def loop_polynomials(p, omr, delay, hn, rhn, hd, rhd):
     plus_n, zero_n = binomial_power(1.0, delay)
     cb, rcb = mul(cn, rcn, b, rb)
     ns, rns = mul(cb, rcb, wq, rwq)
-    ns, rns = mul(ns, rns, hd, rhd)
+    ns, rns = mul(ns, rns, hn, rhn)
     ns, rns = mul(ns, rns, plus_n, zero_n)
     ns, rns = lin(2.0, ns, rns, 0.0, ns, rns)
     dv, rdv = lin(1.0, nvel, rnvel, -kf, npos, rnpos)
@@ -346,8 +348,11 @@ def degree_of(a):
 @compiled
 def ratio_at(num, den, v):
     """num(jv) / den(jv) as a complex number (at v = inf, the ratio of the top coefficients
-    of equal degree, 0 where the numerator's degree is lower)."""
+    of equal degree, 0 where the numerator's degree is lower, inf where the denominator's
+    is: a torque filter's zero at z = -1)."""
     degree = max(degree_of(num), degree_of(den))
     nr, ni = at_w(num, v, degree)
     dr, di = at_w(den, v, degree)
+    if dr == 0.0 and di == 0.0:  # a zero of den (at v = inf: den of lower degree)
+        return complex(np.inf, 0.0) if (nr != 0.0 or ni != 0.0) else complex(np.nan, 0.0)
     return complex(nr, ni) / complex(dr, di)
