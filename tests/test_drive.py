@@ -7,6 +7,7 @@ forms at their centre and edges."""
 
 from __future__ import annotations
 
+import json
 import math
 
 import control as ct
@@ -265,3 +266,43 @@ def test_a_varied_notch_past_nyquist_names_it(lower_axis):
     design = with_values(lower_axis, {"drive.notch_frequency": 300.0})
     with pytest.raises(fd.DesignError, match="drive.notch_frequency"):
         fd.evaluate(design, vary={"drive.notch_frequency": [300.0, 1200.0]})
+
+
+def test_to_control_holds_the_drive_as_its_own_block(lower_axis, tmp_path):
+    """fd.to_control: the filters as the block "drive", the current loop a state of the
+    plants; python-control's margins of its L are the evaluation's, and the block is
+    python-control's own prewarped bilinear map of each continuous filter."""
+    drive = DRIVES["current loop, low-pass and notch"]
+    design = with_values(lower_axis, drive)
+    systems = fd.to_control(design)
+    assert systems["P_table"].nstates == 5  # the two-mass plant, its integrator, the current loop
+    theta = np.linspace(0.05, 3.0, 7)
+    z = np.exp(1j * theta)
+    own = DriveReference(design, drive)
+    block = np.array([complex(systems["drive"](zk)) for zk in z])
+    assert block == pytest.approx(own.filter_at(z), rel=1e-9)
+    # its L at the evaluation's crossovers (python-control's own margin() misses them on
+    # this loop of 13 states: it reads 3.2 deg at a frequency where |L| = 0.77)
+    got = fd.evaluate(design)
+    t = design.controller.sampling_period
+    at_gain = complex(systems["L"](np.exp(1j * got.loop_gain_crossover_rad_s.item() * t)))
+    assert abs(at_gain) == pytest.approx(1.0, rel=1e-9)
+    assert 180 - abs(np.degrees(np.angle(at_gain))) == pytest.approx(
+        got.loop_phase_margin_deg.item(), rel=1e-7)
+    at_phase = complex(systems["L"](np.exp(1j * got.loop_phase_crossover_rad_s.item() * t)))
+    assert -20 * np.log10(abs(at_phase)) == pytest.approx(got.loop_gain_margin_db.item(),
+                                                          rel=1e-7)
+    from feeddrive.interop import export_systems
+
+    exported = json.loads(export_systems(design, tmp_path / "sys.json").read_text())
+    assert "filters" in exported["systems"]["drive"]["description"]
+    assert len(exported["systems"]["P_table"]["A"]) == 5
+
+
+def test_the_simulator_and_identification_refuse_a_drive(lower_axis):
+    """Layers that do not model the drive yet say so, naming it, rather than drop it."""
+    from feeddrive.timedomain import step_response
+
+    design = with_values(lower_axis, {"drive.notch_frequency": 400.0})
+    with pytest.raises(fd.DesignError, match="drive"):
+        step_response(design)

@@ -33,6 +33,7 @@ import scipy.signal
 from ..design.files import with_values
 from ..design.schema import Design
 from ..errors import DataError, DesignError
+from ..model.drive import refuse_drive
 from ..model.mechanics import two_mass_of
 from .logs import check_log
 from .structure import params_to_poly, zoh_polynomials, zoh_response
@@ -393,6 +394,8 @@ def fit(data: dict[str, np.ndarray], sampling_period: float, *, output: str = "t
     """
     if output not in ("table", "motor"):
         raise DesignError("output", f"expected table or motor, got {output!r}")
+    if design is not None:
+        refuse_drive(design, "identification")
     if band_hz is not None and not 0 <= band_hz[0] < band_hz[1]:
         raise DesignError("band_hz", f"expected 0 <= LO < HI, got {band_hz}")
     arrays = check_log(data, COLUMNS, sampling_period, where)

@@ -14,12 +14,14 @@ from typing import Any
 import numpy as np
 
 from ..analysis.margins import system_margins
+from ..design.batch import make_batch
 from ..design.schema import Design
 from ..errors import DesignError
+from ..model.drive import drive_polynomials, drive_z
 from ..model.mechanics import two_mass_of
 from ..model.plant import C_MOTOR, C_TABLE
 
-__all__ = ["SYSTEMS", "control_blocks", "margins", "system_matrices", "to_control"]
+__all__ = ["OPTIONAL_SYSTEMS", "SYSTEMS", "control_blocks", "margins", "system_matrices", "to_control"]
 
 #: name -> what the system maps, for docs, exports and messages
 SYSTEMS = {
@@ -30,6 +32,11 @@ SYSTEMS = {
     "Gc": "closed loop, position command x_c [m] -> table position x_t [m] (Eq. 11)",
     "Go": "the paper's open loop G_o, position loop broken (Eq. 13)",
     "Gsat": "closed loop, position command x_c [m] -> motor command V_s [V] (Eq. 28)",
+}
+#: the systems a design has only with the matching section: name -> what it maps
+OPTIONAL_SYSTEMS = {
+    "drive": "the [drive]'s torque-command filters H_d(z) (prewarped bilinear), the velocity "
+             "controller's output [V] -> the filtered command [V]",
 }
 
 
@@ -49,12 +56,13 @@ def control_blocks(design: Design) -> dict[str, Any]:
     ([y_pos, y_vel] -> -F y_pos + (1 - z^-1)/T y_vel, the paper's inner loop)."""
     ct = _control()
     two = two_mass_of(design)
-    a, b = two.state_space()
+    a, b = two.state_space()  # with a current loop, its state last
     c = design.controller
     t = c.sampling_period
     c_pos = C_MOTOR if c.position_feedback == "motor" else C_TABLE
     c_vel = C_MOTOR if c.velocity_feedback == "motor" else C_TABLE
     outputs = np.vstack([c_pos, c_vel, C_TABLE, C_MOTOR])
+    outputs = np.pad(outputs, ((0, 0), (0, a.shape[0] - outputs.shape[1])))
     plant = ct.sample_system(ct.ss(a, b[:, None], outputs, np.zeros((4, 1))), t, "zoh")
     if c.computation_delay:
         delay = ct.ss(ct.tf([1.0], [1.0] + [0.0] * c.computation_delay, t))
@@ -67,8 +75,12 @@ def control_blocks(design: Design) -> dict[str, Any]:
     f = c.kf / t
     pre = ct.ss([[0.0]], [[1.0]], [[-f]], [[c.kp + f]], t)
     inner = ct.ss(np.zeros((2, 2)), np.eye(2), [[f, -1.0 / t]], [[-f, 1.0 / t]], t)
-    return {"sensors": plant[0:2, :], "table": plant[2, :], "motor": plant[3, :], "H": h,
-            "Gvc": gvc, "pre": pre, "inner": inner}
+    blocks = {"sensors": plant[0:2, :], "table": plant[2, :], "motor": plant[3, :], "H": h,
+              "Gvc": gvc, "pre": pre, "inner": inner}
+    filters = drive_polynomials(make_batch(design).values)
+    if filters is not None:  # the drive's torque-command filters, their own block
+        blocks["drive"] = ct.ss(ct.tf(*drive_z(filters[0], filters[1]), t))
+    return blocks
 
 
 def to_control(design: Design) -> dict[str, Any]:
@@ -84,19 +96,25 @@ def to_control(design: Design) -> dict[str, Any]:
     dict
         ``"Gm"`` (continuous, V_s -> v_t), ``"P_table"`` and ``"P_motor"`` (ZOH, V_s -> x_t
         and x_m), ``"L"`` (the loop at the plant input), ``"Gc"``, ``"Go"`` and ``"Gsat"``;
-        every discrete one with ``dt`` = T_s, all :class:`control.StateSpace`.
+        with a ``[drive]``, ``"drive"`` (its filters, also inside L, G_c, G_o and G_sat; its
+        current loop is a state of the plants); every discrete one with ``dt`` = T_s, all
+        :class:`control.StateSpace`.
     """
     ct = _control()
     blocks = control_blocks(design)
     a3, b3 = two_mass_of(design).velocity_block()
-    gm = ct.ss(a3, b3[:, None], [[0.0, 0.0, 1.0]], [[0.0]])
+    gm = ct.ss(a3, b3[:, None], [[0.0, 0.0, 1.0] + [0.0] * (a3.shape[0] - 3)], [[0.0]])
     sensors, gvc = blocks["sensors"], blocks["Gvc"]
+    if "drive" in blocks:  # the filters act on the velocity controller's output
+        gvc = ct.series(gvc, blocks["drive"])
     loop = ct.series(sensors, blocks["H"], gvc)
     gsat = ct.series(blocks["pre"], ct.feedback(gvc, ct.series(sensors, blocks["H"])))
     go = ct.series(blocks["pre"], ct.feedback(gvc, ct.series(sensors, blocks["inner"])),
                    sensors[0, :])
     systems = {"Gm": gm, "P_table": blocks["table"], "P_motor": blocks["motor"], "L": loop,
                "Gc": ct.series(gsat, blocks["table"]), "Go": go, "Gsat": gsat}
+    if "drive" in blocks:
+        systems["drive"] = blocks["drive"]
     for name, system in systems.items():
         system.name = name
     return systems

@@ -11,7 +11,7 @@ import numpy as np
 
 from ..design.schema import Design
 from ..errors import DesignError
-from .control import SYSTEMS, to_control
+from .control import OPTIONAL_SYSTEMS, SYSTEMS, to_control
 
 __all__ = ["FORMATS", "export_systems", "system_arrays"]
 
@@ -61,13 +61,15 @@ def export_systems(design: Design, path: Path, fmt: str | None = None) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     if fmt == "mat":
         scipy.io.savemat(path, {**arrays, "description": np.array(
-            [f"{k}: {v}" for k, v in SYSTEMS.items()], dtype=object)}, oned_as="column")
+            [f"{k}: {v}" for k, v in {**SYSTEMS, **OPTIONAL_SYSTEMS}.items() if k in arrays],
+            dtype=object)}, oned_as="column")
     elif fmt == "npz":
         np.savez(path, **{f"{name}_{key}": value for name, mats in arrays.items()
                           for key, value in mats.items()})
     else:
         text = {name: {k: (np.asarray(v).tolist() if k != "Ts" else v) for k, v in mats.items()}
-                | {"description": SYSTEMS[name]} for name, mats in arrays.items()}
+                | {"description": {**SYSTEMS, **OPTIONAL_SYSTEMS}[name]}
+                for name, mats in arrays.items()}
         path.write_text(json.dumps({"design": design.name, "systems": text}, indent=1),
                         encoding="utf-8")
     return path

@@ -23,7 +23,8 @@ import numpy as np
 
 from ..errors import DesignError
 
-__all__ = ["current_loop_of", "drive_polynomials", "drive_response", "has_drive"]
+__all__ = ["current_loop_of", "drive_polynomials", "drive_response", "drive_z", "has_drive",
+           "refuse_drive"]
 
 _NOTCHES = (("drive.notch_frequency", "drive.notch_quality", "drive.notch_depth"),
             ("drive.notch2_frequency", "drive.notch2_quality", "drive.notch2_depth"))
@@ -115,3 +116,25 @@ def drive_response(num: np.ndarray, den: np.ndarray, zm1: np.ndarray) -> np.ndar
         top += num[..., i, None] * term
         bottom += den[..., i, None] * term
     return top / bottom
+
+
+def drive_z(num: np.ndarray, den: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """H_d(w) of one design as a ratio of polynomials in z, highest power first: each
+    a_i w^i times (z + 1)^k becomes a_i (z - 1)^i (z + 1)^(k - i)."""
+    k = num.shape[-1] - 1
+    top, bottom = np.zeros(k + 1), np.zeros(k + 1)
+    for i in range(k + 1):
+        term = np.polymul(np.poly1d([1.0, -1.0]) ** i, np.poly1d([1.0, 1.0]) ** (k - i))
+        term = np.atleast_1d(np.asarray(term, dtype=float))
+        top[k + 1 - term.size:] += num[i] * term
+        bottom[k + 1 - term.size:] += den[i] * term
+    return top, bottom
+
+
+def refuse_drive(design, what: str) -> None:
+    """A DesignError naming ``drive`` where a layer that does not model the drive yet is
+    given a design with one (docs/robust.md, "Not yet modelled")."""
+    if design.drive is not None and any(
+            getattr(design.drive, k.split(".")[1]) is not None for k in _KEYS):
+        raise DesignError("drive", f"{what} does not model the drive's current loop and "
+                          f"filters yet: remove [drive] for it (docs/robust.md)")

@@ -38,6 +38,7 @@ from ..design.batch import designs_batch
 from ..design.schema import Design
 from ..errors import DesignError
 from ..model.controller import StepGains, control_step, controller_from_values
+from ..model.drive import refuse_drive
 from ..model.mechanics import derive
 from ..model.sizing import axis_of
 from ..model.twomass import TwoMass
@@ -120,6 +121,8 @@ class AxisParameters:
 
 def axis_parameters(designs: list[Design], friction: bool = True) -> AxisParameters:
     """The axes of ``designs`` as one batch (no Python loop over the axes)."""
+    for design in designs:
+        refuse_drive(design, "the simulator")
     t_s = {d.controller.sampling_period for d in designs}
     delays = {d.controller.computation_delay for d in designs}
     if len(t_s) != 1 or len(delays) != 1:
