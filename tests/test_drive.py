@@ -306,3 +306,19 @@ def test_the_simulator_and_identification_refuse_a_drive(lower_axis):
     design = with_values(lower_axis, {"drive.notch_frequency": 400.0})
     with pytest.raises(fd.DesignError, match="drive"):
         step_response(design)
+
+
+def test_the_report_and_explorer_responses_hold_the_drive(lower_axis):
+    """fd.frequency_responses (the report's and the explorer's Bode and Nyquist plots): L with
+    the drive is the independent model's L; G_m the continuous plant with the current loop."""
+    from feeddrive.analysis.responses import frequency_responses
+
+    drive = DRIVES["current loop, low-pass and notch"]
+    design = with_values(lower_axis, drive)
+    got = frequency_responses(design, n=50)
+    theta = got.omega.values * design.controller.sampling_period
+    ref = DriveReference(design, drive)
+    assert got.L.values == pytest.approx(ref.responses(theta)["L"], rel=1e-9)
+    bare = frequency_responses(lower_axis, n=50)
+    lag = 1 / (1 + 1j * got.omega.values / (2 * math.pi * drive["drive.current_loop_bandwidth"]))
+    assert got.Gm.values == pytest.approx(bare.Gm.values * lag, rel=1e-9)

@@ -253,3 +253,10 @@ def test_the_envelope_map_marks_the_least_point(lower_axis):
     plt.close(fig)
     with pytest.raises(fd.DesignError, match="envelope"):
         envelope_map(fd.evaluate(lower_axis), "modulus_margin", ax)
+
+
+def test_an_absent_section_reads_none(lower_axis):
+    """Design.get of a key in a section the design leaves out (no [envelope], no [drive])."""
+    assert lower_axis.get("drive.notch_frequency") is None
+    assert lower_axis.get("envelope.payloads") is None
+    assert with_values(lower_axis, {"envelope.payloads": [1.0]}).get("envelope.payloads") == (1.0,)

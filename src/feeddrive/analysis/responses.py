@@ -8,7 +8,7 @@ import xarray as xr
 from ..design.batch import make_batch
 from ..design.schema import Design
 from ..model.controller import controller_from_values, loop_responses
-from ..model.plant import C_VELOCITY, build_plant
+from ..model.plant import build_plant
 
 __all__ = ["frequency_responses"]
 
@@ -35,12 +35,14 @@ def frequency_responses(design: Design, n: int = 2000) -> xr.Dataset:
     ctrl = controller_from_values(b.values)
     theta = np.geomspace(1e-4, np.pi, n)
     omega = theta / design.controller.sampling_period
-    a, bb = mech.two_mass.state_space()
-    m = 1j * omega[:, None, None] * np.eye(4) - a
-    x = np.linalg.solve(m, np.broadcast_to(bb[:, None], (n, 4, 1)))[..., 0]
+    a, bb = mech.two_mass.state_space()  # 5 states with the drive's current loop
+    k = a.shape[-1]
+    m = 1j * omega[:, None, None] * np.eye(k) - a
+    x = np.linalg.solve(m, np.broadcast_to(bb[:, None], (n, k, 1)))[..., 0]
     r = loop_responses(plant.broadcast_to((1,)), ctrl.broadcast_to((1,)), theta[None])
     return xr.Dataset(
-        {"Gm": ("omega", x @ C_VELOCITY, {"units": "m/(V*s)", "long_name": "G_m(s): V_s -> v_t"}),
+        {"Gm": ("omega", x[:, 3], {"units": "m/(V*s)",  # v_t, the fourth state
+                                   "long_name": "G_m(s): V_s -> v_t"}),
          "L": ("omega", r["L"][0], {"units": "1", "long_name": "L(z): loop at the plant input"}),
          "Gc": ("omega", r["Gc"][0], {"units": "1",
                                      "long_name": "G_c(z): table position / command"})},

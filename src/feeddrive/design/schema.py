@@ -527,8 +527,10 @@ class Design(BaseModel):
         return out
 
     def get(self, key: str) -> Any:
+        """The value of a dotted key (None for an optional value, or a section, not given)."""
         sec, name = split_key(key)
-        return getattr(getattr(self, sec), name)
+        section = getattr(self, sec)
+        return None if section is None else getattr(section, name)
 
 
 SECTION_MODELS: dict[str, type[_Section]] = {
