@@ -299,13 +299,14 @@ def test_to_control_holds_the_drive_as_its_own_block(lower_axis, tmp_path):
     assert len(exported["systems"]["P_table"]["A"]) == 5
 
 
-def test_the_simulator_and_identification_refuse_a_drive(lower_axis):
-    """Layers that do not model the drive yet say so, naming it, rather than drop it."""
-    from feeddrive.timedomain import step_response
+def test_identification_refuses_a_drive(lower_axis):
+    """identify fit --design does not model the drive yet: it says so, naming it, rather
+    than compare the fit with a model that drops it."""
+    from feeddrive.identify.fit import fit
 
     design = with_values(lower_axis, {"drive.notch_frequency": 400.0})
     with pytest.raises(fd.DesignError, match="drive"):
-        step_response(design)
+        fit({}, 5e-4, design=design)
 
 
 def test_the_report_and_explorer_responses_hold_the_drive(lower_axis):
@@ -322,3 +323,27 @@ def test_the_report_and_explorer_responses_hold_the_drive(lower_axis):
     bare = frequency_responses(lower_axis, n=50)
     lag = 1 / (1 + 1j * got.omega.values / (2 * math.pi * drive["drive.current_loop_bandwidth"]))
     assert got.Gm.values == pytest.approx(bare.Gm.values * lag, rel=1e-9)
+
+
+@pytest.mark.parametrize("name", ["current loop, low-pass and notch",
+                                  "second-order low-pass and two notches"])
+def test_the_simulator_runs_the_drive(lower_axis, name):
+    """The linear time loop with the drive's difference equations and the current loop's
+    state follows python-control's response of fd.to_control's G_c (its filters the block
+    held against python-control's own bilinear map above) to a small step, sample by
+    sample; the drive changes the response."""
+    from feeddrive.timedomain import simulate_axes
+
+    design = with_values(lower_axis, {**DRIVES[name], "amplifier.saturate": False})
+    t = design.controller.sampling_period
+    n = 400
+    command = np.full(n, 1e-6)
+    command[0] = 0.0
+    sim = simulate_axes([design], command[None], friction=False, engine="numpy")
+    steps = np.arange(n)
+    oracle = ct.forced_response(fd.to_control(design)["Gc"], steps * t, command).outputs
+    simulated = sim.position_m.values[0]
+    assert np.max(np.abs(simulated - oracle)) < 1e-9 * 1e-6
+    bare = simulate_axes([with_values(lower_axis, {"amplifier.saturate": False})],
+                         command[None], friction=False, engine="numpy")
+    assert np.max(np.abs(bare.position_m.values[0] - simulated)) > 1e-3 * 1e-6

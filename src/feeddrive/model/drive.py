@@ -23,8 +23,8 @@ import numpy as np
 
 from ..errors import DesignError
 
-__all__ = ["current_loop_of", "drive_polynomials", "drive_response", "drive_z", "has_drive",
-           "refuse_drive"]
+__all__ = ["current_loop_of", "drive_polynomials", "drive_response", "drive_z", "drive_z_batch",
+           "has_drive", "refuse_drive"]
 
 _NOTCHES = (("drive.notch_frequency", "drive.notch_quality", "drive.notch_depth"),
             ("drive.notch2_frequency", "drive.notch2_quality", "drive.notch2_depth"))
@@ -138,3 +138,12 @@ def refuse_drive(design, what: str) -> None:
             getattr(design.drive, k.split(".")[1]) is not None for k in _KEYS):
         raise DesignError("drive", f"{what} does not model the drive's current loop and "
                           f"filters yet: remove [drive] for it (docs/robust.md)")
+
+
+def drive_z_batch(num: np.ndarray, den: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`drive_z` of a batch, (..., k + 1) each, the denominator's leading coefficient
+    made 1: the difference equation's coefficients (``b``, ``a``, highest power of z first)."""
+    k = num.shape[-1] - 1
+    basis = np.array([drive_z(np.eye(k + 1)[i], np.eye(k + 1)[i])[0] for i in range(k + 1)])
+    top, bottom = num @ basis, den @ basis
+    return top / bottom[..., :1], bottom / bottom[..., :1]

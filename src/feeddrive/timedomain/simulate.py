@@ -38,7 +38,7 @@ from ..design.batch import designs_batch
 from ..design.schema import Design
 from ..errors import DesignError
 from ..model.controller import StepGains, control_step, controller_from_values
-from ..model.drive import refuse_drive
+from ..model.drive import drive_z_batch
 from ..model.mechanics import derive
 from ..model.sizing import axis_of
 from ..model.twomass import TwoMass
@@ -82,6 +82,15 @@ class AxisParameters:
     #: constant force on the table [N], positive forward: gravity on an inclined axis,
     #: -(M + payload - m_cw) g sin theta (docs/model.md, "Vertical axes")
     table_force: np.ndarray | None = None
+    #: the drive's torque-command filters as difference equations (axes, k + 1), highest
+    #: power of z first, a[:, 0] = 1; None: no filter (the current loop is a plant state)
+    filter_b: np.ndarray | None = None
+    filter_a: np.ndarray | None = None
+
+    @property
+    def has_drive(self) -> bool:
+        """Whether the axes have a drive's filters or current loop (the numpy loop's)."""
+        return self.filter_b is not None or self.two_mass.with_current_loop
 
     @property
     def size(self) -> int:
@@ -121,8 +130,6 @@ class AxisParameters:
 
 def axis_parameters(designs: list[Design], friction: bool = True) -> AxisParameters:
     """The axes of ``designs`` as one batch (no Python loop over the axes)."""
-    for design in designs:
-        refuse_drive(design, "the simulator")
     t_s = {d.controller.sampling_period for d in designs}
     delays = {d.controller.computation_delay for d in designs}
     if len(t_s) != 1 or len(delays) != 1:
@@ -142,6 +149,10 @@ def axis_parameters(designs: list[Design], friction: bool = True) -> AxisParamet
     f_s = on * col("friction.table_static")
     counts = col("sensors.motor_counts_per_rev")
     ratio = two_mass.lead_ratio
+    filters = {}
+    if ctrl.drive_num is not None:
+        filters = dict(zip(("filter_b", "filter_a"),
+                           drive_z_batch(ctrl.drive_num, ctrl.drive_den), strict=True))
     return AxisParameters(
         two_mass=two_mass, gains=StepGains.of(ctrl),
         position_from_motor=np.array(ctrl.position_from_motor, dtype=bool),
@@ -156,7 +167,7 @@ def axis_parameters(designs: list[Design], friction: bool = True) -> AxisParamet
         motor_step=np.where(counts > 0, 2 * np.pi * ratio / np.where(counts > 0, counts, 1), 0.0),
         scale_resolution=col("sensors.scale_resolution"), noise_std=col("sensors.noise_std"),
         table_force=np.broadcast_to(-axis_of(v).gravity_force(v["operation.payload"]),
-                                    (n,)).astype(float))
+                                    (n,)).astype(float), **filters)
 
 
 @dataclass(frozen=True)
@@ -268,7 +279,8 @@ class _Advance:
         self.levels = np.column_stack([p.table_coulomb, p.motor_coulomb])
         self.guards = np.column_stack(p.friction_guards())
         self.rubbing = np.column_stack([p.table_static > 0, p.motor_coulomb > 0])
-        self.state = np.zeros((p.size, 7))
+        self.n = models.a_t.shape[1]  # 4 plant states, 5 with the drive's current loop
+        self.state = np.zeros((p.size, self.n + 3))
 
     def linear(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         return (np.einsum("aij,aj->ai", self.models.a_t, x) + self.models.b_t[:, :, 0] * u[:, None]
@@ -283,14 +295,15 @@ class _Advance:
             self.levels[:, 0] = _level(vel0[:, 0], p.table_coulomb, p.table_static,
                                        p.stribeck_velocity)
         state = self.state
-        state[:, :4] = x
-        state[:, 4] = u
-        state[:, 5:] = -sgn * self.levels  # force on the table, torque on the motor
-        state[:, 5] += _table_force(p)
+        n = self.n
+        state[:, :n] = x
+        state[:, n] = u
+        state[:, n + 1:] = -sgn * self.levels  # force on the table, torque on the motor
+        state[:, n + 1] += _table_force(p)
         if self.backlash:
             force, torque = _backlash_force(x, p)
-            state[:, 5] += force
-            state[:, 6] += torque
+            state[:, n + 1] += force
+            state[:, n + 2] += torque
         x1 = np.einsum("aij,aj->ai", self.models.ab_t, state)
         # ... valid unless a velocity reverses or sticks, or the backlash gap opens or closes
         event = (((np.abs(vel0) < self.guards) | (np.sign(x1[:, _TABLE_MOTOR]) != sgn))
@@ -432,8 +445,11 @@ def simulated(designs: list[Design], commands: np.ndarray, *, substeps: int | No
     keep = _checked_traces(traces)
     params = axis_parameters(designs, friction)
     models = discrete_models(params, substeps)
-    if engine == "numba" or (engine == "auto"
-                             and compiled.use_compiled(commands.shape[0] * commands.shape[1])):
+    if params.has_drive and engine == "numba":
+        raise DesignError("engine", "the compiled time loop does not hold the drive yet: use "
+                          "engine='numpy' (or 'auto')")
+    if not params.has_drive and (engine == "numba" or (
+            engine == "auto" and compiled.use_compiled(commands.shape[0] * commands.shape[1]))):
         if not compiled.AVAILABLE:
             raise DesignError("engine", "numba is not installed: use engine='numpy'")
         kept, stopped, peaks = compiled.run_compiled(params, models, commands, seed, bound,
@@ -476,7 +492,8 @@ def _run(params: AxisParameters, models: DiscreteModels, commands: np.ndarray, s
                                                "motor_velocity_m_s"))
     cmd, raw = traces["command_v"], traces["raw_command_v"]
     cmd[:], raw[:] = 0.0, 0.0
-    x = np.zeros((n_axes, 4))
+    x = np.zeros((n_axes, models.a_t.shape[1]))  # with the current loop's state last
+    drive = _Filters(params)
     x[:, 0] = 0.0 if open_loop else commands[:, 0]
     w, q = np.zeros(n_axes), np.where(params.velocity_from_motor, x[:, 0] + x[:, 1], x[:, 0])
     xc_prev = x[:, 0].copy()
@@ -504,11 +521,33 @@ def _run(params: AxisParameters, models: DiscreteModels, commands: np.ndarray, s
                         break
         if not all_alive:
             u_plant = np.where(alive, u_plant, 0.0)
-        x = step(x, u_plant)
+        x = step(x, drive(u_plant))
     for a in np.nonzero(~alive)[0]:  # a stopped axis has no trace past its stop
         for name in ("position_m", "motor_position_m", "velocity_m_s", "motor_velocity_m_s"):
             traces[name][a, stopped[a]:] = np.nan
     return traces, stopped
+
+
+class _Filters:
+    """The drive's torque-command filters between the (delayed) command and the amplifier:
+    per axis the difference equation y = b u + ... - a y ..., in the transposed direct form
+    (one state per order); the identity without filters."""
+
+    def __init__(self, params: AxisParameters):
+        self.b, self.a = params.filter_b, params.filter_a
+        if self.b is not None:
+            self.s = np.zeros((self.b.shape[0], self.b.shape[1] - 1))
+
+    def __call__(self, u: np.ndarray) -> np.ndarray:
+        if self.b is None:
+            return u
+        b, a, s = self.b, self.a, self.s
+        y = b[:, 0] * u + s[:, 0]
+        k = s.shape[1]
+        for j in range(k - 1):
+            s[:, j] = b[:, j + 1] * u - a[:, j + 1] * y + s[:, j + 1]
+        s[:, k - 1] = b[:, k] * u - a[:, k] * y
+        return y
 
 
 def _delayed(line: np.ndarray, u: np.ndarray) -> np.ndarray:
