@@ -408,3 +408,48 @@ def test_the_served_page_in_a_real_browser(base, tmp_path):
     finally:
         server.stop()
         threading.Event().wait(0.2)
+
+
+def test_the_drive_s_sliders_and_the_envelope_s_point(base):
+    """A design with a [drive] gets sliders for the filters it gives; one with an [envelope]
+    a choice of its point. A released notch slider redraws with evaluate's numbers of the
+    moved design; a chosen point shows that point's evaluation (an envelope of it alone),
+    the worst case being evaluate's own."""
+    from feeddrive.explore.app import Explorer
+    from feeddrive.explore.state import WORST_POINT, at_point, envelope_points
+
+    design = fd.design.with_values(base, {"drive.notch_frequency": 600.0,
+                                          "drive.notch_depth": 0.2,
+                                          "envelope.nut_positions": [0.15, 0.55],
+                                          "envelope.payloads": [0.0, 60.0]})
+    page = Explorer(design)
+    assert {"drive.notch_frequency", "drive.notch_quality", "drive.notch_depth"} <= set(
+        page.widgets)
+    assert "drive.current_loop_bandwidth" not in page.widgets
+    worst = fd.evaluate(design)
+    assert page.snapshot.metrics.loop_phase_margin_deg.item() == pytest.approx(
+        worst.loop_phase_margin_deg.item(), rel=1e-12)
+    points = envelope_points(design)
+    assert list(points)[0] == WORST_POINT and len(points) == 5
+    label = "x = 550 mm, 60 kg"
+    page.widgets["envelope point"].value = label
+    one = fd.evaluate(at_point(design, points[label]))
+    assert page.snapshot.metrics.loop_phase_margin_deg.item() == pytest.approx(
+        one.loop_phase_margin_deg.item(), rel=1e-12)
+    alone = fd.evaluate(fd.design.with_values(base, {"drive.notch_frequency": 600.0,
+                                                     "drive.notch_depth": 0.2,
+                                                     "operation.payload": 60.0,
+                                                     "envelope.nut_positions": [0.55]}))
+    assert one.loop_phase_margin_deg.item() == pytest.approx(
+        alone.loop_phase_margin_deg.item(), rel=1e-12)
+    slider = page.widgets["drive.notch_frequency"]
+    new = min(slider.values, key=lambda v: abs(v - 450.0))
+    with param.edit_constant(slider):
+        slider.value = new
+        slider.value_throttled = new
+    moved = fd.design.with_values(design, {"drive.notch_frequency": new})
+    expected = fd.evaluate(at_point(moved, points[label]))
+    assert page.snapshot.design.drive.notch_frequency == new
+    assert page.snapshot.metrics.loop_phase_margin_deg.item() == pytest.approx(
+        expected.loop_phase_margin_deg.item(), rel=1e-12)
+    assert page.session.query()["drive.notch_frequency"].endswith("Hz")

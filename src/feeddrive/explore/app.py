@@ -29,11 +29,14 @@ from .state import (
     CHOICES,
     FRICTION,
     SLIDERS,
+    WORST_POINT,
     Session,
     Slider,
     Snapshot,
     choices_of,
     design_map,
+    drive_sliders,
+    envelope_points,
     from_query,
     front_objectives,
     front_values,
@@ -97,6 +100,7 @@ class Explorer:
         self._quiet = False
         self.snapshot: Snapshot | None = None
         self.front: xr.Dataset | None = None
+        self.point = None  # the envelope's point shown (None: the worst case)
         self._build_widgets()
         self._build_map()
         self.circle = CirclePanel(lambda: self.session.design(), y_design, self._say)
@@ -169,6 +173,24 @@ class Explorer:
                                       start=0.0)
             w.param.watch(self._watcher(key), "value")
             self.widgets[key] = w
+        for s in drive_sliders(design):  # the filters and current loop the file gives
+            options = _options(s, float(design.get(s.key)))
+            current = float(design.get(s.key))
+            w = pn.widgets.DiscreteSlider(label=f"{s.label} ({s.key})", options=options,
+                                          value=current)
+            w.param.watch(self._watcher(s.key), "value_throttled")
+            self.widgets[s.key] = w
+        points = envelope_points(design)
+        if points:  # the envelope's point the views show: its worst case, or one point
+            w = pn.widgets.Select(label="envelope point", options=list(points))
+            w.param.watch(lambda event: self.show_point(event.new), "value")
+            self.widgets["envelope point"] = w
+
+    def show_point(self, label: str) -> None:
+        """Show one point of the envelope (by its label), or its worst case, and redraw."""
+        self.point = envelope_points(self.session.design()).get(label)
+        if not self._quiet:
+            self.refresh()
 
     def _build_map(self) -> None:
         x, y, metric = MAP_DEFAULT
@@ -295,13 +317,25 @@ class Explorer:
                 if isinstance(w, pn.widgets.Select) and value not in w.options:
                     w.options = [value, *w.options]  # an opened file's motor, say
                 w.value = value
+            for s in drive_sliders(design):
+                if s.key in self.widgets:
+                    w, current = self.widgets[s.key], float(design.get(s.key))
+                    with param.edit_constant(w):
+                        w.param.update(options=_options(s, current), value=current,
+                                       value_throttled=current)
+            if "envelope point" in self.widgets:
+                w = self.widgets["envelope point"]
+                w.options = list(envelope_points(design)) or [WORST_POINT]
+                if w.value not in w.options:
+                    w.value = w.options[0]
+                self.point = envelope_points(design).get(w.value)
         finally:
             self._quiet = False
 
     def refresh(self) -> None:
         """Evaluate the current design once and redraw every view from it."""
         try:
-            snap = snapshot(self.session.design())
+            snap = snapshot(self.session.design(), point=self.point)
         except FeeddriveError as exc:
             self._say(f"the design cannot be evaluated: {exc}")
             return

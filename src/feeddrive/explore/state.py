@@ -28,9 +28,10 @@ from ..errors import DesignError
 from ..io.designfile import design_toml
 from ..io.jsonout import check_json
 
-__all__ = ["CHOICES", "FRICTION", "MAP_POINTS", "SLIDERS", "Session", "Slider", "Snapshot", "choices_of",
-           "design_map", "from_query", "front_objectives", "front_values", "load_front", "map_axis",
-           "slider_of", "snapshot"]
+__all__ = ["CHOICES", "DRIVE_SLIDERS", "FRICTION", "MAP_POINTS", "SLIDERS", "WORST_POINT",
+           "Session", "Slider", "Snapshot", "at_point", "choices_of", "design_map",
+           "drive_sliders", "envelope_points", "from_query", "front_objectives",
+           "front_values", "load_front", "map_axis", "slider_of", "snapshot"]
 
 
 @dataclass(frozen=True)
@@ -64,6 +65,26 @@ SLIDERS = (
     Slider("controller.kf", "K_f", "", 1.0, 0.0, 1.0, False, 101),
     Slider("controller.sampling_period", "T_s", "ms", 1e-3, 0.05, 5.0, True),
 )
+#: the drive's keys on sliders, shown for the keys the design gives (a filter is there when
+#: its frequency is): the current loop, the low-pass, the notches
+DRIVE_SLIDERS = (
+    Slider("drive.current_loop_bandwidth", "current loop f_c", "Hz", 1.0, 50.0, 5000.0, True),
+    Slider("drive.torque_filter", "low-pass tau", "ms", 1e-3, 0.05, 5.0, True),
+    Slider("drive.torque_filter_frequency", "low-pass f", "Hz", 1.0, 20.0, 5000.0, True),
+    Slider("drive.notch_frequency", "notch f_n", "Hz", 1.0, 20.0, 5000.0, True),
+    Slider("drive.notch_quality", "notch Q", "", 1.0, 0.2, 10.0, True),
+    Slider("drive.notch_depth", "notch depth", "", 1.0, 0.0, 1.0, False, 101),
+    Slider("drive.notch2_frequency", "notch 2 f_n", "Hz", 1.0, 20.0, 5000.0, True),
+    Slider("drive.notch2_quality", "notch 2 Q", "", 1.0, 0.2, 10.0, True),
+    Slider("drive.notch2_depth", "notch 2 depth", "", 1.0, 0.0, 1.0, False, 101),
+)
+#: a drive slider's key -> the key whose presence shows it
+_DRIVE_SHOWN_BY = {"drive.notch_quality": "drive.notch_frequency",
+                   "drive.notch_depth": "drive.notch_frequency",
+                   "drive.notch2_quality": "drive.notch2_frequency",
+                   "drive.notch2_depth": "drive.notch2_frequency"}
+#: the envelope's choice of point: its label for the worst case over every point
+WORST_POINT = "worst over the envelope"
 #: the friction of the circular test (time domain only), on number inputs: key -> label
 FRICTION = (("friction.table_coulomb", "table Coulomb friction [N]"),
             ("friction.table_static", "table static friction [N] (0: Coulomb)"),
@@ -81,9 +102,43 @@ def choices_of(key: str, design: Design) -> list[str]:
     return [str(v) for v in info.annotation.__args__]
 
 
+def drive_sliders(design: Design) -> list[Slider]:
+    """The drive sliders the design's ``[drive]`` shows (its filters, its current loop)."""
+    return [s for s in DRIVE_SLIDERS
+            if design.get(_DRIVE_SHOWN_BY.get(s.key, s.key)) is not None]
+
+
+def envelope_points(design: Design) -> dict[str, tuple[float | None, float | None] | None]:
+    """The envelope's choice of point: :data:`WORST_POINT` -> None, then each point's label
+    (``x = 150 mm, 45 kg``) -> (nut position [m] or None, payload [kg] or None); empty
+    without an envelope."""
+    env = design.envelope
+    if env is None:
+        return {}
+    xs = env.nut_positions or (None,)
+    ms = env.payloads or (None,)
+    out: dict[str, tuple[float | None, float | None] | None] = {WORST_POINT: None}
+    for x in xs:
+        for m in ms:
+            parts = ([] if x is None else [f"x = {x * 1e3:.4g} mm"]) + (
+                [] if m is None else [f"{m:.4g} kg"])
+            out[", ".join(parts)] = (x, m)
+    return out
+
+
+def at_point(design: Design, point: tuple[float | None, float | None] | None) -> Design:
+    """The design at one point of its envelope (an envelope of that one point); the design
+    itself for None."""
+    if point is None:
+        return design
+    x, m = point
+    return with_values(design, {"envelope.nut_positions": None if x is None else [x],
+                                "envelope.payloads": None if m is None else [m]})
+
+
 def _shown(key: str, value: Any) -> str:
     """A value as the URL writes it: in the slider's unit (``16 mm``), or as it is."""
-    for s in SLIDERS:
+    for s in (*SLIDERS, *DRIVE_SLIDERS):
         if s.key == key and isinstance(value, (int, float)):
             text = f"{value / s.factor:.6g}"
             return f"{text} {s.unit}".strip() if s.unit else text
@@ -173,8 +228,12 @@ def _num(x: float) -> str:
     return f"{x:.4g}" if math.isfinite(x) else "n/a"
 
 
-def snapshot(design: Design, n: int = 600) -> Snapshot:
-    """Evaluate ``design`` once for every view: metrics, check table and responses."""
+def snapshot(design: Design, n: int = 600,
+             point: tuple[float | None, float | None] | None = None) -> Snapshot:
+    """Evaluate ``design`` once for every view: metrics, check table and responses; at one
+    point of its envelope where ``point`` is given (:func:`envelope_points`), else its worst
+    case over the envelope, the responses then at the nominal point."""
+    design = at_point(design, point)
     metrics = evaluate(design)
     try:
         check = check_json(hold(design, metrics), metrics)
