@@ -299,14 +299,32 @@ def test_to_control_holds_the_drive_as_its_own_block(lower_axis, tmp_path):
     assert len(exported["systems"]["P_table"]["A"]) == 5
 
 
-def test_identification_refuses_a_drive(lower_axis):
-    """identify fit --design does not model the drive yet: it says so, naming it, rather
-    than compare the fit with a model that drops it."""
+def test_identification_takes_the_drive_s_filters_out(lower_axis):
+    """identify fit --design with a drive's filters: the logged command is filtered by them
+    before the fit, so the fit is of the mechanics behind them. A virtual experiment through
+    the filters (the simulator's difference equations) gives back the design's resonance
+    and K_eq, as tests/test_identify.py holds a fit without a drive; the same data fitted
+    without the design's filters miss them. A current loop is refused, naming it."""
+    from feeddrive.identify import excitation, experiment, physical_model
     from feeddrive.identify.fit import fit
 
-    design = with_values(lower_axis, {"drive.notch_frequency": 400.0})
-    with pytest.raises(fd.DesignError, match="drive"):
-        fit({}, 5e-4, design=design)
+    drive = {"drive.torque_filter": 3e-4, "drive.notch_frequency": 300.0,
+             "drive.notch_depth": 0.3, "drive.notch_quality": 1.0}
+    design = with_values(lower_axis, {**drive, "friction.table_coulomb": 30.0})
+    bare = with_values(lower_axis, {"friction.table_coulomb": 30.0})
+    ex = excitation(design)
+    data = experiment(design, ex.command_v, ex.record, snr_db=30.0, seed=1)
+    t = design.controller.sampling_period
+    got = fit(data, t, design=design).summary()
+    _, den = physical_model(design)
+    pair = np.roots(den)[np.argmax(np.abs(np.roots(den).imag))]
+    assert got["natural_frequency_rad_s"] == pytest.approx(abs(pair), rel=0.01)
+    k_eq = two_mass_of(design).equivalent_stiffness
+    assert got["equivalent_stiffness_n_per_m"] == pytest.approx(float(k_eq), rel=0.05)
+    with pytest.warns(UserWarning, match="misses the data"):  # the filters left in
+        fit(data, t, design=bare)
+    with pytest.raises(fd.DesignError, match="drive.current_loop_bandwidth"):
+        fit(data, t, design=with_values(design, {"drive.current_loop_bandwidth": 800.0}))
 
 
 def test_the_report_and_explorer_responses_hold_the_drive(lower_axis):

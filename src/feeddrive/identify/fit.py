@@ -30,10 +30,12 @@ import numpy as np
 import scipy.optimize
 import scipy.signal
 
+from ..design.batch import make_batch
 from ..design.files import with_values
 from ..design.schema import Design
 from ..errors import DataError, DesignError
-from ..model.drive import refuse_drive
+from ..model.controller import controller_from_values
+from ..model.drive import drive_z_batch
 from ..model.mechanics import two_mass_of
 from .logs import check_log
 from .structure import params_to_poly, zoh_polynomials, zoh_response
@@ -128,7 +130,10 @@ def _with_std(p: np.ndarray, cov: np.ndarray, output: str):
     return values, dict(zip(values, map(float, std), strict=True))
 
 
-def _records(arrays, order: int, where: str, closed_loop: bool):
+def _records(arrays, order: int, where: str, closed_loop: bool, prefilter=None):
+    """The records of the log (record > 0), each with its mean taken out; ``prefilter`` (b,
+    a), the drive's torque-command filters, applied to each record's command first (started
+    at rest at its first value), so that the fit is of the mechanics behind them."""
     records = []
     for r in np.unique(arrays["record"]):
         if r <= 0:
@@ -143,6 +148,9 @@ def _records(arrays, order: int, where: str, closed_loop: bool):
             tm = arrays["time_s"][sel][k]
             raise DataError(f"{where}: record {r:g}", f"the velocity reverses at t = {tm:g} s: "
                               "the bias was too small, so stiction and backlash act")
+        if prefilter is not None:
+            b, a = prefilter
+            u = scipy.signal.lfilter(b, a, u, zi=scipy.signal.lfilter_zi(b, a) * u[0])[0]
         rec = {"u": u - u.mean(), "y": y - y.mean()}
         if closed_loop:
             ref = arrays["reference"][sel]
@@ -394,8 +402,10 @@ def fit(data: dict[str, np.ndarray], sampling_period: float, *, output: str = "t
     """
     if output not in ("table", "motor"):
         raise DesignError("output", f"expected table or motor, got {output!r}")
-    if design is not None:
-        refuse_drive(design, "identification")
+    if design is not None and design.get("drive.current_loop_bandwidth") is not None:
+        raise DesignError("drive.current_loop_bandwidth", "identification does not model the "
+                          "drive's current loop yet (its lag is inside the ZOH): remove it "
+                          "for the fit (docs/robust.md)")
     if band_hz is not None and not 0 <= band_hz[0] < band_hz[1]:
         raise DesignError("band_hz", f"expected 0 <= LO < HI, got {band_hz}")
     arrays = check_log(data, COLUMNS, sampling_period, where)
@@ -410,6 +420,17 @@ def fit(data: dict[str, np.ndarray], sampling_period: float, *, output: str = "t
     return result
 
 
+def _drive_filters(design: Design | None):
+    """The design's torque-command filters as a difference equation (b, a), or None."""
+    if design is None:
+        return None
+    ctrl = controller_from_values(make_batch(design).values)
+    if ctrl.drive_num is None:
+        return None
+    b, a = drive_z_batch(ctrl.drive_num, ctrl.drive_den)
+    return b, a
+
+
 def _fit(arrays, sampling_period, output, design, na, nb, band_hz, nperseg, where) -> PlantFit:
     closed = "reference" in arrays
     if design is not None:
@@ -417,7 +438,7 @@ def _fit(arrays, sampling_period, output, design, na, nb, band_hz, nperseg, wher
         if np.abs(arrays["command_v"]).max() >= limit * (1 - 1e-9):
             raise DataError(f"{where}: command_v", f"the command reaches amplifier.max_command "
                               f"({limit:g} V): it saturates, and the data are not linear")
-    records = _records(arrays, max(na, nb), where, closed)
+    records = _records(arrays, max(na, nb), where, closed, _drive_filters(design))
     t = sampling_period
     f, h, coh = _spectral(records, nperseg, t, closed)
     theta = 2 * np.pi * f * t

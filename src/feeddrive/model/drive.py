@@ -24,7 +24,7 @@ import numpy as np
 from ..errors import DesignError
 
 __all__ = ["current_loop_of", "drive_polynomials", "drive_response", "drive_z", "drive_z_batch",
-           "has_drive", "refuse_drive"]
+           "has_drive"]
 
 _NOTCHES = (("drive.notch_frequency", "drive.notch_quality", "drive.notch_depth"),
             ("drive.notch2_frequency", "drive.notch2_quality", "drive.notch2_depth"))
@@ -129,15 +129,6 @@ def drive_z(num: np.ndarray, den: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         top[k + 1 - term.size:] += num[i] * term
         bottom[k + 1 - term.size:] += den[i] * term
     return top, bottom
-
-
-def refuse_drive(design, what: str) -> None:
-    """A DesignError naming ``drive`` where a layer that does not model the drive yet is
-    given a design with one (docs/robust.md, "Not yet modelled")."""
-    if design.drive is not None and any(
-            getattr(design.drive, k.split(".")[1]) is not None for k in _KEYS):
-        raise DesignError("drive", f"{what} does not model the drive's current loop and "
-                          f"filters yet: remove [drive] for it (docs/robust.md)")
 
 
 def drive_z_batch(num: np.ndarray, den: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
