@@ -104,6 +104,18 @@ def test_speed_and_inertia_ratios(lower_axis):
     v_c = ds.critical_speed_m_s.item()
     dn = rpm * 25 / 70000
     assert ds.screw_speed_ratio.item() == pytest.approx(max(0.5 / (0.8 * v_c), dn), rel=1e-9)
+    assert ds.critical_speed_ratio.item() == pytest.approx(0.5 / (0.8 * v_c), rel=1e-12)
+    assert ds.dn_ratio.item() == pytest.approx(dn, rel=1e-12)
+    # without a DN limit the critical speed alone decides, never NaN (a maker's datasheet
+    # need not give one)
+    free = fd.evaluate(with_values(d, {"screw.dn_limit": None}))
+    assert math.isnan(free.dn_ratio.item())
+    assert free.screw_speed_ratio.item() == pytest.approx(0.5 / (0.8 * v_c), rel=1e-12)
+    data = with_values(d, {"screw.dn_limit": None}).model_dump(exclude_none=True)
+    data["requirements"] = {"screw_speed_ratio": "<= 1"}
+    held = fd.check(fd.design.parse_design(data))
+    row = held.sel(requirement="screw_speed_ratio")
+    assert bool(row.passed) and str(row.missing.item()) == ""
     r = 0.01 / (2 * math.pi)
     j_screw = math.pi * 7850 * 0.7 * 0.025**4 / 32
     load = j_screw + 2e-5 + 80 * r * r
@@ -123,7 +135,7 @@ def test_a_metric_without_its_inputs_is_nan(lower_axis):
     bare = with_values(lower_axis, {"operation.rapid_speed": None, "motor.rated_torque": None})
     ds = fd.evaluate(bare)  # no rapid speed, load ratings or rated torque
     for key in ("rms_torque_nm", "rms_torque_ratio", "motor_speed_ratio", "life_h",
-                "static_safety", "screw_speed_ratio"):
+                "static_safety", "screw_speed_ratio", "dn_ratio"):
         assert math.isnan(ds[key].item()), key
     # without a rapid speed there is no cycle: every metric of it is NaN, not guessed; the
     # inertias need none
@@ -135,7 +147,9 @@ def test_a_metric_without_its_inputs_is_nan(lower_axis):
     ds = fd.evaluate(d)
     assert ds.peak_torque_nm.item() > 0 and ds.buckling_safety.item() > 0
     assert math.isnan(ds.rms_torque_ratio.item()) and math.isnan(ds.static_safety.item())
-    assert math.isnan(ds.screw_speed_ratio.item())  # no DN limit given: not guessed
+    # no DN limit given: dn_ratio is not guessed, and the critical speed alone decides
+    assert math.isnan(ds.dn_ratio.item())
+    assert ds.screw_speed_ratio.item() == ds.critical_speed_ratio.item() > 0
     assert math.isnan(ds.brake_safety.item()) and math.isnan(ds.regen_energy_ratio.item())
     for key in ("peak_torque_nm", "life_h", "inertia_ratio", "resonance_ratio"):
         assert fd.METRICS[key][0] in ("N*m", "h", "1")

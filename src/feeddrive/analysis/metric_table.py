@@ -38,7 +38,9 @@ INPUTS: dict[str, tuple[str, ...]] = {
     "rms_torque_nm": _CYCLE,
     "rms_torque_ratio": (*_CYCLE, "motor.rated_torque"),
     "motor_speed_ratio": ("operation.rapid_speed", "motor.max_speed"),
-    "screw_speed_ratio": ("operation.rapid_speed", "screw.dn_limit"),
+    "screw_speed_ratio": ("operation.rapid_speed",),
+    "critical_speed_ratio": ("operation.rapid_speed",),
+    "dn_ratio": ("operation.rapid_speed", "screw.dn_limit"),
     "static_safety": (*_CYCLE, "screw.static_load_rating"),
     "life_h": (*_CYCLE, "screw.dynamic_load_rating"),
     "life_rev": (*_CYCLE, "screw.dynamic_load_rating"),
@@ -99,8 +101,12 @@ CATALOG: tuple[Metric, ...] = (
     Metric("load_inertia_kgm2", "kg*m^2", "load inertia at the motor shaft, rotor excluded",
            False),
     Metric("motor_speed_ratio", "1", "motor speed at the rapid speed over motor.max_speed", False),
-    Metric("screw_speed_ratio", "1", "screw speed over its permissible speed (0.8 critical, DN "
-           "on the pitch-circle diameter)", False),
+    Metric("screw_speed_ratio", "1", "screw speed over its permissible speed: the larger of "
+           "critical_speed_ratio and dn_ratio (the first alone without a DN limit)", False),
+    Metric("critical_speed_ratio", "1", "the cycle's top screw speed over 0.8 of the critical "
+           "speed (Eq. 21)", False),
+    Metric("dn_ratio", "1", "the cycle's top screw speed times the pitch-circle diameter "
+           "over screw.dn_limit", False),
     Metric("buckling_safety", "1", "buckling load (Eq. 22) over the largest axial load", False),
     Metric("static_safety", "1", "static load rating C_0a over the largest axial load", False),
     Metric("max_axial_load_n", "N", "largest axial load on the nut over the cycle", False),

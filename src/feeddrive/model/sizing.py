@@ -286,6 +286,8 @@ class SizingMetrics:
     load_inertia: np.ndarray
     motor_speed_ratio: np.ndarray
     screw_speed_ratio: np.ndarray
+    critical_speed_ratio: np.ndarray
+    dn_ratio: np.ndarray
     buckling_safety: np.ndarray
     static_safety: np.ndarray
     max_axial_load: np.ndarray
@@ -396,9 +398,12 @@ def _speeds(p, ax: Axis, moves: Moves, critical_speed) -> dict[str, np.ndarray]:
     j_load = ((ax.screw_side_inertia + (ax.table_mass + p["operation.payload"]
                                         + ax.counterweight) * ax.lead_ratio**2) / ax.ratio**2
               + ax.motor_side_inertia - p["motor.inertia"])
+    critical = v_max / (0.8 * critical_speed)
+    dn = 2 * np.pi * screw_rps * pcd / p["screw.dn_limit"]
     return {"motor_speed_ratio": screw_rps * 2 * np.pi * ax.ratio / p["motor.max_speed"],
-            "screw_speed_ratio": np.maximum(v_max / (0.8 * critical_speed),
-                                            2 * np.pi * screw_rps * pcd / p["screw.dn_limit"]),
+            # the larger of the two that exist: no DN limit leaves the critical speed's
+            "screw_speed_ratio": np.fmax(critical, dn),
+            "critical_speed_ratio": critical, "dn_ratio": dn,
             "inertia_ratio": j_load / p["motor.inertia"], "load_inertia": j_load}
 
 
