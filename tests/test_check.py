@@ -157,3 +157,22 @@ def test_check_takes_the_search(lower_axis):
     assert bool(default.passed.sel(requirement="loop_phase_margin_deg"))
     with pytest.raises(fd.DesignError, match="search"):
         fd.check(d, search="dense")
+
+
+def test_an_undamped_axis_checks_without_numpy_warnings(lower_axis):
+    """No table or motor damping puts the rigid-body pole at z = 1: the responses are
+    infinite at theta = 0, where no search reads them, and no RuntimeWarning is printed
+    (the values are those of the lightly damped design, to the damping's effect)."""
+    import warnings
+
+    undamped = with_values(lower_axis, {"table.damping": 0.0, "motor.damping": 0.0})
+    for design in (undamped, with_values(undamped, {"controller.integrator": "pi"})):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", RuntimeWarning)
+            result = fd.check(design)
+            one = fd.evaluate(design, engine="numpy")
+        assert bool(one.stable) and bool(one.certified)
+        assert math.isfinite(float(result.sel(requirement="loop_phase_margin_deg").value))
+    done = run_cli("check", LOWER, "--set", "table.damping=0", "--set", "motor.damping=0",
+                   "--json")
+    assert "Warning" not in done.stderr, done.stderr

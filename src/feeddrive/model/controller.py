@@ -195,8 +195,9 @@ def loop_pieces(plant: DiscretePlant, ctrl: DiscreteController, theta: np.ndarra
     z = zm1 + 1.0
     t = ctrl.sampling_period[..., None]
     g = t / ctrl.tau_vi[..., None]
-    gvc = ctrl.kv[..., None] * (1.0 + g * ctrl.ki[..., None] * z
-                                / (zm1 + ctrl.one_minus_pole[..., None]))
+    with np.errstate(divide="ignore", invalid="ignore"):  # a true PI's pole at theta = 0
+        gvc = ctrl.kv[..., None] * (1.0 + g * ctrl.ki[..., None] * z
+                                    / (zm1 + ctrl.one_minus_pole[..., None]))
     if ctrl.drive_num is not None:  # the drive's filters act on the controller's output
         gvc = gvc * drive_response(ctrl.drive_num, ctrl.drive_den, zm1)
     deriv = zm1 / (t * z)
@@ -237,7 +238,14 @@ def loop_responses(plant: DiscretePlant, ctrl: DiscreteController, theta: np.nda
 def responses_of(p: LoopPieces, which: tuple[str, ...] = ("L", "Gc", "Gsat", "Go")
                  ) -> dict[str, np.ndarray]:
     """The loop responses made of the pieces: L, G_sat, G_c, G_o and, asked for, G_o's
-    denominator ``Go_den`` and the forward path ``forward`` = G_vc (K_p + F)."""
+    denominator ``Go_den`` and the forward path ``forward`` = G_vc (K_p + F). At theta = 0
+    (a bound's end), where the pieces are infinite, a response is what the arithmetic of
+    infinities gives (inf or NaN), without a warning: the searches read no value there."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return _responses(p, which)
+
+
+def _responses(p: LoopPieces, which: tuple[str, ...]) -> dict[str, np.ndarray]:
     loop = p.gvc * (p.kp * p.p_pos + p.deriv * p.p_vel)
     forward = p.gvc * (p.kp + p.ff)
     out: dict[str, np.ndarray] = {"forward": forward} if "forward" in which else {}

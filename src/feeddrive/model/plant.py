@@ -278,9 +278,12 @@ def plant_response(plant: DiscretePlant, theta: np.ndarray, zm1: np.ndarray | No
     """
     if zm1 is None:
         zm1 = np.expm1(1j * theta)
-    inv = 1.0 / (zm1[..., None] + plant.gap[..., None, :])
-    p_t = (plant.bx[..., None] + np.einsum("...k,...fk->...f", plant.rho, inv)) / zm1
-    p_m = p_t + np.einsum("...k,...fk->...f", plant.sigma, inv)
+    # at theta = 0 (a bound's end) the integrator, and an undamped rigid-body pole at z = 1,
+    # give inf: a value, not a fault
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = 1.0 / (zm1[..., None] + plant.gap[..., None, :])
+        p_t = (plant.bx[..., None] + np.einsum("...k,...fk->...f", plant.rho, inv)) / zm1
+        p_m = p_t + np.einsum("...k,...fk->...f", plant.sigma, inv)
     if not plant.modal.all():
         bad = ~np.broadcast_to(plant.modal, theta.shape[:-1])
         n = plant.ad.shape[-1]
