@@ -204,3 +204,62 @@ def test_help_and_tables_keep_brackets_and_whole_numbers():
         line = next(ln for ln in out.stdout.splitlines() if f" {req['metric']} " in ln)
         if isinstance(req["value"], float):
             assert f"{req['value']:.6g}" in line, line
+
+
+OUT_FAULTS = [
+    ("simulate", "circle", LOWER, "--out", "{file}"),
+    ("simulate", "step", LOWER, "--out", "{file}/sub"),
+    ("demo", "--out", "{file}"),
+    ("figures", "--out", "{file}/sub"),
+    ("identify", "excite", LOWER, "--out", "{file}/sub/x.csv"),
+    ("identify", "experiment", LOWER, "--closed-loop", "--out", "{file}/x.csv"),
+    ("export", LOWER, "--out", "{file}/sub/x.mat"),
+    ("sweep", LOWER, "--vary", "controller.kp=100:200:3", "--out", "{file}/sub/s.zarr"),
+    ("optimize", LOWER, "--vary", "controller.kp=50:300", "--objective",
+     "bandwidth_rad_s:max", "--pop", "8", "--evaluations", "16", "--out", "{file}"),
+]
+
+
+@pytest.mark.parametrize("args", OUT_FAULTS, ids=lambda a: " ".join(map(str, a[:2])))
+def test_an_output_path_that_cannot_be_written_is_one_line(tmp_path, args):
+    """--out at a file, or inside one: one line naming --out and the path, exit 2, before
+    any long computation."""
+    file = tmp_path / "afile"
+    file.write_text("")
+    argv = [str(a).replace("{file}", str(file)) for a in args]
+    done = run(*argv)
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode == 2 and len(lines) == 1, done.stderr
+    assert "--out" in lines[0] and str(file) in lines[0]
+
+
+def test_errors_echo_the_units(tmp_path):
+    """A bound's message in the key's unit, an angle also in degrees; a varied value the
+    same, without numpy's reprs."""
+    done = run("check", LOWER, "--set", "operation.inclination=95 deg")
+    assert done.returncode == 2
+    assert "1.5708 rad (90 deg), got 1.65806 rad (95 deg)" in done.stderr
+    done = run("sweep", LOWER, "--vary", "screw.lead=-0.016:0.02:3", "--out",
+               tmp_path / "s.zarr")
+    assert done.returncode == 2 and "must be > 0 m, got -0.016 m" in done.stderr
+    assert "np.float64" not in done.stderr
+
+
+def test_check_report_says_where_it_wrote(tmp_path):
+    page = tmp_path / "r.html"
+    done = run("check", LOWER, "--report", page)
+    assert f"wrote {page}" in done.stdout and page.is_file()
+    done = run("check", LOWER, "--report", page, "--json")
+    json.loads(done.stdout)  # the JSON alone on stdout
+    assert f"wrote {page}" in done.stderr
+
+
+def test_design_files_write_values_without_conversion_noise(lower_axis):
+    from feeddrive.io.designfile import design_toml
+
+    text = design_toml(with_values(lower_axis, {"screw.length": "700 mm"}))
+    import tomllib
+
+    assert "length = 0.7  # m" in text.splitlines()
+    assert fd.design.parse_design(tomllib.loads(text)).screw.length == pytest.approx(
+        0.7, rel=1e-15)

@@ -14,7 +14,7 @@ import typer
 
 from ..errors import FeeddriveError
 from . import _common, identify, simulate
-from ._common import BUNDLED, flag, message
+from ._common import BUNDLED, flag, message, os_message
 from .evaluate import catalog_list, check, demo, evaluate
 from .explore import explore
 from .interop import export
@@ -72,6 +72,9 @@ def main() -> None:
         code = app(standalone_mode=False)
     except FeeddriveError as exc:  # an error from deeper down still gets the short message
         typer.echo(f"feeddrive: error: {message(exc)}", err=True)
+        sys.exit(2)
+    except OSError as exc:  # a file that cannot be read or written, wherever it shows
+        typer.echo(f"feeddrive: error: {os_message(exc)}", err=True)
         sys.exit(2)
     except Exception as exc:
         sys.exit(_usage_error(exc))

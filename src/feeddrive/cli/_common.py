@@ -3,6 +3,7 @@ one-line errors with exit code 2, and the progress bar."""
 
 from __future__ import annotations
 
+import os
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -89,7 +90,37 @@ def bad_input() -> Iterator[None]:
     except FeeddriveError as exc:
         fail(message(exc))
     except OSError as exc:
-        fail(str(exc))
+        fail(os_message(exc))
+
+
+def os_message(exc: OSError) -> str:
+    """An operating-system fault in one line: its file and the reason (no errno)."""
+    reason = exc.strerror or exc.__class__.__name__
+    return f"{exc.filename}: {reason.lower()}" if exc.filename else reason
+
+
+def out_folder(path: Path, option: str = "--out") -> Path:
+    """``path`` as an output folder, created now (before any long computation): a file
+    there, or a folder that cannot be created or written, is one line naming ``option``
+    and the path, exit 2."""
+    if path.exists() and not path.is_dir():
+        fail(f"{option}: {path} is a file; expected a folder to write into")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        fail(f"{option}: cannot create the folder {path} ({(exc.strerror or '').lower()})")
+    if not os.access(path, os.W_OK):
+        fail(f"{option}: cannot write into {path} (permission denied)")
+    return path
+
+
+def out_file(path: Path, option: str = "--out") -> Path:
+    """``path`` as an output file: its folder created now, a folder at the path itself, or
+    a folder that cannot be created or written, one line naming ``option`` and the path."""
+    if path.is_dir():
+        fail(f"{option}: {path} is a folder; expected a file name")
+    out_folder(path.parent if str(path.parent) else Path("."), option)
+    return path
 
 
 @contextmanager

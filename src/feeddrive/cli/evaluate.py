@@ -19,6 +19,7 @@ from ._common import (
     literal,
     load,
     number_column,
+    out_folder,
     print_table,
 )
 
@@ -81,6 +82,7 @@ def demo(
 ) -> None:
     """Evaluate the bundled lower-axis example; write a report, Bode and Nyquist plots into OUT."""
     design = load(file, None)
+    out_folder(out)
     from ..io.report import write_report
 
     for p in write_report(design, out, source=str(file),
@@ -119,6 +121,7 @@ def check(
             except OSError as exc:
                 raise DesignError("--report", f"cannot write {report} ({exc.strerror})") \
                     from None
+        typer.echo(f"wrote {report}", err=as_json)  # stdout is the JSON under --json
     if as_json:
         typer.echo(json.dumps(out))
     else:

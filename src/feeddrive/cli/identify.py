@@ -17,6 +17,8 @@ from ._common import (
     band,
     flag,
     load,
+    out_file,
+    out_folder,
     quantity,
     warnings_to_stderr,
 )
@@ -46,6 +48,7 @@ def excite(
     from ..io.tables import write_csv
 
     design = load(file, set_)
+    out_file(out)
     with bad_input():
         length = quantity(duration, "s", "--duration") if duration is not None else None
         ex = excitation(design, duration=length, clock=clock, seed=seed)
@@ -75,6 +78,7 @@ def experiment(
     from ..io.tables import read_csv, write_csv
 
     design = load(file, set_)
+    out_file(out)
     with bad_input():
         if rigid:
             data = experiment_rigid(design, seed=seed)
@@ -146,6 +150,10 @@ def fit(
     from ..io.jsonout import json_clean
 
     design = load(design_file, None) if design_file is not None else None
+    if out is not None:
+        out_folder(out)
+    if write_design is not None:
+        out_file(write_design, "--write-design")
     with bad_input():
         if write_design is not None and design is None:
             raise DesignError("--write-design", "needs --design FILE: the identified values "
@@ -161,7 +169,7 @@ def fit(
 
         write_plant_fit(out, result, summary, design, frequency_unit=frequency_unit.value)
     if write_design is not None:
-        _write_identified(result, design, data, write_design)
+        _write_identified(result, design, data, write_design, as_json)
     if as_json:
         typer.echo(json.dumps(summary))
         return
@@ -174,15 +182,17 @@ def fit(
             typer.echo(f"{k:32s} {summary[k]:.6g}{std}")
 
 
-def _write_identified(result, design, data: Path, path: Path) -> None:
-    """The design with the identified mechanics, as a design file that evaluate reads."""
+def _write_identified(result, design, data: Path, path: Path, as_json: bool) -> None:
+    """The design with the identified mechanics, as a design file that evaluate reads; the
+    "wrote" line on stdout, as every command's (stderr under --json, whose stdout is the
+    JSON)."""
     from ..identify.fit import identified_design
     from ..io.identification import plant_fit_header, write_design_file
 
     with bad_input():
         write_design_file(path, identified_design(design, result),
                           plant_fit_header(design, result, str(data)))
-    typer.echo(f"wrote {path}", err=True)
+    typer.echo(f"wrote {path}", err=as_json)
 
 
 @app.command("rigid")
@@ -221,6 +231,10 @@ def rigid(
     from ..io.jsonout import json_clean
 
     design = load(design_file, None) if design_file is not None else None
+    if out is not None:
+        out_folder(out)
+    if write_design is not None:
+        out_file(write_design, "--write-design")
     with bad_input():
         if write_design is not None and design is None:
             raise DesignError("--write-design", "needs --design FILE: the identified values "
@@ -252,7 +266,7 @@ def rigid(
 
         write_rigid_fit(out, result, summary)
     if write_design is not None:
-        _write_rigid_design(result, design, data, write_design)
+        _write_rigid_design(result, design, data, write_design, as_json)
     if as_json:
         typer.echo(json.dumps(summary))
         return
@@ -271,12 +285,13 @@ def _print_rigid(summary: dict) -> None:
             typer.echo(f"{k:32s} {summary[k]:.4g}")
 
 
-def _write_rigid_design(result, design, data: Path, path: Path) -> None:
-    """The design with the identified table mass, motor damping and Coulomb friction."""
+def _write_rigid_design(result, design, data: Path, path: Path, as_json: bool) -> None:
+    """The design with the identified table mass, motor damping and Coulomb friction (its
+    "wrote" line as :func:`_write_identified`'s)."""
     from ..identify.rigid import rigid_design
     from ..io.identification import rigid_fit_header, write_design_file
 
     with bad_input():
         write_design_file(path, rigid_design(design, result),
                           rigid_fit_header(design, result, str(data)))
-    typer.echo(f"wrote {path}", err=True)
+    typer.echo(f"wrote {path}", err=as_json)

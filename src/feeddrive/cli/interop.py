@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from ._common import bad_input, load
+from ._common import bad_input, load, out_file
 from .evaluate import CatalogOption, SetOption
 
 __all__ = ["Format", "export"]
@@ -35,6 +35,7 @@ def export(
     from ..interop.export import export_systems
 
     design = load(file, set_, catalog)
+    out_file(out)
     with bad_input():
         path = export_systems(design, out, fmt.value if fmt is not None else None)
     typer.echo(f"wrote {path}")

@@ -11,7 +11,7 @@ from typing import Annotated
 import typer
 
 from ..errors import DesignError
-from ._common import bad_input, flag, load, warnings_to_stderr
+from ._common import bad_input, flag, load, out_folder, warnings_to_stderr
 from .evaluate import CatalogOption, Search, SearchOption, SetOption
 
 __all__ = ["optimize"]
@@ -67,10 +67,10 @@ def _run(design, file: Path, vary: list[str], objective: list[str], out: Path, q
     from ..optimization.run import run_optimization
     from ..optimization.sequential import run_sequential
 
+    out_folder(out)  # a file there, or a folder that cannot be written, is said now
     with bad_input(), warnings_to_stderr():
         spec = _vary(vary)
         _checkpoint_free(out, kwargs["resume"], overwrite)
-        out.mkdir(parents=True, exist_ok=True)
         result = run_optimization(design, spec, objective, checkpoint=out,
                                   progress=None if quiet else _progress(""), **kwargs)
         seq = None

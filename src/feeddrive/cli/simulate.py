@@ -8,7 +8,15 @@ from typing import Annotated
 import typer
 
 from ..errors import DesignError
-from ._common import Direction, bad_input, flag, load, quantity, warnings_to_stderr
+from ._common import (
+    Direction,
+    bad_input,
+    flag,
+    load,
+    out_folder,
+    quantity,
+    warnings_to_stderr,
+)
 from .evaluate import SetOption
 
 __all__ = ["app", "circle", "step"]
@@ -44,6 +52,7 @@ def circle(
         sets.append(f"operation.feed={feed}")
     dx = load(file, sets)
     dy = load(y_design, sets) if y_design is not None else dx
+    out_folder(out)  # before the simulation: a path that cannot be written is said now
     with bad_input(), warnings_to_stderr():
         if substeps is not None and substeps < 1:
             raise DesignError("--substeps", "must be at least 1")
@@ -70,6 +79,7 @@ def step(
     from ..timedomain.step import step_response
 
     design = load(file, set_)
+    out_folder(out)
     with bad_input():
         result = step_response(design, step=quantity(size, "m", "--step",
                                                      like="operation.circle_radius"),

@@ -14,8 +14,11 @@ from ._common import (
     BUNDLED,
     SurfaceKind,
     bad_input,
+    fail,
     flag,
     load,
+    out_file,
+    out_folder,
     pairs,
     progress,
     quantity,
@@ -45,6 +48,9 @@ def sweep(
     from ..sweeps.run import run_sweep
 
     design = load(file, set_)
+    out_folder(out.parent if str(out.parent) else Path("."), "--out")
+    if out.exists() and out.suffix == ".nc" and out.is_dir():
+        fail(f"--out: {out} is a folder; expected a .nc file")
     with bad_input():
         grid = {}
         for item in vary:
@@ -91,6 +97,8 @@ def plot_surface(
     from ..io.figures import write_surface
     from ..sweeps.stores import open_sweep
 
+    if out is not None:
+        out_file(out)
     with bad_input():
         fixed = pairs(at, "--at")
         with warnings_to_stderr():
@@ -116,6 +124,7 @@ def figures(
     from ..io.paper import write_paper_figures
 
     design = load(file, None)
+    out_folder(out)
     for path in write_paper_figures(design, out, lambda name: load(BUNDLED.with_name(name),
                                                                    None)):
         typer.echo(f"wrote {path}")

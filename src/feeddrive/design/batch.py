@@ -15,7 +15,7 @@ import numpy as np
 
 from ..errors import DesignError
 from .schema import STRUCTURED, Design, bounds, key_info
-from .units import to_si
+from .units import shown, to_si
 
 __all__ = ["NUT_POSITION", "PAYLOAD", "Batch", "coerce_values", "designs_batch",
            "envelope_points", "make_batch", "with_envelope"]
@@ -61,12 +61,13 @@ def coerce_values(key: str, values: Any) -> np.ndarray:
             out = np.array([to_si(v, unit, key) for v in arr.ravel()]).reshape(arr.shape)
         bad = ~np.isfinite(out)
         if bad.any():
-            raise DesignError(key, f"values must be finite, got {out[bad][0]!r}")
+            raise DesignError(key, f"values must be finite, got {float(out[bad][0])!r}")
         ops = {">": np.greater, ">=": np.greater_equal, "<": np.less, "<=": np.less_equal}
         for op, bound in bounds(key):
             fails = ~ops[op](out, bound)
             if fails.any():
-                raise DesignError(key, f"must be {op} {bound}, got {out[fails][0]!r}")
+                raise DesignError(key, f"must be {op} {shown(bound, unit)}, got "
+                                  f"{shown(out[fails][0], unit)}")
         return out
     annotation = field.annotation
     if annotation is bool:

@@ -17,7 +17,8 @@ from pydantic import ValidationError
 from ..errors import DesignError
 from .catalog import KINDS, apply_catalog, load_catalog
 from .plausible import check_plausible
-from .schema import SECTION_MODELS, Design, design_keys, split_key, suggest
+from .schema import SECTION_MODELS, Design, design_keys, key_info, split_key, suggest
+from .units import shown
 
 __all__ = ["example_path", "load_design", "parse_assignment", "parse_design", "with_values"]
 
@@ -39,10 +40,20 @@ def _describe(err: dict[str, Any]) -> DesignError:
         op = {"greater_than": "> ", "greater_than_equal": ">= ", "less_than": "< ",
               "less_than_equal": "<= "}[kind]
         bound = next(iter((err.get("ctx") or {}).values()), "")
-        return DesignError(key, f"must be {op}{bound}, got {err.get('input')!r}")
+        unit = _unit_of(key)
+        return DesignError(key, f"must be {op}{shown(bound, unit)}, got "
+                           f"{shown(err.get('input'), unit)}")
     if kind == "finite_number":
         return DesignError(key, f"must be a finite number, got {err.get('input')!r}")
     return DesignError(key, f"{err.get('msg', 'invalid value')} (got {err.get('input')!r})")
+
+
+def _unit_of(key: str) -> str | None:
+    """The SI unit of a dotted key, None where it has none or is not a key."""
+    try:
+        return key_info(key)[0]
+    except DesignError:
+        return None
 
 
 def parse_design(data: dict[str, Any]) -> Design:

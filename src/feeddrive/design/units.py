@@ -14,7 +14,7 @@ import pint
 
 from ..errors import DesignError
 
-__all__ = ["number_or_text", "refuse_dash_range", "to_si", "ureg"]
+__all__ = ["number_or_text", "refuse_dash_range", "shown", "to_si", "ureg"]
 
 
 
@@ -90,3 +90,16 @@ def refuse_dash_range(text: str, key: str) -> None:
         hint = f" ({lo}:{hi})" if hi else ""
         raise DesignError(key, f"{text!r} reads as a subtraction: write a range as "
                           f"LO:HI{hint}")
+
+
+def shown(value: float, unit: str | None) -> str:
+    """An SI value as a message prints it: ``1.65806 rad (95 deg)``, ``0.016 m``; an angle
+    also in degrees, as users type them."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        return repr(value)
+    text = f"{number:.6g}" + (f" {unit}" if unit else "")
+    if unit == "rad":
+        text += f" ({math.degrees(number):.6g} deg)"
+    return text

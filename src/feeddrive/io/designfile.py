@@ -21,7 +21,10 @@ def _literal(value: Any) -> str:
     if isinstance(value, float):
         if not math.isfinite(value):
             raise ValueError(f"a design value is not finite: {value!r}")
-        return repr(value)
+        # the shortest of 15 significant digits and the exact repr: 700 mm converted to m is
+        # 0.7000000000000001, written 0.7 (1e-16 away; every design value is far coarser)
+        short = float(f"{value:.15g}")
+        return repr(short) if abs(short - value) <= 4e-16 * abs(value) else repr(value)
     if isinstance(value, str):
         return json.dumps(value)  # a TOML basic string: JSON's escapes are TOML's
     if isinstance(value, (list, tuple)):
