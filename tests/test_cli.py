@@ -263,3 +263,15 @@ def test_design_files_write_values_without_conversion_noise(lower_axis):
     assert "length = 0.7  # m" in text.splitlines()
     assert fd.design.parse_design(tomllib.loads(text)).screw.length == pytest.approx(
         0.7, rel=1e-15)
+
+
+def test_help_lists_every_command_s_first_sentence_whole():
+    """click cuts a command's short help at its first period: no "Eqs." or "Figs." there."""
+    import re
+
+    for group in ((), ("identify",), ("simulate",), ("plot",), ("catalog",)):
+        out = run(*group, "--help").stdout
+        listed = re.findall(r"^  (\w+)\s+(.+)$", out.split("Commands:")[-1], re.M)
+        assert listed, group
+        for name, text in listed:
+            assert not re.search(r"\b(Eqs?|Figs?)\.$", text.strip()), (group, name, text)

@@ -67,7 +67,19 @@ def test_saved_design_is_read_back_by_check(base, tmp_path):
     session = from_query(base, {"controller.kp": "170", "table.mass": "60 kg"})
     path = tmp_path / "saved.toml"
     path.write_text(session.toml())
-    assert fd.load_design(path).model_dump() == session.design().model_dump()
+    # the file writes 0.7 for the 0.7000000000000001 that 700 mm converts to: equal to 1e-15
+    read, written = fd.load_design(path).model_dump(), session.design().model_dump()
+    assert read.keys() == written.keys()
+    for section, values in written.items():
+        if isinstance(values, dict):
+            for key, value in values.items():
+                got = read[section][key]
+                if isinstance(value, float):
+                    assert got == pytest.approx(value, rel=1e-15, abs=0.0), (section, key)
+                else:
+                    assert got == value, (section, key)
+        else:
+            assert read[section] == values, section
 
 
 def test_snapshot_margins_are_evaluate_s(base):

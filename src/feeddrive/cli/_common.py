@@ -18,8 +18,8 @@ from ..errors import DesignError, FeeddriveError
 
 __all__ = ["BUNDLED", "FLAGS", "Direction", "Invocation", "FrequencyOption", "FrequencyUnit", "SurfaceKind",
            "Output", "bad_input", "band", "console", "fail", "flag", "literal", "load", "message",
-           "number_column", "pairs", "print_table", "progress", "quantity", "strict",
-           "warnings_to_stderr"]
+           "number_column", "os_message", "out_file", "out_folder", "pairs", "print_table",
+           "progress", "quantity", "strict", "warnings_to_stderr"]
 
 BUNDLED = Path(__file__).resolve().parents[1] / "examples" / "xy_table_lower_axis.toml"
 

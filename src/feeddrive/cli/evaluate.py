@@ -53,7 +53,7 @@ def evaluate(
     as_json: Annotated[bool, flag("--json", help="print one JSON object (SI units)")] = False,
     search: SearchOption = Search.certified,
 ) -> None:
-    """Evaluate one design: every requirement of Eqs. 3-29 and the sizing checks."""
+    """Evaluate one design: every metric of the paper's equations 3-29 and the sizing checks."""
     design = load(file, set_, catalog)
     from ..analysis.evaluation import evaluate as run
     from ..analysis.metric_table import METRICS

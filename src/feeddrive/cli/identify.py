@@ -145,7 +145,8 @@ def fit(
         "--design)")] = None,
     frequency_unit: FrequencyOption = FrequencyUnit.hz,
 ) -> None:
-    """Fit ARMAX (Eq. 31) by the weighted least squares of Eq. 30, and the Eq. 7 structure."""
+    """Fit ARMAX (equation 31) by the weighted least squares of equation 30, and the
+    structure of equation 7."""
     from ..identify.fit import fit as run
     from ..io.jsonout import json_clean
 

@@ -120,7 +120,7 @@ def figures(
     out: Annotated[Path, typer.Option(help="output folder")] = Path("feeddrive-figures"),
     file: Annotated[Path, typer.Option(help="design file")] = BUNDLED,
 ) -> None:
-    """Reproduce the paper's Figs. 7-13 (parametric study) and 17-18 (circular tests)."""
+    """Reproduce the paper's figures 7-13 (parametric study) and 17-18 (circular tests)."""
     from ..io.paper import write_paper_figures
 
     design = load(file, None)
