@@ -275,3 +275,11 @@ def test_help_lists_every_command_s_first_sentence_whole():
         assert listed, group
         for name, text in listed:
             assert not re.search(r"\b(Eqs?|Figs?)\.$", text.strip()), (group, name, text)
+
+
+def test_an_implausible_value_prints_its_warning_and_no_numpy_noise():
+    """--set screw.diameter=1e300: one plausibility warning naming the key, none of numpy's
+    overflow notices."""
+    done = run("check", LOWER, "--set", "screw.diameter=1e300")
+    lines = [line for line in done.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and "screw.diameter" in lines[0], done.stderr

@@ -252,3 +252,24 @@ def test_plots_speak_the_units_of_their_axes(lower_axis):
     assert objective_label(parse_objective("abs(radius_error_m)"),
                            {"units": "m", "long_name": "radius error"}) == \
         "|radius error| [m], minimised"
+
+
+def test_a_single_objective_front_draws_its_values_not_an_empty_pair():
+    """One objective has no pair to draw: the feasible designs' values in evaluation order,
+    the optimum and the starting design as lines, no legend warning."""
+    import warnings
+
+    import matplotlib.pyplot as plt
+
+    from feeddrive.plot import front
+
+    fig, ax = plt.subplots()
+    evaluated = np.array([[1.0], [3.0], [2.0]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        drawn = front(ax, ["bandwidth"], np.array([[3.0]]), evaluated=evaluated,
+                      start=np.array([1.5]), compromise=0)
+    offsets = drawn[0].get_offsets()
+    assert offsets[:, 1].tolist() == [1.0, 3.0, 2.0]
+    assert drawn[1].get_ydata()[0] == 3.0 and drawn[2].get_ydata()[0] == 1.5
+    plt.close(fig)

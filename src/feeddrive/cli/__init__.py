@@ -68,6 +68,13 @@ app.add_typer(identify.app, name="identify")
 
 def main() -> None:
     """The ``feeddrive`` console script: bad options and values end in one line, exit code 2."""
+    import warnings
+
+    # numpy's floating-point notices (a value no feed drive has overflows a power) are not
+    # the user's: the implausible value is warned about by name, and the numbers are inf/NaN
+    warnings.filterwarnings("ignore", category=RuntimeWarning,
+                            message=r"(overflow|invalid value|divide by zero|underflow) "
+                                    r"encountered")
     try:
         code = app(standalone_mode=False)
     except FeeddriveError as exc:  # an error from deeper down still gets the short message

@@ -86,6 +86,11 @@ def _run(design, file: Path, vary: list[str], objective: list[str], out: Path, q
     return result, seq, paths
 
 
+def _count(n: int, word: str) -> str:
+    """``1 design``, ``3 designs``."""
+    return f"{n} {word}" if n == 1 else f"{n} {word}s"
+
+
 def optimize(
     file: Annotated[Path, typer.Argument(help="design file (TOML); its [requirements] are the "
                                          "constraints")],
@@ -151,7 +156,7 @@ def _print(result, summary: dict, paths: dict) -> None:
         console.print(f"[red]no feasible design[/red] in {summary['evaluations']} evaluations; "
                       f"the hardest requirement: {summary['hardest_requirement']}")
     else:
-        console.print(f"{summary['front_size']} designs on the front after "
+        console.print(f"{_count(summary['front_size'], 'design')} on the front after "
                       f"{summary['evaluations']} evaluations (hypervolume "
                       f"{summary['hypervolume']:.4f}). The compromise in best.toml is "
                       f"chosen by {summary['compromise_rule']}.")
@@ -173,17 +178,18 @@ def _print(result, summary: dict, paths: dict) -> None:
     seq = summary.get("sequential")
     if seq is not None:
         console.print(f"sequential design: mechanism {seq['mechanism'] or 'none qualified'}, "
-                      f"{seq['front_size']} designs on its front")
+                      f"{_count(seq['front_size'], 'design')} on its front")
         cmp = seq.get("comparison")
         if cmp:
             names = json.loads(result.front.attrs["objectives"])
             units = [result.front[parse_objective(n).metric].attrs.get("units", "")
                      for n in names]
             gains = ", ".join(f"{n} by up to {format_value(g)} {u}".rstrip() for n, g, u in
-                              zip(names, cmp["improvement"], units, strict=True))
+                              zip(names, cmp["improvement"], units, strict=True) if g > 0)
             console.print(f"the integrated front dominates {cmp['dominated_share']:.0%} of it; "
                           f"hypervolume {cmp['hypervolume_integrated']:.4f} against "
-                          f"{cmp['hypervolume_sequential']:.4f} (normalised together); at no "
-                          f"loss elsewhere it improves {gains}")
+                          f"{cmp['hypervolume_sequential']:.4f} (normalised together); "
+                          + (f"at no loss elsewhere it improves {gains}" if gains else
+                             "it improves no objective at no loss elsewhere"))
     for p in paths.values():
         console.print(f"wrote {p}")

@@ -82,7 +82,8 @@ def _figure(result: Optimization, sequential: Optimization | None):
     pick = int(np.flatnonzero(front.compromise.values)[0])
     draw_front(axes, labels, values, evaluated=evaluated, start=start, compromise=pick,
                sequential=seq)
-    fig.suptitle(f"{front.attrs['design_name']}\n{front.sizes['design']} designs on the front, "
+    size = front.sizes["design"]
+    fig.suptitle(f"{front.attrs['design_name']}\n{size} design{'s' * (size != 1)} on the front, "
                  f"{front.attrs['evaluations']} evaluated", fontsize="medium")
     fig.tight_layout()
     return fig

@@ -44,6 +44,9 @@ def front(axes, labels: list[str], front_values: np.ndarray, *, evaluated: np.nd
     m = front_values.shape[1]
     pairs = list(itertools.combinations(range(m), 2))
     axes = np.atleast_1d(axes).ravel()
+    if m == 1:  # one objective: no pair to draw, its values against the evaluations instead
+        return _one_objective(axes[0], labels[0], front_values[:, 0], evaluated, start,
+                              compromise, sequential)
     drawn: list[Any] = []
     for ax, (i, j) in zip(axes, pairs, strict=False):
         if evaluated is not None and len(evaluated):
@@ -66,4 +69,27 @@ def front(axes, labels: list[str], front_values: np.ndarray, *, evaluated: np.nd
         ax.grid(True, alpha=0.3)
     if len(axes):
         axes[0].legend(fontsize="small")
+    return drawn
+
+
+def _one_objective(ax, label: str, best: np.ndarray, evaluated, start, compromise,
+                   sequential) -> list[Any]:
+    """A single objective: the feasible designs' values in the order they were evaluated,
+    the best found so far, the starting design's and the chosen one's values as lines."""
+    drawn: list[Any] = []
+    if evaluated is not None and len(evaluated):
+        v = evaluated[:, 0]
+        drawn.append(ax.scatter(np.arange(v.size), v, s=4, c="0.7",
+                                label="feasible designs, in evaluation order"))
+    chosen = best[compromise if compromise is not None else 0]  # one objective: one optimum
+    drawn.append(ax.axhline(chosen, color="r", label="optimum (best.toml)"))
+    if start is not None and np.isfinite(start[0]):
+        drawn.append(ax.axhline(start[0], color="k", ls="--", label="starting design"))
+    if sequential is not None and len(sequential):
+        drawn.append(ax.axhline(sequential[0, 0], color="C1", ls=":",
+                                label="sequential design"))
+    ax.set_xlabel("feasible design, in evaluation order")
+    ax.set_ylabel(label)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize="small", loc="lower right", framealpha=0.9)
     return drawn
