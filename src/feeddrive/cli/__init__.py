@@ -70,22 +70,29 @@ def main() -> None:
     """The ``feeddrive`` console script: bad options and values end in one line, exit code 2."""
     import warnings
 
-    # numpy's floating-point notices (a value no feed drive has overflows a power) are not
-    # the user's: the implausible value is warned about by name, and the numbers are inf/NaN
-    warnings.filterwarnings("ignore", category=RuntimeWarning,
-                            message=r"(overflow|invalid value|divide by zero|underflow) "
-                                    r"encountered")
+    with warnings.catch_warnings():  # the filter for this command only
+        # numpy's floating-point notices (a value no feed drive has overflows a power) are
+        # not the user's: the implausible value is warned about by name, the numbers inf/NaN
+        warnings.filterwarnings("ignore", category=RuntimeWarning,
+                                message=r"(overflow|invalid value|divide by zero|underflow) "
+                                        r"encountered")
+        code = _run_app()
+    sys.exit(code)
+
+
+def _run_app() -> int:
+    """The app's exit code: bad input in one line (2), a usage error click's."""
     try:
         code = app(standalone_mode=False)
     except FeeddriveError as exc:  # an error from deeper down still gets the short message
         typer.echo(f"feeddrive: error: {message(exc)}", err=True)
-        sys.exit(2)
+        return 2
     except OSError as exc:  # a file that cannot be read or written, wherever it shows
         typer.echo(f"feeddrive: error: {os_message(exc)}", err=True)
-        sys.exit(2)
+        return 2
     except Exception as exc:
-        sys.exit(_usage_error(exc))
-    sys.exit(code if isinstance(code, int) else 0)
+        return _usage_error(exc)
+    return code if isinstance(code, int) else 0
 
 
 def _usage_error(exc: Exception) -> int:
