@@ -184,3 +184,23 @@ def test_sizing_is_vectorised(lower_axis):
         single = fd.evaluate(with_values(d, {"table.mass": m}))
         for key in ("rms_torque_nm", "life_h", "static_safety", "inertia_ratio"):
             assert ds[key].values[i] == pytest.approx(single[key].item(), rel=1e-12), key
+
+
+def test_the_critical_speed_and_buckling_take_their_own_lengths(lower_axis):
+    """MISUMI's practice: 790 mm for the critical speed, 820 mm for buckling, on a screw
+    whose length between supports is another. Eq. 21 and Eq. 22 by hand on those spans."""
+    d = with_values(lower_axis, {"screw.critical_length": "790 mm",
+                                 "screw.buckling_length": "820 mm",
+                                 "screw.root_diameter": "21.4 mm"})
+    ds = fd.evaluate(d)
+    core, e, rho = 0.0214, 206e9, 7850.0
+    lam, n = 4.730, 4.0  # fixed-fixed
+    omega = lam**2 / 0.79**2 * math.sqrt(e * (math.pi * core**4 / 64) / (rho * math.pi
+                                                                         * core**2 / 4))
+    assert ds.critical_speed_m_s.item() == pytest.approx(0.01 / (2 * math.pi) * omega,
+                                                         rel=1e-12)
+    euler = n * math.pi**2 * e * (math.pi * core**4 / 64) / 0.82**2
+    assert ds.buckling_load_n.item() == pytest.approx(euler, rel=1e-12)
+    plain = fd.evaluate(with_values(d, {"screw.critical_length": None,
+                                        "screw.buckling_length": None}))
+    assert plain.buckling_load_n.item() == pytest.approx(euler * 0.82**2 / 0.7**2, rel=1e-12)

@@ -80,7 +80,10 @@ CATALOG: tuple[Metric, ...] = (
     Metric("peak_command_gain_v_per_m", "V/m", "peak of |G_sat| over frequency (Eq. 28b)", True),
     Metric("required_torque_nm", "N*m", "torque for the maximum acceleration (Eq. 29)", False),
     Metric("critical_speed_m_s", "m/s", "critical speed of the screw (Eq. 21)", False),
-    Metric("buckling_load_n", "N", "buckling load of the screw (Eq. 22)", False),
+    Metric("buckling_load_n", "N", "buckling load of the screw (Eq. 22: Euler's n pi^2 E I / "
+           "L^2, n = 4 fixed-fixed, 2.046 fixed-supported, 1 supported-supported, 0.25 "
+           "fixed-free, on the root diameter; no safety factor, where makers take n = 2 for "
+           "fixed-supported and a factor 0.5)", False),
     Metric("abbe_offset_m", "m", "Abbe offset D_a (Eq. 19)", False),
     Metric("abbe_error_m", "m", "Abbe error D_a alpha_a (Eq. 19)", False),
     Metric("deformation_m", "m", "table deformation on the guides (Eq. 27)", False),
@@ -107,7 +110,8 @@ CATALOG: tuple[Metric, ...] = (
            "speed (Eq. 21)", False),
     Metric("dn_ratio", "1", "the cycle's top screw speed times the pitch-circle diameter "
            "over screw.dn_limit", False),
-    Metric("buckling_safety", "1", "buckling load (Eq. 22) over the largest axial load", False),
+    Metric("buckling_safety", "1", "buckling load (Eq. 22, Euler's, no factor: see "
+           "buckling_load_n) over the largest axial load", False),
     Metric("static_safety", "1", "static load rating C_0a over the largest axial load", False),
     Metric("max_axial_load_n", "N", "largest axial load on the nut over the cycle", False),
     Metric("mean_axial_load_n", "N", "cubic-mean axial load F_m over the distance (the larger "

@@ -130,6 +130,12 @@ class Screw(_Section):
     preload: float | None = _quantity(
         "N", None, ge=0, doc="nut preload; a preloaded nut's F_m takes both load directions "
         "together (absent or 0: a nut without preload, F_m per direction)")
+    buckling_length: float | None = _quantity(
+        "m", None, gt=0, doc="the nut-to-thrust-bearing distance for buckling (Eq. 22; "
+        "default: screw.length)")
+    critical_length: float | None = _quantity(
+        "m", None, gt=0, doc="the unsupported length for the critical speed (Eqs. 20-21; "
+        "default: screw.length)")
 
     @model_validator(mode="after")
     def _root_inside(self) -> Screw:

@@ -200,9 +200,11 @@ def derive(p: Mapping[str, np.ndarray], reference_diameter) -> Mechanics:
         two_mass=two_mass,
         torsional_stiffness=k_theta,
         axial_stiffness=k_axial,
-        critical_speed=critical_speed(core, lead, length, p["screw.elastic_modulus"],
-                                      p["screw.density"], _lookup(mounting, MODE_FACTOR)),
-        buckling_load=buckling_load(core, length, p["screw.elastic_modulus"],
+        critical_speed=critical_speed(core, lead, _or_length(p, "screw.critical_length"),
+                                      p["screw.elastic_modulus"], p["screw.density"],
+                                      _lookup(mounting, MODE_FACTOR)),
+        buckling_load=buckling_load(core, _or_length(p, "screw.buckling_length"),
+                                    p["screw.elastic_modulus"],
                                     _lookup(mounting, BUCKLING_FACTOR)),
         abbe_offset=offset,
         abbe_error=offset * p["operation.angular_error"],
@@ -300,6 +302,12 @@ def _two_mass(p: Mapping[str, np.ndarray], k_theta, k_axial) -> TwoMass:
                                  k_t * p["amplifier.gain"]),
         current_loop=current_loop_of(p),
     )
+
+
+def _or_length(p: Mapping[str, np.ndarray], key: str) -> np.ndarray:
+    """A length of its own where the design gives one (``screw.critical_length``,
+    ``screw.buckling_length``: the makers' spans), else ``screw.length``."""
+    return np.where(np.isnan(p[key]), p["screw.length"], p[key])
 
 
 def _measured(measured: np.ndarray, computed: np.ndarray) -> np.ndarray:
