@@ -204,3 +204,27 @@ def test_the_critical_speed_and_buckling_take_their_own_lengths(lower_axis):
     plain = fd.evaluate(with_values(d, {"screw.critical_length": None,
                                         "screw.buckling_length": None}))
     assert plain.buckling_load_n.item() == pytest.approx(euler * 0.82**2 / 0.7**2, rel=1e-12)
+
+
+def test_the_drag_torque_is_a_torque_not_an_axial_load(lower_axis):
+    """screw.drag_torque adds its torque at the screw against the motion in every moving
+    phase: the peak motor torque grows by it (through a 2:1 belt, by T/(i eta_t)), the
+    friction torque by the same, the axial loads and so F_m, static and buckling safety not
+    at all; the dwells (a horizontal axis holds nothing) do not change."""
+    base = with_values(lower_axis, {**SIZED, "transmission.ratio": 2.0,
+                                    "transmission.efficiency": 0.95})
+    drag = 0.12
+    with_drag = fd.evaluate(with_values(base, {"screw.drag_torque": drag}))
+    without = fd.evaluate(base)
+    step = drag / (2.0 * 0.95)  # the motor drives in every phase of this horizontal cycle
+    assert with_drag.peak_torque_nm.item() == pytest.approx(
+        without.peak_torque_nm.item() + step, rel=1e-9)
+    assert with_drag.friction_torque_nm.item() == pytest.approx(
+        without.friction_torque_nm.item() + step, rel=1e-9)
+    for key in ("max_axial_load_n", "mean_axial_load_n", "static_safety", "buckling_safety"):
+        assert with_drag[key].item() == pytest.approx(without[key].item(), rel=1e-12), key
+    cycle = fd.duty_cycle(with_values(base, {"screw.drag_torque": drag}))
+    bare = fd.duty_cycle(base)
+    dwell = (np.abs(bare.speed_m_s.values) == 0) & (bare.motor_torque_nm.values == 0)
+    assert dwell.sum() >= 4  # the cycle's dwells (a ramp's first point has a torque)
+    assert np.all(cycle.motor_torque_nm.values[dwell] == 0.0)

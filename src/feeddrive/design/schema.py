@@ -130,6 +130,9 @@ class Screw(_Section):
     preload: float | None = _quantity(
         "N", None, ge=0, doc="nut preload; a preloaded nut's F_m takes both load directions "
         "together (absent or 0: a nut without preload, F_m per direction)")
+    drag_torque: float = _quantity(
+        "N*m", 0.0, ge=0, doc="the screw's drag torque (nut preload, support bearings, seals) "
+        "at the screw: against the motion in every moving phase, never an axial load")
     buckling_length: float | None = _quantity(
         "m", None, gt=0, doc="the nut-to-thrust-bearing distance for buckling (Eq. 22; "
         "default: screw.length)")

@@ -46,7 +46,9 @@ class Axis:
     efficiency eta, reverse_efficiency eta', ratio i (motor turns per screw turn),
     transmission_efficiency eta_t, motor_side_inertia (rotor, coupling, motor-side pulley)
     and screw_side_inertia (screw, screw-side pulley) [kg m^2], guide_friction mu,
-    guide_resistance f [N], inclination theta [rad], holding_brake (bool).
+    guide_resistance f [N], inclination theta [rad], holding_brake (bool), drag_torque [N m]
+    at the screw (nut preload, support bearings, seals: against the motion in every moving
+    phase, never an axial load).
     """
 
     table_mass: Any
@@ -62,6 +64,7 @@ class Axis:
     guide_resistance: Any
     inclination: Any
     holding_brake: Any
+    drag_torque: Any = 0.0
 
     def gravity_force(self, payload=0.0):
         """(M + payload - m_cw) g sin theta [N]: what the axis must be held against."""
@@ -87,7 +90,8 @@ def axis_of(p) -> Axis:
         screw_side_inertia=j_screw + p["transmission.screw_side_inertia"],
         guide_friction=p["operation.guide_friction"],
         guide_resistance=p["operation.guide_resistance"],
-        inclination=p["operation.inclination"], holding_brake=p["operation.holding_brake"])
+        inclination=p["operation.inclination"], holding_brake=p["operation.holding_brake"],
+        drag_torque=p["screw.drag_torque"])
 
 
 def moves_of(p, acceleration) -> Moves:
@@ -190,6 +194,7 @@ def _chain(seg: Segments, ax: Axis, tau, mid):
     # screw side's inertia; in a dwell the hold (0 with a brake)
     hold = np.where(brake, 0.0, r * back)
     j_s = _batch(ax.screw_side_inertia) / r * d
+    drag = _batch(ax.drag_torque) * d  # a torque at the screw, against the motion
 
     def screw(t):
         acc = a0 + jerk * t
@@ -198,11 +203,11 @@ def _chain(seg: Segments, ax: Axis, tau, mid):
 
     f_mid, _, rot_mid = screw(mid)
     k_screw = np.where(moving, np.where(f_mid * d > 0, r / eta, r * back), hold)
-    ts_mid = k_screw * f_mid + np.where(moving, rot_mid, 0.0)
+    ts_mid = k_screw * f_mid + np.where(moving, rot_mid + drag, 0.0)
     eta_t = _batch(ax.transmission_efficiency)
     k_motor = np.where(moving & (ts_mid * d > 0), 1.0 / (i * eta_t), eta_t / i)
     f, acc, rot = screw(tau)
-    ts = k_screw * f + np.where(moving, rot, 0.0)
+    ts = k_screw * f + np.where(moving, rot + drag, 0.0)
     tm = k_motor * ts + _batch(ax.motor_side_inertia) * i / r * d * acc
     speed = d * (v0 + a0 * tau + 0.5 * jerk * tau**2)
     return f, ts, tm, speed, d * acc
@@ -446,7 +451,7 @@ def _friction_torque(p, ax: Axis):
     f = (ax.guide_friction * mass * GRAVITY * np.cos(ax.inclination) + ax.guide_resistance
          + (mass - ax.counterweight) * GRAVITY * np.sin(ax.inclination))
     at_screw = np.where(f > 0, f * ax.lead_ratio / ax.efficiency,
-                        f * ax.lead_ratio * ax.reverse_efficiency)
+                        f * ax.lead_ratio * ax.reverse_efficiency) + ax.drag_torque
     return np.where(at_screw > 0, at_screw / (ax.ratio * ax.transmission_efficiency),
                     at_screw * ax.transmission_efficiency / ax.ratio)
 
