@@ -346,3 +346,36 @@ def test_a_design_with_moves_and_a_curve_is_written_back_as_it_is(tmp_path):
     again = fd.load_design(path)
     assert again == d and len(again.operation.moves) == 2
     assert fd.evaluate(again).regen_energy_j.item() == fd.evaluate(d).regen_energy_j.item()
+
+
+def test_the_phases_are_a_makers_sheet_by_hand(lower_axis):
+    """The lower axis' cycle phase by phase, by hand: v = 20 m/min, a = 2 m/s^2, 400 mm,
+    0.5 s dwells, 80 kg on rolling guides (mu 0.005). Accelerating v/a = 1/6 s with M a +
+    mu M g of axial load, cruising (s - v^2/a)/v with mu M g, decelerating with -(M a - mu M
+    g); the largest phase torque is the cycle's peak torque, and check --json lists them."""
+    import json
+
+    from _cli import run_cli
+
+    cycle = fd.duty_cycle(lower_axis)
+    v, a, s, m, g = 20 / 60, 2.0, 0.4, 80.0, 9.80665
+    kinds = cycle.phase_kind.values.tolist()
+    assert kinds == ["accelerate", "constant", "decelerate", "dwell"] * 2
+    assert cycle.phase_move.values.tolist() == [1] * 4 + [2] * 4
+    dur = cycle.phase_duration_s.values
+    assert dur[:4] == pytest.approx([v / a, (s - v * v / a) / v, v / a, 0.5], rel=1e-12)
+    assert cycle.phase_start_s.values[4] == pytest.approx(2 * v / a + (s - v * v / a) / v
+                                                           + 0.5, rel=1e-12)
+    f = cycle.phase_axial_load_n.values
+    assert f[:3] == pytest.approx([m * a + 0.005 * m * g, 0.005 * m * g,
+                                   -(m * a - 0.005 * m * g)], rel=1e-12)
+    assert cycle.phase_speed_m_s.values[[1, 5]] == pytest.approx([v, -v], rel=1e-12)
+    peak = fd.evaluate(lower_axis).peak_torque_nm.item()
+    assert np.abs(cycle.phase_motor_torque_nm.values).max() == pytest.approx(peak, rel=1e-12)
+    # a phase of constant torque: its RMS is that torque
+    assert cycle.phase_rms_torque_nm.values[1] == pytest.approx(
+        abs(cycle.phase_motor_torque_nm.values[1]), rel=1e-12)
+    done = run_cli("check", fd.example_path("xy_table_lower_axis"), "--json")
+    rows = json.loads(done.stdout)["phases"]
+    assert [r["phase"] for r in rows] == kinds
+    assert rows[0]["axial_load_n"] == pytest.approx(f[0], rel=1e-12)

@@ -16,7 +16,7 @@ from ..design.schema import Design
 from ..model.mechanics import derive
 from ..model.sizing import axis_of, cycle_loads, moves_of
 
-__all__ = ["duty_cycle"]
+__all__ = ["PHASES", "duty_cycle"]
 
 
 def duty_cycle(design: Design) -> xr.Dataset:
@@ -35,8 +35,11 @@ def duty_cycle(design: Design) -> xr.Dataset:
         ``position_m``, ``speed_m_s``, ``acceleration_m_s2``, ``axial_load_n``,
         ``motor_torque_nm``, ``motor_speed_rad_s``; the motor's ``rated_torque``,
         ``peak_torque`` and ``max_speed`` as attributes (NaN where not given), and its
-        ``peak_torque_curve`` ([[rad/s, N m], ...]) where given. Every variable has ``units``
-        and ``long_name``.
+        ``peak_torque_curve`` ([[rad/s, N m], ...]) where given. Over ``phase``, the cycle
+        as makers' sheets list it: ``phase_move``, ``phase_kind`` (accelerate, constant,
+        decelerate, dwell), ``phase_start_s``, ``phase_duration_s``, ``phase_speed_m_s``,
+        ``phase_axial_load_n``, ``phase_motor_torque_nm`` (the largest in modulus, signed)
+        and ``phase_rms_torque_nm``. Every variable has ``units`` and ``long_name``.
 
     Examples
     --------
@@ -70,7 +73,7 @@ def duty_cycle(design: Design) -> xr.Dataset:
              "max_speed": _number(design.motor.max_speed), "name": design.name}
     if curve is not None:
         attrs["peak_torque_curve"] = [list(row) for row in curve]
-    return xr.Dataset(
+    out = xr.Dataset(
         {"position_m": var(position, "m", "table position"),
          "speed_m_s": var(loads.speed, "m/s", "table speed"),
          "acceleration_m_s2": var(loads.acceleration, "m/s^2", "table acceleration"),
@@ -79,6 +82,63 @@ def duty_cycle(design: Design) -> xr.Dataset:
          "motor_speed_rad_s": var(loads.motor_speed, "rad/s", "motor speed")},
         coords={"time": ("time", time[order], {"units": "s", "long_name": "time"})},
         attrs=attrs)
+    return out.merge(_phases(loads, start))
+
+
+#: the phases of a move, by its 8 constant-jerk segments (model/cycle.py, move_segments)
+PHASES = ("accelerate", "accelerate", "accelerate", "constant", "decelerate", "decelerate",
+          "decelerate", "dwell")
+_PHASE_NAMES = ("accelerate", "constant", "decelerate", "dwell")
+
+
+def _largest(values: np.ndarray, groups: np.ndarray, n: int) -> np.ndarray:
+    """Per group, the value of the largest modulus, its sign kept (0 for an empty group)."""
+    out = np.zeros(n)
+    best = np.full(n, -1.0)
+    for g, v in zip(groups, values, strict=True):
+        if abs(v) > best[g]:
+            best[g], out[g] = abs(v), v
+    return out
+
+
+def _phases(loads, start: np.ndarray) -> xr.Dataset:
+    """The cycle phase by phase, as makers' sizing sheets list it: each move's accelerating,
+    constant-speed, decelerating and dwell phases (those of zero duration left out), with
+    its start and duration [s], its top speed [m/s], and the axial load [N] and motor
+    torque [N m] of the largest modulus in it, the torque's RMS over it too."""
+    seg = loads.segments
+    dt = np.asarray(seg.duration, dtype=float)
+    k = np.asarray(loads.segment)
+    kind = np.array([_PHASE_NAMES.index(PHASES[j % 8]) for j in range(dt.size)])
+    key = (np.arange(dt.size) // 8) * 4 + kind  # move, phase
+    keys, first = np.unique(key, return_index=True)
+    duration = np.bincount(np.searchsorted(keys, key), weights=dt, minlength=keys.size)
+    keep = duration > 0
+    group = np.searchsorted(keys, key[k])
+    n = keys.size
+    w = np.asarray(loads.weight, dtype=float)
+    t2 = np.bincount(group, weights=w * np.asarray(loads.motor_torque) ** 2, minlength=n)
+    wt = np.bincount(group, weights=w, minlength=n)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rms = np.sqrt(t2 / wt)
+    rows = {
+        "phase_move": (keys // 4 + 1, "1", "the move the phase belongs to (1 first)"),
+        "phase_kind": (np.array(_PHASE_NAMES)[keys % 4], "1", "accelerate, constant, "
+                       "decelerate or dwell"),
+        "phase_start_s": (start[first], "s", "the phase's start"),
+        "phase_duration_s": (duration, "s", "the phase's duration"),
+        "phase_speed_m_s": (_largest(np.asarray(loads.speed), group, n), "m/s",
+                            "the phase's top table speed (signed)"),
+        "phase_axial_load_n": (_largest(np.asarray(loads.force), group, n), "N",
+                               "the axial load of the largest modulus in the phase"),
+        "phase_motor_torque_nm": (_largest(np.asarray(loads.motor_torque), group, n), "N*m",
+                                  "the motor torque of the largest modulus in the phase"),
+        "phase_rms_torque_nm": (np.where(wt > 0, rms, np.abs(_largest(
+            np.asarray(loads.motor_torque), group, n))), "N*m",
+            "the motor torque's RMS over the phase"),
+    }
+    return xr.Dataset({name: ("phase", np.asarray(v)[keep], {"units": u, "long_name": ln})
+                       for name, (v, u, ln) in rows.items()})
 
 
 def _number(value) -> float:

@@ -110,6 +110,11 @@ def check(
     with bad_input():
         metrics, where = evaluate_envelope(design, search=search.value)
         out = check_json(hold(design, metrics, where), metrics)
+        if design.operation.rapid_speed is not None or design.operation.moves:
+            from ..analysis.duty_cycle import duty_cycle
+            from ..io.jsonout import phases_json
+
+            out["phases"] = phases_json(duty_cycle(design))
     if report is not None:
         from ..io.html_report import write_html_report
 

@@ -15,7 +15,8 @@ import xarray as xr
 from ..analysis.metric_table import METRICS
 
 __all__ = ["check_json", "circle_summary", "circle_trace", "format_value", "json_clean", "json_value",
-           "metrics_json", "requirement_note", "step_summary", "step_traces", "write_json"]
+           "metrics_json", "phases_json", "requirement_note", "step_summary", "step_traces",
+           "write_json"]
 
 #: the order of the circle's summary.json
 _CIRCLE_KEYS = ("circular_deviation_m", "radial_deviation_max_m", "radial_deviation_min_m",
@@ -227,3 +228,22 @@ def step_traces(ds: xr.Dataset) -> dict[str, dict[str, np.ndarray]]:
                    "x_m": ds.position_m.sel(test=name).values,
                    "command_v": ds.command_v.sel(test=name).values}
             for name in ("step", "ramp")}
+
+
+def phases_json(cycle: xr.Dataset) -> list[dict]:
+    """The duty cycle's phases (:func:`feeddrive.duty_cycle`'s ``phase`` variables) as the
+    rows ``check --json`` carries under ``phases``: move, phase, start_s, duration_s,
+    speed_m_s, axial_load_n, motor_torque_nm, rms_torque_nm (SI)."""
+    names = {"phase_move": "move", "phase_kind": "phase", "phase_start_s": "start_s",
+             "phase_duration_s": "duration_s", "phase_speed_m_s": "speed_m_s",
+             "phase_axial_load_n": "axial_load_n", "phase_motor_torque_nm": "motor_torque_nm",
+             "phase_rms_torque_nm": "rms_torque_nm"}
+    rows = []
+    for i in range(cycle.sizes.get("phase", 0)):
+        row = {}
+        for var, key in names.items():
+            value = cycle[var].values[i]
+            row[key] = str(value) if key == "phase" else (
+                int(value) if key == "move" else json_value(float(value)))
+        rows.append(row)
+    return rows
