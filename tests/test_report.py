@@ -102,7 +102,8 @@ def test_the_report_in_a_real_browser(tmp_path):
         assert rows.count() == len(out["requirements"]) + 1
         for i, req in enumerate(out["requirements"]):
             cells = rows.nth(i + 1).locator("td").all_inner_texts()
-            assert cells[0] == req["metric"] and cells[1] == req["bound"]
+            # the requirement in words, its key beside them
+            assert cells[0].endswith(f"({req['metric']})") and cells[1] == req["bound"]
             assert cells[5].startswith("pass" if req["pass"] else "fail")
         for fig in ("motion-profile", "torque-speed", "bode"):
             box = tab.locator(f"#{fig} svg").bounding_box()
@@ -112,3 +113,45 @@ def test_the_report_in_a_real_browser(tmp_path):
         browser.close()
     held = out["metrics"]["holding_torque_nm"]
     assert held > 0 and f"{held:.6g}" in body  # a vertical axis is held by its motor
+
+
+def test_the_html_report_fits_a_window_and_an_a4_page_in_chromium(lower_axis, tmp_path):
+    """The page in a real browser at a 1280 px window and at A4's width (794 px at 96 dpi):
+    nothing wider than the page (no sideways scroll), every figure scaled inside it; it
+    names what was sized, its date and version, the requirements in words and the phases."""
+    import datetime
+    import shutil
+
+    sync_api = pytest.importorskip("playwright.sync_api")
+    chromium = shutil.which("chromium")
+    if chromium is None:
+        pytest.skip("no chromium")
+    from feeddrive.io.report import write_report
+
+    paths = write_report(lower_axis, tmp_path / "demo", source="lower.toml")
+    page = paths["html"].read_text()
+    assert "SGMSH-10A" in page and "screw.lead" in page and "10 mm" in page
+    assert datetime.date.today().isoformat() in page and fd.__version__ in page
+    assert "phase margin of L at the plant input (<code>loop_phase_margin_deg</code>)" in page
+    assert "id='phases'" in page and ">nan<" not in page
+    with sync_api.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=chromium, args=["--no-sandbox"])
+        for width in (1280, 794):
+            tab = browser.new_page(viewport={"width": width, "height": 1000})
+            tab.goto(paths["html"].as_uri())
+            scroll = tab.evaluate("document.documentElement.scrollWidth")
+            widest = tab.evaluate("Math.max(...[...document.querySelectorAll('svg, table')]"
+                                  ".map(e => e.getBoundingClientRect().right))")
+            assert scroll <= width and widest <= width, (width, scroll, widest)
+            tab.close()
+        browser.close()
+
+
+def test_the_markdown_report_keeps_its_tables_whole(lower_axis, tmp_path):
+    """report.md: a metric whose name holds a pipe (|1 + L|) keeps its row's cells."""
+    from feeddrive.io.report import write_report
+
+    text = write_report(lower_axis, tmp_path / "demo")["report"].read_text()
+    rows = [line for line in text.splitlines() if "`modulus_margin`" in line]
+    assert rows and all(line.replace("\\|", "").count("|") in (4, 7) for line in rows)
+    assert "## What was sized" in text and "nan |" not in text

@@ -21,7 +21,8 @@ from ..analysis.responses import frequency_responses
 from ..design.schema import Design
 from ..plot.bode import bode
 from ..plot.sizing import motion_profile, torque_speed
-from .jsonout import format_value, requirement_note
+from .jsonout import format_value, phases_json, requirement_note
+from .sized import requirement_words, sized_rows, stamp
 
 __all__ = ["SIZING_KEYS", "write_html_report"]
 
@@ -34,9 +35,14 @@ SIZING_KEYS = ("cycle_time_s", "peak_torque_nm", "rms_torque_nm", "peak_torque_r
                "bandwidth_rad_s", "gain_margin_db", "phase_margin_deg")
 
 _STYLE = """
-body { font-family: system-ui, sans-serif; margin: 2em auto; max-width: 1100px; color: #222; }
-table { border-collapse: collapse; margin: 1em 0; }
-th, td { border: 1px solid #ccc; padding: 0.3em 0.7em; text-align: left; }
+body { font-family: system-ui, sans-serif; margin: 2em auto; max-width: 1100px; color: #222;
+       padding: 0 1em; box-sizing: border-box; }
+table { border-collapse: collapse; margin: 1em 0; max-width: 100%; }
+th, td { border: 1px solid #ccc; padding: 0.3em 0.7em; text-align: left;
+         overflow-wrap: anywhere; }
+figure svg { max-width: 100%; height: auto; display: block; }
+footer { color: #555; font-size: 0.85em; margin-top: 2em; }
+@media print { body { max-width: none; margin: 0; } }
 td.num { text-align: right; font-variant-numeric: tabular-nums; }
 tr.fail td { background: #fde8e8; } tr.pass td.verdict { color: #17692a; }
 figure { margin: 1.5em 0; } figcaption { color: #555; font-size: 0.9em; }
@@ -51,15 +57,18 @@ def _svg(fig) -> str:
     return text[text.index("<svg"):]
 
 
-def _figures(design: Design, metrics: xr.Dataset) -> dict[str, str]:
+def _has_cycle(cycle: xr.Dataset) -> bool:
+    return bool(cycle.time.size) and all(math.isfinite(float(v))
+                                         for v in cycle.motor_torque_nm.values)
+
+
+def _figures(design: Design, metrics: xr.Dataset, cycle: xr.Dataset) -> dict[str, str]:
     """The three figures as inline SVG, by id (a figure the design cannot draw is left out:
     no duty cycle without a rapid speed)."""
     from matplotlib.figure import Figure
 
     out = {}
-    cycle = duty_cycle(design)
-    if bool(cycle.time.size) and all(math.isfinite(float(v)) for v in
-                                     cycle.motor_torque_nm.values):
+    if _has_cycle(cycle):
         fig = Figure(figsize=(9, 6.5))
         motion_profile(cycle, axes=fig.subplots(3, 1, sharex=True))
         out["motion-profile"] = _svg(fig)
@@ -74,12 +83,37 @@ def _figures(design: Design, metrics: xr.Dataset) -> dict[str, str]:
     return out
 
 
+def _sized_table(design: Design) -> list[str]:
+    """What was sized: the design's main keys in a reader's units, each with its key."""
+    rows = ["<table id='sized'>", "<tr><th>what</th><th>value</th><th>key</th></tr>"]
+    for label, key, text in sized_rows(design):
+        rows.append(f"<tr><td>{html.escape(label)}</td><td class='num'>{html.escape(text)}"
+                    f"</td><td><code>{html.escape(key)}</code></td></tr>")
+    return rows + ["</table>"]
+
+
+def _phases_table(cycle: xr.Dataset) -> list[str]:
+    """The duty cycle phase by phase (:func:`feeddrive.duty_cycle`'s ``phase`` variables)."""
+    rows = ["<table id='phases'>", "<tr><th>move</th><th>phase</th><th>start [s]</th>"
+            "<th>duration [s]</th><th>speed [m/s]</th><th>axial load [N]</th>"
+            "<th>motor torque [N m]</th><th>RMS torque [N m]</th></tr>"]
+    for row in phases_json(cycle):
+        cells = "".join(f"<td class='num'>{format_value(row[k])}</td>" for k in (
+            "start_s", "duration_s", "speed_m_s", "axial_load_n", "motor_torque_nm",
+            "rms_torque_nm"))
+        rows.append(f"<tr><td>{row['move']}</td><td>{row['phase']}</td>{cells}</tr>")
+    return rows + ["</table>"]
+
+
 def _requirements_table(check: dict) -> list[str]:
     rows = ["<table id='requirements'>", "<tr><th>requirement</th><th>bound</th><th>value</th>"
             "<th>slack</th><th>unit</th><th>verdict</th></tr>"]
     for row in check["requirements"]:
         verdict = ("pass" if row["pass"] else "fail") + requirement_note(row)
-        cells = [html.escape(str(row["metric"])), html.escape(str(row["bound"]))]
+        words = ("closed loop stable (Eq. 12)" if row["metric"] == "stable"
+                 else requirement_words(row["metric"]))
+        cells = [f"{html.escape(words)} (<code>{html.escape(str(row['metric']))}</code>)",
+                 html.escape(str(row["bound"]))]
         rows.append(f"<tr class='{'pass' if row['pass'] else 'fail'}'><td>{cells[0]}</td>"
                     f"<td>{cells[1]}</td><td class='num'>{format_value(row['value'])}</td>"
                     f"<td class='num'>{format_value(row['slack'])}</td>"
@@ -122,7 +156,8 @@ def write_html_report(design: Design, metrics: xr.Dataset, check: dict, path: Pa
         ``path``.
     """
     title = html.escape(design.name or "design")
-    figures = _figures(design, metrics)
+    cycle = duty_cycle(design)
+    figures = _figures(design, metrics, cycle)
     captions = {"motion-profile": "Motion profile of one duty cycle: position, speed and "
                 "motor torque against time.",
                 "torque-speed": "Torque-speed diagram: the cycle's points inside the motor's "
@@ -134,15 +169,21 @@ def write_html_report(design: Design, metrics: xr.Dataset, check: dict, path: Pa
              f"<h1>feeddrive report: {title}</h1>"]
     if source:
         parts.append(f"<p>Design file: <code>{html.escape(source)}</code></p>")
-    parts += [f"<p class='verdict-all' id='verdict'>{verdict}</p>", "<h2>Requirements</h2>",
-              *_requirements_table(check)]
+    parts += [f"<p id='stamp'>Checked on {html.escape(stamp())}.</p>",
+              f"<p class='verdict-all' id='verdict'>{verdict}</p>", "<h2>What was sized</h2>",
+              *_sized_table(design), "<h2>Requirements</h2>", *_requirements_table(check)]
+    if _has_cycle(cycle):
+        parts += ["<h2>The duty cycle, phase by phase</h2>", *_phases_table(cycle)]
     for key, svg in figures.items():
         parts += [f"<figure id='{key}'>", svg, f"<figcaption>{captions[key]}</figcaption>",
                   "</figure>"]
     if "motion-profile" not in figures:
         parts.append("<p id='no-cycle'>No duty cycle: the design gives no "
                      "operation.rapid_speed.</p>")
-    parts += ["<h2>Sizing</h2>", *_metrics_table(metrics), "</body></html>"]
+    parts += ["<h2>Sizing</h2>", *_metrics_table(metrics),
+              f"<footer>feeddrive report of {title}, {html.escape(stamp())}. Buckling is "
+              "Euler's load without a safety factor (see buckling_load_n); every value SI "
+              "unless its unit says otherwise.</footer>", "</body></html>"]
     path = Path(path)
     path.write_text("\n".join(parts) + "\n", encoding="utf-8")
     return path

@@ -79,8 +79,10 @@ def write_json(path: Path, obj: object) -> Path:
 
 
 def format_value(v) -> str:
-    """A JSON value for a table: 'n/a' for null, 6 significant digits for a number."""
-    return "n/a" if v is None else (f"{v:.6g}" if isinstance(v, float) else str(v))
+    """A JSON value for a table: 'n/a' for null or NaN, 6 significant digits for a number."""
+    if v is None or (isinstance(v, float) and v != v):
+        return "n/a"
+    return f"{v:.6g}" if isinstance(v, float) else str(v)
 
 
 def metrics_json(ds: xr.Dataset) -> dict:

@@ -14,6 +14,7 @@ from ..design.schema import Design
 from ..plot.bode import bode, nyquist
 from .html_report import write_html_report
 from .jsonout import check_json, format_value, metrics_json, requirement_note
+from .sized import requirement_words, sized_rows, stamp
 
 __all__ = ["write_report"]
 
@@ -65,12 +66,18 @@ def write_report(design: Design, out_dir: Path, source: str = "",
     lines = [f"# feeddrive report: {design.name or 'design'}", ""]
     if source:
         lines += [f"Design file: `{source}`", ""]
+    lines += [f"Evaluated on {stamp()}.", "", "## What was sized", "", "| what | value | key |",
+              "|---|---|---|"]
+    lines += [f"| {_cell(label)} | {_cell(text)} | `{key}` |"
+              for label, key, text in sized_rows(design)]
+    lines += [""]
     lines += ["![Bode plots of G_m, L and G_c](bode.png)", "",
               "![Nyquist plot of L with the modulus-margin circle](nyquist.png)", ""]
     lines += _check_lines(check_json(hold(design, ds), ds))
     lines += ["## Every metric", "", "| metric | value | unit |", "|---|---|---|"]
     for key, (units, long_name) in METRICS.items():
-        lines.append(f"| {long_name} (`{key}`) | {format_value(values[key])} | {units} |")
+        lines.append(f"| {_cell(long_name)} (`{key}`) | {format_value(values[key])} | "
+                     f"{_cell(units)} |")
     paths["report"].write_text("\n".join(lines) + "\n")
     paths["html"] = write_html_report(design, ds, check_json(hold(design, ds), ds),
                                       out_dir / "report.html", source=source)
@@ -84,6 +91,14 @@ def _check_lines(out: dict) -> list[str]:
              "|---|---|---|---|---|---|"]
     for row in out["requirements"]:
         verdict = ("pass" if row["pass"] else "**fail**") + requirement_note(row)
-        lines.append(f"| `{row['metric']}` | {row['bound']} | {format_value(row['value'])} | "
-                     f"{format_value(row['slack'])} | {row['units']} | {verdict} |")
+        words = ("closed loop stable" if row["metric"] == "stable"
+                 else requirement_words(row["metric"]))
+        lines.append(f"| {_cell(words)} (`{row['metric']}`) | {_cell(row['bound'])} | "
+                     f"{format_value(row['value'])} | {format_value(row['slack'])} | "
+                     f"{_cell(row['units'])} | {verdict} |")
     return lines + [""]
+
+
+def _cell(text) -> str:
+    """Text for a Markdown table cell: its pipes escaped (``|1 + L|`` would end the cell)."""
+    return str(text).replace("|", "\\|")
