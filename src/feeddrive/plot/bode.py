@@ -145,20 +145,26 @@ def _at(w: np.ndarray, values: np.ndarray, omega: float) -> float:
     return float(np.interp(np.log(omega), np.log(w), values))
 
 
+#: a label's box: the grid and curves behind it dimmed, so the text reads
+_LABEL_BOX = {"boxstyle": "round,pad=0.2", "fc": "white", "ec": "none", "alpha": 0.85}
+
+
 def _margin_marks(axes, marks: MarginMarks, k: float, unit: str) -> list:
     drawn = []
     if marks.gain is not None:
         gm, wp, mag = marks.gain
         drawn += axes[0, 1].plot([wp * k] * 2, [mag, 0.0], **_MARK)
-        drawn.append(axes[0, 1].annotate(f"GM {gm:.3g} dB at {wp * k:.4g} {unit}",
-                                         (wp * k, 0.0), fontsize=8, color="tab:red",
-                                         xytext=(4, 6), textcoords="offset points"))
+        # the label in the axes' empty corner (a loop's magnitude falls to the right), not
+        # on the curve; the red mark stays where the margin is
+        drawn.append(axes[0, 1].text(0.98, 0.97, f"GM {gm:.3g} dB at {wp * k:.4g} {unit}",
+                                     transform=axes[0, 1].transAxes, ha="right", va="top",
+                                     fontsize=8, color="tab:red", bbox=_LABEL_BOX))
     if marks.phase is not None:
         pm, wg, phi = marks.phase
         drawn += axes[1, 1].plot([wg * k] * 2, [phi, phi - pm], **_MARK)
-        drawn.append(axes[1, 1].annotate(f"PM {pm:.3g} deg at {wg * k:.4g} {unit}",
-                                         (wg * k, phi), fontsize=8, color="tab:red",
-                                         xytext=(4, 6), textcoords="offset points"))
+        drawn.append(axes[1, 1].text(0.02, 0.04, f"PM {pm:.3g} deg at {wg * k:.4g} {unit}",
+                                     transform=axes[1, 1].transAxes, ha="left", va="bottom",
+                                     fontsize=8, color="tab:red", bbox=_LABEL_BOX))
     for col, (w, name) in ((1, (marks.main_crossover, "main crossover")),
                            (2, (marks.bandwidth, "bandwidth"))):
         if np.isfinite(w):
