@@ -349,3 +349,21 @@ def test_a_block_stopped_while_written_reads_as_not_computed(tmp_path, lower_axi
     assert np.array_equal(ds.stable.values[regions[0]], full.stable.values[regions[0]])
     assert np.isnan(ds.stable.values[regions[1]]).all()
     assert np.isfinite(ds.natural_frequency_rad_s.values[regions[0]]).all()
+
+
+def test_a_corrupted_chunk_is_one_line(tmp_path):
+    """plot surface on a store with a chunk that is not its data: one line naming the
+    store, exit 2 (not the codec's traceback)."""
+    from _cli import run_cli
+
+    store = tmp_path / "s.zarr"
+    done = run_cli("sweep", EXAMPLES / "xy_table_lower_axis.toml", "--vary",
+                   "controller.kp=50:200:8", "--vary", "controller.kv=50:300:8", "--chunk",
+                   "16", "--out", store)
+    assert done.returncode == 0, done.stderr
+    chunk = next(p for p in (store / "loop_phase_margin_deg" / "c").rglob("*") if p.is_file())
+    chunk.write_bytes(b"garbage")
+    done = run_cli("plot", "surface", store, "--x", "controller.kp", "--y", "controller.kv",
+                   "--z", "loop_phase_margin_deg", "--out", tmp_path / "p.png")
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode == 2 and len(lines) == 1 and str(store) in lines[0], done.stderr

@@ -9,7 +9,7 @@ from typing import Annotated
 
 import typer
 
-from ..errors import DesignError
+from ..errors import DesignError, FeeddriveError, StoreError
 from ._common import (
     BUNDLED,
     SurfaceKind,
@@ -112,7 +112,14 @@ def plot_surface(
                 units = ""
             levels = [quantity(b, "" if units == "1" else units, "--bound", positive=False)
                       for b in bound]
-        write_surface(target, ds, x, y, z, at=fixed, kind=kind.value, log=log, bounds=levels)
+        try:
+            write_surface(target, ds, x, y, z, at=fixed, kind=kind.value, log=log,
+                          bounds=levels)
+        except FeeddriveError:
+            raise
+        except (RuntimeError, ValueError) as exc:  # a codec's: a chunk that is not its data
+            raise StoreError(str(result), f"a chunk of the store cannot be read ({exc}): "
+                             "run the sweep again with --overwrite") from None
     typer.echo(f"wrote {target}")
 
 
