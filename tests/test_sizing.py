@@ -228,3 +228,27 @@ def test_the_drag_torque_is_a_torque_not_an_axial_load(lower_axis):
     dwell = (np.abs(bare.speed_m_s.values) == 0) & (bare.motor_torque_nm.values == 0)
     assert dwell.sum() >= 4  # the cycle's dwells (a ramp's first point has a torque)
     assert np.all(cycle.motor_torque_nm.values[dwell] == 0.0)
+
+
+def test_standstill_torque_and_normal_force_by_hand(lower_axis):
+    """operation.standstill_torque replaces the dwells' motor torque (the RMS grows by
+    exactly the dwells' share of its square); operation.normal_force adds mu N to the
+    constant-speed phase's axial load, and nothing to the ramps."""
+    base = with_values(lower_axis, SIZED)
+    plain = fd.duty_cycle(base)
+    t_s = 0.4
+    held = with_values(base, {"operation.standstill_torque": t_s})
+    cycle = fd.duty_cycle(held)
+    dwell = cycle.phase_kind.values == "dwell"
+    assert np.allclose(np.abs(cycle.phase_motor_torque_nm.values[dwell]), t_s)
+    t_cycle = fd.evaluate(base).cycle_time_s.item()
+    dwell_time = cycle.phase_duration_s.values[dwell].sum()
+    rms0, rms1 = (fd.evaluate(d).rms_torque_nm.item() for d in (base, held))
+    assert rms1**2 == pytest.approx(rms0**2 + t_s**2 * dwell_time / t_cycle, rel=1e-9)
+    pressed = fd.duty_cycle(with_values(base, {"operation.normal_force": 2000.0}))
+    extra = 0.01 * 2000.0  # SIZED's mu
+    kind = plain.phase_kind.values
+    f0, f1 = plain.phase_axial_load_n.values, pressed.phase_axial_load_n.values
+    constant = kind == "constant"
+    assert np.abs(f1[constant]) == pytest.approx(np.abs(f0[constant]) + extra, rel=1e-12)
+    assert f1[kind == "accelerate"] == pytest.approx(f0[kind == "accelerate"], rel=1e-12)

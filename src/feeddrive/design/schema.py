@@ -363,6 +363,12 @@ class Operation(_Section):
     guide_resistance: float = _quantity("N", 0.0, ge=0,
                                         doc="f, the guides' constant drag (seals, preload)")
     counterweight: float = _quantity("kg", 0.0, ge=0, doc="m_cw, a counterweight's mass")
+    standstill_torque: float | None = _quantity(
+        "N*m", None, ge=0, doc="the motor's torque during dwells, as makers' sheets give it "
+        "(default: the holding torque)")
+    normal_force: float = _quantity(
+        "N", 0.0, ge=0, doc="a cutting moment's force pressing the table onto the guides in "
+        "the constant-speed phase: mu times it adds to the axial load there")
     holding_brake: bool = Field(False, description="a brake, not the motor, holds the axis "
                                 "during dwells")
     moves: tuple[Move, ...] = Field((), description="a cycle of moves ([[operation.moves]]) "

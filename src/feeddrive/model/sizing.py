@@ -48,7 +48,8 @@ class Axis:
     and screw_side_inertia (screw, screw-side pulley) [kg m^2], guide_friction mu,
     guide_resistance f [N], inclination theta [rad], holding_brake (bool), drag_torque [N m]
     at the screw (nut preload, support bearings, seals: against the motion in every moving
-    phase, never an axial load).
+    phase, never an axial load), standstill_torque [N m] at the motor in the dwells (NaN:
+    the holding torque).
     """
 
     table_mass: Any
@@ -65,6 +66,7 @@ class Axis:
     inclination: Any
     holding_brake: Any
     drag_torque: Any = 0.0
+    standstill_torque: Any = np.nan
 
     def gravity_force(self, payload=0.0):
         """(M + payload - m_cw) g sin theta [N]: what the axis must be held against."""
@@ -91,7 +93,7 @@ def axis_of(p) -> Axis:
         guide_friction=p["operation.guide_friction"],
         guide_resistance=p["operation.guide_resistance"],
         inclination=p["operation.inclination"], holding_brake=p["operation.holding_brake"],
-        drag_torque=p["screw.drag_torque"])
+        drag_torque=p["screw.drag_torque"], standstill_torque=p["operation.standstill_torque"])
 
 
 def moves_of(p, acceleration) -> Moves:
@@ -138,7 +140,11 @@ def moves_of(p, acceleration) -> Moves:
     return Moves(length=column("length"), speed=column("speed"),
                  acceleration=np.stack(np.broadcast_arrays(*(accel(r) for r in rows)), -1),
                  jerk=np.asarray(jerk)[..., None], dwell=column("dwell"),
-                 axial_load=column("axial_load"), payload=column("payload"))
+                 # a normal force on the guides (a cutting moment's) adds mu N of friction to
+                 # the constant-speed segment's axial load
+                 axial_load=column("axial_load") + np.asarray(
+                     p["operation.guide_friction"] * p["operation.normal_force"])[..., None],
+                 payload=column("payload"))
 
 
 @dataclass(frozen=True)
@@ -209,6 +215,8 @@ def _chain(seg: Segments, ax: Axis, tau, mid):
     f, acc, rot = screw(tau)
     ts = k_screw * f + np.where(moving, rot + drag, 0.0)
     tm = k_motor * ts + _batch(ax.motor_side_inertia) * i / r * d * acc
+    standstill = _batch(ax.standstill_torque)  # the makers' standstill torque in a dwell
+    tm = np.where(~moving & ~np.isnan(standstill), standstill, tm)
     speed = d * (v0 + a0 * tau + 0.5 * jerk * tau**2)
     return f, ts, tm, speed, d * acc
 
