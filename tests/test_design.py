@@ -121,6 +121,8 @@ def _bad_values(key: str) -> list:
     elif key == "motor.peak_torque_curve":  # falling speeds, a single point, a bad unit
         out += [[["2000 rpm", "3 N*m"], ["1000 rpm", "3 N*m"]], [["0 rpm", "3 N*m"]],
                 [["0 rpm", "3 kg"], ["10 rpm", "3 N*m"]]]
+    elif key == "operation.load_spectrum":  # shares short of 100 %, a length, a pair
+        out += [[["2000 N", "100 rpm", "40 %"]], [["2 m", "100 rpm", "100 %"]], [[1.0, 2.0]]]
     elif key == "envelope.nut_positions":  # past the screw's end, at 0, a mass, a bad range
         out += [["2 m"], ["0 mm", "100 mm"], ["3 kg"], "50 mm:650 mm:x", "50 mm:650 mm:0"]
     elif key == "envelope.payloads":  # negative, a length

@@ -252,3 +252,22 @@ def test_standstill_torque_and_normal_force_by_hand(lower_axis):
     constant = kind == "constant"
     assert np.abs(f1[constant]) == pytest.approx(np.abs(f0[constant]) + extra, rel=1e-12)
     assert f1[kind == "accelerate"] == pytest.approx(f0[kind == "accelerate"], rel=1e-12)
+
+
+def test_a_load_spectrum_gives_f_m_and_the_life_by_the_makers_rule(lower_axis):
+    """[[2000 N, 100 rpm, 40 %], [1000 N, 500 rpm, 60 %]]: n_m = 40 + 300 = 340 rpm,
+    F_m = ((2000^3 100 0.4 + 1000^3 500 0.6) / 340)^(1/3), L = (C_a/(f_w F_m))^3 1e6 rev and
+    L_h = L/(60 n_m), whatever the cycle says; bad tables name the key."""
+    spectrum = [["2000 N", "100 rpm", "40 %"], ["1000 N", "500 rpm", "60 %"]]
+    d = with_values(lower_axis, {**SIZED, "operation.load_spectrum": spectrum})
+    ds = fd.evaluate(d)
+    f_m = ((2000.0**3 * 100 * 0.4 + 1000.0**3 * 500 * 0.6) / 340.0) ** (1 / 3)
+    life = (17100.0 / (1.2 * f_m)) ** 3 * 1e6
+    assert ds.mean_axial_load_n.item() == pytest.approx(f_m, rel=1e-12)
+    assert ds.life_rev.item() == pytest.approx(life, rel=1e-12)
+    assert ds.life_h.item() == pytest.approx(life / (60 * 340.0), rel=1e-12)
+    cycle = fd.evaluate(with_values(d, {"operation.load_spectrum": None}))
+    assert cycle.mean_axial_load_n.item() != pytest.approx(f_m, rel=1e-3)
+    for bad in ([["2000 N", "100 rpm", "40 %"]], [["2 m", "100 rpm", "100 %"]], [[1, 2]]):
+        with pytest.raises(fd.DesignError, match="operation.load_spectrum"):
+            with_values(lower_axis, {"operation.load_spectrum": bad})

@@ -194,7 +194,7 @@ def designs_batch(designs: list[Design]) -> Batch:
         if all(v == first for v in column):
             continue
         if key in ("controller.computation_delay", "operation.moves", "envelope.nut_positions",
-                   "envelope.payloads"):
+                   "envelope.payloads", "operation.load_spectrum"):
             raise DesignError(key, "designs of one batch must share it")
         unit, _ = key_info(key)
         if key in STRUCTURED:

@@ -373,6 +373,31 @@ class Operation(_Section):
                                 "during dwells")
     moves: tuple[Move, ...] = Field((), description="a cycle of moves ([[operation.moves]]) "
                                     "instead of one move out and back")
+    load_spectrum: tuple[tuple[float, float, float], ...] | None = Field(
+        None, description="the makers' load table [[F_i, n_i, q_i], ...]: axial load, screw "
+        "speed and share of the time (summing to 100 %); F_m and the rated life from it "
+        "instead of the cycle")
+
+    @field_validator("load_spectrum", mode="before")
+    @classmethod
+    def _spectrum(cls, value: Any) -> Any:
+        key = "operation.load_spectrum"
+        if value is None:
+            return None
+        if not isinstance(value, (list, tuple)) or not value or not all(
+                isinstance(row, (list, tuple)) and len(row) == 3 for row in value):
+            raise DesignError(key, "expected a list of [load, speed, share] rows, e.g. "
+                              '[["2000 N", "100 rpm", "40 %"]]')
+        rows = tuple((to_si(f, "N", key), to_si(n, "rad/s", key), to_si(q, "", key))
+                     for f, n, q in value)
+        if any(not (f >= 0 and n >= 0 and q >= 0) for f, n, q in rows):
+            raise DesignError(key, "loads, speeds and shares must be >= 0")
+        total = sum(q for _, _, q in rows)
+        if abs(total - 1.0) > 1e-3:
+            raise DesignError(key, f"the shares must sum to 100 %, got {100 * total:g} %")
+        if not any(n * q > 0 for _, n, q in rows):
+            raise DesignError(key, "no row turns the screw (every speed or share is 0)")
+        return rows
 
     @model_validator(mode="after")
     def _one_ramp(self) -> Operation:
@@ -556,7 +581,8 @@ SECTION_MODELS: dict[str, type[_Section]] = {
 _SECTIONS = tuple(SECTION_MODELS)
 #: keys whose value is a structure (a curve, a list of moves), not a number: they travel in a
 #: batch as one object, and cannot be varied
-STRUCTURED = ("motor.peak_torque_curve", "operation.moves", "envelope.nut_positions",
+STRUCTURED = ("motor.peak_torque_curve", "operation.moves", "operation.load_spectrum",
+              "envelope.nut_positions",
               "envelope.payloads")
 
 

@@ -394,12 +394,30 @@ def _torques(p, loads: CycleLoads, cycle_time) -> dict[str, np.ndarray]:
 
 def _life(p, loads: CycleLoads, cycle_time) -> dict[str, np.ndarray]:
     """F_m (per direction without preload) and the L10 life in revolutions and hours."""
+    spectrum = _spectrum(p)
+    if spectrum is not None:  # the makers' load table instead of the cycle
+        f_m, rpm = spectrum
+        life_rev = (p["screw.dynamic_load_rating"] / (p["operation.load_factor"] * f_m)) ** 3 \
+            * 1e6
+        return {"mean_axial_load": f_m, "life_rev": life_rev, "life_h": life_rev / (60.0 * rpm)}
     preloaded = ~np.isnan(p["screw.preload"]) & (np.nan_to_num(p["screw.preload"]) > 0)
     f_m = mean_load(loads, preloaded)
     life_rev = (p["screw.dynamic_load_rating"] / (p["operation.load_factor"] * f_m)) ** 3 * 1e6
     screw_rev = np.sum(loads.weight * np.abs(loads.speed), axis=-1) / p["screw.lead"]
     return {"mean_axial_load": f_m, "life_rev": life_rev,
             "life_h": life_rev / (60.0 * (60.0 * screw_rev / cycle_time))}
+
+
+def _spectrum(p) -> tuple[float, float] | None:
+    """F_m [N] and the mean speed n_m [rpm] of ``operation.load_spectrum`` (the makers' rule:
+    F_m = (sum F_i^3 n_i q_i / sum n_i q_i)^(1/3), n_m = sum n_i q_i), None without one."""
+    held = p.get("operation.load_spectrum")
+    rows = held.item() if held is not None and np.ndim(held) == 0 else None
+    if not rows:
+        return None
+    f, n, q = (np.array(col, dtype=float) for col in zip(*rows, strict=True))
+    rpm = n * 60.0 / (2.0 * np.pi)
+    return float(np.cbrt(np.sum(f**3 * rpm * q) / np.sum(rpm * q))), float(np.sum(rpm * q))
 
 
 def _speeds(p, ax: Axis, moves: Moves, critical_speed) -> dict[str, np.ndarray]:
