@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-__all__ = ["CATALOG", "INPUTS", "METRICS", "NAN_ON_UNSTABLE", "SEARCHED", "Metric"]
+__all__ = ["CATALOG", "INPUTS", "METRICS", "NAN_ON_UNSTABLE", "SEARCHED", "Metric", "proved"]
 
 
 class Metric(NamedTuple):
@@ -150,3 +150,14 @@ SEARCHED: tuple[str, ...] = (
     "modulus_margin", "gain_margin_db", "phase_margin_deg", "gain_crossover_rad_s",
     "phase_crossover_rad_s", "bandwidth_rad_s", "bandwidth_w_rad_s",
     "peak_command_gain_v_per_m", "resonance_ratio")
+
+
+def proved(metric: str, certified):
+    """Where a value of ``metric`` counts, the one rule of ``check`` and the optimiser's
+    constraints: everywhere for a metric the frequency search does not find; only where the
+    design is ``certified`` for one it does (a margin the search could not prove is no
+    margin, whatever it reads). ``certified`` None (a store written before designs carried
+    the flag): everywhere. Returns True or ``certified`` itself (an array broadcasts)."""
+    if metric not in SEARCHED or certified is None:
+        return True
+    return certified

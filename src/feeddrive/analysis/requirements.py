@@ -24,7 +24,7 @@ from ..design.schema import Design
 from ..design.units import number_or_text, to_si
 from ..errors import DesignError
 from .evaluation import evaluate, evaluate_envelope
-from .metric_table import INPUTS, METRICS, SEARCHED
+from .metric_table import INPUTS, METRICS, proved
 
 __all__ = ["RequirementBound", "check", "hold", "missing_inputs", "parse_requirements",
            "stored_requirement_bounds"]
@@ -202,10 +202,8 @@ def _row(ds: xr.Dataset, bounds: list[RequirementBound], design: Design) -> xr.D
         slack = np.minimum(slack, b.slack(value))
         passed = passed & b.holds(value)
     passed = passed & value.notnull()
-    # a margin the search could not prove is no margin: it fails, whatever it reads (a store
-    # written before designs carried the flag has none: its values are taken as they are)
-    flagged = metric in SEARCHED and "certified" in ds
-    certified = ds["certified"].astype(bool) if flagged else xr.ones_like(value, dtype=bool)
+    certified = xr.ones_like(value, dtype=bool) & proved(
+        metric, ds["certified"].astype(bool) if "certified" in ds else None)
     passed = passed & certified
     return xr.Dataset({"bound": ((), ", ".join(b.text for b in bounds)), "value": value,
                        "slack": slack, "passed": passed, "units": ((), METRICS[metric][0]),

@@ -18,7 +18,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..analysis.metric_table import METRICS, SEARCHED
+from ..analysis.metric_table import METRICS, proved
 from ..analysis.requirements import RequirementBound
 from ..errors import DesignError
 
@@ -109,15 +109,15 @@ def constraint_values(results: dict[str, np.ndarray], requirements: list[list[Re
     excess = np.where(np.isfinite(radius), np.maximum(radius - 1.0, 0.0), 1.0)
     cols = [np.where(stable, np.minimum(radius - 1.0, 0.0), np.maximum(excess, 1e-9))]
     bounds = [b for group in requirements for b in group]
-    certified = np.asarray(results.get("certified", np.ones(radius.shape, dtype=bool)),
-                           dtype=bool).ravel()
+    certified = (np.asarray(results["certified"], dtype=bool).ravel()
+                 if "certified" in results else None)
     for j, b in enumerate(bounds):
         v = np.asarray(results[b.metric], dtype=float).ravel()
         scale = abs(b.value) if b.value != 0 else (scales[j] if scales is not None else 1.0)
         g = -b.slack(v) / scale
         if b.op in (">", "<"):
             g = np.where(g == 0, 1e-12, g)  # a strict bound is not met on the bound
-        unproved = ~certified if b.metric in SEARCHED else np.zeros(v.shape, dtype=bool)
+        unproved = ~(np.ones(v.shape, dtype=bool) & proved(b.metric, certified))
         cols.append(np.where(np.isnan(v) | unproved, 1.0 + excess, g))
     return np.stack(cols, axis=1)
 
