@@ -367,3 +367,14 @@ def test_a_corrupted_chunk_is_one_line(tmp_path):
                    "--z", "loop_phase_margin_deg", "--out", tmp_path / "p.png")
     lines = done.stderr.strip().splitlines()
     assert done.returncode == 2 and len(lines) == 1 and str(store) in lines[0], done.stderr
+
+
+def test_an_unreachable_scheduler_leaves_no_store(tmp_path, lower_axis):
+    """--scheduler at an address no scheduler listens on: one error naming it, before any
+    store is written, so the retry needs no --overwrite."""
+    pytest.importorskip("distributed")
+    out = tmp_path / "s.zarr"
+    with pytest.raises(fd.DesignError, match="--scheduler"):
+        run_sweep(lower_axis, {"controller.kp": [100.0, 150.0]}, out,
+                  scheduler="tcp://127.0.0.1:1")
+    assert not out.exists()

@@ -20,7 +20,7 @@ from ..design.files import parse_design
 from ..errors import DesignError
 from .stores import ZarrBlocks
 
-__all__ = ["evaluate_block", "run_distributed", "run_local"]
+__all__ = ["evaluate_block", "reach_scheduler", "run_distributed", "run_local"]
 
 
 def evaluate_block(design_json: str, grid: dict[str, np.ndarray], region: tuple[slice, ...],
@@ -94,6 +94,22 @@ def run_local(design_json, grid, todo, search: str = "certified", blocks: ZarrBl
         pool.shutdown(wait=True, cancel_futures=True)  # the few in flight end; none is left
         raise
     pool.shutdown(wait=True)
+
+
+def reach_scheduler(address: str) -> None:
+    """Connect to the dask.distributed scheduler at ``address`` and leave again: one line
+    naming ``--scheduler`` where it cannot be reached, before a store is written for it."""
+    try:
+        from distributed import Client
+    except ImportError:  # a missing optional library is bad input, not a traceback
+        raise DesignError("--scheduler", "needs dask.distributed: pip install "
+                          "'feeddrive[sweep]'") from None
+    try:
+        with Client(address, timeout="10s"):
+            pass
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise DesignError("--scheduler", f"cannot reach {address} "
+                          f"({exc.__class__.__name__}: {exc})") from None
 
 
 def run_distributed(address: str, design_json, grid, todo, search: str = "certified"):

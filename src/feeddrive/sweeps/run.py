@@ -34,7 +34,7 @@ from ..design.batch import coerce_values
 from ..design.schema import Design
 from ..errors import DesignError
 from .axes import block_shape, blocks, region_size
-from .executors import run_distributed, run_local
+from .executors import reach_scheduler, run_distributed, run_local
 from .stores import open_store
 
 __all__ = ["run_sweep"]
@@ -108,6 +108,8 @@ def run_sweep(design: Design, grid: dict[str, Any], out: Path | None = None, *,
     bshape = block_shape(shape, chunk)
     regions = blocks(shape, bshape)
     meta = _attrs(design, grid, bshape, attrs or {}, search)
+    if scheduler:  # an unreachable scheduler is said before any store is written for it
+        reach_scheduler(scheduler)
     store = open_store(Path(out), grid, bshape, meta, resume=resume, overwrite=overwrite)
     complete = False
     try:
