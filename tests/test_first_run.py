@@ -83,6 +83,7 @@ import os, sys
 from pathlib import Path
 import feeddrive._compiling as c
 c.marker_folder = lambda: Path(sys.argv[1])
+c.warming_lock().write_text(str(os.getpid()))  # as the first run that started it leaves it
 from feeddrive import _warmup
 _warmup.main()
 """
@@ -92,4 +93,5 @@ _warmup.main()
                        env={**os.environ, "FEEDDRIVE_COMPILE": "foreground"})
     assert r.returncode == 0, r.stderr
     names = sorted(p.name.rsplit("-", 1)[0] for p in markers.iterdir())
+    # both groups marked, and the warm-up's lock gone: none stays behind
     assert names == ["feeddrive-ready-analysis", "feeddrive-ready-timedomain"]

@@ -33,7 +33,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 __all__ = ["MODE", "PATIENCE", "SOURCES", "STALE_SECONDS", "announce", "compile_later", "digest",
-           "mark_ready", "marker_folder", "message", "ready"]
+           "mark_ready", "marker_folder", "message", "ready", "warming_lock"]
 
 #: the environment variable that chooses a first run's way: "background" (the default) or
 #: "foreground" (compile on the first call, as the kernels' own tests and the warm-up do)
@@ -170,7 +170,7 @@ def compile_later(group: str) -> bool:
     folder = marker_folder()
     if folder is None:  # no cache to fill: compile in the foreground, as numba would anyway
         return False
-    lock = folder / f"feeddrive-warming-{digest('analysis')}-{digest('timedomain')}"
+    lock = warming_lock(folder)
     if _take(lock):
         try:
             subprocess.Popen([sys.executable, "-m", "feeddrive._warmup"],
@@ -186,6 +186,15 @@ def compile_later(group: str) -> bool:
                   "minutes); until then this process runs their numpy reference: the same "
                   "certified numbers, slower on large batches", file=sys.stderr, flush=True)
     return True
+
+
+def warming_lock(folder: Path | None = None) -> Path | None:
+    """The lock a background warm-up holds while it compiles (None without a marker
+    folder); the warm-up removes it when done, so none stays behind."""
+    folder = folder or marker_folder()
+    if folder is None:
+        return None
+    return folder / f"feeddrive-warming-{digest('analysis')}-{digest('timedomain')}"
 
 
 def _take(lock: Path) -> bool:

@@ -18,6 +18,7 @@ def compile_analysis(design, searches: tuple[str, ...] = ("certified",)) -> None
     K_v (the G_o poles once for every K_p) and one over the feed (the loop once for every
     circle). The test suite's background compile calls it too (tests/_compile_kernels.py)."""
     from .analysis.evaluation import WORKERS, evaluate, evaluate_grid
+    from .design.files import with_values
 
     vary = {"controller.kp": np.linspace(40.0, 60.0, 3), "screw.lead": [0.008, 0.01, 0.012]}
     for workers in sorted({WORKERS, 1}, reverse=True):
@@ -28,6 +29,10 @@ def compile_analysis(design, searches: tuple[str, ...] = ("certified",)) -> None
         for grid in ({"controller.kp": [40.0, 60.0], "controller.kv": [100.0, 140.0]},
                      {"controller.kp": [40.0, 60.0], "operation.feed": [0.1, 0.2]}):
             evaluate_grid(design, grid, engine="numba", workers=workers)
+        if "certified" in searches:  # a loop with a drive: its own drivers
+            evaluate(with_values(design, {"drive.notch_frequency": 400.0,
+                                          "drive.current_loop_bandwidth": 1000.0}),
+                     vary={"controller.kp": [40.0, 60.0]}, workers=workers)
 
 
 def _interval_bounds(design, parallel: bool) -> None:
@@ -50,15 +55,20 @@ def main() -> None:
     circular test) on the bundled lower axis, marking each group ready as it is done."""
     if os.environ.get("FEEDDRIVE_WARMUP") == "dry":
         return
-    from ._compiling import mark_ready
+    from ._compiling import mark_ready, warming_lock
     from .design.files import example_path, load_design
     from .timedomain.circle import circular_tests
 
-    design = load_design(example_path("xy_table_lower_axis.toml"))
-    compile_analysis(design)
-    mark_ready("analysis")
-    circular_tests([(design, design)], direction="both")
-    mark_ready("timedomain")
+    try:
+        design = load_design(example_path("xy_table_lower_axis.toml"))
+        compile_analysis(design)
+        mark_ready("analysis")
+        circular_tests([(design, design)], direction="both")
+        mark_ready("timedomain")
+    finally:  # done, or failed: a later run may try again, and no lock stays behind
+        lock = warming_lock()
+        if lock is not None:
+            lock.unlink(missing_ok=True)
 
 
 if __name__ == "__main__":
