@@ -378,3 +378,21 @@ def test_an_unreachable_scheduler_leaves_no_store(tmp_path, lower_axis):
         run_sweep(lower_axis, {"controller.kp": [100.0, 150.0]}, out,
                   scheduler="tcp://127.0.0.1:1")
     assert not out.exists()
+
+
+def test_a_metric_with_no_value_on_the_slice_is_said_not_drawn_empty(tmp_path, lower_axis):
+    """plot surface of a metric whose chunks are gone from the store (or that has no value
+    on the slice): one line naming the metric, exit 2, not an empty figure and exit 0."""
+    import shutil
+
+    from _cli import run_cli
+
+    store = tmp_path / "s.zarr"
+    run_sweep(lower_axis, {"controller.kp": np.linspace(50, 200, 6),
+                           "controller.kv": np.linspace(50, 300, 6)}, store, chunk=9)
+    shutil.rmtree(store / "loop_phase_margin_deg" / "c")
+    done = run_cli("plot", "surface", store, "--x", "controller.kp", "--y", "controller.kv",
+                   "--z", "loop_phase_margin_deg", "--out", tmp_path / "p.png")
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode == 2 and len(lines) == 1, done.stderr
+    assert "loop_phase_margin_deg" in lines[0] and not (tmp_path / "p.png").exists()

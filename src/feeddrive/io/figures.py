@@ -6,6 +6,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
+from ..errors import DesignError
+
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
@@ -32,8 +36,14 @@ def write_surface(path: Path, ds: Any, x: str, y: str, z: str, *, at: dict | Non
                   bounds: list[float] | None = None) -> Path:
     """Draw ``z`` of a sweep over ``x`` and ``y`` (:func:`feeddrive.plot.surface`, the same
     arguments) on a figure of its own and write it to ``path``; returns ``path``."""
-    from ..plot.surface import surface
+    from ..plot.surface import select, surface
 
+    if z != "stable":  # an empty figure is no answer: say why there is nothing to draw
+        values, _ = select(ds, x, y, z, at)
+        if not np.isfinite(np.asarray(values, dtype=float)).any():
+            raise DesignError(z, "has no value at any stable design of this slice: an input "
+                              "it needs is not given, or the store's chunks of it are "
+                              "missing (run the sweep again)")
     fig = new_figure((7, 5.5))
     three_d = kind == "surface" and z != "stable"
     surface(ds, x, y, z, at=at, kind=kind, ax=fig.add_subplot(projection="3d" if three_d
