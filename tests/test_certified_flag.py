@@ -155,6 +155,7 @@ def test_a_long_run_of_a_loaded_kernel_is_not_announced(monkeypatch, capsys):
     monkeypatch.setattr(_compiling, "PATIENCE", 0.05)
     monkeypatch.setattr(_compiling, "_SEEN", set())
     monkeypatch.setattr(_compiling, "_TOLD", [])
+    monkeypatch.setattr(_compiling, "ready", lambda group: False)  # no markers
 
     class _Dispatcher:
         overloads: dict = {}
@@ -214,3 +215,24 @@ def test_the_explorer_and_check_give_one_certified_answer(lower_axis):
     one = fd.evaluate(fd.design.with_values(design, {"screw.diameter": float(
         m["screw.diameter"].values[4]), "controller.kp": float(m["controller.kp"].values[2])}))
     assert m.value.values[2, 4] == pytest.approx(one.loop_gain_margin_db.item(), rel=1e-9)
+
+
+def test_a_kernel_marked_in_the_cache_is_loading_not_compiling(monkeypatch, capsys):
+    """With its group's marker present (compiled into the cache from these sources), a first
+    call that outlasts the patience is the cache's load, as in each of a sweep's workers:
+    nothing is printed; without the marker it is announced."""
+    monkeypatch.setattr(_compiling, "PATIENCE", 0.05)
+    monkeypatch.setattr(_compiling, "_SEEN", set())
+    monkeypatch.setattr(_compiling, "_TOLD", [])
+
+    class _Dispatcher:
+        overloads: dict = {}
+
+    monkeypatch.setattr(_compiling, "ready", lambda group: group == "analysis")
+    with _compiling.announce("a loading kernel", 12, _Dispatcher()):
+        time.sleep(0.3)
+    assert capsys.readouterr().err == ""
+    monkeypatch.setattr(_compiling, "ready", lambda group: False)
+    with _compiling.announce("a compiling kernel", 12, _Dispatcher()):
+        time.sleep(0.3)
+    assert "compiling feeddrive's kernels" in capsys.readouterr().err

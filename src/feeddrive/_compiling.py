@@ -96,6 +96,8 @@ def announce(kernel: str, seconds: int, dispatcher=None) -> Iterator[None]:
         now = _compiled_count(dispatcher)
         if before is not None and now is not None and now > before:
             return  # compiled or loaded already: what runs now is the kernel itself
+        if dispatcher is not None and ready(_group_of(dispatcher)):
+            return  # marked compiled into the cache: what takes its time is the load
         with _LOCK:
             if _TOLD:
                 return
@@ -109,6 +111,12 @@ def announce(kernel: str, seconds: int, dispatcher=None) -> Iterator[None]:
         yield
     finally:
         timer.cancel()
+
+
+def _group_of(dispatcher) -> str:
+    """The kernel group ("analysis" or "timedomain") of a numba dispatcher, by its module."""
+    module = getattr(getattr(dispatcher, "py_func", None), "__module__", "") or ""
+    return "timedomain" if module.startswith("feeddrive.timedomain") else "analysis"
 
 
 def digest(group: str) -> str:
