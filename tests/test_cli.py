@@ -283,3 +283,21 @@ def test_an_implausible_value_prints_its_warning_and_no_numpy_noise():
     done = run("check", LOWER, "--set", "screw.diameter=1e300")
     lines = [line for line in done.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and "screw.diameter" in lines[0], done.stderr
+
+
+def test_check_shows_a_value_in_its_bound_s_unit_too():
+    """A bound written in um (or Hz) shows the value in that unit beside the SI one; a bound
+    in the SI unit, a bare number or dB adds nothing."""
+    from feeddrive.io.jsonout import value_as_bound
+
+    assert value_as_bound({"value": -2.5e-06, "units": "m", "bound": "> -5 um, < 5 um"}) \
+        == "-2.5 µm"
+    assert value_as_bound({"value": 2 * 3.141592653589793 * 30.0, "units": "rad/s",
+                           "bound": ">= 20 Hz"}) == "30 Hz"
+    for row in ({"value": 0.09, "units": "V", "bound": "<= 9 V"},
+                {"value": 45.0, "units": "deg", "bound": ">= 40"},
+                {"value": 18.9, "units": "dB", "bound": ">= 10 dB"}):
+        assert value_as_bound(row) == "", row
+    table = run("check", LOWER).stdout
+    row = next(line for line in table.splitlines() if "radius_error_m" in line)
+    assert "µm)" in row

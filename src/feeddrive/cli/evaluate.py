@@ -137,7 +137,7 @@ def check(
 def _check_table(out: dict, title: str) -> None:
     from rich.table import Table
 
-    from ..io.jsonout import format_value, requirement_note
+    from ..io.jsonout import format_value, requirement_note, value_as_bound
 
     table = Table(title=f"{title}: {'PASS' if out['pass'] else 'FAIL'}")
     number_column(table, "requirement", justify="left")
@@ -150,7 +150,9 @@ def _check_table(out: dict, title: str) -> None:
         table.add_column("worst at", justify="left")
     for row in out["requirements"]:
         verdict = "[green]pass[/green]" if row["pass"] else "[red]fail[/red]"
-        cells = [row["metric"], literal(row["bound"]), format_value(row["value"]),
+        shown = value_as_bound(row)  # the value in the bound's unit too, as it was typed
+        value = format_value(row["value"]) + (f" ({shown})" if shown else "")
+        cells = [row["metric"], literal(row["bound"]), literal(value),
                  format_value(row["slack"]), literal(row["units"]),
                  verdict + literal(requirement_note(row))]
         if envelope:

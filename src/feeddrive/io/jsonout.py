@@ -7,6 +7,7 @@ the time-domain tests keep the keys of ``summary.json`` (docs/cli.md).
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -16,7 +17,7 @@ from ..analysis.metric_table import METRICS
 
 __all__ = ["check_json", "circle_summary", "circle_trace", "format_value", "json_clean", "json_value",
            "metrics_json", "phases_json", "requirement_note", "step_summary", "step_traces",
-           "write_json"]
+           "value_as_bound", "write_json"]
 
 #: the order of the circle's summary.json
 _CIRCLE_KEYS = ("circular_deviation_m", "radial_deviation_max_m", "radial_deviation_min_m",
@@ -249,3 +250,34 @@ def phases_json(cycle: xr.Dataset) -> list[dict]:
                 int(value) if key == "move" else json_value(float(value)))
         rows.append(row)
     return rows
+
+
+def value_as_bound(row: dict) -> str:
+    """A check row's value in the unit its bound was written in, where that is not the
+    metric's SI unit (``-2.58202 um`` beside ``> -5 um``); "" where it is, or cannot be
+    told (a number without a unit, dB)."""
+    import re
+
+    from ..design.units import ureg
+
+    value, units = row.get("value"), row.get("units")
+    if not isinstance(value, float) or value != value or not units or units == "1":
+        return ""
+    first = str(row.get("bound", "")).split(",")[0]
+    m = re.match(r"^\s*(>=|<=|>|<)\s*(\S.*?)\s*$", first)
+    if m is None:
+        return ""
+    try:
+        written = ureg.Quantity(m.group(2))
+        if not hasattr(written, "units") or written.dimensionless or str(written.units) in (
+                "decibel",):
+            return ""
+        shown = ureg.Quantity(value, units).to(written.units).magnitude
+        unit = ureg.Quantity(1.0, units).to(written.units).magnitude
+    except Exception:  # pint's many parse and dimension errors: nothing to add
+        return ""
+    if "radian" in units.replace("rad", "radian") and "hertz" in str(written.units):
+        shown, unit = shown / (2 * math.pi), unit / (2 * math.pi)  # a cycle is 2 pi rad
+    if unit == 1.0:
+        return ""  # the bound is in the SI unit itself
+    return f"{shown:.6g} {written.units:~}"
