@@ -64,12 +64,13 @@ from .polynomials import (
 
 #: every name of the module: the kernel package is private, its modules import each other's
 __all__ = ["BUDGET", "FLAT", "GAIN", "GOLDEN", "GOLDEN_STEP", "HALF", "PHASE", "SEEDS", "above",
-           "abs2_ratio", "adjacent", "all_drive", "all_polynomial", "characteristic_stability", "children",
-           "crossing_roots", "design_drive", "design_polynomial", "each_drive", "end_sign",
-           "each_polynomial", "frequency_metrics", "golden", "isolated_roots", "linear_power",
-           "local_square", "lower_bound", "margins_of", "minimum_of", "outside", "polish",
-           "polished_roots", "polynomial_circle", "product", "push", "reduced", "residual",
-           "roots_of", "settled"]
+           "abs2_ratio", "adjacent", "all_drive", "all_polynomial", "basin_at_split",
+           "characteristic_stability", "children", "crossing_roots", "design_drive",
+           "design_polynomial", "each_drive", "each_polynomial", "end_sign", "frequency_metrics",
+           "golden", "interval_squares", "isolated_roots", "linear_power", "local_square",
+           "lower_bound", "margins_of", "minimum_of", "outside", "polish", "polished_roots",
+           "polynomial_circle", "product", "push", "reduced", "residual", "roots_of", "seeded",
+           "settled", "split_fraction", "split_interval", "start_half"]
 
 _prange = range  # numba.prange once compiled (_compiled.build)
 
@@ -472,33 +473,21 @@ def minimum_of(num, rnum, den, rden, best, at=np.nan):
     sizes = (ne.size, no_.size, de.size, do_.size)
     width = max(sizes)
     misses, used = 0, 0
-    at_half, at_x = -1, 0.0  # where the least value found lies (its half and x)
-    if at == at:  # the seed's basin, by golden section about it
-        value, th = golden(num, den, max(0.5 * at, THETA_MIN), min(1.5 * at, math.pi), GOLDEN)
-        if value < best:
-            best, at = value, th
-        at_half, at_x = x_of(at)
+    best, at_half, at_x = seeded(num, den, best, at)
     stack = np.empty((DEPTH + 3, 4, 2, width))  # per interval: 4 parts, coefficients, radii
     sx = np.empty((DEPTH + 3, 3))
     work = np.empty((6, d + 2))
     b, rb, e, re_ = np.empty(d + 1), np.empty(d + 1), np.empty(d + 1), np.empty(d + 1)
     w, rw = np.empty(width), np.empty(width)  # the splits' scratch
     for half in range(2):
-        for j in range(4):
-            stack[0, j, 0, :sizes[j]] = parts[j][0][half]
-            stack[0, j, 1, :sizes[j]] = parts[j][1][half]
-        sx[0, 0], sx[0, 1], sx[0, 2] = 0.0, 0.5, 0.0
-        top = 1
+        top = start_half(stack, sx, parts, sizes, half)
         while top > 0:
             top -= 1
             xa, xb, depth = sx[top, 0], sx[top, 1], sx[top, 2]
             if outside(half, xb):
                 continue
             cur = stack[top]
-            local_square(cur[0, 0, :sizes[0]], cur[0, 1, :sizes[0]], cur[1, 0, :sizes[1]],
-                          cur[1, 1, :sizes[1]], d, half, xa, xb, work, b, rb)
-            local_square(cur[2, 0, :sizes[2]], cur[2, 1, :sizes[2]], cur[3, 0, :sizes[3]],
-                          cur[3, 1, :sizes[3]], d, half, xa, xb, work, e, re_)
+            interval_squares(cur, sizes, d, half, xa, xb, work, b, rb, e, re_)
             level = best * (1.0 - FLAT)
             if lower_bound(b, rb, e, re_) >= level or above(b, rb, e, re_, level):
                 continue
@@ -508,31 +497,87 @@ def minimum_of(num, rnum, den, rden, best, at=np.nan):
                     return best, misses
                 continue
             used += 1
-            xm = 0.5 * (xa + xb)
-            if not ((half == 0 and xm < X_MIN) or (half == 1 and xm < X_END)):
-                value = abs2_ratio(num, den, v_of(half, xm))
-                if value < best:  # a lower basin: its least value, by golden section
-                    ta, tb = theta_of(half, max(xa, X_MIN if half == 0 else X_END)), \
-                        theta_of(half, xb)
-                    value, th = golden(num, den, min(ta, tb), max(ta, tb), GOLDEN_STEP)
-                    if value < best:
-                        best = value
-                        at_half, at_x = x_of(th)
-            # split at the least value's point where it lies inside: the parts then hold it
-            # at an end, where P - best Q has its minimum (0 slope), and close wide
-            s = 0.5
-            if at_half == half and xa < at_x < xb:
-                s = min(max((at_x - xa) / (xb - xa), 1.0 / 64.0), 63.0 / 64.0)
-            xs = xa + s * (xb - xa)
-            for j in range(4):  # the upper part into slot top + 1, the lower into top
-                k = sizes[j]
-                split_with(cur[j, 0, :k], cur[j, 1, :k], s, stack[top, j, 0, :k],
-                           stack[top, j, 1, :k], stack[top + 1, j, 0, :k],
-                           stack[top + 1, j, 1, :k], w[:k], rw[:k])
-            sx[top, 0], sx[top, 1], sx[top, 2] = xa, xs, depth + 1
-            sx[top + 1, 0], sx[top + 1, 1], sx[top + 1, 2] = xs, xb, depth + 1
-            top += 2
+            best, at_half, at_x = basin_at_split(num, den, half, xa, xb, best, at_half, at_x)
+            s = split_fraction(half, xa, xb, at_half, at_x)
+            top = split_interval(stack, sx, top, cur, sizes, s, xa, xb, depth, w, rw)
     return best, misses
+
+
+@compiled
+def seeded(num, den, best, at):
+    """The seed's basin by golden section about ``at`` (where one is given): the best value
+    so far and where it lies, (value, its half, its x); half -1 for none."""
+    if at != at:
+        return best, -1, 0.0
+    value, th = golden(num, den, max(0.5 * at, THETA_MIN), min(1.5 * at, math.pi), GOLDEN)
+    if value < best:
+        best, at = value, th
+    at_half, at_x = x_of(at)
+    return best, at_half, at_x
+
+
+@compiled
+def start_half(stack, sx, parts, sizes, half):
+    """The stack of :func:`minimum_of` holding one half of the band (its four parts' Bernstein
+    coefficients and radii, x from 0 to 1/2): its new top."""
+    for j in range(4):
+        stack[0, j, 0, :sizes[j]] = parts[j][0][half]
+        stack[0, j, 1, :sizes[j]] = parts[j][1][half]
+    sx[0, 0], sx[0, 1], sx[0, 2] = 0.0, 0.5, 0.0
+    return 1
+
+
+@compiled
+def interval_squares(cur, sizes, d, half, xa, xb, work, b, rb, e, re_):
+    """The Bernstein coefficients (and radii) on [xa, xb] of P = |num|^2 into b, rb and of
+    Q = |den|^2 into e, re_, from the interval's even and odd parts ``cur``."""
+    local_square(cur[0, 0, :sizes[0]], cur[0, 1, :sizes[0]], cur[1, 0, :sizes[1]],
+                 cur[1, 1, :sizes[1]], d, half, xa, xb, work, b, rb)
+    local_square(cur[2, 0, :sizes[2]], cur[2, 1, :sizes[2]], cur[3, 0, :sizes[3]],
+                 cur[3, 1, :sizes[3]], d, half, xa, xb, work, e, re_)
+
+
+@compiled
+def basin_at_split(num, den, half, xa, xb, best, at_half, at_x):
+    """The ratio at the interval's middle (a value it takes); where it is below the best, a
+    lower basin: its least value by golden section. (best, its half, its x)."""
+    xm = 0.5 * (xa + xb)
+    if (half == 0 and xm < X_MIN) or (half == 1 and xm < X_END):
+        return best, at_half, at_x
+    value = abs2_ratio(num, den, v_of(half, xm))
+    if value < best:
+        ta = theta_of(half, max(xa, X_MIN if half == 0 else X_END))
+        tb = theta_of(half, xb)
+        value, th = golden(num, den, min(ta, tb), max(ta, tb), GOLDEN_STEP)
+        if value < best:
+            best = value
+            at_half, at_x = x_of(th)
+    return best, at_half, at_x
+
+
+@compiled(inline=True)
+def split_fraction(half, xa, xb, at_half, at_x):
+    """Where to split [xa, xb]: at the least value's point where it lies inside (the parts
+    then hold it at an end, where P - best Q has its minimum, 0 slope, and close wide),
+    else in the middle."""
+    if at_half == half and xa < at_x < xb:
+        return min(max((at_x - xa) / (xb - xa), 1.0 / 64.0), 63.0 / 64.0)
+    return 0.5
+
+
+@compiled
+def split_interval(stack, sx, top, cur, sizes, s, xa, xb, depth, w, rw):
+    """The interval in slot ``top`` (``cur``) replaced by its parts at s: the lower into slot
+    top, the upper into top + 1 (taken first). Returns the new top."""
+    xs = xa + s * (xb - xa)
+    for j in range(4):
+        k = sizes[j]
+        split_with(cur[j, 0, :k], cur[j, 1, :k], s, stack[top, j, 0, :k],
+                   stack[top, j, 1, :k], stack[top + 1, j, 0, :k],
+                   stack[top + 1, j, 1, :k], w[:k], rw[:k])
+    sx[top, 0], sx[top, 1], sx[top, 2] = xa, xs, depth + 1
+    sx[top + 1, 0], sx[top + 1, 1], sx[top + 1, 2] = xs, xb, depth + 1
+    return top + 2
 
 
 @compiled
