@@ -5,7 +5,10 @@ catalogue replaces the shipped one."""
 from __future__ import annotations
 
 import json
+import math
 import re
+import tomllib
+from pathlib import Path
 
 import pytest
 from _cli import run_cli
@@ -13,6 +16,7 @@ from _cli import run_cli
 import feeddrive as fd
 from feeddrive.design import with_values
 from feeddrive.design.catalog import SHIPPED, load_catalog
+from feeddrive.design.units import to_si
 
 from conftest import EXAMPLES
 
@@ -194,3 +198,122 @@ def test_optimize_chooses_among_rated_screws(lower_axis):
         d = fd.load_design(LOWER, {"screw.model": model,
                                    "controller.kp": float(front["controller.kp"].values[i])})
         assert front.life_h.values[i] == pytest.approx(fd.evaluate(d).life_h.item(), rel=1e-9)
+
+
+# --- the makers' motors, converted from the maker-data file ---------------------------------
+
+MAKER_DATA = Path(__file__).parent / "data" / "servo_motors.toml"  # ../shared/data's, as filed
+KGF_CM = 0.0980665  # N m per kgf cm, exactly (TECO's and Mitsubishi's own footnote)
+
+
+def _comments(text: str) -> dict[tuple[str, str], str]:
+    """(model, key) -> the comment beside the key in the maker-data file."""
+    out, model = {}, None
+    for line in text.splitlines():
+        m = re.match(r'^(\w+)\s*=\s*"([^"]*)"\s*(?:#\s*(.*))?$', line)
+        if not m:
+            continue
+        if m[1] == "model":
+            model = m[2]
+        out[(model, m[1])] = m[3] or ""
+    return out
+
+
+def _printed(comment: str, unit: str) -> float | None:
+    m = re.search(r"printed (?:\w+ )?\{?([\d.]+)\}? " + re.escape(unit), comment)
+    return float(m[1]) if m else None
+
+
+def test_every_usable_maker_motor_is_converted_to_feeddrives_meaning():
+    """Each usable motor of the maker-data file is in the shipped catalogue under its maker,
+    each value its printed original times the stated factor: inertia, torques and speed as
+    printed; K_t per A rms; the resistance per phase (a line-line value halved, a basis the
+    page does not state left out); K_emf sqrt 3 times the line-line rms constant."""
+    text = MAKER_DATA.read_text()
+    rows = [r for r in tomllib.loads(text)["motor"] if r.get("usable")]
+    notes = _comments(text)
+    cat = load_catalog()
+    assert len(rows) == 32
+    assert {cat.makers["motor"][r["model"]] for r in rows} == {
+        "Mitsubishi Electric", "TECO", "Bosch Rexroth", "Siemens"}
+    for r in rows:
+        model, e = r["model"], cat.entry("motor", r["model"])
+        assert cat.makers["motor"][model] == r["maker"]
+        for key in ("inertia", "torque_constant", "rated_torque", "peak_torque", "max_speed"):
+            unit = {"inertia": "kg*m^2", "torque_constant": "N*m/A",
+                    "max_speed": "rad/s"}.get(key, "N*m")
+            assert e[key] == pytest.approx(to_si(r[key], unit, key), rel=1e-12), (model, key)
+        inertia_cm2 = _printed(notes[(model, "inertia")], "kg.cm^2")
+        if inertia_cm2 is not None:  # Mitsubishi's kg cm^2
+            assert e["inertia"] == pytest.approx(inertia_cm2 * 1e-4, rel=1e-12), model
+        kt_kgf = _printed(notes[(model, "torque_constant")], "kgf.cm/Arms")
+        if kt_kgf is not None:  # Mitsubishi's kgf cm per A rms
+            assert e["torque_constant"] == pytest.approx(kt_kgf * KGF_CM, rel=1e-7), model
+        if "torque_constant_per_A_peak" in r and r["maker"] == "Bosch Rexroth":
+            crest = to_si(r["torque_constant_per_A_peak"], "N*m/A", model)  # footnote 1
+            assert e["torque_constant"] == pytest.approx(crest * math.sqrt(2), rel=1e-6)
+        r_note = notes[(model, "resistance")]
+        printed_r = to_si(r["resistance"], "ohm", model)
+        if "not stated" in r_note:
+            assert "resistance" not in e, model
+        elif "line-line" in r_note or "between terminals" in r_note:
+            assert e["resistance"] == pytest.approx(printed_r / 2, rel=1e-12), model
+        else:
+            assert "phase" in r_note, model
+            assert e["resistance"] == pytest.approx(printed_r, rel=1e-12), model
+        if "not stated" in notes[(model, "back_emf_constant")]:
+            assert "back_emf_constant" not in e, model
+        else:
+            k_e = float(r["back_emf_constant"].split()[0]) * 60 / (2 * math.pi * 1000)
+            assert e["back_emf_constant"] == pytest.approx(math.sqrt(3) * k_e, rel=1e-6), model
+            # a physical identity: a lossless winding's K_emf is its K_t (power in = out);
+            # the makers' values differ by their temperatures and saturation, by < 10 %
+            assert e["back_emf_constant"] / e["torque_constant"] == pytest.approx(1, abs=0.1)
+
+
+def test_catalog_list_filters_by_maker():
+    r = run_cli("catalog", "list", "--maker", "mitsubishi", "--json")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert len(out["motor"]) == 19 and out["screw"] == {}
+    assert {e["maker"] for e in out["motor"].values()} == {"Mitsubishi Electric"}
+    r = run_cli("catalog", "list", "--kind", "motor", "--maker", "Rexroth")
+    assert r.returncode == 0 and "MHP093A-024" in r.stdout and "SGMSH-10A" not in r.stdout
+    r = run_cli("catalog", "list", "--maker", "fanuc")
+    assert r.returncode == 2 and "--maker" in r.stderr and "Siemens" in r.stderr
+    assert "Traceback" not in r.stderr
+    r = run_cli("catalog", "list", "--json")
+    makers = {e.get("maker") for e in json.loads(r.stdout)["motor"].values()}
+    assert makers == {"Yaskawa", "Mitsubishi Electric", "TECO", "Bosch Rexroth", "Siemens"}
+
+
+def test_a_switched_motor_keeps_nothing_of_the_last(lower_axis):
+    """A motor whose entry lacks a resistance (TECO's) does not inherit the last motor's."""
+    d = with_values(lower_axis, {"motor.model": "HC52"})
+    assert d.motor.resistance == pytest.approx(1.44)
+    e = with_values(d, {"motor.model": "JSMA-PMB10"})
+    assert e.motor.resistance is None and e.motor.back_emf_constant == 0.0
+    assert e.motor.inertia == pytest.approx(6.26e-4)
+    f = fd.load_design(LOWER, {"motor.model": "JSMA-PMB10", "motor.resistance": "0.6 ohm"})
+    assert f.motor.resistance == pytest.approx(0.6)
+
+
+def test_optimize_chooses_motors_across_makers(lower_axis):
+    """--vary motor.model over five makers: every front design's values are what the design
+    file with that model gives."""
+    from feeddrive.optimization import run_optimization
+
+    models = ["SGMSH-10A", "HC52", "JSMA-PMC10", "MHD041A-144", "1FT7044-AK7"]
+    vary = {"motor.model": models, "controller.kp": (40, 300, "log")}
+    run = run_optimization(lower_axis, vary, ["rms_torque_ratio:min", "bandwidth_rad_s:max"],
+                           pop=10, evaluations=120, seed=3)
+    front = run.front
+    assert front.sizes["design"] >= 1
+    for i in range(front.sizes["design"]):
+        model = str(front["motor.model"].values[i])
+        assert model in models
+        d = fd.load_design(LOWER, {"motor.model": model,
+                                   "controller.kp": float(front["controller.kp"].values[i])})
+        ds = fd.evaluate(d)
+        for key in ("rms_torque_ratio", "bandwidth_rad_s"):
+            assert front[key].values[i] == pytest.approx(ds[key].item(), rel=1e-9), (model, key)

@@ -163,7 +163,7 @@ def test_the_cycle_matches_a_dense_time_stepped_reference(lower_axis, case):
     f_m = (f_m / trapezoid(dist, t)) ** (1 / 3)
     assert ds.mean_axial_load_n.item() == pytest.approx(f_m, rel=1e-4)
     power = motor * omega
-    loss = (motor / d.motor.torque_constant) ** 2 * 1.2
+    loss = 3 * (motor / d.motor.torque_constant) ** 2 * 1.2  # three phases, 1.2 ohm each
     regen = trapezoid(np.maximum(-power - loss, 0.0), t)
     assert regen > 0
     assert ds.regen_energy_j.item() == pytest.approx(regen, rel=1e-4)

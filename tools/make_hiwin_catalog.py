@@ -32,6 +32,7 @@ def entries(rows: list[dict]) -> list[str]:
         lines = [f"[[screw]]  # {r['source_document']}; {r['source_where']}; row: "
                  f"{r['quote']}",
                  f'model = "{name}"',
+                 'maker = "HIWIN"',
                  f'diameter = "{r["diameter_mm"]:g} mm"',
                  f'lead = "{r["lead_mm"]:g} mm"',
                  f'ball_diameter = "{r["ball_diameter_mm"]:g} mm"']

@@ -201,27 +201,51 @@ def _cell(kind: str, key: str, value) -> str:
 
 def catalog_list(
     kind: Annotated[_CatalogKind | None, typer.Option(help="motor or screw (default: both)")] = None,
+    maker: Annotated[str | None, typer.Option(
+        help="only this maker's entries (any part of the name, any case: mitsubishi)")] = None,
     catalog: CatalogOption = None,
     as_json: Annotated[bool, flag("--json", help="print one JSON object (SI units)")] = False,
 ) -> None:
-    """List what a catalogue holds: every model with its values (SI units)."""
+    """List what a catalogue holds: every model with its maker and values (SI units)."""
     from ..design.catalog import KINDS, load_catalog
 
     with bad_input():
         cat = load_catalog(str(catalog) if catalog is not None else None)
-    kinds = [kind.value] if kind is not None else list(KINDS)
+        kinds = [kind.value] if kind is not None else list(KINDS)
+        if maker is None:
+            shown = {k: cat.entries[k] for k in kinds}
+        elif kind is None:  # a maker of motors only lists no screws, and the other way round
+            shown = {k: _of_maker(cat, k, maker) for k in kinds}
+            if not any(shown.values()):
+                cat.of_maker(kinds[0], maker)  # names the makers
+        else:
+            shown = {kind.value: cat.of_maker(kind.value, maker)}
     if as_json:
-        typer.echo(json.dumps({"catalog": cat.path, **{k: cat.entries[k] for k in kinds}}))
+        typer.echo(json.dumps({"catalog": cat.path, **{
+            k: {m: {**({"maker": cat.makers[k][m]} if m in cat.makers[k] else {}), **e}
+                for m, e in entries.items()} for k, entries in shown.items()}}))
         return
     from rich.table import Table
 
-    for k in kinds:
-        keys = sorted({key for entry in cat.entries[k].values() for key in entry})
+    for k, entries in shown.items():
+        if not entries:
+            continue
+        keys = sorted({key for entry in entries.values() for key in entry})
         table = Table(title=f"{k}s in {cat.path}")
         number_column(table, "model", justify="left")
+        number_column(table, "maker", justify="left")
         for key in keys:
             number_column(table, f"{key} [{_shown_unit(f'{k}.{key}')}]")
-        for model, entry in cat.entries[k].items():
-            table.add_row(literal(model), *(_cell(k, c, entry[c]) if c in entry else ""
-                                            for c in keys))
+        for model, entry in entries.items():
+            table.add_row(literal(model), cat.makers[k].get(model, ""),
+                          *(_cell(k, c, entry[c]) if c in entry else "" for c in keys))
         print_table(table)
+
+
+def _of_maker(cat, kind: str, maker: str) -> dict:
+    from ..errors import DesignError
+
+    try:
+        return cat.of_maker(kind, maker)
+    except DesignError:
+        return {}

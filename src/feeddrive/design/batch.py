@@ -59,12 +59,14 @@ def coerce_values(key: str, values: Any) -> np.ndarray:
             out = arr.astype(float)
         else:
             out = np.array([to_si(v, unit, key) for v in arr.ravel()]).reshape(arr.shape)
-        bad = ~np.isfinite(out)
+        # NaN is an optional key left out (a catalogue motor without a resistance)
+        absent = np.isnan(out) & (field.default is None)
+        bad = ~np.isfinite(out) & ~absent
         if bad.any():
             raise DesignError(key, f"values must be finite, got {float(out[bad][0])!r}")
         ops = {">": np.greater, ">=": np.greater_equal, "<": np.less, "<=": np.less_equal}
         for op, bound in bounds(key):
-            fails = ~ops[op](out, bound)
+            fails = ~ops[op](out, bound) & ~absent
             if fails.any():
                 raise DesignError(key, f"must be {op} {shown(bound, unit)}, got "
                                   f"{shown(out[fails][0], unit)}")

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import difflib
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
 from typing import Any
@@ -27,12 +27,31 @@ SHIPPED = Path(__file__).resolve().parents[1] / "catalogs" / "standard.toml"
 KINDS = ("motor", "screw")
 
 
+#: keys of an entry that describe it and fill no design key
+METADATA = ("maker",)
+
+
 @dataclass(frozen=True)
 class Catalog:
-    """The entries of one catalogue file: kind -> model -> {key: SI value}."""
+    """The entries of one catalogue file: kind -> model -> {key: SI value}, and each entry's
+    maker (kind -> model -> maker, where the entry names one)."""
 
     path: str
     entries: dict[str, dict[str, dict[str, Any]]]
+    makers: dict[str, dict[str, str]] = field(default_factory=dict)
+
+    def of_maker(self, kind: str, maker: str) -> dict[str, dict[str, Any]]:
+        """The entries of ``kind`` whose maker's name contains ``maker`` (any case); an
+        unknown maker names the known ones."""
+        known = self.makers.get(kind, {})
+        chosen = {m: e for m, e in self.entries.get(kind, {}).items()
+                  if maker.casefold() in known.get(m, "").casefold()}
+        if not chosen:
+            names = sorted(set(known.values()))
+            listed = ", ".join(names) if names else "none named"
+            raise DesignError("--maker", f"no {kind} of maker {maker!r} in the catalogue "
+                              f"{self.path} (makers: {listed})")
+        return chosen
 
     def entry(self, kind: str, model: str) -> dict[str, Any]:
         """The values of ``model``; an unknown model names the nearest ones."""
@@ -63,7 +82,9 @@ def load_catalog(path: str | None = None) -> Catalog:
         raise DesignError(f"{file}: {unknown[0]}", "a catalogue holds only [[motor]] and "
                           "[[screw]] tables")
     entries = {kind: _entries(file, kind, data.get(kind, [])) for kind in KINDS}
-    return Catalog(path=str(file), entries=entries)
+    makers = {kind: {t["model"]: t["maker"] for t in data.get(kind, []) if "maker" in t}
+              for kind in KINDS}
+    return Catalog(path=str(file), entries=entries, makers=makers)
 
 
 def _entries(file: Path, kind: str, tables: Any) -> dict[str, dict[str, Any]]:
@@ -78,9 +99,11 @@ def _entries(file: Path, kind: str, tables: Any) -> dict[str, dict[str, Any]]:
             raise DesignError(where, "every entry needs a model name")
         if model in out:
             raise DesignError(where, "listed twice")
+        if not isinstance(table.get("maker", ""), str):
+            raise DesignError(f"{where}: maker", "expected the maker's name as a string")
         values = {}
         for key, value in table.items():
-            if key == "model":
+            if key == "model" or key in METADATA:
                 continue
             if key not in fields:
                 close = difflib.get_close_matches(key, list(fields), n=1, cutoff=0.5)
@@ -92,11 +115,13 @@ def _entries(file: Path, kind: str, tables: Any) -> dict[str, dict[str, Any]]:
     return out
 
 
-def apply_catalog(data: dict[str, Any], catalog: Catalog,
-                  keep: set[str] | None = None) -> dict[str, Any]:
+def apply_catalog(data: dict[str, Any], catalog: Catalog, keep: set[str] | None = None,
+                  previous: dict[str, str | None] | None = None) -> dict[str, Any]:
     """``data`` (TOML-shaped) with each section that names a ``model`` filled from the
     catalogue. Keys already in the section win, unless ``keep`` is given: then only the keys
-    of ``keep`` (dotted) win over the catalogue's (a model just switched by ``with_values``)."""
+    of ``keep`` (dotted) win over the catalogue's (a model just switched by ``with_values``).
+    ``previous`` names the models a section held before the switch: the values their entries
+    filled in go, so that a key the new entry lacks (a resistance) is not the old motor's."""
     out = dict(data)
     for kind in KINDS:
         section = out.get(kind)
@@ -105,7 +130,13 @@ def apply_catalog(data: dict[str, Any], catalog: Catalog,
         entry = catalog.entry(kind, section["model"])
         if keep is None:
             out[kind] = {**entry, **section}
-        else:
-            given = {k: v for k, v in section.items() if f"{kind}.{k}" in keep or k not in entry}
-            out[kind] = {**section, **entry, **given}
+            continue
+        old = (previous or {}).get(kind)
+        filled = catalog.entries.get(kind, {}).get(old, {}) if old != section["model"] else {}
+        given = {k: v for k, v in section.items() if f"{kind}.{k}" in keep
+                 or (k not in entry and not (k in filled and v == filled[k]))}
+        out[kind] = {**section, **entry, **given}
+        for k in filled:
+            if k not in entry and k not in given:
+                out[kind].pop(k, None)
     return out

@@ -137,6 +137,8 @@ def load_design(path: str | Path, overrides: dict[str, Any] | None = None,
             data["catalog"] = chosen
         cat = load_catalog(chosen)
         data = apply_catalog(data, cat)  # the file's own keys win
+        before = {kind: data[kind].get("model") for kind in KINDS
+                  if isinstance(data.get(kind), dict)}
         if ("screw.diameter" in overrides or "screw.model" in overrides) and isinstance(
                 data.get("screw"), dict):
             # K_nt and K_sb stay "at the file's diameter", so --set scales them as a sweep would
@@ -144,7 +146,7 @@ def load_design(path: str | Path, overrides: dict[str, Any] | None = None,
         for key, value in overrides.items():
             _set_raw(data, key, value)
         if any(f"{kind}.model" in overrides for kind in KINDS):
-            data = apply_catalog(data, cat, keep=set(overrides))
+            data = apply_catalog(data, cat, keep=set(overrides), previous=before)
         design = parse_design(data)
     except DesignError as exc:
         raise DesignError(f"{path}: {exc.where}", exc.problem) from None
@@ -222,7 +224,9 @@ def with_values(design: Design, values: dict[str, Any]) -> Design:
     for key, value in values.items():
         _set_raw(data, key, value)
     if any(f"{kind}.model" in values for kind in KINDS):
-        data = apply_catalog(data, load_catalog(design.catalog), keep=set(values))
+        before = {kind: getattr(design, kind).model for kind in KINDS}
+        data = apply_catalog(data, load_catalog(design.catalog), keep=set(values),
+                             previous=before)
     return parse_design(data)
 
 

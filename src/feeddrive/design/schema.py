@@ -179,8 +179,8 @@ class Motor(_Section):
     back_emf_constant: float = _quantity("V*s/rad", 0.0, ge=0, doc="K_emf")
     brake_torque: float | None = _quantity("N*m", None, gt=0, doc="holding brake's torque")
     resistance: float | None = _quantity(
-        "ohm", None, gt=0, doc="winding resistance: I^2 R with I = T / K_t is the copper loss "
-        "taken off the regenerated energy")
+        "ohm", None, gt=0, doc="winding resistance per phase (star; half the line-line value): "
+        "3 I^2 R with I = T / K_t is the copper loss taken off the regenerated energy")
     peak_torque_curve: tuple[tuple[float, float], ...] | None = Field(
         None, description="peak torque against speed, [[speed, torque], ...] by rising speed; "
         "0 beyond its last speed")

@@ -465,9 +465,11 @@ def _holding(p, ax: Axis, moves: Moves) -> dict[str, np.ndarray]:
 
 
 def _winding_loss(p, torque):
-    """I^2 R of the winding at torque ``torque`` (I = T / K_t); 0 without motor.resistance."""
+    """The copper loss 3 I^2 R of a three-phase winding at torque ``torque`` [W]: I = T / K_t
+    the phase current (A rms, K_t per A rms), R the resistance per phase; 0 without
+    motor.resistance."""
     resistance = np.nan_to_num(np.asarray(p["motor.resistance"], dtype=float), nan=0.0)
-    return (torque / np.asarray(p["motor.torque_constant"], dtype=float)[..., None]) ** 2 \
+    return 3.0 * (torque / np.asarray(p["motor.torque_constant"], dtype=float)[..., None]) ** 2 \
         * resistance[..., None]
 
 
