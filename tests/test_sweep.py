@@ -270,7 +270,11 @@ def test_a_resumed_store_is_complete(tmp_path, lower_axis):
     assert np.array_equal(ds.stable.values, full.stable.values)
 
 
-def test_ctrl_c_ends_a_sweep_cleanly_and_it_resumes(tmp_path):
+@pytest.mark.parametrize("presses", [1, 2])
+def test_ctrl_c_ends_a_sweep_cleanly_and_it_resumes(tmp_path, presses):
+    """One Ctrl-C lets the blocks in flight finish (a grace of seconds), a second ends the
+    workers mid-block; either way no worker outlives the sweep and --resume completes it
+    (benchmarks/bench_interrupt.py times both)."""
     cut = tmp_path / "cut.zarr"
     proc = subprocess.Popen([sys.executable, "-m", "feeddrive", "sweep", str(LOWER), *SPEC,
                              "--out", str(cut), "--chunk", "500"],
@@ -280,11 +284,20 @@ def test_ctrl_c_ends_a_sweep_cleanly_and_it_resumes(tmp_path):
     while time.time() < deadline and not (marks.exists() and len(list(marks.iterdir())) >= 3):
         time.sleep(0.05)
     proc.send_signal(signal.SIGINT)
+    if presses == 2:
+        time.sleep(0.2)
+        proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     if proc.returncode == 0:
         pytest.skip("the sweep finished before the interrupt arrived")
     assert proc.returncode == 130, err
     assert "--resume" in err and "Traceback" not in err and "KeyboardInterrupt" not in err
+    time.sleep(1.0)  # a worker left behind would notice its parent gone only after 0.5 s
+    from pathlib import Path
+
+    left = [p for p in Path("/proc").glob("[0-9]*/cmdline")
+            if _reads(p) and str(cut) in _reads(p)]
+    assert not left, "worker processes outlived the interrupted sweep"
     r = cli("sweep", LOWER, *SPEC, "--out", cut, "--chunk", "500", "--resume")
     assert r.returncode == 0, r.stderr
     ds = xr.open_zarr(cut).load()

@@ -10,6 +10,7 @@ from __future__ import annotations
 import itertools
 import json
 from collections.abc import Iterator
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from typing import Any
 
 import numpy as np
@@ -58,14 +59,23 @@ def _worker_init(parent: int) -> None:
     threading.Thread(target=watch, daemon=True).start()
 
 
+#: after a first Ctrl-C, the blocks in flight get this long to finish (and be marked done)
+#: before their workers are ended; a second Ctrl-C ends them at once [s]
+GRACE_S = 3.0
+
+
 def run_local(design_json, grid, todo, search: str = "certified", blocks: ZarrBlocks | None = None
               ) -> Iterator[tuple[int, dict[str, np.ndarray] | None]]:
     """Blocks on this machine: one worker process per core (the root finders hold the GIL
     too often for threads to scale), at most two blocks per worker in flight. With
-    ``blocks`` each block is written where it was computed (and None yielded for it)."""
+    ``blocks`` each block is written where it was computed (and None yielded for it).
+
+    A first Ctrl-C starts no more blocks and yields those that finish within
+    :data:`GRACE_S`; then, or at a second Ctrl-C, the workers are ended and
+    KeyboardInterrupt is raised. A block ended half-way is not marked done: ``--resume``
+    computes it again."""
     import multiprocessing
     import os
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
     workers = min(os.cpu_count() or 1, len(todo))
     if workers <= 1 or multiprocessing.current_process().daemon:
@@ -76,24 +86,61 @@ def run_local(design_json, grid, todo, search: str = "certified", blocks: ZarrBl
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init,
                                initargs=(os.getpid(),))
     try:
-        queue = iter(todo)
-        running = {}
-        for index, region in itertools.islice(queue, 2 * workers):
-            running[pool.submit(evaluate_block, design_json, grid, region, search,
-                                blocks, 1)] = index
-        while running:
-            done, _ = wait(running, return_when=FIRST_COMPLETED)
-            for fut in done:
-                index = running.pop(fut)
-                nxt = next(queue, None)
-                if nxt is not None:
-                    running[pool.submit(evaluate_block, design_json, grid, nxt[1],
-                                        search, blocks, 1)] = nxt[0]
-                yield index, fut.result()
-    except BaseException:  # Ctrl-C, an error or an abandoned sweep: start no more blocks
-        pool.shutdown(wait=True, cancel_futures=True)  # the few in flight end; none is left
+        yield from _pooled(pool, 2 * workers, iter(todo),
+                           lambda region: (evaluate_block, design_json, grid, region, search,
+                                           blocks, 1))
+    except BaseException:  # Ctrl-C, an error or an abandoned sweep: no block is left running
+        end_workers(pool)
         raise
     pool.shutdown(wait=True)
+
+
+def _pooled(pool, width: int, queue, call) -> Iterator[tuple[int, Any]]:
+    """(index, result) of the blocks of ``queue`` as ``pool`` finishes them, ``width`` in
+    flight; the first Ctrl-C stops the queue and gives those in flight :data:`GRACE_S`."""
+    import time
+
+    running: dict[Any, int] = {}
+
+    def submit(item) -> None:
+        running[pool.submit(*call(item[1]))] = item[0]
+
+    for item in itertools.islice(queue, width):
+        submit(item)
+    stop_at = None
+    while running:
+        try:
+            left = None if stop_at is None else max(stop_at - time.monotonic(), 0.0)
+            done, _ = wait(running, timeout=left, return_when=FIRST_COMPLETED)
+        except KeyboardInterrupt:
+            if stop_at is not None:
+                raise  # the second Ctrl-C
+            stop_at = time.monotonic() + GRACE_S
+            queue = iter(())
+            running = {f: i for f, i in running.items() if not f.cancel()}
+            continue
+        if not done:  # the grace is over
+            raise KeyboardInterrupt
+        for fut in done:
+            index = running.pop(fut)
+            nxt = next(queue, None)
+            if nxt is not None:
+                submit(nxt)
+            yield index, fut.result()
+    if stop_at is not None:
+        raise KeyboardInterrupt
+
+
+def end_workers(pool) -> None:
+    """End ``pool``'s worker processes now, mid-block if need be (Python 3.14 has
+    ``terminate_workers``; before it, the processes are terminated one by one)."""
+    terminate = getattr(pool, "terminate_workers", None)
+    if terminate is not None:
+        terminate()
+        return
+    for process in list((getattr(pool, "_processes", None) or {}).values()):
+        process.terminate()
+    pool.shutdown(wait=True, cancel_futures=True)
 
 
 def reach_scheduler(address: str) -> None:

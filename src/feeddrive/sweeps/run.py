@@ -120,10 +120,13 @@ def run_sweep(design: Design, grid: dict[str, Any], out: Path | None = None, *,
         design_json = design.model_dump_json()
         runner = (run_distributed(scheduler, design_json, grid, todo, search) if scheduler
                   else run_local(design_json, grid, todo, search, store.blocks))
-        for index, values in runner:
-            store.write(index, regions[index], values)
-            if progress:
-                progress(region_size(regions[index]))
+        try:
+            for index, values in runner:
+                store.write(index, regions[index], values)
+                if progress:
+                    progress(region_size(regions[index]))
+        finally:  # a Ctrl-C between two blocks ends the workers now, not at exit
+            runner.close()
         complete = True
     finally:
         store.close(complete)
