@@ -409,3 +409,28 @@ def test_a_metric_with_no_value_on_the_slice_is_said_not_drawn_empty(tmp_path, l
     lines = done.stderr.strip().splitlines()
     assert done.returncode == 2 and len(lines) == 1, done.stderr
     assert "loop_phase_margin_deg" in lines[0] and not (tmp_path / "p.png").exists()
+
+
+def test_a_slice_with_some_chunks_gone_is_a_stated_partial_figure(tmp_path, lower_axis):
+    """plot surface of a metric with its first chunk deleted: the figure is drawn, and one
+    warning counts the stable designs drawn blank (that chunk's), exit 0; a complete slice
+    draws with no warning."""
+    from _cli import run_cli
+
+    store = tmp_path / "s.zarr"
+    run_sweep(lower_axis, {"controller.kp": np.linspace(50, 200, 6),
+                           "controller.kv": np.linspace(50, 300, 6)}, store, chunk=9)
+    ds = fd.open_sweep(store)
+    args = ("plot", "surface", store, "--x", "controller.kp", "--y", "controller.kv", "--z",
+            "loop_phase_margin_deg")
+    whole = run_cli(*args, "--out", tmp_path / "whole.png")
+    assert whole.returncode == 0 and "warning" not in whole.stderr, whole.stderr
+    first = store / "loop_phase_margin_deg" / "c" / "0" / "0"
+    rows, cols = xr.open_zarr(store)["loop_phase_margin_deg"].encoding["chunks"]
+    held = int(ds.stable.values.sum())
+    first.unlink()
+    done = run_cli(*args, "--out", tmp_path / "p.png")
+    assert done.returncode == 0 and (tmp_path / "p.png").exists(), done.stderr
+    lost = int(ds.stable.values[:rows, :cols].sum())  # the first block's
+    assert lost > 0
+    assert f"no value at {lost} of the slice's {held} stable designs" in done.stderr

@@ -32,8 +32,9 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-__all__ = ["MODE", "PATIENCE", "SOURCES", "STALE_SECONDS", "announce", "compile_later", "digest",
-           "mark_ready", "marker_folder", "message", "ready", "warming_lock"]
+__all__ = ["MODE", "PATIENCE", "SOURCES", "STALE_SECONDS", "announce", "before_workers",
+           "compile_later", "digest", "mark_ready", "marker_folder", "message", "ready",
+           "warming_lock"]
 
 #: the environment variable that chooses a first run's way: "background" (the default) or
 #: "foreground" (compile on the first call, as the kernels' own tests and the warm-up do)
@@ -111,6 +112,21 @@ def announce(kernel: str, seconds: int, dispatcher=None) -> Iterator[None]:
         yield
     finally:
         timer.cancel()
+
+
+def before_workers(group: str, numpy_now: bool, kernel: str, seconds: int) -> None:
+    """In a process about to fork workers that each meet ``group``'s kernels (a sweep): the
+    command's one notice, printed here, so that the workers, which inherit that it was
+    printed, do not each print theirs. ``numpy_now``: their batches are small enough for the
+    numpy stages while a background warm-up compiles (:func:`compile_later`, which says so);
+    else each worker compiles ``kernel`` on its first call, about ``seconds``."""
+    if ready(group) or (numpy_now and compile_later(group)):
+        return
+    with _LOCK:
+        if _TOLD:
+            return
+        _TOLD.append(True)
+    print(message(kernel, seconds), file=sys.stderr, flush=True)
 
 
 def _group_of(dispatcher) -> str:

@@ -113,8 +113,9 @@ def plot_surface(
             levels = [quantity(b, "" if units == "1" else units, "--bound", positive=False)
                       for b in bound]
         try:
-            write_surface(target, ds, x, y, z, at=fixed, kind=kind.value, log=log,
-                          bounds=levels)
+            with warnings_to_stderr():
+                write_surface(target, ds, x, y, z, at=fixed, kind=kind.value, log=log,
+                              bounds=levels)
         except FeeddriveError:
             raise
         except (RuntimeError, ValueError) as exc:  # a codec's: a chunk that is not its data

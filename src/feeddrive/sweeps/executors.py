@@ -19,6 +19,7 @@ from ..analysis.evaluation import evaluate_batch
 from ..design.batch import make_batch
 from ..design.files import parse_design
 from ..errors import DesignError
+from .axes import region_size
 from .stores import ZarrBlocks
 
 __all__ = ["evaluate_block", "reach_scheduler", "run_distributed", "run_local"]
@@ -82,6 +83,7 @@ def run_local(design_json, grid, todo, search: str = "certified", blocks: ZarrBl
         for index, region in todo:
             yield index, evaluate_block(design_json, grid, region, search, blocks)
         return
+    _notice_before_workers(max(region_size(region) for _, region in todo), search)
     ctx = multiprocessing.get_context("fork")
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init,
                                initargs=(os.getpid(),))
@@ -93,6 +95,22 @@ def run_local(design_json, grid, todo, search: str = "certified", blocks: ZarrBl
         end_workers(pool)
         raise
     pool.shutdown(wait=True)
+
+
+def _notice_before_workers(block: int, search: str) -> None:
+    """A first run's one notice about the kernels, from the sweep process (not one from each
+    worker): blocks of ``block`` designs run the numpy stages while a background warm-up
+    compiles, or each worker compiles the kernels on its first block (nothing where the
+    blocks are too small for the kernels: evaluation._compiled decides as here)."""
+    from .._compiling import before_workers
+    from ..analysis import evaluation
+    from ..analysis._kernel import AVAILABLE, COMPILE_SECONDS
+
+    least = (evaluation.AUTO_COMPILED_CERTIFIED if search == "certified"
+             else evaluation.AUTO_COMPILED)
+    if AVAILABLE and block >= least:
+        before_workers("analysis", block <= evaluation.NUMPY_WHILE_COMPILING,
+                       "the certified frequency search, in each sweep worker", COMPILE_SECONDS)
 
 
 def _pooled(pool, width: int, queue, call) -> Iterator[tuple[int, Any]]:
