@@ -13,8 +13,9 @@ import xarray as xr
 
 from ..design.batch import make_batch
 from ..design.schema import Design
+from ..model.controller import controller_from_values
 from ..model.mechanics import derive
-from ..model.sizing import axis_of, cycle_loads, moves_of
+from ..model.sizing import axis_of, cycle_loads, followed_loads, moves_of
 
 __all__ = ["PHASES", "duty_cycle"]
 
@@ -39,7 +40,10 @@ def duty_cycle(design: Design) -> xr.Dataset:
         as makers' sheets list it: ``phase_move``, ``phase_kind`` (accelerate, constant,
         decelerate, dwell), ``phase_start_s``, ``phase_duration_s``, ``phase_speed_m_s``,
         ``phase_axial_load_n``, ``phase_motor_torque_nm`` (the largest in modulus, signed)
-        and ``phase_rms_torque_nm``. Every variable has ``units`` and ``long_name``.
+        and ``phase_rms_torque_nm``. Every variable has ``units`` and ``long_name``. With
+        ``operation.sizing_source = "closed_loop"`` the speeds, loads and torques are those
+        of the motion the closed loop makes (each sample a piece; docs/model.md, "Sizing on
+        the closed loop"), the phases the profile's.
 
     Examples
     --------
@@ -51,7 +55,12 @@ def duty_cycle(design: Design) -> xr.Dataset:
     batch = make_batch(design)
     p = batch.values
     mech = derive(p, batch.reference_diameter)
-    loads = cycle_loads(moves_of(p, mech.acceleration), axis_of(p))
+    ax, moves = axis_of(p), moves_of(p, mech.acceleration)
+    followed = design.operation.sizing_source == "closed_loop"
+    if followed:  # the motion the closed loop makes of the profile
+        loads = followed_loads(moves, ax, mech.two_mass, controller_from_values(p))
+    else:
+        loads = cycle_loads(moves, ax)
     seg = loads.segments
     dt = np.asarray(seg.duration, dtype=float)
     start = np.concatenate([[0.0], np.cumsum(dt)[:-1]])
@@ -74,7 +83,8 @@ def duty_cycle(design: Design) -> xr.Dataset:
     if curve is not None:
         attrs["peak_torque_curve"] = [list(row) for row in curve]
     out = xr.Dataset(
-        {"position_m": var(position, "m", "table position"),
+        {"position_m": var(position, "m", "table position" if not followed
+                           else "the profile's position command (the table follows it)"),
          "speed_m_s": var(loads.speed, "m/s", "table speed"),
          "acceleration_m_s2": var(loads.acceleration, "m/s^2", "table acceleration"),
          "axial_load_n": var(loads.force, "N", "axial load on the nut"),

@@ -101,7 +101,10 @@ def mechanical_metrics(mech: Mechanics, p: dict[str, np.ndarray],
     a1, a2, a3, b1 = two.eq7_coefficients(damper=False)
     out.update(plant_a1=a1, plant_a2=a2, plant_a3=a3, plant_b1=b1)
     with np.errstate(divide="ignore", invalid="ignore"):
-        sizing = sizing_metrics(p, mech.critical_speed, mech.buckling_load, mech.acceleration)
+        followed = (two, controller_from_values(p)) if np.any(
+            np.asarray(p["operation.sizing_source"]) == "closed_loop") else ()
+        sizing = sizing_metrics(p, mech.critical_speed, mech.buckling_load, mech.acceleration,
+                                *followed)
     out.update({k: getattr(sizing, v) for k, v in _SIZING.items()})
     return {k: np.broadcast_to(v, shape).copy() for k, v in out.items()}
 

@@ -371,6 +371,9 @@ class Operation(_Section):
         "the constant-speed phase: mu times it adds to the axial load there")
     holding_brake: bool = Field(False, description="a brake, not the motor, holds the axis "
                                 "during dwells")
+    sizing_source: Literal["profile", "closed_loop"] = Field(
+        "profile", description="the motion the torques are sized on: the ideal profile, or "
+        "the closed loop's (the controller and plant following it: the servo lag)")
     moves: tuple[Move, ...] = Field((), description="a cycle of moves ([[operation.moves]]) "
                                     "instead of one move out and back")
     load_spectrum: tuple[tuple[float, float, float], ...] | None = Field(

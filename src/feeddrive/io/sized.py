@@ -30,6 +30,7 @@ SIZED = (
     ("operation.move_length", "move length", "mm", 1e3),
     ("operation.dwell", "dwell", "s", 1.0),
     ("operation.axial_load", "axial load at constant speed", "N", 1.0),
+    ("operation.sizing_source", "torques sized on (profile or closed_loop)", "", 1.0),
     ("controller.sampling_period", "sampling period T_s", "ms", 1e3),
     ("controller.kp", "position gain K_p", "1/s", 1.0),
     ("controller.kv", "velocity gain K_v", "V s/m", 1.0),

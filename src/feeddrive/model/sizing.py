@@ -24,7 +24,7 @@ power T omega and |F|^3 v exactly.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -32,8 +32,8 @@ import numpy as np
 from .cycle import SEGMENTS_PER_MOVE, Moves, Segments, move_segments
 from .mechanics import GRAVITY, screw_inertia
 
-__all__ = ["Axis", "CycleLoads", "SizingMetrics", "axis_of", "cycle_loads", "mean_load",
-           "moves_of", "rated_life_hours", "sizing_metrics"]
+__all__ = ["Axis", "CycleLoads", "SizingMetrics", "axis_of", "cycle_loads", "followed_loads",
+           "mean_load", "moves_of", "rated_life_hours", "sizing_loads", "sizing_metrics"]
 
 _NODES, _WEIGHTS = np.polynomial.legendre.leggauss(3)
 
@@ -286,6 +286,48 @@ def cycle_loads(moves: Moves, ax: Axis) -> CycleLoads:
                       motor_torque=tm, motor_speed=omega)
 
 
+def followed_loads(moves: Moves, ax: Axis, two_mass, ctrl) -> CycleLoads:
+    """The cycle of ``moves`` as the closed loop of ``two_mass`` and ``ctrl`` follows it
+    (:mod:`feeddrive.model.servo_lag`), through the same load chain as :func:`cycle_loads`:
+    each sample a piece of constant acceleration at its ends and 3 Gauss nodes. The points'
+    ``segment`` is the profile's segment each sample starts in, one row per design."""
+    from .servo_lag import followed_segments
+
+    seg = move_segments(moves)
+    g = GRAVITY * np.sin(ax.inclination)
+    pieces, start, batch = followed_segments(seg, two_mass, ctrl,
+                                             ((ax.table_mass - ax.counterweight) * g, g))
+    n = pieces.duration.shape[0]
+    dt = np.asarray(seg.duration, dtype=float)
+    flat_ax = Axis(**{f.name: np.broadcast_to(np.asarray(getattr(ax, f.name)),
+                                              batch).reshape(n) for f in fields(ax)})
+    values, (_, pieces_per, points) = _group(pieces, flat_ax, 0)
+    tau, weight, f, ts, tm, speed, acc = values
+    per_point = pieces_per * points
+    seg_start = np.broadcast_to(np.cumsum(dt, axis=-1) - dt, batch + dt.shape[-1:]).reshape(n, -1)
+    t_k = np.arange(start.shape[-1]) * float(np.max(ctrl.sampling_period))
+    offset = t_k - np.take_along_axis(seg_start, start, axis=-1)
+    segment = np.repeat(start, per_point, axis=-1)
+    omega = speed / flat_ax.lead_ratio[:, None] * flat_ax.ratio[:, None]
+    out = {"segment": segment, "time": np.repeat(offset, per_point, axis=-1) + tau,
+           "weight": weight, "speed": speed, "acceleration": acc, "force": f,
+           "screw_torque": ts, "motor_torque": tm, "motor_speed": omega}
+    return CycleLoads(segments=seg, **{k: v.reshape(batch + v.shape[-1:])
+                                       for k, v in out.items()})
+
+
+def sizing_loads(p, ax: Axis, moves: Moves, two_mass=None, ctrl=None) -> list[tuple]:
+    """The cycle's loads by ``operation.sizing_source``: [(loads, where)] with ``where`` the
+    designs they are for (True: all), the profile's and, where asked and ``two_mass`` and
+    ``ctrl`` are given, the closed loop's."""
+    source = np.asarray(p.get("operation.sizing_source", "profile"))
+    closed = source == "closed_loop"
+    if not closed.any() or two_mass is None:
+        return [(cycle_loads(moves, ax), True)]
+    followed = (followed_loads(moves, ax, two_mass, ctrl), closed)
+    return [followed] if closed.all() else [(cycle_loads(moves, ax), ~closed), followed]
+
+
 @dataclass(frozen=True)
 class SizingMetrics:
     """The sizing metrics of a batch, SI units (NaN where an input is not given); the keys of
@@ -359,16 +401,30 @@ def _available_torque(p, omega) -> np.ndarray:
     return out
 
 
-def sizing_metrics(p, mech_critical_speed, buckling_load, acceleration) -> SizingMetrics:
+def sizing_metrics(p, mech_critical_speed, buckling_load, acceleration, two_mass=None,
+                   ctrl=None) -> SizingMetrics:
     """Every sizing check of a batch ``p`` (dotted key -> array).
 
     ``mech_critical_speed`` [m/s] and ``buckling_load`` [N] are Eqs. 21-22 of the mechanics
     (on the root diameter where given); ``acceleration`` [m/s^2] is the axis's when the
-    operation gives no ramp of its own.
+    operation gives no ramp of its own. ``two_mass`` and ``ctrl``, the batch's plant and
+    controller, size the designs of ``operation.sizing_source = "closed_loop"`` on the
+    motion of their closed loop (:func:`followed_loads`).
     """
     ax = axis_of(p)
     moves = moves_of(p, acceleration)
-    loads = cycle_loads(moves, ax)
+    parts = [(_sized(p, ax, moves, loads, mech_critical_speed, buckling_load), where)
+             for loads, where in sizing_loads(p, ax, moves, two_mass, ctrl)]
+    if len(parts) == 1:
+        return parts[0][0]
+    (profile, _), (followed, closed) = parts
+    return SizingMetrics(**{f.name: np.where(closed, getattr(followed, f.name),
+                                             getattr(profile, f.name)) for f in fields(profile)})
+
+
+def _sized(p, ax: Axis, moves: Moves, loads: CycleLoads, mech_critical_speed,
+           buckling_load) -> SizingMetrics:
+    """The sizing checks of the cycle's ``loads``."""
     cycle_time = np.sum(loads.segments.duration, axis=-1)
     f_max = np.max(np.abs(loads.force), axis=-1)
     return SizingMetrics(
@@ -444,8 +500,8 @@ def _regeneration(p, loads: CycleLoads, cycle_time) -> dict[str, np.ndarray]:
     tm = loads.motor_torque
     rate = np.maximum(-tm * loads.motor_speed - _winding_loss(p, tm), 0.0)
     energy = rate * loads.weight
-    move = loads.segment // SEGMENTS_PER_MOVE
-    per_move = np.stack([np.sum(energy[..., move == m], axis=-1)
+    move = loads.segment // SEGMENTS_PER_MOVE  # (points,), or a row per design
+    per_move = np.stack([np.sum(np.where(move == m, energy, 0.0), axis=-1)
                          for m in range(int(move.max()) + 1)], axis=-1)
     regen = np.sum(energy, axis=-1)
     return {"regen_energy": regen, "regen_power": regen / cycle_time,

@@ -18,7 +18,7 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
-__all__ = ["TwoMass"]
+__all__ = ["TwoMass", "zoh"]
 
 
 @dataclass(frozen=True)
@@ -191,3 +191,16 @@ class TwoMass:
     def rigid_body_gain(self) -> np.ndarray:
         """Acceleration per volt of the rigid axis, R K_t / J_eq [m/(V s^2)]."""
         return self.lead_ratio * self.torque_per_volt / self.rigid_inertia
+
+
+def zoh(a: np.ndarray, b: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """The exact ZOH over ``h`` [s] of x' = A x + B w for a stack of designs: (A_h, B_h), by
+    the matrix exponential of [[A, B], [0, 0]] h."""
+    import scipy.linalg
+
+    n, m = a.shape[-1], b.shape[-1]
+    big = np.zeros(a.shape[:-2] + (n + m, n + m))
+    big[..., :n, :n] = a * h
+    big[..., :n, n:] = b * h
+    e = scipy.linalg.expm(big)
+    return e[..., :n, :n], e[..., :n, n:]

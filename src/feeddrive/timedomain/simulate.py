@@ -31,7 +31,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 import xarray as xr
 
 from ..design.batch import designs_batch
@@ -41,7 +40,7 @@ from ..model.controller import StepGains, control_step, controller_from_values
 from ..model.drive import drive_z_batch
 from ..model.mechanics import derive
 from ..model.sizing import axis_of
-from ..model.twomass import TwoMass
+from ..model.twomass import TwoMass, zoh
 from . import _kernel as compiled
 
 __all__ = ["ENGINES", "TRACES", "AxisParameters", "DiscreteModels", "Run", "axis_parameters",
@@ -184,24 +183,14 @@ class DiscreteModels:
     substeps: int
 
 
-def _augmented_zoh(a: np.ndarray, b: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
-    """ZOH over h of x' = A x + B w for a stack of designs: (A_h, B_h)."""
-    n, m = a.shape[-1], b.shape[-1]
-    big = np.zeros(a.shape[:-2] + (n + m, n + m))
-    big[..., :n, :n] = a * h
-    big[..., :n, n:] = b * h
-    e = scipy.linalg.expm(big)
-    return e[..., :n, :n], e[..., :n, n:]
-
-
 def discrete_models(params: AxisParameters, substeps: int | None = None) -> DiscreteModels:
     """The sample and sub-step models; ``substeps`` defaults to 1 for a linear batch and 16
     when friction or backlash is on."""
     m = substeps or (16 if params.nonlinear else 1)
     t = params.sampling_period
     a, b = params.two_mass.state_space(disturbances=True)
-    a_h, b_h = _augmented_zoh(a, b, t / m)
-    a_t, b_t = _augmented_zoh(a, b, t)
+    a_h, b_h = zoh(a, b, t / m)
+    a_t, b_t = zoh(a, b, t)
     return DiscreteModels(a_t=a_t, b_t=b_t, ab_t=np.concatenate([a_t, b_t], axis=2),
                           a_h=a_h, b_h=b_h, h=t / m, substeps=m)
 
