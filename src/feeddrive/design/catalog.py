@@ -20,7 +20,7 @@ from ..errors import DesignError
 from .schema import SECTION_MODELS
 from .units import to_si
 
-__all__ = ["KINDS", "SHIPPED", "Catalog", "apply_catalog", "load_catalog"]
+__all__ = ["KINDS", "METADATA", "SHIPPED", "Catalog", "apply_catalog", "load_catalog"]
 
 SHIPPED = Path(__file__).resolve().parents[1] / "catalogs" / "standard.toml"
 #: the sections a catalogue can fill

@@ -22,7 +22,8 @@ from ..errors import DesignError
 from .axes import region_size
 from .stores import ZarrBlocks
 
-__all__ = ["evaluate_block", "reach_scheduler", "run_distributed", "run_local"]
+__all__ = ["GRACE_S", "end_workers", "evaluate_block", "reach_scheduler", "run_distributed",
+           "run_local"]
 
 
 def evaluate_block(design_json: str, grid: dict[str, np.ndarray], region: tuple[slice, ...],

@@ -244,6 +244,10 @@ def _mark_completeness(ds: xr.Dataset, path: Path) -> xr.Dataset:
         if "certified" in ds:  # stored as 1.0 / 0.0, NaN until computed (a store before it
             ds["certified"] = ds["certified"].astype(bool)  # was a metric has none)
         return ds
+    computed = ~stable.isnull()  # a block ended while it was written: its other metrics may
+    for key in ds.data_vars:     # be in the store before its ``stable``; they read as missing
+        if key != "stable":
+            ds[key] = ds[key].where(computed)
     warnings.warn(f"{path}: the sweep is not finished: {total - missing} of {total} designs are "
                   "computed; the rest read as missing (NaN). Finish it with resume.",
                   UserWarning, stacklevel=3)
