@@ -89,6 +89,34 @@ def test_imports_run_one_way(path):
         assert target in ALLOWED[own], f"{_name(path)}:{line} imports {module} ({own} -> {target})"
 
 
+@pytest.mark.parametrize("layer", CORE)
+def test_no_two_modules_of_a_core_layer_import_each_other(layer):
+    """Within design, model and analysis the modules' imports (at the top or inside a
+    function) form no circle: model/mechanics.py and model/sizing.py read the axis's shared
+    quantities from model/axis.py and the cycle's loads from model/loads.py."""
+    graph = {}
+    for path in MODULES:
+        name = _name(path)
+        if _layer(name) == layer and path.name != "__init__.py":
+            graph[name] = {m for m, _ in _imports(path) if _layer(m) == layer and m != name
+                           and not m.endswith(f".{layer}") and m != f"feeddrive.{layer}"}
+    state: dict[str, int] = {}
+
+    def visit(node, trail):
+        if state.get(node) == 1:
+            pytest.fail("import circle: " + " -> ".join(trail[trail.index(node):] + [node]))
+        if state.get(node) == 2 or node not in graph:
+            return
+        state[node] = 1
+        for nxt in sorted(graph[node]):
+            visit(nxt, trail + [node])
+        state[node] = 2
+
+    for node in sorted(graph):
+        visit(node, [])
+    assert len(graph) >= 5
+
+
 @pytest.mark.parametrize("path", [p for p in MODULES if _layer(_name(p)) in CORE],
                          ids=lambda p: _name(p))
 def test_the_core_imports_no_presentation_library(path):

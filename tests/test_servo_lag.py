@@ -12,11 +12,11 @@ import pytest
 import feeddrive as fd
 from feeddrive.design import with_values
 from feeddrive.design.batch import make_batch
+from feeddrive.model.axis import axis_of, moves_of
 from feeddrive.model.controller import controller_from_values
 from feeddrive.model.cycle import move_segments
 from feeddrive.model.mechanics import derive
 from feeddrive.model.servo_lag import command_at, follow
-from feeddrive.model.sizing import axis_of, moves_of
 from feeddrive.timedomain.simulate import simulate_axes
 
 from conftest import EXAMPLES

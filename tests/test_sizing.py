@@ -14,6 +14,8 @@ import feeddrive as fd
 from feeddrive.design import with_values
 from feeddrive.model.sizing import rated_life_hours
 
+from conftest import EXAMPLES
+
 G = 9.80665
 SIZED = {"operation.rapid_speed": 0.5, "operation.max_acceleration": 2.0,
          "operation.move_length": 0.4, "operation.dwell": 0.2, "operation.axial_load": 300.0,
@@ -271,3 +273,34 @@ def test_a_load_spectrum_gives_f_m_and_the_life_by_the_makers_rule(lower_axis):
     for bad in ([["2000 N", "100 rpm", "40 %"]], [["2 m", "100 rpm", "100 %"]], [[1, 2]]):
         with pytest.raises(fd.DesignError, match="operation.load_spectrum"):
             with_values(lower_axis, {"operation.load_spectrum": bad})
+
+
+def test_the_cycle_is_evaluated_once_for_the_nut_rule_and_the_sizing(monkeypatch):
+    """A HIWIN single nut's stiffness rule reads the cycle's F_m; the sizing reuses those
+    loads (Mechanics.cycle_loads) rather than evaluating the cycle again, and its F_m is the
+    rule's."""
+    from feeddrive.model import loads, mechanics, sizing
+
+    calls = []
+
+    def counted(*args, **kwargs):
+        calls.append(1)
+        return loads.cycle_loads(*args, **kwargs)
+
+    monkeypatch.setattr(mechanics, "cycle_loads", counted)
+    monkeypatch.setattr(sizing, "cycle_loads", counted)
+    design = fd.load_design(EXAMPLES / "xy_table_lower_axis.toml",
+                            {"screw.model": "R25-10K4-FSC"})
+    assert design.screw.nut_stiffness_rule == "hiwin-single"
+    ds = fd.evaluate(design)
+    assert len(calls) == 1
+    from feeddrive.design.batch import make_batch
+    from feeddrive.model.axis import axis_acceleration
+
+    f_m = ds.mean_axial_load_n.item()
+    assert f_m > 0
+    p = make_batch(design).values
+    k_nut, _ = mechanics.nut_stiffness(p, axis_acceleration(p))
+    k_table, rating = design.screw.nut_stiffness, design.screw.dynamic_load_rating
+    assert float(k_nut) == pytest.approx(0.8 * k_table * np.cbrt(f_m / (0.28 * rating)),
+                                         rel=1e-12)  # HIWIN's rule at the sizing's F_m

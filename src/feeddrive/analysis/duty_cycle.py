@@ -13,9 +13,11 @@ import xarray as xr
 
 from ..design.batch import make_batch
 from ..design.schema import Design
+from ..model.axis import axis_of, moves_of
 from ..model.controller import controller_from_values
+from ..model.loads import cycle_loads
 from ..model.mechanics import derive
-from ..model.sizing import axis_of, cycle_loads, followed_loads, moves_of
+from ..model.sizing import followed_loads
 
 __all__ = ["PHASES", "duty_cycle"]
 
@@ -59,8 +61,8 @@ def duty_cycle(design: Design) -> xr.Dataset:
     followed = design.operation.sizing_source == "closed_loop"
     if followed:  # the motion the closed loop makes of the profile
         loads = followed_loads(moves, ax, mech.two_mass, controller_from_values(p))
-    else:
-        loads = cycle_loads(moves, ax)
+    else:  # the mechanics' nut rule may have computed them already
+        loads = mech.cycle_loads if mech.cycle_loads is not None else cycle_loads(moves, ax)
     seg = loads.segments
     dt = np.asarray(seg.duration, dtype=float)
     start = np.concatenate([[0.0], np.cumsum(dt)[:-1]])

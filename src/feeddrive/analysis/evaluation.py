@@ -104,7 +104,7 @@ def mechanical_metrics(mech: Mechanics, p: dict[str, np.ndarray],
         followed = (two, controller_from_values(p)) if np.any(
             np.asarray(p["operation.sizing_source"]) == "closed_loop") else ()
         sizing = sizing_metrics(p, mech.critical_speed, mech.buckling_load, mech.acceleration,
-                                *followed)
+                                *followed, profile=mech.cycle_loads)
     out.update({k: getattr(sizing, v) for k, v in _SIZING.items()})
     return {k: np.broadcast_to(v, shape).copy() for k, v in out.items()}
 

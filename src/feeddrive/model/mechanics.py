@@ -15,12 +15,22 @@ import numpy as np
 
 from ..design.batch import NUT_POSITION, PAYLOAD, make_batch
 from ..design.schema import Design
+from .axis import (
+    GRAVITY,
+    axis_acceleration,
+    axis_of,
+    lead_ratio,
+    motor_side_inertia,
+    moves_of,
+    screw_side_inertia,
+    table_mass,
+)
 from .drive import current_loop_of
+from .loads import CycleLoads, cycle_loads, mean_load
 from .twomass import TwoMass
 
 __all__ = [
     "BUCKLING_FACTOR",
-    "GRAVITY",
     "MODE_FACTOR",
     "Mechanics",
     "abbe_offset",
@@ -32,13 +42,10 @@ __all__ = [
     "equivalent_stiffness",
     "nut_stiffness",
     "screw_axial_stiffness",
-    "screw_inertia",
     "table_deformation",
     "torsional_stiffness",
     "two_mass_of",
 ]
-
-GRAVITY = 9.80665  # m/s^2
 
 #: lambda of Eq. 20 for each mounting (first bending mode of a beam)
 MODE_FACTOR = {"fixed-fixed": 4.730, "fixed-supported": 3.927,
@@ -92,11 +99,6 @@ def equivalent_stiffness(lead_ratio, efficiency, k_theta, k_axial):
     return 1.0 / (lead_ratio**2 / (efficiency * k_theta) + 1.0 / k_axial)
 
 
-def screw_inertia(diameter, length, density):
-    """Screw rotational inertia pi rho L D^4 / 32 [kg*m^2]."""
-    return np.pi * density * length * diameter**4 / 32.0
-
-
 def critical_speed(diameter, lead, length, elastic_modulus, density, mode_factor):
     """Eqs. 20-21: V_c = (lambda^2/(8 pi)) (D l / L^2) sqrt(E/rho) [m/s]."""
     return mode_factor**2 / (8.0 * np.pi) * diameter * lead / length**2 * np.sqrt(
@@ -144,6 +146,9 @@ class Mechanics:
     deformation: np.ndarray          # delta_c, Eq. 27 [m]
     required_torque: np.ndarray      # tau_max, Eq. 29 [N m]
     acceleration: np.ndarray         # a_max, the axis's acceleration [m/s^2]
+    #: the profile's cycle loads where a nut's stiffness rule read them (the sizing reuses
+    #: them), else None
+    cycle_loads: CycleLoads | None = None
 
 
 def derive(p: Mapping[str, np.ndarray], reference_diameter) -> Mechanics:
@@ -178,16 +183,14 @@ def derive(p: Mapping[str, np.ndarray], reference_diameter) -> Mechanics:
                                   k_cp)
     k_theta = np.where(np.isnan(p["transmission.torsional_stiffness"]), k_theta,
                        1.0 / (1.0 / k_theta + 1.0 / p["transmission.torsional_stiffness"]))
-    accel = np.where(np.isnan(p["operation.max_acceleration"]),
-                     p["operation.feed"] ** 2 / p["operation.circle_radius"],
-                     p["operation.max_acceleration"])
+    accel = axis_acceleration(p)
     # at a nut position, the makers' area: on the root diameter where it is given
     area_d = np.where(np.isnan(x) | np.isnan(p["screw.root_diameter"]), d,
                       p["screw.root_diameter"])
     k_screw = screw_axial_stiffness(area_d, length, p["screw.elastic_modulus"],
                                     p["screw.mounting"], x)
-    k_axial = axial_stiffness(d, length, p["screw.elastic_modulus"],
-                              nut_stiffness(p, accel) * scale,
+    k_nut, loads = nut_stiffness(p, accel)
+    k_axial = axial_stiffness(d, length, p["screw.elastic_modulus"], k_nut * scale,
                               p["screw.support_stiffness"] * scale, k_screw)
     two_mass = _two_mass(p, k_theta, k_axial)
     mass, ratio, j1 = two_mass.table_mass, two_mass.lead_ratio, two_mass.motor_side_inertia
@@ -214,30 +217,32 @@ def derive(p: Mapping[str, np.ndarray], reference_diameter) -> Mechanics:
         # Eq. 29: tau = J_eq a / R with J_eq = J_1 + M_t R^2 (R and J_1 at the motor)
         required_torque=(j1 + mass * ratio**2) * accel / ratio,
         acceleration=accel,
+        cycle_loads=loads,
     )
 
 
-def nut_stiffness(p: Mapping[str, np.ndarray], acceleration) -> np.ndarray:
+def nut_stiffness(p: Mapping[str, np.ndarray], acceleration
+                  ) -> tuple[np.ndarray, CycleLoads | None]:
     """K_nt [N/m] as ``screw.nut_stiffness_rule`` reads ``screw.nut_stiffness``: as given, or by
     HIWIN's rule for its table values (catalogue section 3.7.7): a preloaded nut
     0.8 K (F_pr / (0.1 C_a))^(1/3), a single nut 0.8 K (F / (0.28 C_a))^(1/3) under the axial
     load F, here the cycle's mean axial load F_m (the table value where the cycle is not
-    given). F_pr defaults to the table's 0.1 C_a; without C_a the value is taken as given."""
+    given). F_pr defaults to the table's 0.1 C_a; without C_a the value is taken as given.
+    Returns K_nt and the cycle's loads where the rule read them (None where no rule did)."""
     k = p["screw.nut_stiffness"]
     rule = np.asarray(p["screw.nut_stiffness_rule"])
     if not np.any(rule != "given"):
-        return k
-    from .sizing import axis_of, cycle_loads, mean_load, moves_of  # sizing reads mechanics
-
+        return k, None
     rating = p["screw.dynamic_load_rating"]
     preload = np.where(np.isnan(p["screw.preload"]), 0.1 * rating, p["screw.preload"])
     preloaded = 0.8 * k * np.cbrt(preload / (0.1 * rating))
     with np.errstate(invalid="ignore", divide="ignore"):
-        f_m = mean_load(cycle_loads(moves_of(p, acceleration), axis_of(p)), False)
+        loads = cycle_loads(moves_of(p, acceleration), axis_of(p))
+        f_m = mean_load(loads, False)
     single = np.where(np.isnan(f_m), k, 0.8 * k * np.cbrt(f_m / (0.28 * rating)))
     ruled = np.where(rule == "hiwin-preloaded", preloaded,
                      np.where(rule == "hiwin-single", single, k))
-    return np.where(np.isnan(rating), k, ruled)  # no rating: the rule cannot be applied
+    return np.where(np.isnan(rating), k, ruled), loads  # no rating: the rule cannot apply
 
 
 def two_mass_of(design: Design) -> TwoMass:
@@ -269,20 +274,16 @@ def _two_mass(p: Mapping[str, np.ndarray], k_theta, k_axial) -> TwoMass:
     the stage's own stiffness, all taken at the screw) reflects as K_theta/i^2, so that its
     share of Eq. 6, R^2/K_theta, is the same at either shaft; eta becomes eta eta_t.
     """
-    d, length = p["screw.diameter"], p["screw.length"]
     i = p["transmission.ratio"]
     eta = p["screw.efficiency"] * p["transmission.efficiency"]
-    ratio = p["screw.lead"] / (2.0 * np.pi) / i
+    ratio = lead_ratio(p) / i
     point = p.get(PAYLOAD, np.nan)  # an envelope's payload, in place of operation.payload
     payload = np.where(np.isnan(point), p["operation.payload"], point)
-    mass = np.where(np.isnan(p["table.mass"]),
-                    p["table.density"] * p["table.width"] * p["table.length"] * p["table.height"],
-                    p["table.mass"]) + payload + p["operation.counterweight"]
+    mass = table_mass(p) + payload + p["operation.counterweight"]
     voltage = p["amplifier.mode"] == "voltage"
     k_t = p["motor.torque_constant"]
-    screw_side = screw_inertia(d, length, p["screw.density"]) + p["transmission.screw_side_inertia"]
-    j1 = _measured(p["measured.motor_side_inertia"], p["motor.inertia"] + p["coupling.inertia"]
-                   + p["transmission.motor_side_inertia"] + screw_side / i**2)
+    j1 = _measured(p["measured.motor_side_inertia"],
+                   motor_side_inertia(p) + screw_side_inertia(p) / i**2)
     # a measured mode omega_n sets K_eq = omega_n^2 / (1/M_t + R^2/(eta J_1))
     from_mode = p["measured.natural_frequency"] ** 2 / (1.0 / mass + ratio**2 / (eta * j1))
     k_eq = _measured(p["measured.equivalent_stiffness"],

@@ -1,331 +1,53 @@
-"""Axis sizing beyond Part I: the duty cycle's forces, torques, powers and the makers' checks.
+"""Axis sizing beyond Part I: the makers' checks on the duty cycle's loads.
 
 The formulas are those of ball-screw makers' selection guides and servo makers' sizing
-procedures (docs/model.md, "Sizing checks"). Every
-function broadcasts over a batch; an input that is NaN (a key the design file does not give)
-makes the metrics that need it NaN.
-
-Per segment of the cycle (:mod:`.cycle`), positive pushing the table forward (up on an axis
-inclined by theta), the axial force on the nut is
-
-    F = (M + m_cw) a + s_v (mu M g cos theta + f) + (M - m_cw) g sin theta + s_v F_a,
-
-F_a in constant-speed segments only. At the screw the torque is F R / eta where the motor drives
-(F v > 0) and F R eta' where the load drives it back, plus the screw side's inertia; at the motor
-it is that over i eta_t (i eta_t^-1 ... eta_t / i where the load drives), plus the motor side's
-inertia. In a dwell the axis is held: (M - m_cw) g sin theta R eta' (0 with a holding brake).
-
-Within a constant-jerk segment the force is linear in time, so each branch (motor or load
-driving, at the screw and at the transmission) holds over pieces of a segment that split at
-the roots of F, of the screw's torque and of the motor's: 8 pieces a segment. On a piece every
-torque is linear in time and the speed quadratic, so a 3-point Gauss rule integrates T^2, the
-power T omega and |F|^3 v exactly.
+procedures (docs/model.md, "Sizing checks"): peak and RMS torque against the motor's limits,
+inertia ratio, speeds, life, static and buckling safety, regeneration, holding and brake. The
+loads they read are :mod:`.loads`' (on the profile, or as the closed loop follows it: the
+``operation.sizing_source``), the axis's quantities :mod:`.axis`'. Every function broadcasts
+over a batch; an input that is NaN (a key the design file does not give) makes the metrics
+that need it NaN.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
-from typing import Any
 
 import numpy as np
 
-from .cycle import SEGMENTS_PER_MOVE, Moves, Segments, move_segments
-from .mechanics import GRAVITY, screw_inertia
+from .axis import GRAVITY, Axis, axis_of, moves_of
+from .cycle import SEGMENTS_PER_MOVE, Moves, move_segments
+from .loads import CycleLoads, cycle_loads, mean_load, sampled_loads
+from .servo_lag import followed_segments
 
-__all__ = ["Axis", "CycleLoads", "SizingMetrics", "axis_of", "cycle_loads", "followed_loads",
-           "mean_load", "moves_of", "rated_life_hours", "sizing_loads", "sizing_metrics"]
-
-_NODES, _WEIGHTS = np.polynomial.legendre.leggauss(3)
-
-
-@dataclass(frozen=True)
-class Axis:
-    """What the sizing needs of an axis, SI, arrays broadcast over the batch.
-
-    table_mass [kg] (without payload), counterweight [kg], lead_ratio R = l/2pi [m/rad],
-    efficiency eta, reverse_efficiency eta', ratio i (motor turns per screw turn),
-    transmission_efficiency eta_t, motor_side_inertia (rotor, coupling, motor-side pulley)
-    and screw_side_inertia (screw, screw-side pulley) [kg m^2], guide_friction mu,
-    guide_resistance f [N], inclination theta [rad], holding_brake (bool), drag_torque [N m]
-    at the screw (nut preload, support bearings, seals: against the motion in every moving
-    phase, never an axial load), standstill_torque [N m] at the motor in the dwells (NaN:
-    the holding torque).
-    """
-
-    table_mass: Any
-    counterweight: Any
-    lead_ratio: Any
-    efficiency: Any
-    reverse_efficiency: Any
-    ratio: Any
-    transmission_efficiency: Any
-    motor_side_inertia: Any
-    screw_side_inertia: Any
-    guide_friction: Any
-    guide_resistance: Any
-    inclination: Any
-    holding_brake: Any
-    drag_torque: Any = 0.0
-    standstill_torque: Any = np.nan
-
-    def gravity_force(self, payload=0.0):
-        """(M + payload - m_cw) g sin theta [N]: what the axis must be held against."""
-        return ((self.table_mass + payload - self.counterweight) * GRAVITY
-                * np.sin(self.inclination))
-
-
-def axis_of(p) -> Axis:
-    """The :class:`Axis` of a batch ``p`` (dotted key -> array)."""
-    mass = np.where(np.isnan(p["table.mass"]),
-                    p["table.density"] * p["table.width"] * p["table.length"] * p["table.height"],
-                    p["table.mass"])
-    eta = p["screw.efficiency"]
-    j_screw = screw_inertia(p["screw.diameter"], p["screw.length"], p["screw.density"])
-    return Axis(
-        table_mass=mass, counterweight=p["operation.counterweight"],
-        lead_ratio=p["screw.lead"] / (2.0 * np.pi), efficiency=eta,
-        reverse_efficiency=np.where(np.isnan(p["screw.reverse_efficiency"]), eta,
-                                    p["screw.reverse_efficiency"]),
-        ratio=p["transmission.ratio"], transmission_efficiency=p["transmission.efficiency"],
-        motor_side_inertia=p["motor.inertia"] + p["coupling.inertia"]
-        + p["transmission.motor_side_inertia"],
-        screw_side_inertia=j_screw + p["transmission.screw_side_inertia"],
-        guide_friction=p["operation.guide_friction"],
-        guide_resistance=p["operation.guide_resistance"],
-        inclination=p["operation.inclination"], holding_brake=p["operation.holding_brake"],
-        drag_torque=p["screw.drag_torque"], standstill_torque=p["operation.standstill_torque"])
-
-
-def moves_of(p, acceleration) -> Moves:
-    """The cycle's moves: the file's ``[[operation.moves]]`` (a 0-d object array in ``p``),
-    each value it leaves out taken from ``[operation]``; else one move out and one back.
-    ``acceleration`` [m/s^2] is the axis's when neither ``max_acceleration`` nor
-    ``acceleration_time`` is given (the circle's v^2/R_i, as in Eq. 29)."""
-    held = p.get("operation.moves")  # a 0-d object array holding the tuple of moves
-    listed = held.item() if held is not None else ()
-    default_length = np.where(np.isnan(p["operation.move_length"]), p["guides.stroke"],
-                              p["operation.move_length"])
-    base = {"length": default_length, "speed": p["operation.rapid_speed"],
-            "dwell": p["operation.dwell"], "axial_load": p["operation.axial_load"],
-            "payload": p["operation.payload"],
-            "max_acceleration": p["operation.max_acceleration"],
-            "acceleration_time": p["operation.acceleration_time"]}
-    if listed:
-        rows = [{**base, **{k: v for k, v in {
-            "length": m.move_length, "speed": m.rapid_speed, "dwell": m.dwell,
-            "axial_load": m.axial_load, "payload": m.payload,
-            "max_acceleration": m.max_acceleration,
-            "acceleration_time": m.acceleration_time}.items() if v is not None}}
-            for m in listed]
-        if any(m.max_acceleration is not None or m.acceleration_time is not None
-               for m in listed):  # a move's own ramp replaces the operation's
-            for row, m in zip(rows, listed, strict=True):
-                if m.max_acceleration is not None:
-                    row["acceleration_time"] = np.nan
-                elif m.acceleration_time is not None:
-                    row["max_acceleration"] = np.nan
-    else:
-        rows = [base, {**base, "length": -np.asarray(default_length)}]
-
-    def accel(row):
-        a = np.where(np.isnan(row["max_acceleration"]),
-                     row["speed"] / row["acceleration_time"], row["max_acceleration"])
-        return np.where(np.isnan(a), acceleration, a)
-
-    def column(name, rows=rows):
-        return np.stack(np.broadcast_arrays(*(np.asarray(r[name], dtype=float)
-                                              for r in rows)), axis=-1)
-
-    jerk = np.where(np.isnan(p["operation.jerk"]), np.inf, p["operation.jerk"])
-    return Moves(length=column("length"), speed=column("speed"),
-                 acceleration=np.stack(np.broadcast_arrays(*(accel(r) for r in rows)), -1),
-                 jerk=np.asarray(jerk)[..., None], dwell=column("dwell"),
-                 # a normal force on the guides (a cutting moment's) adds mu N of friction to
-                 # the constant-speed segment's axial load
-                 axial_load=column("axial_load") + np.asarray(
-                     p["operation.guide_friction"] * p["operation.normal_force"])[..., None],
-                 payload=column("payload"))
-
-
-@dataclass(frozen=True)
-class CycleLoads:
-    """The cycle evaluated on its pieces, arrays (..., points): each piece of each segment at
-    its start, its 3 Gauss nodes and its end.
-
-    segment (points,) the segment of each point; time [s] from that segment's start; weight
-    [s] (the Gauss weights times the piece's length; 0 at the ends); speed [m/s] and
-    acceleration [m/s^2] of the table (signed); force [N] on the nut; screw_torque and
-    motor_torque [N m]; motor_speed [rad/s]. ``segments`` is the cycle's
-    :class:`~feeddrive.model.cycle.Segments`.
-    """
-
-    segments: Segments
-    segment: np.ndarray
-    time: np.ndarray
-    weight: np.ndarray
-    speed: np.ndarray
-    acceleration: np.ndarray
-    force: np.ndarray
-    screw_torque: np.ndarray
-    motor_torque: np.ndarray
-    motor_speed: np.ndarray
-
-
-def _expand(x):
-    """A per-segment array (..., K) against (..., K, pieces, points)."""
-    return np.asarray(x, dtype=float)[..., None, None]
-
-
-def _batch(x):
-    """A per-design array (...) against (..., K, pieces, points)."""
-    return np.asarray(x, dtype=float)[..., None, None, None]
-
-
-def _chain(seg: Segments, ax: Axis, tau, mid):
-    """(force, screw torque, motor torque, speed, acceleration) at local times ``tau``
-    (..., K, P, n), each branch chosen at ``mid`` (..., K, P, 1), the pieces' midpoints."""
-    d, v0, a0, jerk, f_a, payload = (_expand(getattr(seg, k)) for k in (
-        "direction", "v0", "a0", "jerk", "axial_load", "payload"))
-    mass = _batch(ax.table_mass) + payload
-    cw, theta = _batch(ax.counterweight), _batch(ax.inclination)
-    moving = d != 0
-    inertia = (mass + cw) * d
-    steady = (d * (_batch(ax.guide_friction) * mass * GRAVITY * np.cos(theta)
-                   + _batch(ax.guide_resistance) + f_a)
-              + (mass - cw) * GRAVITY * np.sin(theta))  # the force at zero acceleration
-    r, i = _batch(ax.lead_ratio), _batch(ax.ratio)
-    eta, back = _batch(ax.efficiency), _batch(ax.reverse_efficiency)
-    brake = np.asarray(ax.holding_brake, dtype=bool)[..., None, None, None]
-    # at the screw: F R / eta where the motor drives, F R eta' where the load does, and the
-    # screw side's inertia; in a dwell the hold (0 with a brake)
-    hold = np.where(brake, 0.0, r * back)
-    j_s = _batch(ax.screw_side_inertia) / r * d
-    drag = _batch(ax.drag_torque) * d  # a torque at the screw, against the motion
-
-    def screw(t):
-        acc = a0 + jerk * t
-        f = inertia * acc + steady
-        return f, acc, j_s * acc
-
-    f_mid, _, rot_mid = screw(mid)
-    k_screw = np.where(moving, np.where(f_mid * d > 0, r / eta, r * back), hold)
-    ts_mid = k_screw * f_mid + np.where(moving, rot_mid + drag, 0.0)
-    eta_t = _batch(ax.transmission_efficiency)
-    k_motor = np.where(moving & (ts_mid * d > 0), 1.0 / (i * eta_t), eta_t / i)
-    f, acc, rot = screw(tau)
-    ts = k_screw * f + np.where(moving, rot + drag, 0.0)
-    tm = k_motor * ts + _batch(ax.motor_side_inertia) * i / r * d * acc
-    standstill = _batch(ax.standstill_torque)  # the makers' standstill torque in a dwell
-    tm = np.where(~moving & ~np.isnan(standstill), standstill, tm)
-    speed = d * (v0 + a0 * tau + 0.5 * jerk * tau**2)
-    return f, ts, tm, speed, d * acc
-
-
-def _split(bounds, quantity):
-    """``bounds`` (..., K, P + 1) with each piece also split where ``quantity(a, b, mid)``,
-    linear over a piece, changes sign: (..., K, 2P + 1)."""
-    a, b = bounds[..., :-1], bounds[..., 1:]
-    mid = 0.5 * (a + b)
-    qa, qb = quantity(a, mid), quantity(b, mid)
-    a, b, qa, qb = np.broadcast_arrays(a, b, qa, qb)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        root = np.where(qa * qb < 0, a + qa / (qa - qb) * (b - a), b)
-    root = np.clip(np.nan_to_num(root, nan=0.0), a, b)
-    out = np.stack([a, root], axis=-1).reshape(a.shape[:-1] + (-1,))
-    return np.concatenate([out, b[..., -1:]], axis=-1)
-
-
-_UNIT = np.concatenate([[-1.0], _NODES, [1.0]])
-_UNIT_WEIGHTS = np.concatenate([[0.0], _WEIGHTS, [0.0]])
-
-
-def _group(seg: Segments, ax: Axis, levels: int):
-    """The points of ``seg`` (all of one kind), each segment split ``levels`` times at the
-    roots of F, of the screw's torque and of the motor's: arrays (..., K, P, 5) flattened
-    to (..., K P 5)."""
-    dt = np.asarray(seg.duration, dtype=float)
-    bounds = np.stack([np.zeros_like(dt), dt], axis=-1)
-
-    def level(k):
-        def q(t, mid):
-            return _chain(seg, ax, t[..., None], mid[..., None])[k][..., 0]
-        return q
-
-    for k in range(levels):
-        bounds = _split(bounds, level(k))
-    a, b = bounds[..., :-1, None], bounds[..., 1:, None]
-    half = 0.5 * (b - a)
-    tau = 0.5 * (a + b) + half * _UNIT
-    out = (tau, half * _UNIT_WEIGHTS, *_chain(seg, ax, tau, 0.5 * (a + b)))
-    out = np.broadcast_arrays(*out)
-    return [x.reshape(x.shape[:-3] + (-1,)) for x in out], tau.shape[-3:]
-
-
-def _joined(arrays) -> np.ndarray:
-    """Arrays (..., n_i) of broadcastable batch shapes joined along their last axis."""
-    batch = np.broadcast_shapes(*(a.shape[:-1] for a in arrays))
-    return np.concatenate([np.broadcast_to(a, batch + a.shape[-1:]) for a in arrays], axis=-1)
-
-
-def cycle_loads(moves: Moves, ax: Axis) -> CycleLoads:
-    """The cycle of ``moves`` on axis ``ax`` evaluated piece by piece (see the module
-    docstring): the jerk segments split at their roots, the others (constant forces) whole."""
-    seg = move_segments(moves)
-    jerky, steady = seg.kinds()
-    groups = [(steady, 0)] + ([(jerky, 3)] if seg.has_jerk else [])
-    parts, index = [], []
-    for idx, levels in groups:
-        values, (k, pieces, points) = _group(seg.take(idx), ax, levels)
-        parts.append(values)
-        index.append(np.repeat(idx, pieces * points))
-    fields = [_joined(column) for column in zip(*parts, strict=True)]
-    tau, weight, f, ts, tm, speed, acc = fields
-    omega = speed / np.asarray(ax.lead_ratio)[..., None] * np.asarray(ax.ratio)[..., None]
-    return CycleLoads(segments=seg, segment=np.concatenate(index), time=tau, weight=weight,
-                      speed=speed, acceleration=acc, force=f, screw_torque=ts,
-                      motor_torque=tm, motor_speed=omega)
-
+__all__ = ["SizingMetrics", "followed_loads", "rated_life_hours", "sizing_loads",
+           "sizing_metrics"]
 
 def followed_loads(moves: Moves, ax: Axis, two_mass, ctrl) -> CycleLoads:
     """The cycle of ``moves`` as the closed loop of ``two_mass`` and ``ctrl`` follows it
-    (:mod:`feeddrive.model.servo_lag`), through the same load chain as :func:`cycle_loads`:
-    each sample a piece of constant acceleration at its ends and 3 Gauss nodes. The points'
-    ``segment`` is the profile's segment each sample starts in, one row per design."""
-    from .servo_lag import followed_segments
-
+    (:mod:`feeddrive.model.servo_lag`), through the load chain of the profile's
+    (:func:`~feeddrive.model.loads.sampled_loads`)."""
     seg = move_segments(moves)
     g = GRAVITY * np.sin(ax.inclination)
     pieces, start, batch = followed_segments(seg, two_mass, ctrl,
                                              ((ax.table_mass - ax.counterweight) * g, g))
-    n = pieces.duration.shape[0]
-    dt = np.asarray(seg.duration, dtype=float)
-    flat_ax = Axis(**{f.name: np.broadcast_to(np.asarray(getattr(ax, f.name)),
-                                              batch).reshape(n) for f in fields(ax)})
-    values, (_, pieces_per, points) = _group(pieces, flat_ax, 0)
-    tau, weight, f, ts, tm, speed, acc = values
-    per_point = pieces_per * points
-    seg_start = np.broadcast_to(np.cumsum(dt, axis=-1) - dt, batch + dt.shape[-1:]).reshape(n, -1)
-    t_k = np.arange(start.shape[-1]) * float(np.max(ctrl.sampling_period))
-    offset = t_k - np.take_along_axis(seg_start, start, axis=-1)
-    segment = np.repeat(start, per_point, axis=-1)
-    omega = speed / flat_ax.lead_ratio[:, None] * flat_ax.ratio[:, None]
-    out = {"segment": segment, "time": np.repeat(offset, per_point, axis=-1) + tau,
-           "weight": weight, "speed": speed, "acceleration": acc, "force": f,
-           "screw_torque": ts, "motor_torque": tm, "motor_speed": omega}
-    return CycleLoads(segments=seg, **{k: v.reshape(batch + v.shape[-1:])
-                                       for k, v in out.items()})
+    return sampled_loads(seg, pieces, start, batch, ax, float(np.max(ctrl.sampling_period)))
 
 
-def sizing_loads(p, ax: Axis, moves: Moves, two_mass=None, ctrl=None) -> list[tuple]:
+def sizing_loads(p, ax: Axis, moves: Moves, two_mass=None, ctrl=None,
+                 profile: CycleLoads | None = None) -> list[tuple]:
     """The cycle's loads by ``operation.sizing_source``: [(loads, where)] with ``where`` the
-    designs they are for (True: all), the profile's and, where asked and ``two_mass`` and
-    ``ctrl`` are given, the closed loop's."""
+    designs they are for (True: all), the profile's (``profile`` where they were computed
+    already, by the mechanics' nut rule) and, where asked and ``two_mass`` and ``ctrl`` are
+    given, the closed loop's."""
     source = np.asarray(p.get("operation.sizing_source", "profile"))
     closed = source == "closed_loop"
+    if closed.all() and two_mass is not None:
+        return [(followed_loads(moves, ax, two_mass, ctrl), True)]
+    on_profile = profile if profile is not None else cycle_loads(moves, ax)
     if not closed.any() or two_mass is None:
-        return [(cycle_loads(moves, ax), True)]
-    followed = (followed_loads(moves, ax, two_mass, ctrl), closed)
-    return [followed] if closed.all() else [(cycle_loads(moves, ax), ~closed), followed]
+        return [(on_profile, True)]
+    return [(on_profile, ~closed), (followed_loads(moves, ax, two_mass, ctrl), closed)]
 
 
 @dataclass(frozen=True)
@@ -366,18 +88,6 @@ def rated_life_hours(rating, load_factor, mean_load, mean_rpm):
     return (rating / (load_factor * mean_load)) ** 3 * 1e6 / (60 * mean_rpm)
 
 
-def mean_load(loads: CycleLoads, preloaded) -> np.ndarray:
-    """F_m, the cubic mean of |F| over the distance travelled [N]. For a nut without preload
-    each direction loads its own flanks: F_m per direction (the other direction's distance
-    counting at zero load), the larger of the two."""
-    dist = loads.weight * np.abs(loads.speed)
-    total = np.sum(dist, axis=-1)
-    f = loads.force
-    ahead = np.einsum("...i,...i->...", np.maximum(f, 0.0) ** 3, dist)
-    back = -np.einsum("...i,...i->...", np.minimum(f, 0.0) ** 3, dist)
-    return np.cbrt(np.where(preloaded, ahead + back, np.maximum(ahead, back)) / total)
-
-
 def _available_torque(p, omega) -> np.ndarray:
     """The motor's peak torque at speed ``omega`` [rad/s]: its curve where given (0 beyond
     the curve's last speed), else ``motor.peak_torque``."""
@@ -402,19 +112,21 @@ def _available_torque(p, omega) -> np.ndarray:
 
 
 def sizing_metrics(p, mech_critical_speed, buckling_load, acceleration, two_mass=None,
-                   ctrl=None) -> SizingMetrics:
+                   ctrl=None, profile: CycleLoads | None = None) -> SizingMetrics:
     """Every sizing check of a batch ``p`` (dotted key -> array).
 
     ``mech_critical_speed`` [m/s] and ``buckling_load`` [N] are Eqs. 21-22 of the mechanics
     (on the root diameter where given); ``acceleration`` [m/s^2] is the axis's when the
     operation gives no ramp of its own. ``two_mass`` and ``ctrl``, the batch's plant and
     controller, size the designs of ``operation.sizing_source = "closed_loop"`` on the
-    motion of their closed loop (:func:`followed_loads`).
+    motion of their closed loop (:func:`~feeddrive.model.loads.followed_loads`).
+    ``profile``: the profile's loads where the mechanics computed them already
+    (``Mechanics.cycle_loads``), so the cycle is evaluated once.
     """
     ax = axis_of(p)
     moves = moves_of(p, acceleration)
     parts = [(_sized(p, ax, moves, loads, mech_critical_speed, buckling_load), where)
-             for loads, where in sizing_loads(p, ax, moves, two_mass, ctrl)]
+             for loads, where in sizing_loads(p, ax, moves, two_mass, ctrl, profile)]
     if len(parts) == 1:
         return parts[0][0]
     (profile, _), (followed, closed) = parts

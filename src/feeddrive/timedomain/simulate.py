@@ -36,10 +36,10 @@ import xarray as xr
 from ..design.batch import designs_batch
 from ..design.schema import Design
 from ..errors import DesignError
+from ..model.axis import axis_of
 from ..model.controller import StepGains, control_step, controller_from_values
 from ..model.drive import drive_z_batch
 from ..model.mechanics import derive
-from ..model.sizing import axis_of
 from ..model.twomass import TwoMass, zoh
 from . import _kernel as compiled
 
