@@ -67,6 +67,70 @@ def test_the_cycle_figures_draw_what_they_say(lower_axis):
     np.testing.assert_allclose(peak.get_ydata(), [9.54, 9.54, 5.0], rtol=1e-12)
 
 
+def _points_under_legends(fig) -> list[str]:
+    """The data points (of every line of every axes, in display coordinates, those inside
+    their axes' view: a clipped point is not drawn) that a legend of the figure covers, as
+    'axes y label: line label' strings."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    FigureCanvasAgg(fig).draw()
+    renderer = fig.canvas.get_renderer()
+    legends = [ax.get_legend() for ax in fig.axes if ax.get_legend() is not None]
+    assert legends, "no legend to check"
+    covered = []
+    for legend in legends:
+        box = legend.get_window_extent(renderer)
+        for ax in fig.axes:
+            for line in ax.get_lines():
+                xy = ax.transData.transform(np.column_stack([line.get_xdata(),
+                                                             line.get_ydata()]))
+                view = ax.bbox
+                xy = xy[np.isfinite(xy).all(axis=1) & (xy[:, 0] >= view.x0)
+                        & (xy[:, 0] <= view.x1) & (xy[:, 1] >= view.y0) & (xy[:, 1] <= view.y1)]
+                inside = ((xy[:, 0] > box.x0) & (xy[:, 0] < box.x1) & (xy[:, 1] > box.y0)
+                          & (xy[:, 1] < box.y1))
+                if inside.any():
+                    covered.append(f"{ax.get_ylabel()}: {line.get_label()}")
+    return covered
+
+
+@pytest.mark.parametrize("values", [VERTICAL, {}], ids=["vertical belt", "lower axis"])
+def test_the_cycle_figures_keep_their_legends_off_the_data(lower_axis, values):
+    """The report's motion profile and torque-speed figures, at the report's sizes: no point
+    of any curve (the cycle's, the rated and peak torques') lies under a legend."""
+    from matplotlib.figure import Figure
+
+    cycle = fd.duty_cycle(with_values(lower_axis, values))
+    fig = Figure(figsize=(9, 6.5))
+    motion_profile(cycle, axes=fig.subplots(3, 1, sharex=True))
+    assert _points_under_legends(fig) == []
+    fig = Figure(figsize=(7, 5))
+    torque_speed(cycle, ax=fig.add_subplot())
+    assert _points_under_legends(fig) == []
+
+
+@pytest.mark.parametrize("example", ["xy_table_lower_axis", "xy_table_upper_axis",
+                                     "vertical_axis_belt", "machine"])
+def test_the_loop_figures_keep_their_legends_off_the_data(example):
+    """The reports' Bode and Nyquist figures of every bundled example, at their sizes: no
+    point of a curve under a legend (the upper axis's L passes the Nyquist plot's corner)."""
+    from matplotlib.figure import Figure
+
+    from feeddrive.analysis import frequency_responses
+    from feeddrive.plot import bode, nyquist
+
+    design = fd.load_design(fd.example_path(example))
+    responses, metrics = frequency_responses(design), fd.evaluate(design)
+    fig = Figure(figsize=(13, 6.5))
+    bode(responses, axes=fig.subplots(2, 3, sharex="col"), metrics=metrics)
+    fig.tight_layout()
+    assert _points_under_legends(fig) == []
+    fig = Figure(figsize=(6, 6))
+    nyquist(responses, ax=fig.add_subplot(), metrics=metrics)
+    fig.tight_layout()
+    assert _points_under_legends(fig) == []
+
+
 def test_report_bad_path_is_bad_input(tmp_path):
     r = run_cli("check", str(LOWER), "--report", str(tmp_path / "report.pdf"))
     assert r.returncode == 2 and "--report" in r.stderr and "Traceback" not in r.stderr

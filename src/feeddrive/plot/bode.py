@@ -226,5 +226,6 @@ def nyquist(responses: xr.Dataset, *, ax=None, metrics: xr.Dataset | None = None
     ax.set_xlabel("Re L")
     ax.set_ylabel("Im L")
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="upper right")
+    # beside the axes: a loop's curve may pass through any corner of the view
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     return drawn

@@ -47,7 +47,9 @@ def motion_profile(cycle: xr.Dataset, *, axes=None) -> list:
         for sign in (1, -1):
             lines.append(axes[2].axhline(sign * rated, color="tab:orange", ls="--", lw=0.9,
                                          label="rated torque" if sign > 0 else None))
-        axes[2].legend(loc="upper right", fontsize=8)
+        # beside the axes, never on the cycle's curve
+        axes[2].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0,
+                       fontsize=8)
     axes[-1].set_xlabel("t [s]")
     return lines
 
@@ -100,6 +102,7 @@ def torque_speed(cycle: xr.Dataset, *, ax=None) -> list:
     ax.axhline(0.0, color="black", lw=0.5)
     ax.set_xlabel("motor speed [rpm]")
     ax.set_ylabel("motor torque [N m]")
-    ax.legend(loc="upper right", fontsize=8)
+    # beside the axes, never on the cycle's points or the limits
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize=8)
     ax.grid(True, alpha=0.3)
     return drawn
