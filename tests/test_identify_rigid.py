@@ -304,3 +304,16 @@ def test_force_trace_lays_records_end_to_end_and_sums_to_the_force():
     assert int(ds.record_start.sum()) == 2 and np.array_equal(ds.kept, result.data.kept)
     assert ds.attrs["mass_kg"] == pytest.approx(result.parameters[0])
     assert {ds[k].attrs["units"] for k in ("force_n", "predicted_n", "residual_n")} == {"N"}
+
+
+@pytest.mark.parametrize(("text", "words"), [("", "is empty"), ("\n\n", "is empty"),
+                                             ("time_s,command_v\n", "no data rows")])
+def test_an_empty_log_is_one_line(tmp_path, text, words):
+    """identify rigid (and every reader of a CSV) on an empty log, a blank one or a header
+    alone: one line naming the file, exit 2, no traceback and no numpy warning."""
+    (tmp_path / "log.csv").write_text(text)
+    r = cli("identify", "rigid", "log.csv", "--sampling-period", "1ms", "--force-per-volt",
+            "10", cwd=tmp_path)
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1, r.stderr
+    assert "log.csv" in lines[0] and words in lines[0]

@@ -33,11 +33,18 @@ def read_csv(path, columns: dict[str, str] | None = None) -> dict[str, np.ndarra
     from pathlib import Path
 
     path = Path(path)
+    import warnings
+
     if not path.exists():
         raise DataError(str(path), "no such file")
+    if path.is_file() and not path.read_bytes().strip():
+        raise DataError(str(path), "is empty: expected a header row and data rows")
     try:
-        table = np.genfromtxt(path, delimiter=",", names=True, dtype=float, encoding="utf-8")
-    except ValueError as exc:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # numpy's own notes; a bad file is said below
+            table = np.genfromtxt(path, delimiter=",", names=True, dtype=float,
+                                  encoding="utf-8")
+    except (ValueError, IndexError, UnicodeDecodeError) as exc:
         raise DataError(str(path), f"cannot read it as CSV ({exc})") from None
     if table.dtype.names is None or table.size == 0:
         raise DataError(str(path), "no data rows under the header")
