@@ -208,6 +208,22 @@ def test_the_critical_speed_and_buckling_take_their_own_lengths(lower_axis):
     assert plain.buckling_load_n.item() == pytest.approx(euler * 0.82**2 / 0.7**2, rel=1e-12)
 
 
+def test_misumis_published_allowable_axial_load(lower_axis):
+    """MISUMI's catalogue example (Technical Data, "Selection of Ball Screws 2", allowable
+    axial load): a 15 mm screw of lead 5, fixed-supported, 820 mm between the points of
+    buckling, root diameter 12.5 mm, is allowed P = m d^4 / l^2 10^4 = 3630 N (m = 10: n = 2
+    with the factor 0.5). feeddrive's buckling_load_n is Euler's with n = 2.046 and no factor:
+    halved and taken at n = 2 it is MISUMI's figure to its rounding of m; as it is, 2.1 %
+    above twice it, as its long name says."""
+    d = with_values(lower_axis, {"screw.diameter": "15 mm", "screw.lead": "5 mm",
+                                 "screw.root_diameter": "12.5 mm",
+                                 "screw.mounting": "fixed-supported",
+                                 "screw.buckling_length": "820 mm"})
+    p_b = fd.evaluate(d).buckling_load_n.item()
+    assert 0.5 * p_b * 2.0 / 2.046 == pytest.approx(3630, rel=3e-3)
+    assert p_b / (2 * 3630) == pytest.approx(1.021, abs=2e-3)
+
+
 def test_the_drag_torque_is_a_torque_not_an_axial_load(lower_axis):
     """screw.drag_torque adds its torque at the screw against the motion in every moving
     phase: the peak motor torque grows by it (through a 2:1 belt, by T/(i eta_t)), the
