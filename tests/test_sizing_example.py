@@ -64,3 +64,20 @@ def test_the_worked_example_by_hand(example):
     assert ds.motor_speed_ratio.item() == pytest.approx(0.8, rel=1e-12)
     assert ds.screw_speed_ratio.item() == pytest.approx(2400 * 25 / 70000, rel=1e-12)
     assert 0.5 * 40 * G * 0.3 < ds.regen_energy_j.item() < 40 * G * 0.3
+
+
+def test_the_closed_loop_paragraph_is_what_feeddrive_computes(example):
+    """The "On the closed loop" paragraph's peak and RMS torques, on the profile and on the
+    closed loop, are feeddrive's to the digits printed."""
+    from feeddrive.design import with_values
+
+    d, ds = example
+    closed = fd.evaluate(with_values(d, {"operation.sizing_source": "closed_loop"}))
+    text = DOC.read_text().split("## On the closed loop", 1)[1].split("## ", 1)[0]
+    (p0, p1), (r0, r1) = (tuple(float(x) for x in m) for m in re.findall(
+        r"from ([0-9.]+) to\s+([0-9.]+) N·m", text))
+    assert ds.peak_torque_nm.item() == pytest.approx(p0, abs=5e-4)
+    assert closed.peak_torque_nm.item() == pytest.approx(p1, abs=5e-4)
+    assert ds.rms_torque_nm.item() == pytest.approx(r0, abs=5e-5)
+    assert closed.rms_torque_nm.item() == pytest.approx(r1, abs=5e-5)
+
