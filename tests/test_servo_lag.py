@@ -119,3 +119,24 @@ def test_a_drive_is_refused_by_name(lower_axis):
                                       "drive.notch_frequency": 400.0})
     with pytest.raises(fd.DesignError, match="operation.sizing_source"):
         fd.evaluate(design)
+
+
+def test_a_large_batch_is_sized_in_chunks_to_the_same_numbers(lower_axis, monkeypatch):
+    """A grid (K_p x the source, 3 x 2) sized with the closed loop's loads held a design at a
+    time gives what it gives in one piece, and each design what it gives alone."""
+    from feeddrive.model import sizing
+
+    grid = {"controller.kp": [40.0, 70.0, 100.0],
+            "operation.sizing_source": ["closed_loop", "profile"]}
+    whole = fd.sweep(lower_axis, grid)
+    monkeypatch.setattr(sizing, "FOLLOWED_POINTS", 1)  # one design a chunk
+    chunked = fd.sweep(lower_axis, grid)
+    for key in ("peak_torque_nm", "rms_torque_nm", "regen_energy_j", "life_h",
+                "max_axial_load_n"):
+        np.testing.assert_allclose(chunked[key].values, whole[key].values, rtol=1e-12,
+                                   equal_nan=True)
+    one = fd.evaluate(with_values(lower_axis, {"controller.kp": 70.0,
+                                               "operation.sizing_source": "closed_loop"}))
+    assert whole.peak_torque_nm.sel({"controller.kp": 70.0,
+                                     "operation.sizing_source": "closed_loop"}).item() == \
+        pytest.approx(one.peak_torque_nm.item(), rel=1e-12)

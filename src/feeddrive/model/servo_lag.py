@@ -14,8 +14,6 @@ tests hold the two against each other.
 
 from __future__ import annotations
 
-from dataclasses import fields
-
 import numpy as np
 
 from ..errors import DesignError
@@ -23,7 +21,7 @@ from .controller import DiscreteController, StepGains, control_step
 from .cycle import Segments
 from .twomass import TwoMass, zoh
 
-__all__ = ["PRE_ROLL_S", "command_at", "follow", "followed_segments"]
+__all__ = ["PRE_ROLL_S", "command_at", "flat_loop", "follow", "followed_segments"]
 
 #: the shortest hold before the cycle that settles the axis under gravity [s] (the hold is
 #: at least one cycle long)
@@ -88,7 +86,7 @@ def follow(two_mass: TwoMass, ctrl: DiscreteController, commands: np.ndarray,
     return position, velocity
 
 
-def _flat(batch: tuple[int, ...], two_mass: TwoMass, ctrl: DiscreteController):
+def flat_loop(batch: tuple[int, ...], two_mass: TwoMass, ctrl: DiscreteController):
     """The plant and controller of a batch of shape ``batch`` as flat batches (n,)."""
     if ctrl.drive_num is not None:
         raise DesignError("operation.sizing_source", "closed_loop does not hold a drive's "
@@ -96,9 +94,7 @@ def _flat(batch: tuple[int, ...], two_mass: TwoMass, ctrl: DiscreteController):
     n = int(np.prod(batch, dtype=np.int64))
     index = np.unravel_index(np.arange(n), batch) if batch else (np.zeros(1, dtype=int),)
     shape = batch or (1,)
-    plant = two_mass.broadcast_to(shape)
-    plant = TwoMass(**{f.name: getattr(plant, f.name)[index] for f in fields(plant)})
-    return plant, ctrl.broadcast_to(shape).take(index)
+    return two_mass.broadcast_to(shape).take(index), ctrl.broadcast_to(shape).take(index)
 
 
 def followed_segments(seg: Segments, two_mass: TwoMass, ctrl: DiscreteController,
@@ -118,7 +114,7 @@ def followed_segments(seg: Segments, two_mass: TwoMass, ctrl: DiscreteController
                                  "payload")})
     base, slope = (np.broadcast_to(np.asarray(g, dtype=float), batch).reshape(n, 1)
                    for g in gravity)
-    two_mass, ctrl = _flat(batch, two_mass, ctrl)
+    two_mass, ctrl = flat_loop(batch, two_mass, ctrl)
     t_s = float(np.max(ctrl.sampling_period))
     cycle = flat.duration.sum(axis=-1)
     steps = int(np.ceil(cycle.max() / t_s))

@@ -18,9 +18,9 @@ import numpy as np
 from .axis import GRAVITY, Axis, axis_of, moves_of
 from .cycle import SEGMENTS_PER_MOVE, Moves, move_segments
 from .loads import CycleLoads, cycle_loads, mean_load, sampled_loads
-from .servo_lag import followed_segments
+from .servo_lag import flat_loop, followed_segments
 
-__all__ = ["SizingMetrics", "followed_loads", "rated_life_hours", "sizing_loads",
+__all__ = ["FOLLOWED_POINTS", "SizingMetrics", "followed_loads", "rated_life_hours",
            "sizing_metrics"]
 
 def followed_loads(moves: Moves, ax: Axis, two_mass, ctrl) -> CycleLoads:
@@ -32,22 +32,6 @@ def followed_loads(moves: Moves, ax: Axis, two_mass, ctrl) -> CycleLoads:
     pieces, start, batch = followed_segments(seg, two_mass, ctrl,
                                              ((ax.table_mass - ax.counterweight) * g, g))
     return sampled_loads(seg, pieces, start, batch, ax, float(np.max(ctrl.sampling_period)))
-
-
-def sizing_loads(p, ax: Axis, moves: Moves, two_mass=None, ctrl=None,
-                 profile: CycleLoads | None = None) -> list[tuple]:
-    """The cycle's loads by ``operation.sizing_source``: [(loads, where)] with ``where`` the
-    designs they are for (True: all), the profile's (``profile`` where they were computed
-    already, by the mechanics' nut rule) and, where asked and ``two_mass`` and ``ctrl`` are
-    given, the closed loop's."""
-    source = np.asarray(p.get("operation.sizing_source", "profile"))
-    closed = source == "closed_loop"
-    if closed.all() and two_mass is not None:
-        return [(followed_loads(moves, ax, two_mass, ctrl), True)]
-    on_profile = profile if profile is not None else cycle_loads(moves, ax)
-    if not closed.any() or two_mass is None:
-        return [(on_profile, True)]
-    return [(on_profile, ~closed), (followed_loads(moves, ax, two_mass, ctrl), closed)]
 
 
 @dataclass(frozen=True)
@@ -125,13 +109,60 @@ def sizing_metrics(p, mech_critical_speed, buckling_load, acceleration, two_mass
     """
     ax = axis_of(p)
     moves = moves_of(p, acceleration)
-    parts = [(_sized(p, ax, moves, loads, mech_critical_speed, buckling_load), where)
-             for loads, where in sizing_loads(p, ax, moves, two_mass, ctrl, profile)]
-    if len(parts) == 1:
-        return parts[0][0]
-    (profile, _), (followed, closed) = parts
+    closed = np.asarray(p.get("operation.sizing_source", "profile")) == "closed_loop"
+    if two_mass is None or not closed.any():
+        loads = profile if profile is not None else cycle_loads(moves, ax)
+        return _sized(p, ax, moves, loads, mech_critical_speed, buckling_load)
+    followed = _followed_metrics(p, closed, mech_critical_speed, buckling_load, acceleration,
+                                 two_mass, ctrl)
+    if closed.all():
+        return followed
+    on_profile = _sized(p, ax, moves, profile if profile is not None else cycle_loads(moves, ax),
+                        mech_critical_speed, buckling_load)
     return SizingMetrics(**{f.name: np.where(closed, getattr(followed, f.name),
-                                             getattr(profile, f.name)) for f in fields(profile)})
+                                             getattr(on_profile, f.name))
+                            for f in fields(on_profile)})
+
+
+#: the points of closed-loop loads held at once (a design's are 5 a sample of its cycle):
+#: the designs are sized in chunks of about this many points, so that a large batch does not
+#: hold them all
+FOLLOWED_POINTS = 10_000_000
+
+
+def _followed_metrics(p, closed, mech_critical_speed, buckling_load, acceleration, two_mass,
+                      ctrl) -> SizingMetrics:
+    """The sizing checks of the batch's designs of ``closed`` on their closed loop's motion
+    (:func:`followed_loads`), chunk by chunk of the flattened batch (NaN elsewhere)."""
+    extra = (mech_critical_speed, buckling_load, acceleration)
+    batch = np.broadcast_shapes(two_mass.shape, np.shape(ctrl.kp), np.shape(closed),
+                                *(np.shape(v) for v in extra),
+                                *(np.shape(v) for v in p.values() if np.ndim(v) > 0))
+    n = int(np.prod(batch, dtype=np.int64))
+
+    def flat(v):
+        v = np.asarray(v)
+        return v if v.ndim == 0 and v.dtype == object else np.broadcast_to(v, batch).reshape(n)
+
+    values = {k: flat(v) for k, v in p.items()}
+    crit, buckling, accel = (flat(v) for v in extra)
+    plant, loop = flat_loop(batch, two_mass, ctrl)
+    chosen = np.flatnonzero(flat(closed))
+    t_s = float(np.max(ctrl.sampling_period))
+    cycle = np.sum(move_segments(moves_of(values, accel)).duration, axis=-1)
+    per_design = 5 * (int(np.ceil(float(np.max(cycle)) / t_s)) + 1)
+    size = max(1, FOLLOWED_POINTS // per_design)
+    out: dict[str, np.ndarray] = {}
+    for start in range(0, chosen.size, size):
+        rows = chosen[start:start + size]
+        part = {k: v if v.ndim == 0 and v.dtype == object else v[rows] for k, v in values.items()}
+        ax, moves = axis_of(part), moves_of(part, accel[rows])
+        loads = followed_loads(moves, ax, plant.take(rows), loop.take(rows))
+        sized = _sized(part, ax, moves, loads, crit[rows], buckling[rows])
+        for f in fields(sized):
+            column = out.setdefault(f.name, np.full(n, np.nan))
+            column[rows] = np.broadcast_to(getattr(sized, f.name), rows.shape)
+    return SizingMetrics(**{k: v.reshape(batch) for k, v in out.items()})
 
 
 def _sized(p, ax: Axis, moves: Moves, loads: CycleLoads, mech_critical_speed,

@@ -60,6 +60,10 @@ class TwoMass:
         return TwoMass(**{f.name: np.broadcast_to(np.asarray(getattr(self, f.name), dtype=float),
                                                   shape).copy() for f in fields(self)})
 
+    def take(self, index) -> TwoMass:
+        """The designs at ``index`` of a flat batch (every parameter of the batch's shape)."""
+        return TwoMass(**{f.name: np.asarray(getattr(self, f.name))[index] for f in fields(self)})
+
     def with_values(self, **values) -> TwoMass:
         """A copy with some parameters replaced (identification varies K_eq, B and B_t)."""
         return replace(self, **values)
