@@ -112,11 +112,16 @@ class Reference:
         delay = z ** (-self.c.computation_delay)
         return (x @ C_TABLE) * delay, (x @ self.c_pos) * delay, (x @ self.c_vel) * delay
 
+    def filter_at(self, z):
+        """What multiplies the velocity controller's output at ``z``: 1 here (no drive;
+        tests/test_drive.py's reference puts its filters here)."""
+        return np.ones_like(z)
+
     def responses(self, theta):
         c, t = self.c, self.t
         z = np.exp(1j * np.atleast_1d(theta))
         p_t, p_pos, p_vel = self.plant(theta)
-        gvc = c.kv * (1 + t / c.tau_vi * c.ki * z / (z - self.p))
+        gvc = c.kv * (1 + t / c.tau_vi * c.ki * z / (z - self.p)) * self.filter_at(z)
         d = (z - 1) / (t * z)
         f = c.kf * d
         loop = gvc * (c.kp * p_pos + d * p_vel)

@@ -47,7 +47,8 @@ def continuous_filters(drive: dict) -> list[tuple[ct.TransferFunction, float]]:
 class DriveReference(Reference):
     """tests/reference.py's loop with the drive: the plant is the two-mass model (of the
     design without its drive) in series with 1/(1 + s/omega_c), sampled by python-control;
-    the filters multiply the velocity controller's output."""
+    the filters multiply the velocity controller's output (``filter_at``, which the base
+    class's responses read)."""
 
     def __init__(self, design, drive: dict):
         data = design.model_dump(exclude_none=True)
@@ -80,19 +81,6 @@ class DriveReference(Reference):
         p_t, p_m = (x @ c[0]) * delay, (x @ c[1]) * delay
         motor = self.c.position_feedback == "motor", self.c.velocity_feedback == "motor"
         return p_t, (p_m if motor[0] else p_t), (p_m if motor[1] else p_t)
-
-    def responses(self, theta):
-        c, t = self.c, self.t
-        z = np.exp(1j * np.atleast_1d(theta))
-        p_t, p_pos, p_vel = self.plant(theta)
-        gvc = c.kv * (1 + t / c.tau_vi * c.ki * z / (z - self.p)) * self.filter_at(z)
-        d = (z - 1) / (t * z)
-        f = c.kf * d
-        loop = gvc * (c.kp * p_pos + d * p_vel)
-        gc = gvc * p_t * (c.kp + f) / (1 + loop)
-        gsat = gvc * (c.kp + f) / (1 + loop)
-        go = gvc * p_pos * (c.kp + f) / (1 + gvc * (d * p_vel - f * p_pos))
-        return {"L": loop, "Gc": gc, "Gsat": gsat, "Go": go}
 
     def poles(self):
         c, t = self.c, self.t
