@@ -114,11 +114,29 @@ def test_a_batch_mixes_the_sources_and_phases_add_up(lower_axis):
                                                                                    rel=1e-3)
 
 
-def test_a_drive_is_refused_by_name(lower_axis):
-    design = with_values(lower_axis, {"operation.sizing_source": "closed_loop",
-                                      "drive.notch_frequency": 400.0})
-    with pytest.raises(fd.DesignError, match="operation.sizing_source"):
-        fd.evaluate(design)
+@pytest.mark.parametrize("drive", [
+    {"drive.notch_frequency": 400.0, "drive.current_loop_bandwidth": 1000.0},
+    {"drive.torque_filter": "0.1 ms", "drive.notch_frequency": 600.0,
+     "drive.notch2_frequency": 900.0}], ids=["notch and current loop", "low-pass, two notches"])
+def test_a_drive_is_followed_as_the_simulator_runs_it(drive):
+    """With a [drive] the loop's motion is the simulator's (its numpy loop, the only one that
+    holds a drive) to 1e-9, the current loop a plant state and the filters after the delay;
+    its torques within 0.5 % of the simulator's where the physics are shared."""
+    design = with_values(with_values(fd.load_design(VERTICAL), {**SHARED, **ONE_PAYLOAD}), drive)
+    p, mech, position = _profile_and_loop(design)
+    force = -axis_of(p).gravity_force(p["operation.payload"])
+    sim = simulate_axes([design], position[None, :], friction=False, engine="numpy")
+    _, v_m = follow(mech.two_mass.broadcast_to((1,)),
+                    controller_from_values(p).broadcast_to((1,)), position[None, :],
+                    np.full((1, position.size), float(force)))
+    scale = float(np.max(np.abs(v_m)))
+    np.testing.assert_allclose(v_m, sim.motor_velocity_m_s.values, atol=1e-9 * scale)
+    torque = sim.command_v.values[0] * float(sim.torque_per_volt_nm_per_v.values[0])
+    ds = fd.evaluate(design)
+    bare = fd.evaluate(with_values(fd.load_design(VERTICAL), {**SHARED, **ONE_PAYLOAD}))
+    assert ds.rms_torque_nm.item() == pytest.approx(np.sqrt(np.mean(torque[:-1] ** 2)),
+                                                    rel=5e-3)
+    assert ds.peak_torque_nm.item() != bare.peak_torque_nm.item()  # the drive was followed
 
 
 def test_a_large_batch_is_sized_in_chunks_to_the_same_numbers(lower_axis, monkeypatch):

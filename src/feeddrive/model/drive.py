@@ -24,7 +24,7 @@ import numpy as np
 from ..errors import DesignError
 
 __all__ = ["current_loop_of", "drive_polynomials", "drive_response", "drive_z", "drive_z_batch",
-           "has_drive"]
+           "filter_step", "has_drive"]
 
 _NOTCHES = (("drive.notch_frequency", "drive.notch_quality", "drive.notch_depth"),
             ("drive.notch2_frequency", "drive.notch2_quality", "drive.notch2_depth"))
@@ -138,3 +138,17 @@ def drive_z_batch(num: np.ndarray, den: np.ndarray) -> tuple[np.ndarray, np.ndar
     basis = np.array([drive_z(np.eye(k + 1)[i], np.eye(k + 1)[i])[0] for i in range(k + 1)])
     top, bottom = num @ basis, den @ basis
     return top / bottom[..., :1], bottom / bottom[..., :1]
+
+
+def filter_step(b: np.ndarray, a: np.ndarray, state: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """One sample of the drive's filters as difference equations (:func:`drive_z_batch`'s
+    ``b``, ``a`` of shape (n, k + 1)), in the transposed direct form: the output for the input
+    ``u`` (n,), with ``state`` (n, k) advanced in place. The simulator and the closed-loop
+    sizing both run the filters so."""
+    y = b[:, 0] * u + state[:, 0]
+    k = state.shape[1]
+    for j in range(k - 1):
+        state[:, j] = b[:, j + 1] * u - a[:, j + 1] * y + state[:, j + 1]
+    state[:, k - 1] = b[:, k] * u - a[:, k] * y
+    return y
+

@@ -3,8 +3,10 @@
 ``operation.sizing_source = "closed_loop"`` sizes the torques on the motion that the controller
 and the plant make of the cycle's profile, not on the profile itself (docs/model.md, "Sizing on
 the closed loop"). The loop is Part I's sampled loop, linear: the control law of Eq. 8
-(:func:`~feeddrive.model.controller.control_step`, its computation delay too), the two-mass
-plant held over each sample (ZOH, exact), and gravity as a force on the table. A hold at the
+(:func:`~feeddrive.model.controller.control_step`, its computation delay too), a drive's
+filters (:func:`~feeddrive.model.drive.filter_step`) and current loop where the design has
+them, the two-mass plant held over each sample (ZOH, exact), and gravity as a force on the
+table. A hold at the
 cycle's start first settles the axis under gravity; then the cycle's motor-side motion, sample
 by sample, is handed to the sizing's load chain (efficiencies, guide friction, drag, the
 transmission) as pieces of constant acceleration (:func:`followed_segments`). The simulator
@@ -19,6 +21,7 @@ import numpy as np
 from ..errors import DesignError
 from .controller import DiscreteController, StepGains, control_step
 from .cycle import Segments
+from .drive import drive_z_batch, filter_step
 from .twomass import TwoMass, zoh
 
 __all__ = ["PRE_ROLL_S", "command_at", "flat_loop", "follow", "followed_segments"]
@@ -51,10 +54,8 @@ def follow(two_mass: TwoMass, ctrl: DiscreteController, commands: np.ndarray,
            table_force: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The linear closed loop over ``commands`` (n, N) [m] with ``table_force`` (n, N) [N] on
     the table: the motor-side position x_m [m] and velocity R dtheta_m/dt [m/s] at each
-    sample (n, N), starting at rest at the first command."""
-    if two_mass.with_current_loop:
-        raise DesignError("operation.sizing_source", "closed_loop does not hold a drive's "
-                          "current loop yet: size on the profile")
+    sample (n, N), starting at rest at the first command. A drive's filters act on the
+    delayed command and its current loop is a state of the plant, as in the simulator."""
     t_s = np.unique(np.asarray(ctrl.sampling_period, dtype=float))
     if t_s.size != 1:
         raise DesignError("operation.sizing_source", "closed_loop needs one "
@@ -67,9 +68,13 @@ def follow(two_mass: TwoMass, ctrl: DiscreteController, commands: np.ndarray,
                         StepGains.of(ctrl)))
     pos_motor = np.broadcast_to(np.asarray(ctrl.position_from_motor, dtype=bool), (n,))
     vel_motor = np.broadcast_to(np.asarray(ctrl.velocity_from_motor, dtype=bool), (n,))
-    x = np.zeros((n, a.shape[-1]))
+    x = np.zeros((n, a.shape[-1]))  # a drive's current loop is the last state
     x[:, 0] = commands[:, 0]
     line = np.zeros((n, int(ctrl.delay)))
+    if ctrl.drive_num is not None:  # the drive's filters, after the delay (the simulator's)
+        f_b, f_a = drive_z_batch(np.broadcast_to(ctrl.drive_num, (n, ctrl.drive_num.shape[-1])),
+                                 np.broadcast_to(ctrl.drive_den, (n, ctrl.drive_den.shape[-1])))
+        f_state = np.zeros((n, f_b.shape[1] - 1))
     w, q, previous = np.zeros(n), commands[:, 0].copy(), commands[:, 0].copy()
     position, velocity = np.empty((n, steps)), np.empty((n, steps))
     inputs = np.zeros((n, 3))
@@ -81,6 +86,8 @@ def follow(two_mass: TwoMass, ctrl: DiscreteController, commands: np.ndarray,
                                          np.where(vel_motor, x_m, x[:, 0]))
         if line.shape[1]:  # the computation delay
             u, line[:, 1:], line[:, 0] = line[:, -1].copy(), line[:, :-1], u
+        if ctrl.drive_num is not None:
+            u = filter_step(f_b, f_a, f_state, u)
         inputs[:, 0], inputs[:, 1] = u, table_force[:, k]
         x = np.einsum("nij,nj->ni", a_t, x) + np.einsum("nij,nj->ni", b_t, inputs)
     return position, velocity
@@ -88,9 +95,6 @@ def follow(two_mass: TwoMass, ctrl: DiscreteController, commands: np.ndarray,
 
 def flat_loop(batch: tuple[int, ...], two_mass: TwoMass, ctrl: DiscreteController):
     """The plant and controller of a batch of shape ``batch`` as flat batches (n,)."""
-    if ctrl.drive_num is not None:
-        raise DesignError("operation.sizing_source", "closed_loop does not hold a drive's "
-                          "filters yet: size on the profile")
     n = int(np.prod(batch, dtype=np.int64))
     index = np.unravel_index(np.arange(n), batch) if batch else (np.zeros(1, dtype=int),)
     shape = batch or (1,)

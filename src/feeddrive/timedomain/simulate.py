@@ -38,7 +38,7 @@ from ..design.schema import Design
 from ..errors import DesignError
 from ..model.axis import axis_of
 from ..model.controller import StepGains, control_step, controller_from_values
-from ..model.drive import drive_z_batch
+from ..model.drive import drive_z_batch, filter_step
 from ..model.mechanics import derive
 from ..model.twomass import TwoMass, zoh
 from . import _kernel as compiled
@@ -528,15 +528,7 @@ class _Filters:
             self.s = np.zeros((self.b.shape[0], self.b.shape[1] - 1))
 
     def __call__(self, u: np.ndarray) -> np.ndarray:
-        if self.b is None:
-            return u
-        b, a, s = self.b, self.a, self.s
-        y = b[:, 0] * u + s[:, 0]
-        k = s.shape[1]
-        for j in range(k - 1):
-            s[:, j] = b[:, j + 1] * u - a[:, j + 1] * y + s[:, j + 1]
-        s[:, k - 1] = b[:, k] * u - a[:, k] * y
-        return y
+        return u if self.b is None else filter_step(self.b, self.a, self.s, u)
 
 
 def _delayed(line: np.ndarray, u: np.ndarray) -> np.ndarray:
