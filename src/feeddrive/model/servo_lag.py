@@ -6,12 +6,11 @@ the closed loop"). The loop is Part I's sampled loop, linear: the control law of
 (:func:`~feeddrive.model.controller.control_step`, its computation delay too), a drive's
 filters (:func:`~feeddrive.model.drive.filter_step`) and current loop where the design has
 them, the two-mass plant held over each sample (ZOH, exact), and gravity as a force on the
-table. A hold at the
-cycle's start first settles the axis under gravity; then the cycle's motor-side motion, sample
-by sample, is handed to the sizing's load chain (efficiencies, guide friction, drag, the
-transmission) as pieces of constant acceleration (:func:`followed_segments`). The simulator
-(``feeddrive.timedomain``) runs the same loop, with friction and saturation where asked; the
-tests hold the two against each other.
+table. A hold at the cycle's start first settles the axis under gravity; then the cycle's
+motor-side motion, sample by sample, is handed to the sizing's load chain (efficiencies, guide
+friction, drag, the transmission) as pieces of constant acceleration
+(:func:`followed_segments`). The simulator (``feeddrive.timedomain``) runs the same loop, with
+friction and saturation where asked; the tests hold the two against each other.
 """
 
 from __future__ import annotations
@@ -106,7 +105,7 @@ def followed_segments(seg: Segments, two_mass: TwoMass, ctrl: DiscreteController
     """The cycle ``seg`` (..., K) as the closed loop follows it: one piece of constant
     acceleration per sample, (n, N) with n the flattened batch, and the profile's segment
     each piece starts in (n, N), which carries its axial load, payload and phase; and the
-    batch's shape. ``gravity`` = (F_0, dF/dm) of the batch: the force the axis is held against is
+    batch's shape. ``gravity`` = (F_0, dF/dm) of the batch: the axis is held against
     F_0 + payload dF/dm [N]."""
     dt = np.asarray(seg.duration, dtype=float)
     batch = np.broadcast_shapes(dt.shape[:-1], two_mass.shape, np.shape(ctrl.kp),
