@@ -184,20 +184,28 @@ def test_a_hiwin_screw_gives_life_and_static_safety(lower_axis):
 def test_optimize_chooses_among_rated_screws(lower_axis):
     """The optimiser picks HIWIN nuts as it picks motors: every front design's life is what
     the design file with that model gives."""
+    models = ["R20-05K4-FSC", "R25-10K4-FSC", "R32-10K5-FSC ball 3.969", "R40-10K5-FSC"]
+    _front_is_what_its_files_give(lower_axis, "screw.model", models,
+                                  ["life_h:max", "bandwidth_rad_s:max"], pop=12,
+                                  evaluations=240, seed=4)
+
+
+def _front_is_what_its_files_give(lower_axis, key, models, objectives, **run):
+    """Optimise over ``key``'s ``models`` and K_p: every front design's objectives are what the
+    design file with that model and K_p gives."""
     from feeddrive.optimization import run_optimization
 
-    models = ["R20-05K4-FSC", "R25-10K4-FSC", "R32-10K5-FSC ball 3.969", "R40-10K5-FSC"]
-    vary = {"screw.model": models, "controller.kp": (40, 300, "log")}
-    run = run_optimization(lower_axis, vary, ["life_h:max", "bandwidth_rad_s:max"], pop=12,
-                           evaluations=240, seed=4)
-    front = run.front
+    vary = {key: models, "controller.kp": (40, 300, "log")}
+    front = run_optimization(lower_axis, vary, objectives, **run).front
     assert front.sizes["design"] >= 1
     for i in range(front.sizes["design"]):
-        model = str(front["screw.model"].values[i])
+        model = str(front[key].values[i])
         assert model in models
-        d = fd.load_design(LOWER, {"screw.model": model,
-                                   "controller.kp": float(front["controller.kp"].values[i])})
-        assert front.life_h.values[i] == pytest.approx(fd.evaluate(d).life_h.item(), rel=1e-9)
+        ds = fd.evaluate(fd.load_design(LOWER, {key: model, "controller.kp": float(
+            front["controller.kp"].values[i])}))
+        for metric in (o.split(":")[0] for o in objectives):
+            assert front[metric].values[i] == pytest.approx(ds[metric].item(), rel=1e-9), \
+                (model, metric)
 
 
 # --- the makers' motors, converted from the maker-data file ---------------------------------
@@ -301,19 +309,7 @@ def test_a_switched_motor_keeps_nothing_of_the_last(lower_axis):
 def test_optimize_chooses_motors_across_makers(lower_axis):
     """--vary motor.model over five makers: every front design's values are what the design
     file with that model gives."""
-    from feeddrive.optimization import run_optimization
-
     models = ["SGMSH-10A", "HC52", "JSMA-PMC10", "MHD041A-144", "1FT7044-AK7"]
-    vary = {"motor.model": models, "controller.kp": (40, 300, "log")}
-    run = run_optimization(lower_axis, vary, ["rms_torque_ratio:min", "bandwidth_rad_s:max"],
-                           pop=10, evaluations=120, seed=3)
-    front = run.front
-    assert front.sizes["design"] >= 1
-    for i in range(front.sizes["design"]):
-        model = str(front["motor.model"].values[i])
-        assert model in models
-        d = fd.load_design(LOWER, {"motor.model": model,
-                                   "controller.kp": float(front["controller.kp"].values[i])})
-        ds = fd.evaluate(d)
-        for key in ("rms_torque_ratio", "bandwidth_rad_s"):
-            assert front[key].values[i] == pytest.approx(ds[key].item(), rel=1e-9), (model, key)
+    _front_is_what_its_files_give(lower_axis, "motor.model", models,
+                                  ["rms_torque_ratio:min", "bandwidth_rad_s:max"], pop=10,
+                                  evaluations=120, seed=3)

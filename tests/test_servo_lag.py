@@ -44,17 +44,23 @@ def _profile_and_loop(design):
     return p, mech, position
 
 
-def test_the_loop_moves_as_the_simulator_does():
-    """The closed loop's motor-side position and velocity over the vertical belt axis's
-    cycle (gravity on the table, a 2:1 belt) are the simulator's, friction off (its numpy
-    loop: the same law, an independent time loop)."""
-    design = with_values(fd.load_design(VERTICAL), ONE_PAYLOAD)
+def _followed_and_simulated(design):
+    """The closed loop's motor-side (position, velocity) over ``design``'s cycle, gravity on
+    the table, and the simulator's run of the same commands, friction off (its numpy loop)."""
     p, mech, position = _profile_and_loop(design)
     force = -axis_of(p).gravity_force(p["operation.payload"])
     sim = simulate_axes([design], position[None, :], friction=False, engine="numpy")
     x_m, v_m = follow(mech.two_mass.broadcast_to((1,)),
                       controller_from_values(p).broadcast_to((1,)), position[None, :],
                       np.full((1, position.size), float(force)))
+    return x_m, v_m, sim
+
+
+def test_the_loop_moves_as_the_simulator_does():
+    """The closed loop's motor-side position and velocity over the vertical belt axis's
+    cycle (gravity on the table, a 2:1 belt) are the simulator's, friction off (its numpy
+    loop: the same law, an independent time loop)."""
+    x_m, v_m, sim = _followed_and_simulated(with_values(fd.load_design(VERTICAL), ONE_PAYLOAD))
     scale = float(np.max(np.abs(v_m)))
     assert scale > 0.1
     np.testing.assert_allclose(x_m, sim.motor_position_m.values, atol=1e-9 * 0.6)
@@ -123,12 +129,7 @@ def test_a_drive_is_followed_as_the_simulator_runs_it(drive):
     holds a drive) to 1e-9, the current loop a plant state and the filters after the delay;
     its torques within 0.5 % of the simulator's where the physics are shared."""
     design = with_values(with_values(fd.load_design(VERTICAL), {**SHARED, **ONE_PAYLOAD}), drive)
-    p, mech, position = _profile_and_loop(design)
-    force = -axis_of(p).gravity_force(p["operation.payload"])
-    sim = simulate_axes([design], position[None, :], friction=False, engine="numpy")
-    _, v_m = follow(mech.two_mass.broadcast_to((1,)),
-                    controller_from_values(p).broadcast_to((1,)), position[None, :],
-                    np.full((1, position.size), float(force)))
+    _, v_m, sim = _followed_and_simulated(design)
     scale = float(np.max(np.abs(v_m)))
     np.testing.assert_allclose(v_m, sim.motor_velocity_m_s.values, atol=1e-9 * scale)
     torque = sim.command_v.values[0] * float(sim.torque_per_volt_nm_per_v.values[0])
